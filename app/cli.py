@@ -18,6 +18,17 @@ class CliError(Exception):
         self.lines = lines
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer ≥ 1 (argparse prints the one-line usage error, exit 2)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    return value
+
+
 def _load_system(path: str):
     from models.checks import physical_errors
     from models.system import SystemFileError, load_system_file
@@ -78,7 +89,7 @@ def cmd_study_run(args: argparse.Namespace) -> int:
         run_dir.save_generation(record, blob)
         bar.update(record)
 
-    from solver.parallel import SCHEDULER_ENV, mapper_from_environment
+    from solver.parallel import SCHEDULER_ENV, local_mapper, mapper_from_environment
 
     if args.dask:
         os.environ[SCHEDULER_ENV] = args.dask
@@ -86,12 +97,15 @@ def cmd_study_run(args: argparse.Namespace) -> int:
         map_chunks, client = mapper_from_environment()
     except OSError as exc:
         raise CliError([f"--dask / {SCHEDULER_ENV}: cannot reach the Dask scheduler ({exc})"]) from None
+    pool = local_mapper(args.processes) if map_chunks is None else None
     try:
-        result = run_study(study, checkpoint=checkpoint, on_generation=on_generation, map_chunks=map_chunks,
+        result = run_study(study, checkpoint=checkpoint, on_generation=on_generation, map_chunks=map_chunks or pool,
                            chunk_size=args.chunk_size)
     finally:
         if client is not None:
             client.close()
+        if pool is not None:
+            pool.close()
     bar.close()
     result.history = run_dir.history()  # the whole run, also across resumes
     write_outputs(Path(args.out), study, result)
@@ -120,7 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     run.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)")
-    run.add_argument("--chunk-size", type=int, default=None, help="systems per physics call / Dask task (4096)")
+    run.add_argument("--chunk-size", type=positive_int, default=None, help="systems per physics call / Dask task (4096)")
+    run.add_argument("--processes", type=positive_int, default=None,
+                     help="local evaluation processes (default: one per core; 1 = this process, kernels on all threads)")
     run.set_defaults(func=cmd_study_run)
 
     from . import cli_gap, cli_ride, cli_service

@@ -25,6 +25,8 @@ import threading
 from pathlib import Path
 from typing import Any
 
+from .cli import positive_int
+
 EXAMPLE_STUDY = "robust-study.json"
 EXAMPLE_SIZE = {"population": 40, "generations": 6, "samples": 8, "reevaluation_samples": 50}
 
@@ -138,7 +140,7 @@ def _spawn_worker(settings, verbose: bool):  # noqa: ANN001
 
     import os
 
-    argv = [sys.executable, "-m", "app.cli", "worker"] + (["--verbose"] if verbose else [])
+    argv = [sys.executable, "-m", "app.cli", "worker", "--processes", "1"] + (["--verbose"] if verbose else [])
     if not settings.database_url:  # otherwise the child reads the same DATABASE_URL
         argv += ["--db", str(Path(settings.db).resolve())]
     # One compiled-kernel thread per embedded worker: the API keeps a core for itself.
@@ -162,7 +164,7 @@ def _stop_workers(children) -> None:  # noqa: ANN001
 def cmd_worker(args: argparse.Namespace) -> int:
     from .db import DatabaseNotAtHead
     from .main import open_storage
-    from .worker import Worker
+    from .worker import StudyRunner, Worker
 
     _logging(args.verbose)
     settings = _settings(args)
@@ -171,7 +173,8 @@ def cmd_worker(args: argparse.Namespace) -> int:
     except DatabaseNotAtHead as exc:
         print(f"mountopt: {exc}", file=sys.stderr)
         return 2
-    worker = Worker(storage, settings)
+    runner = StudyRunner(args.processes)
+    worker = Worker(storage, settings, run=runner)
 
     def _stop(signum, _frame):  # noqa: ANN001
         logging.getLogger("mountopt.worker").info("signal %s: stopping after this generation", signum)
@@ -184,6 +187,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
     try:
         worker.serve(max_studies=args.max_studies, exit_when_idle=args.exit_when_idle)
     finally:
+        runner.close()
         storage.dispose()
     return 0
 
@@ -228,6 +232,8 @@ def register(subparsers) -> None:  # noqa: ANN001
     worker.add_argument("--db", help="SQLite file when DATABASE_URL is not set")
     worker.add_argument("--max-studies", type=int, default=None, help="exit after this many studies")
     worker.add_argument("--exit-when-idle", action="store_true", help="exit when the queue is empty")
+    worker.add_argument("--processes", type=positive_int, default=None,
+                        help="local evaluation processes (default: one per core; 1 = in the worker process)")
     worker.add_argument("-v", "--verbose", action="store_true")
     worker.set_defaults(func=cmd_worker)
 

@@ -32,7 +32,9 @@ the study with ``"<stage>: <ExceptionType>: <message>"`` stored in ``studies.err
 example ``"evaluating generation 3: LinAlgError: Singular matrix"``.
 
 When ``DASK_SCHEDULER_ADDRESS`` is set, the default runner evaluates on that Dask cluster
-(solver/parallel.py); the client is made once per worker process.
+(solver/parallel.py); the client is made once per worker process. Otherwise ``mountopt
+worker`` evaluates on a local process pool, one process per core (``--processes``); the
+embedded workers of ``serve`` run in their own process with one kernel thread.
 
 The solver functions are looked up lazily (``solver.study.load_study`` and
 ``solver.runner.run_study``); tests may pass stand-ins with the same signatures.
@@ -112,13 +114,32 @@ def _dask_mapper():
         return _DASK["map_chunks"]
 
 
-def _default_run(study, **kwargs):  # noqa: ANN001
-    from solver.runner import run_study
+class StudyRunner:
+    """``run_study`` with this worker process's evaluator: the Dask cluster of
+    ``DASK_SCHEDULER_ADDRESS`` if it is set, else a local process pool of ``processes``
+    (None: one per core; 1: in this process), started at the first study and kept."""
 
-    map_chunks = _dask_mapper()
-    if map_chunks is not None:
-        kwargs.setdefault("map_chunks", map_chunks)
-    return run_study(study, **kwargs)
+    def __init__(self, processes: int | None = 1):
+        self.processes = processes
+        self.pool = None
+
+    def __call__(self, study, **kwargs):  # noqa: ANN001
+        from solver.parallel import local_mapper
+        from solver.runner import run_study
+
+        map_chunks = _dask_mapper()
+        if map_chunks is None:
+            if self.pool is None and self.processes != 1:
+                self.pool = local_mapper(self.processes)
+            map_chunks = self.pool
+        if map_chunks is not None:
+            kwargs.setdefault("map_chunks", map_chunks)
+        return run_study(study, **kwargs)
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.close()
+            self.pool = None
 
 
 class _Heartbeat(threading.Thread):
@@ -157,7 +178,7 @@ class Worker:
         self.settings = settings
         self.worker_id = worker_id or new_worker_id()
         self.load = load or _default_load
-        self.run = run or _default_run
+        self.run = run or StudyRunner()
         self.stop_event = threading.Event()
 
     # ----------------------------------------------------------------------- the loop

@@ -3,9 +3,11 @@
 
 Reports (see docs/benchmarks.md):
 1. wall time, evaluations/s and final hypervolume of ``examples/robust-study.json``;
-2. front quality: hypervolume at the paper's budget against a reference run of ten times
-   the budget (10× the generations), on normalisation bounds fixed from the union of all
-   fronts, median over 5 seeds;
+2. front quality: hypervolume at the paper's budget (3,600 robust evaluations, spent as
+   360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60) against a reference run of ten
+   times the budget (360 × 100), median over 5 seeds, on two fixed normalisations: the
+   bounds of all fronts compared (strict: only the fronts' region counts) and the bounds of
+   the reference run's initial population (what the run reports as its hypervolume);
 3. robustness of the estimates: mean |20-sample − 200-sample| MEAN and STDV per objective
    over the re-evaluated Pareto designs, plain Monte Carlo against LHS.
 
@@ -36,6 +38,19 @@ def front(result, reevaluated: bool = False) -> np.ndarray:
     names = result.objective_names
     pick = (lambda p: [p.reevaluated[n] for n in names]) if reevaluated else (lambda p: [p.objectives[n] for n in names])
     return np.array([pick(p) for p in result.pareto if p.feasible])
+
+
+BUDGET = 3600  # robust design evaluations of the paper's study: 360 designs × 10 generations
+SPLITS = (360, 180, 120, 60)  # populations that spend that budget in 10, 20, 30, 60 generations
+
+
+def initial_spread(result) -> tuple[np.ndarray, np.ndarray]:
+    """The normalisation the run itself reports (solver/recorder.py): the objective range of
+    the initial population's evaluated designs, fixed at the study's start."""
+    first = result.history[0]
+    F, G = np.array(first.F), np.array(first.G)
+    F = F[G[:, -1] <= 0.0]
+    return F.min(axis=0), F.max(axis=0)
 
 
 def variant(**changes) -> dict:
@@ -79,25 +94,31 @@ def main() -> None:
           f"final normalised HV {last.hypervolume:.4f}", flush=True)
 
     # 2. Front quality at the paper's budget vs ten times the budget, fixed bounds.
-    runs = []
-    for seed in range(1, args.seeds + 1):
-        r, w = timed(variant(algorithm__seed=seed))
-        runs.append(r)
-        print(f"seed {seed}: {len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
     if not args.skip_reference:
         generations = 10 * args.reference_factor
         ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000))
         print(f"reference: {generations} generations, {len(front(ref))} designs, {w:.1f} s", flush=True)
-        for reevaluated in (False, True):
-            fronts = [front(r, reevaluated) for r in runs]
-            ref_front = front(ref, reevaluated)
-            everything = np.vstack(fronts + [ref_front])
-            lower, upper = everything.min(axis=0), everything.max(axis=0)  # fixed for all runs
-            ref_hv = normalised_hypervolume(ref_front, lower, upper)
-            ratios = [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
-            label = "200-sample re-estimates" if reevaluated else "optimisation estimates"
-            print(f"## front quality ({label}): HV(paper budget)/HV(10x budget) per seed "
-                  f"{', '.join(f'{r:.3f}' for r in ratios)}; median {statistics.median(ratios):.3f}", flush=True)
+        start = initial_spread(ref)
+        for population in SPLITS:
+            runs = []
+            for seed in range(1, args.seeds + 1):
+                r, w = timed(variant(algorithm__seed=seed, algorithm__population=population,
+                                     algorithm__generations=BUDGET // population))
+                runs.append(r)
+                print(f"population {population} × {BUDGET // population} generations, seed {seed}: "
+                      f"{len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
+            for reevaluated in (False, True):
+                fronts = [front(r, reevaluated) for r in runs]
+                ref_front = front(ref, reevaluated)
+                everything = np.vstack(fronts + [ref_front])
+                label = "200-sample re-estimates" if reevaluated else "optimisation estimates"
+                for bounds_label, (lower, upper) in (("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
+                                                     ("bounds of the initial population", start)):
+                    ref_hv = normalised_hypervolume(ref_front, lower, upper)
+                    ratios = [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
+                    print(f"## front quality, population {population} × {BUDGET // population} ({label}, {bounds_label}): "
+                          f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in ratios)}; "
+                          f"median {statistics.median(ratios):.3f}", flush=True)
 
     # 3. Robustness of the 20-sample estimates: MC against LHS.
     for method in ("mc", "lhs"):

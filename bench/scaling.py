@@ -1,8 +1,8 @@
 """Scaling of one study on this machine: threads, local processes and a Dask cluster.
 
-Configurations: numba with 1 thread (one core), numba with all threads (the default), two
-local single-threaded processes, and a dask.distributed LocalCluster of 2 single-threaded
-worker processes. Studies: the paper-sized ``examples/robust-study.json`` and a 10× larger
+Configurations: numba with 1 thread (one core), numba with all threads in one process, two
+local single-threaded processes (the default of ``mountopt study run`` and ``mountopt
+worker``), and a dask.distributed LocalCluster of 2 single-threaded worker processes. Studies: the paper-sized ``examples/robust-study.json`` and a 10× larger
 one (population 3600). Usage: ``python bench/scaling.py [--large]``.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numba
 
-from solver.parallel import dask_chunk_mapper, process_chunk_mapper
+from solver.parallel import ProcessChunkMapper, dask_chunk_mapper
 from solver.runner import run_study
 from solver.study import load_study
 
@@ -52,21 +52,20 @@ def main() -> None:
         print(f"| {label} | numba 1 thread | {wall:.1f} | {rate:,.0f} |", flush=True)
         numba.set_num_threads(cores)
         wall, rate = timed(pop)
-        print(f"| {label} | numba {cores} threads (default) | {wall:.1f} | {rate:,.0f} |", flush=True)
-        mapper, pool = process_chunk_mapper(2)
-        try:
-            timed(8 if pop == 360 else 8, map_chunks=mapper, chunk_size=1024)  # start the processes
-            wall, rate = timed(pop, map_chunks=mapper, chunk_size=1800 if pop == 360 else 4096)
-        finally:
-            pool.shutdown()
-        print(f"| {label} | 2 local processes × 1 thread | {wall:.1f} | {rate:,.0f} |", flush=True)
+        print(f"| {label} | numba {cores} threads, one process | {wall:.1f} | {rate:,.0f} |", flush=True)
+        t = time.perf_counter()
+        with ProcessChunkMapper(2) as pool:  # what `mountopt study run` uses by default
+            wall, rate = timed(pop, map_chunks=pool)
+        cold = time.perf_counter() - t
+        print(f"| {label} | 2 local processes × 1 thread (the default) | {wall:.1f} (incl. pool start: {cold:.1f}) "
+              f"| {rate:,.0f} |", flush=True)
         from distributed import Client, LocalCluster
 
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                           silence_logs=40) as cluster, Client(cluster) as client:
             client.run(numba.set_num_threads, 1)
-            timed(8, map_chunks=dask_chunk_mapper(client), chunk_size=1024)
-            wall, rate = timed(pop, map_chunks=dask_chunk_mapper(client), chunk_size=1800 if pop == 360 else 4096)
+            timed(8, map_chunks=dask_chunk_mapper(client))
+            wall, rate = timed(pop, map_chunks=dask_chunk_mapper(client))
         print(f"| {label} | Dask LocalCluster 2 workers × 1 thread | {wall:.1f} | {rate:,.0f} |", flush=True)
 
 

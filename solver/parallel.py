@@ -1,29 +1,49 @@
-"""Distributed evaluation: each generation's designs × samples, in chunks, on Dask.
+"""Parallel evaluation: each generation's designs, in chunks, on local processes or Dask.
 
-The physics of one chunk is deterministic and independent of where it runs, so a study on a
-cluster gives the same front as a local one for the same seed. Dask retries the chunks of a
-lost worker (``retries``), so the generation is not lost.
+A *chunk mapper* is a callable ``mapper(func, chunks, samples) -> [func(chunk, samples)]``
+with an attribute ``workers`` (how many chunks it runs at once), given to
+:func:`solver.runner.run_study` as ``map_chunks``. A chunk is a block of design rows; the
+systems are built where it runs, so a task ships kilobytes, not the parameter matrix.
 
-Locally, the compiled kernels already use every core (numba threads); see
-docs/benchmarks.md for threads against processes on this machine.
+The physics of one chunk is deterministic and independent of where it runs, so a study on
+local processes or on a cluster gives the same front as in one process for the same seed.
+Dask retries the chunks of a lost worker (``retries``), so the generation is not lost.
+
+Locally, two single-threaded processes measure faster than the compiled kernels' threads
+on this machine (the numpy glue runs in parallel too; docs/benchmarks.md, "Scaling"), so
+``mountopt study run`` and ``mountopt worker`` use a process pool by default.
 """
 from __future__ import annotations
 
+import multiprocessing
 import os
-from typing import Callable
+from concurrent.futures import ProcessPoolExecutor
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 
 
-def dask_chunk_mapper(client, retries: int = 3) -> Callable:
+class DaskChunkMapper:
+    """Chunks as tasks on a Dask client; a lost worker's tasks are retried ``retries`` times."""
+
+    def __init__(self, client, retries: int = 3):
+        self.client, self.retries = client, retries
+
+    @property
+    def workers(self) -> int:
+        return max(1, sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values()))
+
+    def submit(self, func, chunks, samples) -> list:
+        """One future per chunk; the sample set goes to each worker once, not with each task."""
+        shared = self.client.scatter(samples, broadcast=True)
+        return self.client.map(func, chunks, [shared] * len(chunks), retries=self.retries, pure=False)
+
+    def __call__(self, func, chunks, samples):
+        return self.client.gather(self.submit(func, chunks, samples))
+
+
+def dask_chunk_mapper(client, retries: int = 3) -> DaskChunkMapper:
     """A ``map_chunks`` for :func:`solver.runner.run_study` that runs on a Dask client."""
-
-    def map_chunks(func, chunks, samples):
-        futures = client.map(func, [v for v, _ in chunks], [o for _, o in chunks],
-                             [samples] * len(chunks), retries=retries, pure=False)
-        return client.gather(futures)
-
-    return map_chunks
+    return DaskChunkMapper(client, retries)
 
 
 def mapper_from_environment():
@@ -37,20 +57,61 @@ def mapper_from_environment():
     return dask_chunk_mapper(client), client
 
 
-def _single_threaded() -> None:
+def _start_process() -> None:
+    """Pool initializer: one kernel thread per process; Ctrl-C is the parent's to handle
+    (it finishes or checkpoints the generation); die with the parent (Linux); and import
+    the physics (loading its compiled kernels) while the parent still sets the study up."""
+    import signal
+
     import numba
 
     numba.set_num_threads(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    import solver.robust  # noqa: F401
 
 
-def process_chunk_mapper(processes: int):
-    """(map_chunks, pool) over local worker processes, each with one numba thread."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+class ProcessChunkMapper:
+    """Chunks on a pool of local processes (spawned), each with one compiled-kernel thread.
 
-    pool = ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn"), initializer=_single_threaded)
+    Use it as a context manager, or call :meth:`close`; the pool lives across studies.
+    """
 
-    def map_chunks(func, chunks, samples):
-        return list(pool.map(func, [v for v, _ in chunks], [o for _, o in chunks], [samples] * len(chunks)))
+    def __init__(self, processes: int):
+        self.workers = int(processes)
+        self.pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                        initializer=_start_process)
+        for _ in range(self.workers):  # start the processes now, not at the first generation
+            self.pool.submit(int)
 
-    return map_chunks, pool
+    def __call__(self, func, chunks, samples):
+        return list(self.pool.map(func, chunks, [samples] * len(chunks)))
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> "ProcessChunkMapper":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def default_processes() -> int:
+    """Local processes for a study by default: one per core this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def local_mapper(processes: int | None) -> ProcessChunkMapper | None:
+    """The local evaluator for ``processes`` (None: :func:`default_processes`): a process
+    pool, or None (evaluate in this process, compiled kernels on all its threads) for 1."""
+    n = default_processes() if processes is None else int(processes)
+    return ProcessChunkMapper(n) if n > 1 else None

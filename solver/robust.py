@@ -1,8 +1,8 @@
 """Robust evaluation: every design under a common sample set, reduced to MEAN and STDV.
 
 This is the vectorised core of the optimisation: designs (P, n_var) become P·S systems in
-batched physics calls of at most ``chunk`` systems, then metric arrays (P, S), then the
-objective matrix F and constraint matrix G.
+batched physics calls of at most ``chunk`` systems, then metric arrays (P, S, n_metric), then
+the objective matrix F and constraint matrix G.
 """
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ class RobustEvaluator:
         self.study = study
         self.scatter = Scatter(study)
         self.chunk = chunk
-        self.map_chunks = map_chunks  # optional parallel map over parameter chunks
+        self.map_chunks = map_chunks  # optional parallel map over design chunks (solver/parallel.py)
         s = study.spec.settings
         self.settings = EvaluationSettings(tra_frequency_hz=s.tra_frequency_hz, sweep_rpm=tuple(s.sweep_rpm))
         # One list of distinct metrics; objectives and constraints point into it.
@@ -74,41 +74,42 @@ class RobustEvaluator:
         return state
 
     # -- physics -----------------------------------------------------------------------
-    def sample_metrics(self, values: np.ndarray, samples: SampleSet) -> np.ndarray:
-        """Metrics of parameter rows laid out design-major: values (P·S, n_par) -> (P·S, n_metric)."""
-        starts = range(0, values.shape[0], self.chunk)
-        chunks = [(values[i:i + self.chunk], i) for i in starts]
+    def sample_metrics(self, designs: np.ndarray, samples: SampleSet) -> np.ndarray:
+        """Metrics of designs (P, n_var) under one sample set: (P, S, n_metric).
+
+        The designs go in chunks of whole designs, at most ``chunk`` systems each and at
+        least one chunk per worker of ``map_chunks`` (so two processes get equal shares).
+        A chunk carries only its design rows and the sample set; the systems are built
+        where the chunk runs.
+        """
+        workers = getattr(self.map_chunks, "workers", 1)
+        n_chunks = max(-(-designs.shape[0] * samples.size // self.chunk), 1)
+        n_chunks = min(-(-n_chunks // workers) * workers, designs.shape[0])
+        per_chunk = -(-designs.shape[0] // n_chunks)
+        chunks = [designs[i:i + per_chunk] for i in range(0, designs.shape[0], per_chunk)]
         if self.map_chunks is not None:
-            parts = self.map_chunks(self._chunk_metrics, chunks, samples)
+            parts = self.map_chunks(self.design_metrics, chunks, samples)
         else:
-            parts = [self._chunk_metrics(v, offset, samples) for v, offset in chunks]
+            parts = [self.design_metrics(c, samples) for c in chunks]
         return np.concatenate(parts, axis=0)
 
-    def _chunk_metrics(self, values: np.ndarray, offset: int, samples: SampleSet) -> np.ndarray:
-        batch = self.study.layout.assemble(values)
-        batch = self._point_masses(batch, values, offset, samples)
+    def design_metrics(self, designs: np.ndarray, samples: SampleSet) -> np.ndarray:
+        """Metrics of designs (p, n_var) under samples: (p, S, n_metric), NaN where a
+        sample's statics did not converge or a metric is not finite."""
+        values = self.scatter.parameters(designs, samples)
+        batch = self.scatter.apply_point_masses(self.study.layout.assemble(values), values, samples)
         ev = evaluate(batch, self.settings)
         out = np.stack([metric_values(self.study, ev, m) for m in self.metrics], axis=1)
         out[~ev.statics_converged] = np.nan
         out[~np.isfinite(out)] = np.nan
-        return out
-
-    def _point_masses(self, batch, values, offset, samples):
-        """Point masses of rows offset..offset+len: sample index = row mod S."""
-        if not self.scatter.point_masses:
-            return batch
-        rows = (offset + np.arange(values.shape[0])) % samples.size
-        sub = SampleSet(samples.z[rows], samples.mass_pos[rows], samples.mass_z[rows], 0)
-        return self.scatter.apply_point_masses(batch, values, sub)
+        return out.reshape(designs.shape[0], samples.size, -1)
 
     # -- statistics ------------------------------------------------------------------------
     def evaluate(self, designs: np.ndarray, samples: SampleSet) -> RobustResult:
         """Robust statistics of designs (P, n_var) under one sample set. Identical designs
         are evaluated once and share their result."""
         unique, inverse = np.unique(designs, axis=0, return_inverse=True)
-        values = self.scatter.parameters(unique, samples)
-        metrics = self.sample_metrics(values, samples).reshape(unique.shape[0], samples.size, -1)
-        metrics = metrics[inverse.ravel()]
+        metrics = self.sample_metrics(unique, samples)[inverse.ravel()]
         valid = np.isfinite(metrics)
         count = valid.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -121,8 +121,8 @@ def run_study(
     """Run (or resume) a study; None if ``should_stop()`` turned true between generations.
 
     on_generation(record, checkpoint) is called after every generation; map_chunks, if given,
-    maps the physics over parameter chunks (``map_chunks(func, [(values, offset)], samples)``),
-    for example on a Dask cluster; chunk_size sets the systems per chunk.
+    maps the physics over chunks of designs on local processes or a Dask cluster (a chunk
+    mapper of :mod:`solver.parallel`); chunk_size sets the most systems per chunk.
     """
     history: list[GenerationRecord] = []
 

@@ -1,10 +1,11 @@
-"""Distributed evaluation on a real dask.distributed LocalCluster with 2 worker processes."""
+"""Parallel evaluation: a real dask.distributed LocalCluster with 2 worker processes, and
+the local process pool (solver/parallel.py)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from solver.parallel import dask_chunk_mapper
+from solver.parallel import DaskChunkMapper, ProcessChunkMapper, dask_chunk_mapper
 from solver.runner import run_study
 from solver.study import load_study
 
@@ -52,19 +53,32 @@ def test_localcluster_gives_the_same_front_as_local(client):
 def test_a_lost_worker_retries_its_chunks_without_losing_the_generation(client):
     """Kill one worker process while chunks are queued: Dask reschedules them (retries)."""
     local = run_study(_study())
-    mapper = dask_chunk_mapper(client, retries=3)
     killed = []
 
-    def map_and_kill(func, chunks, samples):
-        if not killed:
+    class KillFirstGeneration(DaskChunkMapper):
+        def __call__(self, func, chunks, samples):
+            if killed:
+                return super().__call__(func, chunks, samples)
             victim = sorted(client.scheduler_info()["workers"])[0]
-            futures = client.map(func, [v for v, _ in chunks], [o for _, o in chunks], [samples] * len(chunks),
-                                 retries=3, pure=False)
+            futures = self.submit(func, chunks, samples)
             client.run(_die, workers=[victim], wait=False)
             killed.append(victim)
             return client.gather(futures)
-        return mapper(func, chunks, samples)
 
+    map_and_kill = KillFirstGeneration(client, retries=3)
     remote = run_study(_study(), map_chunks=map_and_kill, chunk_size=8)
     np.testing.assert_array_equal(_front(local), _front(remote))
     assert killed
+
+
+def test_local_process_pool_gives_the_same_front_as_one_process():
+    """Two spawned processes with one kernel thread each, chunks split evenly between them."""
+    local = run_study(_study())
+    with ProcessChunkMapper(2) as pool:
+        seen = []
+        real_map = pool.pool.map
+        pool.pool.map = lambda func, chunks, samples: seen.append(len(chunks)) or real_map(func, chunks, samples)
+        pooled = run_study(_study(), map_chunks=pool, chunk_size=4096)
+    np.testing.assert_array_equal(_front(local), _front(pooled))
+    # 16 designs × 6 samples fit one 4096-system chunk, but each of the 2 processes gets one.
+    assert seen and all(n == 2 for n in seen)

@@ -124,3 +124,30 @@ def test_speed_twelve_channels():
     TIMING.write_text(json.dumps({"channels": 12, "rpm": 61, "elapsed_s": round(elapsed, 2), "verdict": rep["verdict"]}))
     assert rep["verdict"] == "effect" and rep["effect"]["type"] == "frequency_stiffening"
     assert elapsed < 60.0
+
+
+def test_rigid_like_share_of_a_body_mode_shape():
+    """Least-squares projection of z participations on rigid chassis motion z = a + b·y + c·x
+    at the mounts and points of the example (positions from examples/fwd-diesel-i4.json)."""
+    from solver.gap.workflow import rigid_like
+
+    spec = parse_system(SYSTEM)
+    where = {m.name: m.position for m in spec.mounts} | {p.name: p.position for p in spec.points}
+    names = sorted(where)
+    assert len(names) > 3
+    xyz = np.array([where[n] for n in names])
+    basis = np.column_stack([np.ones(len(names)), xyz[:, 1], xyz[:, 0]])
+
+    def share(z):
+        return rigid_like(spec, {f"participation.{n}[2]": {"value": v} for n, v in zip(names, z)})
+
+    heave_roll_pitch = basis @ np.array([0.004, 0.01, -0.006])
+    assert share(heave_roll_pitch) == pytest.approx(1.0, abs=1e-12)
+    # a shape orthogonal to every rigid motion at these points: nothing of it is rigid
+    rng = np.random.default_rng(3)
+    z = rng.normal(size=len(names))
+    flexible = z - basis @ np.linalg.lstsq(basis, z, rcond=None)[0]
+    assert share(flexible) == pytest.approx(0.0, abs=1e-12)
+    # half and half (orthogonal parts of equal norm): share 0.5
+    mixed = heave_roll_pitch / np.linalg.norm(heave_roll_pitch) + flexible / np.linalg.norm(flexible)
+    assert share(mixed) == pytest.approx(0.5, abs=1e-12)

@@ -105,7 +105,7 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             verdict = "effect"
         for r, summary in zip(added, report_effects := [r.summary() for r in added]):
             if r.candidate.type == "body_mode":
-                summary["rigid_like_shape"] = _rigid_like(base, summary["parameters"])
+                summary["rigid_like_shape"] = rigid_like(base, summary["parameters"])
         insitu = in_situ_stiffness(target, base)
         for loc in (before, after):
             loc["where"]["mount_in_situ"] = _in_situ_suspect(insitu)
@@ -136,7 +136,7 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
         return report
 
 
-def _rigid_like(spec, parameters: dict) -> float:
+def rigid_like(spec, parameters: dict) -> float:
     """Share of a fitted body-mode shape (z participations) that a rigid motion of the chassis
     (heave, roll, pitch: z = a + b·y + c·x at the same points) explains, 0…1. Near 1 the
     "mode" looks like a resonator on the rigid body (an absorber, say) rather than a
