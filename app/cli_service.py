@@ -77,7 +77,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from .db import DatabaseNotAtHead
-    from .main import create_app, open_storage
+    from .main import create_app, freeze_heap, open_storage
 
     _logging(args.verbose)
     settings = _settings(args)
@@ -115,6 +115,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     server = Server(uvicorn.Config(app, host=args.host, port=args.port, log_level="info" if args.verbose else "warning"))
     children = [_spawn_worker(settings, args.verbose) for _ in range(workers)]
+    freeze_heap()
     try:
         server.run()
     finally:

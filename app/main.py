@@ -27,6 +27,7 @@ from . import db
 from .api import api_router
 from .api.limits import RateLimiter
 from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_handlers
+from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
 from .settings import Settings, get_settings
 from .storage import Storage
@@ -176,6 +177,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     app.state.submit_limiter = RateLimiter(settings.submit_rate_limit, settings.submit_rate_window_s)
     install_handlers(app)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes)
+    app.add_middleware(ServerTimingMiddleware)  # outermost: times everything inside
     app.include_router(api_router)
     for router in _feature_routers():
         app.include_router(router)
@@ -193,6 +195,28 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     return app
 
 
+def freeze_heap() -> None:
+    """Import what the request handlers import lazily (the solver's study loader, the
+    physics), then move the whole heap out of the cyclic collector's reach (gc.freeze).
+
+    Otherwise every full collection walks numpy, scipy, numba, pydantic and SQLAlchemy:
+    40-70 ms every ~4 s under 200 requests/s, which is the API's latency tail
+    (bench/load.py, docs/benchmarks.md).
+    """
+    import gc
+
+    import models.checks  # noqa: F401
+    import models.evaluate  # noqa: F401
+    import models.summary  # noqa: F401
+    import solver.details  # noqa: F401
+    import solver.study  # noqa: F401
+
+    gc.collect()
+    gc.freeze()
+
+
 def app_from_env() -> FastAPI:
     """Factory for ``uvicorn --factory app.main:app_from_env`` (no embedded worker)."""
-    return create_app(get_settings())
+    app = create_app(get_settings())
+    freeze_heap()
+    return app

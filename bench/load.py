@@ -39,6 +39,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import httpx
 
@@ -95,66 +96,118 @@ def percentile(values: list[float], q: float) -> float:
     return s[k]
 
 
+class Connections:
+    """A fixed pool of keep-alive HTTP/1.1 connections speaking just enough HTTP for these
+    GETs (status line, headers, a Content-Length body).
+
+    The load client shares two cores with the server and the study: httpx spent 35-97 % of
+    a core on 200 requests/s and grew with the run, and its own queueing became the
+    latency measured (docs/benchmarks.md). This costs a small fraction of that.
+    """
+
+    def __init__(self, url: str, size: int):
+        u = urlsplit(url)
+        self.host, self.port = u.hostname, u.port or 80
+        self.size = size
+        self.idle: asyncio.Queue = asyncio.Queue()
+
+    async def open(self) -> None:
+        for _ in range(self.size):
+            self.idle.put_nowait(await asyncio.open_connection(self.host, self.port))
+
+    async def get(self, path: str, timeout: float) -> tuple[int, dict[str, str], bytes]:
+        """(status, headers, body); the connection goes back to the pool, or is replaced
+        after any failure (the failure is raised)."""
+        reader, writer = await self.idle.get()
+        try:
+            writer.write(f"GET {path} HTTP/1.1\r\nHost: {self.host}:{self.port}\r\n\r\n".encode())
+            head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), timeout)
+            lines = head.decode("latin-1").split("\r\n")
+            status = int(lines[0].split(" ", 2)[1])
+            headers = {}
+            for line in lines[1:]:
+                if ":" in line:
+                    k, v = line.split(":", 1)
+                    headers[k.strip().lower()] = v.strip()
+            body = await asyncio.wait_for(reader.readexactly(int(headers.get("content-length", "0"))), timeout)
+        except BaseException:
+            writer.close()
+            self.idle.put_nowait(await asyncio.open_connection(self.host, self.port))
+            raise
+        self.idle.put_nowait((reader, writer))
+        return status, headers, body
+
+    async def close(self) -> None:
+        while not self.idle.empty():
+            _, writer = self.idle.get_nowait()
+            writer.close()
+
+
 async def run_load(url: str, paths: list[tuple[str, str]], rate: float, duration: float, timeout: float,
                    warmup: float, concurrency: int = 32) -> tuple[list[dict], float]:
     n = int(rate * duration)
     results: list[dict] = []
-    # At most `concurrency` requests in flight, each on its own pooled connection: httpx's
-    # pool gets slow (quadratic) with thousands of queued requests, and a client that falls
-    # over would be measured instead of the server. A request that waits for a free slot is
-    # still timed from its scheduled send time, so the wait is charged to the latency.
-    limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
-    slots = asyncio.Semaphore(concurrency)
-    async with httpx.AsyncClient(base_url=url, timeout=timeout, limits=limits) as client:
-        loop = asyncio.get_running_loop()
+    # At most `concurrency` requests in flight, one per connection of the pool. A request
+    # that waits for a free connection is still timed from its scheduled send time, so the
+    # wait is charged to the latency.
+    pool = Connections(url, concurrency)
+    await pool.open()
+    loop = asyncio.get_running_loop()
 
-        async def one(kind: str, path: str, at: float, record: bool) -> None:
-            status, error = None, None
-            async with slots:
-                sent = loop.time()
-                try:
-                    r = await client.get(path)
-                    status = r.status_code
-                    if status != 200:
-                        error = f"HTTP {status}"
-                except Exception as exc:  # noqa: BLE001
-                    error = type(exc).__name__
-                end = loop.time()
-            if record:
-                results.append({"kind": kind, "status": status, "error": error, "latency": end - at,
-                                "service": end - sent, "lag": sent - at, "at": at - t0})
+    async def one(kind: str, path: str, at: float, record: bool) -> None:
+        status, error, app_ms = None, None, None
+        sent = loop.time()
+        try:
+            status, headers, _ = await pool.get(path, timeout)
+            if status != 200:
+                error = f"HTTP {status}"
+            app_ms = _app_ms(headers.get("server-timing", ""))
+        except Exception as exc:  # noqa: BLE001
+            error = type(exc).__name__
+        end = loop.time()
+        if record:
+            results.append({"kind": kind, "status": status, "error": error, "latency": end - at,
+                            "service": end - sent, "lag": sent - at, "app_ms": app_ms, "at": at - t0})
 
-        # warm-up (not recorded): connections, caches
+    async def schedule(count: int, record: bool) -> float:
+        nonlocal t0
         tasks = []
         t0 = loop.time() + 0.2
-        for i in range(int(warmup * rate)):
+        for i in range(count):
             at = t0 + i / rate
             if (delay := at - loop.time()) > 0:
                 await asyncio.sleep(delay)
             kind, path = paths[i % len(paths)]
-            tasks.append(asyncio.create_task(one(kind, path, at, False)))
+            tasks.append(asyncio.create_task(one(kind, path, at, record)))
         await asyncio.gather(*tasks)
+        return loop.time() - t0
 
-        tasks = []
-        t0 = loop.time() + 0.2
-        for i in range(n):
-            at = t0 + i / rate
-            if (delay := at - loop.time()) > 0:
-                await asyncio.sleep(delay)
-            kind, path = paths[i % len(paths)]
-            tasks.append(asyncio.create_task(one(kind, path, at, True)))
-        await asyncio.gather(*tasks)
-        elapsed = loop.time() - t0
+    t0 = 0.0
+    try:
+        await schedule(int(warmup * rate), False)  # warm-up (not recorded): connections, caches
+        elapsed = await schedule(n, True)
+    finally:
+        await pool.close()
     return results, elapsed
+
+
+def _app_ms(header: str) -> float | None:
+    """The app's own time from ``Server-Timing: app;dur=<ms>`` (app/api/timing.py)."""
+    m = re.search(r"app;dur=([0-9.]+)", header)
+    return float(m.group(1)) if m else None
 
 
 def summarise(rows: list[dict]) -> dict:
     lat = [r["latency"] * 1000 for r in rows]
+    app = [r["app_ms"] for r in rows if r.get("app_ms") is not None]
     return {"requests": len(rows), "errors": sum(1 for r in rows if r["error"]),
             "p50_ms": round(percentile(lat, 50), 2), "p90_ms": round(percentile(lat, 90), 2),
             "p99_ms": round(percentile(lat, 99), 2), "max_ms": round(max(lat), 2) if lat else None,
             "mean_ms": round(statistics.fmean(lat), 2) if lat else None,
-            "max_client_lag_ms": round(max(r["lag"] for r in rows) * 1000, 2) if rows else None}
+            "max_client_lag_ms": round(max(r["lag"] for r in rows) * 1000, 2) if rows else None,
+            # the app's own share (Server-Timing): the rest is queueing before the app and the client
+            "app_p50_ms": round(percentile(app, 50), 2), "app_p99_ms": round(percentile(app, 99), 2),
+            "app_max_ms": round(max(app), 2) if app else None}
 
 
 def _buckets(rows: list[dict]) -> dict[int, list[dict]]:
@@ -256,17 +309,20 @@ def main(argv: list[str] | None = None) -> int:
                              "generations_after": after["generations_done"], "status_after": after["status"]},
         "targets": {"errors": 0, "p99_ms": TARGET_P99_MS},
         "per_second": [{"s": sec, **{k: v for k, v in summarise(b).items() if k in ("requests", "errors", "p50_ms", "p99_ms",
-                                                                                 "max_client_lag_ms")}}
+                                                                                 "max_client_lag_ms", "app_p99_ms")}}
                        for sec, b in _buckets(rows).items()],
+        "slowest": [{k: (round(v * 1000, 2) if k in ("latency", "service", "lag") else v) for k, v in r.items()}
+                    for r in sorted(rows, key=lambda r: -r["latency"])[:20]],
     }
     result["met"] = overall["errors"] == 0 and overall["p99_ms"] < TARGET_P99_MS
     o = overall
     print(f"load: {o['requests']} requests at {result['achieved_rate_per_s']}/s (target {args.rate:g}/s) for "
           f"{args.duration:g} s, worker {result['worker']}: p50 {o['p50_ms']} ms, p90 {o['p90_ms']} ms, "
-          f"p99 {o['p99_ms']} ms, max {o['max_ms']} ms, errors {o['errors']}")
+          f"p99 {o['p99_ms']} ms, max {o['max_ms']} ms, errors {o['errors']}; of it in the app "
+          f"(Server-Timing): p50 {o['app_p50_ms']} ms, p99 {o['app_p99_ms']} ms, max {o['app_max_ms']} ms")
     for kind, s in result["by_endpoint"].items():
         print(f"  {kind:6s}: {s['requests']} requests, p50 {s['p50_ms']} ms, p99 {s['p99_ms']} ms, "
-              f"max {s['max_ms']} ms, errors {s['errors']}")
+              f"max {s['max_ms']} ms, errors {s['errors']}; in the app p99 {s['app_p99_ms']} ms")
     bs = result["background_study"]
     print(f"  background study {bs['id']}: generations {bs['generations_before']} -> {bs['generations_after']} "
           f"during the test ({bs['status_after']})")

@@ -428,3 +428,14 @@ def test_validate_checks_like_a_submission_and_creates_nothing(client):
     r = client.post("/api/studies/validate", json=bad)
     assert r.status_code == 422 and r.json()["detail"][0]["path"] == "design_variables[0].path"
     assert client.get("/api/studies").json()["total"] == 0
+
+
+def test_every_response_says_its_time_in_the_app(client):
+    """Server-Timing (W3C Server Timing, `app;dur=<ms>`) on successes and on errors."""
+    import re
+
+    for path, status in (("/healthz", 200), ("/api/studies", 200), ("/api/studies/999999", 404)):
+        r = client.get(path)
+        assert r.status_code == status
+        m = re.fullmatch(r"app;dur=(\d+\.\d\d)", r.headers["server-timing"])
+        assert m and 0.0 <= float(m.group(1)) < 60_000.0, r.headers["server-timing"]
