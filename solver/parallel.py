@@ -18,6 +18,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 
@@ -79,18 +80,34 @@ def _start_process() -> None:
 class ProcessChunkMapper:
     """Chunks on a pool of local processes (spawned), each with one compiled-kernel thread.
 
-    Use it as a context manager, or call :meth:`close`; the pool lives across studies.
+    A process that dies (killed, out of memory) breaks a ``ProcessPoolExecutor``; the mapper
+    then starts a new pool and runs the generation's chunks again (they are pure), up to
+    ``retries`` times, so the generation is not lost. Use it as a context manager, or call
+    :meth:`close`; the pool lives across studies.
     """
 
-    def __init__(self, processes: int):
-        self.workers = int(processes)
-        self.pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                        initializer=_start_process)
+    def __init__(self, processes: int, retries: int = 2):
+        self.workers, self.retries = int(processes), retries
+        self.restarts = 0
+        self.pool = self._start()
+
+    def _start(self) -> ProcessPoolExecutor:
+        pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_start_process)
         for _ in range(self.workers):  # start the processes now, not at the first generation
-            self.pool.submit(int)
+            pool.submit(int)
+        return pool
 
     def __call__(self, func, chunks, samples):
-        return list(self.pool.map(func, chunks, [samples] * len(chunks)))
+        for attempt in range(self.retries + 1):
+            try:
+                return list(self.pool.map(func, chunks, [samples] * len(chunks)))
+            except BrokenProcessPool:
+                if attempt == self.retries:
+                    raise
+                self.pool.shutdown(wait=False, cancel_futures=True)
+                self.pool = self._start()
+                self.restarts += 1
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)

@@ -82,3 +82,28 @@ def test_local_process_pool_gives_the_same_front_as_one_process():
     np.testing.assert_array_equal(_front(local), _front(pooled))
     # 16 designs × 6 samples fit one 4096-system chunk, but each of the 2 processes gets one.
     assert seen and all(n == 2 for n in seen)
+
+
+
+def _exit_hard() -> None:
+    import os
+
+    os._exit(1)  # a pool process that dies (killed, out of memory)
+
+
+class _LosesAProcessInTheFirstGeneration(ProcessChunkMapper):
+    killed = False
+
+    def __call__(self, func, chunks, samples):
+        if not self.killed:  # one process dies while the generation's chunks are queued
+            self.killed = True
+            self.pool.submit(_exit_hard)
+        return super().__call__(func, chunks, samples)
+
+
+def test_a_killed_pool_process_restarts_the_pool_without_losing_the_generation():
+    local = run_study(_study())
+    with _LosesAProcessInTheFirstGeneration(2) as pool:
+        pooled = run_study(_study(), map_chunks=pool)
+    np.testing.assert_array_equal(_front(local), _front(pooled))
+    assert pool.killed and pool.restarts >= 1
