@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import json
-import pickle
+import os
 import sys
 from pathlib import Path
 
@@ -27,17 +27,38 @@ class RunDirectory:
         return self.checkpoint_path.read_bytes() if self.has_checkpoint() else None
 
     def save_generation(self, record: GenerationRecord, checkpoint: bytes) -> None:
+        """Append the record to history.jsonl (synced), then replace the checkpoint.
+
+        Appending keeps each generation's cost constant (rewriting the file made a run
+        quadratic in its generations). After a crash the file may hold a torn last line, or
+        records newer than the checkpoint; a resumed run writes those generations again
+        (identically: the run is deterministic), and :meth:`history` keeps the last record
+        of each generation and skips lines that do not parse.
+        """
         self.path.mkdir(parents=True, exist_ok=True)
-        # History first: a record whose checkpoint is missing is dropped again on resume.
-        kept = [h for h in self.history() if h.generation < record.generation]
-        lines = "".join(json.dumps(finite(h.to_dict())) + "\n" for h in kept + [record])
-        atomic_write(self.history_path, lines)
+        line = (json.dumps(finite(record.to_dict())) + "\n").encode()
+        with open(self.history_path, "ab+") as fh:
+            if fh.tell() > 0:  # end a line torn by a crash, or this record would be glued to it
+                fh.seek(-1, os.SEEK_END)
+                if fh.read(1) != b"\n":
+                    line = b"\n" + line
+            fh.write(line)
+            fh.flush()
+            os.fsync(fh.fileno())
         atomic_write(self.checkpoint_path, checkpoint)
 
     def history(self) -> list[GenerationRecord]:
+        """The run's records, one per generation (the last written), in generation order."""
         if not self.history_path.is_file():
             return []
-        return [GenerationRecord(**json.loads(line)) for line in self.history_path.read_text().splitlines() if line]
+        latest: dict[int, GenerationRecord] = {}
+        for line in self.history_path.read_text().splitlines():
+            try:
+                record = GenerationRecord(**json.loads(line))
+            except (ValueError, TypeError):  # a line torn by a crash in the middle of an append
+                continue
+            latest[record.generation] = record
+        return [latest[g] for g in sorted(latest)]
 
 
 class ProgressBar:

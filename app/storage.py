@@ -318,10 +318,10 @@ class Storage:
             s.flush()
             done = int(s.scalar(select(func.count()).select_from(Generation).where(Generation.study_id == study_id)))
             total = max(1, study.generations_total)
-            n_evals = int(s.scalar(select(func.coalesce(func.sum(Generation.n_evals), 0))
-                                   .where(Generation.study_id == study_id)))
+            # A record's n_evals counts the run's evaluations so far (cumulative), and this
+            # generation is now the newest one stored.
             s.execute(update(Study).where(Study.id == study_id).values(
-                generations_done=done, progress=min(1.0, done / total), n_evals=n_evals,
+                generations_done=done, progress=min(1.0, done / total), n_evals=int(record.get("n_evals") or 0),
                 hypervolume=hv if isinstance(hv, (int, float)) and math.isfinite(hv) else None)
                 .execution_options(synchronize_session=False))
             if checkpoint is not None:

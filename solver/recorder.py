@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import cloudpickle
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from typing import Callable
 
 import numpy as np
@@ -36,7 +36,9 @@ class GenerationRecord:
     rank: list[int]
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        # Shallow on purpose: the fields are plain numbers and lists of them, and
+        # dataclasses.asdict deep-copies every element (seconds per run for X, F and G).
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 def ranks(F: np.ndarray, feasible: np.ndarray) -> np.ndarray:

@@ -279,6 +279,8 @@ def test_end_to_end_with_the_embedded_worker(tmp_path):
         detail = c.get(f"/api/studies/{sid}").json()
         assert status == "succeeded", detail["error"]
         assert len(detail["history"]) == 3 and detail["progress"] == 1.0
+        # population 12 × 3 generations, each design evaluated once (pymoo refills duplicates)
+        assert [h["n_evals"] for h in detail["history"]] == [12, 24, 36] and detail["n_evals"] == 36
         pareto = c.get(f"/api/studies/{sid}/pareto").json()
         assert pareto["source"] == "final" and pareto["designs"]
         feasible = [d for d in pareto["designs"] if d["feasible"]]

@@ -129,3 +129,26 @@ def test_kill_9_mid_run_then_resume_gives_the_uninterrupted_front(tmp_path):
     assert a["pareto"] == b["pareto"]
     history = json.loads((run / "history.json").read_text())
     assert [h["generation"] for h in history] == list(range(1, 9))
+
+
+def test_run_directory_appends_and_survives_a_torn_line(tmp_path):
+    """history.jsonl is appended once per generation; after a crash a torn last line is
+    skipped and a generation written again (by the resumed run) counts once, the last one."""
+    from app.progress import RunDirectory
+    from solver.recorder import GenerationRecord
+
+    def record(gen: int, hv: float) -> GenerationRecord:
+        return GenerationRecord(generation=gen, n_evals=4 * gen, n_systems=8 * gen, elapsed_s=0.1 * gen,
+                                hypervolume=hv, feasible=1, population=4, redraws=0, X=[[0.5]], F=[[1.0]],
+                                G=[[0.0]], rank=[0])
+
+    run = RunDirectory(tmp_path / "out")
+    run.save_generation(record(1, 0.1), b"ck1")
+    run.save_generation(record(2, 0.2), b"ck2")
+    assert len(run.history_path.read_text().splitlines()) == 2  # appended, not rewritten
+    with open(run.history_path, "a") as fh:  # a crash in the middle of appending generation 3
+        fh.write('{"generation": 3, "n_evals": 12, "elap')
+    run.save_generation(record(2, 0.25), b"ck2b")  # the resumed run writes generation 2 again
+    history = run.history()
+    assert [(h.generation, h.hypervolume) for h in history] == [(1, 0.1), (2, 0.25)]
+    assert run.load_checkpoint() == b"ck2b"

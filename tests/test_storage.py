@@ -19,7 +19,8 @@ SPEC = {"format": "mountopt.study/1", "name": "s", "system": {"inline": True}}
 
 
 def _record(gen: int, hv: float = 1.0, **extra) -> dict:
-    return {"generation": gen, "n_evals": 10, "elapsed_s": 0.5, "hypervolume": hv, "feasible": 3,
+    # n_evals is cumulative, as in solver.recorder.GenerationRecord: 10 designs per generation
+    return {"generation": gen, "n_evals": 10 * (gen + 1), "elapsed_s": 0.5, "hypervolume": hv, "feasible": 3,
             "population": 4, "X": [[0.1]], "F": [[1.0]], "G": [[0.0]], "rank": [0], **extra}
 
 
@@ -134,6 +135,7 @@ class TestStorageContract:
         assert row.hypervolume == 2.0 and row.n_evals == 20
         # re-recording a generation (after a resume) replaces it and what follows
         storage.record_generation(sid, "w", _record(1, hv=2.5), b"ck1b")
+        assert storage.get_study(sid).n_evals == 20  # not 10 + 20 + 20: the newest record counts
         gens = storage.generations(sid)
         assert [g.generation for g in gens] == [0, 1] and gens[1].hypervolume == 2.5
         assert storage.latest_checkpoint(sid).data == b"ck1b"

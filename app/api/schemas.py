@@ -54,7 +54,7 @@ class StudySummary(BaseModel):
     progress: float = Field(description="completed fraction of the generations, 0..1")
     generations_done: int
     generations_total: int
-    n_evals: int
+    n_evals: int = Field(description="robust design evaluations of the run so far (each is `samples` systems)")
     hypervolume: MaybeFloat = Field(description="normalised hypervolume of the latest generation")
     error: str | None
     cancel_requested: bool
@@ -76,7 +76,7 @@ class GenerationSummary(BaseModel):
     generation: int
     hypervolume: MaybeFloat
     feasible: int
-    n_evals: int
+    n_evals: int = Field(description="robust design evaluations of the run up to this generation (cumulative)")
     elapsed_s: float
     created_at: dt.datetime
 
