@@ -4,7 +4,8 @@
 Reports (see docs/benchmarks.md):
 1. wall time, evaluations/s and final hypervolume of ``examples/robust-study.json``;
 2. front quality: hypervolume at the paper's budget (3,600 robust evaluations, spent as
-   360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60) against a reference run of ten
+   360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60, and 360 × 10 with 20-fold
+   surrogate pre-screening of the offspring) against a reference run of ten
    times the budget (360 × 100), median over 5 seeds, on two fixed normalisations: the
    bounds of all fronts compared (strict: only the fronts' region counts) and the bounds of
    the reference run's initial population (what the run reports as its hypervolume);
@@ -41,7 +42,9 @@ def front(result, reevaluated: bool = False) -> np.ndarray:
 
 
 BUDGET = 3600  # robust design evaluations of the paper's study: 360 designs × 10 generations
-SPLITS = (360, 180, 120, 60)  # populations that spend that budget in 10, 20, 30, 60 generations
+# (population, prescreen): the budget in 10, 20, 30 and 60 generations, and the shipped split
+# with 20-fold surrogate pre-screening of the offspring (solver/prescreen.py)
+CONFIGURATIONS = ((360, 1), (180, 1), (120, 1), (60, 1), (360, 20))
 
 
 def initial_spread(result) -> tuple[np.ndarray, np.ndarray]:
@@ -99,14 +102,14 @@ def main() -> None:
         ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000))
         print(f"reference: {generations} generations, {len(front(ref))} designs, {w:.1f} s", flush=True)
         start = initial_spread(ref)
-        for population in SPLITS:
+        for population, prescreen in CONFIGURATIONS:
             runs = []
+            split = f"{population} × {BUDGET // population}" + (f", prescreen {prescreen}" if prescreen > 1 else "")
             for seed in range(1, args.seeds + 1):
                 r, w = timed(variant(algorithm__seed=seed, algorithm__population=population,
-                                     algorithm__generations=BUDGET // population))
+                                     algorithm__generations=BUDGET // population, algorithm__prescreen=prescreen))
                 runs.append(r)
-                print(f"population {population} × {BUDGET // population} generations, seed {seed}: "
-                      f"{len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
+                print(f"{split}, seed {seed}: {len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
             for reevaluated in (False, True):
                 fronts = [front(r, reevaluated) for r in runs]
                 ref_front = front(ref, reevaluated)
@@ -116,7 +119,7 @@ def main() -> None:
                                                      ("bounds of the initial population", start)):
                     ref_hv = normalised_hypervolume(ref_front, lower, upper)
                     ratios = [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
-                    print(f"## front quality, population {population} × {BUDGET // population} ({label}, {bounds_label}): "
+                    print(f"## front quality, {split} ({label}, {bounds_label}): "
                           f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in ratios)}; "
                           f"median {statistics.median(ratios):.3f}", flush=True)
 

@@ -24,9 +24,14 @@ FINAL_STREAM = 1
 
 
 def make_algorithm(study: Study):
-    """The study's algorithm by name, with pymoo's default operators and duplicate elimination."""
+    """The study's algorithm by name, with pymoo's default operators and duplicate elimination
+    (NSGA-II with surrogate pre-screening when ``algorithm.prescreen`` > 1)."""
     spec = study.spec.algorithm
     common = dict(pop_size=spec.population, sampling=LHS(), eliminate_duplicates=True)
+    if spec.name == "nsga2" and spec.prescreen > 1:
+        from .prescreen import PrescreenedNSGA2
+
+        return PrescreenedNSGA2(spec.prescreen, **common)
     if spec.name == "nsga2":
         from pymoo.algorithms.moo.nsga2 import NSGA2
 

@@ -129,6 +129,14 @@ class Algorithm(_Model):
     population: Annotated[int, Field(ge=4, le=MAX_POPULATION)] = 100
     generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] = 10
     seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 1
+    # > 1: mate this many times the offspring and evaluate the best by a surrogate (solver/prescreen.py)
+    prescreen: Annotated[int, Field(ge=1, le=50)] = 1
+
+    @model_validator(mode="after")
+    def _prescreen_with_nsga2(self) -> "Algorithm":
+        if self.prescreen > 1 and self.name != "nsga2":
+            raise ValueError(f"prescreen {self.prescreen} needs name 'nsga2' (got {self.name!r})")
+        return self
 
 
 class StudySpec(_Model):

@@ -1,0 +1,100 @@
+"""NSGA-II with surrogate pre-screening of the offspring (``algorithm.prescreen``).
+
+Each generation, mating makes ``prescreen`` times the usual number of offspring; a
+nearest-neighbour surrogate of the designs evaluated so far predicts their objectives and
+constraints, and NSGA-II's own rank-and-crowding survival on those predictions picks the
+usual number, which are then evaluated for real. The evaluation budget is unchanged; the
+surrogate only decides which offspring are worth it.
+
+Notes
+-----
+The surrogate is inverse-distance-weighted k-nearest-neighbour regression (k =
+``NEIGHBOURS``) in the design space scaled to the variable bounds,
+``ŷ(x) = Σ wᵢ yᵢ / Σ wᵢ`` with ``wᵢ = 1/(dᵢ + ε)`` over the k nearest evaluated designs. It
+needs no fitting, is exact at evaluated designs and cannot extrapolate beyond the data,
+which keeps the pre-screening conservative in 30 dimensions with a few thousand points.
+The archive keeps the ``ARCHIVE_GENERATIONS`` × population most recent evaluations (the
+checkpoint carries it). Measured effect on the paper's study: docs/benchmarks.md.
+"""
+from __future__ import annotations
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
+from pymoo.core.duplicate import DuplicateElimination
+from pymoo.core.population import Population
+from scipy.spatial import cKDTree
+
+NEIGHBOURS = 10
+ARCHIVE_GENERATIONS = 10
+
+
+def knn_predict(X_train: np.ndarray, Y_train: np.ndarray, X: np.ndarray, k: int = NEIGHBOURS) -> np.ndarray:
+    """Inverse-distance-weighted mean of the k nearest training rows: (n, d_out)."""
+    k = min(k, X_train.shape[0])
+    dist, idx = cKDTree(X_train).query(X, k=k)
+    dist, idx = dist.reshape(X.shape[0], k), idx.reshape(X.shape[0], k)
+    w = 1.0 / (dist + 1e-12)
+    w /= w.sum(axis=1, keepdims=True)
+    return np.einsum("nk,nko->no", w, Y_train[idx])
+
+
+class ExactDuplicateElimination(DuplicateElimination):
+    """Drops designs whose X equals, bit for bit, an earlier one or one of ``other``; linear
+    in the candidates (pymoo's default compares all pairs by distance, which at a
+    ``prescreen``-fold number of candidates costs more than the physics)."""
+
+    def _do(self, pop, other, is_duplicate):  # noqa: ANN001
+        seen = set() if other is None else {row.tobytes() for row in np.ascontiguousarray(other.get("X"), dtype=float)}
+        for i, row in enumerate(np.ascontiguousarray(pop.get("X"), dtype=float)):
+            key = row.tobytes()
+            if key in seen:
+                is_duplicate[i] = True
+            else:
+                seen.add(key)
+        return is_duplicate
+
+
+class PrescreenedNSGA2(NSGA2):
+    """NSGA-II whose offspring are pre-screened ``factor``-fold by :func:`knn_predict`."""
+
+    def __init__(self, factor: int, **kwargs):
+        kwargs["eliminate_duplicates"] = ExactDuplicateElimination()
+        super().__init__(**kwargs)
+        self.factor = int(factor)
+        self.evaluated: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # X, F, G
+
+    def _remember(self, evaluated: Population) -> None:
+        X, F, G = evaluated.get("X"), evaluated.get("F"), evaluated.get("G")
+        if self.evaluated is not None:
+            X, F, G = (np.vstack([a, b]) for a, b in zip(self.evaluated, (X, F, G)))
+        keep = ARCHIVE_GENERATIONS * self.pop_size
+        self.evaluated = (X[-keep:], F[-keep:], G[-keep:])
+
+    def _scaled(self, X: np.ndarray) -> np.ndarray:
+        xl, xu = self.problem.xl, self.problem.xu
+        return (X - xl) / np.where(xu > xl, xu - xl, 1.0)
+
+    def _initialize_advance(self, infills=None, **kwargs):  # noqa: ANN001
+        self._remember(infills)
+        super()._initialize_advance(infills=infills, **kwargs)
+
+    def _advance(self, infills=None, **kwargs):  # noqa: ANN001
+        if infills is not None:
+            self._remember(infills)
+        super()._advance(infills=infills, **kwargs)
+
+    def _infill(self):
+        candidates = self.mating.do(self.problem, self.pop, self.n_offsprings * self.factor, algorithm=self,
+                                    random_state=self.random_state)
+        if len(candidates) == 0:  # duplicate elimination left nothing new: the search is over
+            self.termination.force_termination = True
+            return None
+        if len(candidates) <= self.n_offsprings or self.evaluated is None:
+            return candidates
+        X = candidates.get("X")
+        X_seen, F_seen, G_seen = self.evaluated
+        predicted = knn_predict(self._scaled(X_seen), np.hstack([F_seen, G_seen]), self._scaled(X))
+        n_obj = F_seen.shape[1]
+        guess = Population.new(X=X, F=predicted[:, :n_obj], G=predicted[:, n_obj:])
+        chosen = RankAndCrowding().do(self.problem, guess, n_survive=self.n_offsprings, random_state=self.random_state)
+        return Population.new(X=chosen.get("X"))  # without the predictions: evaluated for real

@@ -1,0 +1,82 @@
+"""NSGA-II with surrogate pre-screening (solver/prescreen.py, ``algorithm.prescreen``).
+
+References: inverse-distance-weighted k-nearest-neighbour regression (Shepard 1968, "A
+two-dimensional interpolation function for irregularly-spaced data"; the weights here are
+1/d), checked against values written out by hand; reproducibility and resume as for plain
+NSGA-II (tests/test_solver.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pymoo.core.population import Population
+
+from solver.prescreen import ExactDuplicateElimination, PrescreenedNSGA2, knn_predict
+from solver.runner import make_algorithm, run_study
+from solver.study import StudyFileError, load_study
+
+from .study_helpers import small_study
+
+
+def test_knn_prediction_by_hand():
+    X = np.array([[0.0], [1.0], [3.0]])
+    Y = np.array([[0.0, 10.0], [2.0, 20.0], [6.0, 60.0]])
+    # at x = 0.5 the two nearest are 0 and 1, both at distance 0.5: the plain mean
+    np.testing.assert_allclose(knn_predict(X, Y, np.array([[0.5]]), k=2), [[1.0, 15.0]])
+    # at x = 2.0: distances 1 (to 1.0 and 3.0): mean of 2 and 6; with k=3 the point 0.0 at
+    # distance 2 weighs half: (2 + 6 + 0.5·0) / 2.5 and (20 + 60 + 0.5·10) / 2.5
+    np.testing.assert_allclose(knn_predict(X, Y, np.array([[2.0]]), k=2), [[4.0, 40.0]])
+    np.testing.assert_allclose(knn_predict(X, Y, np.array([[2.0]]), k=3), [[8.0 / 2.5, 85.0 / 2.5]])
+    # exact at a training point, and k larger than the data is capped
+    np.testing.assert_allclose(knn_predict(X, Y, X, k=10), Y, atol=1e-9)
+
+
+def test_exact_duplicates_only():
+    pop = Population.new(X=np.array([[1.0, 2.0], [1.0, 2.0], [1.0, 2.0 + 1e-12], [3.0, 4.0]]))
+    other = Population.new(X=np.array([[3.0, 4.0]]))
+    kept = ExactDuplicateElimination().do(pop, other)
+    np.testing.assert_array_equal(kept.get("X"), [[1.0, 2.0], [1.0, 2.0 + 1e-12]])
+
+
+def _study(**algorithm):
+    return load_study(small_study(population=16, generations=4, samples=6, prescreen=8, **algorithm))
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    checkpoints = []
+    result = run_study(_study(), on_generation=lambda r, blob: checkpoints.append(blob))
+    return result, checkpoints
+
+
+def _front(result):
+    return np.array([list(p.x.values()) + list(p.objectives.values()) for p in result.pareto])
+
+
+def test_prescreen_selects_the_algorithm_and_keeps_the_budget(baseline):
+    assert isinstance(make_algorithm(_study()), PrescreenedNSGA2)
+    result, _ = baseline
+    # 16 evaluated designs per generation, as without pre-screening
+    assert [h.n_evals for h in result.history] == [16, 32, 48, 64]
+    assert result.pareto
+
+
+def test_prescreen_same_seed_same_front_and_resume_identical(baseline):
+    result, checkpoints = baseline
+    np.testing.assert_array_equal(_front(result), _front(run_study(_study())))
+    for k in (1, 3):
+        np.testing.assert_array_equal(_front(result), _front(run_study(_study(), checkpoint=checkpoints[k - 1])))
+
+
+def test_prescreen_changes_the_search(baseline):
+    plain = run_study(load_study(small_study(population=16, generations=4, samples=6)))
+    result, _ = baseline
+    # the first generation is the same LHS sample; the pre-screened offspring differ after it
+    np.testing.assert_array_equal(np.array(plain.history[0].X), np.array(result.history[0].X))
+    assert not np.array_equal(np.array(plain.history[1].X), np.array(result.history[1].X))
+
+
+def test_prescreen_needs_nsga2():
+    with pytest.raises(StudyFileError) as exc:
+        load_study(small_study(name="nsga3", prescreen=4))
+    assert any("algorithm" in e and "prescreen" in e for e in exc.value.errors), exc.value.errors
