@@ -30,6 +30,7 @@ MAX_SAMPLES = 100_000
 MAX_SWEEP_POINTS = 2_000
 MAX_SYSTEMS_PER_GENERATION = 5_000_000
 MAX_GENERATION_BYTES = 8 * 1024**3
+MAX_PRESCREEN_CANDIDATES = 200_000  # offspring mated and ranked per generation with algorithm.prescreen
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
 Stat = Literal["mean", "std"]
@@ -295,6 +296,10 @@ def _size_errors(spec: StudySpec) -> list[str]:
     elif need > MAX_GENERATION_BYTES:
         errors.append(f"settings.sweep_rpm: population × samples × sweep needs {need / 1024**3:.1f} GiB of "
                       f"response phasors per generation; the limit is {MAX_GENERATION_BYTES / 1024**3:.0f} GiB")
+    candidates = pop * spec.algorithm.prescreen
+    if spec.algorithm.prescreen > 1 and candidates > MAX_PRESCREEN_CANDIDATES:
+        errors.append(f"algorithm.prescreen: population × prescreen = {candidates:,} candidate offspring per "
+                      f"generation exceeds the limit of {MAX_PRESCREEN_CANDIDATES:,}")
     lo, hi, _ = spec.settings.sweep_rpm
     if not lo < hi:
         errors.append(f"settings.sweep_rpm: first speed ({lo:g}) must be below the last ({hi:g})")

@@ -80,3 +80,13 @@ def test_prescreen_needs_nsga2():
     with pytest.raises(StudyFileError) as exc:
         load_study(small_study(name="nsga3", prescreen=4))
     assert any("algorithm" in e and "prescreen" in e for e in exc.value.errors), exc.value.errors
+
+
+def test_prescreen_candidates_are_bounded():
+    data = small_study(population=10_000, prescreen=50)
+    data["uncertainty"]["samples"] = 2
+    data["settings"]["reevaluation_samples"] = 2
+    with pytest.raises(StudyFileError) as exc:
+        load_study(data)
+    (line,) = exc.value.errors
+    assert line.startswith("algorithm.prescreen:") and "500,000" in line and "200,000" in line
