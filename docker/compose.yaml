@@ -51,7 +51,9 @@ services:
 
   worker:
     <<: *mountopt
-    command: ["mountopt", "worker"]
+    # Several workers on one host: each evaluates in its own process (one study each);
+    # a single worker per host would use `--processes` = its cores instead.
+    command: ["mountopt", "worker", "--processes", "1"]
     deploy:
       replicas: 2
     stop_grace_period: 2m   # SIGTERM: the worker hands its study back after the current generation
