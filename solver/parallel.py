@@ -34,9 +34,10 @@ class DaskChunkMapper:
         return max(1, sum(w.get("nthreads", 1) for w in self.client.scheduler_info()["workers"].values()))
 
     def submit(self, func, chunks, samples) -> list:
-        """One future per chunk; the sample set goes to each worker once, not with each task."""
-        shared = self.client.scatter(samples, broadcast=True)
-        return self.client.map(func, chunks, [shared] * len(chunks), retries=self.retries, pure=False)
+        """One future per chunk. The sample set (kilobytes) travels inside each task rather
+        than scattered: scattered data lost with a worker cannot be recomputed, and the
+        retried chunks would be cancelled with it."""
+        return self.client.map(func, chunks, [samples] * len(chunks), retries=self.retries, pure=False)
 
     def __call__(self, func, chunks, samples):
         return self.client.gather(self.submit(func, chunks, samples))

@@ -85,19 +85,22 @@ def test_local_process_pool_gives_the_same_front_as_one_process():
 
 
 
-def _exit_hard() -> None:
-    import os
-
-    os._exit(1)  # a pool process that dies (killed, out of memory)
-
 
 class _LosesAProcessInTheFirstGeneration(ProcessChunkMapper):
+    """Kills one pool process with SIGKILL (as the OOM killer would) before the first map."""
+
     killed = False
 
     def __call__(self, func, chunks, samples):
-        if not self.killed:  # one process dies while the generation's chunks are queued
-            self.killed = True
-            self.pool.submit(_exit_hard)
+        if not self.killed:
+            import os
+            import signal
+
+            self.pool.submit(int).result()  # the processes are up
+            victim = next(iter(self.pool._processes.values()))
+            os.kill(victim.pid, signal.SIGKILL)
+            victim.join(timeout=30)
+            self.killed = victim.exitcode == -signal.SIGKILL
         return super().__call__(func, chunks, samples)
 
 
