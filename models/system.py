@@ -809,21 +809,30 @@ def parse_system(data: object) -> SystemSpec:
         raise SystemFileError(lines) from None
 
 
+def read_json_file(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> Any:
+    """The decoded JSON document in ``path`` (UTF-8, a BOM allowed, at most ``max_bytes``);
+    ValueError with a one-line reason naming the file or the line otherwise."""
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise ValueError(f"{path}: could not read ({exc.strerror or exc})") from None
+    if len(raw) > max_bytes:
+        raise ValueError(f"{path}: could not read (larger than {max_bytes} bytes)")
+    try:
+        return json.loads(raw.decode("utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: could not read (not UTF-8: {exc.reason})") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"line {exc.lineno} column {exc.colno}: invalid JSON: {exc.msg}") from None
+    except ValueError as exc:  # e.g. an integer with too many digits
+        raise ValueError(f"{path}: invalid JSON: {exc}") from None
+
+
 def load_system_file(path: str | Path) -> SystemSpec:
     """Read a JSON system file and parse it; SystemFileError on any failure."""
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise SystemFileError([f"{path}: could not read ({exc.strerror or exc})"]) from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise SystemFileError([f"{path}: could not read (larger than {MAX_FILE_BYTES} bytes)"])
-    try:
-        data = json.loads(raw.decode("utf-8-sig"))
-    except UnicodeDecodeError as exc:
-        raise SystemFileError([f"{path}: could not read (not UTF-8: {exc.reason})"]) from None
-    except json.JSONDecodeError as exc:
-        raise SystemFileError([f"line {exc.lineno} column {exc.colno}: invalid JSON: {exc.msg}"]) from None
-    except ValueError as exc:  # e.g. an integer with too many digits
-        raise SystemFileError([f"{path}: invalid JSON: {exc}"]) from None
+        data = read_json_file(path)
+    except ValueError as exc:
+        raise SystemFileError([str(exc)]) from None
     return parse_system(data)

@@ -39,19 +39,21 @@ def knn_predict(X_train: np.ndarray, Y_train: np.ndarray, X: np.ndarray, k: int 
 
 
 class ExactDuplicateElimination(DuplicateElimination):
-    """Drops designs whose X equals, bit for bit, an earlier one or one of ``other``; linear
-    in the candidates (pymoo's default compares all pairs by distance, which at a
-    ``prescreen``-fold number of candidates costs more than the physics)."""
+    """Drops designs whose X equals an earlier one or one of ``other``, by sorting rows
+    (``np.unique``), not by pymoo's all-pairs distances, which at a ``prescreen``-fold
+    number of candidates cost more than the physics."""
 
     def _do(self, pop, other, is_duplicate):  # noqa: ANN001
-        seen = set() if other is None else {row.tobytes() for row in np.ascontiguousarray(other.get("X"), dtype=float)}
-        for i, row in enumerate(np.ascontiguousarray(pop.get("X"), dtype=float)):
-            key = row.tobytes()
-            if key in seen:
-                is_duplicate[i] = True
-            else:
-                seen.add(key)
-        return is_duplicate
+        X = np.asarray(pop.get("X"), dtype=float)
+        if other is None:
+            _, first = np.unique(X, axis=0, return_index=True)
+            repeated = np.ones(len(X), dtype=bool)
+            repeated[first] = False
+            return is_duplicate | repeated
+        seen = np.asarray(other.get("X"), dtype=float)
+        _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        return is_duplicate | np.isin(inverse[len(seen):], inverse[:len(seen)])
 
 
 class PrescreenedNSGA2(NSGA2):

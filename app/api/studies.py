@@ -407,14 +407,18 @@ def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterato
         offset += len(page)
 
 
+def _attachment(study_id: int, ext: str) -> dict[str, str]:
+    """Content-Disposition of an export: study-<id>-pareto-<UTC date>.<ext>."""
+    stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%d")
+    return {"Content-Disposition": f'attachment; filename="study-{study_id}-pareto-{stamp}.{ext}"'}
+
+
 @router.get("/{study_id}/export.csv", responses={**NOT_FOUND, 200: {"content": {"text/csv": {}}}},
             response_class=StreamingResponse, summary="The final Pareto front as CSV (streamed)")
 def export_csv(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> StreamingResponse:
     row = storage.get_study(study_id, owner=principal.owner)
-    names = _names(row)
-    stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%d")
-    return StreamingResponse(_csv_rows(storage, study_id, names), media_type="text/csv; charset=utf-8",
-                             headers={"Content-Disposition": f'attachment; filename="study-{study_id}-pareto-{stamp}.csv"'})
+    return StreamingResponse(_csv_rows(storage, study_id, _names(row)), media_type="text/csv; charset=utf-8",
+                             headers=_attachment(study_id, "csv"))
 
 
 def _export_json(storage: Storage, row, names: dict[str, Any]) -> Iterator[bytes]:  # noqa: ANN001
@@ -430,10 +434,8 @@ def _export_json(storage: Storage, row, names: dict[str, Any]) -> Iterator[bytes
             summary="The final Pareto front as one JSON document (streamed)")
 def export_json(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> StreamingResponse:
     row = storage.get_study(study_id, owner=principal.owner)
-    names = _names(row)
-    stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%d")
-    return StreamingResponse(_export_json(storage, row, names), media_type="application/json",
-                             headers={"Content-Disposition": f'attachment; filename="study-{study_id}-pareto-{stamp}.json"'})
+    return StreamingResponse(_export_json(storage, row, _names(row)), media_type="application/json",
+                             headers=_attachment(study_id, "json"))
 
 
 @router.post("/{study_id}/cancel", status_code=202, response_model=CancelPublic,

@@ -14,7 +14,6 @@ name (the mount's elastic centre on that body).
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -24,8 +23,8 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from models.channels import ChannelSpec
 from models.checks import physical_errors
-from models.system import (RodMount, _finite_number, SystemFileError, SystemSpec, format_validation_errors,
-                           load_system_file, parse_system)
+from models.system import (RodMount, SystemFileError, SystemSpec, _finite_number, format_validation_errors,
+                           load_system_file, parse_system, read_json_file)
 
 FORMAT = "mountopt.measurement/1"
 MAX_CHANNELS = 512
@@ -308,18 +307,7 @@ def load_measurement_file(path: str | Path) -> Measurement:
     """Read and parse a measurement file; MeasurementFileError on any failure."""
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise MeasurementFileError([f"{path}: could not read ({exc.strerror or exc})"]) from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise MeasurementFileError([f"{path}: could not read (larger than {MAX_FILE_BYTES} bytes)"])
-    try:
-        data = json.loads(raw.decode("utf-8-sig"))
-    except UnicodeDecodeError as exc:
-        raise MeasurementFileError([f"{path}: not UTF-8 ({exc.reason})"]) from None
-    except json.JSONDecodeError as exc:
-        raise MeasurementFileError([f"line {exc.lineno} column {exc.colno}: invalid JSON: {exc.msg}"]) from None
+        data = read_json_file(path, MAX_FILE_BYTES)
     except ValueError as exc:
-        raise MeasurementFileError([f"{path}: invalid JSON: {exc}"]) from None
+        raise MeasurementFileError([str(exc)]) from None
     return parse_measurement(data, base_dir=path.parent)
