@@ -4,15 +4,16 @@
 Reports (see docs/benchmarks.md):
 1. wall time, evaluations/s and final hypervolume of ``examples/robust-study.json``;
 2. front quality: hypervolume at the paper's budget (3,600 robust evaluations, spent as
-   360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60, and 360 × 10 with 20-fold
-   surrogate pre-screening of the offspring) against a reference run of ten
+   360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60; and 360 × 10 with 20-fold k-NN
+   pre-screening of the offspring, or with offspring from 20 surrogate generations on
+   quadratic response surfaces) against a reference run of ten
    times the budget (360 × 100), median over 5 seeds, on two fixed normalisations: the
    bounds of all fronts compared (strict: only the fronts' region counts) and the bounds of
    the reference run's initial population (what the run reports as its hypervolume);
 3. robustness of the estimates: mean |20-sample − 200-sample| MEAN and STDV per objective
    over the re-evaluated Pareto designs, plain Monte Carlo against LHS.
 
-Usage: ``python bench/paper_study.py [--quick] [--skip-reference]``.
+Usage: ``python bench/paper_study.py [--skip-reference] [--only LABEL ...] [--seeds N]``.
 """
 from __future__ import annotations
 
@@ -42,9 +43,17 @@ def front(result, reevaluated: bool = False) -> np.ndarray:
 
 
 BUDGET = 3600  # robust design evaluations of the paper's study: 360 designs × 10 generations
-# (population, prescreen): the budget in 10, 20, 30 and 60 generations, and the shipped split
-# with 20-fold surrogate pre-screening of the offspring (solver/prescreen.py)
-CONFIGURATIONS = ((360, 1), (180, 1), (120, 1), (60, 1), (360, 20))
+# label: algorithm settings. The budget in 10, 20, 30 and 60 generations, and the shipped
+# split with 20-fold k-NN pre-screening of the offspring (solver/prescreen.py) or with
+# offspring from 20 inner generations on quadratic surrogates (solver/surrogate.py)
+CONFIGURATIONS = {
+    "360 × 10": dict(population=360),
+    "180 × 20": dict(population=180),
+    "120 × 30": dict(population=120),
+    "60 × 60": dict(population=60),
+    "360 × 10, prescreen 20": dict(population=360, prescreen=20),
+    "360 × 10, surrogate_generations 20": dict(population=360, surrogate_generations=20),
+}
 
 
 def initial_spread(result) -> tuple[np.ndarray, np.ndarray]:
@@ -82,6 +91,8 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--reference-factor", type=int, default=10)
     parser.add_argument("--skip-reference", action="store_true")
+    parser.add_argument("--only", nargs="+", choices=list(CONFIGURATIONS), default=list(CONFIGURATIONS),
+                        help="the budget splits to compare with the reference (default: all)")
     args = parser.parse_args()
 
     # 1. The shipped study, as it is (kernels already compiled by a warm-up run).
@@ -102,12 +113,12 @@ def main() -> None:
         ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000))
         print(f"reference: {generations} generations, {len(front(ref))} designs, {w:.1f} s", flush=True)
         start = initial_spread(ref)
-        for population, prescreen in CONFIGURATIONS:
+        for split in args.only:
+            settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
             runs = []
-            split = f"{population} × {BUDGET // population}" + (f", prescreen {prescreen}" if prescreen > 1 else "")
             for seed in range(1, args.seeds + 1):
-                r, w = timed(variant(algorithm__seed=seed, algorithm__population=population,
-                                     algorithm__generations=BUDGET // population, algorithm__prescreen=prescreen))
+                r, w = timed(variant(algorithm__seed=seed, algorithm__generations=BUDGET // settings["algorithm__population"],
+                                     **settings))
                 runs.append(r)
                 print(f"{split}, seed {seed}: {len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
             for reevaluated in (False, True):

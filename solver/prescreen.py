@@ -22,20 +22,42 @@ import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
 from pymoo.core.duplicate import DuplicateElimination
 from pymoo.core.population import Population
-from scipy.spatial import cKDTree
 
 NEIGHBOURS = 10
 ARCHIVE_GENERATIONS = 10
 
 
+class InverseDistanceKNN:
+    """Inverse-distance-weighted mean of the k nearest training rows.
+
+    Brute force in chunks of query rows: in 30 dimensions a k-d tree visits most of its
+    leaves anyway, and one matrix product per chunk is several times faster."""
+
+    CHUNK_ELEMENTS = 4_000_000  # query rows × training rows per distance block
+
+    def __init__(self, X_train: np.ndarray, Y_train: np.ndarray, k: int = NEIGHBOURS):
+        self.X, self.Y, self.k = X_train, Y_train, min(k, X_train.shape[0])
+        self.sq = np.einsum("ij,ij->i", X_train, X_train)
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        """(n, d_out) predictions at X (n, d)."""
+        out = np.empty((X.shape[0], self.Y.shape[1]))
+        step = max(1, self.CHUNK_ELEMENTS // self.X.shape[0])
+        for lo in range(0, X.shape[0], step):  # chunks bound the memory, not a per-design loop
+            q = X[lo:lo + step]
+            d2 = np.einsum("ij,ij->i", q, q)[:, None] + self.sq[None, :] - 2.0 * q @ self.X.T
+            idx = np.argpartition(d2, self.k - 1, axis=1)[:, :self.k] if self.k < self.X.shape[0] else \
+                np.broadcast_to(np.arange(self.k), (len(q), self.k))
+            dist = np.linalg.norm(q[:, None, :] - self.X[idx], axis=2)  # exact, for the k only
+            w = 1.0 / (dist + 1e-12)
+            w /= w.sum(axis=1, keepdims=True)
+            out[lo:lo + step] = np.einsum("nk,nko->no", w, self.Y[idx])
+        return out
+
+
 def knn_predict(X_train: np.ndarray, Y_train: np.ndarray, X: np.ndarray, k: int = NEIGHBOURS) -> np.ndarray:
     """Inverse-distance-weighted mean of the k nearest training rows: (n, d_out)."""
-    k = min(k, X_train.shape[0])
-    dist, idx = cKDTree(X_train).query(X, k=k)
-    dist, idx = dist.reshape(X.shape[0], k), idx.reshape(X.shape[0], k)
-    w = 1.0 / (dist + 1e-12)
-    w /= w.sum(axis=1, keepdims=True)
-    return np.einsum("nk,nko->no", w, Y_train[idx])
+    return InverseDistanceKNN(X_train, Y_train, k).predict(X)
 
 
 class ExactDuplicateElimination(DuplicateElimination):

@@ -25,9 +25,14 @@ FINAL_STREAM = 1
 
 def make_algorithm(study: Study):
     """The study's algorithm by name, with pymoo's default operators and duplicate elimination
-    (NSGA-II with surrogate pre-screening when ``algorithm.prescreen`` > 1)."""
+    (NSGA-II with surrogate pre-screening when ``algorithm.prescreen`` > 1, with offspring
+    from quadratic surrogates when ``algorithm.surrogate_generations`` > 0)."""
     spec = study.spec.algorithm
     common = dict(pop_size=spec.population, sampling=LHS(), eliminate_duplicates=True)
+    if spec.name == "nsga2" and spec.surrogate_generations:
+        from .surrogate import SurrogateNSGA2
+
+        return SurrogateNSGA2(spec.surrogate_generations, **common)
     if spec.name == "nsga2" and spec.prescreen > 1:
         from .prescreen import PrescreenedNSGA2
 

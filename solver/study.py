@@ -31,6 +31,9 @@ MAX_SWEEP_POINTS = 2_000
 MAX_SYSTEMS_PER_GENERATION = 5_000_000
 MAX_GENERATION_BYTES = 8 * 1024**3
 MAX_PRESCREEN_CANDIDATES = 200_000  # offspring mated and ranked per generation with algorithm.prescreen
+# algorithm.surrogate_generations: quadratic features grow as n_var², the inner NSGA-II's sort as population²
+MAX_SURROGATE_VARIABLES = 60
+MAX_SURROGATE_POPULATION = 5_000
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
 Stat = Literal["mean", "std"]
@@ -132,11 +135,17 @@ class Algorithm(_Model):
     seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 1
     # > 1: mate this many times the offspring and evaluate the best by a surrogate (solver/prescreen.py)
     prescreen: Annotated[int, Field(ge=1, le=50)] = 1
+    # > 0: offspring from this many generations of NSGA-II on quadratic surrogates (solver/surrogate.py)
+    surrogate_generations: Annotated[int, Field(ge=0, le=200)] = 0
 
     @model_validator(mode="after")
-    def _prescreen_with_nsga2(self) -> "Algorithm":
+    def _surrogates_with_nsga2(self) -> "Algorithm":
         if self.prescreen > 1 and self.name != "nsga2":
             raise ValueError(f"prescreen {self.prescreen} needs name 'nsga2' (got {self.name!r})")
+        if self.surrogate_generations and self.name != "nsga2":
+            raise ValueError(f"surrogate_generations {self.surrogate_generations} needs name 'nsga2' (got {self.name!r})")
+        if self.surrogate_generations and self.prescreen > 1:
+            raise ValueError("give either prescreen or surrogate_generations, not both")
         return self
 
 
@@ -300,6 +309,14 @@ def _size_errors(spec: StudySpec) -> list[str]:
     if spec.algorithm.prescreen > 1 and candidates > MAX_PRESCREEN_CANDIDATES:
         errors.append(f"algorithm.prescreen: population × prescreen = {candidates:,} candidate offspring per "
                       f"generation exceeds the limit of {MAX_PRESCREEN_CANDIDATES:,}")
+    if spec.algorithm.surrogate_generations:
+        n_var = len(spec.design_variables)
+        if n_var > MAX_SURROGATE_VARIABLES:
+            errors.append(f"algorithm.surrogate_generations: {n_var} design variables exceed the quadratic "
+                          f"surrogate's limit of {MAX_SURROGATE_VARIABLES}")
+        if pop > MAX_SURROGATE_POPULATION:
+            errors.append(f"algorithm.surrogate_generations: population {pop:,} exceeds the surrogate-assisted "
+                          f"search's limit of {MAX_SURROGATE_POPULATION:,}")
     lo, hi, _ = spec.settings.sweep_rpm
     if not lo < hi:
         errors.append(f"settings.sweep_rpm: first speed ({lo:g}) must be below the last ({hi:g})")

@@ -1,0 +1,198 @@
+"""NSGA-II assisted by quadratic response surfaces (``algorithm.surrogate_generations``).
+
+Each generation, every objective and constraint of the designs evaluated so far is fitted
+with a full quadratic response surface; an inner NSGA-II runs ``surrogate_generations``
+generations on those surfaces, started from the current population; and of its final
+designs, the population size that rank-and-crowding prefers on the predictions (and that
+have not been evaluated before) are evaluated for real. The evaluation budget is unchanged:
+one population of robust evaluations per generation. The real survival step is NSGA-II's.
+
+Notes
+-----
+Variables are scaled to ``z = 2 (x − xl)/(xu − xl) − 1 ∈ [−1, 1]``. The features are the
+``d`` linear terms and the ``d (d + 1)/2`` products ``zᵢ zⱼ`` (i ≤ j), centred on the
+training mean; each output column is standardised and fitted by ridge regression,
+``W = (ΦᵀΦ + λ I)⁻¹ Φᵀ Y`` with ``λ = RIDGE · n`` for n training designs, so the fit is
+defined also while n is smaller than the number of features (generation 0: 360 designs,
+496 features for the paper's 30 variables). Designs with a failed sample have no defined
+statistics (F = 1e30), so the surfaces are fitted on the others, and the failed-sample
+share (G's last column) is predicted by the k-nearest-neighbour rule of
+:mod:`solver.prescreen`. On the paper's study, held-out Spearman rank correlations of the
+quadratic predictions with the 20-sample estimates are 0.72–0.99 per objective (k-NN:
+0.64–0.90); docs/benchmarks.md has the effect on the front.
+"""
+from __future__ import annotations
+
+import numpy as np
+from moocore import pareto_rank
+from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
+from pymoo.core.population import Population
+from pymoo.operators.crossover.sbx import cross_sbx
+from pymoo.operators.mutation.pm import mut_pm
+from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
+from scipy.linalg import cho_factor, cho_solve
+
+from .prescreen import InverseDistanceKNN
+
+RIDGE = 1e-4
+# pymoo's NSGA-II defaults: SBX (η 15, crossover probability 0.9, each variable with 0.5), PM (η 20, 1/n_var)
+SBX_ETA, SBX_PROB, SBX_PROB_VAR, PM_ETA = 15.0, 0.9, 0.5, 20.0
+MAX_TRAINING_DESIGNS = 20_000  # the most recent evaluations kept for the fit (in the checkpoint)
+
+
+class QuadraticSurface:
+    """Ridge-regularised full quadratic regression of Y (n, m) on z (n, d) in [−1, 1]."""
+
+    def __init__(self, z: np.ndarray, Y: np.ndarray, ridge: float = RIDGE):
+        phi = self._features(z)
+        self.phi_mean, self.y_mean = phi.mean(axis=0), Y.mean(axis=0)
+        self.y_std = np.where(Y.std(axis=0) > 0, Y.std(axis=0), 1.0)
+        A = phi - self.phi_mean
+        B = (Y - self.y_mean) / self.y_std
+        lam = ridge * len(z)
+        self.W = cho_solve(cho_factor(A.T @ A + lam * np.eye(A.shape[1])), A.T @ B)
+
+    @staticmethod
+    def _features(z: np.ndarray) -> np.ndarray:
+        i, j = np.triu_indices(z.shape[1])
+        return np.hstack([z, z[:, i] * z[:, j]])
+
+    def predict(self, z: np.ndarray) -> np.ndarray:
+        """(n, m) predictions at z (n, d)."""
+        return ((self._features(z) - self.phi_mean) @ self.W) * self.y_std + self.y_mean
+
+
+class RobustSurrogate:
+    """Quadratic surfaces of F and of G but its last column; k-NN for the failed share."""
+
+    def __init__(self, xl: np.ndarray, xu: np.ndarray, X: np.ndarray, F: np.ndarray, G: np.ndarray):
+        self.xl, self.span = xl, np.where(xu > xl, xu - xl, 1.0)
+        z = self.scaled(X)
+        clean = (G[:, -1] <= 0.0) & np.all(np.abs(F) < 1e29, axis=1) & np.all(np.abs(G) < 1e29, axis=1)
+        if clean.sum() < 2:  # nothing to fit on: every design failed somewhere
+            clean = np.ones(len(X), dtype=bool)
+        self.n_obj = F.shape[1]
+        self.surface = QuadraticSurface(z[clean], np.hstack([F[clean], G[clean, :-1]]))
+        self.failed = InverseDistanceKNN(z, G[:, -1:])
+
+    def scaled(self, X: np.ndarray) -> np.ndarray:
+        return 2.0 * (X - self.xl) / self.span - 1.0
+
+    def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        z = self.scaled(X)
+        Y = self.surface.predict(z)
+        return Y[:, :self.n_obj], np.hstack([Y[:, self.n_obj:], self.failed.predict(z)])
+
+
+def _rank_and_crowding(F: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rank, crowding) of each design, feasibility first: the infeasible rank after every
+    feasible front, ordered by constraint violation (Deb's rules, as pymoo's NSGA-II)."""
+    rank = np.empty(len(F), dtype=float)
+    crowd = np.zeros(len(F))
+    feasible = cv <= 0.0
+    if feasible.any():
+        rank[feasible] = pareto_rank(F[feasible])
+        for r in np.unique(rank[feasible]):
+            members = np.flatnonzero(feasible & (rank == r))
+            crowd[members] = calc_crowding_distance(F[members]) if len(members) > 2 else np.inf
+    top = rank[feasible].max() + 1 if feasible.any() else 0.0
+    rank[~feasible] = top + np.argsort(np.argsort(cv[~feasible]))
+    return rank, crowd
+
+
+def _survivors(F: np.ndarray, cv: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Indices of the n best by rank, then crowding (ties broken by index), and their
+    rank and crowding."""
+    rank, crowd = _rank_and_crowding(F, cv)
+    order = np.lexsort((-crowd, rank))[:n]
+    return order, rank[order], crowd[order]
+
+
+def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, xu: np.ndarray,
+                     generations: int, rng: np.random.Generator) -> np.ndarray:
+    """NSGA-II on the surrogate from the population X0 (n, n_var): the final population.
+
+    Array operations only (binary tournament on rank and crowding, SBX, polynomial
+    mutation, exact duplicates dropped, rank-and-crowding survival), so one inner
+    generation costs milliseconds, not pymoo's per-individual bookkeeping."""
+    n, n_var = X0.shape
+    _, first = np.unique(X0, axis=0, return_index=True)
+    X = X0[np.sort(first)]  # distinct rows: the merge below relies on it
+    F, G = model.predict(X)
+    cv = np.maximum(G, 0.0).sum(axis=1)
+    order, rank, crowd = _survivors(F, cv, n)
+    X, F, cv = X[order], F[order], cv[order]
+    n_mating = (n + 1) // 2
+    for _ in range(generations):
+        a, b = rng.integers(len(X), size=(2, 2 * n_mating))
+        a_wins = (rank[a] < rank[b]) | ((rank[a] == rank[b]) & (crowd[a] >= crowd[b]))
+        parents = np.where(a_wins, a, b).reshape(2, n_mating)
+        ones = np.ones((n_mating, 1))
+        children = cross_sbx(X[parents], xl, xu, SBX_ETA * ones, SBX_PROB_VAR * ones, 0.5 * ones,
+                             random_state=rng)
+        unmated = rng.random(n_mating) >= SBX_PROB
+        children[:, unmated] = X[parents][:, unmated]
+        children = children.reshape(-1, n_var)[:n]
+        children = mut_pm(children, xl, xu, np.full(len(children), PM_ETA), np.full(len(children), 1.0 / n_var),
+                          at_least_once=False, random_state=rng)
+        merged = np.vstack([X, children])
+        _, first = np.unique(merged, axis=0, return_index=True)
+        merged = merged[np.sort(first)]  # X itself (distinct rows) first, then the new children
+        F_children, G_children = model.predict(merged[len(X):])
+        F_all = np.vstack([F, F_children])
+        cv_all = np.concatenate([cv, np.maximum(G_children, 0.0).sum(axis=1)])
+        order, rank, crowd = _survivors(F_all, cv_all, n)
+        X, F, cv = merged[order], F_all[order], cv_all[order]
+    return X
+
+
+def _rows_in(X: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """Boolean (len(X),): rows of X equal to a row of ``seen`` (exact, by sorting)."""
+    _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    return np.isin(inverse[len(seen):], inverse[:len(seen)])
+
+
+class SurrogateNSGA2(NSGA2):
+    """NSGA-II whose offspring come from an inner NSGA-II run on :class:`RobustSurrogate`."""
+
+    def __init__(self, inner_generations: int, **kwargs):
+        super().__init__(**kwargs)
+        self.inner_generations = int(inner_generations)
+        self.evaluated: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # X, F, G
+
+    def _remember(self, evaluated: Population) -> None:
+        X, F, G = evaluated.get("X"), evaluated.get("F"), evaluated.get("G")
+        if self.evaluated is not None:
+            X, F, G = (np.vstack([a, b]) for a, b in zip(self.evaluated, (X, F, G)))
+        self.evaluated = (X[-MAX_TRAINING_DESIGNS:], F[-MAX_TRAINING_DESIGNS:], G[-MAX_TRAINING_DESIGNS:])
+
+    def _initialize_advance(self, infills=None, **kwargs):  # noqa: ANN001
+        self._remember(infills)
+        super()._initialize_advance(infills=infills, **kwargs)
+
+    def _advance(self, infills=None, **kwargs):  # noqa: ANN001
+        if infills is not None:
+            self._remember(infills)
+        super()._advance(infills=infills, **kwargs)
+
+    def _infill(self):
+        X_seen, F_seen, G_seen = self.evaluated
+        model = RobustSurrogate(self.problem.xl, self.problem.xu, X_seen, F_seen, G_seen)
+        X = surrogate_search(model, self.pop.get("X"), self.problem.xl, self.problem.xu,
+                             self.inner_generations, self.random_state)
+        X = X[~_rows_in(X, X_seen)]
+        if len(X) > self.n_offsprings:
+            F, G = model.predict(X)
+            chosen = RankAndCrowding().do(self.problem, Population.new(X=X, F=F, G=G),
+                                          n_survive=self.n_offsprings, random_state=self.random_state)
+            X = chosen.get("X")
+        if len(X) < self.n_offsprings:  # the surfaces' optimum is already evaluated: mate the rest
+            mated = self.mating.do(self.problem, self.pop, self.n_offsprings - len(X), algorithm=self,
+                                   random_state=self.random_state).get("X")
+            mated = mated[~_rows_in(mated, np.vstack([X_seen, X]))] if len(mated) else mated
+            X = np.vstack([X, mated]) if len(mated) else X
+        if len(X) == 0:  # nothing new left to evaluate: the search is over
+            self.termination.force_termination = True
+            return None
+        return Population.new(X=X)

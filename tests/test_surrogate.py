@@ -1,0 +1,150 @@
+"""NSGA-II assisted by quadratic surrogates (solver/surrogate.py, ``algorithm.surrogate_generations``).
+
+References: least squares recovers a polynomial that lies in the model's span exactly (a
+quadratic written out here); NSGA-II's rank-and-crowding survival (Deb et al. 2002, "A fast
+and elitist multiobjective genetic algorithm: NSGA-II", IEEE TEVC 6(2)) as implemented by
+pymoo, used as the independent reference for the array version; the Pareto front of ZDT1,
+f₂ = 1 − √f₁ (Zitzler, Deb and Thiele 2000, "Comparison of multiobjective evolutionary
+algorithms: empirical results", Evolutionary Computation 8(2)); reproducibility and resume
+as for plain NSGA-II (tests/test_solver.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
+from pymoo.core.population import Population
+from pymoo.core.problem import Problem
+from pymoo.operators.sampling.lhs import LHS
+from pymoo.optimize import minimize
+from pymoo.problems import get_problem
+
+from solver.runner import make_algorithm, run_study
+from solver.study import StudyFileError, load_study
+from solver.surrogate import QuadraticSurface, SurrogateNSGA2, _survivors
+
+from .study_helpers import small_study
+
+
+def test_quadratic_surface_recovers_a_quadratic():
+    rng = np.random.default_rng(0)
+    z = rng.uniform(-1, 1, size=(60, 3))
+    # y = 1 + 2 z0 − z1 + 3 z0 z1 + 0.5 z2²; a second output linear in z2
+    Y = np.stack([1 + 2 * z[:, 0] - z[:, 1] + 3 * z[:, 0] * z[:, 1] + 0.5 * z[:, 2] ** 2, 4 - z[:, 2]], axis=1)
+    surface = QuadraticSurface(z, Y, ridge=1e-12)
+    at = np.array([[0.3, -0.7, 0.9], [-1.0, 1.0, 0.0]])
+    expected = [[1 + 0.6 + 0.7 - 0.63 + 0.405, 4 - 0.9], [1 - 2 - 1 - 3 + 0.0, 4.0]]
+    np.testing.assert_allclose(surface.predict(at), expected, atol=1e-8)
+
+
+def test_quadratic_surface_is_defined_below_the_feature_count():
+    # 30 variables have 495 features; generation 0 of a small study has far fewer designs
+    rng = np.random.default_rng(1)
+    z = rng.uniform(-1, 1, size=(40, 30))
+    Y = z[:, :1] ** 2 + z[:, 1:2]
+    prediction = QuadraticSurface(z, Y).predict(z)
+    assert np.all(np.isfinite(prediction))
+    assert np.corrcoef(prediction[:, 0], Y[:, 0])[0, 1] > 0.99
+
+
+def test_survival_matches_pymoo_rank_and_crowding():
+    rng = np.random.default_rng(2)
+    F = rng.uniform(size=(80, 3))
+    G = np.where(rng.uniform(size=(80, 1)) < 0.2, rng.uniform(0.1, 1.0, size=(80, 1)), -1.0)
+    cv = np.maximum(G, 0.0).sum(axis=1)
+    pop = Population.new(X=np.arange(80)[:, None].astype(float), F=F, G=G)
+    reference = RankAndCrowding().do(Problem(n_var=1, n_obj=3, n_ieq_constr=1), pop, n_survive=30,
+                                     random_state=np.random.default_rng(0))
+    chosen, rank, crowding = _survivors(F, cv, 30)
+    # equal (rank, crowding) pairs: which of several infinitely crowded extremes of the cut
+    # front survives is a random tie-break in pymoo
+    np.testing.assert_array_equal(np.sort(rank), np.sort(reference.get("rank")))
+    np.testing.assert_allclose(np.sort(crowding), np.sort(reference.get("crowding")))
+    assert len(set(chosen) & set(reference.get("X")[:, 0].astype(int))) >= 28
+
+
+class _ZDT1WithFailureShare(Problem):
+    """ZDT1 with the robust problem's last constraint column (the failed-sample share, 0)."""
+
+    def __init__(self):
+        self.zdt = get_problem("zdt1", n_var=10)
+        super().__init__(n_var=10, n_obj=2, n_ieq_constr=1, xl=self.zdt.xl, xu=self.zdt.xu)
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        out["F"] = self.zdt.evaluate(X, return_values_of=["F"])
+        out["G"] = np.zeros((len(X), 1))
+
+
+def _distance_to_zdt1_front(F: np.ndarray) -> float:
+    """Mean distance of each design to the true front f₂ = 1 − √f₁, f₁ ∈ [0, 1]."""
+    f1 = np.linspace(0.0, 1.0, 2001)
+    front = np.stack([f1, 1.0 - np.sqrt(f1)], axis=1)
+    return float(np.mean(np.min(np.linalg.norm(F[:, None, :] - front[None], axis=2), axis=1)))
+
+
+def test_surrogate_search_converges_faster_than_plain_nsga2_on_zdt1():
+    distances = {}
+    for label, algorithm in (("plain", NSGA2(pop_size=20, sampling=LHS())),
+                             ("surrogate", SurrogateNSGA2(20, pop_size=20, sampling=LHS()))):
+        result = minimize(_ZDT1WithFailureShare(), algorithm, ("n_gen", 8), seed=3, verbose=False)
+        assert result.algorithm.evaluator.n_eval == 160  # the same budget of real evaluations
+        distances[label] = _distance_to_zdt1_front(result.pop.get("F"))
+    # the random start lies about 3 away from the front (g(x) ≈ 1 + 9·0.5); seeds 3–5 measured 0.018–0.023 against 1.40–1.48
+    assert distances["surrogate"] < 0.1 * distances["plain"], distances  # measured: 0.02 against 1.4
+
+
+def _study(**algorithm):
+    return load_study(small_study(population=16, generations=4, samples=6, surrogate_generations=5, **algorithm))
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    checkpoints = []
+    result = run_study(_study(), on_generation=lambda r, blob: checkpoints.append(blob))
+    return result, checkpoints
+
+
+def _front(result):
+    return np.array([list(p.x.values()) + list(p.objectives.values()) for p in result.pareto])
+
+
+def test_surrogate_selects_the_algorithm_and_keeps_the_budget(baseline):
+    assert isinstance(make_algorithm(_study()), SurrogateNSGA2)
+    result, _ = baseline
+    assert [h.n_evals for h in result.history] == [16, 32, 48, 64]
+    assert result.pareto
+
+
+def test_surrogate_same_seed_same_front_and_resume_identical(baseline):
+    result, checkpoints = baseline
+    np.testing.assert_array_equal(_front(result), _front(run_study(_study())))
+    for k in (1, 3):
+        np.testing.assert_array_equal(_front(result), _front(run_study(_study(), checkpoint=checkpoints[k - 1])))
+
+
+def test_surrogate_changes_the_search(baseline):
+    plain = run_study(load_study(small_study(population=16, generations=4, samples=6)))
+    result, _ = baseline
+    np.testing.assert_array_equal(np.array(plain.history[0].X), np.array(result.history[0].X))
+    assert not np.array_equal(np.array(plain.history[1].X), np.array(result.history[1].X))
+
+
+@pytest.mark.parametrize("changes, expected", [
+    (dict(name="nsga3", surrogate_generations=5), "surrogate_generations 5 needs name 'nsga2'"),
+    (dict(prescreen=4, surrogate_generations=5), "either prescreen or surrogate_generations"),
+    (dict(surrogate_generations=201), "algorithm.surrogate_generations: must be <= 200 (got 201)"),
+])
+def test_surrogate_validation_names_the_field(changes, expected):
+    with pytest.raises(StudyFileError) as exc:
+        load_study(small_study(**changes))
+    assert any(e.startswith("algorithm") and expected in e for e in exc.value.errors), exc.value.errors
+
+
+def test_surrogate_refuses_hostile_sizes():
+    data = small_study(population=6_000, surrogate_generations=5)
+    data["uncertainty"]["samples"] = 2
+    data["settings"]["reevaluation_samples"] = 2
+    with pytest.raises(StudyFileError) as exc:
+        load_study(data)
+    (line,) = exc.value.errors
+    assert line.startswith("algorithm.surrogate_generations:") and "6,000" in line and "5,000" in line
