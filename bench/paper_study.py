@@ -81,6 +81,25 @@ def timed(data: dict):
     return result, time.perf_counter() - t
 
 
+def compare(split: str, runs: list, ref, ref_label: str) -> None:
+    """Print HV(run)/HV(reference) per seed and the median, for the estimates and the
+    re-estimates, on the two fixed normalisations (the reference's initial population, and
+    the bounds of all the fronts compared)."""
+    start = initial_spread(ref)
+    for reevaluated in (False, True):
+        fronts = [front(r, reevaluated) for r in runs]
+        ref_front = front(ref, reevaluated)
+        everything = np.vstack(fronts + [ref_front])
+        label = "200-sample re-estimates" if reevaluated else "optimisation estimates"
+        for bounds_label, (lower, upper) in (("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
+                                             ("bounds of the initial population", start)):
+            ref_hv = normalised_hypervolume(ref_front, lower, upper)
+            ratios = [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
+            print(f"## front quality, {split} vs {ref_label} ({label}, {bounds_label}): "
+                  f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in ratios)}; "
+                  f"median {statistics.median(ratios):.3f}", flush=True)
+
+
 def estimate_gaps(result) -> dict[str, float]:
     names = result.objective_names
     return {n: float(np.mean([abs(p.objectives[n] - p.reevaluated[n]) for p in result.pareto])) for n in names}
@@ -111,28 +130,27 @@ def main() -> None:
     if not args.skip_reference:
         generations = 10 * args.reference_factor
         ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000))
-        print(f"reference: {generations} generations, {len(front(ref))} designs, {w:.1f} s", flush=True)
-        start = initial_spread(ref)
+        print(f"reference: plain NSGA-II, {generations} generations, {len(front(ref))} designs, {w:.1f} s", flush=True)
+        surrogate_ref = None
         for split in args.only:
             settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
-            runs = []
+            runs, walls = [], []
             for seed in range(1, args.seeds + 1):
                 r, w = timed(variant(algorithm__seed=seed, algorithm__generations=BUDGET // settings["algorithm__population"],
                                      **settings))
                 runs.append(r)
+                walls.append(w)
                 print(f"{split}, seed {seed}: {len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
-            for reevaluated in (False, True):
-                fronts = [front(r, reevaluated) for r in runs]
-                ref_front = front(ref, reevaluated)
-                everything = np.vstack(fronts + [ref_front])
-                label = "200-sample re-estimates" if reevaluated else "optimisation estimates"
-                for bounds_label, (lower, upper) in (("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
-                                                     ("bounds of the initial population", start)):
-                    ref_hv = normalised_hypervolume(ref_front, lower, upper)
-                    ratios = [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
-                    print(f"## front quality, {split} ({label}, {bounds_label}): "
-                          f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in ratios)}; "
-                          f"median {statistics.median(ratios):.3f}", flush=True)
+            print(f"{split}: median wall time {statistics.median(walls):.1f} s", flush=True)
+            compare(split, runs, ref, "plain NSGA-II × 10")
+            if "surrogate_generations" in CONFIGURATIONS[split]:
+                # the stricter yardstick: the same algorithm at ten times the budget
+                if surrogate_ref is None:
+                    surrogate_ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000,
+                                                     **{k: v for k, v in settings.items() if k != "algorithm__population"}))
+                    print(f"reference: {split.split(', ')[1]}, {generations} generations, "
+                          f"{len(front(surrogate_ref))} designs, {w:.1f} s", flush=True)
+                compare(split, runs, surrogate_ref, "the same algorithm × 10")
 
     # 3. Robustness of the 20-sample estimates: MC against LHS.
     for method in ("mc", "lhs"):

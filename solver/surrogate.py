@@ -1,10 +1,10 @@
 """NSGA-II assisted by quadratic response surfaces (``algorithm.surrogate_generations``).
 
 Each generation, every objective and constraint of the designs evaluated so far is fitted
-with a full quadratic response surface; an inner NSGA-II runs ``surrogate_generations``
-generations on those surfaces, started from the current population; and of its final
-designs, the population size that rank-and-crowding prefers on the predictions (and that
-have not been evaluated before) are evaluated for real. The evaluation budget is unchanged:
+with a full quadratic response surface; an inner NSGA-II of twice the population runs
+``surrogate_generations`` generations on those surfaces, started from the current
+population; and of its final designs not evaluated before, the population size that
+rank-and-crowding prefers on the predictions are evaluated for real. The evaluation budget is unchanged:
 one population of robust evaluations per generation. The real survival step is NSGA-II's.
 
 Notes
@@ -38,6 +38,9 @@ RIDGE = 1e-4
 # pymoo's NSGA-II defaults: SBX (η 15, crossover probability 0.9, each variable with 0.5), PM (η 20, 1/n_var)
 SBX_ETA, SBX_PROB, SBX_PROB_VAR, PM_ETA = 15.0, 0.9, 0.5, 20.0
 MAX_TRAINING_DESIGNS = 20_000  # the most recent evaluations kept for the fit (in the checkpoint)
+# The inner search's population, in outer populations: rank and crowding on the predictions
+# then pick the outer population from it (1 or 3 gave lower fronts: docs/benchmarks.md)
+INNER_POPULATION_FACTOR = 2
 
 
 class QuadraticSurface:
@@ -109,13 +112,14 @@ def _survivors(F: np.ndarray, cv: np.ndarray, n: int) -> tuple[np.ndarray, np.nd
 
 
 def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, xu: np.ndarray,
-                     generations: int, rng: np.random.Generator) -> np.ndarray:
-    """NSGA-II on the surrogate from the population X0 (n, n_var): the final population.
+                     generations: int, rng: np.random.Generator, size: int) -> np.ndarray:
+    """NSGA-II of population ``size`` on the surrogate, started from X0 (n, n_var): its
+    final population (size, n_var).
 
     Array operations only (binary tournament on rank and crowding, SBX, polynomial
     mutation, exact duplicates dropped, rank-and-crowding survival), so one inner
     generation costs milliseconds, not pymoo's per-individual bookkeeping."""
-    n, n_var = X0.shape
+    n, n_var = size, X0.shape[1]
     _, first = np.unique(X0, axis=0, return_index=True)
     X = X0[np.sort(first)]  # distinct rows: the merge below relies on it
     F, G = model.predict(X)
@@ -180,7 +184,7 @@ class SurrogateNSGA2(NSGA2):
         X_seen, F_seen, G_seen = self.evaluated
         model = RobustSurrogate(self.problem.xl, self.problem.xu, X_seen, F_seen, G_seen)
         X = surrogate_search(model, self.pop.get("X"), self.problem.xl, self.problem.xu,
-                             self.inner_generations, self.random_state)
+                             self.inner_generations, self.random_state, INNER_POPULATION_FACTOR * self.pop_size)
         X = X[~_rows_in(X, X_seen)]
         if len(X) > self.n_offsprings:
             F, G = model.predict(X)
