@@ -18,8 +18,9 @@ defined also while n is smaller than the number of features (generation 0: 360 d
 statistics (F = 1e30), so the surfaces are fitted on the others, and the failed-sample
 share (G's last column) is predicted by the k-nearest-neighbour rule of
 :mod:`solver.prescreen`. On the paper's study, held-out Spearman rank correlations of the
-quadratic predictions with the 20-sample estimates are 0.72–0.99 per objective (k-NN:
-0.64–0.90); docs/benchmarks.md has the effect on the front.
+quadratic predictions with the 20-sample estimates are 0.55–0.99 per objective (k-NN:
+0.57–0.88; the STDV objectives are the noisy, low ones); docs/benchmarks.md has these and
+the effect on the front.
 """
 from __future__ import annotations
 
