@@ -105,6 +105,9 @@ BAD_STUDIES = {
     "wrong type": (lambda d: d["algorithm"].update(population="many"), "algorithm.population"),
     "missing field": (lambda d: d.pop("objectives"), "objectives"),
     "oversized study": (lambda d: d["algorithm"].update(population=5000, generations=1000), "algorithm.population"),
+    "surrogate with another algorithm": (lambda d: d["algorithm"].update(name="nsga3", surrogate_generations=5), "algorithm"),
+    "surrogate for too large a population": (lambda d: d["algorithm"].update(population=6000, surrogate_generations=5),
+                                             "algorithm.surrogate_generations"),
 }
 
 
