@@ -66,6 +66,38 @@ class QuadraticSurface:
         return ((self._features(z) - self.phi_mean) @ self.W) * self.y_std + self.y_mean
 
 
+def _squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :] - 2.0 * a @ b.T
+
+
+class FailedShareKNN:
+    """:class:`InverseDistanceKNN` of the failed-sample share, exact but cheaper where the
+    share is zero for most designs: a query whose nearest failed design lies beyond the
+    k-th nearest of a subset of the training designs (the most recent) has no failed design
+    among its k nearest, so its prediction is exactly 0 without the full distance matrix."""
+
+    SUBSET = 1000
+
+    def __init__(self, z: np.ndarray, share: np.ndarray):
+        self.full = InverseDistanceKNN(z, share[:, None])
+        self.failed_z = z[share > 0.0]
+        self.subset = z[-self.SUBSET:]
+
+    def predict(self, q: np.ndarray) -> np.ndarray:
+        """(n, 1) predicted shares at q (n, d)."""
+        out = np.zeros((len(q), 1))
+        if len(self.failed_z) == 0:
+            return out
+        nearest_failed = _squared_distances(q, self.failed_z).min(axis=1)
+        k = self.full.k
+        kth = np.partition(_squared_distances(q, self.subset), k - 1, axis=1)[:, k - 1] \
+            if len(self.subset) >= k else np.full(len(q), np.inf)
+        near = nearest_failed <= kth * (1 + 1e-9) + 1e-12  # margin for rounding: undecided go exact
+        if near.any():
+            out[near] = self.full.predict(q[near])
+        return out
+
+
 class RobustSurrogate:
     """Quadratic surfaces of F and of G but its last column; k-NN for the failed share."""
 
@@ -77,7 +109,7 @@ class RobustSurrogate:
             clean = np.ones(len(X), dtype=bool)
         self.n_obj = F.shape[1]
         self.surface = QuadraticSurface(z[clean], np.hstack([F[clean], G[clean, :-1]]))
-        self.failed = InverseDistanceKNN(z, G[:, -1:])
+        self.failed = FailedShareKNN(z, G[:, -1])
 
     def scaled(self, X: np.ndarray) -> np.ndarray:
         return 2.0 * (X - self.xl) / self.span - 1.0

@@ -21,7 +21,8 @@ from pymoo.problems import get_problem
 
 from solver.runner import make_algorithm, run_study
 from solver.study import StudyFileError, load_study
-from solver.surrogate import QuadraticSurface, SurrogateNSGA2, _survivors
+from solver.prescreen import knn_predict
+from solver.surrogate import FailedShareKNN, QuadraticSurface, SurrogateNSGA2, _survivors
 
 from .study_helpers import small_study
 
@@ -45,6 +46,18 @@ def test_quadratic_surface_is_defined_below_the_feature_count():
     prediction = QuadraticSurface(z, Y).predict(z)
     assert np.all(np.isfinite(prediction))
     assert np.corrcoef(prediction[:, 0], Y[:, 0])[0, 1] > 0.99
+
+
+def test_failed_share_knn_is_exactly_the_full_knn():
+    # the pruned k-NN must give the full inverse-distance k-NN's values, zero or not
+    rng = np.random.default_rng(4)
+    z = rng.uniform(-1, 1, size=(3000, 30))
+    share = np.where(rng.uniform(size=3000) < 0.01, rng.choice([0.05, 0.5, 1.0], size=3000), 0.0)
+    queries = np.vstack([rng.uniform(-1, 1, size=(500, 30)),
+                         z[share > 0] + rng.normal(scale=0.05, size=(int((share > 0).sum()), 30))])
+    predicted = FailedShareKNN(z, share).predict(queries)
+    np.testing.assert_array_equal(predicted, knn_predict(z, share[:, None], queries))
+    assert (predicted > 0).sum() >= (share > 0).sum()  # the queries beside failed designs see them
 
 
 def test_survival_matches_pymoo_rank_and_crowding():
