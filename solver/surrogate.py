@@ -88,11 +88,15 @@ class FailedShareKNN:
         out = np.zeros((len(q), 1))
         if len(self.failed_z) == 0:
             return out
-        nearest_failed = _squared_distances(q, self.failed_z).min(axis=1)
         k = self.full.k
-        kth = np.partition(_squared_distances(q, self.subset), k - 1, axis=1)[:, k - 1] \
-            if len(self.subset) >= k else np.full(len(q), np.inf)
-        near = nearest_failed <= kth * (1 + 1e-9) + 1e-12  # margin for rounding: undecided go exact
+        near = np.zeros(len(q), dtype=bool)
+        step = max(1, InverseDistanceKNN.CHUNK_ELEMENTS // max(len(self.failed_z), len(self.subset)))
+        for lo in range(0, len(q), step):  # blocks bound the memory, not a per-design loop
+            block = q[lo:lo + step]
+            nearest_failed = _squared_distances(block, self.failed_z).min(axis=1)
+            kth = np.partition(_squared_distances(block, self.subset), k - 1, axis=1)[:, k - 1] \
+                if len(self.subset) >= k else np.full(len(block), np.inf)
+            near[lo:lo + step] = nearest_failed <= kth * (1 + 1e-9) + 1e-12  # undecided go exact
         if near.any():
             out[near] = self.full.predict(q[near])
         return out
