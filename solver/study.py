@@ -138,6 +138,15 @@ class Algorithm(_Model):
     # > 0: offspring from this many generations of NSGA-II on quadratic surrogates (solver/surrogate.py)
     surrogate_generations: Annotated[int, Field(ge=0, le=200)] = 0
 
+    @property
+    def label(self) -> str:
+        """The algorithm in words, as the viewer shows it."""
+        if self.surrogate_generations:
+            return f"{self.name} with quadratic surrogates ({self.surrogate_generations} inner generations)"
+        if self.prescreen > 1:
+            return f"{self.name} with {self.prescreen}-fold k-NN pre-screening"
+        return self.name
+
     @model_validator(mode="after")
     def _surrogates_with_nsga2(self) -> "Algorithm":
         if self.prescreen > 1 and self.name != "nsga2":

@@ -170,6 +170,10 @@ def test_submit_list_get_cancel_delete(client):
     detail = client.get(f"/api/studies/{sid}").json()
     assert detail["status"] == "queued" and detail["history"] == [] and detail["eta_s"] is None
     assert len(detail["objective_names"]) == 6 and len(detail["variable_paths"]) == 30
+    assert detail["algorithm"] == "nsga2"
+    surrogate = client.post("/api/studies", json=small_study(surrogate_generations=5)).json()["id"]
+    assert client.get(f"/api/studies/{surrogate}").json()["algorithm"] == \
+        "nsga2 with quadratic surrogates (5 inner generations)"
     spec = client.get(f"/api/studies/{sid}/spec").json()
     assert isinstance(spec["system"], dict)  # stored with the system inlined
     assert client.get(f"/api/studies/{sid}/pareto").json()["source"] == "none"

@@ -71,6 +71,7 @@ def test_pareto_scatter_draws_the_api_front(page, server):
     want = [(d["objectives"][names[0]], d["objectives"][names[1]]) for d in pareto["designs"]]
     got = zip(t["x"], t["y"])
     assert flat(got) == pytest.approx(flat(want))
+    assert " · nsga2 · " in page.inner_text("#summary")  # the search that made the front
     # All stored designs are drawn too (feasible + infeasible = population × generations).
     study = server.get_json(f"/api/studies/{server.study_id}")
     n = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])

@@ -86,6 +86,7 @@ class StudyPublic(StudySummary):
     heartbeat_at: dt.datetime | None
     population: int | None = None
     samples: int | None = None
+    algorithm: str | None = Field(default=None, description="the search, e.g. 'nsga2' or 'nsga2 with quadratic surrogates (20 inner generations)'")
     objective_names: list[str] = []
     constraint_names: list[str] = []
     variable_paths: list[str] = []

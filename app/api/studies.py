@@ -137,9 +137,11 @@ def _names(row) -> dict[str, Any]:  # noqa: ANN001
         return {"objective_names": [], "constraint_names": [],
                 "variable_paths": [v.get("path", "") for v in spec.get("design_variables", [])],
                 "population": spec.get("algorithm", {}).get("population"),
-                "samples": spec.get("uncertainty", {}).get("samples")}
+                "samples": spec.get("uncertainty", {}).get("samples"),
+                "algorithm": spec.get("algorithm", {}).get("name")}
     return {"objective_names": list(study.objective_names), "constraint_names": list(study.constraint_names),
-            "variable_paths": list(study.variable_paths), "population": study.population, "samples": study.samples}
+            "variable_paths": list(study.variable_paths), "population": study.population, "samples": study.samples,
+            "algorithm": study.spec.algorithm.label}
 
 
 def _eta(row, history: list[dict[str, Any]]) -> float | None:

@@ -175,7 +175,7 @@ function fillMenus() {
 
 function summary(study, pareto) {
   const hv = study.hypervolume === null ? "–" : fmt(study.hypervolume, 3);
-  const parts = [`status ${study.status}`, `${study.generations_done}/${study.generations_total} generations`,
+  const parts = [`status ${study.status}`, study.algorithm ?? "nsga2", `${study.generations_done}/${study.generations_total} generations`,
     `population ${study.population ?? "?"}`, `${study.samples ?? "?"} samples per design`, `${study.n_evals} robust evaluations`,
     `hypervolume ${hv}`, `${pareto.designs.length} Pareto designs (${pareto.source === "final" ? "final, re-evaluated" : "latest generation, running"})`];
   if (data?.n) parts.push(`${data.n} stored designs${data.failed ? ` (${data.failed} with failed evaluations, not plotted)` : ""}`);
