@@ -60,6 +60,13 @@ def knn_predict(X_train: np.ndarray, Y_train: np.ndarray, X: np.ndarray, k: int 
     return InverseDistanceKNN(X_train, Y_train, k).predict(X)
 
 
+def rows_in(X: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """Boolean (len(X),): rows of X equal to a row of ``seen`` (exact, by sorting)."""
+    _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    return np.isin(inverse[len(seen):], inverse[:len(seen)])
+
+
 class ExactDuplicateElimination(DuplicateElimination):
     """Drops designs whose X equals an earlier one or one of ``other``, by sorting rows
     (``np.unique``), not by pymoo's all-pairs distances, which at a ``prescreen``-fold
@@ -72,31 +79,24 @@ class ExactDuplicateElimination(DuplicateElimination):
             repeated = np.ones(len(X), dtype=bool)
             repeated[first] = False
             return is_duplicate | repeated
-        seen = np.asarray(other.get("X"), dtype=float)
-        _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
-        inverse = inverse.ravel()
-        return is_duplicate | np.isin(inverse[len(seen):], inverse[:len(seen)])
+        return is_duplicate | rows_in(X, np.asarray(other.get("X"), dtype=float))
 
 
-class PrescreenedNSGA2(NSGA2):
-    """NSGA-II whose offspring are pre-screened ``factor``-fold by :func:`knn_predict`."""
+class RemembersEvaluations:
+    """Mixin for a pymoo algorithm: keeps the X, F, G of the most recent evaluated designs
+    in ``self.evaluated`` (in the checkpoint), at most ``archive_size()`` rows."""
 
-    def __init__(self, factor: int, **kwargs):
-        kwargs["eliminate_duplicates"] = ExactDuplicateElimination()
-        super().__init__(**kwargs)
-        self.factor = int(factor)
-        self.evaluated: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # X, F, G
+    evaluated: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # X, F, G
+
+    def archive_size(self) -> int:
+        raise NotImplementedError
 
     def _remember(self, evaluated: Population) -> None:
         X, F, G = evaluated.get("X"), evaluated.get("F"), evaluated.get("G")
         if self.evaluated is not None:
             X, F, G = (np.vstack([a, b]) for a, b in zip(self.evaluated, (X, F, G)))
-        keep = ARCHIVE_GENERATIONS * self.pop_size
+        keep = self.archive_size()
         self.evaluated = (X[-keep:], F[-keep:], G[-keep:])
-
-    def _scaled(self, X: np.ndarray) -> np.ndarray:
-        xl, xu = self.problem.xl, self.problem.xu
-        return (X - xl) / np.where(xu > xl, xu - xl, 1.0)
 
     def _initialize_advance(self, infills=None, **kwargs):  # noqa: ANN001
         self._remember(infills)
@@ -106,6 +106,22 @@ class PrescreenedNSGA2(NSGA2):
         if infills is not None:
             self._remember(infills)
         super()._advance(infills=infills, **kwargs)
+
+
+class PrescreenedNSGA2(RemembersEvaluations, NSGA2):
+    """NSGA-II whose offspring are pre-screened ``factor``-fold by :func:`knn_predict`."""
+
+    def __init__(self, factor: int, **kwargs):
+        kwargs["eliminate_duplicates"] = ExactDuplicateElimination()
+        super().__init__(**kwargs)
+        self.factor = int(factor)
+
+    def archive_size(self) -> int:
+        return ARCHIVE_GENERATIONS * self.pop_size
+
+    def _scaled(self, X: np.ndarray) -> np.ndarray:
+        xl, xu = self.problem.xl, self.problem.xu
+        return (X - xl) / np.where(xu > xl, xu - xl, 1.0)
 
     def _infill(self):
         candidates = self.mating.do(self.problem, self.pop, self.n_offsprings * self.factor, algorithm=self,

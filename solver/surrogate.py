@@ -33,7 +33,7 @@ from pymoo.operators.mutation.pm import mut_pm
 from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
 from scipy.linalg import cho_factor, cho_solve
 
-from .prescreen import InverseDistanceKNN
+from .prescreen import InverseDistanceKNN, RemembersEvaluations, rows_in
 
 RIDGE = 1e-4
 # pymoo's NSGA-II defaults: SBX (η 15, crossover probability 0.9, each variable with 0.5), PM (η 20, 1/n_var)
@@ -187,42 +187,22 @@ def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, x
     return X
 
 
-def _rows_in(X: np.ndarray, seen: np.ndarray) -> np.ndarray:
-    """Boolean (len(X),): rows of X equal to a row of ``seen`` (exact, by sorting)."""
-    _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
-    inverse = inverse.ravel()
-    return np.isin(inverse[len(seen):], inverse[:len(seen)])
-
-
-class SurrogateNSGA2(NSGA2):
+class SurrogateNSGA2(RemembersEvaluations, NSGA2):
     """NSGA-II whose offspring come from an inner NSGA-II run on :class:`RobustSurrogate`."""
 
     def __init__(self, inner_generations: int, **kwargs):
         super().__init__(**kwargs)
         self.inner_generations = int(inner_generations)
-        self.evaluated: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # X, F, G
 
-    def _remember(self, evaluated: Population) -> None:
-        X, F, G = evaluated.get("X"), evaluated.get("F"), evaluated.get("G")
-        if self.evaluated is not None:
-            X, F, G = (np.vstack([a, b]) for a, b in zip(self.evaluated, (X, F, G)))
-        self.evaluated = (X[-MAX_TRAINING_DESIGNS:], F[-MAX_TRAINING_DESIGNS:], G[-MAX_TRAINING_DESIGNS:])
-
-    def _initialize_advance(self, infills=None, **kwargs):  # noqa: ANN001
-        self._remember(infills)
-        super()._initialize_advance(infills=infills, **kwargs)
-
-    def _advance(self, infills=None, **kwargs):  # noqa: ANN001
-        if infills is not None:
-            self._remember(infills)
-        super()._advance(infills=infills, **kwargs)
+    def archive_size(self) -> int:
+        return MAX_TRAINING_DESIGNS
 
     def _infill(self):
         X_seen, F_seen, G_seen = self.evaluated
         model = RobustSurrogate(self.problem.xl, self.problem.xu, X_seen, F_seen, G_seen)
         X = surrogate_search(model, self.pop.get("X"), self.problem.xl, self.problem.xu,
                              self.inner_generations, self.random_state, INNER_POPULATION_FACTOR * self.pop_size)
-        X = X[~_rows_in(X, X_seen)]
+        X = X[~rows_in(X, X_seen)]
         if len(X) > self.n_offsprings:
             F, G = model.predict(X)
             chosen = RankAndCrowding().do(self.problem, Population.new(X=X, F=F, G=G),
@@ -231,7 +211,7 @@ class SurrogateNSGA2(NSGA2):
         if len(X) < self.n_offsprings:  # the surfaces' optimum is already evaluated: mate the rest
             mated = self.mating.do(self.problem, self.pop, self.n_offsprings - len(X), algorithm=self,
                                    random_state=self.random_state).get("X")
-            mated = mated[~_rows_in(mated, np.vstack([X_seen, X]))] if len(mated) else mated
+            mated = mated[~rows_in(mated, np.vstack([X_seen, X]))] if len(mated) else mated
             X = np.vstack([X, mated]) if len(mated) else X
         if len(X) == 0:  # nothing new left to evaluate: the search is over
             self.termination.force_termination = True

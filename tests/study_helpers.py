@@ -21,3 +21,39 @@ def small_study(population: int = 24, generations: int = 4, samples: int = 8, **
     data["uncertainty"]["samples"] = samples
     data["settings"]["reevaluation_samples"] = 40
     return copy.deepcopy(data)
+
+
+def run_with_checkpoints(study):
+    """Run a study; its result and the checkpoint after every generation."""
+    from solver.runner import run_study
+
+    checkpoints = []
+    result = run_study(study, on_generation=lambda record, blob: checkpoints.append(blob))
+    return result, checkpoints
+
+
+def front_rows(result):
+    """The reported front as rows of variables and objective estimates."""
+    import numpy as np
+
+    return np.array([list(p.x.values()) + list(p.objectives.values()) for p in result.pareto])
+
+
+def assert_reproducible_and_resumable(make_study, result, checkpoints, resume_after=(1, 3)):
+    """The same seed gives the same front, and a resume from a checkpoint the identical one."""
+    import numpy as np
+
+    from solver.runner import run_study
+
+    np.testing.assert_array_equal(front_rows(result), front_rows(run_study(make_study())))
+    for k in resume_after:
+        resumed = run_study(make_study(), checkpoint=checkpoints[k - 1])
+        np.testing.assert_array_equal(front_rows(result), front_rows(resumed))
+
+
+def assert_same_start_other_offspring(plain, result):
+    """Generation 0 is the same LHS sample as plain NSGA-II's; the offspring after it differ."""
+    import numpy as np
+
+    np.testing.assert_array_equal(np.array(plain.history[0].X), np.array(result.history[0].X))
+    assert not np.array_equal(np.array(plain.history[1].X), np.array(result.history[1].X))

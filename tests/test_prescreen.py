@@ -15,7 +15,8 @@ from solver.prescreen import ExactDuplicateElimination, PrescreenedNSGA2, knn_pr
 from solver.runner import make_algorithm, run_study
 from solver.study import StudyFileError, load_study
 
-from .study_helpers import small_study
+from .study_helpers import (assert_reproducible_and_resumable, assert_same_start_other_offspring, run_with_checkpoints,
+                            small_study)
 
 
 def test_knn_prediction_by_hand():
@@ -44,36 +45,24 @@ def _study(**algorithm):
 
 @pytest.fixture(scope="module")
 def baseline():
-    checkpoints = []
-    result = run_study(_study(), on_generation=lambda r, blob: checkpoints.append(blob))
-    return result, checkpoints
-
-
-def _front(result):
-    return np.array([list(p.x.values()) + list(p.objectives.values()) for p in result.pareto])
+    return run_with_checkpoints(_study())
 
 
 def test_prescreen_selects_the_algorithm_and_keeps_the_budget(baseline):
     assert isinstance(make_algorithm(_study()), PrescreenedNSGA2)
     result, _ = baseline
-    # 16 evaluated designs per generation, as without pre-screening
+    # 16 evaluated designs per generation, as plain NSGA-II
     assert [h.n_evals for h in result.history] == [16, 32, 48, 64]
     assert result.pareto
 
 
 def test_prescreen_same_seed_same_front_and_resume_identical(baseline):
-    result, checkpoints = baseline
-    np.testing.assert_array_equal(_front(result), _front(run_study(_study())))
-    for k in (1, 3):
-        np.testing.assert_array_equal(_front(result), _front(run_study(_study(), checkpoint=checkpoints[k - 1])))
+    assert_reproducible_and_resumable(_study, *baseline)
 
 
 def test_prescreen_changes_the_search(baseline):
     plain = run_study(load_study(small_study(population=16, generations=4, samples=6)))
-    result, _ = baseline
-    # the first generation is the same LHS sample; the pre-screened offspring differ after it
-    np.testing.assert_array_equal(np.array(plain.history[0].X), np.array(result.history[0].X))
-    assert not np.array_equal(np.array(plain.history[1].X), np.array(result.history[1].X))
+    assert_same_start_other_offspring(plain, baseline[0])
 
 
 def test_prescreen_needs_nsga2():

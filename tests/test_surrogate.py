@@ -24,7 +24,8 @@ from solver.study import StudyFileError, load_study
 from solver.prescreen import knn_predict
 from solver.surrogate import FailedShareKNN, QuadraticSurface, SurrogateNSGA2, _survivors
 
-from .study_helpers import small_study
+from .study_helpers import (assert_reproducible_and_resumable, assert_same_start_other_offspring, run_with_checkpoints,
+                            small_study)
 
 
 def test_quadratic_surface_recovers_a_quadratic():
@@ -112,34 +113,24 @@ def _study(**algorithm):
 
 @pytest.fixture(scope="module")
 def baseline():
-    checkpoints = []
-    result = run_study(_study(), on_generation=lambda r, blob: checkpoints.append(blob))
-    return result, checkpoints
-
-
-def _front(result):
-    return np.array([list(p.x.values()) + list(p.objectives.values()) for p in result.pareto])
+    return run_with_checkpoints(_study())
 
 
 def test_surrogate_selects_the_algorithm_and_keeps_the_budget(baseline):
     assert isinstance(make_algorithm(_study()), SurrogateNSGA2)
     result, _ = baseline
+    # 16 evaluated designs per generation, as plain NSGA-II
     assert [h.n_evals for h in result.history] == [16, 32, 48, 64]
     assert result.pareto
 
 
 def test_surrogate_same_seed_same_front_and_resume_identical(baseline):
-    result, checkpoints = baseline
-    np.testing.assert_array_equal(_front(result), _front(run_study(_study())))
-    for k in (1, 3):
-        np.testing.assert_array_equal(_front(result), _front(run_study(_study(), checkpoint=checkpoints[k - 1])))
+    assert_reproducible_and_resumable(_study, *baseline)
 
 
 def test_surrogate_changes_the_search(baseline):
     plain = run_study(load_study(small_study(population=16, generations=4, samples=6)))
-    result, _ = baseline
-    np.testing.assert_array_equal(np.array(plain.history[0].X), np.array(result.history[0].X))
-    assert not np.array_equal(np.array(plain.history[1].X), np.array(result.history[1].X))
+    assert_same_start_other_offspring(plain, baseline[0])
 
 
 @pytest.mark.parametrize("changes, expected", [
