@@ -60,7 +60,7 @@ def summary_text(study: Study, result: StudyResult) -> str:
     last = hist[-1] if hist else None
     lines = [f"Study: {study.name}",
              f"{len(study.variable_paths)} variables, {len(study.objective_names)} objectives, "
-             f"{len(study.constraint_names)} constraint bounds; {study.spec.algorithm.name}, population "
+             f"{len(study.constraint_names)} constraint bounds; {study.spec.algorithm.label}, population "
              f"{study.population}, {study.generations} generations, {study.samples} samples "
              f"({study.spec.uncertainty.sampling})"]
     if last:
