@@ -25,6 +25,7 @@ from pymoo.core.population import Population
 
 NEIGHBOURS = 10
 ARCHIVE_GENERATIONS = 10
+MAX_ARCHIVE = 20_000  # rows, whatever the population (the archive is in every checkpoint)
 
 
 class InverseDistanceKNN:
@@ -42,7 +43,7 @@ class InverseDistanceKNN:
     def predict(self, X: np.ndarray) -> np.ndarray:
         """(n, d_out) predictions at X (n, d)."""
         out = np.empty((X.shape[0], self.Y.shape[1]))
-        step = max(1, self.CHUNK_ELEMENTS // self.X.shape[0])
+        step = max(1, self.CHUNK_ELEMENTS // max(self.X.shape[0], self.k * self.X.shape[1]))
         for lo in range(0, X.shape[0], step):  # chunks bound the memory, not a per-design loop
             q = X[lo:lo + step]
             d2 = np.einsum("ij,ij->i", q, q)[:, None] + self.sq[None, :] - 2.0 * q @ self.X.T
@@ -117,7 +118,7 @@ class PrescreenedNSGA2(RemembersEvaluations, NSGA2):
         self.factor = int(factor)
 
     def archive_size(self) -> int:
-        return ARCHIVE_GENERATIONS * self.pop_size
+        return min(ARCHIVE_GENERATIONS * self.pop_size, MAX_ARCHIVE)
 
     def _scaled(self, X: np.ndarray) -> np.ndarray:
         xl, xu = self.problem.xl, self.problem.xu

@@ -24,9 +24,10 @@ FINAL_STREAM = 1
 
 
 def make_algorithm(study: Study):
-    """The study's algorithm by name, with pymoo's default operators and duplicate elimination
-    (NSGA-II with surrogate pre-screening when ``algorithm.prescreen`` > 1, with offspring
-    from quadratic surrogates when ``algorithm.surrogate_generations`` > 0)."""
+    """The study's algorithm by name, with pymoo's default operators, LHS start and duplicate
+    elimination (NSGA-II with k-NN pre-screening and an exact duplicate check when
+    ``algorithm.prescreen`` > 1, with offspring from quadratic surrogates when
+    ``algorithm.surrogate_generations`` > 0)."""
     spec = study.spec.algorithm
     common = dict(pop_size=spec.population, sampling=LHS(), eliminate_duplicates=True)
     if spec.name == "nsga2" and spec.surrogate_generations:

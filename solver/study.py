@@ -141,7 +141,8 @@ class Algorithm(_Model):
     def label(self) -> str:
         """The algorithm in words, as the viewer shows it."""
         if self.surrogate_generations:
-            return f"{self.name} with quadratic surrogates ({self.surrogate_generations} inner generations)"
+            plural = "s" if self.surrogate_generations > 1 else ""
+            return f"{self.name} with quadratic surrogates ({self.surrogate_generations} inner generation{plural})"
         if self.prescreen > 1:
             return f"{self.name} with {self.prescreen}-fold k-NN pre-screening"
         return self.name

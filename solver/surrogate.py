@@ -14,9 +14,10 @@ Variables are scaled to ``z = 2 (x − xl)/(xu − xl) − 1 ∈ [−1, 1]``. Th
 training mean; each output column is standardised and fitted by ridge regression,
 ``W = (ΦᵀΦ + λ I)⁻¹ Φᵀ Y`` with ``λ = RIDGE · n`` for n training designs, so the fit is
 defined also while n is smaller than the number of features (generation 0: 360 designs,
-496 features for the paper's 30 variables). Designs with a failed sample have no defined
-statistics (F = 1e30), so the surfaces are fitted on the others, and the failed-sample
-share (G's last column) is predicted by the k-nearest-neighbour rule of
+495 features for the paper's 30 variables). Designs with a failed sample have statistics
+over their valid samples only (F = 1e30 where too few are valid), so the surfaces are
+fitted on the designs without one (failing that, on those with finite statistics), and
+the failed-sample share (G's last column) is predicted by the k-nearest-neighbour rule of
 :mod:`solver.prescreen`. On the paper's study, held-out Spearman rank correlations of the
 quadratic predictions with the 20-sample estimates are 0.55–0.99 per objective (k-NN:
 0.57–0.88; the STDV objectives are the noisy, low ones); docs/benchmarks.md has these and
@@ -36,7 +37,9 @@ from scipy.linalg import cho_factor, cho_solve
 from .prescreen import InverseDistanceKNN, RemembersEvaluations, rows_in
 
 RIDGE = 1e-4
-# pymoo's NSGA-II defaults: SBX (η 15, crossover probability 0.9, each variable with 0.5), PM (η 20, 1/n_var)
+# The inner search's operators: pymoo's NSGA-II SBX (η 15, crossover probability 0.9, each
+# variable with 0.5) and polynomial mutation of η 20 with 1/n_var per variable, applied to
+# every child (pymoo mutates 90 % of them); binary tournament on rank, then crowding.
 SBX_ETA, SBX_PROB, SBX_PROB_VAR, PM_ETA = 15.0, 0.9, 0.5, 20.0
 MAX_TRAINING_DESIGNS = 20_000  # the most recent evaluations kept for the fit (in the checkpoint)
 # The inner search's population, in outer populations: rank and crowding on the predictions
@@ -94,8 +97,7 @@ class FailedShareKNN:
         for lo in range(0, len(q), step):  # blocks bound the memory, not a per-design loop
             block = q[lo:lo + step]
             nearest_failed = _squared_distances(block, self.failed_z).min(axis=1)
-            kth = np.partition(_squared_distances(block, self.subset), k - 1, axis=1)[:, k - 1] \
-                if len(self.subset) >= k else np.full(len(block), np.inf)
+            kth = np.partition(_squared_distances(block, self.subset), k - 1, axis=1)[:, k - 1]
             near[lo:lo + step] = nearest_failed <= kth * (1 + 1e-9) + 1e-12  # undecided go exact
         if near.any():
             out[near] = self.full.predict(q[near])
@@ -108,9 +110,10 @@ class RobustSurrogate:
     def __init__(self, xl: np.ndarray, xu: np.ndarray, X: np.ndarray, F: np.ndarray, G: np.ndarray):
         self.xl, self.span = xl, np.where(xu > xl, xu - xl, 1.0)
         z = self.scaled(X)
-        clean = (G[:, -1] <= 0.0) & np.all(np.abs(F) < 1e29, axis=1) & np.all(np.abs(G) < 1e29, axis=1)
-        if clean.sum() < 2:  # nothing to fit on: every design failed somewhere
-            clean = np.ones(len(X), dtype=bool)
+        finite = np.all(np.abs(F) < 1e29, axis=1) & np.all(np.abs(G) < 1e29, axis=1)
+        clean = finite & (G[:, -1] <= 0.0)
+        if clean.sum() < 2:  # every design failed somewhere: fit the statistics of the valid samples
+            clean = finite if finite.sum() >= 2 else np.ones(len(X), dtype=bool)
         self.n_obj = F.shape[1]
         self.surface = QuadraticSurface(z[clean], np.hstack([F[clean], G[clean, :-1]]))
         self.failed = FailedShareKNN(z, G[:, -1])
@@ -132,9 +135,10 @@ def _rank_and_crowding(F: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.nd
     feasible = cv <= 0.0
     if feasible.any():
         rank[feasible] = pareto_rank(F[feasible])
-        for r in np.unique(rank[feasible]):
-            members = np.flatnonzero(feasible & (rank == r))
-            crowd[members] = calc_crowding_distance(F[members]) if len(members) > 2 else np.inf
+        members = np.flatnonzero(feasible)
+        members = members[np.argsort(rank[members], kind="stable")]  # front by front, O(n log n)
+        for front in np.split(members, np.flatnonzero(np.diff(rank[members])) + 1):
+            crowd[front] = calc_crowding_distance(F[front]) if len(front) > 2 else np.inf
     top = rank[feasible].max() + 1 if feasible.any() else 0.0
     rank[~feasible] = top + np.argsort(np.argsort(cv[~feasible]))
     return rank, crowd
@@ -202,7 +206,9 @@ class SurrogateNSGA2(RemembersEvaluations, NSGA2):
         model = RobustSurrogate(self.problem.xl, self.problem.xu, X_seen, F_seen, G_seen)
         X = surrogate_search(model, self.pop.get("X"), self.problem.xl, self.problem.xu,
                              self.inner_generations, self.random_state, INNER_POPULATION_FACTOR * self.pop_size)
-        X = X[~rows_in(X, X_seen)]
+        # new designs only: not in the archive, nor in the population (an elite may outlive the archive)
+        seen = np.vstack([X_seen, self.pop.get("X")])
+        X = X[~rows_in(X, seen)]
         if len(X) > self.n_offsprings:
             F, G = model.predict(X)
             chosen = RankAndCrowding().do(self.problem, Population.new(X=X, F=F, G=G),
@@ -211,7 +217,7 @@ class SurrogateNSGA2(RemembersEvaluations, NSGA2):
         if len(X) < self.n_offsprings:  # the surfaces' optimum is already evaluated: mate the rest
             mated = self.mating.do(self.problem, self.pop, self.n_offsprings - len(X), algorithm=self,
                                    random_state=self.random_state).get("X")
-            mated = mated[~rows_in(mated, np.vstack([X_seen, X]))] if len(mated) else mated
+            mated = mated[~rows_in(mated, np.vstack([seen, X]))] if len(mated) else mated
             X = np.vstack([X, mated]) if len(mated) else X
         if len(X) == 0:  # nothing new left to evaluate: the search is over
             self.termination.force_termination = True

@@ -22,7 +22,7 @@ from pymoo.problems import get_problem
 from solver.runner import make_algorithm, run_study
 from solver.study import StudyFileError, load_study
 from solver.prescreen import knn_predict
-from solver.surrogate import FailedShareKNN, QuadraticSurface, SurrogateNSGA2, _survivors
+from solver.surrogate import FailedShareKNN, QuadraticSurface, RobustSurrogate, SurrogateNSGA2, _survivors
 
 from .study_helpers import (assert_reproducible_and_resumable, assert_same_start_other_offspring, run_with_checkpoints,
                             small_study)
@@ -49,6 +49,20 @@ def test_quadratic_surface_is_defined_below_the_feature_count():
     assert np.corrcoef(prediction[:, 0], Y[:, 0])[0, 1] > 0.99
 
 
+def test_fit_falls_back_to_valid_sample_statistics_when_every_design_failed_somewhere():
+    # every design lost some samples (share 0.2): the statistics of its valid samples are fitted
+    rng = np.random.default_rng(5)
+    X = rng.uniform(0.0, 10.0, size=(80, 2))
+    F = np.stack([(X[:, 0] - 3.0) ** 2 + X[:, 1], X[:, 0] * X[:, 1]], axis=1)
+    G = np.full((80, 1), 0.2)
+    F[:3] = 1e30  # three designs with no valid sample at all
+    model = RobustSurrogate(np.zeros(2), np.full(2, 10.0), X, F, G)
+    at = np.array([[3.0, 1.0], [8.0, 5.0]])
+    F_pred, G_pred = model.predict(at)
+    np.testing.assert_allclose(F_pred, [[1.0, 3.0], [30.0, 40.0]], rtol=0.02, atol=0.05)
+    np.testing.assert_allclose(G_pred, 0.2)
+
+
 def test_failed_share_knn_is_exactly_the_full_knn():
     # the pruned k-NN must give the full inverse-distance k-NN's values, zero or not
     rng = np.random.default_rng(4)
@@ -61,20 +75,26 @@ def test_failed_share_knn_is_exactly_the_full_knn():
     assert (predicted > 0).sum() >= (share > 0).sum()  # the queries beside failed designs see them
 
 
-def test_survival_matches_pymoo_rank_and_crowding():
+@pytest.mark.parametrize("n_feasible_share, n_survive", [(0.8, 30), (0.3, 40)])
+def test_survival_matches_pymoo_rank_and_crowding(n_feasible_share, n_survive):
+    # the second case keeps infeasible designs too (24 feasible of 80, 40 survive)
     rng = np.random.default_rng(2)
     F = rng.uniform(size=(80, 3))
-    G = np.where(rng.uniform(size=(80, 1)) < 0.2, rng.uniform(0.1, 1.0, size=(80, 1)), -1.0)
+    G = np.where(rng.uniform(size=(80, 1)) < 1 - n_feasible_share, rng.uniform(0.1, 1.0, size=(80, 1)), -1.0)
     cv = np.maximum(G, 0.0).sum(axis=1)
     pop = Population.new(X=np.arange(80)[:, None].astype(float), F=F, G=G)
-    reference = RankAndCrowding().do(Problem(n_var=1, n_obj=3, n_ieq_constr=1), pop, n_survive=30,
+    reference = RankAndCrowding().do(Problem(n_var=1, n_obj=3, n_ieq_constr=1), pop, n_survive=n_survive,
                                      random_state=np.random.default_rng(0))
-    chosen, rank, crowding = _survivors(F, cv, 30)
-    # equal (rank, crowding) pairs: which of several infinitely crowded extremes of the cut
-    # front survives is a random tie-break in pymoo
-    np.testing.assert_array_equal(np.sort(rank), np.sort(reference.get("rank")))
-    np.testing.assert_allclose(np.sort(crowding), np.sort(reference.get("crowding")))
-    assert len(set(chosen) & set(reference.get("X")[:, 0].astype(int))) >= 28
+    chosen, rank, crowding = _survivors(F, cv, n_survive)
+    feasible = cv[chosen] <= 0
+    reference_feasible = reference.get("CV")[:, 0] <= 0
+    # equal (rank, crowding) pairs of the feasible survivors: which of several infinitely
+    # crowded extremes of the cut front survives is a random tie-break in pymoo; the
+    # infeasible survivors are the least violating, in both
+    np.testing.assert_array_equal(np.sort(rank[feasible]), np.sort(reference.get("rank")[reference_feasible].astype(float)))
+    np.testing.assert_allclose(np.sort(crowding[feasible]), np.sort(reference.get("crowding")[reference_feasible].astype(float)))
+    np.testing.assert_array_equal(np.sort(cv[chosen][~feasible]), np.sort(reference.get("CV")[~reference_feasible, 0]))
+    assert len(set(chosen) & set(reference.get("X")[:, 0].astype(int))) >= n_survive - 2
 
 
 class _ZDT1WithFailureShare(Problem):
@@ -105,6 +125,28 @@ def test_surrogate_search_converges_faster_than_plain_nsga2_on_zdt1():
         distances[label] = _distance_to_zdt1_front(result.pop.get("F"))
     # the random start lies about 3 away from the front (g(x) ≈ 1 + 9·0.5); seeds 3–5 measured 0.018–0.023 against 1.40–1.48
     assert distances["surrogate"] < 0.1 * distances["plain"], distances  # measured: 0.02 against 1.4
+
+
+class _ShortMemory(SurrogateNSGA2):
+    def archive_size(self) -> int:
+        return 2 * self.pop_size  # elites outlive the archive
+
+
+def test_no_design_is_evaluated_twice_even_when_elites_outlive_the_archive():
+    problem = _ZDT1WithFailureShare()
+    evaluated = []
+    evaluate = problem._evaluate
+
+    def recording(X, out, *args, **kwargs):
+        evaluated.append(np.array(X))
+        evaluate(X, out, *args, **kwargs)
+
+    problem._evaluate = recording
+    minimize(problem, _ShortMemory(5, pop_size=10, n_offsprings=6, sampling=LHS()), ("n_gen", 12), seed=1,
+             verbose=False)
+    X = np.vstack(evaluated)
+    assert len(X) == 10 + 11 * 6  # n_offsprings per generation after the first
+    assert len(np.unique(X, axis=0)) == len(X)
 
 
 def _study(**algorithm):
@@ -142,6 +184,18 @@ def test_surrogate_validation_names_the_field(changes, expected):
     with pytest.raises(StudyFileError) as exc:
         load_study(small_study(**changes))
     assert any(e.startswith("algorithm") and expected in e for e in exc.value.errors), exc.value.errors
+
+
+def test_surrogate_refuses_too_many_variables(monkeypatch):
+    import solver.study
+
+    # the paper's 30 variables against a limit lowered to 29 (the shipped limit is 60)
+    monkeypatch.setattr(solver.study, "MAX_SURROGATE_VARIABLES", 29)
+    with pytest.raises(StudyFileError) as exc:
+        load_study(small_study(surrogate_generations=5))
+    (line,) = exc.value.errors
+    assert line == ("algorithm.surrogate_generations: 30 design variables exceed the quadratic surrogate's "
+                    "limit of 29")
 
 
 def test_surrogate_refuses_hostile_sizes():
