@@ -5,7 +5,7 @@ Reports (see docs/benchmarks.md):
 1. wall time, evaluations/s and final hypervolume of ``examples/robust-study.json``;
 2. front quality: hypervolume at the paper's budget (3,600 robust evaluations, spent as
    360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60; and 360 × 10 with 20-fold k-NN
-   pre-screening of the offspring, or with offspring from 20 surrogate generations on
+   pre-screening of the offspring, or with offspring from 20 or 40 surrogate generations on
    quadratic response surfaces) against a reference run of ten
    times the budget (360 × 100), median over 5 seeds, on two fixed normalisations: the
    bounds of all fronts compared (strict: only the fronts' region counts) and the bounds of
@@ -45,7 +45,7 @@ def front(result, reevaluated: bool = False) -> np.ndarray:
 BUDGET = 3600  # robust design evaluations of the paper's study: 360 designs × 10 generations
 # label: algorithm settings. The budget in 10, 20, 30 and 60 generations, and the shipped
 # split with 20-fold k-NN pre-screening of the offspring (solver/prescreen.py) or with
-# offspring from 20 inner generations on quadratic surrogates (solver/surrogate.py)
+# offspring from 20 or 40 inner generations on quadratic surrogates (solver/surrogate.py)
 CONFIGURATIONS = {
     "360 × 10": dict(population=360),
     "180 × 20": dict(population=180),
@@ -53,6 +53,7 @@ CONFIGURATIONS = {
     "60 × 60": dict(population=60),
     "360 × 10, prescreen 20": dict(population=360, prescreen=20),
     "360 × 10, surrogate_generations 20": dict(population=360, surrogate_generations=20),
+    "360 × 10, surrogate_generations 40": dict(population=360, surrogate_generations=40),
 }
 
 
@@ -131,7 +132,7 @@ def main() -> None:
         generations = 10 * args.reference_factor
         ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000))
         print(f"reference: plain NSGA-II, {generations} generations, {len(front(ref))} designs, {w:.1f} s", flush=True)
-        surrogate_ref = None
+        same_algorithm_refs = {}  # surrogate settings -> the same algorithm at ten times the budget
         for split in args.only:
             settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
             runs, walls = [], []
@@ -145,12 +146,13 @@ def main() -> None:
             compare(split, runs, ref, "plain NSGA-II × 10")
             if "surrogate_generations" in CONFIGURATIONS[split]:
                 # the stricter yardstick: the same algorithm at ten times the budget
-                if surrogate_ref is None:
-                    surrogate_ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000,
-                                                     **{k: v for k, v in settings.items() if k != "algorithm__population"}))
+                key = tuple(sorted(settings.items()))
+                if key not in same_algorithm_refs:
+                    same_algorithm_refs[key], w = timed(variant(algorithm__generations=generations, algorithm__seed=1000,
+                                                                **settings))
                     print(f"reference: {split.split(', ')[1]}, {generations} generations, "
-                          f"{len(front(surrogate_ref))} designs, {w:.1f} s", flush=True)
-                compare(split, runs, surrogate_ref, "the same algorithm × 10")
+                          f"{len(front(same_algorithm_refs[key]))} designs, {w:.1f} s", flush=True)
+                compare(split, runs, same_algorithm_refs[key], "the same algorithm × 10")
 
     # 3. Robustness of the 20-sample estimates: MC against LHS.
     for method in ("mc", "lhs"):
