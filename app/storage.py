@@ -224,7 +224,9 @@ class Storage:
     def delete_study(self, study_id: int, *, owner: str | None = None) -> None:
         """Delete a study and everything it owns. A worker running it loses its claim."""
         with self.session() as s:
-            study = s.get(Study, study_id)
+            # The study row first, locked (PostgreSQL), as record_generation takes it: one lock
+            # order, so a delete during a generation write waits instead of deadlocking.
+            study = s.scalar(select(Study).where(Study.id == study_id).with_for_update())
             if study is None or (owner is not None and study.owner != owner):
                 raise NotFound(f"no study {study_id}")
             for table in (Generation, ParetoDesign, Checkpoint, DesignDetail):
