@@ -28,6 +28,17 @@ ARCHIVE_GENERATIONS = 10
 MAX_ARCHIVE = 20_000  # rows, whatever the population (the archive is in every checkpoint)
 
 
+def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(len(a), len(b)) squared Euclidean distances by one matrix product."""
+    return np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :] - 2.0 * a @ b.T
+
+
+def distinct_rows(X: np.ndarray) -> np.ndarray:
+    """X without repeated rows, first occurrences in their order."""
+    _, first = np.unique(X, axis=0, return_index=True)
+    return X[np.sort(first)]
+
+
 class InverseDistanceKNN:
     """Inverse-distance-weighted mean of the k nearest training rows.
 
@@ -38,7 +49,6 @@ class InverseDistanceKNN:
 
     def __init__(self, X_train: np.ndarray, Y_train: np.ndarray, k: int = NEIGHBOURS):
         self.X, self.Y, self.k = X_train, Y_train, min(k, X_train.shape[0])
-        self.sq = np.einsum("ij,ij->i", X_train, X_train)
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """(n, d_out) predictions at X (n, d)."""
@@ -46,7 +56,7 @@ class InverseDistanceKNN:
         step = max(1, self.CHUNK_ELEMENTS // max(self.X.shape[0], self.k * self.X.shape[1]))
         for lo in range(0, X.shape[0], step):  # chunks bound the memory, not a per-design loop
             q = X[lo:lo + step]
-            d2 = np.einsum("ij,ij->i", q, q)[:, None] + self.sq[None, :] - 2.0 * q @ self.X.T
+            d2 = squared_distances(q, self.X)
             idx = np.argpartition(d2, self.k - 1, axis=1)[:, :self.k] if self.k < self.X.shape[0] else \
                 np.broadcast_to(np.arange(self.k), (len(q), self.k))
             dist = np.linalg.norm(q[:, None, :] - self.X[idx], axis=2)  # exact, for the k only

@@ -34,7 +34,7 @@ from pymoo.operators.mutation.pm import mut_pm
 from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
 from scipy.linalg import cho_factor, cho_solve
 
-from .prescreen import InverseDistanceKNN, RemembersEvaluations, rows_in
+from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in, squared_distances
 
 RIDGE = 1e-4
 # The inner search's operators: pymoo's NSGA-II SBX (η 15, crossover probability 0.9, each
@@ -69,10 +69,6 @@ class QuadraticSurface:
         return ((self._features(z) - self.phi_mean) @ self.W) * self.y_std + self.y_mean
 
 
-def _squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :] - 2.0 * a @ b.T
-
-
 class FailedShareKNN:
     """:class:`InverseDistanceKNN` of the failed-sample share, exact but cheaper where the
     share is zero for most designs: a query whose nearest failed design lies beyond the
@@ -96,8 +92,8 @@ class FailedShareKNN:
         step = max(1, InverseDistanceKNN.CHUNK_ELEMENTS // max(len(self.failed_z), len(self.subset)))
         for lo in range(0, len(q), step):  # blocks bound the memory, not a per-design loop
             block = q[lo:lo + step]
-            nearest_failed = _squared_distances(block, self.failed_z).min(axis=1)
-            kth = np.partition(_squared_distances(block, self.subset), k - 1, axis=1)[:, k - 1]
+            nearest_failed = squared_distances(block, self.failed_z).min(axis=1)
+            kth = np.partition(squared_distances(block, self.subset), k - 1, axis=1)[:, k - 1]
             near[lo:lo + step] = nearest_failed <= kth * (1 + 1e-9) + 1e-12  # undecided go exact
         if near.any():
             out[near] = self.full.predict(q[near])
@@ -161,8 +157,7 @@ def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, x
     mutation, exact duplicates dropped, rank-and-crowding survival), so one inner
     generation costs milliseconds, not pymoo's per-individual bookkeeping."""
     n, n_var = size, X0.shape[1]
-    _, first = np.unique(X0, axis=0, return_index=True)
-    X = X0[np.sort(first)]  # distinct rows: the merge below relies on it
+    X = distinct_rows(X0)  # the merge below relies on it
     F, G = model.predict(X)
     cv = np.maximum(G, 0.0).sum(axis=1)
     order, rank, crowd = _survivors(F, cv, n)
@@ -180,9 +175,7 @@ def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, x
         children = children.reshape(-1, n_var)[:n]
         children = mut_pm(children, xl, xu, np.full(len(children), PM_ETA), np.full(len(children), 1.0 / n_var),
                           at_least_once=False, random_state=rng)
-        merged = np.vstack([X, children])
-        _, first = np.unique(merged, axis=0, return_index=True)
-        merged = merged[np.sort(first)]  # X itself (distinct rows) first, then the new children
+        merged = distinct_rows(np.vstack([X, children]))  # X itself first, then the new children
         F_children, G_children = model.predict(merged[len(X):])
         F_all = np.vstack([F, F_children])
         cv_all = np.concatenate([cv, np.maximum(G_children, 0.0).sum(axis=1)])
