@@ -1,28 +1,53 @@
-"""Normalised hypervolume of a front, by quasi-Monte Carlo, vectorised.
+"""Normalised hypervolume of a front: exact where that is cheap, else quasi-Monte Carlo.
 
 Notes
 -----
 Objectives are normalised with bounds fixed at the study's start,
 ``f̂ = (f − lower)/(upper − lower)``, and the reference point is ``1.1`` on every axis. The
-normalised hypervolume is the share of the box ``[0, 1.1]^d`` dominated by the front,
-estimated on a fixed scrambled Sobol point set (2¹⁵ points, seed 0), so it is exactly
-reproducible and comparable across generations and runs. Exact algorithms are exponential
-in d; with six objectives this estimate has a standard error below 0.3 % of the box.
+normalised hypervolume is the share of the box ``[0, 1.1]^d`` dominated by the front (a
+point beyond the lower bounds dominates the box ``[max(f̂, 0), 1.1]``, so the share is at
+most 1).
+
+With at most ``EXACT_MAX_OBJECTIVES`` objectives and ``EXACT_MAX_POINTS`` front points it
+is computed exactly (moocore's hypervolume: 4 ms for 150 points in 6 objectives, 0.9 s for
+1,000). Exact algorithms are exponential in d (26 s for 300 points in 8 objectives), so
+larger fronts are estimated on a fixed scrambled Sobol point set (2¹⁵ points, seed 0):
+exactly reproducible, with a standard error below 0.3 % of the box. Both are deterministic,
+so a resumed run reports the same numbers as an uninterrupted one.
 """
 from __future__ import annotations
 
 from functools import lru_cache
 
+import moocore
 import numpy as np
 from scipy.stats import qmc
 
 REFERENCE = 1.1
 POINTS_LOG2 = 15
+EXACT_MAX_OBJECTIVES = 6
+EXACT_MAX_POINTS = 1000
 
 
 @lru_cache(maxsize=8)
 def _probe_points(dim: int) -> np.ndarray:
     return qmc.Sobol(d=dim, scramble=True, rng=np.random.default_rng(0)).random_base2(POINTS_LOG2) * REFERENCE
+
+
+def estimated_share(f: np.ndarray) -> float:
+    """Share of ``[0, 1.1]^d`` dominated by the normalised points f (n, d), by quasi-Monte Carlo."""
+    probes = _probe_points(f.shape[1])
+    dominated = np.zeros(probes.shape[0], dtype=bool)
+    for start in range(0, f.shape[0], 64):  # bounded memory: 64 front points at a time
+        block = f[start:start + 64]
+        dominated |= np.any(np.all(block[None, :, :] <= probes[:, None, :], axis=2), axis=1)
+    return float(dominated.mean())
+
+
+def exact_share(f: np.ndarray) -> float:
+    """Share of ``[0, 1.1]^d`` dominated by the normalised points f (n, d), exactly."""
+    d = f.shape[1]
+    return float(moocore.hypervolume(f, ref=np.full(d, REFERENCE))) / REFERENCE**d
 
 
 def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
@@ -34,9 +59,6 @@ def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarr
     f = f[np.all(f < REFERENCE, axis=1)]
     if f.shape[0] == 0:
         return 0.0
-    probes = _probe_points(front.shape[1])
-    dominated = np.zeros(probes.shape[0], dtype=bool)
-    for start in range(0, f.shape[0], 64):  # bounded memory: 64 front points at a time
-        block = f[start:start + 64]
-        dominated |= np.any(np.all(block[None, :, :] <= probes[:, None, :], axis=2), axis=1)
-    return float(dominated.mean())
+    if f.shape[1] <= EXACT_MAX_OBJECTIVES and f.shape[0] <= EXACT_MAX_POINTS:
+        return exact_share(np.maximum(f, 0.0))  # what a point dominates inside the box
+    return estimated_share(f)

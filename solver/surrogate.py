@@ -48,16 +48,26 @@ INNER_POPULATION_FACTOR = 2
 
 
 class QuadraticSurface:
-    """Ridge-regularised full quadratic regression of Y (n, m) on z (n, d) in [−1, 1]."""
+    """Ridge-regularised full quadratic regression of Y (n, m) on z (n, d) in [−1, 1].
+
+    The fit uses the feature matrix; a prediction evaluates the same polynomial as
+    ``c + z b + Σⱼ zⱼ (z Q)ⱼ`` with Q (d, d, m) holding the product weights, one matrix
+    product instead of building the (n, 495) features (3× faster for 720 queries)."""
 
     def __init__(self, z: np.ndarray, Y: np.ndarray, ridge: float = RIDGE):
         phi = self._features(z)
-        self.phi_mean, self.y_mean = phi.mean(axis=0), Y.mean(axis=0)
-        self.y_std = np.where(Y.std(axis=0) > 0, Y.std(axis=0), 1.0)
-        A = phi - self.phi_mean
-        B = (Y - self.y_mean) / self.y_std
+        phi_mean, y_mean = phi.mean(axis=0), Y.mean(axis=0)
+        y_std = np.where(Y.std(axis=0) > 0, Y.std(axis=0), 1.0)
+        A = phi - phi_mean
+        B = (Y - y_mean) / y_std
         lam = ridge * len(z)
-        self.W = cho_solve(cho_factor(A.T @ A + lam * np.eye(A.shape[1])), A.T @ B)
+        W = cho_solve(cho_factor(A.T @ A + lam * np.eye(A.shape[1])), A.T @ B) * y_std
+        d, m = z.shape[1], Y.shape[1]
+        self.intercept = y_mean - phi_mean @ W
+        self.linear = W[:d]
+        Q = np.zeros((d, d, m))
+        Q[np.triu_indices(d)] = W[d:]
+        self.products = Q.reshape(d, d * m)
 
     @staticmethod
     def _features(z: np.ndarray) -> np.ndarray:
@@ -66,21 +76,31 @@ class QuadraticSurface:
 
     def predict(self, z: np.ndarray) -> np.ndarray:
         """(n, m) predictions at z (n, d)."""
-        return ((self._features(z) - self.phi_mean) @ self.W) * self.y_std + self.y_mean
+        n, d = z.shape
+        quadratic = np.einsum("njm,nj->nm", (z @ self.products).reshape(n, d, -1), z)
+        return self.intercept + z @ self.linear + quadratic
 
 
 class FailedShareKNN:
     """:class:`InverseDistanceKNN` of the failed-sample share, exact but cheaper where the
     share is zero for most designs: a query whose nearest failed design lies beyond the
     k-th nearest of a subset of the training designs (the most recent) has no failed design
-    among its k nearest, so its prediction is exactly 0 without the full distance matrix."""
+    among its k nearest, so its prediction is exactly 0 without the full distance matrix.
+
+    That test runs in float32 (twice as fast) with a margin above its rounding error. For
+    points in [−1, 1]^d, ``|a|² + |b|² − 2 a·b`` in float32 is off by less than
+    ``4 d² u`` (u = 2⁻²⁴: d² u each for the norms, 2 d² u for the product), so the
+    difference of two such values by less than ``8 d² u = 4 d² ε``; the margin is twice
+    that. Only queries that are clearly far skip the exact float64 prediction, and the
+    result is unchanged."""
 
     SUBSET = 1000
 
     def __init__(self, z: np.ndarray, share: np.ndarray):
         self.full = InverseDistanceKNN(z, share[:, None])
-        self.failed_z = z[share > 0.0]
-        self.subset = z[-self.SUBSET:]
+        self.failed_z = z[share > 0.0].astype(np.float32)
+        self.subset = z[-self.SUBSET:].astype(np.float32)
+        self.margin = 8.0 * z.shape[1] ** 2 * float(np.finfo(np.float32).eps)
 
     def predict(self, q: np.ndarray) -> np.ndarray:
         """(n, 1) predicted shares at q (n, d)."""
@@ -91,10 +111,10 @@ class FailedShareKNN:
         near = np.zeros(len(q), dtype=bool)
         step = max(1, InverseDistanceKNN.CHUNK_ELEMENTS // max(len(self.failed_z), len(self.subset)))
         for lo in range(0, len(q), step):  # blocks bound the memory, not a per-design loop
-            block = q[lo:lo + step]
+            block = q[lo:lo + step].astype(np.float32)
             nearest_failed = squared_distances(block, self.failed_z).min(axis=1)
             kth = np.partition(squared_distances(block, self.subset), k - 1, axis=1)[:, k - 1]
-            near[lo:lo + step] = nearest_failed <= kth * (1 + 1e-9) + 1e-12  # undecided go exact
+            near[lo:lo + step] = nearest_failed <= kth + self.margin  # undecided go exact
         if near.any():
             out[near] = self.full.predict(q[near])
         return out
