@@ -5,7 +5,7 @@ Reports (see docs/benchmarks.md):
 1. wall time, evaluations/s and final hypervolume of ``examples/robust-study.json``;
 2. front quality: hypervolume at the paper's budget (3,600 robust evaluations, spent as
    360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60; and 360 × 10 with 20-fold k-NN
-   pre-screening of the offspring, or with offspring from 20 or 40 surrogate generations on
+   pre-screening of the offspring, or with offspring from 20, 40 or 80 surrogate generations on
    quadratic response surfaces) against a reference run of ten
    times the budget (360 × 100), median over 5 seeds, on two fixed normalisations: the
    bounds of all fronts compared (strict: only the fronts' region counts) and the bounds of
@@ -13,7 +13,7 @@ Reports (see docs/benchmarks.md):
 3. robustness of the estimates: mean |20-sample − 200-sample| MEAN and STDV per objective
    over the re-evaluated Pareto designs, plain Monte Carlo against LHS.
 
-Usage: ``python bench/paper_study.py [--skip-reference] [--only LABEL ...] [--seeds N]``.
+Usage: ``python bench/paper_study.py [--repeat N] [--skip-reference] [--only LABEL ...] [--seeds N]``.
 """
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ def front(result, reevaluated: bool = False) -> np.ndarray:
 BUDGET = 3600  # robust design evaluations of the paper's study: 360 designs × 10 generations
 # label: algorithm settings. The budget in 10, 20, 30 and 60 generations, and the shipped
 # split with 20-fold k-NN pre-screening of the offspring (solver/prescreen.py) or with
-# offspring from 20 or 40 inner generations on quadratic surrogates (solver/surrogate.py)
+# offspring from 20, 40 or 80 inner generations on quadratic surrogates (solver/surrogate.py)
 CONFIGURATIONS = {
     "360 × 10": dict(population=360),
     "180 × 20": dict(population=180),
@@ -54,6 +54,7 @@ CONFIGURATIONS = {
     "360 × 10, prescreen 20": dict(population=360, prescreen=20),
     "360 × 10, surrogate_generations 20": dict(population=360, surrogate_generations=20),
     "360 × 10, surrogate_generations 40": dict(population=360, surrogate_generations=40),
+    "360 × 10, surrogate_generations 80": dict(population=360, surrogate_generations=80),
 }
 
 
@@ -109,22 +110,27 @@ def estimate_gaps(result) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=5, help="runs of the shipped study for its wall time")
     parser.add_argument("--reference-factor", type=int, default=10)
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument("--only", nargs="+", choices=list(CONFIGURATIONS), default=list(CONFIGURATIONS),
                         help="the budget splits to compare with the reference (default: all)")
     args = parser.parse_args()
 
-    # 1. The shipped study, as it is (kernels already compiled by a warm-up run).
+    # 1. The shipped study, as it is (kernels already compiled by a warm-up run), run
+    # ``--repeat`` times: this machine's speed varies by 10-20 % from run to run.
     run_study(load_study(variant(algorithm__generations=1, algorithm__population=8)))
-    study = load_study_file(STUDY)
-    t = time.perf_counter()
-    result = run_study(study)
-    wall = time.perf_counter() - t
+    walls = []
+    for _ in range(args.repeat):
+        study = load_study_file(STUDY)
+        t = time.perf_counter()
+        result = run_study(study)
+        walls.append(time.perf_counter() - t)
     last = result.history[-1]
     print(f"## paper study: {last.n_evals:,} robust evaluations ({last.n_systems:,} systems) in "
-          f"{wall:.2f} s wall incl. re-evaluation of {len(result.pareto)} designs × 200 samples; "
-          f"optimisation loop {last.elapsed_s:.2f} s = {last.n_systems / last.elapsed_s:,.0f} systems/s; "
+          f"{statistics.median(walls):.2f} s wall (median of {len(walls)}; {min(walls):.2f}-{max(walls):.2f} s) "
+          f"incl. re-evaluation of {len(result.pareto)} designs × 200 samples; "
+          f"optimisation loop {last.elapsed_s:.2f} s = {last.n_systems / last.elapsed_s:,.0f} systems/s (last run); "
           f"final normalised HV {last.hypervolume:.4f}", flush=True)
 
     # 2. Front quality at the paper's budget vs ten times the budget, fixed bounds.

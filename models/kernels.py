@@ -148,31 +148,6 @@ def _cabs1(v):
 
 
 @nb.njit(inline="always")
-def _ldl_solve(z, x, n, tiny):
-    """Complex-symmetric LDLᵀ without pivoting on the lower triangle of z, then solve in x.
-    False (z, x spoiled) if a pivot is below ``tiny``: the caller falls back to LU."""
-    for p in range(n):
-        d = z[p, p]
-        if _cabs1(d) <= tiny:
-            return False
-        inv = 1.0 / d
-        for r in range(p + 1, n):
-            f = z[r, p] * inv
-            if f != 0:
-                for c in range(p + 1, r + 1):
-                    z[r, c] -= f * z[c, p]
-                x[r] -= f * x[p]
-        for r in range(p + 1, n):
-            z[r, p] *= inv
-    for p in range(n - 1, -1, -1):
-        s = x[p] / z[p, p]
-        for c in range(p + 1, n):
-            s -= z[c, p] * x[c]
-        x[p] = s
-    return True
-
-
-@nb.njit(inline="always")
 def _lu_solve(z, x, n):
     """LU with partial pivoting (pivots on |Re| + |Im|, as LAPACK does), then solve in x."""
     for p in range(n):
@@ -228,8 +203,11 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
 
     Notes
     -----
-    Z is complex symmetric, so it is factored as LDLᵀ without pivoting (half the work of LU);
-    a pivot smaller than 1e-10 of the largest diagonal entry (possible without damping near a
+    Z is complex symmetric, so it is factored as LDLᵀ without pivoting (half the work of LU),
+    for all frequencies of an item at once: real and imaginary parts in separate
+    (n, n, W) arrays with the frequency innermost, so the compiler vectorises the complex
+    arithmetic (2.7–3× faster than one frequency at a time, docs/benchmarks.md). A pivot
+    smaller than 1e-10 of the largest diagonal entry (possible without damping near a
     sub-system resonance) falls back to LU with partial pivoting for that frequency. No
     ``fastmath``: it let the JIT-compiled and the cache-loaded code round differently (1 ulp),
     which broke bit-identical fronts across processes (tests/test_dask.py).
@@ -240,38 +218,109 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
     out = np.empty((n_batch, n_freq, n), dtype=np.complex128)
     energy = np.empty((n_batch, n_freq))
     for i in nb.prange(n_batch):
-        z = np.empty((n, n), dtype=np.complex128)
-        x = np.empty(n, dtype=np.complex128)
+        zr = np.empty((n, n, n_freq))
+        zi = np.empty((n, n, n_freq))
+        xr = np.empty((n, n_freq))
+        xi = np.empty((n, n_freq))
+        w2 = np.empty(n_freq)
+        fr = np.empty(n_freq)
+        fi = np.empty(n_freq)
+        scale = np.zeros(n_freq)
+        pivot_ok = np.ones(n_freq, dtype=np.bool_)
         for k in range(n_freq):
-            w = omega[i, k]
-            w2 = w * w
-            for attempt in range(2):
-                full = attempt == 1
-                scale = 0.0
+            w2[k] = omega[i, k] * omega[i, k]
+        for r in range(n):
+            for c in range(r + 1):
+                ar, ai = stiff[i, r, c].real, stiff[i, r, c].imag
+                m, cd = mass[i, r, c], damp[i, r, c]
+                for k in range(n_freq):
+                    zr[r, c, k] = ar - w2[k] * m
+                    zi[r, c, k] = ai + omega[i, k] * cd
+            qr, qi = force_quadratic[i, r].real, force_quadratic[i, r].imag
+            cr, ci = force_constant[i, r].real, force_constant[i, r].imag
+            for k in range(n_freq):
+                xr[r, k] = w2[k] * qr + cr
+                xi[r, k] = w2[k] * qi + ci
+        for t in range(n_terms):
+            for r in range(n):
+                br = term_vectors[i, t, r]
+                if br != 0.0:
+                    for c in range(r + 1):
+                        bb = br * term_vectors[i, t, c]
+                        if bb != 0.0:
+                            for k in range(n_freq):
+                                zr[r, c, k] += term_gains[i, k, t].real * bb
+                                zi[r, c, k] += term_gains[i, k, t].imag * bb
+        for r in range(n):
+            for k in range(n_freq):
+                scale[k] = max(scale[k], abs(zr[r, r, k]) + abs(zi[r, r, k]))
+        # LDL^T without pivoting, all frequencies at once
+        for p in range(n):
+            for k in range(n_freq):
+                dr, di = zr[p, p, k], zi[p, p, k]
+                if abs(dr) + abs(di) <= 1e-10 * scale[k]:
+                    pivot_ok[k] = False
+                    dr, di = 1.0, 0.0
+                den = dr * dr + di * di
+                zr[p, p, k] = dr / den   # store 1/d on the diagonal
+                zi[p, p, k] = -di / den
+            for r in range(p + 1, n):
+                for k in range(n_freq):
+                    a, b = zr[r, p, k], zi[r, p, k]
+                    fr[k] = a * zr[p, p, k] - b * zi[p, p, k]
+                    fi[k] = a * zi[p, p, k] + b * zr[p, p, k]
+                for c in range(p + 1, r + 1):
+                    for k in range(n_freq):
+                        zr[r, c, k] -= fr[k] * zr[c, p, k] - fi[k] * zi[c, p, k]
+                        zi[r, c, k] -= fr[k] * zi[c, p, k] + fi[k] * zr[c, p, k]
+                for k in range(n_freq):
+                    xr[r, k] -= fr[k] * xr[p, k] - fi[k] * xi[p, k]
+                    xi[r, k] -= fr[k] * xi[p, k] + fi[k] * xr[p, k]
+            for r in range(p + 1, n):
+                for k in range(n_freq):
+                    a, b = zr[r, p, k], zi[r, p, k]
+                    zr[r, p, k] = a * zr[p, p, k] - b * zi[p, p, k]
+                    zi[r, p, k] = a * zi[p, p, k] + b * zr[p, p, k]
+        for p in range(n - 1, -1, -1):
+            for k in range(n_freq):
+                a, b = xr[p, k], xi[p, k]
+                fr[k] = a * zr[p, p, k] - b * zi[p, p, k]
+                fi[k] = a * zi[p, p, k] + b * zr[p, p, k]
+            for c in range(p + 1, n):
+                for k in range(n_freq):
+                    fr[k] -= zr[c, p, k] * xr[c, k] - zi[c, p, k] * xi[c, k]
+                    fi[k] -= zr[c, p, k] * xi[c, k] + zi[c, p, k] * xr[c, k]
+            for k in range(n_freq):
+                xr[p, k] = fr[k]
+                xi[p, k] = fi[k]
+        for k in range(n_freq):
+            if not pivot_ok[k]:  # a tiny pivot: LU with partial pivoting for this frequency
+                z = np.empty((n, n), dtype=np.complex128)
+                x = np.empty(n, dtype=np.complex128)
+                w = omega[i, k]
                 for r in range(n):
-                    for c in range(n if full else r + 1):
-                        z[r, c] = stiff[i, r, c] - w2 * mass[i, r, c] + 1j * w * damp[i, r, c]
-                    x[r] = w2 * force_quadratic[i, r] + force_constant[i, r]
+                    for c in range(n):
+                        z[r, c] = stiff[i, r, c] - w2[k] * mass[i, r, c] + 1j * w * damp[i, r, c]
+                    x[r] = w2[k] * force_quadratic[i, r] + force_constant[i, r]
                 for t in range(n_terms):
                     g = term_gains[i, k, t]
                     for r in range(n):
-                        br = term_vectors[i, t, r]
-                        if br != 0.0:
-                            for c in range(n if full else r + 1):
-                                z[r, c] += g * br * term_vectors[i, t, c]
-                if full:
-                    _lu_solve(z, x, n)
-                    break
+                        for c in range(n):
+                            z[r, c] += g * term_vectors[i, t, r] * term_vectors[i, t, c]
+                _lu_solve(z, x, n)
                 for r in range(n):
-                    scale = max(scale, _cabs1(z[r, r]))
-                if _ldl_solve(z, x, n, 1e-10 * scale):
-                    break
-            quad = 0.0
+                    xr[r, k] = x[r].real
+                    xi[r, k] = x[r].imag
+        for k in range(n_freq):
+            energy[i, k] = 0.0
+        for r in range(n):
+            for c in range(n):
+                e = energy_mass[i, r, c]
+                if e != 0.0:
+                    for k in range(n_freq):
+                        energy[i, k] += e * (xr[r, k] * xr[c, k] + xi[r, k] * xi[c, k])
+        for k in range(n_freq):
+            energy[i, k] *= 0.5 * w2[k]
             for r in range(n):
-                out[i, k, r] = x[r]
-                for c in range(n):
-                    e = energy_mass[i, r, c]
-                    if e != 0.0:
-                        quad += e * (x[r].real * x[c].real + x[r].imag * x[c].imag)
-            energy[i, k] = 0.5 * w2 * quad
+                out[i, k, r] = complex(xr[r, k], xi[r, k])
     return out, energy

@@ -1,0 +1,70 @@
+"""The compiled sweep kernel (models/kernels.py) against an independent dense solve.
+
+Reference: ``numpy.linalg.solve`` (LAPACK zgesv, LU with partial pivoting) of the assembled
+``Z(ω) = A + iωC − ω²M + Σ_t g_t(ω) b_t b_tᵀ`` at each frequency, and the kinetic energy
+``½ω² Re(Xᴴ E X)`` written out in the test.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.kernels import sweep_solve
+
+
+def dense_reference(stiff, damp, mass, omega, f_q, f_c, energy_mass, vectors, gains):
+    n_batch, n_freq = omega.shape
+    X = np.empty((n_batch, n_freq, stiff.shape[1]), dtype=complex)
+    energy = np.empty((n_batch, n_freq))
+    for i in range(n_batch):
+        for k, w in enumerate(omega[i]):
+            Z = stiff[i] + 1j * w * damp[i] - w**2 * mass[i]
+            Z = Z + np.einsum("t,tr,tc->rc", gains[i, k], vectors[i], vectors[i])
+            X[i, k] = np.linalg.solve(Z, w**2 * f_q[i] + f_c[i])
+            energy[i, k] = 0.5 * w**2 * np.real(X[i, k].conj() @ energy_mass[i] @ X[i, k])
+    return X, energy
+
+
+def random_system(rng, n_batch=5, n=12, n_freq=31, n_terms=3):
+    def spd(scale):
+        a = rng.standard_normal((n_batch, n, n))
+        return scale * (np.einsum("nij,nkj->nik", a, a) + n * np.eye(n))
+    stiff = spd(1e5) * (1 + 0.1j)  # hysteretic: complex symmetric
+    damp, mass = spd(10.0), spd(1.0)
+    omega = np.sort(rng.uniform(20, 400, (n_batch, n_freq)), axis=1)
+    f_q = rng.standard_normal((n_batch, n)) + 1j * rng.standard_normal((n_batch, n))
+    f_c = rng.standard_normal((n_batch, n)) + 1j * rng.standard_normal((n_batch, n))
+    energy_mass = np.zeros((n_batch, n, n))
+    energy_mass[:, 6:, 6:] = mass[:, 6:, 6:]
+    vectors = rng.standard_normal((n_batch, n_terms, n)) * (rng.random((n_batch, n_terms, n)) < 0.5)
+    gains = 1e4 * (rng.random((n_batch, n_freq, n_terms)) + 0.2j * rng.random((n_batch, n_freq, n_terms)))
+    return stiff, damp, mass, omega, f_q, f_c, energy_mass, vectors, gains
+
+
+@pytest.mark.parametrize("n_terms", [0, 3])
+def test_sweep_matches_a_dense_solve(n_terms):
+    args = random_system(np.random.default_rng(n_terms), n_terms=n_terms)
+    X, energy = sweep_solve(*args)
+    X_ref, energy_ref = dense_reference(*args)
+    np.testing.assert_allclose(X, X_ref, rtol=1e-10, atol=1e-12 * np.abs(X_ref).max())
+    np.testing.assert_allclose(energy, energy_ref, rtol=1e-9)
+
+
+def test_a_vanishing_pivot_falls_back_to_pivoted_lu():
+    # 2 DOF, no damping: Z[0, 0] = k1 − ω²m1 is exactly 0 at ω² = k1/m1 = 400, while the
+    # coupling keeps Z regular (det = −c²); LDLᵀ without pivoting would divide by zero there.
+    k1, k2, m1, m2, c = 4.0e4, 9.0e4, 100.0, 50.0, 2.0e4
+    stiff = np.array([[[k1, c], [c, k2]]], dtype=complex)
+    mass = np.array([[[m1, 0.0], [0.0, m2]]])
+    damp = np.zeros((1, 2, 2))
+    omega = np.array([[10.0, 20.0, 30.0]])
+    f_c = np.array([[1.0 + 0.0j, 0.0]])
+    f_q = np.zeros((1, 2), dtype=complex)
+    args = (stiff, damp, mass, omega, f_q, f_c, mass.copy(), np.zeros((1, 0, 2)), np.zeros((1, 3, 0), dtype=complex))
+    X, energy = sweep_solve(*args)
+    assert np.all(np.isfinite(X))
+    # at ω = 20: Z = [[0, c], [c, k2 − 400 m2]] so x = (−(k2 − 400 m2)/c², 1/c)
+    np.testing.assert_allclose(X[0, 1], [-(k2 - 400 * m2) / c**2, 1 / c], rtol=1e-12)
+    X_ref, energy_ref = dense_reference(*args)
+    np.testing.assert_allclose(X, X_ref, rtol=1e-12)
+    np.testing.assert_allclose(energy, energy_ref, rtol=1e-12)
