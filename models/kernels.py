@@ -2,8 +2,9 @@
 
 Both loop over the batch in parallel (numba ``prange``, all cores) and keep each item's
 small matrices in registers and cache, which numpy's per-matrix LAPACK calls cannot: a
-batched ``numpy.linalg.solve`` of 12×12 complex systems costs about 2.2 µs each here, this
-kernel about 0.9 µs per core. See docs/benchmarks.md.
+batched ``numpy.linalg.solve`` of 12×12 complex systems costs about 2.2 µs each here, the
+sweep kernel about 0.45 µs per core (all frequencies of an item factored together). See
+docs/benchmarks.md.
 """
 from __future__ import annotations
 

@@ -52,7 +52,7 @@ class QuadraticSurface:
 
     The fit uses the feature matrix; a prediction evaluates the same polynomial as
     ``c + z b + Σⱼ zⱼ (z Q)ⱼ`` with Q (d, d, m) holding the product weights, one matrix
-    product instead of building the (n, 495) features (3× faster for 720 queries)."""
+    product instead of building the (n, 495) features (about 4× faster for 720 queries)."""
 
     def __init__(self, z: np.ndarray, Y: np.ndarray, ridge: float = RIDGE):
         phi = self._features(z)
@@ -91,8 +91,9 @@ class FailedShareKNN:
     points in [−1, 1]^d, ``|a|² + |b|² − 2 a·b`` in float32 is off by less than
     ``4 d² u`` (u = 2⁻²⁴: d² u each for the norms, 2 d² u for the product), so the
     difference of two such values by less than ``8 d² u = 4 d² ε``; the margin is twice
-    that. Only queries that are clearly far skip the exact float64 prediction, and the
-    result is unchanged."""
+    that, which also covers rounding the points themselves to float32 (less than
+    ``16 d u`` on the difference). Only queries that are clearly far skip the exact float64
+    prediction, and the result is unchanged."""
 
     SUBSET = 1000
 

@@ -75,6 +75,27 @@ def test_failed_share_knn_is_exactly_the_full_knn():
     assert (predicted > 0).sum() >= (share > 0).sum()  # the queries beside failed designs see them
 
 
+def test_failed_share_pruning_in_float32_keeps_near_ties_exact():
+    # Near-tie: the failed design (outside the pruning subset) is the 10th nearest of the
+    # query by 1e-8 in squared distance, far below float32 resolution. Without the rounding
+    # margin 8 of these 50 cases were wrongly pruned to 0 (checked by setting it to 0).
+    d = 30
+    for seed in range(50):
+        rng = np.random.default_rng(seed)
+        q = rng.uniform(-0.1, 0.1, size=d)
+
+        def at(r2):
+            u = rng.normal(size=d)
+            return q + np.sqrt(r2) * u / np.linalg.norm(u)
+        filler = [at(4.0) for _ in range(FailedShareKNN.SUBSET - 10)]
+        z = np.array([at(2.0)] + filler + [at(1.0) for _ in range(9)] + [at(2.0 + 1e-8)])
+        share = np.zeros(len(z))
+        share[0] = 0.5
+        expected = knn_predict(z, share[:, None], q[None, :])
+        assert expected[0, 0] > 0.0
+        np.testing.assert_array_equal(FailedShareKNN(z, share).predict(q[None, :]), expected)
+
+
 @pytest.mark.parametrize("n_feasible_share, n_survive", [(0.8, 30), (0.3, 40)])
 def test_survival_matches_pymoo_rank_and_crowding(n_feasible_share, n_survive):
     # the second case keeps infeasible designs too (24 feasible of 80, 40 survive)
