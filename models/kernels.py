@@ -65,15 +65,14 @@ def newton_statics(d, k0, a, n_exp, load, tol, max_iter):
         dq = np.zeros(6)
         res = np.zeros(6)
         kmat = np.zeros((6, 6))
+        deflection = np.zeros((n_mount, 3))  # d·q at q, kept from the accepted line-search trial
         energy = 0.0
         for it in range(max_iter):
             res[:] = -load[i, c]
             kmat[:, :] = 0.0
             for j in range(n_mount):
                 for ax in range(3):
-                    l = 0.0
-                    for k in range(6):
-                        l += d[i, j, ax, k] * q[k]
+                    l = deflection[j, ax]
                     al = abs(l)
                     ne = n_exp[i, j, ax]
                     f = k0[i, j, ax] * l + a[i, j, ax] * np.sign(l) * _pow(al, ne)
@@ -81,7 +80,7 @@ def newton_statics(d, k0, a, n_exp, load, tol, max_iter):
                     for r in range(6):
                         dr = d[i, j, ax, r]
                         res[r] += dr * f
-                        for s in range(6):
+                        for s in range(r + 1):  # the lower triangle: all the Cholesky reads
                             kmat[r, s] += dr * kt * d[i, j, ax, s]
             # Solve K dq = -res by Cholesky (K is SPD for a carrying mount system).
             for r in range(6):
@@ -116,6 +115,7 @@ def newton_statics(d, k0, a, n_exp, load, tol, max_iter):
                         l = 0.0
                         for k in range(6):
                             l += d[i, j, ax, k] * trial[k]
+                        deflection[j, ax] = l
                         ne = n_exp[i, j, ax]
                         e_new += 0.5 * k0[i, j, ax] * l * l + a[i, j, ax] * _pow(abs(l), ne + 1.0) / (ne + 1.0)
                 if e_new <= energy + 1e-12 * abs(energy) + 1e-300:
