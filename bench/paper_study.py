@@ -107,10 +107,18 @@ def estimate_gaps(result) -> dict[str, float]:
     return {n: float(np.mean([abs(p.objectives[n] - p.reevaluated[n]) for p in result.pareto])) for n in names}
 
 
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--repeat", type=int, default=5, help="runs of the shipped study for its wall time")
+    parser.add_argument("--repeat", type=positive_int, default=5, metavar="N",
+                        help="runs of the shipped study for its wall time (at least 1)")
     parser.add_argument("--reference-factor", type=int, default=10)
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument("--only", nargs="+", choices=list(CONFIGURATIONS), default=list(CONFIGURATIONS),

@@ -3,8 +3,8 @@
 Both loop over the batch in parallel (numba ``prange``, all cores) and keep each item's
 small matrices in registers and cache, which numpy's per-matrix LAPACK calls cannot: a
 batched ``numpy.linalg.solve`` of 12×12 complex systems costs about 2.2 µs each here, the
-sweep kernel about 0.45 µs per core (all frequencies of an item factored together). See
-docs/benchmarks.md.
+sweep kernel about 0.44 µs per solve per core (all frequencies of an item factored
+together). See docs/benchmarks.md.
 """
 from __future__ import annotations
 
@@ -150,7 +150,8 @@ def _cabs1(v):
 
 @nb.njit(inline="always")
 def _lu_solve(z, x, n):
-    """LU with partial pivoting (pivots on |Re| + |Im|, as LAPACK does), then solve in x."""
+    """LU with partial pivoting (pivots on |Re| + |Im|, as LAPACK does), then solve in x;
+    x is NaN if z is exactly singular (the caller's metrics then mark the sample failed)."""
     for p in range(n):
         piv = p
         best = _cabs1(z[p, p])
@@ -167,6 +168,10 @@ def _lu_solve(z, x, n):
             t = x[p]
             x[p] = x[piv]
             x[piv] = t
+        if best == 0.0:  # exactly singular (an undamped mode on a sweep point): no finite response
+            for r in range(n):
+                x[r] = complex(np.nan, np.nan)
+            return
         inv = 1.0 / z[p, p]
         for r in range(p + 1, n):
             f = z[r, p] * inv
@@ -207,9 +212,11 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
     Z is complex symmetric, so it is factored as LDLᵀ without pivoting (half the work of LU),
     for all frequencies of an item at once: real and imaginary parts in separate
     (n, n, W) arrays with the frequency innermost, so the compiler vectorises the complex
-    arithmetic (2.7–3× faster than one frequency at a time, docs/benchmarks.md). A pivot
-    smaller than 1e-10 of the largest diagonal entry (possible without damping near a
-    sub-system resonance) falls back to LU with partial pivoting for that frequency. No
+    arithmetic (3–4.5× faster than one frequency at a time for a batch, 2.5× for one item;
+    docs/benchmarks.md). A pivot smaller than 1e-10 of the largest diagonal entry (possible
+    without damping near a sub-system resonance), or one whose |d|² would under- or
+    overflow, falls back to LU with partial pivoting for that frequency; an exactly
+    singular Z gives NaN there. No
     ``fastmath``: it let the JIT-compiled and the cache-loaded code round differently (1 ulp),
     which broke bit-identical fronts across processes (tests/test_dask.py).
     """
@@ -259,10 +266,11 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
         for p in range(n):
             for k in range(n_freq):
                 dr, di = zr[p, p, k], zi[p, p, k]
-                if abs(dr) + abs(di) <= 1e-10 * scale[k]:
-                    pivot_ok[k] = False
-                    dr, di = 1.0, 0.0
                 den = dr * dr + di * di
+                # a tiny pivot, or one whose unscaled |d|² under- or overflows: LU for this lane
+                if abs(dr) + abs(di) <= 1e-10 * scale[k] or not (1e-290 < den < 1e290):
+                    pivot_ok[k] = False
+                    dr, di, den = 1.0, 0.0, 1.0
                 zr[p, p, k] = dr / den   # store 1/d on the diagonal
                 zi[p, p, k] = -di / den
             for r in range(p + 1, n):

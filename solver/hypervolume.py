@@ -9,11 +9,13 @@ point beyond the lower bounds dominates the box ``[max(f̂, 0), 1.1]``, so the s
 most 1).
 
 With at most ``EXACT_MAX_OBJECTIVES`` objectives and ``EXACT_MAX_POINTS`` front points it
-is computed exactly (moocore's hypervolume: 4 ms for 150 points in 6 objectives, 0.9 s for
-1,000). Exact algorithms are exponential in d (26 s for 300 points in 8 objectives), so
-larger fronts are estimated on a fixed scrambled Sobol point set (2¹⁵ points, seed 0):
-exactly reproducible, with a standard error below 0.3 % of the box. Both are deterministic,
-so a resumed run reports the same numbers as an uninterrupted one.
+is computed exactly (moocore's hypervolume: 4 ms for 150 points in 6 objectives, 0.17 s
+for 360, against 0.1–0.4 s for the estimate). Exact algorithms are exponential in d (1–2.4 s
+for 1,000 points in 6 objectives, 26 s for 300 in 8), so larger fronts are estimated on a
+fixed scrambled Sobol point set (2¹⁵ points, seed 0): exactly reproducible, with a standard
+error below 0.3 % of the box. A study's record picks one of the two for the whole run
+(by its population size, which bounds the front), so its history does not switch method.
+Both are deterministic, so a resumed run reports the same numbers as an uninterrupted one.
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ from scipy.stats import qmc
 REFERENCE = 1.1
 POINTS_LOG2 = 15
 EXACT_MAX_OBJECTIVES = 6
-EXACT_MAX_POINTS = 1000
+EXACT_MAX_POINTS = 500
 
 
 @lru_cache(maxsize=8)
@@ -50,8 +52,16 @@ def exact_share(f: np.ndarray) -> float:
     return float(moocore.hypervolume(f, ref=np.full(d, REFERENCE))) / REFERENCE**d
 
 
-def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
-    """Share of ``[0, 1.1]^d`` dominated by ``front`` (n, d) after normalisation (0 if empty)."""
+def exact_is_cheap(n_points: int, n_objectives: int) -> bool:
+    """Whether a front of up to n_points in n_objectives gets the exact hypervolume."""
+    return n_objectives <= EXACT_MAX_OBJECTIVES and n_points <= EXACT_MAX_POINTS
+
+
+def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                           exact: bool | None = None) -> float:
+    """Share of ``[0, 1.1]^d`` dominated by ``front`` (n, d) after normalisation (0 if empty).
+
+    exact: True or False to force the method; None picks it by the front's size."""
     if front.shape[0] == 0:
         return 0.0
     scale = np.where(upper > lower, upper - lower, 1.0)
@@ -59,6 +69,6 @@ def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarr
     f = f[np.all(f < REFERENCE, axis=1)]
     if f.shape[0] == 0:
         return 0.0
-    if f.shape[1] <= EXACT_MAX_OBJECTIVES and f.shape[0] <= EXACT_MAX_POINTS:
+    if exact if exact is not None else exact_is_cheap(*f.shape):
         return exact_share(np.maximum(f, 0.0))  # what a point dominates inside the box
     return estimated_share(f)

@@ -88,12 +88,13 @@ class FailedShareKNN:
     among its k nearest, so its prediction is exactly 0 without the full distance matrix.
 
     That test runs in float32 (twice as fast) with a margin above its rounding error. For
-    points in [−1, 1]^d, ``|a|² + |b|² − 2 a·b`` in float32 is off by less than
-    ``4 d² u`` (u = 2⁻²⁴: d² u each for the norms, 2 d² u for the product), so the
-    difference of two such values by less than ``8 d² u = 4 d² ε``; the margin is twice
-    that, which also covers rounding the points themselves to float32 (less than
-    ``16 d u`` on the difference). Only queries that are clearly far skip the exact float64
-    prediction, and the result is unchanged."""
+    points in [−1, 1]^d (SBX and polynomial mutation keep designs inside the bounds),
+    ``|a|² + |b|² − 2 a·b`` in float32 is off by less than ``4 d² u + 8 d u`` (u = 2⁻²⁴:
+    d² u each for the norms, 2 d² u for the product, 4 d u each for the two final additions
+    of values up to 4 d), and rounding the points themselves to float32 moves it by less
+    than ``8 d u``. The difference of two such values is so off by less than
+    ``8 d² u + 32 d u = (4 d² + 16 d) ε``; the margin is twice that. Only queries that are
+    clearly far skip the exact float64 prediction, and the result is unchanged."""
 
     SUBSET = 1000
 
@@ -101,7 +102,8 @@ class FailedShareKNN:
         self.full = InverseDistanceKNN(z, share[:, None])
         self.failed_z = z[share > 0.0].astype(np.float32)
         self.subset = z[-self.SUBSET:].astype(np.float32)
-        self.margin = 8.0 * z.shape[1] ** 2 * float(np.finfo(np.float32).eps)
+        d = z.shape[1]
+        self.margin = (8.0 * d * d + 32.0 * d) * float(np.finfo(np.float32).eps)
 
     def predict(self, q: np.ndarray) -> np.ndarray:
         """(n, 1) predicted shares at q (n, d)."""

@@ -57,9 +57,11 @@ def test_estimate_agrees_with_the_exact_value_within_its_error():
     assert normalised_hypervolume(f, lower, upper) == exact  # small front: the exact path
 
 
-def test_large_fronts_are_estimated():
+def test_large_fronts_are_estimated_unless_the_method_is_forced():
     f = np.random.default_rng(3).dirichlet(np.ones(6), size=EXACT_MAX_POINTS + 1)  # Σf = 1: all inside the box
     assert normalised_hypervolume(f, np.zeros(6), np.ones(6)) == estimated_share(f)
+    assert normalised_hypervolume(f[:10], np.zeros(6), np.ones(6), exact=False) == estimated_share(f[:10])
+    assert normalised_hypervolume(f[:10], np.zeros(6), np.ones(6), exact=True) == exact_share(f[:10])
 
 
 def test_share_is_of_the_box_so_at_most_one():

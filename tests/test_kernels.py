@@ -68,3 +68,39 @@ def test_a_vanishing_pivot_falls_back_to_pivoted_lu():
     X_ref, energy_ref = dense_reference(*args)
     np.testing.assert_allclose(X, X_ref, rtol=1e-12)
     np.testing.assert_allclose(energy, energy_ref, rtol=1e-12)
+
+
+def test_fallback_with_terms_in_one_lane_of_a_batch():
+    # Item 1 of 2: a frequency-dependent term g(ω) b bᵀ with b = (0, 1, 0) cancels the second
+    # pivot exactly at one frequency, after the first elimination step. The other frequencies
+    # and the other item take LDLᵀ; all must equal the dense solve.
+    rng = np.random.default_rng(11)
+    args = list(random_system(rng, n_batch=2, n=3, n_freq=5, n_terms=1))
+    stiff, damp, mass, omega, f_q, f_c, energy_mass, vectors, gains = args
+    damp[:] = 0.0
+    stiff[:] = stiff.real
+    vectors[:] = 0.0
+    vectors[1, 0, 1] = 1.0
+    k = 2
+    w = omega[1, k]
+    Z = stiff[1] - w**2 * mass[1]
+    schur = Z[1, 1] - Z[1, 0] * Z[0, 1] / Z[0, 0]  # the second pivot of LDLᵀ without the term
+    gains[1, :, 0] = 0.0
+    gains[1, k, 0] = -schur
+    X, energy = sweep_solve(*args)
+    X_ref, energy_ref = dense_reference(*args)
+    assert np.all(np.isfinite(X))
+    np.testing.assert_allclose(X, X_ref, rtol=1e-8, atol=1e-12 * np.abs(X_ref).max())
+    np.testing.assert_allclose(energy, energy_ref, rtol=1e-8)
+
+
+def test_an_exactly_singular_frequency_gives_nan_there_only():
+    # 1 DOF, k = 4e4 N/m, m = 100 kg, no damping: Z = k − ω²m = 0 at ω = 20 rad/s exactly
+    stiff = np.array([[[4.0e4 + 0.0j]]])
+    mass = np.array([[[100.0]]])
+    omega = np.array([[10.0, 20.0, 30.0]])
+    args = (stiff, np.zeros((1, 1, 1)), mass, omega, np.zeros((1, 1), dtype=complex), np.ones((1, 1), dtype=complex),
+            mass.copy(), np.zeros((1, 0, 1)), np.zeros((1, 3, 0), dtype=complex))
+    X, energy = sweep_solve(*args)
+    assert np.isnan(X[0, 1, 0]) and np.isnan(energy[0, 1])
+    np.testing.assert_allclose(X[0, [0, 2], 0], [1 / (4e4 - 100 * 100.0), 1 / (4e4 - 900 * 100.0)], rtol=1e-14)

@@ -78,7 +78,8 @@ def test_failed_share_knn_is_exactly_the_full_knn():
 def test_failed_share_pruning_in_float32_keeps_near_ties_exact():
     # Near-tie: the failed design (outside the pruning subset) is the 10th nearest of the
     # query by 1e-8 in squared distance, far below float32 resolution. Without the rounding
-    # margin 8 of these 50 cases were wrongly pruned to 0 (checked by setting it to 0).
+    # margin several of these 50 cases (8-13, depending on the BLAS) were wrongly pruned to 0
+    # (checked by setting it to 0).
     d = 30
     for seed in range(50):
         rng = np.random.default_rng(seed)
