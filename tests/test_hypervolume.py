@@ -70,3 +70,25 @@ def test_share_is_of_the_box_so_at_most_one():
     assert normalised_hypervolume(f, np.zeros(2), np.ones(2)) == pytest.approx(
         inclusion_exclusion_share(np.maximum(f, 0.0)), rel=1e-12)
     assert normalised_hypervolume(np.array([[-1.0, -1.0]]), np.zeros(2), np.ones(2)) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("population, exact", [(24, True), (EXACT_MAX_POINTS + 20, False)])
+def test_a_study_records_one_method_for_its_whole_history(population, exact):
+    # the recorder picks the method from the population, which bounds every front: each
+    # generation's hypervolume is recomputed here from its record with that method forced
+    from solver.runner import run_study
+    from solver.study import load_study
+
+    from .study_helpers import small_study
+
+    records = []
+    run_study(load_study(small_study(population=population, generations=3, samples=2)),
+              on_generation=lambda record, blob: records.append(record))
+    first_F, first_G = np.array(records[0].F), np.array(records[0].G)
+    evaluated = first_F[first_G[:, -1] <= 0.0]
+    lower, upper = evaluated.min(axis=0), evaluated.max(axis=0)
+    for record in records:
+        F, G, rank = np.array(record.F), np.array(record.G), np.array(record.rank)
+        front = F[np.all(G <= 0.0, axis=1) & (rank == 0)]
+        assert record.hypervolume == normalised_hypervolume(front, lower, upper, exact=exact)
+    assert len(front) > 0 and record.hypervolume != normalised_hypervolume(front, lower, upper, exact=not exact)
