@@ -69,6 +69,7 @@ def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarr
     f = f[np.all(f < REFERENCE, axis=1)]
     if f.shape[0] == 0:
         return 0.0
-    if exact if exact is not None else exact_is_cheap(*f.shape):
+    use_exact = exact_is_cheap(*f.shape) if exact is None else exact
+    if use_exact:
         return exact_share(np.maximum(f, 0.0))  # what a point dominates inside the box
     return estimated_share(f)
