@@ -62,8 +62,6 @@ class GenerationRecorder(Callback):
     the checkpoint, so a resumed run reports the same numbers as an uninterrupted one.
     """
 
-    exact_hypervolume: bool | None = None  # set at the first generation; class default for older checkpoints
-
     def __init__(self, samples_per_design: int):
         super().__init__()
         self.samples_per_design = samples_per_design
@@ -87,8 +85,6 @@ class GenerationRecorder(Callback):
             evaluated = G[:, -1] <= 0.0
             ref = F[evaluated] if evaluated.any() else F
             self.bounds = (ref.min(axis=0), ref.max(axis=0))
-            # one hypervolume method for the whole run: the front never outgrows the population
-            self.exact_hypervolume = exact_is_cheap(algorithm.pop_size, F.shape[1])
         rank = ranks(F, feasible)
         front = F[feasible & (rank == 0)]
         problem = algorithm.problem
@@ -97,7 +93,9 @@ class GenerationRecorder(Callback):
             n_evals=int(algorithm.evaluator.n_eval),
             n_systems=int(algorithm.evaluator.n_eval) * self.samples_per_design,
             elapsed_s=self.elapsed_before + time.perf_counter() - self.started,
-            hypervolume=normalised_hypervolume(front, *self.bounds, exact=self.exact_hypervolume),
+            # one method for the whole run, by the population size: the front never outgrows it
+            hypervolume=normalised_hypervolume(front, *self.bounds,
+                                               exact=exact_is_cheap(algorithm.pop_size, F.shape[1])),
             feasible=int(feasible.sum()),
             population=int(len(pop)),
             redraws=int(problem.last.redraws) if problem.last is not None else 0,
