@@ -33,9 +33,34 @@ def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :] - 2.0 * a @ b.T
 
 
+def _row_keys(X: np.ndarray) -> np.ndarray:
+    """(n,) uint64 keys of the rows of a C-contiguous float64 X (n, d): equal rows, equal keys."""
+    bits = X.view(np.uint64)
+    weights = (np.arange(1, X.shape[1] + 1, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)) | np.uint64(1)
+    return ((bits ^ (bits >> np.uint64(29))) * weights).sum(axis=1, dtype=np.uint64)  # modulo 2⁶⁴
+
+
+def _row_groups(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first, inverse): for each group of equal rows of X (n, d) the index of its first
+    occurrence, and for each row its group, as ``np.unique(X, axis=0, return_index=True,
+    return_inverse=True)`` gives them (0.0 and −0.0 equal).
+
+    The rows are grouped by a 64-bit key of their bit patterns (a sort of n integers, about
+    six times faster than numpy's sort of rows); every row is then compared with its group's
+    first row, and if any key is shared by different rows (odds of about n²/2⁶⁴) numpy's
+    exact sort of rows decides instead."""
+    canonical = np.ascontiguousarray(X, dtype=np.float64) + 0.0  # −0.0 + 0.0 = +0.0
+    _, first, inverse = np.unique(_row_keys(canonical), return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    if not np.array_equal(canonical, canonical[first[inverse]]):
+        _, first, inverse = np.unique(canonical, axis=0, return_index=True, return_inverse=True)
+        inverse = inverse.ravel()
+    return first, inverse
+
+
 def distinct_rows(X: np.ndarray) -> np.ndarray:
     """X without repeated rows, first occurrences in their order."""
-    _, first = np.unique(X, axis=0, return_index=True)
+    first, _ = _row_groups(X)
     return X[np.sort(first)]
 
 
@@ -72,21 +97,20 @@ def knn_predict(X_train: np.ndarray, Y_train: np.ndarray, X: np.ndarray, k: int 
 
 
 def rows_in(X: np.ndarray, seen: np.ndarray) -> np.ndarray:
-    """Boolean (len(X),): rows of X equal to a row of ``seen`` (exact, by sorting)."""
-    _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
-    inverse = inverse.ravel()
+    """Boolean (len(X),): rows of X equal to a row of ``seen`` (exact)."""
+    _, inverse = _row_groups(np.vstack([seen, X]))
     return np.isin(inverse[len(seen):], inverse[:len(seen)])
 
 
 class ExactDuplicateElimination(DuplicateElimination):
-    """Drops designs whose X equals an earlier one or one of ``other``, by sorting rows
-    (``np.unique``), not by pymoo's all-pairs distances, which at a ``prescreen``-fold
-    number of candidates cost more than the physics."""
+    """Drops designs whose X equals an earlier one or one of ``other``, by sorting row keys
+    (:func:`_row_groups`), not by pymoo's all-pairs distances, which at a
+    ``prescreen``-fold number of candidates cost more than the physics."""
 
     def _do(self, pop, other, is_duplicate):  # noqa: ANN001
         X = np.asarray(pop.get("X"), dtype=float)
         if other is None:
-            _, first = np.unique(X, axis=0, return_index=True)
+            first, _ = _row_groups(X)
             repeated = np.ones(len(X), dtype=bool)
             repeated[first] = False
             return is_duplicate | repeated

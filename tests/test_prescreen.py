@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from pymoo.core.population import Population
 
-from solver.prescreen import ExactDuplicateElimination, PrescreenedNSGA2, knn_predict
+from solver import prescreen
+from solver.prescreen import ExactDuplicateElimination, PrescreenedNSGA2, distinct_rows, knn_predict, rows_in
 from solver.runner import make_algorithm, run_study
 from solver.study import StudyFileError, load_study
 
@@ -37,6 +38,35 @@ def test_exact_duplicates_only():
     other = Population.new(X=np.array([[3.0, 4.0]]))
     kept = ExactDuplicateElimination().do(pop, other)
     np.testing.assert_array_equal(kept.get("X"), [[1.0, 2.0], [1.0, 2.0 + 1e-12]])
+
+
+def _rows_with_repeats() -> np.ndarray:
+    grid = np.stack(np.meshgrid(*[np.arange(3.0)] * 4), axis=-1).reshape(-1, 4)  # 81 distinct rows
+    X = np.random.default_rng(3).permutation(np.vstack([grid] * 5))  # each five times, shuffled
+    X[X == 0.0] = -0.0  # ...some of them spelled −0.0, which equals 0.0
+    X[::7, 0] = 0.0
+    return X
+
+
+def _numpy_reference(X: np.ndarray, seen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What ``np.unique(axis=0)`` (numpy's sort of rows) gives: distinct rows, first
+    occurrences in order, and the membership of X's rows in ``seen``."""
+    _, first = np.unique(X, axis=0, return_index=True)
+    _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    return X[np.sort(first)], np.isin(inverse[len(seen):], inverse[:len(seen)])
+
+
+@pytest.mark.parametrize("keys", ["hashed", "all colliding"])
+def test_row_grouping_agrees_with_numpys_sort_of_rows(keys, monkeypatch):
+    if keys == "all colliding":  # every key shared by different rows: the exact sort decides
+        monkeypatch.setattr(prescreen, "_row_keys", lambda X: np.zeros(len(X), dtype=np.uint64))
+    X = _rows_with_repeats()
+    seen = np.array([[1.0, 2.0, 0.0, 1.0], [-0.0, 0.0, 0.0, 0.0], [5.0, 5.0, 5.0, 5.0]])
+    expected_distinct, expected_in = _numpy_reference(X, seen)
+    np.testing.assert_array_equal(distinct_rows(X), expected_distinct)
+    np.testing.assert_array_equal(rows_in(X, seen), expected_in)
+    assert len(expected_distinct) == 3 ** 4 and expected_in.sum() > 0
 
 
 def _study(**algorithm):
