@@ -4,16 +4,20 @@
   timeout and foreign keys on every connection (a ``connect`` event), and transactions are
   begun explicitly by SQLAlchemy (a ``begin`` event) so that a write transaction can be
   ``BEGIN IMMEDIATE``: pass ``execution_options(sqlite_begin="IMMEDIATE")``.
+- Stored JSON (the generation records) is read with orjson, several times faster than the
+  standard library on their long number arrays (:func:`read_json`).
 - :func:`alembic_config`, :func:`upgrade`, :func:`current_revision`, :func:`head_revision`
   and :func:`check_at_head` manage the Alembic migrations in ``migrations/``.
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
+import orjson
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
-
 
 
 def _migrations_dir() -> Path:
@@ -39,6 +43,15 @@ class DatabaseNotAtHead(RuntimeError):
 POOL = dict(pool_size=10, max_overflow=20, pool_timeout=30)
 
 
+def read_json(text: str | bytes) -> Any:
+    """A stored JSON value: orjson, or the standard library for what orjson refuses (NaN and
+    Infinity, which this code never writes: storage.json_safe stores them as null)."""
+    try:
+        return orjson.loads(text)
+    except orjson.JSONDecodeError:
+        return json.loads(text)
+
+
 def make_engine(url: str, *, busy_timeout_ms: int = 30_000, echo: bool = False) -> Engine:
     """An engine for ``url``; a SQLite file's parent directory is created if missing.
 
@@ -52,11 +65,12 @@ def make_engine(url: str, *, busy_timeout_ms: int = 30_000, echo: bool = False) 
         database = parsed.database
         if database and database != ":memory:" and not database.startswith("file:"):
             Path(database).expanduser().parent.mkdir(parents=True, exist_ok=True)
-        engine = create_engine(url, echo=echo, connect_args={"check_same_thread": False, "timeout": busy_timeout_ms / 1000},
+        engine = create_engine(url, echo=echo, json_deserializer=read_json,
+                               connect_args={"check_same_thread": False, "timeout": busy_timeout_ms / 1000},
                                **(POOL if database and database != ":memory:" else {}))
         _sqlite_events(engine, busy_timeout_ms)
         return engine
-    return create_engine(url, echo=echo, pool_pre_ping=True, **POOL)
+    return create_engine(url, echo=echo, json_deserializer=read_json, pool_pre_ping=True, **POOL)
 
 
 def _sqlite_events(engine: Engine, busy_timeout_ms: int) -> None:

@@ -59,6 +59,29 @@ def plotly_js() -> FileResponse:
 POPULATION_MEDIA_TYPE = "application/vnd.mountopt.population+octet-stream"
 
 
+def _matrix(rows: list[Any], n: int) -> np.ndarray:
+    """(n, width) floats of the first n rows of a record field (null, missing → NaN)."""
+    rows = list(rows[:n]) + [[]] * (n - len(rows))
+    try:
+        out = np.array(rows, dtype=float)  # the usual case: rectangular, one conversion
+        if out.ndim == 2:
+            return out
+    except (TypeError, ValueError):
+        pass
+    out = np.full((n, max((len(r) for r in rows if r), default=0)), np.nan)
+    for i, row in enumerate(rows):  # ragged rows: older or partial records only
+        if row:
+            out[i, :len(row)] = np.array(row, dtype=float)
+    return out
+
+
+def _stacked(blocks: list[np.ndarray]) -> np.ndarray:
+    """The blocks one below the other, each padded with NaN to the widest."""
+    width = max((b.shape[1] for b in blocks), default=0)
+    return np.vstack([np.pad(b, ((0, 0), (0, width - b.shape[1])), constant_values=np.nan) for b in blocks]) \
+        if blocks else np.zeros((0, 0))
+
+
 def population_columns(generations: list[Any]) -> tuple[bytes, dict[str, int]]:
     """Every stored design of every generation as little-endian float64 columns.
 
@@ -67,36 +90,24 @@ def population_columns(generations: list[Any]) -> tuple[bytes, dict[str, int]]:
     values (G; feasible when all g <= 0), the widths being those of the stored records.
     Missing values are NaN.
     """
-    gen, idx, rank, F, X, G = [], [], [], [], [], []
+    heads, F, X, G = [], [], [], []
     for g in generations:
         record = g.record or {}
         f = record.get("F") or []
-        x = record.get("X") or []
-        c = record.get("G") or []
-        r = record.get("rank") or []
-        gen.extend([g.generation] * len(f))
-        idx.extend(range(len(f)))
-        rank.extend([(r[i] if i < len(r) and r[i] is not None else -1) for i in range(len(f))])
-        F.extend(f)
-        X.extend(x[i] if i < len(x) else [] for i in range(len(f)))
-        G.extend(c[i] if i < len(c) else [] for i in range(len(f)))
-    n = len(gen)
-
-    def matrix(rows: list[list[Any]], width: int) -> np.ndarray:
-        out = np.full((n, width), np.nan)
-        for i, row in enumerate(rows):
-            if row:
-                vals = np.array(row[:width], dtype=float)
-                out[i, :vals.size] = vals
-        return out
-
-    n_obj, n_var, n_con = (max((len(r) for r in rows), default=0) for rows in (F, X, G))
-    Fm, Xm, Gm = matrix(F, n_obj), matrix(X, n_var), matrix(G, n_con)
-    with np.errstate(invalid="ignore"):
-        feasible = np.all(Gm <= 0.0, axis=1) if n_con else np.ones(n, dtype=bool)
-    cols = np.concatenate([np.array([gen, idx, feasible.astype(float), rank], dtype=float).reshape(4, n),
-                           Fm.T, Xm.T, Gm.T]) if n else np.zeros((0, 0))
-    layout = {"n": n, "objectives": n_obj, "variables": n_var, "constraints": n_con}
+        n = len(f)
+        ranks = [r if r is not None else -1 for r in (record.get("rank") or [])[:n]]
+        heads.append(np.column_stack([np.full(n, g.generation), np.arange(n), np.full(n, np.nan),
+                                      ranks + [-1] * (n - len(ranks))]))
+        F.append(_matrix(f, n))
+        X.append(_matrix(record.get("X") or [], n))
+        G.append(_matrix(record.get("G") or [], n))
+    head, Fm, Xm, Gm = (_stacked(blocks) for blocks in (heads, F, X, G))
+    n = len(head)
+    if n:
+        with np.errstate(invalid="ignore"):
+            head[:, 2] = np.all(Gm <= 0.0, axis=1) if Gm.shape[1] else 1.0
+    cols = np.hstack([head, Fm, Xm, Gm]).T if n else np.zeros((0, 0))
+    layout = {"n": n, "objectives": Fm.shape[1], "variables": Xm.shape[1], "constraints": Gm.shape[1]}
     return np.ascontiguousarray(cols, dtype="<f8").tobytes(), layout
 
 

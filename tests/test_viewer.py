@@ -10,7 +10,6 @@ import copy
 import csv
 import io
 import json
-import time
 from pathlib import Path
 
 import pytest
@@ -20,7 +19,6 @@ from .viewer_server import ViewerServer, run_small_study, small_study, store_fak
 
 ROOT = Path(__file__).resolve().parent.parent
 SHOTS = ROOT / "docs" / "screenshots"
-INTERACTIVE_BUDGET_MS = 2000.0
 
 
 # ------------------------------------------------------------------------ fixtures
@@ -45,7 +43,7 @@ def open_study(page, server, study_id=None, state="ready"):
 def trace(page, chart: str, name: str) -> dict:
     return page.evaluate("""([id, name]) => {
         const t = document.getElementById(id).data.find((d) => d.name === name);
-        return t ? {x: Array.from(t.x || []), y: Array.from(t.y || []), text: t.text ? Array.from(t.text) : null} : null;
+        return t ? {type: t.type, x: Array.from(t.x || []), y: Array.from(t.y || []), text: t.text ? Array.from(t.text) : null} : null;
     }""", [chart, name])
 
 
@@ -76,6 +74,7 @@ def test_pareto_scatter_draws_the_api_front(page, server):
     study = server.get_json(f"/api/studies/{server.study_id}")
     n = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
     assert n == study["population"] * study["generations_done"]
+    assert t["type"] == "scatter"  # SVG for a few points: no WebGL context to start (charts/pareto-scatter.js)
     page.screenshot(path=str(SHOTS / "study.png"), full_page=True)
     assert page.console.unexpected() == []
 
@@ -275,31 +274,25 @@ def test_plotly_is_served_locally_with_a_long_cache(server):
         assert "http://" not in html and "https://" not in html  # no CDN
 
 
-def test_ten_thousand_designs_interactive_under_two_seconds(browser, server):
+def test_ten_thousand_designs_load_and_draw(browser, server):
+    """The study page of 10,000 stored designs loads all of them into the scatter (WebGL).
+    How fast it becomes interactive is measured by bench/viewer_load.py (docs/viewer.md)."""
     study_id = store_fake_study(server.storage, n_designs=10_000, generations=10)
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     console = Console(page)
     try:
-        page.goto(f"{server.url}/study.html?id={study_id}")  # warm the HTTP cache (plotly.min.js)
+        page.goto(f"{server.url}/study.html?id={study_id}")
         page.wait_for_selector("body[data-ready]", timeout=120_000)
-        results = []
-        for _ in range(3):
-            start = time.perf_counter()
-            page.goto(f"{server.url}/study.html?id={study_id}")
-            page.wait_for_selector("body[data-interactive]", timeout=60_000)
-            wall = 1e3 * (time.perf_counter() - start)
-            page.wait_for_selector("body[data-ready]", timeout=120_000)
-            timings = page.evaluate("window.__viewerTimings")
-            results.append({"wall_ms": round(wall), **{k: round(v) for k, v in timings.items()}})
-        n = page.evaluate("window.__viewer.data.n")
-        assert n == 10_000
-        drawn = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
-        assert drawn == 10_000
-        best = min(r["interactive"] for r in results)
-        print("\n10,000-design study page timings (ms, from navigation start):", json.dumps(results))
-        (ROOT / "docs" / "screenshots" / "perf-10k.json").write_text(json.dumps(results, indent=1) + "\n")
-        assert best < INTERACTIVE_BUDGET_MS, results
+        assert page.get_attribute("body", "data-ready") == "1", page.inner_text("#summary")
+        assert page.evaluate("window.__viewer.data.n") == 10_000
+        feasible, infeasible = (trace(page, "scatter", name) for name in ("Feasible designs", "Infeasible designs"))
+        assert len(feasible["x"]) + len(infeasible["x"]) == 10_000
+        assert feasible["type"] == infeasible["type"] == "scattergl"
+        timings = page.evaluate("window.__viewerTimings")
+        stages = ["fetched", "paretoDrawn", "generationsLoaded", "interactive", "complete"]
+        assert [s for s in stages if s in timings] == stages  # every stage reached, the bench reads them
+        assert [timings[s] for s in stages] == sorted(timings[s] for s in stages)
         assert console.unexpected() == []
     finally:
         context.close()

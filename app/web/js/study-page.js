@@ -98,11 +98,11 @@ function scheduleRedraw() {
 
 const idle = () => new Promise((resolve) => setTimeout(resolve, 0));
 
-// The scatter (all designs) and the table first: then the page is interactive; the other
-// charts follow, each after a turn of the event loop so that input is never blocked long.
+// The scatter of all designs first (the table of the Pareto designs is already up): then
+// the page is interactive; the other charts follow, each after a turn of the event loop so
+// that input is never blocked long.
 async function drawAll() {
   await drawScatter();
-  table.draw(data, visibleParetoRows());
   timings.interactive = performance.now() - t0;
   document.body.dataset.interactive = "1";
   await idle();
@@ -189,7 +189,11 @@ async function load() {
   }
   $("#csv").href = api.csvUrl(studyId);
   $("#csv").setAttribute("download", `study-${studyId}-pareto.csv`);
+  // All three at once: the server prepares the (large) populations while the browser draws
+  // the first view of the front.
+  const populations = api.population(studyId).then((value) => ({ value }), (error) => ({ error }));
   const [study, pareto] = await Promise.all([api.study(studyId), api.pareto(studyId)]);
+  timings.fetched = performance.now() - t0;
   document.title = `mountopt · ${study.name}`;
   $("#title").textContent = `Study ${study.id}: ${study.name}`;
   $("#crumb").textContent = `study ${study.id}`;
@@ -197,17 +201,19 @@ async function load() {
   fillMenus();
   setStatus($("#summary"), summary(study, pareto));
   await drawScatter();
-  table.draw(data, visibleParetoRows());
   timings.paretoDrawn = performance.now() - t0;
-  // The populations are large (the server serialises them while holding the GIL): ask for
-  // them only once the first view is up.
+  // The table only once the populations are in: laying out its thousands of cells keeps the
+  // main thread from reading their body (measured: 0.5–0.9 s later).
   try {
-    data.setColumns(await api.population(studyId), study.history);
+    const { value, error } = await populations;
+    if (error) throw error;
+    data.setColumns(value, study.history);
   } catch (e) {
     console.warn("binary populations unavailable, reading the JSON generations:", e.message);
     data.setGenerations(await api.generations(studyId));
   }
   timings.generationsLoaded = performance.now() - t0;
+  table.draw(data, visibleParetoRows());
   setStatus($("#summary"), summary(study, pareto));
   await drawAll();
   timings.complete = performance.now() - t0;

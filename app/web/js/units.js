@@ -64,7 +64,15 @@ export function fmt(value, digits = 3) {
   if (!Number.isFinite(value)) return String(value);
   const a = Math.abs(value);
   if (a !== 0 && (a >= 1e5 || a < 1e-3)) return value.toExponential(digits - 1);
-  return value.toLocaleString("en-GB", { maximumSignificantDigits: Math.max(digits, Math.ceil(Math.log10(a + 1e-300)) + 1), useGrouping: false });
+  return significant(Math.max(digits, Math.ceil(Math.log10(a + 1e-300)) + 1)).format(value);
+}
+
+// One Intl.NumberFormat per precision: building one per call (as toLocaleString does) cost
+// about 50 µs, most of the time of a Pareto table of a few hundred designs.
+const formats = new Map();
+function significant(digits) {
+  if (!formats.has(digits)) formats.set(digits, new Intl.NumberFormat("en-GB", { maximumSignificantDigits: digits, useGrouping: false }));
+  return formats.get(digits);
 }
 
 export function fixed(value, decimals = 2) {

@@ -1,9 +1,13 @@
 // The Pareto scatter: two objectives chosen from menus, coloured by a third. All stored
 // designs (feasible: coloured dots, infeasible: grey crosses) and the final Pareto designs
-// (large outlined diamonds). WebGL (scattergl) so 10,000+ points stay fast.
+// (large outlined diamonds). WebGL (scattergl) from WEBGL_FROM points on, so that 10,000+
+// stay fast; SVG below, which draws a few hundred points before WebGL has started (a WebGL
+// context costs most of a second with software rendering, as in the headless tests).
 import { plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
 import { fKey } from "../study-data.js";
 import { withUnit } from "../units.js";
+
+const WEBGL_FROM = 2000;
 
 export const TRACE_NAMES = { feasible: "Feasible designs", infeasible: "Infeasible designs", pareto: "Pareto designs" };
 
@@ -36,23 +40,24 @@ export class ParetoScatter {
     for (const arr of [all, pColor]) for (const v of arr) if (Number.isFinite(v)) { cmin = Math.min(cmin, v); cmax = Math.max(cmax, v); }
     if (!(cmin < cmax)) { cmin = Number.isFinite(cmin) ? cmin - 1 : 0; cmax = cmin + 2; }
     const colorAxis = { cmin, cmax, colorscale: "Viridis" };
+    const type = rows.length + paretoRows.length >= WEBGL_FROM ? "scattergl" : "scatter";
     const traces = [
       {
-        type: "scattergl", mode: "markers", name: TRACE_NAMES.feasible,
+        type, mode: "markers", name: TRACE_NAMES.feasible,
         x: scaled(cols[fKey(x.name)] || [], feasible, x.scale), y: scaled(cols[fKey(y.name)] || [], feasible, y.scale),
         marker: { size: 5, opacity: 0.65, color: all, ...colorAxis, showscale: true, colorbar: { title: { text: cLabel, side: "right" }, thickness: 12 } },
         hovertemplate: `${x.short}: %{x:.4g}<br>${y.short}: %{y:.4g}<br>%{text}<extra>feasible</extra>`,
         text: feasible.map((i) => `generation ${cols.gen[i]}, design ${cols.idx[i]}`),
       },
       {
-        type: "scattergl", mode: "markers", name: TRACE_NAMES.infeasible,
+        type, mode: "markers", name: TRACE_NAMES.infeasible,
         x: scaled(cols[fKey(x.name)] || [], infeasible, x.scale), y: scaled(cols[fKey(y.name)] || [], infeasible, y.scale),
         marker: { size: 5, symbol: "x", color: "rgba(120,120,120,0.45)" },
         hovertemplate: `${x.short}: %{x:.4g}<br>${y.short}: %{y:.4g}<br>%{text}<extra>infeasible</extra>`,
         text: infeasible.map((i) => `generation ${cols.gen[i]}, design ${cols.idx[i]}`),
       },
       {
-        type: "scattergl", mode: "markers", name: TRACE_NAMES.pareto,
+        type, mode: "markers", name: TRACE_NAMES.pareto,
         x: scaled(pcols[fKey(x.name)], paretoRows, x.scale), y: scaled(pcols[fKey(y.name)], paretoRows, y.scale),
         marker: { size: 12, symbol: "diamond", color: pColor, ...colorAxis, showscale: false, line: { color: "#d7263d", width: 2 } },
         hovertemplate: `${x.short}: %{x:.4g}<br>${y.short}: %{y:.4g}<br>Pareto design %{text}<extra>click for detail</extra>`,
