@@ -74,7 +74,7 @@ def test_pareto_scatter_draws_the_api_front(page, server):
     study = server.get_json(f"/api/studies/{server.study_id}")
     n = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
     assert n == study["population"] * study["generations_done"]
-    assert t["type"] == "scatter"  # SVG for a few points: no WebGL context to start (charts/pareto-scatter.js)
+    assert t["type"] == "scatter"  # SVG for a few points: no WebGL context to start (dom.markerType)
     page.screenshot(path=str(SHOTS / "study.png"), full_page=True)
     assert page.console.unexpected() == []
 

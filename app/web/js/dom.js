@@ -34,6 +34,12 @@ export function plotly() {
   return window.Plotly;
 }
 
+// The Plotly trace type for a chart of n markers: WebGL from WEBGL_FROM on, so that 10,000+
+// stay fast; SVG below, which draws a few hundred points before a WebGL context has even
+// started (0.85–1.4 s with software rendering, as in the headless tests; docs/viewer.md).
+export const WEBGL_FROM = 2000;
+export const markerType = (n) => (n >= WEBGL_FROM ? "scattergl" : "scatter");
+
 export const PLOT_CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d", "select2d"] };
 
 export function baseLayout(extra = {}) {

@@ -1,13 +1,9 @@
 // The Pareto scatter: two objectives chosen from menus, coloured by a third. All stored
 // designs (feasible: coloured dots, infeasible: grey crosses) and the final Pareto designs
-// (large outlined diamonds). WebGL (scattergl) from WEBGL_FROM points on, so that 10,000+
-// stay fast; SVG below, which draws a few hundred points before WebGL has started (a WebGL
-// context costs most of a second with software rendering, as in the headless tests).
-import { plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+// (large outlined diamonds); WebGL for many points, SVG for few (dom.markerType).
+import { markerType, plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
 import { fKey } from "../study-data.js";
 import { withUnit } from "../units.js";
-
-const WEBGL_FROM = 2000;
 
 export const TRACE_NAMES = { feasible: "Feasible designs", infeasible: "Infeasible designs", pareto: "Pareto designs" };
 
@@ -40,7 +36,7 @@ export class ParetoScatter {
     for (const arr of [all, pColor]) for (const v of arr) if (Number.isFinite(v)) { cmin = Math.min(cmin, v); cmax = Math.max(cmax, v); }
     if (!(cmin < cmax)) { cmin = Number.isFinite(cmin) ? cmin - 1 : 0; cmax = cmin + 2; }
     const colorAxis = { cmin, cmax, colorscale: "Viridis" };
-    const type = rows.length + paretoRows.length >= WEBGL_FROM ? "scattergl" : "scatter";
+    const type = markerType(rows.length + paretoRows.length);
     const traces = [
       {
         type, mode: "markers", name: TRACE_NAMES.feasible,

@@ -1,5 +1,5 @@
 // MEAN against STDV for each index with both statistics (the paper's Figure 7).
-import { plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { markerType, plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
 import { fKey } from "../study-data.js";
 
 export function robustPairs(objectives) {
@@ -21,14 +21,15 @@ export function drawRobustness(node, data, rows, paretoRows) {
   const layout = baseLayout({ grid: { rows: 1, columns: pairs.length, pattern: "independent", xgap: 0.1 }, height: 340,
     legend: { orientation: "h", y: 1.12 }, margin: { l: 60, r: 10, t: 40, b: 55 } });
   const feasible = rows.filter((i) => data.cols.feasible[i]);
+  const type = markerType(feasible.length + paretoRows.length);
   pairs.forEach(([m, s], p) => {
     const ax = p === 0 ? "" : String(p + 1);
     const unit = m.unit && m.unit !== "–" ? ` [${m.unit}]` : "";
     const pick = (cols, idx, o) => { const c = cols[fKey(o.name)]; return idx.map((i) => c[i] * o.scale); };
-    traces.push({ type: "scattergl", mode: "markers", name: "Feasible designs", legendgroup: "f", showlegend: p === 0,
+    traces.push({ type, mode: "markers", name: "Feasible designs", legendgroup: "f", showlegend: p === 0,
       xaxis: `x${ax}`, yaxis: `y${ax}`, x: pick(data.cols, feasible, m), y: pick(data.cols, feasible, s),
       marker: { size: 4, color: "rgba(31,95,191,0.4)" } });
-    traces.push({ type: "scattergl", mode: "markers", name: "Pareto designs", legendgroup: "p", showlegend: p === 0,
+    traces.push({ type, mode: "markers", name: "Pareto designs", legendgroup: "p", showlegend: p === 0,
       xaxis: `x${ax}`, yaxis: `y${ax}`, x: pick(data.paretoCols, paretoRows, m), y: pick(data.paretoCols, paretoRows, s),
       text: paretoRows.map((r) => `Pareto design ${data.paretoCols.k[r]}`),
       marker: { size: 9, symbol: "diamond", color: "#d7263d" } });

@@ -1,7 +1,7 @@
 // Responses: chassis kinetic energy over the sweep, the Monte Carlo cloud of the seat-floor
 // accelerations (LHSF_Z against RHSF_Z, the paper's Figures 13–14) and the bounce/roll/pitch
 // contributions to the seat-floor acceleration at idle (the paper's Figures 8 and 11).
-import { plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { markerType, plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
 
 const COLORS = ["#1f5fbf", "#d7263d"];
 
@@ -18,10 +18,11 @@ export function drawSweep(node, designs) {
 
 export function drawCloud(node, designs, xName = "LHSF_Z", yName = "RHSF_Z") {
   const traces = [];
+  const type = markerType(designs.reduce((n, d) => n + (d.cloud?.values?.[xName]?.length ?? 0), 0));
   designs.forEach((d, n) => {
     const v = d.cloud?.values;
     if (!v?.[xName] || !v?.[yName]) return;
-    traces.push({ type: "scattergl", mode: "markers", name: `${d.title}: ${d.cloud.samples} samples`, x: v[xName], y: v[yName],
+    traces.push({ type, mode: "markers", name: `${d.title}: ${d.cloud.samples} samples`, x: v[xName], y: v[yName],
       marker: { size: 5, color: COLORS[n], opacity: 0.5 }, hovertemplate: `${xName} %{x:.2f} dB<br>${yName} %{y:.2f} dB<extra></extra>` });
     const pts = d.evaluation.response.points;
     const [px, pa] = xName.split("_"), [qy, qa] = yName.split("_");
