@@ -136,7 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)")
     run.add_argument("--chunk-size", type=positive_int, default=None, help="systems per physics call / Dask task (4096)")
     run.add_argument("--processes", type=positive_int, default=None,
-                     help="local evaluation processes (default: one per core; 1 = this process, kernels on all threads)")
+                     help="local evaluation processes (default 1: this process, a thread per core; "
+                          "N > 1: a pool of N processes)")
     run.set_defaults(func=cmd_study_run)
 
     from . import cli_gap, cli_ride, cli_service

@@ -234,7 +234,8 @@ def register(subparsers) -> None:  # noqa: ANN001
     worker.add_argument("--max-studies", type=int, default=None, help="exit after this many studies")
     worker.add_argument("--exit-when-idle", action="store_true", help="exit when the queue is empty")
     worker.add_argument("--processes", type=positive_int, default=None,
-                        help="local evaluation processes (default: one per core; 1 = in the worker process)")
+                        help="local evaluation processes (default 1: in the worker process, a thread per core; "
+                             "N > 1: a pool of N processes)")
     worker.add_argument("-v", "--verbose", action="store_true")
     worker.set_defaults(func=cmd_worker)
 

@@ -33,8 +33,9 @@ example ``"evaluating generation 3: LinAlgError: Singular matrix"``.
 
 When ``DASK_SCHEDULER_ADDRESS`` is set, the default runner evaluates on that Dask cluster
 (solver/parallel.py); the client is made once per worker process. Otherwise ``mountopt
-worker`` evaluates on a local process pool, one process per core (``--processes``); the
-embedded workers of ``serve`` run in their own process with one kernel thread.
+worker`` evaluates in its own process on a thread per core, or on a local process pool with
+``--processes N``; the embedded workers of ``serve`` run in their own process with one
+kernel thread.
 
 The solver functions are looked up lazily (``solver.study.load_study`` and
 ``solver.runner.run_study``); tests may pass stand-ins with the same signatures.
@@ -117,7 +118,7 @@ def _dask_mapper():
 class StudyRunner:
     """``run_study`` with this worker process's evaluator: the Dask cluster of
     ``DASK_SCHEDULER_ADDRESS`` if it is set, else a local process pool of ``processes``
-    (None: one per core; 1: in this process), started at the first study and kept."""
+    (None or 1: in this process, on a thread per core), started at the first study and kept."""
 
     def __init__(self, processes: int | None = 1):
         self.processes = processes

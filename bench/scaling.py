@@ -1,9 +1,12 @@
 """Scaling of one study on this machine: threads, local processes and a Dask cluster.
 
-Configurations: numba with 1 thread (one core), numba with all threads in one process, two
-local single-threaded processes (the default of ``mountopt study run`` and ``mountopt
-worker``), and a dask.distributed LocalCluster of 2 single-threaded worker processes. Studies: the paper-sized ``examples/robust-study.json`` and a 10× larger
-one (population 3600). Usage: ``python bench/scaling.py [--large]``.
+Configurations: numba with 1 thread (one core); one process with the chunks one after
+another and the kernels on all threads; one process with a thread per kernel thread, each
+evaluating its own chunks with one kernel thread (what ``run_study`` does given no mapper);
+two local single-threaded processes (the default of ``mountopt study run`` and ``mountopt
+worker``); and a dask.distributed LocalCluster of 2 single-threaded worker processes.
+Studies: the paper-sized ``examples/robust-study.json`` and a 10× larger one (population
+3600). Usage: ``python bench/scaling.py [--large]``.
 """
 from __future__ import annotations
 
@@ -36,6 +39,11 @@ def timed(population, **kwargs) -> tuple[float, float]:
     return wall, result.history[-1].n_systems / result.history[-1].elapsed_s
 
 
+def one_after_another(func, chunks, samples) -> list:
+    """A chunk mapper that evaluates in the calling thread (the kernels use their threads)."""
+    return [func(chunk, samples) for chunk in chunks]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--large", action="store_true", help="also the 10x larger study")
@@ -51,8 +59,12 @@ def main() -> None:
         wall, rate = timed(pop)
         print(f"| {label} | numba 1 thread | {wall:.1f} | {rate:,.0f} |", flush=True)
         numba.set_num_threads(cores)
+        wall, rate = timed(pop, map_chunks=one_after_another)
+        print(f"| {label} | one process, chunks one after another, numba {cores} threads | {wall:.1f} "
+              f"| {rate:,.0f} |", flush=True)
         wall, rate = timed(pop)
-        print(f"| {label} | numba {cores} threads, one process | {wall:.1f} | {rate:,.0f} |", flush=True)
+        print(f"| {label} | one process, {cores} threads × 1 numba thread (run_study's default) | {wall:.1f} "
+              f"| {rate:,.0f} |", flush=True)
         t = time.perf_counter()
         with ProcessChunkMapper(2) as pool:  # what `mountopt study run` uses by default
             wall, rate = timed(pop, map_chunks=pool)

@@ -9,7 +9,7 @@ x-mountopt: &mountopt
     context: ..
     dockerfile: docker/Dockerfile
   image: mountopt:latest
-  environment:
+  environment: &environment
     DATABASE_URL: postgresql+psycopg://mountopt:${POSTGRES_PASSWORD:-mountopt}@postgres:5432/mountopt
     MOUNTOPT_HEARTBEAT_INTERVAL_S: "5"
     MOUNTOPT_STALE_TIMEOUT_S: "60"
@@ -51,9 +51,12 @@ services:
 
   worker:
     <<: *mountopt
-    # Several workers on one host: each evaluates in its own process (one study each);
-    # a single worker per host would use `--processes` = its cores instead.
-    command: ["mountopt", "worker", "--processes", "1"]
+    # Several workers on one host share its cores, one study each: one kernel thread per
+    # worker. A single worker per host would drop NUMBA_NUM_THREADS and use every core.
+    command: ["mountopt", "worker"]
+    environment:
+      <<: *environment
+      NUMBA_NUM_THREADS: "1"
     deploy:
       replicas: 2
     stop_grace_period: 2m   # SIGTERM: the worker hands its study back after the current generation

@@ -12,7 +12,7 @@ from .batch import SystemBatch
 from .modal import Modes, generalized_modes
 from .mounts import dynamic_stiffness, powertrain_stiffness
 from .response import dynamic_matrices, forced_response, point_accelerations, to_db
-from .statics import WorkingPoints, idle_point, load_case_points
+from .statics import WorkingPoints, load_cases_and_idle
 from .tra import decoupling_index, tra_angle_deg, tra_direction
 
 
@@ -68,10 +68,10 @@ class Evaluation:
 
 def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> Evaluation:
     """Evaluate every system of the batch (DESIGN.md physics 1–7)."""
-    cases = load_case_points(batch)
-    idle = idle_point(batch)
+    body_maps = batch.mount_maps()  # built once: statics, modes and sweep all use them
+    d_p = body_maps[0]
+    cases, idle = load_cases_and_idle(batch, d_p)
     k_t = idle.tangent[:, 0]  # (N, m, 3)
-    d_p, _ = batch.mount_maps()
     # Modes and TRA use the real dynamic stiffness; frequency-dependent effects at f_TRA.
     omega_tra = np.full((batch.size, 1), 2 * np.pi * settings.tra_frequency_hz)
     k_real = batch.beta * k_t
@@ -85,7 +85,7 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     # The sweep and the idle speed are solved in one call: W + 1 frequencies.
     sweep = settings.sweep()
     rpm = np.concatenate([np.broadcast_to(sweep, (batch.size, sweep.size)), batch.idle_rpm[:, None]], axis=1)
-    matrices = dynamic_matrices(batch, k_t)
+    matrices = dynamic_matrices(batch, k_t, body_maps)
     x, energy = forced_response(batch, matrices, k_t, rpm)
     ke = energy[:, :-1]
     accel = point_accelerations(batch, x[:, -1:], rpm[:, -1:])[:, 0]

@@ -333,3 +333,15 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
             for r in range(n):
                 out[i, k, r] = complex(xr[r, k], xi[r, k])
     return out, energy
+
+
+def threading_layer() -> str:
+    """The compiled kernels' threading layer (``omp``, ``tbb`` or ``workqueue``; only the
+    first two may be entered from several threads at once). Numba picks it at the first
+    parallel call, so an empty Newton solve makes that call if none has been made yet."""
+    try:
+        return nb.threading_layer()
+    except ValueError:
+        empty = np.zeros((0, 1, 3))
+        newton_statics(np.zeros((0, 1, 3, 6)), empty, empty, empty, np.zeros((0, 1, 6)), 1e-12, 1)
+        return nb.threading_layer()

@@ -38,16 +38,19 @@ class DynamicMatrices:
     term_vectors: np.ndarray
 
 
-def mount_maps_full(batch: SystemBatch) -> np.ndarray:
-    """Local deflection maps on all coordinates, ``l = [D_p | −D_c | −Rᵀφ] q``: (N, m, 3, n)."""
-    d_p, d_c = batch.mount_maps()
+def mount_maps_full(batch: SystemBatch, maps: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Local deflection maps on all coordinates, ``l = [D_p | −D_c | −Rᵀφ] q``: (N, m, 3, n);
+    maps the batch's ``mount_maps()`` if the caller has them."""
+    d_p, d_c = batch.mount_maps() if maps is None else maps
     modal = np.einsum("nmji,nbmj->nmib", batch.mount_rot, batch.mode_mount_phi)  # Rᵀφ per mode
     return np.concatenate([d_p, -d_c, -modal], axis=-1)
 
 
-def dynamic_matrices(batch: SystemBatch, tangent: np.ndarray) -> DynamicMatrices:
-    """Assemble A, C, M and the frequency-dependent terms from the idle tangent (N, m, 3), N/m."""
-    maps = mount_maps_full(batch)
+def dynamic_matrices(batch: SystemBatch, tangent: np.ndarray,
+                     body_maps: tuple[np.ndarray, np.ndarray] | None = None) -> DynamicMatrices:
+    """Assemble A, C, M and the frequency-dependent terms from the idle tangent (N, m, 3),
+    N/m; body_maps the batch's ``mount_maps()`` if the caller has them."""
+    maps = mount_maps_full(batch, body_maps)
     n_batch, n_dof = batch.size, maps.shape[-1]
     constant = np.where(batch.freq_axes, 0.0, batch.beta * tangent * (1.0 + 1j * batch.eta))
     stiffness = _congruence(maps, constant)

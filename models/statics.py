@@ -41,6 +41,11 @@ class WorkingPoints:
     def converged(self) -> np.ndarray:
         return self.iterations >= 0
 
+    def cases(self, index: slice) -> "WorkingPoints":
+        """The working points of some load cases (a slice of the L axis)."""
+        return WorkingPoints(self.q[:, index], self.deflection[:, index], self.tangent[:, index],
+                             self.iterations[:, index])
+
 
 def static_loads(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray) -> np.ndarray:
     """Generalised loads on the powertrain: accel_g (N, L, 3) in g, torque (N, L) N·m -> (N, L, 6)."""
@@ -50,9 +55,11 @@ def static_loads(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray) ->
     return load
 
 
-def solve_working_points(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray) -> WorkingPoints:
-    """Batched Newton solve of every load case. accel_g (N, L, 3), torque (N, L)."""
-    d_p, _ = batch.mount_maps()
+def solve_working_points(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray,
+                         d_p: np.ndarray | None = None) -> WorkingPoints:
+    """Batched Newton solve of every load case. accel_g (N, L, 3), torque (N, L); d_p the
+    batch's powertrain maps (N, m, 3, 6) if the caller has them."""
+    d_p = batch.mount_maps()[0] if d_p is None else d_p
     a = law_coefficient(batch.k0, batch.lmax, batch.fmax, batch.n_exp)
     load = static_loads(batch, accel_g, torque)
     q, iterations = newton_statics(
@@ -67,6 +74,14 @@ def solve_working_points(batch: SystemBatch, accel_g: np.ndarray, torque: np.nda
 def load_case_points(batch: SystemBatch) -> WorkingPoints:
     """Working points of the system's own load cases."""
     return solve_working_points(batch, batch.lc_accel_g, batch.lc_torque)
+
+
+def load_cases_and_idle(batch: SystemBatch, d_p: np.ndarray | None = None) -> tuple[WorkingPoints, WorkingPoints]:
+    """:func:`load_case_points` and :func:`idle_point` from one Newton solve of L + 1 cases."""
+    accel = np.concatenate([batch.lc_accel_g, np.zeros((batch.size, 1, 3))], axis=1)
+    torque = np.concatenate([batch.lc_torque, batch.idle_torque[:, None]], axis=1)
+    both = solve_working_points(batch, accel, torque, d_p)
+    return both.cases(slice(None, -1)), both.cases(slice(-1, None))
 
 
 def idle_point(batch: SystemBatch) -> WorkingPoints:

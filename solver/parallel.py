@@ -9,15 +9,20 @@ The physics of one chunk is deterministic and independent of where it runs, so a
 local processes or on a cluster gives the same front as in one process for the same seed.
 Dask retries the chunks of a lost worker (``retries``), so the generation is not lost.
 
-Locally, two single-threaded processes measure faster than the compiled kernels' threads
-on this machine (the numpy glue runs in parallel too; docs/benchmarks.md, "Scaling"), so
-``mountopt study run`` and ``mountopt worker`` use a process pool by default.
+Locally, by default, :func:`in_process_mapper` runs the chunks on threads of the calling
+process, one per compiled-kernel thread, each chunk with one kernel thread: the numpy glue
+between the kernels then runs in parallel too, and nothing is shipped to another process.
+On this machine that measured faster than the kernels' own threads on one chunk after
+another, and than two single-threaded processes (docs/benchmarks.md, "Scaling"). A pool of
+local processes (``--processes N``) isolates a crash of the physics; Dask spreads the
+chunks over machines.
 """
 from __future__ import annotations
 
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
+import threading
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
@@ -120,16 +125,52 @@ class ProcessChunkMapper:
         self.close()
 
 
-def default_processes() -> int:
-    """Local processes for a study by default: one per core this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+class ThreadChunkMapper:
+    """Chunks on threads of this process, each with one compiled-kernel thread.
+
+    The kernels release the GIL, and so does numpy's work on whole arrays, so the numpy
+    glue between the kernels runs in parallel too, without shipping anything to another
+    process. That needs a thread-safe kernel threading layer (OpenMP or TBB)."""
+
+    def __init__(self, threads: int):
+        import numba
+
+        self.workers = int(threads)
+        self.pool = ThreadPoolExecutor(self.workers, thread_name_prefix="mountopt-chunk",
+                                       initializer=numba.set_num_threads, initargs=(1,))
+
+    def __call__(self, func, chunks, samples):
+        return list(self.pool.map(func, chunks, [samples] * len(chunks)))
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True)
+
+
+_THREAD_MAPPERS: dict[int, ThreadChunkMapper] = {}
+_THREAD_MAPPERS_LOCK = threading.Lock()
+
+
+def in_process_mapper() -> ThreadChunkMapper | None:
+    """The evaluator of a run given no ``map_chunks``: a thread per compiled-kernel thread
+    the calling thread may use (``numba.get_num_threads()``, so ``NUMBA_NUM_THREADS=1``
+    keeps a run on one core), shared by the runs of this process; None (evaluate in the
+    calling thread) for one thread or a kernel threading layer that is not thread-safe."""
+    import numba
+
+    from models.kernels import threading_layer
+
+    threads = numba.get_num_threads()
+    if threads < 2 or threading_layer() not in ("omp", "tbb"):
+        return None
+    with _THREAD_MAPPERS_LOCK:
+        if threads not in _THREAD_MAPPERS:
+            _THREAD_MAPPERS[threads] = ThreadChunkMapper(threads)
+        return _THREAD_MAPPERS[threads]
 
 
 def local_mapper(processes: int | None) -> ProcessChunkMapper | None:
-    """The local evaluator for ``processes`` (None: :func:`default_processes`): a process
-    pool, or None (evaluate in this process, compiled kernels on all its threads) for 1."""
-    n = default_processes() if processes is None else int(processes)
+    """The local evaluator for ``processes``: a pool of that many processes, or None
+    (evaluate in this process, on a thread per kernel thread: :func:`in_process_mapper`)
+    for None or 1."""
+    n = 1 if processes is None else int(processes)
     return ProcessChunkMapper(n) if n > 1 else None

@@ -12,6 +12,7 @@ import numpy as np
 
 from models.evaluate import Evaluation, EvaluationSettings, evaluate
 
+from .parallel import in_process_mapper
 from .study import Metric, Study
 from .uncertainty import SampleSet, Scatter
 
@@ -78,17 +79,19 @@ class RobustEvaluator:
         """Metrics of designs (P, n_var) under one sample set: (P, S, n_metric).
 
         The designs go in chunks of whole designs, at most ``chunk`` systems each and at
-        least one chunk per worker of ``map_chunks`` (so two processes get equal shares).
+        least one chunk per worker of ``map_chunks`` (so two processes get equal shares), or
+        of :func:`solver.parallel.in_process_mapper` without one.
         A chunk carries only its design rows and the sample set; the systems are built
         where the chunk runs.
         """
-        workers = getattr(self.map_chunks, "workers", 1)
+        map_chunks = self.map_chunks if self.map_chunks is not None else in_process_mapper()
+        workers = getattr(map_chunks, "workers", 1)
         n_chunks = max(-(-designs.shape[0] * samples.size // self.chunk), 1)
         n_chunks = min(-(-n_chunks // workers) * workers, designs.shape[0])
         per_chunk = -(-designs.shape[0] // n_chunks)
         chunks = [designs[i:i + per_chunk] for i in range(0, designs.shape[0], per_chunk)]
-        if self.map_chunks is not None:
-            parts = self.map_chunks(self.design_metrics, chunks, samples)
+        if map_chunks is not None:
+            parts = map_chunks(self.design_metrics, chunks, samples)
         else:
             parts = [self.design_metrics(c, samples) for c in chunks]
         return np.concatenate(parts, axis=0)

@@ -84,6 +84,34 @@ def test_local_process_pool_gives_the_same_front_as_one_process():
     assert seen and all(n == 2 for n in seen)
 
 
+def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
+    """Given no mapper, a run evaluates its chunks on one thread per compiled-kernel thread
+    (solver.parallel.in_process_mapper); with one kernel thread, in the calling thread."""
+    import numba
+
+    from solver import parallel
+
+    threads = numba.get_num_threads()
+    if threads < 2:
+        pytest.skip("one kernel thread: nothing runs in parallel")
+    mapper = parallel.in_process_mapper()
+    assert mapper is not None and mapper.workers == threads
+    seen = []
+    real_map = mapper.pool.map
+    monkeypatch.setattr(mapper.pool, "map", lambda func, chunks, samples: seen.append(len(chunks))
+                        or real_map(func, chunks, samples))
+    threaded = run_study(_study(), chunk_size=24)
+    numba.set_num_threads(1)
+    try:
+        assert parallel.in_process_mapper() is None
+        single = run_study(_study(), chunk_size=24)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(_front(single), _front(threaded))
+    # 16 designs × 6 samples in chunks of 24 systems: 4 per generation, a multiple of the threads
+    assert seen and all(n >= threads and n % threads == 0 for n in seen)
+
+
 
 
 class _LosesAProcessInTheFirstGeneration(ProcessChunkMapper):
