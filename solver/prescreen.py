@@ -28,9 +28,14 @@ ARCHIVE_GENERATIONS = 10
 MAX_ARCHIVE = 20_000  # rows, whatever the population (the archive is in every checkpoint)
 
 
-def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(len(a), len(b)) squared Euclidean distances by one matrix product."""
-    return np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :] - 2.0 * a @ b.T
+def squared_distances(a: np.ndarray, b: np.ndarray, b_norms: np.ndarray | None = None) -> np.ndarray:
+    """(len(a), len(b)) squared Euclidean distances ``|a|² + |b|² − 2 a·b`` by one matrix
+    product; ``b_norms`` (len(b),), b's squared norms if already known."""
+    if b_norms is None:
+        b_norms = np.einsum("ij,ij->i", b, b)
+    d2 = np.einsum("ij,ij->i", a, a)[:, None] + b_norms[None, :]
+    d2 -= 2.0 * a @ b.T  # in place: one (len(a), len(b)) temporary fewer
+    return d2
 
 
 def _row_keys(X: np.ndarray) -> np.ndarray:
@@ -74,6 +79,7 @@ class InverseDistanceKNN:
 
     def __init__(self, X_train: np.ndarray, Y_train: np.ndarray, k: int = NEIGHBOURS):
         self.X, self.Y, self.k = X_train, Y_train, min(k, X_train.shape[0])
+        self.norms = np.einsum("ij,ij->i", X_train, X_train)  # once, not per query chunk
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """(n, d_out) predictions at X (n, d)."""
@@ -81,7 +87,7 @@ class InverseDistanceKNN:
         step = max(1, self.CHUNK_ELEMENTS // max(self.X.shape[0], self.k * self.X.shape[1]))
         for lo in range(0, X.shape[0], step):  # chunks bound the memory, not a per-design loop
             q = X[lo:lo + step]
-            d2 = squared_distances(q, self.X)
+            d2 = squared_distances(q, self.X, self.norms)
             idx = np.argpartition(d2, self.k - 1, axis=1)[:, :self.k] if self.k < self.X.shape[0] else \
                 np.broadcast_to(np.arange(self.k), (len(q), self.k))
             dist = np.linalg.norm(q[:, None, :] - self.X[idx], axis=2)  # exact, for the k only

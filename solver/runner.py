@@ -13,6 +13,7 @@ from typing import Callable
 
 import numpy as np
 from pymoo.operators.sampling.lhs import LHS
+from threadpoolctl import threadpool_limits
 
 from .problem import RobustMountProblem
 from .recorder import GenerationRecord, GenerationRecorder, ranks
@@ -157,11 +158,14 @@ def run_study(
     evaluator.map_chunks = map_chunks
     if chunk_size is not None:
         evaluator.chunk = int(chunk_size)
-    while algorithm.has_next():
-        if should_stop():
-            return None
-        algorithm.next()
-    return reevaluate_front(study, evaluator, algorithm.pop, history)
+    # One BLAS thread: the run's parallelism is its chunk threads (solver/parallel.py); BLAS
+    # threads on the same cores only slowed the surrogate's fits and inner search (1 s of 8)
+    with threadpool_limits(limits=1, user_api="blas"):
+        while algorithm.has_next():
+            if should_stop():
+                return None
+            algorithm.next()
+        return reevaluate_front(study, evaluator, algorithm.pop, history)
 
 
 def reevaluate_front(study: Study, evaluator: RobustEvaluator, pop, history) -> StudyResult:

@@ -22,19 +22,22 @@ the failed-sample share (G's last column) is predicted by the k-nearest-neighbou
 quadratic predictions with the 20-sample estimates are 0.55–0.99 per objective (k-NN:
 0.57–0.88; the STDV objectives are the noisy, low ones); docs/benchmarks.md has these and
 the effect on the front.
+
+The inner search's SBX, polynomial mutation, Pareto ranks and crowding distances are
+compiled loops (:mod:`solver._inner_kernels`) that give pymoo's ``cross_sbx`` and
+``mut_pm`` (from the same random numbers), moocore's ``pareto_rank`` and pymoo's
+``calc_crowding_distance`` bit for bit, in a fraction of their time at the inner
+population's size.
 """
 from __future__ import annotations
 
 import numpy as np
-from moocore import pareto_rank
 from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
 from pymoo.core.population import Population
-from pymoo.operators.crossover.sbx import cross_sbx
-from pymoo.operators.mutation.pm import mut_pm
-from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
 from scipy.linalg import cho_factor, cho_solve
 
-from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in, squared_distances
+from . import _inner_kernels as kernels
+from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in
 
 RIDGE = 1e-4
 # The inner search's operators: pymoo's NSGA-II SBX (η 15, crossover probability 0.9, each
@@ -83,9 +86,9 @@ class QuadraticSurface:
 
 class FailedShareKNN:
     """:class:`InverseDistanceKNN` of the failed-sample share, exact but cheaper where the
-    share is zero for most designs: a query whose nearest failed design lies beyond the
-    k-th nearest of a subset of the training designs (the most recent) has no failed design
-    among its k nearest, so its prediction is exactly 0 without the full distance matrix.
+    share is zero for most designs: a query with at least k training designs nearer than
+    its nearest failed design has no failed design among its k nearest, so its prediction
+    is exactly 0 without the full distance matrix.
 
     That test runs in float32 (twice as fast) with a margin above its rounding error. For
     points in [−1, 1]^d (SBX and polynomial mutation keep designs inside the bounds),
@@ -94,32 +97,50 @@ class FailedShareKNN:
     of values up to 4 d), and rounding the points themselves to float32 moves it by less
     than ``8 d u``. The difference of two such values is so off by less than
     ``8 d² u + 32 d u = (4 d² + 16 d) ε``; the margin is twice that. Only queries that are
-    clearly far skip the exact float64 prediction, and the result is unchanged."""
+    clearly far skip the exact float64 prediction, and the result is unchanged.
 
-    SUBSET = 1000
+    The training designs are counted newest first, in chunks of ``CHUNK`` doubling from
+    the second on (the first with the failed designs, for the nearest of them), each for
+    the queries the previous ones left undecided: one matrix product and a compiled pass
+    per chunk (:func:`solver._inner_kernels.count_closer`). Most queries are decided
+    within the first few hundred designs, and few go to the exact prediction."""
+
+    CHUNK = 250
 
     def __init__(self, z: np.ndarray, share: np.ndarray):
         self.full = InverseDistanceKNN(z, share[:, None])
-        self.failed_z = z[share > 0.0].astype(np.float32)
-        self.subset = z[-self.SUBSET:].astype(np.float32)
+        failed = z[share > 0.0]
+        self.n_failed = len(failed)
+        self.points = np.vstack([failed, z[::-1]]).astype(np.float32)  # (n_failed + n, d): failed, then newest first
+        self.norms = np.einsum("ij,ij->i", self.points, self.points)
         d = z.shape[1]
-        self.margin = (8.0 * d * d + 32.0 * d) * float(np.finfo(np.float32).eps)
+        self.margin = np.float32((8.0 * d * d + 32.0 * d) * float(np.finfo(np.float32).eps))
 
     def predict(self, q: np.ndarray) -> np.ndarray:
         """(n, 1) predicted shares at q (n, d)."""
         out = np.zeros((len(q), 1))
-        if len(self.failed_z) == 0:
+        if self.n_failed == 0:
             return out
         k = self.full.k
-        near = np.zeros(len(q), dtype=bool)
-        step = max(1, InverseDistanceKNN.CHUNK_ELEMENTS // max(len(self.failed_z), len(self.subset)))
-        for lo in range(0, len(q), step):  # blocks bound the memory, not a per-design loop
-            block = q[lo:lo + step].astype(np.float32)
-            nearest_failed = squared_distances(block, self.failed_z).min(axis=1)
-            kth = np.partition(squared_distances(block, self.subset), k - 1, axis=1)[:, k - 1]
-            near[lo:lo + step] = nearest_failed <= kth + self.margin  # undecided go exact
-        if near.any():
-            out[near] = self.full.predict(q[near])
+        q32 = q.astype(np.float32)
+        q_norms = np.einsum("ij,ij->i", q32, q32)
+        nearest = np.empty(len(q), dtype=np.float32)
+        closer = np.zeros(len(q), dtype=np.int64)
+        undecided = np.arange(len(q))
+        lo, size = 0, self.CHUNK
+        while len(undecided) and lo < len(self.points):
+            hi = (self.n_failed if lo == 0 else lo) + size
+            step = max(1, InverseDistanceKNN.CHUNK_ELEMENTS // (hi - lo))
+            for start in range(0, len(undecided), step):  # blocks bound the memory, not a per-design loop
+                rows = undecided[start:start + step]
+                more, nearest[rows] = kernels.count_closer(self.points[lo:hi] @ q32[rows].T, q_norms[rows],
+                                                           self.norms[lo:hi], self.n_failed if lo == 0 else 0,
+                                                           nearest[rows], self.margin)
+                closer[rows] += more
+            undecided = undecided[closer[undecided] < k]
+            lo, size = hi, 2 * size
+        if len(undecided):  # the undecided go exact
+            out[undecided] = self.full.predict(q[undecided])
         return out
 
 
@@ -146,27 +167,72 @@ class RobustSurrogate:
         return Y[:, :self.n_obj], np.hstack([Y[:, self.n_obj:], self.failed.predict(z)])
 
 
-def _rank_and_crowding(F: np.ndarray, cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _pareto_rank_and_crowding(F: np.ndarray, needed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rank, crowding) (n,) of the rows of F (n, m): Pareto ranks as ``moocore.pareto_rank``
+    and, within each front, pymoo's ``calc_crowding_distance`` (∞ for fronts of one or two),
+    bit for bit; ranked only up to the first front that brings the count to ``needed``, the
+    rows after it sharing the next rank with crowding 0."""
+    F = np.ascontiguousarray(F, dtype=float)
+    order = np.argsort(F.T, axis=1)  # (m, n), shared by both kernels
+    rank = kernels.pareto_fronts(F, order, needed)
+    n_fronts = rank.max() + 1
+    ranked = rank >= 0
+    # summed along the rows of a C-ordered (n, m) array, as pymoo sums: the same additions
+    crowd = kernels.crowding_terms(F, order, rank, n_fronts).sum(axis=1) / F.shape[1]
+    small = (np.bincount(rank[ranked], minlength=n_fronts) <= 2)[rank[ranked]]
+    crowd[np.flatnonzero(ranked)[small]] = np.inf
+    crowd[~ranked] = 0.0
+    rank[~ranked] = n_fronts
+    return rank, crowd
+
+
+def _rank_and_crowding(F: np.ndarray, cv: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """(rank, crowding) of each design, feasibility first: the infeasible rank after every
-    feasible front, ordered by constraint violation (Deb's rules, as pymoo's NSGA-II)."""
+    feasible front, ordered by constraint violation (Deb's rules, as pymoo's NSGA-II). Only
+    the fronts that fill n survivors are ranked: later feasible designs share the next rank
+    (crowding 0), which changes no choice of the n best."""
     rank = np.empty(len(F), dtype=float)
     crowd = np.zeros(len(F))
     feasible = cv <= 0.0
     if feasible.any():
-        rank[feasible] = pareto_rank(F[feasible])
-        members = np.flatnonzero(feasible)
-        members = members[np.argsort(rank[members], kind="stable")]  # front by front, O(n log n)
-        for front in np.split(members, np.flatnonzero(np.diff(rank[members])) + 1):
-            crowd[front] = calc_crowding_distance(F[front]) if len(front) > 2 else np.inf
+        rank[feasible], crowd[feasible] = _pareto_rank_and_crowding(F[feasible], n)
     top = rank[feasible].max() + 1 if feasible.any() else 0.0
     rank[~feasible] = top + np.argsort(np.argsort(cv[~feasible]))
     return rank, crowd
 
 
+def _sbx(P: np.ndarray, xl: np.ndarray, xu: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """pymoo's ``cross_sbx`` of the parent pairs P (2, n, d) (η ``SBX_ETA``, each variable
+    with ``SBX_PROB_VAR``, exchange probability 0.5): children (2, n, d), bit for bit and
+    drawing the same random numbers in the same order."""
+    cross, beta = kernels.sbx_betas(rng.random(P.shape[1:]), P, xl, xu, SBX_PROB_VAR, 1.0e-14)
+    rand = rng.random(beta.shape[1])
+    # numpy's power with array exponents, as pymoo calls it (solver/_inner_kernels.py)
+    alpha = 2.0 - np.power(beta, np.full(beta.shape, -(SBX_ETA + 1.0)))
+    spread = rand * alpha
+    exponent = np.full(beta.shape, 1.0 / (SBX_ETA + 1.0))
+    spread_in, spread_out = np.power(spread, exponent), np.power(1.0 / (2.0 - spread), exponent)
+    return kernels.sbx_children(P, xl, xu, cross, rand, alpha, spread_in, spread_out, rng.random(len(rand)), 0.5)
+
+
+def _pm(X: np.ndarray, xl: np.ndarray, xu: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """pymoo's ``mut_pm`` of X (n, d) (η ``PM_ETA``, each variable with 1/d, not at least
+    once): the mutated (n, d), bit for bit and drawing the same random numbers in the same
+    order."""
+    mutate, base = kernels.pm_bases(rng.random(X.shape), X, xl, xu, 1.0 / X.shape[1])
+    rand = rng.random(base.shape[1])
+    with np.errstate(invalid="ignore"):  # as pymoo
+        power = np.power(base, np.full(base.shape, PM_ETA + 1.0))
+        val = np.stack([2.0 * rand + (1.0 - 2.0 * rand) * power[0],
+                        2.0 * (1.0 - rand) + 2.0 * (rand - 0.5) * power[1]])
+        root = np.power(val, np.full(val.shape, 1.0 / (PM_ETA + 1.0)))
+    return kernels.pm_apply(X, xl, xu, mutate, rand, root)
+
+
 def _survivors(F: np.ndarray, cv: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Indices of the n best by rank, then crowding (ties broken by index), and their
     rank and crowding."""
-    rank, crowd = _rank_and_crowding(F, cv)
+    rank, crowd = _rank_and_crowding(F, cv, n)
     order = np.lexsort((-crowd, rank))[:n]
     return order, rank[order], crowd[order]
 
@@ -176,9 +242,9 @@ def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, x
     """NSGA-II of population ``size`` on the surrogate, started from X0 (n, n_var): its
     final population (size, n_var).
 
-    Array operations only (binary tournament on rank and crowding, SBX, polynomial
-    mutation, exact duplicates dropped, rank-and-crowding survival), so one inner
-    generation costs milliseconds, not pymoo's per-individual bookkeeping."""
+    Array operations and compiled loops only (binary tournament on rank and crowding, SBX,
+    polynomial mutation, exact duplicates dropped, rank-and-crowding survival), so one inner
+    generation costs a few milliseconds, not pymoo's per-individual bookkeeping."""
     n, n_var = size, X0.shape[1]
     X = distinct_rows(X0)  # the merge below relies on it
     F, G = model.predict(X)
@@ -190,14 +256,10 @@ def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, x
         a, b = rng.integers(len(X), size=(2, 2 * n_mating))
         a_wins = (rank[a] < rank[b]) | ((rank[a] == rank[b]) & (crowd[a] >= crowd[b]))
         parents = np.where(a_wins, a, b).reshape(2, n_mating)
-        ones = np.ones((n_mating, 1))
-        children = cross_sbx(X[parents], xl, xu, SBX_ETA * ones, SBX_PROB_VAR * ones, 0.5 * ones,
-                             random_state=rng)
+        children = _sbx(X[parents], xl, xu, rng)
         unmated = rng.random(n_mating) >= SBX_PROB
         children[:, unmated] = X[parents][:, unmated]
-        children = children.reshape(-1, n_var)[:n]
-        children = mut_pm(children, xl, xu, np.full(len(children), PM_ETA), np.full(len(children), 1.0 / n_var),
-                          at_least_once=False, random_state=rng)
+        children = _pm(children.reshape(-1, n_var)[:n], xl, xu, rng)
         merged = distinct_rows(np.vstack([X, children]))  # X itself first, then the new children
         F_children, G_children = model.predict(merged[len(X):])
         F_all = np.vstack([F, F_children])

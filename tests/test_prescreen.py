@@ -33,6 +33,15 @@ def test_knn_prediction_by_hand():
     np.testing.assert_allclose(knn_predict(X, Y, X, k=10), Y, atol=1e-9)
 
 
+def test_squared_distances_with_known_norms_are_the_same_bits():
+    # the in-place form, with the training norms computed once, against the plain expression
+    rng = np.random.default_rng(3)
+    a, b = rng.uniform(-1, 1, size=(50, 30)), rng.uniform(-1, 1, size=(700, 30))
+    expected = np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :] - 2.0 * a @ b.T
+    np.testing.assert_array_equal(prescreen.squared_distances(a, b), expected)
+    np.testing.assert_array_equal(prescreen.squared_distances(a, b, np.einsum("ij,ij->i", b, b)), expected)
+
+
 def test_exact_duplicates_only():
     pop = Population.new(X=np.array([[1.0, 2.0], [1.0, 2.0], [1.0, 2.0 + 1e-12], [3.0, 4.0]]))
     other = Population.new(X=np.array([[3.0, 4.0]]))

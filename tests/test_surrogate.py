@@ -12,17 +12,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from moocore import pareto_rank
 from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
 from pymoo.core.population import Population
 from pymoo.core.problem import Problem
+from pymoo.operators.crossover.sbx import cross_sbx
+from pymoo.operators.mutation.pm import mut_pm
 from pymoo.operators.sampling.lhs import LHS
+from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 
 from solver.runner import make_algorithm, run_study
 from solver.study import StudyFileError, load_study
 from solver.prescreen import knn_predict
-from solver.surrogate import FailedShareKNN, QuadraticSurface, RobustSurrogate, SurrogateNSGA2, _survivors
+from solver.surrogate import (PM_ETA, SBX_ETA, SBX_PROB_VAR, FailedShareKNN, QuadraticSurface, RobustSurrogate,
+                              SurrogateNSGA2, _pareto_rank_and_crowding, _pm, _sbx, _survivors)
 
 from .study_helpers import (assert_reproducible_and_resumable, assert_same_start_other_offspring, run_with_checkpoints,
                             small_study)
@@ -76,10 +81,10 @@ def test_failed_share_knn_is_exactly_the_full_knn():
 
 
 def test_failed_share_pruning_in_float32_keeps_near_ties_exact():
-    # Near-tie: the failed design (outside the pruning subset) is the 10th nearest of the
-    # query by 1e-8 in squared distance, far below float32 resolution. Without the rounding
-    # margin several of these 50 cases (8-13, depending on the BLAS) were wrongly pruned to 0
-    # (checked by setting it to 0).
+    # Near-tie: the failed design (the oldest, in the last chunk counted) is the 10th nearest
+    # of the query by 1e-8 in squared distance, far below float32 resolution. Without the
+    # rounding margin several of these 50 cases (8-14, depending on the BLAS) were wrongly
+    # pruned to 0 (checked by setting it to 0).
     d = 30
     for seed in range(50):
         rng = np.random.default_rng(seed)
@@ -88,7 +93,7 @@ def test_failed_share_pruning_in_float32_keeps_near_ties_exact():
         def at(r2):
             u = rng.normal(size=d)
             return q + np.sqrt(r2) * u / np.linalg.norm(u)
-        filler = [at(4.0) for _ in range(FailedShareKNN.SUBSET - 10)]
+        filler = [at(4.0) for _ in range(990)]
         z = np.array([at(2.0)] + filler + [at(1.0) for _ in range(9)] + [at(2.0 + 1e-8)])
         share = np.zeros(len(z))
         share[0] = 0.5
@@ -117,6 +122,89 @@ def test_survival_matches_pymoo_rank_and_crowding(n_feasible_share, n_survive):
     np.testing.assert_allclose(np.sort(crowding[feasible]), np.sort(reference.get("crowding")[reference_feasible].astype(float)))
     np.testing.assert_array_equal(np.sort(cv[chosen][~feasible]), np.sort(reference.get("CV")[~reference_feasible, 0]))
     assert len(set(chosen) & set(reference.get("X")[:, 0].astype(int))) >= n_survive - 2
+
+
+def _reference_ranks(F: np.ndarray) -> np.ndarray:
+    """Pareto ranks by their definition: the non-dominated rows peeled off, front by front."""
+    rank = np.full(len(F), -1)
+    r = 0
+    while (rank < 0).any():
+        rest = np.flatnonzero(rank < 0)
+        R = F[rest]  # row i is dominated if some row j is no larger everywhere and smaller somewhere
+        dominated = ((R[None] <= R[:, None]).all(axis=2) & (R[None] < R[:, None]).any(axis=2)).any(axis=1)
+        rank[rest[~dominated]] = r
+        r += 1
+    return rank
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pareto_ranks_and_crowding_are_moocores_and_pymoos(seed):
+    # integer objectives: ties within every front and duplicate rows; fronts of one and two;
+    # −0.0 beside 0.0; from seed 3 on also ±∞ (moocore 0.3.2 crashes on some of those with
+    # three objectives, so the reference there is the definition alone)
+    rng = np.random.default_rng(seed)
+    for n in (1, 2, 3, 5, 40, 300):
+        for m in (2, 3, 6):
+            F = rng.integers(0, 4, size=(n, m)).astype(float)
+            if seed % 2:
+                F += np.where(rng.uniform(size=(n, m)) < 0.5, rng.uniform(size=(n, m)), 0.0)
+            F[rng.uniform(size=(n, m)) < 0.1] *= -1.0
+            if seed >= 3:
+                F[rng.uniform(size=(n, m)) < 0.05] = np.inf
+                F[rng.uniform(size=(n, m)) < 0.05] = -np.inf
+            expected = _reference_ranks(F)
+            if np.isfinite(F).all():
+                np.testing.assert_array_equal(expected, pareto_rank(F))
+            rank, crowding = _pareto_rank_and_crowding(F, len(F))
+            np.testing.assert_array_equal(rank, expected)
+            for r in np.unique(expected):
+                front = np.flatnonzero(expected == r)
+                with np.errstate(invalid="ignore"):  # pymoo's ∞ − ∞
+                    reference = calc_crowding_distance(F[front]) if len(front) > 2 else np.full(len(front), np.inf)
+                np.testing.assert_array_equal(crowding[front], reference)
+
+
+def test_ranking_stops_after_the_front_that_fills_the_survivors():
+    rng = np.random.default_rng(7)
+    F = rng.uniform(size=(400, 3))
+    full_rank, full_crowding = _pareto_rank_and_crowding(F, len(F))
+    counts = np.cumsum(np.bincount(full_rank))
+    for needed in (1, 10, 100, 399, 400):
+        last = np.searchsorted(counts, needed)  # the first front that brings the count to needed
+        rank, crowding = _pareto_rank_and_crowding(F, needed)
+        ranked = full_rank <= last
+        np.testing.assert_array_equal(rank[ranked], full_rank[ranked])
+        np.testing.assert_array_equal(crowding[ranked], full_crowding[ranked])
+        assert (rank[~ranked] == last + 1).all() and (crowding[~ranked] == 0.0).all()
+
+
+@pytest.mark.parametrize("seed, n, d", [(0, 40, 5), (1, 200, 30), (2, 7, 2)])
+def test_sbx_and_polynomial_mutation_are_pymoos_bit_for_bit(seed, n, d):
+    # same children and same random stream as pymoo's functions, also for parents that are
+    # equal or on the bounds and for a variable whose bounds coincide
+    rng = np.random.default_rng(seed)
+    xl = rng.uniform(-2.0, 0.0, size=d)
+    xu = xl + rng.uniform(0.5, 3.0, size=d)
+    xu[d // 2] = xl[d // 2]
+    P = rng.uniform(xl, xu, size=(2, n, d))
+    P[1, :3] = P[0, :3]
+    P[0, 3:6] = xl
+    P[1, 4:7] = xu
+    state = rng.bit_generator.state
+    ones = np.ones((n, 1))
+    expected = cross_sbx(P, xl, xu, SBX_ETA * ones, SBX_PROB_VAR * ones, 0.5 * ones, random_state=rng)
+    end = rng.bit_generator.state
+    rng.bit_generator.state = state
+    np.testing.assert_array_equal(_sbx(P, xl, xu, rng), expected)
+    assert rng.bit_generator.state == end
+    X = np.vstack([expected.reshape(-1, d), xl, xu])
+    state = rng.bit_generator.state
+    expected = mut_pm(X, xl, xu, np.full(len(X), PM_ETA), np.full(len(X), 1.0 / d), at_least_once=False,
+                      random_state=rng)
+    end = rng.bit_generator.state
+    rng.bit_generator.state = state
+    np.testing.assert_array_equal(_pm(X, xl, xu, rng), expected)
+    assert rng.bit_generator.state == end
 
 
 class _ZDT1WithFailureShare(Problem):
