@@ -3,8 +3,8 @@
 Configurations: numba with 1 thread (one core); one process with the chunks one after
 another and the kernels on all threads; one process with a thread per kernel thread, each
 evaluating its own chunks with one kernel thread (what ``run_study`` does given no mapper);
-two local single-threaded processes (the default of ``mountopt study run`` and ``mountopt
-worker``); and a dask.distributed LocalCluster of 2 single-threaded worker processes.
+two local single-threaded processes (``mountopt study run --processes 2``, and ``mountopt
+worker --processes 2``); and a dask.distributed LocalCluster of 2 single-threaded worker processes.
 Studies: the paper-sized ``examples/robust-study.json`` and a 10× larger one (population
 3600). Usage: ``python bench/scaling.py [--large]``.
 """
@@ -63,13 +63,13 @@ def main() -> None:
         print(f"| {label} | one process, chunks one after another, numba {cores} threads | {wall:.1f} "
               f"| {rate:,.0f} |", flush=True)
         wall, rate = timed(pop)
-        print(f"| {label} | one process, {cores} threads × 1 numba thread (run_study's default) | {wall:.1f} "
+        print(f"| {label} | one process, {cores} threads × 1 numba thread (the default) | {wall:.1f} "
               f"| {rate:,.0f} |", flush=True)
         t = time.perf_counter()
-        with ProcessChunkMapper(2) as pool:  # what `mountopt study run` uses by default
+        with ProcessChunkMapper(2) as pool:  # `mountopt study run --processes 2`
             wall, rate = timed(pop, map_chunks=pool)
         cold = time.perf_counter() - t
-        print(f"| {label} | 2 local processes × 1 thread (the default) | {wall:.1f} (incl. pool start: {cold:.1f}) "
+        print(f"| {label} | 2 local processes × 1 thread (--processes 2) | {wall:.1f} (incl. pool start: {cold:.1f}) "
               f"| {rate:,.0f} |", flush=True)
         from distributed import Client, LocalCluster
 
