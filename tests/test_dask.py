@@ -112,6 +112,36 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     assert seen and all(n >= threads and n % threads == 0 for n in seen)
 
 
+def test_chunk_threads_run_the_kernels_on_one_thread_each():
+    """Each chunk thread limits numba to one thread (numba's count is per thread), so two
+    chunks use two cores, not four threads on two."""
+    import numba
+
+    from solver.parallel import ThreadChunkMapper
+
+    mapper = ThreadChunkMapper(2)
+    try:
+        counts = mapper(lambda chunk, samples: (chunk, numba.get_num_threads()), [0, 1, 2, 3], None)
+    finally:
+        mapper.close()
+    assert counts == [(0, 1), (1, 1), (2, 1), (3, 1)]
+
+
+def test_no_chunk_threads_without_a_thread_safe_kernel_layer(monkeypatch):
+    """numba's workqueue layer must not be entered from two threads at once: the chunks then
+    run in the calling thread."""
+    import numba
+
+    import models.kernels
+    from solver import parallel
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("one kernel thread: nothing runs in parallel")
+    assert parallel.in_process_mapper() is not None
+    monkeypatch.setattr(models.kernels, "threading_layer", lambda: "workqueue")
+    assert parallel.in_process_mapper() is None
+
+
 
 
 class _LosesAProcessInTheFirstGeneration(ProcessChunkMapper):
