@@ -252,3 +252,22 @@ def test_a_batch_of_n_equals_n_single_evaluations():
         np.testing.assert_allclose(batched.point_accel_db[i], single.point_accel_db[0], rtol=1e-12)
         np.testing.assert_allclose(batched.chassis_ke[i], single.chassis_ke[0], rtol=1e-12)
         np.testing.assert_allclose(batched.load_cases.q[i], single.load_cases.q[0], rtol=1e-12, atol=1e-18)
+
+
+def test_load_cases_and_idle_in_one_solve_equal_the_separate_solves():
+    """evaluate() solves the load cases and the idle point in one Newton call with the mount
+    maps built once; each (system, case) is solved independently, so the result must be
+    bit-identical to models.statics.load_case_points and idle_point called separately."""
+    from models.statics import idle_point, load_case_points, load_cases_and_idle
+
+    spec = parse_system(example_system())
+    layout = ParameterLayout.from_spec(spec)
+    values = layout.matrix(5)
+    cols = layout.match("mounts.*.k0")
+    values[:, cols] *= 1 + 0.1 * np.random.default_rng(7).standard_normal((5, len(cols)))
+    batch = layout.assemble(values)
+    cases, idle = load_cases_and_idle(batch, batch.mount_maps()[0])
+    for together, alone in ((cases, load_case_points(batch)), (idle, idle_point(batch))):
+        for field in ("q", "deflection", "tangent", "iterations"):
+            np.testing.assert_array_equal(getattr(together, field), getattr(alone, field))
+    assert cases.q.shape[1] == len(spec.load_cases) and idle.q.shape[1] == 1
