@@ -207,6 +207,18 @@ def sbx_betas(u, P, xl, xu, prob_var, eps):
 
 
 @nb.njit(inline="always")
+def _clip_rows(Y, xl, xu):
+    """Clip each row of Y (n, d) to [xl, xu] in place, as pymoo's ``set_to_bounds_if_outside``."""
+    n, d = Y.shape
+    for i in range(n):
+        for j in range(d):
+            if Y[i, j] < xl[j]:
+                Y[i, j] = xl[j]
+            if Y[i, j] > xu[j]:
+                Y[i, j] = xu[j]
+
+
+@nb.njit(inline="always")
 def _betaq(r, alpha, spread_in, spread_out):
     """pymoo's ``calc_betaq`` for one variable: 0 where neither branch applies (NaN)."""
     inv = 1.0 / alpha
@@ -243,13 +255,8 @@ def sbx_children(P, xl, xu, cross, rand, alpha, spread_in, spread_out, exchange,
             Q[0, i, j] = child1
             Q[1, i, j] = child2
             t += 1
-    for s in range(2):
-        for i in range(n):
-            for j in range(d):
-                if Q[s, i, j] < xl[j]:
-                    Q[s, i, j] = xl[j]
-                if Q[s, i, j] > xu[j]:
-                    Q[s, i, j] = xu[j]
+    _clip_rows(Q[0], xl, xu)
+    _clip_rows(Q[1], xl, xu)
     return Q
 
 
@@ -288,17 +295,7 @@ def pm_apply(X, xl, xu, mutate, rand, root):
             if not mutate[i, j]:
                 continue
             deltaq = root[0, t] - 1.0 if rand[t] <= 0.5 else 1.0 - root[1, t]
-            y = X[i, j] + deltaq * (xu[j] - xl[j])
-            if y < xl[j]:
-                y = xl[j]
-            if y > xu[j]:
-                y = xu[j]
-            Y[i, j] = y
+            Y[i, j] = X[i, j] + deltaq * (xu[j] - xl[j])
             t += 1
-    for i in range(n):
-        for j in range(d):
-            if Y[i, j] < xl[j]:
-                Y[i, j] = xl[j]
-            if Y[i, j] > xu[j]:
-                Y[i, j] = xu[j]
+    _clip_rows(Y, xl, xu)  # pymoo clips the mutated values, then all: clipping twice is once
     return Y
