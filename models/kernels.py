@@ -218,7 +218,7 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
     overflow, falls back to LU with partial pivoting for that frequency; an exactly
     singular Z gives NaN there. No
     ``fastmath``: it let the JIT-compiled and the cache-loaded code round differently (1 ulp),
-    which broke bit-identical fronts across processes (tests/test_dask.py).
+    which broke bit-identical fronts across processes (tests/test_dask.py, tests/test_local_parallel.py).
     """
     n_batch, n = stiff.shape[0], stiff.shape[1]
     n_freq = omega.shape[1]

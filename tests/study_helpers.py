@@ -23,6 +23,13 @@ def small_study(population: int = 24, generations: int = 4, samples: int = 8, **
     return copy.deepcopy(data)
 
 
+def parallel_study():
+    """A loaded study small enough to run several times per test, big enough for 4 chunks."""
+    from solver.study import load_study
+
+    return load_study(small_study(population=16, generations=3, samples=6))
+
+
 def run_with_checkpoints(study):
     """Run a study; its result and the checkpoint after every generation."""
     from solver.runner import run_study
@@ -37,6 +44,14 @@ def front_rows(result):
     import numpy as np
 
     return np.array([list(p.x.values()) + list(p.objectives.values()) for p in result.pareto])
+
+
+def front_rows_with_reestimates(result):
+    """:func:`front_rows` plus the re-estimates of the front (the end of a run)."""
+    import numpy as np
+
+    return np.array([list(p.x.values()) + list(p.objectives.values()) + list(p.reevaluated.values())
+                     for p in result.pareto])
 
 
 def assert_reproducible_and_resumable(make_study, result, checkpoints, resume_after=(1, 3)):
