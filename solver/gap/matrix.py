@@ -13,6 +13,10 @@ Cases (the workflow is never told the hidden effect):
 - a confusable pair (a stiff body-side bracket against a mount stiffness scale, with
   magnitude-only force channels), which must come out correct or ``ambiguous``.
 
+``--external`` runs the measurement files of ``tests/data/gap/external`` instead: made outside
+this project by its own forward model, with its own hidden effects, magnitudes, systems,
+sweeps and channel sets (their ``truth.json`` gives the expected verdicts).
+
 ``--calibrate`` runs 100 separate null seeds (1000–1099) and prints the quantiles of the
 largest first-step ΔBIC, from which ``naming.DBIC_THRESHOLD`` is set.
 """
@@ -30,6 +34,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 SYSTEM = ROOT / "examples" / "fwd-diesel-i4.json"
+EXTERNAL = ROOT / "tests" / "data" / "gap" / "external"
 NOISES = (0.01, 0.03)
 
 LIBRARY = {
@@ -115,6 +120,28 @@ def unseen_cases() -> list[dict]:
     return out
 
 
+def external_cases(folder: Path = EXTERNAL) -> list[dict]:
+    """The external files as cases; the expected verdicts and main parameters come from the
+    folder's ``truth.json`` (written by whoever made the files)."""
+    out = []
+    for name, entry in json.loads((folder / "truth.json").read_text())["files"].items():
+        exp = entry["expected"]
+        kind = {"none": "null", "unexplained": "out_of_library"}.get(exp["verdict"], "library")
+        case = {"kind": kind, "truth": exp.get("type", "none" if kind == "null" else "external out-of-library"),
+                "magnitude": "external", "noise": entry["noise_rel"], "file": str(folder / name), "effect": None,
+                "truth_mount": exp.get("mount")}
+        main = exp.get("main")
+        if main and exp.get("comparable") and main["value"] is not None:
+            value = main["value"]
+            if isinstance(value, list):  # a vector (extra-path k): its largest component
+                i = int(np.argmax(np.abs(value)))
+                case["main_key"], case["main_value"] = f"{main['name']}[{i}]", float(value[i])
+            else:
+                case["main_key"], case["main_value"] = main["name"], float(value)
+        out.append(case)
+    return out
+
+
 def truth_main(effect: dict) -> tuple[str, float]:
     t = effect["type"]
     if t == "damping" and effect.get("model") == "viscous":
@@ -169,29 +196,42 @@ def run_case(case: dict, threshold: float | None = None) -> dict:
     from .synth import synthesize
     from .workflow import run_gap
 
-    system = json.loads((THREE_RUBBER if case.get("system") == "three-rubber" else SYSTEM).read_text())
-    from models.system import parse_system
-    from .synth import default_channels
-    channels = default_channels(parse_system(system), compact=case.get("compact", False))
-    mag = tuple(c["name"] for c in channels if c["quantity"] == "mount_force") if case.get("magnitude_only_forces") else ()
-    data = synthesize(system, case["effect"], noise=case["noise"], seed=case["seed"], channels=channels, magnitude_only=mag)
-    m = parse_measurement(data)
+    if "file" in case:
+        from .measurement import load_measurement_file
+        m = load_measurement_file(case["file"])
+    else:
+        system = json.loads((THREE_RUBBER if case.get("system") == "three-rubber" else SYSTEM).read_text())
+        from models.system import parse_system
+        from .synth import default_channels
+        channels = default_channels(parse_system(system), compact=case.get("compact", False))
+        mag = tuple(c["name"] for c in channels if c["quantity"] == "mount_force") if case.get("magnitude_only_forces") else ()
+        data = synthesize(system, case["effect"], noise=case["noise"], seed=case["seed"], channels=channels, magnitude_only=mag)
+        m = parse_measurement(data)
     t0 = time.perf_counter()
     rep = run_gap(m, threshold=DBIC_THRESHOLD if threshold is None else threshold)
     elapsed = time.perf_counter() - t0
     eff = case["effect"]
-    truth_type = {"flexible_body": "body_mode"}.get(eff["type"], eff["type"]) if eff else "none"
+    if "file" in case:
+        truth_type, truth_mount = case["truth"], case["truth_mount"]
+    else:
+        truth_type = {"flexible_body": "body_mode"}.get(eff["type"], eff["type"]) if eff else "none"
+        truth_mount = (eff or {}).get("mount")
     named = rep["effect"]
     row = {k: v for k, v in case.items() if k != "effect"}
-    row.update(truth_type=truth_type, truth_mount=(eff or {}).get("mount"), verdict=rep["verdict"],
+    row.update(truth_type=truth_type, truth_mount=truth_mount, verdict=rep["verdict"],
                named=named["type"] if named else None, named_label=named["label"] if named else None,
                named_mount=named["mount"] if named else None,
                n_effects=len(rep["effects"]), elapsed_s=elapsed,
                before_reduced_chi2=rep["before"]["reduced_chi2"], after_reduced_chi2=rep["after"]["reduced_chi2"],
                after_band=rep["after"]["consistent_band"], step1_dbic=rep["steps"][0]["best"]["dbic"] if rep["steps"] else None,
                ambiguous_with=[a["label"] for a in rep["ambiguous_with"]],
-               n_channels=rep["n_channels"])
-    if eff and named:
+               n_channels=rep["n_channels"], n_rpm=rep["n_rpm"])
+    if "main_key" in case and named:
+        key, value = case["main_key"], case["main_value"]
+        fitted = named["main"]["value"] if key == "resonance_hz" else named["parameters"].get(key, {}).get("value")
+        row.update(main=key, main_true=value, main_fitted=fitted,
+                   main_error=(abs(fitted - value) / abs(value)) if fitted is not None else None)
+    elif eff and named:
         key, value = truth_main(eff)
         fitted = named["parameters"].get(key, {}).get("value") if key != "resonance_hz" else named["main"]["value"]
         if key == "frequency_hz" and named["type"] == "body_mode":
@@ -239,7 +279,8 @@ def figures(rows: list[dict]) -> dict:
 
 
 def confusion(rows: list[dict]) -> tuple[list[str], list[str], dict]:
-    truths = list(LIBRARY) + ["none"] + list(OUT_OF_LIBRARY)
+    outside = [r["truth"] for r in rows if r["kind"] == "out_of_library"]
+    truths = list(LIBRARY) + ["none"] + list(dict.fromkeys(outside))
     cols = list(LIBRARY) + ["none", "ambiguous", "unexplained"]
     m = {t: {c: 0 for c in cols} for t in truths}
     for r in rows:
@@ -264,8 +305,9 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
     f = fig
     noises = sorted({r["noise"] for r in rows})
     nch = sorted({r["n_channels"] for r in rows})
+    nrpm = sorted({r.get("n_rpm", 61) for r in rows})
     lines += ["", f"ΔBIC threshold {threshold:g}; noise levels {', '.join(f'{n:.0%}' for n in noises)}; "
-              f"{' or '.join(str(n) for n in nch)} channels × 61 rpm; {len(rows)} measurements.", "",
+              f"{' or '.join(str(n) for n in nch)} channels × {' or '.join(str(n) for n in nrpm)} rpm; {len(rows)} measurements.", "",
               "| target | measured | met |", "|---|---|---|",
               f"| named-effect cases correct (type and mount) ≥ 90 % | {f['library_correct']}/{f['library_cases']} = {f['library_correct_share']:.0%} | {'yes' if f['library_correct_share'] >= 0.9 else '**no**'} |",
               f"| null false positives ≤ 5 % | {f['null_false_positives']}/{f['null_cases']} = {f['null_fp_share']:.1%} | {'yes' if f['null_fp_share'] <= 0.05 else '**no**'} |",
@@ -285,7 +327,8 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
         named = r["named_label"] or ""
         if r["verdict"] == "ambiguous":
             named = " / ".join(r["ambiguous_with"])
-        lines.append(f"| {r['truth']} | {r.get('magnitude', '')} | {r['noise']:.0%} | {r['verdict']} | {named} | {main} | "
+        truth = f"{r['truth']} ({Path(r['file']).stem})" if "file" in r else r["truth"]
+        lines.append(f"| {truth} | {r.get('magnitude', '')} | {r['noise']:.0%} | {r['verdict']} | {named} | {main} | "
                      f"{r['before_reduced_chi2']:.3g} → {r['after_reduced_chi2']:.3g} |")
     return "\n".join(lines)
 
@@ -305,6 +348,7 @@ def main(argv=None) -> int:
     ap.add_argument("--write-docs", action="store_true", help="replace the generated section of docs/model-gap.md")
     ap.add_argument("--calibrate", action="store_true", help="null calibration of the ΔBIC threshold only")
     ap.add_argument("--unseen", action="store_true", help="run the unseen set instead (its own docs section)")
+    ap.add_argument("--external", action="store_true", help="run the external files (tests/data/gap/external; own docs section)")
     ap.add_argument("--from-json", help="do not run: take the rows of an earlier --json output")
     args = ap.parse_args(argv)
     if args.calibrate:
@@ -319,7 +363,7 @@ def main(argv=None) -> int:
         earlier = json.loads(Path(args.from_json).read_text())
         rows, wall = earlier["rows"], earlier["figures"]["wall_s"]
     else:
-        rows = _run_all(unseen_cases() if args.unseen else cases(), args.workers)
+        rows = _run_all(unseen_cases() if args.unseen else external_cases() if args.external else cases(), args.workers)
         wall = time.time() - t0
     fig = figures(rows)
     fig["wall_s"] = wall
@@ -331,7 +375,8 @@ def main(argv=None) -> int:
     if args.write_docs:
         doc = ROOT / "docs" / "model-gap.md"
         body = doc.read_text()
-        a, b = ("<!-- unseen:begin -->", "<!-- unseen:end -->") if args.unseen else ("<!-- matrix:begin -->", "<!-- matrix:end -->")
+        section = "unseen" if args.unseen else "external" if args.external else "matrix"
+        a, b = f"<!-- {section}:begin -->", f"<!-- {section}:end -->"
         i, j = body.index(a) + len(a), body.index(b)
         doc.write_text(body[:i] + "\n" + text + f"\n\nWall time of the matrix: {fig['wall_s']:.0f} s with {args.workers} workers.\n" + body[j:])
     return 0
