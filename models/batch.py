@@ -63,9 +63,10 @@ class SystemBatch:
 
     Frequency-dependent mount effects (``models.effects``), per local axis (N, m, 3):
     stiff_exponent and stiff_ref_hz (k ∝ (f/f_ref)^α), viscous_ref_hz (0 = hysteretic),
-    hyd_mass, hyd_damping, hyd_chamber (0 = no fluid path), bracket_k (complex, 0 = rigid);
-    freq_axes (m, 3) marks the axes that have any of them. counts_deflection (m,) is False
-    for added paths, which are not mounts. extra_force (N, 3): order-2 force ratio at the
+    hyd_mass, hyd_damping, hyd_chamber (complex), hyd_lower (0 = no fluid path), bracket_k (complex, 0 = rigid);
+    freq_axes (m, 3) marks the axes that have any of them. is_mount (m,) is False
+    for added paths, which are not mounts: they carry no static load (installed on the
+    settled powertrain) and count for no mount deflection. extra_force (N, 3): order-2 force ratio at the
     engine centre. Body modes: mode_freq, mode_zeta (N, B); mode_mount_phi (N, B, m, 3) and
     mode_point_phi (N, B, p, 3) mode shapes at the chassis side of mounts and at points, m.
     """
@@ -107,9 +108,10 @@ class SystemBatch:
     hyd_mass: np.ndarray
     hyd_damping: np.ndarray
     hyd_chamber: np.ndarray
+    hyd_lower: np.ndarray
     bracket_k: np.ndarray
     freq_axes: np.ndarray
-    counts_deflection: np.ndarray
+    is_mount: np.ndarray
     extra_force: np.ndarray
     mode_freq: np.ndarray
     mode_zeta: np.ndarray
@@ -120,7 +122,7 @@ class SystemBatch:
     curve_k: np.ndarray
     curve_c: np.ndarray
 
-    STATIC_FIELDS = ("is_rod", "point_on_chassis", "names", "freq_axes", "counts_deflection",
+    STATIC_FIELDS = ("is_rod", "point_on_chassis", "names", "freq_axes", "is_mount",
                      "curve_form_k", "curve_form_c")
 
     @classmethod
@@ -145,8 +147,8 @@ class SystemBatch:
             point_pos=point_pos, point_on_chassis=point_on_chassis,
             lc_torque=lc_torque, lc_accel_g=lc_accel_g, names=names,
             stiff_exponent=per_axis, stiff_ref_hz=per_axis + 1.0, viscous_ref_hz=per_axis,
-            hyd_mass=per_axis, hyd_damping=per_axis, hyd_chamber=per_axis, bracket_k=per_axis + 0j,
-            freq_axes=np.zeros((n_mount, 3), dtype=bool), counts_deflection=np.ones(n_mount, dtype=bool),
+            hyd_mass=per_axis, hyd_damping=per_axis, hyd_chamber=per_axis + 0j, hyd_lower=per_axis, bracket_k=per_axis + 0j,
+            freq_axes=np.zeros((n_mount, 3), dtype=bool), is_mount=np.ones(n_mount, dtype=bool),
             extra_force=np.zeros((n_batch, 3)), mode_freq=np.zeros((n_batch, 0)), mode_zeta=np.zeros((n_batch, 0)),
             mode_mount_phi=np.zeros((n_batch, 0, n_mount, 3)), mode_point_phi=np.zeros((n_batch, 0, n_point, 3)),
             curve_form_k=np.zeros((n_mount, 3), dtype=int), curve_form_c=np.zeros((n_mount, 3), dtype=int),

@@ -10,8 +10,9 @@ Notes
 -----
 - ``powertrain_inertia``: ``M_p = s_m·m·T(d)ᵀT(d) + blkdiag(0, s_J·J)``, the mass matrix
   about the nominal CG of a body whose CG is at offset d (coordinates stay put).
-- ``extra_path``: a linear spring (global axes) appended as a mount that carries load in the
-  statics too, but is not a mount for ``max_mount_deflection``.
+- ``extra_path``: a linear spring (global axes) appended to the mounts for the dynamics. It
+  carries no static load (a driveshaft or an exhaust is connected to the powertrain after it
+  has settled on its mounts) and is not a mount for ``max_mount_deflection``.
 - ``mount_stiffness_scale`` multiplies β of the chosen axes; ``damping`` adds to the loss
   angle or makes the loss viscous.
 """
@@ -41,7 +42,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     names = list(batch.names.mounts)
     arrays = {k: getattr(batch, k).copy() for k in (
         "beta", "eta", "stiff_exponent", "stiff_ref_hz", "viscous_ref_hz", "hyd_mass", "hyd_damping",
-        "hyd_chamber", "bracket_k", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
+        "hyd_chamber", "hyd_lower", "bracket_k", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
     modes: list[tuple] = []
     paths: list[tuple[int, ExtraPath]] = []
     for i, effect in enumerate(effects):
@@ -72,7 +73,9 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
         elif isinstance(effect, HydraulicMount):
             arrays["hyd_mass"][:, j, ax] = col("fluid_mass")[:, None]
             arrays["hyd_damping"][:, j, ax] = col("track_damping")[:, None]
-            arrays["hyd_chamber"][:, j, ax] = col("chamber_stiffness")[:, None]
+            arrays["hyd_chamber"][:, j, ax] = (col("chamber_stiffness")
+                                               * (1 + 1j * np.tan(np.radians(col("chamber_loss_angle_deg")))))[:, None]
+            arrays["hyd_lower"][:, j, ax] = col("lower_chamber_stiffness")[:, None]
             arrays["freq_axes"][j, ax] = True
         elif isinstance(effect, BracketCompliance):
             k = col("stiffness") * (1 + 1j * np.tan(np.radians(col("loss_angle_deg"))))[:, None]
@@ -120,9 +123,9 @@ def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:
         beta=cat(batch.beta, ones), eta=cat(batch.eta, np.repeat(np.tan(np.radians(loss))[..., None], 3, axis=-1)),
         stiff_exponent=cat(batch.stiff_exponent, zeros), stiff_ref_hz=cat(batch.stiff_ref_hz, ones),
         viscous_ref_hz=cat(batch.viscous_ref_hz, zeros), hyd_mass=cat(batch.hyd_mass, zeros),
-        hyd_damping=cat(batch.hyd_damping, zeros), hyd_chamber=cat(batch.hyd_chamber, zeros),
+        hyd_damping=cat(batch.hyd_damping, zeros), hyd_chamber=cat(batch.hyd_chamber, zeros + 0j), hyd_lower=cat(batch.hyd_lower, zeros),
         bracket_k=cat(batch.bracket_k, zeros + 0j), freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),
-        counts_deflection=np.concatenate([batch.counts_deflection, np.zeros(e, dtype=bool)]),
+        is_mount=np.concatenate([batch.is_mount, np.zeros(e, dtype=bool)]),
         mode_mount_phi=np.concatenate([batch.mode_mount_phi, np.zeros(batch.mode_mount_phi.shape[:2] + (e, 3))], axis=2),
         curve_form_k=np.concatenate([batch.curve_form_k, np.zeros((e, 3), int)]),
         curve_form_c=np.concatenate([batch.curve_form_c, np.zeros((e, 3), int)]),

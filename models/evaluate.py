@@ -91,7 +91,7 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     accel = point_accelerations(batch, x[:, -1:], rpm[:, -1:])[:, 0]
 
     axial_only = np.where(batch.is_rod[:, None], np.array([1.0, 0.0, 0.0]), 1.0)  # (m, 3)
-    axial_only = axial_only * batch.counts_deflection[:, None]  # added paths are no mounts
+    axial_only = axial_only * batch.is_mount[:, None]  # added paths are no mounts
     max_defl = np.max(np.abs(cases.deflection) * axial_only, axis=(1, 2, 3), initial=0.0)
     max_rot = np.degrees(np.max(np.abs(cases.q[..., 3:]), axis=(1, 2), initial=0.0))
     return Evaluation(

@@ -70,7 +70,7 @@ def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray
     -----
     ``k(ω) = series(β k_t (f/f_ref)^α (1 + iη v(f)) + k_f(ω), k_b)`` where ``v = 1``
     (hysteretic) or ``f/f_ref`` (viscous), the fluid path
-    ``k_f = k_c (iωc − ω²m)/(k_c + iωc − ω²m)`` and the bracket in series
+    ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` and the bracket in series
     ``series(k, k_b) = k k_b/(k + k_b)``. A fitted mount axis uses its lab curves
     ``K(ω) + iωC(ω)`` in place of the rubber term. Without effects or fits this is
     ``β k_t (1 + iη)`` (DESIGN.md physics 3).
@@ -88,7 +88,7 @@ def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray
                      + 1j * w * fitted_curve(batch.curve_form_c, b(batch.curve_c), w), k)
     fluid = b(batch.hyd_mass) > 0
     if fluid.any():
-        track = 1j * w * b(batch.hyd_damping) - w**2 * b(batch.hyd_mass)
+        track = b(batch.hyd_lower) + 1j * w * b(batch.hyd_damping) - w**2 * b(batch.hyd_mass)
         chamber = b(batch.hyd_chamber)
         k = k + np.where(fluid, chamber * track / np.where(fluid, chamber + track, 1.0), 0.0)
     bracket = b(batch.bracket_k) != 0

@@ -60,10 +60,13 @@ def solve_working_points(batch: SystemBatch, accel_g: np.ndarray, torque: np.nda
     """Batched Newton solve of every load case. accel_g (N, L, 3), torque (N, L); d_p the
     batch's powertrain maps (N, m, 3, 6) if the caller has them."""
     d_p = batch.mount_maps()[0] if d_p is None else d_p
-    a = law_coefficient(batch.k0, batch.lmax, batch.fmax, batch.n_exp)
+    # Added paths carry no static load (they are installed on the settled powertrain); their
+    # tangent below is still their stiffness.
+    k0_static = batch.k0 * batch.is_mount[:, None]
+    a = law_coefficient(batch.k0, batch.lmax, batch.fmax, batch.n_exp) * batch.is_mount[:, None]
     load = static_loads(batch, accel_g, torque)
     q, iterations = newton_statics(
-        np.ascontiguousarray(d_p), np.ascontiguousarray(batch.k0), np.ascontiguousarray(a),
+        np.ascontiguousarray(d_p), np.ascontiguousarray(k0_static), np.ascontiguousarray(a),
         np.ascontiguousarray(batch.n_exp), np.ascontiguousarray(load), NEWTON_TOL_M, NEWTON_MAX_ITER,
     )
     deflection = np.einsum("nmak,nlk->nlma", d_p, q)

@@ -542,9 +542,12 @@ class Damping(_Model):
 
 class HydraulicMount(_Model):
     """An inertia-track fluid path in parallel with the rubber of ``mount`` on ``axis``:
-    ``k_f(ω) = k_c (iωc − ω²m) / (k_c + iωc − ω²m)`` with the effective fluid mass m (kg),
-    track damping c (N·s/m) and chamber stiffness k_c (N/m), as in the lumped model of the
-    hydraulic-mount seed paper."""
+    ``k_f(ω) = k_c (k_2 + iωc − ω²m) / (k_c + k_2 + iωc − ω²m)`` with the effective fluid mass
+    m (kg), track damping c (N·s/m), the (upper) chamber's bulge stiffness k_c (N/m, with a
+    hysteretic loss angle: ``k_c (1 + i·tan φ_c)``) and the lower chamber's k_2 (N/m, 0 = a
+    free bellows), as in the lumped model of the hydraulic-mount
+    seed paper (its eqs. 1–3, decoupler closed). The fluid resonance is
+    ``sqrt((k_c + k_2)/m)/2π``."""
 
     type: Literal["hydraulic_mount"]
     mount: Name
@@ -552,6 +555,8 @@ class HydraulicMount(_Model):
     fluid_mass: Annotated[Num, Field(gt=0, le=1e4)]
     track_damping: Annotated[Num, Field(ge=0, le=1e7)]
     chamber_stiffness: Annotated[Num, Field(gt=0, le=1e9)]
+    lower_chamber_stiffness: Annotated[Num, Field(ge=0, le=1e9)] = 0.0
+    chamber_loss_angle_deg: LossAngle = 0.0
 
 
 class BracketCompliance(_Model):
@@ -599,7 +604,9 @@ class Excitation(_Model):
 
 class ExtraPath(_Model):
     """A driveshaft or exhaust path: a linear spring between powertrain and chassis at
-    ``position`` with stiffness ``k`` (N/m, global x, y, z) and a hysteretic loss angle."""
+    ``position`` with stiffness ``k`` (N/m, global x, y, z) and a hysteretic loss angle. It
+    acts in the dynamics only: it is connected to the powertrain after the powertrain has
+    settled on its mounts, so it carries no static load."""
 
     type: Literal["extra_path"]
     name: Name

@@ -101,6 +101,28 @@ def test_hydraulic_mount_lumped_fluid_path():
                                "chamber_stiffness": kc}), lambda w: hysteretic(w) + 4 * fluid(w))
 
 
+def test_hydraulic_mount_two_chambers_from_the_fluid_equations():
+    # Seed 001 (hydraulic mount paper), eqs. 1-3, decoupler closed, solved here as the
+    # linear fluid network rather than the closed form: piston area A, upper-chamber
+    # compliance C1 (with bulge loss η1: 1/C1 -> (1 + iη1)/C1), lower chamber C2, track
+    # inertance I and resistance R. Unknowns per ω: track volume V and pressure p1;
+    #   p1 = (A x − V)/C1,   p1 − V/C2 = (iωR − ω²I) V,   fluid force = A p1.
+    area, c1, c2, inertance, resistance, eta1 = 0.004, 7.0e-11, 2.0e-9, 5.0e5, 1.5e7, 0.04
+    s1 = (1 + 1j * eta1) / c1  # complex upper-chamber stiffness, Pa/m³
+
+    def fluid(w):
+        out = []
+        for wi in w:
+            a = np.array([[1.0, s1], [1.0, -(1 / c2 + 1j * wi * resistance - wi**2 * inertance)]], dtype=complex)
+            p1, v = np.linalg.solve(a, np.array([s1 * area, 0.0], dtype=complex))  # x = 1 m
+            out.append(area * p1)
+        return np.array(out)
+    effect = {"type": "hydraulic_mount", "axis": "w", "fluid_mass": area**2 * inertance,
+              "track_damping": area**2 * resistance, "chamber_stiffness": area**2 / c1,
+              "lower_chamber_stiffness": area**2 / c2, "chamber_loss_angle_deg": math.degrees(math.atan(eta1))}
+    check_vertical(each_mount(effect), lambda w: hysteretic(w) + 4 * fluid(w))
+
+
 def test_bracket_compliance_in_series():
     kb = 6.0e5
     def series(w):
@@ -177,7 +199,7 @@ def test_excitation_errors_scale_the_force():
     np.testing.assert_allclose(np.abs(ev.sweep_x[0]), 0.0, atol=1e-30)
 
 
-def test_extra_path_equals_an_added_linear_mount():
+def test_extra_path_is_a_linear_mount_in_the_dynamics_and_carries_no_static_load():
     base = symmetric_system()
     path = {"type": "extra_path", "name": "EXH", "position": [-0.5, 0.1, -0.1], "k": [3e4, 2e4, 1e4], "loss_angle_deg": 8.0}
     with_path = copy.deepcopy(base)
@@ -186,11 +208,29 @@ def test_extra_path_equals_an_added_linear_mount():
     explicit["mounts"].append(_rubber("EXH", path["position"], path["k"], lmax=1.0, n=1, beta=1.0, loss=8.0))
     _, a = run(with_path)
     _, b = run(explicit)
+    _, plain = run(base)
+    # With linear mounts the working point does not change the tangents, so the dynamics are
+    # those of the system with the path as a fifth (linear) mount.
     np.testing.assert_allclose(a.modes.frequencies_hz, b.modes.frequencies_hz, rtol=1e-12)
     np.testing.assert_allclose(a.chassis_ke, b.chassis_ke, rtol=1e-10)
-    np.testing.assert_allclose(a.load_cases.q, b.load_cases.q, rtol=1e-10, atol=1e-15)
+    # The path is connected to the settled powertrain: the working points are those without it.
+    np.testing.assert_array_equal(a.load_cases.q, plain.load_cases.q)
+    assert not np.allclose(b.load_cases.q, plain.load_cases.q, rtol=1e-3)
     # The path is not a mount: it does not count for max_mount_deflection.
     assert a.max_mount_deflection[0] == pytest.approx(np.abs(a.load_cases.deflection[0, :, :4]).max(), rel=1e-12)
+
+
+def test_extra_path_leaves_the_tangents_of_nonlinear_mounts_as_they_were():
+    base = symmetric_system()
+    for m in base["mounts"]:
+        m["fmax"] = [3.0 * k * m["lmax"][0] for k in m["k0"]]  # progressive: tangent depends on the working point
+    with_path = copy.deepcopy(base)
+    with_path["effects"] = [{"type": "extra_path", "name": "EXH", "position": [-0.5, 0.1, -0.1], "k": [3e4, 2e4, 5e5]}]
+    _, a = run(with_path)
+    _, plain = run(base)
+    np.testing.assert_array_equal(a.load_cases.tangent[..., :4, :], plain.load_cases.tangent)
+    # and the path's own tangent is its stiffness, on global axes
+    np.testing.assert_array_equal(a.load_cases.tangent[0, :, 4, :], np.broadcast_to([3e4, 2e4, 5e5], (a.load_cases.tangent.shape[1], 3)))
 
 
 def test_effect_parameters_are_layout_columns():

@@ -63,7 +63,7 @@ def test_out_of_library_what_is_true_today(rows):
     assert all(r["verdict"] != "none" for r in rows if r["kind"] == "out_of_library")
 
 
-@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md): extra_path small at 3 % noise, k_x -19 % (1.9 σ)")
+@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md): extra_path small at 3 % noise, k_x -15 % (2.5 σ)")
 def test_main_parameter_within_10_percent(rows, fig):
     off = [(r["truth"], r["magnitude"], r["noise"], r["main_true"], r["main_fitted"]) for r in rows
            if r.get("main_error") is not None and matrix.correct(r) and r["main_error"] > 0.10]

@@ -12,8 +12,11 @@ mount_stiffness_scale   scale [0.2, 5] (log)                        each mount �
 damping (hysteretic)    loss_angle_delta_deg [−φ+0.05, 40]          each mount
 damping (viscous)       reference_hz [1, 1000] (log)                each mount
 hydraulic_mount         fluid_mass, track_damping, chamber_stiffn.  each rubber mount × u, v, w
-                        (log; 4 starts: fluid resonance 15–60 Hz)
-bracket_compliance      stiffness (one value, log) [0.05, 1e4]×k    each mount
+                        (log), lower_chamber_stiffness [0, k],
+                        chamber_loss_angle_deg [0, 30]
+                        (4 starts: fluid resonance 15–60 Hz)
+bracket_compliance      stiffness (one value, log) [0.05, 1e4]×k,   each mount
+                        loss_angle_deg [0, 30]
 body_mode               frequency_hz [8, 120] (log), damping_ratio  one; z participation at
                         [0.003, 0.5] (log), z participations ±0.3 m  every mount's chassis side
                         (4 starts over the band)                    and chassis point
@@ -22,7 +25,8 @@ powertrain_inertia      mass_scale, inertia_scale [0.5, 2] (log),   –
 excitation (gas)        gas_torque_scale [0, 5], phase ±180°        –
 excitation (force)      extra_force_ratio x, y, z [−2, 2]           –
 extra_path              position (box around the powertrain),       – (4 starting positions)
-                        k x, y, z [0, 3e6] N/m
+                        k x, y, z [0, 3e6] N/m, loss_angle_deg
+                        [0, 30]
 =====================  ==========================================  =====================
 """
 from __future__ import annotations
@@ -100,13 +104,14 @@ class Candidate:
     def main_value(self, theta: np.ndarray, cov: np.ndarray | None) -> tuple[str, float, float]:
         """(name, value, 1-sigma) of the main parameter (derived for hydraulic mounts)."""
         names = [q.name for q in self.params]
-        if self.main == "resonance_hz":
-            im, ik = names.index("fluid_mass"), names.index("chamber_stiffness")
-            f = float(np.sqrt(np.exp(theta[ik] - theta[im])) / (2 * np.pi))
+        if self.main == "resonance_hz":  # sqrt((k_c + k_2)/m)/2π; k_c and m log, k_2 linear
+            im, ik, i2 = (names.index(n) for n in ("fluid_mass", "chamber_stiffness", "lower_chamber_stiffness"))
+            kc, k2 = float(np.exp(theta[ik])), float(theta[i2])
+            f = float(np.sqrt((kc + k2) / np.exp(theta[im])) / (2 * np.pi))
             s = 0.0
             if cov is not None:
-                g = np.zeros(len(theta))
-                g[ik], g[im] = 0.5, -0.5
+                g = np.zeros(len(theta))  # d ln f / dθ
+                g[ik], g[im], g[i2] = 0.5 * kc / (kc + k2), -0.5, 0.5 / (kc + k2)
                 s = f * float(np.sqrt(max(g @ cov @ g, 0.0)))
             return "resonance_hz", f, s
         if self.main in names:
@@ -171,21 +176,25 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
         kmax = float(np.max(kd[j, :1] if rod else kd[j]))
         out.append(Candidate("bracket_compliance", f"bracket_compliance {m.name}",
                              {"type": "bracket_compliance", "mount": m.name, "stiffness": [1e9, 1e9, 1e9], "loss_angle_deg": 0.0},
-                             [Param("stiffness", ["stiffness[0]", "stiffness[1]", "stiffness[2]"], 0.05 * kmax, 1e4 * kmax, log=True)],
-                             np.array([[3 * kmax], [10 * kmax], [50 * kmax]]), "stiffness", m.name))
+                             [Param("stiffness", ["stiffness[0]", "stiffness[1]", "stiffness[2]"], 0.05 * kmax, 1e4 * kmax, log=True),
+                              Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0)],
+                             np.array([[3 * kmax, 1.0], [10 * kmax, 1.0], [50 * kmax, 1.0]]), "stiffness", m.name))
         if not rod:
             for a, ax in enumerate("uvw"):
                 kc = 0.5 * kd[j, a]
                 starts = []
                 for fn in (15.0, 25.0, 38.0, 60.0):
                     mass = kc / (2 * np.pi * fn) ** 2
-                    starts.append([mass, 2 * 0.3 * np.sqrt(kc * mass), kc])
+                    starts.append([mass, 2 * 0.3 * np.sqrt(kc * mass), kc, 0.01 * kd[j, a], 1.0])
                 out.append(Candidate("hydraulic_mount", f"hydraulic_mount {m.name} {ax}",
                                      {"type": "hydraulic_mount", "mount": m.name, "axis": ax, "fluid_mass": 1.0,
-                                      "track_damping": 1.0, "chamber_stiffness": 1.0},
+                                      "track_damping": 1.0, "chamber_stiffness": 1.0, "lower_chamber_stiffness": 0.0,
+                                      "chamber_loss_angle_deg": 0.0},
                                      [Param("fluid_mass", ["fluid_mass"], 0.01, 5000.0, log=True),
                                       Param("track_damping", ["track_damping"], 0.1, 1e6, log=True),
-                                      Param("chamber_stiffness", ["chamber_stiffness"], 1e2, 1e9, log=True)],
+                                      Param("chamber_stiffness", ["chamber_stiffness"], 1e2, 1e9, log=True),
+                                      Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, float(kd[j, a])),
+                                      Param("chamber_loss_angle_deg", ["chamber_loss_angle_deg"], 0.0, 30.0)],
                                      np.array(starts), "resonance_hz", m.name, ax))
     # body mode: z participation at every mount's chassis side and chassis point
     where = [m.name for m in spec.mounts] + chassis_points
@@ -216,7 +225,8 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     box = np.array([0.8, 0.8, 0.5])
     params = [Param(f"position[{i}]", [f"position[{i}]"], cg[i] - box[i], cg[i] + box[i]) for i in range(3)]
     params += [Param(f"k[{i}]", [f"k[{i}]"], 0.0, 3e6) for i in range(3)]
-    starts = [list(cg + np.array(d) * box * 0.6) + [2e4, 2e4, 2e4]
+    params += [Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0)]
+    starts = [list(cg + np.array(d) * box * 0.6) + [2e4, 2e4, 2e4, 3.0]
               for d in ((-1, 0, -0.5), (-1, 0.8, 0.3), (0.2, -1, -0.6), (0.8, 0.6, -0.6))]
     out.append(Candidate("extra_path", "extra_path",
                          {"type": "extra_path", "name": "GAP_PATH", "position": list(cg), "k": [0.0, 0.0, 0.0], "loss_angle_deg": 0.0},

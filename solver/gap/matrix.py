@@ -155,7 +155,8 @@ def truth_main(effect: dict) -> tuple[str, float]:
         i = int(np.argmax(np.abs(k)))
         return f"extra_force_ratio[{i}]", float(k[i])
     if t == "hydraulic_mount":
-        return "resonance_hz", float(np.sqrt(effect["chamber_stiffness"] / effect["fluid_mass"]) / (2 * np.pi))
+        k = effect["chamber_stiffness"] + effect.get("lower_chamber_stiffness", 0.0)
+        return "resonance_hz", float(np.sqrt(k / effect["fluid_mass"]) / (2 * np.pi))
     if t == "flexible_body":
         return "frequency_hz", effect["frequency_hz"]
     key = {"frequency_stiffening": "exponent", "mount_stiffness_scale": "scale", "damping": "loss_angle_delta_deg",

@@ -175,7 +175,11 @@ class FitProblem:
                             max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10)
         r, j = self.value_and_jacobian(res.x[None])
         jtj = j[0].T @ j[0]
-        cov = np.linalg.pinv(jtj, rcond=1e-12)
+        # Equilibrate first: parameters in N/m next to log parameters differ by ~1e14 in
+        # JᵀJ, and pinv's cut-off would zero the small ones' variances.
+        d = np.sqrt(np.diag(jtj))
+        d = np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), 0.0)
+        cov = d[:, None] * np.linalg.pinv(d[:, None] * jtj * d[None], rcond=1e-12) * d[None]
         return res.x, float(r[0] @ r[0]), cov, int(res.nfev)
 
 
