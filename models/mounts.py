@@ -70,7 +70,8 @@ def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray
     -----
     ``k(ω) = series(β k_t (f/f_ref)^α (1 + iη v(f)) + k_f(ω), k_b)`` where ``v = 1``
     (hysteretic) or ``f/f_ref`` (viscous), the fluid path
-    ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` and the bracket in series
+    ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` (k_c complex: bulge loss) and the
+    bracket in series
     ``series(k, k_b) = k k_b/(k + k_b)``. A fitted mount axis uses its lab curves
     ``K(ω) + iωC(ω)`` in place of the rubber term. Without effects or fits this is
     ``β k_t (1 + iη)`` (DESIGN.md physics 3).

@@ -191,23 +191,27 @@ def cases(null_seeds=range(60)) -> list[dict]:
     return out
 
 
-def run_case(case: dict, threshold: float | None = None) -> dict:
-    from .measurement import parse_measurement
-    from .naming import DBIC_THRESHOLD
-    from .synth import synthesize
-    from .workflow import run_gap
+def _measurement(case: dict):
+    """The case's measurement: its file (external cases) or a synthetic one."""
+    from models.system import parse_system
+
+    from .measurement import load_measurement_file, parse_measurement
+    from .synth import default_channels, synthesize
 
     if "file" in case:
-        from .measurement import load_measurement_file
-        m = load_measurement_file(case["file"])
-    else:
-        system = json.loads((THREE_RUBBER if case.get("system") == "three-rubber" else SYSTEM).read_text())
-        from models.system import parse_system
-        from .synth import default_channels
-        channels = default_channels(parse_system(system), compact=case.get("compact", False))
-        mag = tuple(c["name"] for c in channels if c["quantity"] == "mount_force") if case.get("magnitude_only_forces") else ()
-        data = synthesize(system, case["effect"], noise=case["noise"], seed=case["seed"], channels=channels, magnitude_only=mag)
-        m = parse_measurement(data)
+        return load_measurement_file(case["file"])
+    system = json.loads((THREE_RUBBER if case.get("system") == "three-rubber" else SYSTEM).read_text())
+    channels = default_channels(parse_system(system), compact=case.get("compact", False))
+    mag = tuple(c["name"] for c in channels if c["quantity"] == "mount_force") if case.get("magnitude_only_forces") else ()
+    return parse_measurement(synthesize(system, case["effect"], noise=case["noise"], seed=case["seed"],
+                                        channels=channels, magnitude_only=mag))
+
+
+def run_case(case: dict, threshold: float | None = None) -> dict:
+    from .naming import DBIC_THRESHOLD
+    from .workflow import run_gap
+
+    m = _measurement(case)
     t0 = time.perf_counter()
     rep = run_gap(m, threshold=DBIC_THRESHOLD if threshold is None else threshold)
     elapsed = time.perf_counter() - t0
