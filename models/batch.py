@@ -62,7 +62,8 @@ class SystemBatch:
     lc_torque : (N, L) N·m; lc_accel_g : (N, L, 3) in g
 
     Frequency-dependent mount effects (``models.effects``), per local axis (N, m, 3):
-    stiff_exponent and stiff_ref_hz (k ∝ (f/f_ref)^α), viscous_ref_hz (0 = hysteretic),
+    stiff_exponent and stiff_ref_hz (k ∝ (f/f_ref)^α), zener_strength (0 = none), zener_hz and
+    zener_order (fractional Zener law), viscous_ref_hz (0 = hysteretic),
     hyd_mass, hyd_damping, hyd_chamber (complex), hyd_lower (0 = no fluid path), bracket_k (complex, 0 = rigid);
     freq_axes (m, 3) marks the axes that have any of them. is_mount (m,) is False
     for added paths, which are not mounts: they carry no static load (installed on the
@@ -104,6 +105,9 @@ class SystemBatch:
     names: "BatchNames"
     stiff_exponent: np.ndarray
     stiff_ref_hz: np.ndarray
+    zener_strength: np.ndarray
+    zener_hz: np.ndarray
+    zener_order: np.ndarray
     viscous_ref_hz: np.ndarray
     hyd_mass: np.ndarray
     hyd_damping: np.ndarray
@@ -146,7 +150,8 @@ class SystemBatch:
             idle_rpm=idle_rpm, idle_torque=idle_torque,
             point_pos=point_pos, point_on_chassis=point_on_chassis,
             lc_torque=lc_torque, lc_accel_g=lc_accel_g, names=names,
-            stiff_exponent=per_axis, stiff_ref_hz=per_axis + 1.0, viscous_ref_hz=per_axis,
+            stiff_exponent=per_axis, stiff_ref_hz=per_axis + 1.0, zener_strength=per_axis,
+            zener_hz=per_axis + 1.0, zener_order=per_axis + 1.0, viscous_ref_hz=per_axis,
             hyd_mass=per_axis, hyd_damping=per_axis, hyd_chamber=per_axis + 0j, hyd_lower=per_axis, bracket_k=per_axis + 0j,
             freq_axes=np.zeros((n_mount, 3), dtype=bool), is_mount=np.ones(n_mount, dtype=bool),
             extra_force=np.zeros((n_batch, 3)), mode_freq=np.zeros((n_batch, 0)), mode_zeta=np.zeros((n_batch, 0)),

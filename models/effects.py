@@ -41,7 +41,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     as (N,) or (N, 3) arrays (keys ``effect{i}.{field}``)."""
     names = list(batch.names.mounts)
     arrays = {k: getattr(batch, k).copy() for k in (
-        "beta", "eta", "stiff_exponent", "stiff_ref_hz", "viscous_ref_hz", "hyd_mass", "hyd_damping",
+        "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "viscous_ref_hz", "hyd_mass", "hyd_damping",
         "hyd_chamber", "hyd_lower", "bracket_k", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
     modes: list[tuple] = []
     paths: list[tuple[int, ExtraPath]] = []
@@ -67,8 +67,13 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
                 arrays["viscous_ref_hz"][:, j, ax] = col("reference_hz")[:, None]
                 arrays["freq_axes"][j, ax] = True
         elif isinstance(effect, FrequencyStiffening):
-            arrays["stiff_exponent"][:, j, ax] = col("exponent")[:, None]
             arrays["stiff_ref_hz"][:, j, ax] = col("reference_hz")[:, None]
+            if effect.model == "fractional_zener":
+                arrays["zener_strength"][:, j, ax] = col("strength")[:, None]
+                arrays["zener_hz"][:, j, ax] = col("relaxation_hz")[:, None]
+                arrays["zener_order"][:, j, ax] = col("order")[:, None]
+            else:
+                arrays["stiff_exponent"][:, j, ax] = col("exponent")[:, None]
             arrays["freq_axes"][j, ax] = True
         elif isinstance(effect, HydraulicMount):
             arrays["hyd_mass"][:, j, ax] = col("fluid_mass")[:, None]
@@ -122,6 +127,8 @@ def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:
         k0=cat(batch.k0, k), lmax=cat(batch.lmax, ones), fmax=cat(batch.fmax, k), n_exp=cat(batch.n_exp, ones),
         beta=cat(batch.beta, ones), eta=cat(batch.eta, np.repeat(np.tan(np.radians(loss))[..., None], 3, axis=-1)),
         stiff_exponent=cat(batch.stiff_exponent, zeros), stiff_ref_hz=cat(batch.stiff_ref_hz, ones),
+        zener_strength=cat(batch.zener_strength, zeros), zener_hz=cat(batch.zener_hz, ones),
+        zener_order=cat(batch.zener_order, ones),
         viscous_ref_hz=cat(batch.viscous_ref_hz, zeros), hyd_mass=cat(batch.hyd_mass, zeros),
         hyd_damping=cat(batch.hyd_damping, zeros), hyd_chamber=cat(batch.hyd_chamber, zeros + 0j), hyd_lower=cat(batch.hyd_lower, zeros),
         bracket_k=cat(batch.bracket_k, zeros + 0j), freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),

@@ -73,7 +73,8 @@ def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray
     ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` (k_c complex: bulge loss) and the
     bracket in series
     ``series(k, k_b) = k k_b/(k + k_b)``. A fitted mount axis uses its lab curves
-    ``K(ω) + iωC(ω)`` in place of the rubber term. Without effects or fits this is
+    ``K(ω) + iωC(ω)`` in place of the rubber term. A fractional Zener law multiplies the
+    rubber term by ``Z(f)/|Z(f_ref)|`` instead of the power law. Without effects or fits this is
     ``β k_t (1 + iη)`` (DESIGN.md physics 3).
     """
     f = (omega / (2 * np.pi))[:, :, None, None]
@@ -83,6 +84,9 @@ def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray
     viscous = b(batch.viscous_ref_hz) > 0
     loss = b(batch.eta) * np.where(viscous, f / np.where(viscous, b(batch.viscous_ref_hz), 1.0), 1.0)
     k = base * (1 + 1j * loss)
+    zener = b(batch.zener_strength) > 0
+    if zener.any():
+        k = k * np.where(zener, _zener(f, batch) / np.abs(_zener(b(batch.stiff_ref_hz), batch)), 1.0)
     fitted = batch.curve_form_k > 0
     if fitted.any():
         k = np.where(fitted, fitted_curve(batch.curve_form_k, b(batch.curve_k), w)
@@ -97,6 +101,13 @@ def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray
         kb = b(batch.bracket_k)
         k = np.where(bracket, k * kb / np.where(bracket, k + kb, 1.0), k)
     return k
+
+
+def _zener(f: np.ndarray, batch: SystemBatch) -> np.ndarray:
+    """The fractional Zener modulus ``(1 + Δ (i f/f_r)^α)/(1 + (i f/f_r)^α)`` (unit at f → 0)."""
+    b = lambda a: a[:, None]
+    s = (1j * f / b(batch.zener_hz)) ** b(batch.zener_order)
+    return (1 + b(batch.zener_strength) * s) / (1 + s)
 
 
 def fitted_curve(form: np.ndarray, params: np.ndarray, omega: np.ndarray) -> np.ndarray:

@@ -509,13 +509,25 @@ AxisName = Literal["u", "v", "w", "axial", "all"]
 
 
 class FrequencyStiffening(_Model):
-    """Rubber dynamic stiffness rising with frequency: ``k(f) = k·(f/reference_hz)^exponent``
-    on every axis of ``mount``."""
+    """Rubber dynamic stiffness rising with frequency on every axis of ``mount``.
+
+    ``model: power_law``: the magnitude grows as ``k(f) = k·(f/reference_hz)^exponent``, the
+    loss angle stays. ``model: fractional_zener`` (the fractional-derivative standard linear
+    solid, e.g. Pritz 1996): ``k(f) = k·Z(f)/|Z(reference_hz)|`` with
+    ``Z(f) = (1 + strength·(i f/relaxation_hz)^order)/(1 + (i f/relaxation_hz)^order)``, so
+    the stiffness and the loss angle both rise through the relaxation; ``strength`` is the
+    ratio of the high- to the low-frequency modulus and ``order = 1`` the classical standard
+    linear solid. Either way the mount's stiffness magnitude holds at ``reference_hz``; the
+    power law adds no loss, the relaxation adds its phase to the mount's loss angle."""
 
     type: Literal["frequency_stiffening"]
     mount: Name
-    exponent: Annotated[Num, Field(ge=0, le=1)]
+    model: Literal["power_law", "fractional_zener"] = "power_law"
+    exponent: Annotated[Num, Field(ge=0, le=1)] = 0.0
     reference_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.0
+    strength: Annotated[Num, Field(ge=1, le=100)] = 1.0
+    relaxation_hz: Annotated[Num, Field(gt=0, le=1e5)] = 100.0
+    order: Annotated[Num, Field(gt=0, le=1)] = 1.0
 
 
 class MountStiffnessScale(_Model):

@@ -79,6 +79,17 @@ def test_frequency_stiffening_power_law():
                    lambda w: hysteretic(w) * (w / (2 * np.pi) / ref) ** alpha)
 
 
+def test_fractional_zener_stiffening_keeps_the_mount_magnitude_at_the_reference():
+    # The four-parameter fractional-derivative solid (Pritz 1996, J. Sound Vib. 195; α = 1 the
+    # standard linear solid): E(f) ∝ (1 + Δ (i f/f_r)^α)/(1 + (i f/f_r)^α), here scaled to the
+    # mount's stiffness magnitude at 10 Hz (its phase adds to the loss) and computed directly.
+    delta, fr, order, ref = 1.8, 80.0, 0.4, 10.0
+    z = lambda f: (1 + delta * (1j * f / fr) ** order) / (1 + (1j * f / fr) ** order)
+    check_vertical(each_mount({"type": "frequency_stiffening", "model": "fractional_zener", "strength": delta,
+                               "relaxation_hz": fr, "order": order, "reference_hz": ref}),
+                   lambda w: hysteretic(w) * z(w / (2 * np.pi)) / abs(z(ref)))
+
+
 def test_mount_stiffness_scale_on_one_axis():
     check_vertical(each_mount({"type": "mount_stiffness_scale", "axis": "w", "scale": 1.25}),
                    lambda w: 1.25 * hysteretic(w))

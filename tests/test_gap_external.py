@@ -22,8 +22,6 @@ UNEXPLAINED_TODAY = {
     "B-bracket-RHM": "bracket_compliance RHM",   # bracket mass (0.4 kg): trend in LTR_Bz
     "A-bodymode-bending": None,                  # fore-aft mode shape; library body modes are z only
     "B-bodymode-torsion": None,                  # lateral mode shape
-    "A-fstiff-LHM-fraczener": None,              # fractional Zener: the loss angle rises too
-    "B-fstiff-LHM-sls": None,                    # standard linear solid: likewise
 }
 
 
@@ -73,8 +71,8 @@ def test_reduced_chi2_after_the_fix_in_the_noise_band(fig):
     assert fig["after_chi2_in_band"] == fig["after_checked"], fig
 
 
-@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md, External set): 13 of 19 library cases "
-                   "named; six are richer than the library's forms and come out unexplained")
+@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md, External set): 15 of 19 library cases "
+                   "named; four are richer than the library's forms and come out unexplained")
 def test_named_effects_correct_at_least_90_percent(fig):
     assert fig["library_correct_share"] >= 0.90, fig
 

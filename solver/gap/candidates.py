@@ -8,6 +8,8 @@ layout keys inside the entry, bounds, log or linear scale) and one or more start
 effect (variant)        fitted parameters (bounds)                  targets
 =====================  ==========================================  =====================
 frequency_stiffening    exponent [0, 1] (reference 10 Hz)           each mount
+  (fractional Zener)    strength [1, 10], relaxation_hz [1, 1e4]    each mount
+                        (log), order [0.05, 1]; 3 starts
 mount_stiffness_scale   scale [0.2, 5] (log)                        each mount × u, v, w, all / axial
 damping (hysteretic)    loss_angle_delta_deg [−φ+0.05, 40]          each mount
 damping (viscous)       reference_hz [1, 1000] (log)                each mount
@@ -160,7 +162,16 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
         axes = ["axial"] if rod else ["u", "v", "w", "all"]
         out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name}",
                              {"type": "frequency_stiffening", "mount": m.name, "exponent": 0.0, "reference_hz": 10.0},
-                             [Param("exponent", ["exponent"], 0.0, 1.0)], np.array([[0.0]]), "exponent", m.name))
+                             [Param("exponent", ["exponent"], 0.0, 1.0)], np.array([[0.0]]), "exponent", m.name,
+                             variant="power_law"))
+        out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name} fractional zener",
+                             {"type": "frequency_stiffening", "mount": m.name, "model": "fractional_zener",
+                              "reference_hz": 10.0, "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0},
+                             [Param("strength", ["strength"], 1.0, 10.0, log=True),
+                              Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
+                              Param("order", ["order"], 0.05, 1.0)],
+                             np.array([[1.3, f_lo, 0.5], [1.3, f_hi * 2, 0.5], [1.3, f_mid, 1.0]]), "strength", m.name,
+                             variant="fractional_zener"))
         for ax in axes:
             out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {m.name} {ax}",
                                  {"type": "mount_stiffness_scale", "mount": m.name, "axis": ax, "scale": 1.0},
