@@ -12,7 +12,7 @@ import numpy as np
 
 from .batch import SystemBatch
 from .excitation import ORDER, engine_speed_rad
-from .mounts import dynamic_stiffness
+from .mounts import bracket_node_gains, dynamic_stiffness
 from .response import dynamic_matrices, forced_response, mount_maps_full
 from .rigid import point_map
 from .statics import idle_point
@@ -56,8 +56,7 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
     omega = ORDER * engine_speed_rad(np.asarray(rpm, dtype=float))  # (W,)
     points, mounts = list(batch.names.points), list(batch.names.mounts)
     x = x[..., : 12 + batch.mode_freq.shape[1]]
-    maps = None
-    stiffness = None
+    maps = stiffness = node_gain = None
     out = np.empty((batch.size, len(channels), len(rpm)), dtype=complex)
     for c, ch in enumerate(channels):  # loop over channels, vectorised over N and W
         if ch.quantity == "acceleration":
@@ -77,8 +76,13 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
         else:
             if maps is None:
                 maps = mount_maps_full(batch)
-                stiffness = dynamic_stiffness(batch, tangent, np.broadcast_to(omega, (batch.size, len(rpm))))
+                omegas = np.broadcast_to(omega, (batch.size, len(rpm)))
+                stiffness = dynamic_stiffness(batch, tangent, omegas)
+                if batch.bracket_mass_axes.any():
+                    node_gain = bracket_node_gains(batch, tangent, omegas)[0]
             j, a = mounts.index(ch.mount), MOUNT_AXES[ch.axis]
             stretch = np.einsum("ni,nwi->nw", maps[:, j, a], x)
             out[:, c] = stiffness[:, :, j, a] * stretch
+            if batch.bracket_mass_axes[j, a]:  # the force between rubber and bracket
+                out[:, c] += node_gain[:, :, j, a] * np.einsum("ni,nwi->nw", maps[:, j, a, :6], x[..., :6])
     return out

@@ -42,7 +42,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     names = list(batch.names.mounts)
     arrays = {k: getattr(batch, k).copy() for k in (
         "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "viscous_ref_hz", "hyd_mass", "hyd_damping",
-        "hyd_chamber", "hyd_lower", "bracket_k", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
+        "hyd_chamber", "hyd_lower", "bracket_k", "bracket_mass", "bracket_mass_axes", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
     modes: list[tuple] = []
     paths: list[tuple[int, ExtraPath]] = []
     for i, effect in enumerate(effects):
@@ -86,6 +86,9 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
             k = col("stiffness") * (1 + 1j * np.tan(np.radians(col("loss_angle_deg"))))[:, None]
             arrays["bracket_k"][:, j, :] = k[:, ax[0]][:, None] if batch.is_rod[j] else k
             arrays["freq_axes"][j, :] = True
+            if effect.mass > 0:  # the node mass adds body-side terms (models.response)
+                arrays["bracket_mass"][:, j, :] = col("mass")[:, None]
+                arrays["bracket_mass_axes"][j, ax] = True
     out = replace(batch, **arrays)
     if paths:
         out = _append_paths(out, paths, column)
@@ -131,7 +134,8 @@ def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:
         zener_order=cat(batch.zener_order, ones),
         viscous_ref_hz=cat(batch.viscous_ref_hz, zeros), hyd_mass=cat(batch.hyd_mass, zeros),
         hyd_damping=cat(batch.hyd_damping, zeros), hyd_chamber=cat(batch.hyd_chamber, zeros + 0j), hyd_lower=cat(batch.hyd_lower, zeros),
-        bracket_k=cat(batch.bracket_k, zeros + 0j), freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),
+        bracket_k=cat(batch.bracket_k, zeros + 0j), bracket_mass=cat(batch.bracket_mass, zeros),
+        bracket_mass_axes=np.concatenate([batch.bracket_mass_axes, np.zeros((e, 3), bool)]), freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),
         is_mount=np.concatenate([batch.is_mount, np.zeros(e, dtype=bool)]),
         mode_mount_phi=np.concatenate([batch.mode_mount_phi, np.zeros(batch.mode_mount_phi.shape[:2] + (e, 3))], axis=2),
         curve_form_k=np.concatenate([batch.curve_form_k, np.zeros((e, 3), int)]),

@@ -62,20 +62,28 @@ def linear_carrying_stiffness(batch: SystemBatch) -> np.ndarray:
 
 
 def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """Complex dynamic stiffness of every mount axis at circular frequencies omega.
+    """Complex dynamic stiffness of every mount axis at circular frequencies omega (the
+    series gain where a bracket is; its node-mass terms: :func:`bracket_node_gains`).
 
     tangent: (N, m, 3) idle tangent k_t, N/m; omega: (N, W) rad/s -> (N, W, m, 3) N/m
+    """
+    return _with_bracket(batch, rubber_stiffness(batch, tangent, omega), omega[:, :, None, None])
+
+
+def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Complex stiffness of every mount axis without its bracket, at circular frequencies
+    omega: tangent (N, m, 3) N/m, omega (N, W) rad/s -> (N, W, m, 3) N/m.
 
     Notes
     -----
-    ``k(ω) = series(β k_t (f/f_ref)^α (1 + iη v(f)) + k_f(ω), k_b)`` where ``v = 1``
-    (hysteretic) or ``f/f_ref`` (viscous), the fluid path
-    ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` (k_c complex: bulge loss) and the
-    bracket in series
-    ``series(k, k_b) = k k_b/(k + k_b)``. A fitted mount axis uses its lab curves
-    ``K(ω) + iωC(ω)`` in place of the rubber term. A fractional Zener law multiplies the
-    rubber term by ``Z(f)/|Z(f_ref)|`` instead of the power law. Without effects or fits this is
-    ``β k_t (1 + iη)`` (DESIGN.md physics 3).
+    ``k(ω) = β k_t (f/f_ref)^α (1 + iη v(f)) + k_f(ω)`` where ``v = 1`` (hysteretic) or
+    ``f/f_ref`` (viscous) and the fluid path
+    ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` (k_c complex: bulge loss). A fitted
+    mount axis uses its lab curves ``K(ω) + iωC(ω)`` in place of the rubber term. A fractional
+    Zener law multiplies the rubber term by ``Z(f)/|Z(f_ref)|`` instead of the power law.
+    :func:`dynamic_stiffness` puts a bracket in series:
+    ``k k_b/(k + k_b − ω² m_b)``. Without effects or fits this is ``β k_t (1 + iη)``
+    (DESIGN.md physics 3).
     """
     f = (omega / (2 * np.pi))[:, :, None, None]
     w = omega[:, :, None, None]
@@ -96,11 +104,39 @@ def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray
         track = b(batch.hyd_lower) + 1j * w * b(batch.hyd_damping) - w**2 * b(batch.hyd_mass)
         chamber = b(batch.hyd_chamber)
         k = k + np.where(fluid, chamber * track / np.where(fluid, chamber + track, 1.0), 0.0)
-    bracket = b(batch.bracket_k) != 0
-    if bracket.any():
-        kb = b(batch.bracket_k)
-        k = np.where(bracket, k * kb / np.where(bracket, k + kb, 1.0), k)
     return k
+
+
+def _with_bracket(batch: SystemBatch, k: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The series gain ``k k_b/(k + k_b − ω² m_b)`` where a bracket is, else k."""
+    bracket = batch.bracket_k[:, None] != 0
+    if not bracket.any():
+        return k
+    return np.where(bracket, k * batch.bracket_k[:, None] / np.where(bracket, _node_stiffness(batch, k, w), 1.0), k)
+
+
+def _node_stiffness(batch: SystemBatch, k_rubber: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``D = k_r + k_b − ω² m_b`` of the bracket node (N, W, m, 3)."""
+    return k_rubber + batch.bracket_k[:, None] - w**2 * batch.bracket_mass[:, None]
+
+
+def bracket_node_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The body-side terms of a bracket with a node mass: (g_p, g_c), each (N, W, m, 3).
+
+    Notes
+    -----
+    With the node between the rubber k_r and the bracket k_b carrying m_b, eliminating the
+    node gives the mount's energy ``g_s (u_p − u_c)² + g_p u_p² + g_c u_c²`` with the series
+    gain ``g_s = k_r k_b/D`` (:func:`dynamic_stiffness`), ``g_p = −ω² m_b k_r/D`` and
+    ``g_c = −ω² m_b k_b/D``, ``D = k_r + k_b − ω² m_b``; u_p, u_c the local displacements of
+    the powertrain side and the body side. The force between rubber and bracket is
+    ``g_s (u_p − u_c) + g_p u_p``. Zero where there is no node mass.
+    """
+    w = omega[:, :, None, None]
+    rubber = rubber_stiffness(batch, tangent, omega)
+    d = _node_stiffness(batch, rubber, w)
+    scale = -(w**2) * batch.bracket_mass[:, None] / np.where(batch.bracket_mass[:, None] > 0, d, 1.0)
+    return scale * rubber, scale * batch.bracket_k[:, None]
 
 
 def _zener(f: np.ndarray, batch: SystemBatch) -> np.ndarray:

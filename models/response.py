@@ -19,7 +19,7 @@ import numpy as np
 from .batch import SystemBatch
 from .excitation import ORDER, engine_speed_rad, force_coefficients
 from .kernels import sweep_solve
-from .mounts import _congruence, dynamic_stiffness
+from .mounts import _congruence, bracket_node_gains, dynamic_stiffness
 from .rigid import point_map
 
 
@@ -28,8 +28,9 @@ class DynamicMatrices:
     """Frequency-independent parts of ``Z(ω) = A + iωC − ω²M + Σ_t g_t(ω) b_t b_tᵀ``.
 
     stiffness : (N, n, n) complex A; damping : (N, n, n) real C; mass : (N, n, n) real M;
-    term_vectors : (N, T, n) local maps of the frequency-dependent mount axes. n = 12 + B
-    (B body modes, unit modal mass).
+    term_vectors : (N, T, n) local maps of the frequency-dependent mount axes, then the
+    powertrain-side and the body-side parts of those with a bracket node mass
+    (:func:`term_gains` gives their g_t). n = 12 + B (B body modes, unit modal mass).
     """
 
     stiffness: np.ndarray
@@ -66,8 +67,30 @@ def dynamic_matrices(batch: SystemBatch, tangent: np.ndarray,
     stiffness[:, modes, modes] += omega_b**2
     damping[:, modes, modes] += 2 * batch.mode_zeta * omega_b
     mass[:, modes, modes] = 1.0
-    terms = maps[:, batch.freq_axes]  # (N, T, n)
-    return DynamicMatrices(stiffness, damping, mass, np.ascontiguousarray(terms))
+    return DynamicMatrices(stiffness, damping, mass, np.ascontiguousarray(_term_vectors(batch, maps)))
+
+
+def _term_vectors(batch: SystemBatch, maps: np.ndarray) -> np.ndarray:
+    through = maps[:, batch.freq_axes]  # (N, T, n)
+    if not batch.bracket_mass_axes.any():
+        return through
+    powertrain_side, body_side = maps.copy(), -maps
+    powertrain_side[..., 6:] = 0.0
+    body_side[..., :6] = 0.0
+    node = batch.bracket_mass_axes
+    return np.concatenate([through, powertrain_side[:, node], body_side[:, node]], axis=1)
+
+
+def term_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """The gains g_t(ω) of :attr:`DynamicMatrices.term_vectors`: (N, W, T) for omega (N, W)."""
+    if not batch.freq_axes.any():  # no frequency-dependent mount: skip the (N, W, m, 3) stiffness array
+        return np.zeros(omega.shape + (0,), dtype=complex)
+    gains = dynamic_stiffness(batch, tangent, omega)[:, :, batch.freq_axes]
+    node = batch.bracket_mass_axes
+    if not node.any():
+        return gains
+    g_p, g_c = bracket_node_gains(batch, tangent, omega)
+    return np.concatenate([gains, g_p[:, :, node], g_c[:, :, node]], axis=-1)
 
 
 def forced_response(batch: SystemBatch, matrices: DynamicMatrices, tangent: np.ndarray,
@@ -78,10 +101,7 @@ def forced_response(batch: SystemBatch, matrices: DynamicMatrices, tangent: np.n
     pad = lambda f: np.concatenate([f, np.zeros((f.shape[0], n_dof - 6), dtype=f.dtype)], axis=1)
     f_q, f_c = (pad(f) for f in force_coefficients(batch))
     omega = ORDER * engine_speed_rad(rpm)
-    if batch.freq_axes.any():
-        gains = dynamic_stiffness(batch, tangent, omega)[:, :, batch.freq_axes]  # (N, W, T)
-    else:  # no frequency-dependent mount: skip the (N, W, m, 3) stiffness array
-        gains = np.zeros(omega.shape + (0,), dtype=complex)
+    gains = term_gains(batch, tangent, omega)
     chassis_mass = np.zeros_like(matrices.mass)
     chassis_mass[:, 6:12, 6:12] = batch.mc
     return sweep_solve(

@@ -573,12 +573,15 @@ class HydraulicMount(_Model):
 
 class BracketCompliance(_Model):
     """A body-side bracket of ``stiffness`` (N/m, per local axis or one value) in series
-    with ``mount``."""
+    with ``mount``, with a hysteretic ``loss_angle_deg`` and the ``mass`` (kg) that moves with
+    the node between the rubber and the bracket. The mount's chassis-side point stays on the
+    body; its force is the one between the rubber and the bracket (a load cell there)."""
 
     type: Literal["bracket_compliance"]
     mount: Name
     stiffness: Annotated[PositiveVec3, BeforeValidator(_broadcast3)]
     loss_angle_deg: LossAngle = 0.0
+    mass: Annotated[Num, Field(ge=0, le=1000)] = 0.0
 
 
 class BodyMode(_Model):

@@ -244,6 +244,38 @@ def test_extra_path_leaves_the_tangents_of_nonlinear_mounts_as_they_were():
     np.testing.assert_array_equal(a.load_cases.tangent[0, :, 4, :], np.broadcast_to([3e4, 2e4, 5e5], (a.load_cases.tangent.shape[1], 3)))
 
 
+def test_bracket_with_a_node_mass_equals_an_explicit_node():
+    # A 3-DOF chain written out by hand (powertrain z, the four bracket nodes lumped, chassis
+    # z): rubber K_r between powertrain and node, bracket K_b between node and chassis, node
+    # mass 4 m_b. The library eliminates the node instead (models.mounts.bracket_node_gains).
+    from models.channels import ChannelSpec, simulate_channels
+
+    kb, loss_b, mb = 8.0e5, 2.0, 1.5
+    data = vertical_system(each_mount({"type": "bracket_compliance", "stiffness": kb, "loss_angle_deg": loss_b,
+                                       "mass": mb}))
+    batch, ev = run(data)
+    m1, m2 = data["powertrain"]["mass"], data["chassis"]["mass"]
+    e = data["engine"]
+    crank = 2 * np.pi * ev.sweep_rpm / 60
+    w = 2 * crank
+    force = 4 * e["reciprocating_mass"] * e["crank_radius"] * e["rod_ratio"] * crank**2
+    k_r = hysteretic(w)
+    k_b = 4 * kb * (1 + 1j * math.tan(math.radians(loss_b)))
+    x = np.empty((len(w), 3), dtype=complex)
+    for i in range(len(w)):
+        z = np.array([[k_r[i] - w[i] ** 2 * m1, -k_r[i], 0.0],
+                      [-k_r[i], k_r[i] + k_b - w[i] ** 2 * 4 * mb, -k_b],
+                      [0.0, -k_b, k_b + 4 * 25000.0 + 1j * w[i] * 4 * 1500.0 - w[i] ** 2 * m2]])
+        x[i] = np.linalg.solve(z, np.array([force[i], 0.0, 0.0]))
+    np.testing.assert_allclose(ev.sweep_x[0, :, 2], x[:, 0], rtol=1e-9)
+    np.testing.assert_allclose(ev.sweep_x[0, :, 8], x[:, 2], rtol=1e-9)
+    # the forces between the rubbers and the brackets; summed over the four mounts, the roll
+    # the crank torque causes cancels and the heave chain's rubber force remains
+    forces = simulate_channels(batch, [ChannelSpec("mount_force", mount=f"M{i}", axis="w") for i in range(4)],
+                               ev.sweep_rpm)[0]
+    np.testing.assert_allclose(forces.sum(axis=0), k_r * (x[:, 0] - x[:, 1]), rtol=1e-9)
+
+
 def test_effect_parameters_are_layout_columns():
     data = vertical_system(each_mount({"type": "mount_stiffness_scale", "axis": "w", "scale": 1.0}))
     layout = ParameterLayout.from_spec(parse_system(data))

@@ -18,8 +18,7 @@ pytestmark = pytest.mark.slow
 # The library cases that come out `unexplained` today, each with its first (partial) fit and
 # the reason (docs/model-gap.md): richer physics than the library's effect forms.
 UNEXPLAINED_TODAY = {
-    "A-bracket-LHM": "bracket_compliance LHM",    # bracket mass; accelerometers on the bracket
-    "B-bracket-RHM": "bracket_compliance RHM",   # bracket mass (0.4 kg): trend in LTR_Bz
+    "A-bracket-LHM": "bracket_compliance LHM",    # body-side accelerometers on the bracket, not the body
     "A-bodymode-bending": None,                  # fore-aft mode shape; library body modes are z only
     "B-bodymode-torsion": None,                  # lateral mode shape
 }
@@ -71,8 +70,8 @@ def test_reduced_chi2_after_the_fix_in_the_noise_band(fig):
     assert fig["after_chi2_in_band"] == fig["after_checked"], fig
 
 
-@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md, External set): 15 of 19 library cases "
-                   "named; four are richer than the library's forms and come out unexplained")
+@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md, External set): 16 of 19 library cases "
+                   "named; three are richer than the library's forms and come out unexplained")
 def test_named_effects_correct_at_least_90_percent(fig):
     assert fig["library_correct_share"] >= 0.90, fig
 

@@ -34,8 +34,7 @@ import numpy as np
 from models.channels import ChannelSpec, channels_from_response
 from models.excitation import ORDER, engine_speed_rad, force_coefficients
 from models.layout import batch_from_spec
-from models.mounts import dynamic_stiffness
-from models.response import dynamic_matrices
+from models.response import dynamic_matrices, term_gains
 from models.rigid import point_map
 from models.statics import idle_point
 from models.system import EFFECT_TYPES, RodMount, parse_system
@@ -86,7 +85,7 @@ def solve_augmented(batch, rpm, extra=()):
     n = mats.mass.shape[-1]
     z = (mats.stiffness[0][None] + 1j * omega[:, None, None] * mats.damping[0][None]
          - omega[:, None, None] ** 2 * mats.mass[0][None])
-    gains = dynamic_stiffness(batch, tangent, omega[None])[0][:, batch.freq_axes]  # (W, T)
+    gains = term_gains(batch, tangent, omega[None])[0]  # (W, T)
     b = mats.term_vectors[0]  # (T, n)
     z = z + np.einsum("wt,ti,tj->wij", gains, b, b)
     f_q, f_c = force_coefficients(batch)
