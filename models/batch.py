@@ -65,7 +65,8 @@ class SystemBatch:
     stiff_exponent and stiff_ref_hz (k ∝ (f/f_ref)^α), zener_strength (0 = none), zener_hz and
     zener_order (fractional Zener law), viscous_ref_hz (0 = hysteretic),
     hyd_mass, hyd_damping, hyd_chamber (complex), hyd_lower (0 = no fluid path), bracket_k (complex, 0 = rigid),
-    bracket_mass (kg at the bracket node; bracket_mass_axes (m, 3) marks the axes that have one);
+    bracket_mass (kg at the bracket node; bracket_mass_axes (m, 3) marks the axes that have one),
+    sensors_on_bracket (m,): the mount's chassis-side accelerations are the bracket node's;
     freq_axes (m, 3) marks the axes that have any of them. is_mount (m,) is False
     for added paths, which are not mounts: they carry no static load (installed on the
     settled powertrain) and count for no mount deflection. extra_force (N, 3): order-2 force ratio at the
@@ -117,6 +118,7 @@ class SystemBatch:
     bracket_k: np.ndarray
     bracket_mass: np.ndarray
     bracket_mass_axes: np.ndarray
+    sensors_on_bracket: np.ndarray
     freq_axes: np.ndarray
     is_mount: np.ndarray
     extra_force: np.ndarray
@@ -129,7 +131,7 @@ class SystemBatch:
     curve_k: np.ndarray
     curve_c: np.ndarray
 
-    STATIC_FIELDS = ("is_rod", "point_on_chassis", "names", "freq_axes", "bracket_mass_axes", "is_mount",
+    STATIC_FIELDS = ("is_rod", "point_on_chassis", "names", "freq_axes", "bracket_mass_axes", "sensors_on_bracket", "is_mount",
                      "curve_form_k", "curve_form_c")
 
     @classmethod
@@ -156,7 +158,7 @@ class SystemBatch:
             stiff_exponent=per_axis, stiff_ref_hz=per_axis + 1.0, zener_strength=per_axis,
             zener_hz=per_axis + 1.0, zener_order=per_axis + 1.0, viscous_ref_hz=per_axis,
             hyd_mass=per_axis, hyd_damping=per_axis, hyd_chamber=per_axis + 0j, hyd_lower=per_axis, bracket_k=per_axis + 0j, bracket_mass=per_axis,
-            bracket_mass_axes=np.zeros((n_mount, 3), dtype=bool),
+            bracket_mass_axes=np.zeros((n_mount, 3), dtype=bool), sensors_on_bracket=np.zeros(n_mount, dtype=bool),
             freq_axes=np.zeros((n_mount, 3), dtype=bool), is_mount=np.ones(n_mount, dtype=bool),
             extra_force=np.zeros((n_batch, 3)), mode_freq=np.zeros((n_batch, 0)), mode_zeta=np.zeros((n_batch, 0)),
             mode_mount_phi=np.zeros((n_batch, 0, n_mount, 3)), mode_point_phi=np.zeros((n_batch, 0, n_point, 3)),

@@ -56,7 +56,16 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
     omega = ORDER * engine_speed_rad(np.asarray(rpm, dtype=float))  # (W,)
     points, mounts = list(batch.names.points), list(batch.names.mounts)
     x = x[..., : 12 + batch.mode_freq.shape[1]]
-    maps = stiffness = node_gain = None
+    terms: dict = {}
+
+    def mount_terms():  # local maps, series gains and node gains, built once if a channel needs them
+        if not terms:
+            omegas = np.broadcast_to(omega, (batch.size, len(rpm)))
+            terms["maps"] = mount_maps_full(batch)
+            terms["gain"] = dynamic_stiffness(batch, tangent, omegas)
+            terms["node"] = bracket_node_gains(batch, tangent, omegas) if batch.bracket_mass_axes.any() else None
+        return terms
+
     out = np.empty((batch.size, len(channels), len(rpm)), dtype=complex)
     for c, ch in enumerate(channels):  # loop over channels, vectorised over N and W
         if ch.quantity == "acceleration":
@@ -72,17 +81,26 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
             disp = np.einsum("nai,nwi->nwa", point_map(pos - cg), body_x)
             if on_chassis:
                 disp = disp + np.einsum("nba,nwb->nwa", phi, x[..., 12:])
+                if ch.location not in points and batch.sensors_on_bracket[j]:
+                    disp = disp + _bracket_deflection(batch, mount_terms(), j, x)
             out[:, c] = -(omega**2) * disp[..., DIRECTIONS[ch.direction]]
         else:
-            if maps is None:
-                maps = mount_maps_full(batch)
-                omegas = np.broadcast_to(omega, (batch.size, len(rpm)))
-                stiffness = dynamic_stiffness(batch, tangent, omegas)
-                if batch.bracket_mass_axes.any():
-                    node_gain = bracket_node_gains(batch, tangent, omegas)[0]
+            t = mount_terms()
             j, a = mounts.index(ch.mount), MOUNT_AXES[ch.axis]
-            stretch = np.einsum("ni,nwi->nw", maps[:, j, a], x)
-            out[:, c] = stiffness[:, :, j, a] * stretch
+            out[:, c] = t["gain"][:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a], x)
             if batch.bracket_mass_axes[j, a]:  # the force between rubber and bracket
-                out[:, c] += node_gain[:, :, j, a] * np.einsum("ni,nwi->nw", maps[:, j, a, :6], x[..., :6])
+                out[:, c] += t["node"][0][:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a, :6], x[..., :6])
     return out
+
+
+def _bracket_deflection(batch: SystemBatch, terms: dict, j: int, x: np.ndarray) -> np.ndarray:
+    """Global displacement (N, W, 3) of mount j's bracket node relative to the body: the force
+    through the bracket over its stiffness, ``(g_s (u_p − u_c) − g_c u_c)/k_b`` per local axis."""
+    maps = terms["maps"][:, j]  # (N, 3, n)
+    through = terms["gain"][:, :, j] * np.einsum("nai,nwi->nwa", maps, x)
+    if terms["node"] is not None:
+        body_side = -np.einsum("nai,nwi->nwa", maps[..., 6:], x[..., 6:])
+        through = through - terms["node"][1][:, :, j] * body_side
+    kb = batch.bracket_k[:, None, j]
+    local = np.where(kb != 0, through / np.where(kb != 0, kb, 1.0), 0.0)
+    return np.einsum("nij,nwj->nwi", batch.mount_rot[:, j], local)

@@ -42,7 +42,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     names = list(batch.names.mounts)
     arrays = {k: getattr(batch, k).copy() for k in (
         "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "viscous_ref_hz", "hyd_mass", "hyd_damping",
-        "hyd_chamber", "hyd_lower", "bracket_k", "bracket_mass", "bracket_mass_axes", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
+        "hyd_chamber", "hyd_lower", "bracket_k", "bracket_mass", "bracket_mass_axes", "sensors_on_bracket", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
     modes: list[tuple] = []
     paths: list[tuple[int, ExtraPath]] = []
     for i, effect in enumerate(effects):
@@ -89,6 +89,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
             if effect.mass > 0:  # the node mass adds body-side terms (models.response)
                 arrays["bracket_mass"][:, j, :] = col("mass")[:, None]
                 arrays["bracket_mass_axes"][j, ax] = True
+            arrays["sensors_on_bracket"][j] = effect.body_side_sensors == "bracket"
     out = replace(batch, **arrays)
     if paths:
         out = _append_paths(out, paths, column)
@@ -135,7 +136,8 @@ def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:
         viscous_ref_hz=cat(batch.viscous_ref_hz, zeros), hyd_mass=cat(batch.hyd_mass, zeros),
         hyd_damping=cat(batch.hyd_damping, zeros), hyd_chamber=cat(batch.hyd_chamber, zeros + 0j), hyd_lower=cat(batch.hyd_lower, zeros),
         bracket_k=cat(batch.bracket_k, zeros + 0j), bracket_mass=cat(batch.bracket_mass, zeros),
-        bracket_mass_axes=np.concatenate([batch.bracket_mass_axes, np.zeros((e, 3), bool)]), freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),
+        bracket_mass_axes=np.concatenate([batch.bracket_mass_axes, np.zeros((e, 3), bool)]),
+        sensors_on_bracket=np.concatenate([batch.sensors_on_bracket, np.zeros(e, dtype=bool)]), freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),
         is_mount=np.concatenate([batch.is_mount, np.zeros(e, dtype=bool)]),
         mode_mount_phi=np.concatenate([batch.mode_mount_phi, np.zeros(batch.mode_mount_phi.shape[:2] + (e, 3))], axis=2),
         curve_form_k=np.concatenate([batch.curve_form_k, np.zeros((e, 3), int)]),

@@ -574,14 +574,18 @@ class HydraulicMount(_Model):
 class BracketCompliance(_Model):
     """A body-side bracket of ``stiffness`` (N/m, per local axis or one value) in series
     with ``mount``, with a hysteretic ``loss_angle_deg`` and the ``mass`` (kg) that moves with
-    the node between the rubber and the bracket. The mount's chassis-side point stays on the
-    body; its force is the one between the rubber and the bracket (a load cell there)."""
+    the node between the rubber and the bracket. The mount's force is the one between the
+    rubber and the bracket (a load cell there). ``body_side_sensors`` says where the
+    accelerometers at the mount's chassis side sit: on the ``body`` at the bracket's foot (the
+    mount's chassis-side point, as without a bracket) or on the ``bracket`` beside the rubber,
+    where they also see the bracket's deflection."""
 
     type: Literal["bracket_compliance"]
     mount: Name
     stiffness: Annotated[PositiveVec3, BeforeValidator(_broadcast3)]
     loss_angle_deg: LossAngle = 0.0
     mass: Annotated[Num, Field(ge=0, le=1000)] = 0.0
+    body_side_sensors: Literal["body", "bracket"] = "body"
 
 
 class BodyMode(_Model):

@@ -274,6 +274,16 @@ def test_bracket_with_a_node_mass_equals_an_explicit_node():
     forces = simulate_channels(batch, [ChannelSpec("mount_force", mount=f"M{i}", axis="w") for i in range(4)],
                                ev.sweep_rpm)[0]
     np.testing.assert_allclose(forces.sum(axis=0), k_r * (x[:, 0] - x[:, 1]), rtol=1e-9)
+    # vertical accelerometers at the mounts' chassis side: on the body, the chassis heave;
+    # on the brackets (body_side_sensors), the node's
+    at = [ChannelSpec("acceleration", body="chassis", location=f"M{i}", direction="z") for i in range(4)]
+    on_body = simulate_channels(batch, at, ev.sweep_rpm)[0]
+    np.testing.assert_allclose(on_body.sum(axis=0) / 4, -w**2 * x[:, 2], rtol=1e-9)
+    for effect in data["effects"]:
+        effect["body_side_sensors"] = "bracket"
+    batch, _ = run(data)
+    on_bracket = simulate_channels(batch, at, ev.sweep_rpm)[0]
+    np.testing.assert_allclose(on_bracket.sum(axis=0) / 4, -w**2 * x[:, 1], rtol=1e-9)
 
 
 def test_effect_parameters_are_layout_columns():

@@ -18,7 +18,6 @@ pytestmark = pytest.mark.slow
 # The library cases that come out `unexplained` today, each with its first (partial) fit and
 # the reason (docs/model-gap.md): richer physics than the library's effect forms.
 UNEXPLAINED_TODAY = {
-    "A-bracket-LHM": "bracket_compliance LHM",    # body-side accelerometers on the bracket, not the body
     "A-bodymode-bending": None,                  # fore-aft mode shape; library body modes are z only
     "B-bodymode-torsion": None,                  # lateral mode shape
 }
@@ -70,8 +69,8 @@ def test_reduced_chi2_after_the_fix_in_the_noise_band(fig):
     assert fig["after_chi2_in_band"] == fig["after_checked"], fig
 
 
-@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md, External set): 16 of 19 library cases "
-                   "named; three are richer than the library's forms and come out unexplained")
+@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md, External set): 17 of 19 library cases "
+                   "named; the two body modes are richer than the library's forms and come out unexplained")
 def test_named_effects_correct_at_least_90_percent(fig):
     assert fig["library_correct_share"] >= 0.90, fig
 

@@ -17,8 +17,9 @@ hydraulic_mount         fluid_mass, track_damping, chamber_stiffn.  each rubber 
                         (log), lower_chamber_stiffness [0, k],
                         chamber_loss_angle_deg [0, 30]
                         (4 starts: fluid resonance 15–60 Hz)
-bracket_compliance      stiffness (one value, log) [0.05, 1e4]×k,   each mount
-                        loss_angle_deg [0, 30], mass [0, 10] kg
+bracket_compliance      stiffness (one value, log) [0.05, 1e4]×k,   each mount × body-side
+                        loss_angle_deg [0, 30], mass [0, 10] kg     sensors on the body or
+                                                                    on the bracket
 body_mode               frequency_hz [8, 120] (log), damping_ratio  one; z participation at
                         [0.003, 0.5] (log), z participations ±0.3 m  every mount's chassis side
                         (4 starts over the band)                    and chassis point
@@ -185,13 +186,16 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                              [Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
                              np.array([[f_mid], [f_lo], [f_hi]]), "reference_hz", m.name, variant="viscous"))
         kmax = float(np.max(kd[j, :1] if rod else kd[j]))
-        out.append(Candidate("bracket_compliance", f"bracket_compliance {m.name}",
-                             {"type": "bracket_compliance", "mount": m.name, "stiffness": [1e9, 1e9, 1e9], "loss_angle_deg": 0.0,
-                              "mass": 0.5},  # a mass in the template switches the node terms on
-                             [Param("stiffness", ["stiffness[0]", "stiffness[1]", "stiffness[2]"], 0.05 * kmax, 1e4 * kmax, log=True),
-                              Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0),
-                              Param("mass", ["mass"], 0.0, 10.0)],
-                             np.array([[3 * kmax, 1.0, 0.5], [10 * kmax, 1.0, 0.5], [50 * kmax, 1.0, 0.5]]), "stiffness", m.name))
+        for sensors, suffix in (("body", ""), ("bracket", " (sensors on the bracket)")):
+            # a mass in the template switches the node terms on
+            out.append(Candidate("bracket_compliance", f"bracket_compliance {m.name}{suffix}",
+                                 {"type": "bracket_compliance", "mount": m.name, "stiffness": [1e9, 1e9, 1e9],
+                                  "loss_angle_deg": 0.0, "mass": 0.5, "body_side_sensors": sensors},
+                                 [Param("stiffness", ["stiffness[0]", "stiffness[1]", "stiffness[2]"], 0.05 * kmax, 1e4 * kmax, log=True),
+                                  Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0),
+                                  Param("mass", ["mass"], 0.0, 10.0)],
+                                 np.array([[3 * kmax, 1.0, 0.5], [10 * kmax, 1.0, 0.5], [50 * kmax, 1.0, 0.5]]),
+                                 "stiffness", m.name, variant=f"sensors on the {sensors}"))
         if not rod:
             for a, ax in enumerate("uvw"):
                 kc = 0.5 * kd[j, a]
