@@ -45,7 +45,6 @@ def test_null_false_positives_at_most_5_percent(fig):
     assert fig["null_fp_share"] <= 0.05, fig
 
 
-@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md): the 8 kg absorber at 3 % noise is named body_mode")
 def test_out_of_library_never_misnamed(rows, fig):
     misnamed = [(r["truth"], r["magnitude"], r["noise"], r["named_label"]) for r in rows
                 if r["kind"] == "out_of_library" and r["verdict"] in ("effect", "ambiguous")]
@@ -56,11 +55,15 @@ def test_confusable_pair_correct_or_ambiguous(fig):
     assert fig["confusable_ok"] == fig["confusable_cases"], fig
 
 
-def test_out_of_library_what_is_true_today(rows):
-    # Only the weakest absorber at the higher noise is misnamed; everything else is unexplained.
-    misnamed = [r for r in rows if r["kind"] == "out_of_library" and r["verdict"] != "unexplained"]
-    assert [(r["truth"], r["magnitude"], r["noise"]) for r in misnamed] in ([], [("tuned_absorber", "small", 0.03)])
-    assert all(r["verdict"] != "none" for r in rows if r["kind"] == "out_of_library")
+def test_absorbers_are_named_resonators_on_the_rigid_body(rows):
+    # The absorbers' best fits are body modes whose shapes are rigid motions of the chassis
+    # (workflow.rigid_like > RIGID_LIMIT); the true body modes' are not.
+    from solver.gap.workflow import RIGID_LIMIT
+
+    absorbers = [r for r in rows if r["truth"] == "tuned_absorber"]
+    assert absorbers and all(r["verdict"] == "unexplained" for r in absorbers)
+    bodies = [r for r in rows if r["truth"] == "body_mode"]
+    assert bodies and all(matrix.correct(r) and r["rigid_like_shape"] < RIGID_LIMIT for r in bodies)
 
 
 @pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md): extra_path small at 3 % noise, k_x -15 % (2.5 σ)")

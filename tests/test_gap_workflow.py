@@ -127,27 +127,35 @@ def test_speed_twelve_channels():
 
 
 def test_rigid_like_share_of_a_body_mode_shape():
-    """Least-squares projection of z participations on rigid chassis motion z = a + b·y + c·x
-    at the mounts and points of the example (positions from examples/fwd-diesel-i4.json)."""
+    """Least-squares projection of x, y, z participations on the rigid chassis motions
+    u + θ × r at the mounts and points of the example (positions from
+    examples/fwd-diesel-i4.json); the basis is written out here (DESIGN.md point map)."""
     from solver.gap.workflow import rigid_like
 
     spec = parse_system(SYSTEM)
     where = {m.name: m.position for m in spec.mounts} | {p.name: p.position for p in spec.points}
     names = sorted(where)
     assert len(names) > 3
-    xyz = np.array([where[n] for n in names])
-    basis = np.column_stack([np.ones(len(names)), xyz[:, 1], xyz[:, 0]])
+    r = np.array([where[n] for n in names])
+    r = r - r.mean(axis=0)
+    basis = np.zeros((3 * len(names), 6))
+    for k, (x, y, z) in enumerate(r):  # u + θ × r = [I | −skew(r)] [u; θ]
+        basis[3 * k:3 * k + 3] = [[1, 0, 0, 0, z, -y], [0, 1, 0, -z, 0, x], [0, 0, 1, y, -x, 0]]
 
-    def share(z):
-        return rigid_like(spec, {f"participation.{n}[2]": {"value": v} for n, v in zip(names, z)})
+    def share(u):
+        return rigid_like(spec, {f"participation.{n}[{i}]": {"value": u[3 * k + i]}
+                                 for k, n in enumerate(names) for i in range(3)})
 
-    heave_roll_pitch = basis @ np.array([0.004, 0.01, -0.006])
-    assert share(heave_roll_pitch) == pytest.approx(1.0, abs=1e-12)
+    rigid = basis @ np.array([0.004, -0.002, 0.01, 0.003, -0.006, 0.001])
+    assert share(rigid) == pytest.approx(1.0, abs=1e-12)
     # a shape orthogonal to every rigid motion at these points: nothing of it is rigid
     rng = np.random.default_rng(3)
-    z = rng.normal(size=len(names))
-    flexible = z - basis @ np.linalg.lstsq(basis, z, rcond=None)[0]
+    u = rng.normal(size=3 * len(names))
+    flexible = u - basis @ np.linalg.lstsq(basis, u, rcond=None)[0]
     assert share(flexible) == pytest.approx(0.0, abs=1e-12)
     # half and half (orthogonal parts of equal norm): share 0.5
-    mixed = heave_roll_pitch / np.linalg.norm(heave_roll_pitch) + flexible / np.linalg.norm(flexible)
+    mixed = rigid / np.linalg.norm(rigid) + flexible / np.linalg.norm(flexible)
     assert share(mixed) == pytest.approx(0.5, abs=1e-12)
+    # z participations only, as the library fits them: a uniform heave is a rigid motion
+    heave = np.tile([0.0, 0.0, 0.01], len(names))
+    assert share(heave) == pytest.approx(1.0, abs=1e-12)

@@ -89,7 +89,7 @@
     }
     if (rep.unexplained) {
       const w = rep.unexplained.where;
-      box.appendChild(el("p", {}, `Structured residuals remain — channels: ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));
+      box.appendChild(el("p", {}, `Unexplained: ${rep.unexplained.reason} — channels: ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));
     }
     if ((rep.runner_ups || []).length) {
       box.appendChild(el("p", {}, "Runner-ups: " + rep.runner_ups.slice(0, 4).map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 4)})`).join(", ")));

@@ -230,6 +230,7 @@ def run_case(case: dict, threshold: float | None = None) -> dict:
                before_reduced_chi2=rep["before"]["reduced_chi2"], after_reduced_chi2=rep["after"]["reduced_chi2"],
                after_band=rep["after"]["consistent_band"], step1_dbic=rep["steps"][0]["best"]["dbic"] if rep["steps"] else None,
                ambiguous_with=[a["label"] for a in rep["ambiguous_with"]],
+               rigid_like_shape=next((e["rigid_like_shape"] for e in rep["effects"] if "rigid_like_shape" in e), None),
                n_channels=rep["n_channels"], n_rpm=rep["n_rpm"])
     if "main_key" in case and named:
         key, value = case["main_key"], case["main_value"]

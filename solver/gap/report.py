@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .workflow import RIGID_LIMIT
+
 UPDATED_SYSTEM = "system-updated.json"
 
 
@@ -87,9 +89,10 @@ def _effect_table(eff: dict) -> str:
                    for k, v in eff["parameters"].items())
     m = eff["main"]
     note = ""
-    if eff.get("rigid_like_shape") is not None and eff["rigid_like_shape"] > 0.95:
+    if eff.get("rigid_like_shape") is not None and eff["rigid_like_shape"] > RIGID_LIMIT:
         note = (f"<p>Note: {eff['rigid_like_shape']:.0%} of the fitted mode shape is a rigid motion of the chassis "
-                f"at the measured points; a resonator on the rigid body (an absorber) would look the same.</p>")
+                f"at the measured points: a resonator on the rigid body (an absorber, say), which the library "
+                f"does not have, rather than a flexible chassis mode.</p>")
     return note + (f"<p><b>{_e(eff['label'])}</b>: ΔBIC {_num(eff['dbic'], 5)}; main parameter {_e(m['name'])} = "
             f"{_num(m['value'], 5)} ± {_num(m['std'], 2)}</p><table><tr><th>parameter</th><th>value</th><th>1σ</th></tr>{rows}</table>")
 
@@ -114,7 +117,7 @@ def render_html(rep: dict) -> str:
             f"<li>{_e(x['label'])} (ΔBIC {_num(x['dbic'], 5)})</li>" for x in rep["ambiguous_with"]) + "</ul>")
     if rep["unexplained"]:
         u = rep["unexplained"]
-        out.append(f"<p>Structured residuals remain (reduced χ² {_num(u['reduced_chi2'])}, runs z {_num(u['runs_z'], 3)}). "
+        out.append(f"<p>Unexplained: {_e(u['reason'])}. Reduced χ² {_num(u['reduced_chi2'])}, runs z {_num(u['runs_z'], 3)}. "
                    f"Where: channels {_e(', '.join(u['where']['channels']) or '–')}; bands {_e(', '.join(u['where']['bands']) or '–')}; "
                    f"side {_e(u['where']['side'])}; mount {_e(u['where']['mount'])}; channels with a smooth trend "
                    f"{_e(', '.join(u['structured_channels']) or '–')}.</p>")

@@ -11,7 +11,9 @@ Verdicts
 - ``unexplained``: after at most two added effects the residuals are still structured:
   reduced χ² above ``1 + 3·sqrt(2/ν)``, a runs test z below ``RUNS_Z_LIMIT`` (too few sign
   changes along rpm), or a channel whose residual has a smooth trend in frequency
-  (:func:`.residuals.smooth_structure`, family-wise p < 1e-4); the report says where.
+  (:func:`.residuals.smooth_structure`, family-wise p < 1e-4); the report says where. Also
+  when an added body mode's shape is more than ``RIGID_LIMIT`` a rigid motion of the chassis
+  (:func:`rigid_like`): that is a resonator on the rigid body, not a chassis mode.
 
 The greedy loop stops as soon as the reduced χ² is within ``1 ± 3·sqrt(2/ν)`` and the runs
 test passes.
@@ -23,6 +25,7 @@ import time
 import numpy as np
 
 from models.layout import batch_from_spec
+from models.rigid import point_map
 from models.system import parse_system
 
 from .localise import gap_table, in_situ_stiffness, localise
@@ -32,6 +35,9 @@ from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
 
 MAX_EFFECTS = 2
 RUNS_Z_LIMIT = -4.0
+# A body mode whose shape is more than this share a rigid motion of the chassis is named a
+# resonator on the rigid body (outside the library): the verdict is `unexplained`.
+RIGID_LIMIT = 0.95
 
 
 def consistent(chi2: float, nu: int, runs: float, smooth_p: float = 1.0) -> bool:
@@ -95,17 +101,19 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
         after = localise(target, model1, p_total)
         ok = consistent(after["chi2"], after["nu"], after["runs_z"], after["smooth_p"])
         ambiguous = bool(steps and steps[0]["accepted"] and steps[0]["rivals"])
+        report_effects = [r.summary() for r in added]
+        for r, summary in zip(added, report_effects):
+            if r.candidate.type == "body_mode":
+                summary["rigid_like_shape"] = rigid_like(base, summary["parameters"])
+        resonator = any(e.get("rigid_like_shape", 0.0) > RIGID_LIMIT for e in report_effects)
         if not added:
             verdict = "none" if ok else "unexplained"
-        elif not ok:
+        elif not ok or resonator:
             verdict = "unexplained"
         elif ambiguous:
             verdict = "ambiguous"
         else:
             verdict = "effect"
-        for r, summary in zip(added, report_effects := [r.summary() for r in added]):
-            if r.candidate.type == "body_mode":
-                summary["rigid_like_shape"] = rigid_like(base, summary["parameters"])
         insitu = in_situ_stiffness(target, base)
         for loc in (before, after):
             loc["where"]["mount_in_situ"] = _in_situ_suspect(insitu)
@@ -120,7 +128,9 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             "effect": report_effects[0] if added else None,
             "runner_ups": steps[0]["runner_ups"] if steps else [],
             "ambiguous_with": ([steps[0]["best"]] + steps[0]["rivals"]) if ambiguous else [],
-            "unexplained": ({"where": after["where"], "reduced_chi2": after["reduced_chi2"], "runs_z": after["runs_z"],
+            "unexplained": ({"reason": ("a body mode whose shape is a rigid motion of the chassis: a resonator on the body, "
+                                        "outside the library" if resonator and ok else "structured residuals"),
+                             "where": after["where"], "reduced_chi2": after["reduced_chi2"], "runs_z": after["runs_z"],
                              "structured_channels": after["structured_channels"], "partial_effects": [r.summary() for r in added]} if verdict == "unexplained" else None),
             "steps": steps,
             "before": {"chi2": before["chi2"], "nu": before["nu"], "reduced_chi2": before["reduced_chi2"],
@@ -137,23 +147,29 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
 
 
 def rigid_like(spec, parameters: dict) -> float:
-    """Share of a fitted body-mode shape (z participations) that a rigid motion of the chassis
-    (heave, roll, pitch: z = a + b·y + c·x at the same points) explains, 0…1. Near 1 the
-    "mode" looks like a resonator on the rigid body (an absorber, say) rather than a
-    flexible chassis mode; the report says so (it does not change the verdict)."""
+    """Share of a fitted body-mode shape that a rigid motion of the chassis explains, 0…1.
+
+    The participations (x, y, z; absent components 0) at the named points and mounts are
+    projected, by least squares, on the rigid motions ``u + θ × (r − r̄)`` of the same points
+    (6 parameters). An elastic mode of a free body is mass-orthogonal to its rigid motions, so
+    a "mode" whose shape is almost all rigid is a resonator on the rigid body (an absorber,
+    say), not a flexible chassis mode (``RIGID_LIMIT``)."""
     where = {m.name: m.position for m in spec.mounts} | {p.name: p.position for p in spec.points}
-    rows, values = [], []
+    shape: dict[str, list[float]] = {}
     for key, v in parameters.items():
         if key.startswith("participation."):
-            name = key[len("participation."):].removesuffix("[2]")
-            x, y, _ = where[name]
-            rows.append([1.0, y, x])
-            values.append(v["value"])
-    a, z = np.array(rows), np.array(values)
-    if len(z) <= 3 or not np.any(z):
+            name, i = key[len("participation."):-3], int(key[-2])
+            shape.setdefault(name, [0.0, 0.0, 0.0])[i] = v["value"]
+    if len(shape) < 3:
         return float("nan")
-    c, *_ = np.linalg.lstsq(a, z, rcond=None)
-    return float(1.0 - np.sum((z - a @ c) ** 2) / np.sum(z**2))
+    r = np.array([where[n] for n in shape], dtype=float)
+    r -= r.mean(axis=0)
+    rows = np.concatenate([point_map(ri) for ri in r])  # (3P, 6)
+    u = np.concatenate([shape[n] for n in shape])
+    if not np.any(u):
+        return float("nan")
+    c, *_ = np.linalg.lstsq(rows, u, rcond=None)
+    return float(1.0 - np.sum((u - rows @ c) ** 2) / np.sum(u**2))
 
 
 def _in_situ_suspect(insitu: list[dict]) -> str | None:
