@@ -38,13 +38,18 @@ def run(data):
     return batch, evaluate(batch)
 
 
-def two_dof(data, ev, k1_of_omega):
-    """Closed-form X1, X2 of the vertical 2-DOF system for a mount stiffness K1(ω) (total)."""
-    m1, m2 = data["powertrain"]["mass"], data["chassis"]["mass"]
+def masses_and_shaking_force(data, ev):
+    """Powertrain and chassis mass (kg), ω = 2Ω (rad/s) and the order-2 shaking force
+    ``4 m_rec r λ Ω²`` (N) over the sweep (DESIGN.md physics 6)."""
     e = data["engine"]
     crank = 2 * np.pi * ev.sweep_rpm / 60
-    w = 2 * crank
     force = 4 * e["reciprocating_mass"] * e["crank_radius"] * e["rod_ratio"] * crank**2
+    return data["powertrain"]["mass"], data["chassis"]["mass"], 2 * crank, force
+
+
+def two_dof(data, ev, k1_of_omega):
+    """Closed-form X1, X2 of the vertical 2-DOF system for a mount stiffness K1(ω) (total)."""
+    m1, m2, w, force = masses_and_shaking_force(data, ev)
     k1 = k1_of_omega(w)
     z22 = k1 + 4 * 25000.0 + 1j * w * 4 * 1500.0 - w**2 * m2
     det = (k1 - w**2 * m1) * z22 - k1**2
@@ -152,11 +157,7 @@ def test_body_mode_three_dof_closed_form():
     participation = {f"M{i}": [0.0, 0.0, p] for i in range(4)} | {"P": [0.0, 0.0, q]}
     data = vertical_system([{"type": "body_mode", "frequency_hz": fb, "damping_ratio": zeta, "participation": participation}])
     _, ev = run(data)
-    m1, m2 = data["powertrain"]["mass"], data["chassis"]["mass"]
-    e = data["engine"]
-    crank = 2 * np.pi * ev.sweep_rpm / 60
-    w = 2 * crank
-    force = 4 * e["reciprocating_mass"] * e["crank_radius"] * e["rod_ratio"] * crank**2
+    m1, m2, w, force = masses_and_shaking_force(data, ev)
     k1 = hysteretic(w)
     wb = 2 * np.pi * fb
     for k, wk in enumerate(w):
@@ -167,8 +168,8 @@ def test_body_mode_three_dof_closed_form():
         np.testing.assert_allclose(ev.sweep_x[0, k, [2, 8, 12]], x, rtol=1e-9)
     batch, _ = run(data)
     # Seat acceleration at idle includes the mode: ω² |z2 + q η|.
-    wi = 2 * 2 * np.pi * e["idle_rpm"] / 60
-    fi = force[0] / crank[0] ** 2 * (wi / 2) ** 2
+    wi = 2 * 2 * np.pi * data["engine"]["idle_rpm"] / 60
+    fi = force[0] * (wi / w[0]) ** 2  # the shaking force grows as ω²
     ki = hysteretic(np.array([wi]))[0]
     z = np.array([[ki - wi**2 * m1, -ki, -p * ki], [-ki, ki + 1e5 + 6000j * wi - wi**2 * m2, p * ki],
                   [-p * ki, p * ki, p**2 * ki + wb**2 + 2j * zeta * wb * wi - wi**2]])
@@ -254,11 +255,7 @@ def test_bracket_with_a_node_mass_equals_an_explicit_node():
     data = vertical_system(each_mount({"type": "bracket_compliance", "stiffness": kb, "loss_angle_deg": loss_b,
                                        "mass": mb}))
     batch, ev = run(data)
-    m1, m2 = data["powertrain"]["mass"], data["chassis"]["mass"]
-    e = data["engine"]
-    crank = 2 * np.pi * ev.sweep_rpm / 60
-    w = 2 * crank
-    force = 4 * e["reciprocating_mass"] * e["crank_radius"] * e["rod_ratio"] * crank**2
+    m1, m2, w, force = masses_and_shaking_force(data, ev)
     k_r = hysteretic(w)
     k_b = 4 * kb * (1 + 1j * math.tan(math.radians(loss_b)))
     x = np.empty((len(w), 3), dtype=complex)
