@@ -12,7 +12,7 @@ import numpy as np
 
 from .batch import SystemBatch
 from .excitation import ORDER, engine_speed_rad
-from .mounts import bracket_node_gains, dynamic_stiffness
+from .mounts import mount_gains
 from .response import dynamic_matrices, forced_response, mount_maps_full
 from .rigid import point_map
 from .statics import idle_point
@@ -58,12 +58,10 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
     x = x[..., : 12 + batch.mode_freq.shape[1]]
     terms: dict = {}
 
-    def mount_terms():  # local maps, series gains and node gains, built once if a channel needs them
+    def mount_terms():  # local maps and mount gains, built once if a channel needs them
         if not terms:
-            omegas = np.broadcast_to(omega, (batch.size, len(rpm)))
             terms["maps"] = mount_maps_full(batch)
-            terms["gain"] = dynamic_stiffness(batch, tangent, omegas)
-            terms["node"] = bracket_node_gains(batch, tangent, omegas) if batch.bracket_mass_axes.any() else None
+            terms["gains"] = mount_gains(batch, tangent, np.broadcast_to(omega, (batch.size, len(rpm))))
         return terms
 
     out = np.empty((batch.size, len(channels), len(rpm)), dtype=complex)
@@ -87,20 +85,21 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
         else:
             t = mount_terms()
             j, a = mounts.index(ch.mount), MOUNT_AXES[ch.axis]
-            out[:, c] = t["gain"][:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a], x)
+            g = t["gains"]
+            out[:, c] = g.series[:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a], x)
             if batch.bracket_mass_axes[j, a]:  # the force between rubber and bracket
-                out[:, c] += t["node"][0][:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a, :6], x[..., :6])
+                out[:, c] += g.powertrain_node[:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a, :6], x[..., :6])
     return out
 
 
 def _bracket_deflection(batch: SystemBatch, terms: dict, j: int, x: np.ndarray) -> np.ndarray:
     """Global displacement (N, W, 3) of mount j's bracket node relative to the body: the force
     through the bracket over its stiffness, ``(g_s (u_p − u_c) − g_c u_c)/k_b`` per local axis."""
-    maps = terms["maps"][:, j]  # (N, 3, n)
-    through = terms["gain"][:, :, j] * np.einsum("nai,nwi->nwa", maps, x)
-    if terms["node"] is not None:
+    maps, g = terms["maps"][:, j], terms["gains"]  # maps (N, 3, n)
+    through = g.series[:, :, j] * np.einsum("nai,nwi->nwa", maps, x)
+    if g.body_node is not None:
         body_side = -np.einsum("nai,nwi->nwa", maps[..., 6:], x[..., 6:])
-        through = through - terms["node"][1][:, :, j] * body_side
+        through = through - g.body_node[:, :, j] * body_side
     kb = batch.bracket_k[:, None, j]
     local = np.where(kb != 0, through / np.where(kb != 0, kb, 1.0), 0.0)
     return np.einsum("nij,nwj->nwi", batch.mount_rot[:, j], local)

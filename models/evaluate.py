@@ -10,7 +10,7 @@ import numpy as np
 
 from .batch import SystemBatch
 from .modal import Modes, generalized_modes
-from .mounts import dynamic_stiffness, powertrain_stiffness
+from .mounts import mount_gains, powertrain_stiffness
 from .response import dynamic_matrices, forced_response, point_accelerations, to_db
 from .statics import WorkingPoints, load_cases_and_idle
 from .tra import decoupling_index, tra_angle_deg, tra_direction
@@ -72,11 +72,12 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     d_p = body_maps[0]
     cases, idle = load_cases_and_idle(batch, d_p)
     k_t = idle.tangent[:, 0]  # (N, m, 3)
-    # Modes and TRA use the real dynamic stiffness; frequency-dependent effects at f_TRA.
+    # Modes and TRA use the real dynamic stiffness with the chassis held (a bracket node mass
+    # included); frequency-dependent effects at f_TRA.
     omega_tra = np.full((batch.size, 1), 2 * np.pi * settings.tra_frequency_hz)
     k_real = batch.beta * k_t
     if batch.freq_axes.any():
-        k_real = np.where(batch.freq_axes, dynamic_stiffness(batch, k_t, omega_tra)[:, 0].real, k_real)
+        k_real = np.where(batch.freq_axes, mount_gains(batch, k_t, omega_tra).chassis_fixed()[:, 0].real, k_real)
     k_pp = powertrain_stiffness(d_p, k_real)
     modes = generalized_modes(k_pp, batch.mp)
     direction = tra_direction(batch.mp, batch.crank_axis)

@@ -12,6 +12,8 @@ force the mount applies to the chassis, positive when the powertrain side moves 
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .batch import SystemBatch
@@ -61,13 +63,50 @@ def linear_carrying_stiffness(batch: SystemBatch) -> np.ndarray:
     return powertrain_stiffness(d_p, batch.k0)
 
 
-def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """Complex dynamic stiffness of every mount axis at circular frequencies omega (the
-    series gain where a bracket is; its node-mass terms: :func:`bracket_node_gains`).
+class MountGains(NamedTuple):
+    """Complex gains of every mount axis (N, W, m, 3), N/m; see :func:`mount_gains`."""
 
-    tangent: (N, m, 3) idle tangent k_t, N/m; omega: (N, W) rad/s -> (N, W, m, 3) N/m
+    series: np.ndarray
+    powertrain_node: np.ndarray | None  # None: no bracket node mass anywhere
+    body_node: np.ndarray | None
+
+    def chassis_fixed(self) -> np.ndarray:
+        """The stiffness the powertrain sees with the chassis held: ``g_s + g_p``."""
+        return self.series if self.powertrain_node is None else self.series + self.powertrain_node
+
+
+def mount_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> MountGains:
+    """Series gains and bracket node-mass terms of every mount axis at circular frequencies
+    omega: tangent (N, m, 3) N/m, omega (N, W) rad/s.
+
+    Notes
+    -----
+    A bracket k_b in series with the rubber k_r (:func:`rubber_stiffness`), its node carrying
+    m_b: eliminating the node gives the mount's energy ``g_s (u_p − u_c)² + g_p u_p² + g_c u_c²``
+    with ``g_s = k_r k_b/D``, ``g_p = −ω² m_b k_r/D``, ``g_c = −ω² m_b k_b/D`` and
+    ``D = k_r + k_b − ω² m_b``; u_p, u_c the local displacements of the powertrain side and
+    the body side. The force between rubber and bracket is ``g_s (u_p − u_c) + g_p u_p``.
+    Without a bracket ``g_s = k_r``; without a node mass g_p = g_c = 0 (None if no mount has one).
     """
-    return _with_bracket(batch, rubber_stiffness(batch, tangent, omega), omega[:, :, None, None])
+    w = omega[:, :, None, None]
+    rubber = rubber_stiffness(batch, tangent, omega)
+    kb = batch.bracket_k[:, None]
+    bracket = kb != 0
+    if not bracket.any():
+        return MountGains(rubber, None, None)
+    d = np.where(bracket, rubber + kb - w**2 * batch.bracket_mass[:, None], 1.0)
+    series = np.where(bracket, rubber * kb / d, rubber)
+    if not batch.bracket_mass_axes.any():
+        return MountGains(series, None, None)
+    scale = -(w**2) * batch.bracket_mass[:, None] / d  # 0 where there is no node mass
+    return MountGains(series, scale * rubber, scale * kb)
+
+
+def dynamic_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Complex dynamic stiffness of every mount axis at circular frequencies omega: the series
+    gain of :func:`mount_gains`. tangent: (N, m, 3) N/m; omega: (N, W) rad/s -> (N, W, m, 3) N/m
+    """
+    return mount_gains(batch, tangent, omega).series
 
 
 def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -81,8 +120,7 @@ def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray)
     ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` (k_c complex: bulge loss). A fitted
     mount axis uses its lab curves ``K(ω) + iωC(ω)`` in place of the rubber term. A fractional
     Zener law multiplies the rubber term by ``Z(f)/|Z(f_ref)|`` instead of the power law.
-    :func:`dynamic_stiffness` puts a bracket in series:
-    ``k k_b/(k + k_b − ω² m_b)``. Without effects or fits this is ``β k_t (1 + iη)``
+    :func:`mount_gains` puts a bracket in series. Without effects or fits this is ``β k_t (1 + iη)``
     (DESIGN.md physics 3).
     """
     f = (omega / (2 * np.pi))[:, :, None, None]
@@ -105,38 +143,6 @@ def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray)
         chamber = b(batch.hyd_chamber)
         k = k + np.where(fluid, chamber * track / np.where(fluid, chamber + track, 1.0), 0.0)
     return k
-
-
-def _with_bracket(batch: SystemBatch, k: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The series gain ``k k_b/(k + k_b − ω² m_b)`` where a bracket is, else k."""
-    bracket = batch.bracket_k[:, None] != 0
-    if not bracket.any():
-        return k
-    return np.where(bracket, k * batch.bracket_k[:, None] / np.where(bracket, _node_stiffness(batch, k, w), 1.0), k)
-
-
-def _node_stiffness(batch: SystemBatch, k_rubber: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``D = k_r + k_b − ω² m_b`` of the bracket node (N, W, m, 3)."""
-    return k_rubber + batch.bracket_k[:, None] - w**2 * batch.bracket_mass[:, None]
-
-
-def bracket_node_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The body-side terms of a bracket with a node mass: (g_p, g_c), each (N, W, m, 3).
-
-    Notes
-    -----
-    With the node between the rubber k_r and the bracket k_b carrying m_b, eliminating the
-    node gives the mount's energy ``g_s (u_p − u_c)² + g_p u_p² + g_c u_c²`` with the series
-    gain ``g_s = k_r k_b/D`` (:func:`dynamic_stiffness`), ``g_p = −ω² m_b k_r/D`` and
-    ``g_c = −ω² m_b k_b/D``, ``D = k_r + k_b − ω² m_b``; u_p, u_c the local displacements of
-    the powertrain side and the body side. The force between rubber and bracket is
-    ``g_s (u_p − u_c) + g_p u_p``. Zero where there is no node mass.
-    """
-    w = omega[:, :, None, None]
-    rubber = rubber_stiffness(batch, tangent, omega)
-    d = _node_stiffness(batch, rubber, w)
-    scale = -(w**2) * batch.bracket_mass[:, None] / np.where(batch.bracket_mass[:, None] > 0, d, 1.0)
-    return scale * rubber, scale * batch.bracket_k[:, None]
 
 
 def _zener(f: np.ndarray, batch: SystemBatch) -> np.ndarray:

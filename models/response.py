@@ -19,7 +19,7 @@ import numpy as np
 from .batch import SystemBatch
 from .excitation import ORDER, engine_speed_rad, force_coefficients
 from .kernels import sweep_solve
-from .mounts import _congruence, bracket_node_gains, dynamic_stiffness
+from .mounts import _congruence, mount_gains
 from .rigid import point_map
 
 
@@ -85,12 +85,12 @@ def term_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np
     """The gains g_t(ω) of :attr:`DynamicMatrices.term_vectors`: (N, W, T) for omega (N, W)."""
     if not batch.freq_axes.any():  # no frequency-dependent mount: skip the (N, W, m, 3) stiffness array
         return np.zeros(omega.shape + (0,), dtype=complex)
-    gains = dynamic_stiffness(batch, tangent, omega)[:, :, batch.freq_axes]
+    g = mount_gains(batch, tangent, omega)
+    through = g.series[:, :, batch.freq_axes]
+    if g.powertrain_node is None:
+        return through
     node = batch.bracket_mass_axes
-    if not node.any():
-        return gains
-    g_p, g_c = bracket_node_gains(batch, tangent, omega)
-    return np.concatenate([gains, g_p[:, :, node], g_c[:, :, node]], axis=-1)
+    return np.concatenate([through, g.powertrain_node[:, :, node], g.body_node[:, :, node]], axis=-1)
 
 
 def forced_response(batch: SystemBatch, matrices: DynamicMatrices, tangent: np.ndarray,

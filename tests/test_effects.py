@@ -283,6 +283,21 @@ def test_bracket_with_a_node_mass_equals_an_explicit_node():
     np.testing.assert_allclose(on_bracket.sum(axis=0) / 4, -w**2 * x[:, 1], rtol=1e-9)
 
 
+def test_bracket_node_mass_in_the_on_ground_modes():
+    # Chassis held: the node between rubber k_r and bracket k_b (mass m_b) leaves the
+    # powertrain the stiffness k_r (k_b − ω² m_b)/(k_r + k_b − ω² m_b) per mount (eliminate the
+    # node's equation (k_r + k_b − ω² m_b) x_n = k_r x_p), its real part at f_TRA; the symmetric
+    # system's heave is its own mode (tests/test_physics.py).
+    kb, mb, f_tra = 8.0e5, 1.5, 10.5
+    data = vertical_system(each_mount({"type": "bracket_compliance", "stiffness": kb, "mass": mb}))
+    _, ev = run(data)
+    w = 2 * np.pi * f_tra
+    kr = BETA * KZ * (1 + 1j * math.tan(math.radians(LOSS)))  # the rubber, complex
+    k_heave = 4 * (kr * (kb - w**2 * mb) / (kr + kb - w**2 * mb)).real  # the modes take the real part
+    expected = math.sqrt(k_heave / data["powertrain"]["mass"]) / (2 * np.pi)
+    assert np.min(np.abs(ev.modes.frequencies_hz[0] - expected)) < 1e-9 * expected
+
+
 def test_effect_parameters_are_layout_columns():
     data = vertical_system(each_mount({"type": "mount_stiffness_scale", "axis": "w", "scale": 1.0}))
     layout = ParameterLayout.from_spec(parse_system(data))

@@ -133,13 +133,16 @@ def external_cases(folder: Path = EXTERNAL) -> list[dict]:
         main = exp.get("main")
         if main and exp.get("comparable") and main["value"] is not None:
             value = main["value"]
-            if isinstance(value, list):  # a vector (extra-path k): its largest component
-                i = int(np.argmax(np.abs(value)))
-                case["main_key"], case["main_value"] = f"{main['name']}[{i}]", float(value[i])
-            else:
-                case["main_key"], case["main_value"] = main["name"], float(value)
+            case["main_key"], case["main_value"] = (_largest_component(main["name"], value) if isinstance(value, list)
+                                                    else (main["name"], float(value)))
         out.append(case)
     return out
+
+
+def _largest_component(name: str, vector) -> tuple[str, float]:
+    """A vector parameter's main value: its component largest in magnitude, as ``name[i]``."""
+    i = int(np.argmax(np.abs(vector)))
+    return f"{name}[{i}]", float(vector[i])
 
 
 def truth_main(effect: dict) -> tuple[str, float]:
@@ -151,9 +154,7 @@ def truth_main(effect: dict) -> tuple[str, float]:
     if t == "excitation" and "gas_phase_delta_deg" in effect:
         return "gas_phase_delta_deg", float(effect["gas_phase_delta_deg"])
     if t == "excitation" and "extra_force_ratio" in effect:
-        k = effect["extra_force_ratio"]
-        i = int(np.argmax(np.abs(k)))
-        return f"extra_force_ratio[{i}]", float(k[i])
+        return _largest_component("extra_force_ratio", effect["extra_force_ratio"])
     if t == "hydraulic_mount":
         k = effect["chamber_stiffness"] + effect.get("lower_chamber_stiffness", 0.0)
         return "resonance_hz", float(np.sqrt(k / effect["fluid_mass"]) / (2 * np.pi))
@@ -164,9 +165,7 @@ def truth_main(effect: dict) -> tuple[str, float]:
     if key:
         return key, float(effect[key])
     if t == "extra_path":
-        k = effect["k"]
-        i = int(np.argmax(np.abs(k)))
-        return f"k[{i}]", float(k[i])
+        return _largest_component("k", effect["k"])
     return "", float("nan")
 
 
