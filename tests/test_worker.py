@@ -137,16 +137,25 @@ def test_cancel_takes_effect_between_generations(storage, tmp_path):
 
 
 def test_heartbeat_advances_while_running(storage, tmp_path):
-    sid = _submit(storage, "beat", 8, sleep=0.05)
+    # Polls instead of fixed sleeps: on a loaded CI machine the claim itself can take
+    # longer than 0.1 s, and then the first read saw no heartbeat at all.
+    sid = _submit(storage, "beat", 200, sleep=0.02)
     worker = _worker(storage, tmp_path)
     t = threading.Thread(target=worker.run_once)
     t.start()
-    time.sleep(0.1)
-    first = storage.get_study(sid).heartbeat_at
-    time.sleep(0.15)
-    second = storage.get_study(sid).heartbeat_at
+    deadline = time.time() + 10
+    while storage.get_study(sid).status != "running" and time.time() < deadline:
+        time.sleep(0.01)
+    first = storage.get_study(sid)
+    assert first.status == "running" and first.heartbeat_at is not None
+    later = first
+    while later.heartbeat_at == first.heartbeat_at and time.time() < deadline:
+        time.sleep(0.02)
+        later = storage.get_study(sid)
+    assert later.status == "running", "the study ended before its heartbeat was seen to move"
+    assert later.heartbeat_at > first.heartbeat_at
+    storage.request_cancel(sid)
     t.join(10)
-    assert second > first
 
 
 def test_a_stale_study_is_requeued_and_resumes_from_its_checkpoint(storage, tmp_path):
