@@ -70,8 +70,9 @@ class SystemBatch:
     freq_axes (m, 3) marks the axes that have any of them. is_mount (m,) is False
     for added paths, which are not mounts: they carry no static load (installed on the
     settled powertrain) and count for no mount deflection. extra_force (N, 3): order-2 force ratio at the
-    engine centre. Body modes: mode_freq, mode_zeta (N, B); mode_mount_phi (N, B, m, 3) and
-    mode_point_phi (N, B, p, 3) mode shapes at the chassis side of mounts and at points, m.
+    engine centre. Body modes: mode_freq, mode_zeta (N, B); mode_mount_phi (N, B, m, 3),
+    mode_point_phi (N, B, p, 3) and mode_corner_phi (N, B, s, 3) mode shapes at the chassis
+    side of mounts, at points and at the chassis side of suspension corners, m.
     """
 
     mp: np.ndarray
@@ -126,6 +127,7 @@ class SystemBatch:
     mode_zeta: np.ndarray
     mode_mount_phi: np.ndarray
     mode_point_phi: np.ndarray
+    mode_corner_phi: np.ndarray
     curve_form_k: np.ndarray
     curve_form_c: np.ndarray
     curve_k: np.ndarray
@@ -162,6 +164,7 @@ class SystemBatch:
             freq_axes=np.zeros((n_mount, 3), dtype=bool), is_mount=np.ones(n_mount, dtype=bool),
             extra_force=np.zeros((n_batch, 3)), mode_freq=np.zeros((n_batch, 0)), mode_zeta=np.zeros((n_batch, 0)),
             mode_mount_phi=np.zeros((n_batch, 0, n_mount, 3)), mode_point_phi=np.zeros((n_batch, 0, n_point, 3)),
+            mode_corner_phi=np.zeros((n_batch, 0, susp_pos.shape[1], 3)),
             curve_form_k=np.zeros((n_mount, 3), dtype=int), curve_form_c=np.zeros((n_mount, 3), dtype=int),
             curve_k=np.zeros((n_batch, n_mount, 3, CURVE_PARAMS)), curve_c=np.zeros((n_batch, n_mount, 3, CURVE_PARAMS)),
         )

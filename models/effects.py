@@ -149,11 +149,12 @@ def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:
 
 def _add_body_modes(batch: SystemBatch, modes, column) -> SystemBatch:
     n = batch.size
-    mounts, points = list(batch.names.mounts), list(batch.names.points)
+    mounts, points, corners = list(batch.names.mounts), list(batch.names.points), list(batch.names.corners)
     freq = np.stack([column(f"effect{i}.frequency_hz") for i, _ in modes], axis=1)
     zeta = np.stack([column(f"effect{i}.damping_ratio") for i, _ in modes], axis=1)
     mount_phi = np.zeros((n, len(modes), len(mounts), 3))
     point_phi = np.zeros((n, len(modes), len(points), 3))
+    corner_phi = np.zeros((n, len(modes), len(corners), 3))
     for b, (i, effect) in enumerate(modes):
         for name in effect.participation:
             shape = column(f"effect{i}.participation.{name}")
@@ -161,5 +162,8 @@ def _add_body_modes(batch: SystemBatch, modes, column) -> SystemBatch:
                 mount_phi[:, b, mounts.index(name)] = shape
             if name in points:
                 point_phi[:, b, points.index(name)] = shape
+            if name in corners:
+                corner_phi[:, b, corners.index(name)] = shape
     names = replace(batch.names, body_modes=tuple(f"body_mode[{i}]" for i, _ in modes))
-    return replace(batch, names=names, mode_freq=freq, mode_zeta=zeta, mode_mount_phi=mount_phi, mode_point_phi=point_phi)
+    return replace(batch, names=names, mode_freq=freq, mode_zeta=zeta, mode_mount_phi=mount_phi, mode_point_phi=point_phi,
+                   mode_corner_phi=corner_phi)

@@ -55,10 +55,11 @@ def dynamic_matrices(batch: SystemBatch, tangent: np.ndarray,
     n_batch, n_dof = batch.size, maps.shape[-1]
     constant = np.where(batch.freq_axes, 0.0, batch.beta * tangent * (1.0 + 1j * batch.eta))
     stiffness = _congruence(maps, constant)
-    t_corner = batch.corner_maps()  # (N, s, 3, 6)
-    stiffness[:, 6:12, 6:12] += _congruence(t_corner, batch.susp_k)
+    # A corner's chassis end moves with the chassis and with the body modes: [T_c | φ_c].
+    corner_maps = np.concatenate([batch.corner_maps(), np.einsum("nbsa->nsab", batch.mode_corner_phi)], axis=-1)
+    stiffness[:, 6:, 6:] += _congruence(corner_maps, batch.susp_k)
     damping = np.zeros((n_batch, n_dof, n_dof))
-    damping[:, 6:12, 6:12] = _congruence(t_corner, batch.susp_c)
+    damping[:, 6:, 6:] = _congruence(corner_maps, batch.susp_c)
     mass = np.zeros((n_batch, n_dof, n_dof))
     mass[:, :6, :6] = batch.mp
     mass[:, 6:12, 6:12] = batch.mc

@@ -591,8 +591,10 @@ class BracketCompliance(_Model):
 class BodyMode(_Model):
     """A flexible chassis mode: modal coordinate with unit modal mass, natural frequency
     ``frequency_hz`` and viscous ``damping_ratio``, and mode-shape ``participation``
-    (m per unit modal coordinate, global x, y, z) at named chassis points and at the
-    chassis side of named mounts (others 0)."""
+    (m per unit modal coordinate, global x, y, z) at named chassis points, at the
+    chassis side of named mounts and at the chassis end of named suspension corners (others
+    0). At a corner the mode moves the spring and damper to ground, so they act on the mode
+    and couple it to the rigid chassis."""
 
     type: Literal["body_mode"]
     frequency_hz: Annotated[Num, Field(gt=0, le=1000)]
@@ -722,7 +724,7 @@ class SystemSpec(_Model):
     @model_validator(mode="after")
     def _effect_references(self) -> "SystemSpec":
         mounts = {m.name: m for m in self.mounts}
-        known = set(mounts) | {p.name for p in self.points}
+        known = set(mounts) | {p.name for p in self.points} | {c.name for c in self.suspension}
         problems = []
         for i, effect in enumerate(self.effects):
             target = getattr(effect, "mount", None)
@@ -735,7 +737,7 @@ class SystemSpec(_Model):
             if isinstance(effect, BodyMode):
                 for name in effect.participation:
                     if name not in known:
-                        problems.append((("effects", i, "participation", name), "no mount or point of that name", name))
+                        problems.append((("effects", i, "participation", name), "no mount, point or suspension corner of that name", name))
             if isinstance(effect, ExtraPath) and effect.name in mounts:
                 problems.append((("effects", i, "name"), f"{effect.name!r} is already a mount name", effect.name))
         _raise_at("SystemSpec", problems)

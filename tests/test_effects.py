@@ -177,6 +177,27 @@ def test_body_mode_three_dof_closed_form():
     assert ev.point_accel_db[0, 0, 2] == pytest.approx(20 * math.log10(wi**2 * abs(x[1] + q * x[2])), abs=1e-9)
 
 
+def test_body_mode_at_the_suspension_corners_closed_form():
+    # The same 3-DOF chain with the mode also moving the chassis end of every corner by sη:
+    # the corner stretch is z2 + sη, so with Kc = Σ (k_z + iωc_z) = 4 (25000 + 1500iω)
+    #   Z[1,1] += Kc,  Z[1,2] = Z[2,1] = pK1 + sKc,  Z[2,2] += s²Kc
+    # (coordinates z1, z2, η), and the corner springs and dampers act on the mode.
+    p, s, fb, zeta = 0.02, -0.03, 31.0, 0.04
+    participation = {f"M{i}": [0.0, 0.0, p] for i in range(4)} | {f"S{i}": [0.0, 0.0, s] for i in range(4)}
+    data = vertical_system([{"type": "body_mode", "frequency_hz": fb, "damping_ratio": zeta, "participation": participation}])
+    _, ev = run(data)
+    m1, m2, w, force = masses_and_shaking_force(data, ev)
+    k1 = hysteretic(w)
+    kc = 4 * (25000.0 + 1500j * w)
+    wb = 2 * np.pi * fb
+    for k, wk in enumerate(w):
+        z = np.array([[k1[k] - wk**2 * m1, -k1[k], -p * k1[k]],
+                      [-k1[k], k1[k] + kc[k] - wk**2 * m2, p * k1[k] + s * kc[k]],
+                      [-p * k1[k], p * k1[k] + s * kc[k], p**2 * k1[k] + s**2 * kc[k] + wb**2 + 2j * zeta * wb * wk - wk**2]])
+        x = np.linalg.solve(z, [force[k], 0, 0])
+        np.testing.assert_allclose(ev.sweep_x[0, k, [2, 8, 12]], x, rtol=1e-9)
+
+
 def test_powertrain_inertia_scales_frequencies_and_cg_offset_tilts_statically():
     # Symmetric layout: translational f ∝ 1/√m, rotational ∝ 1/√J. A CG offset dx under
     # gravity gives the pitch moment m g dx (r × F), so ry = m g dx / (4 kz a²).
