@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 70  # sysexits EX_SOFTWARE
 
 
 class CliError(Exception):
@@ -163,6 +164,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mountopt: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not bad input: one line, the traceback on request
+        if os.environ.get("MOUNTOPT_DEBUG"):
+            raise
+        print(f"mountopt: internal error: {type(exc).__name__}: {exc} (set MOUNTOPT_DEBUG=1 for the traceback)",
+              file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":
