@@ -3,7 +3,7 @@ acceptance 3): tests/data/gap/external, written by an outside party with its own
 model (from DESIGN.md only), its own hidden effects, magnitudes, a second vehicle, other rpm
 grids, channel subsets, per-rpm noise and magnitude-only forces. Its truth.json gives the
 expected verdicts; nothing in the workflow was tuned on these files (docs/model-gap.md,
-"External set"). About 30 s on 2 cores.
+"External set"). About 2 min on 2 cores.
 """
 from __future__ import annotations
 
@@ -14,14 +14,6 @@ import pytest
 from solver.gap import matrix
 
 pytestmark = pytest.mark.slow
-
-# The library cases that come out `unexplained` today, each with its first (partial) fit and
-# the reason (docs/model-gap.md): richer physics than the library's effect forms.
-UNEXPLAINED_TODAY = {
-    "A-bodymode-bending": None,                  # fore-aft mode shape; library body modes are z only
-    "B-bodymode-torsion": None,                  # lateral mode shape
-}
-
 
 @pytest.fixture(scope="module")
 def rows():
@@ -69,18 +61,8 @@ def test_reduced_chi2_after_the_fix_in_the_noise_band(fig):
     assert fig["after_chi2_in_band"] == fig["after_checked"], fig
 
 
-@pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md, External set): 17 of 19 library cases "
-                   "named; the two body modes are richer than the library's forms and come out unexplained")
 def test_named_effects_correct_at_least_90_percent(fig):
     assert fig["library_correct_share"] >= 0.90, fig
-
-
-def test_what_is_unexplained_today(rows):
-    missed = {_stem(r): r for r in rows if r["kind"] == "library" and not matrix.correct(r)}
-    assert set(missed) == set(UNEXPLAINED_TODAY)
-    for stem, first in UNEXPLAINED_TODAY.items():
-        if first:
-            assert missed[stem]["named_label"] == first
 
 
 def test_speed_per_measurement(fig):

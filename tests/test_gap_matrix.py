@@ -55,15 +55,15 @@ def test_confusable_pair_correct_or_ambiguous(fig):
     assert fig["confusable_ok"] == fig["confusable_cases"], fig
 
 
-def test_absorbers_are_named_resonators_on_the_rigid_body(rows):
-    # The absorbers' best fits are body modes whose shapes are rigid motions of the chassis
-    # (workflow.rigid_like > RIGID_LIMIT); the true body modes' are not.
-    from solver.gap.workflow import RIGID_LIMIT
+def test_absorbers_are_unexplained_and_body_modes_deform_the_chassis(rows):
+    # The absorbers come out unexplained (misfit or a fitted body mode that does not deform
+    # the chassis significantly); every true body mode's fitted deformation is significant.
+    from solver.gap.deformation import DEFORMATION_ALPHA
 
     absorbers = [r for r in rows if r["truth"] == "tuned_absorber"]
     assert absorbers and all(r["verdict"] == "unexplained" for r in absorbers)
     bodies = [r for r in rows if r["truth"] == "body_mode"]
-    assert bodies and all(matrix.correct(r) and r["rigid_like_shape"] < RIGID_LIMIT for r in bodies)
+    assert bodies and all(matrix.correct(r) and r["deformation"]["p_value"] < DEFORMATION_ALPHA for r in bodies)
 
 
 @pytest.mark.xfail(strict=True, reason="unmet target (docs/model-gap.md): extra_path small at 3 % noise, k_x -15 % (2.5 σ)")

@@ -3,6 +3,7 @@ channels, the report files, the synthetic generator and the speed on 12 channels
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import pytest
 from models.channels import simulate_channels
 from models.layout import batch_from_spec
 from models.system import parse_system
+from solver.gap.beam import beam_body_modes
 from solver.gap.measurement import parse_measurement
 from solver.gap.report import write_outputs
 from solver.gap.synth import _spec_of, default_channels, simulate_hidden, synthesize
@@ -32,15 +34,14 @@ def test_synth_solver_reproduces_the_library():
     rpm = np.linspace(600, 1200, 61)
     lib = simulate_channels(batch_from_spec(spec), [_spec_of(c) for c in chs], rpm)[0]
     np.testing.assert_allclose(simulate_hidden(SYSTEM, None, chs, rpm), lib, rtol=1e-10, atol=1e-12 * np.abs(lib).max())
-    # the richer flexible body without suspension participation is the library body mode
-    mode = {"frequency_hz": 31.0, "damping_ratio": 0.03, "participation": {"LHM": [0, 0, 0.02], "LHSF": [0, 0, 0.03]}}
-    lib = simulate_channels(batch_from_spec(parse_system(dict(SYSTEM, effects=[dict(mode, type="body_mode")]))),
-                            [_spec_of(c) for c in chs], rpm)[0]
-    rich = simulate_hidden(SYSTEM, dict(mode, type="flexible_body"), chs, rpm)
-    np.testing.assert_allclose(rich, lib, rtol=1e-9, atol=1e-12 * np.abs(lib).max())
-    with_susp = simulate_hidden(SYSTEM, dict(mode, type="flexible_body", suspension_participation={"FL": [0, 0, 0.01]}), chs, rpm)
-    rel = np.max(np.abs(with_susp - lib), axis=1) / np.max(np.abs(lib), axis=1)
-    assert rel.max() > 1e-3  # it is a different model
+    # the richer flexible body is a beam's modes, added as library body modes (solver/gap/beam.py)
+    beam = {"type": "flexible_body", "shape": "torsion", "frequency_hz": 31.0, "damping_ratio": 0.03, "modes": 2}
+    modes = beam_body_modes(spec, beam)
+    lib = simulate_channels(batch_from_spec(parse_system(dict(SYSTEM, effects=modes))), [_spec_of(c) for c in chs], rpm)[0]
+    np.testing.assert_allclose(simulate_hidden(SYSTEM, beam, chs, rpm), lib, rtol=1e-9, atol=1e-12 * np.abs(lib).max())
+    one = simulate_channels(batch_from_spec(parse_system(dict(SYSTEM, effects=modes[:1]))), [_spec_of(c) for c in chs], rpm)[0]
+    rel = np.max(np.abs(one - lib), axis=1) / np.max(np.abs(lib), axis=1)
+    assert rel.max() > 1e-3  # the second mode matters: one fitted mode is a simpler model
 
 
 def test_synth_noise_and_seed():
@@ -126,36 +127,61 @@ def test_speed_twelve_channels():
     assert elapsed < 60.0
 
 
-def test_rigid_like_share_of_a_body_mode_shape():
-    """Least-squares projection of x, y, z participations on the rigid chassis motions
-    u + θ × r at the mounts and points of the example (positions from
-    examples/fwd-diesel-i4.json); the basis is written out here (DESIGN.md point map)."""
-    from solver.gap.workflow import rigid_like
-
-    spec = parse_system(SYSTEM)
-    where = {m.name: m.position for m in spec.mounts} | {p.name: p.position for p in spec.points}
-    names = sorted(where)
-    assert len(names) > 3
-    r = np.array([where[n] for n in names])
+def _rigid_basis(positions):
+    r = np.asarray(positions, dtype=float)
     r = r - r.mean(axis=0)
-    basis = np.zeros((3 * len(names), 6))
+    basis = np.zeros((3 * len(r), 6))
     for k, (x, y, z) in enumerate(r):  # u + θ × r = [I | −skew(r)] [u; θ]
         basis[3 * k:3 * k + 3] = [[1, 0, 0, 0, z, -y], [0, 1, 0, -z, 0, x], [0, 0, 1, y, -x, 0]]
+    return basis
 
-    def share(u):
-        return rigid_like(spec, {f"participation.{n}[{i}]": {"value": u[3 * k + i]}
-                                 for k, n in enumerate(names) for i in range(3)})
 
+def test_rigid_share_of_a_body_mode_shape():
+    """Least-squares projection of x, y, z participations on the rigid chassis motions
+    u + θ × r at the mounts and chassis points of the example (positions from
+    examples/fwd-diesel-i4.json); the basis is written out here (DESIGN.md point map)."""
+    from solver.gap.deformation import measured_chassis_locations, rigid_fraction
+
+    where = measured_chassis_locations(parse_system(SYSTEM))
+    r = np.array(list(where.values()))
+    assert len(r) > 3
+    basis = _rigid_basis(r)
     rigid = basis @ np.array([0.004, -0.002, 0.01, 0.003, -0.006, 0.001])
-    assert share(rigid) == pytest.approx(1.0, abs=1e-12)
+    assert rigid_fraction(r, rigid.reshape(-1, 3)) == pytest.approx(1.0, abs=1e-12)
     # a shape orthogonal to every rigid motion at these points: nothing of it is rigid
-    rng = np.random.default_rng(3)
-    u = rng.normal(size=3 * len(names))
+    u = np.random.default_rng(3).normal(size=3 * len(r))
     flexible = u - basis @ np.linalg.lstsq(basis, u, rcond=None)[0]
-    assert share(flexible) == pytest.approx(0.0, abs=1e-12)
+    assert rigid_fraction(r, flexible.reshape(-1, 3)) == pytest.approx(0.0, abs=1e-12)
     # half and half (orthogonal parts of equal norm): share 0.5
     mixed = rigid / np.linalg.norm(rigid) + flexible / np.linalg.norm(flexible)
-    assert share(mixed) == pytest.approx(0.5, abs=1e-12)
-    # z participations only, as the library fits them: a uniform heave is a rigid motion
-    heave = np.tile([0.0, 0.0, 0.01], len(names))
-    assert share(heave) == pytest.approx(1.0, abs=1e-12)
+    assert rigid_fraction(r, mixed.reshape(-1, 3)) == pytest.approx(0.5, abs=1e-12)
+
+
+def test_deformation_test_is_a_wald_test_of_the_non_rigid_part():
+    """With independent participations of standard deviation σ, the statistic is the squared
+    distance of the shape from the rigid motions over σ², on 3P − 6 degrees of freedom; the
+    distance is computed here by least squares, not by the module's QR complement."""
+    from scipy.stats import chi2
+
+    from solver.gap.deformation import deformation_test, measured_chassis_locations
+
+    spec = parse_system(SYSTEM)
+    where = measured_chassis_locations(spec)
+    names = [f"participation.{n}[{a}]" for n in where for a in range(3)]
+    r = np.array(list(where.values()))
+    basis = _rigid_basis(r)
+    sigma = 1e-3
+    cov = np.eye(len(names)) * sigma**2
+    rng = np.random.default_rng(5)
+    rigid = basis @ rng.normal(scale=0.01, size=6)
+    bent = rigid + 2e-3 * rng.normal(size=len(names))
+    for shape in (rigid, bent):
+        out = deformation_test(spec, names, shape, cov)
+        distance2 = np.sum((shape - basis @ np.linalg.lstsq(basis, shape, rcond=None)[0]) ** 2)
+        assert out["dof"] == 3 * len(r) - 6
+        assert out["statistic"] == pytest.approx(distance2 / sigma**2, rel=1e-9, abs=1e-12)
+        assert out["p_value"] == pytest.approx(chi2.sf(distance2 / sigma**2, 3 * len(r) - 6), rel=1e-9)
+    assert deformation_test(spec, names, rigid, cov)["p_value"] == pytest.approx(1.0)
+    assert deformation_test(spec, names, bent, cov)["p_value"] < 1e-3
+    # without a covariance the test is not made
+    assert math.isnan(deformation_test(spec, names, bent, None)["p_value"])

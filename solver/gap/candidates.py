@@ -20,9 +20,11 @@ hydraulic_mount         fluid_mass, track_damping, chamber_stiffn.  each rubber 
 bracket_compliance      stiffness (one value, log) [0.05, 1e4]×k,   each mount × body-side
                         loss_angle_deg [0, 30], mass [0, 10] kg     sensors on the body or
                                                                     on the bracket
-body_mode               frequency_hz [8, 120] (log), damping_ratio  one; z participation at
-                        [0.003, 0.5] (log), z participations ±0.3 m  every mount's chassis side
-                        (4 starts over the band)                    and chassis point
+body_mode               frequency_hz [8, 120] (log), damping_ratio  one; x, y, z
+                        [0.003, 0.5] (log), participations ±0.3 m   participation at every
+                        (4 starts in the band, 1 above it)          mount's chassis side,
+                                                                    chassis point and
+                                                                    suspension corner
 powertrain_inertia      mass_scale, inertia_scale [0.5, 2] (log),   –
                         cg_offset ±0.15 m
 excitation (gas)        gas_torque_scale [0, 5], phase ±180°        –
@@ -213,15 +215,21 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                       Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, float(kd[j, a])),
                                       Param("chamber_loss_angle_deg", ["chamber_loss_angle_deg"], 0.0, 30.0)],
                                      np.array(starts), "resonance_hz", m.name, ax))
-    # body mode: z participation at every mount's chassis side and chassis point
+    # body mode: x, y, z participation at every mount's chassis side, chassis point and
+    # suspension corner (where the corner springs and dampers act on the mode)
     where = [m.name for m in spec.mounts] + chassis_points
+    corners = [c.name for c in spec.suspension]
     params = [Param("frequency_hz", ["frequency_hz"], 8.0, 120.0, log=True),
               Param("damping_ratio", ["damping_ratio"], 0.003, 0.5, log=True)]
-    params += [Param(f"participation.{w}[2]", [f"participation.{w}[2]"], -0.3, 0.3) for w in where]
-    starts = [[f, 0.04] + [0.01] * len(where) for f in np.geomspace(f_lo * 1.05, f_hi * 0.95, 4)]
+    params += [Param(f"participation.{w}[{a}]", [f"participation.{w}[{a}]"], -0.3, 0.3) for w in where for a in range(3)]
+    params += [Param(f"participation.{c}[{a}]", [f"participation.{c}[{a}]"], -0.3, 0.3) for c in corners for a in range(3)]
+    shape_start = [0.0, 0.0, 0.01] * len(where) + [0.0] * 3 * len(corners)
+    # four starts in the band and one above it: a mode above the band still acts in it
+    # (as residual flexibility), and a second body mode is often there
+    starts = [[f, 0.04] + shape_start for f in [*np.geomspace(f_lo * 1.05, f_hi * 0.95, 4), f_hi * 1.8]]
     out.append(Candidate("body_mode", "body_mode",
                          {"type": "body_mode", "frequency_hz": f_mid, "damping_ratio": 0.04,
-                          "participation": {w: [0.0, 0.0, 0.0] for w in where}},
+                          "participation": {w: [0.0, 0.0, 0.0] for w in where + corners}},
                          params, np.array(starts), "frequency_hz"))
     out.append(Candidate("powertrain_inertia", "powertrain_inertia",
                          {"type": "powertrain_inertia", "mass_scale": 1.0, "inertia_scale": 1.0, "cg_offset": [0.0, 0.0, 0.0]},

@@ -3,11 +3,18 @@
 Every candidate is fitted by weighted least squares on the normalised residuals
 (:mod:`.residuals`), in two stages:
 
-1. *screening*: from each start, two damped Gauss–Newton steps (Levenberg–Marquardt, with a
-   three-point line search), with every Jacobian and every line search a single batched
-   ``simulate_channels`` call;
-2. *refinement* of the best few by ``scipy.optimize.least_squares`` (trf, bounds), whose
-   Jacobian is again one batched call with all forward-perturbed parameter vectors.
+1. *screening*: from each start, ``max(2, p // 2)`` damped Gauss–Newton steps
+   (Levenberg–Marquardt, with a three-point line search), with every Jacobian and every line
+   search a single batched ``simulate_channels`` call. The budget grows with the number of
+   parameters p because a many-parameter candidate (the body mode, p ≈ 30) needs about p/2
+   steps from a generic start; with two it ranked far below its converged fit and was never
+   refined (external set, B-bodymode-torsion: χ² 1.07e6 after 2 steps, 4.2e3 after 16);
+2. *refinement* of the best few by ``scipy.optimize.least_squares`` (trf, bounds), from
+   each one's ``REFINE_STARTS`` best screened starts (their basins differ: a body mode in the
+   band or above it), whose Jacobian is again one batched call with all forward-perturbed
+   parameter vectors.
+
+When the workflow names a second effect, :func:`refit_jointly` refines both together.
 
 The score is ``ΔBIC = χ²_base − χ²_cand − p·ln n`` (n real residuals, p fitted parameters):
 with known noise, χ² is −2 log-likelihood up to a constant, so ΔBIC > 0 favours the effect.
@@ -39,7 +46,8 @@ DBIC_THRESHOLD = 2.5
 # ("strong" evidence on the Kass–Raftery scale starts at a BIC difference of 6).
 AMBIGUITY_MARGIN = 6.0
 REFINE_TOP = 6
-SCREEN_ITERATIONS = 2
+REFINE_STARTS = 2  # refinements per chosen candidate: from its best screened starts
+SCREEN_ITERATIONS = 2  # the minimum; FitProblem.screen gives p // 2 to p-parameter candidates
 
 
 @dataclass
@@ -52,6 +60,7 @@ class FitResult:
     refined: bool = False
     nfev: int = 0
     effect: dict = field(default_factory=dict)
+    other_starts: list = field(default_factory=list)  # the next-best screened points
 
     @property
     def label(self) -> str:
@@ -75,23 +84,33 @@ class FitResult:
 
 
 class FitProblem:
-    """One candidate added to the base system: residuals of batches of parameter vectors."""
+    """Candidates added to the base system: residuals of batches of parameter vectors.
 
-    def __init__(self, target: Target, base: SystemSpec, cand: Candidate):
-        self.target, self.cand = target, cand
-        self.k = len(base.effects)
+    ``cands`` is one candidate (the search) or several (the joint refit of the effects named
+    so far, :func:`refit_jointly`), whose parameter vectors are concatenated; ``thetas`` their
+    internal values, used as the templates' fixed fields (default: each first start).
+    """
+
+    def __init__(self, target: Target, base: SystemSpec, cands: Candidate | list[Candidate],
+                 thetas: list[np.ndarray] | None = None):
+        self.cands = [cands] if isinstance(cands, Candidate) else list(cands)
+        self.target, self.cand = target, self.cands[0]
+        k = len(base.effects)
+        thetas = thetas if thetas is not None else [c.starts_internal()[0] for c in self.cands]
         data = base.model_dump(mode="json")
-        data["effects"] = list(data["effects"]) + [cand.effect_with(cand.physical(cand.starts_internal()[0]))]
+        data["effects"] = list(data["effects"]) + [c.effect_with(c.physical(t)) for c, t in zip(self.cands, thetas)]
         self.spec = parse_system(data)
         self.layout = ParameterLayout.from_spec(self.spec)
-        self.cols = [[self.layout.index(f"effects[{self.k}].{key}") for key in q.keys] for q in cand.params]
-        self.lo, self.hi = cand.bounds_internal()
+        self.params = [(q, [self.layout.index(f"effects[{k + i}].{key}") for key in q.keys])
+                       for i, c in enumerate(self.cands) for q in c.params]
+        bounds = [c.bounds_internal() for c in self.cands]
+        self.lo, self.hi = (np.concatenate([b[j] for b in bounds]) for j in (0, 1))
         self.calls = 0
 
     def values(self, theta: np.ndarray) -> np.ndarray:
         theta = np.atleast_2d(theta)
         v = self.layout.matrix(theta.shape[0])
-        for i, (q, cols) in enumerate(zip(self.cand.params, self.cols)):
+        for i, (q, cols) in enumerate(self.params):
             v[:, cols] = q.to_physical(theta[:, i])[:, None]
         return v
 
@@ -119,22 +138,25 @@ class FitProblem:
         jac = (r[:, 1:] - r[:, :1]) / h[:, :, None]
         return r[:, 0], np.swapaxes(jac, 1, 2)
 
-    def screen(self, iterations: int = SCREEN_ITERATIONS) -> tuple[np.ndarray, float]:
-        """Damped Gauss–Newton from every start; the best (theta, χ²)."""
+    def screen(self, iterations: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Damped Gauss–Newton from every start (``max(SCREEN_ITERATIONS, p // 2)`` steps
+        unless given); each start's best point and χ², (S, p) and (S,), best first."""
+        if iterations is None:
+            iterations = max(SCREEN_ITERATIONS, self.cand.p // 2)
         theta = self.cand.starts_internal()
-        lam = np.full(theta.shape[0], 1e-3)
-        best_theta, best_chi2 = theta[0], np.inf
+        n_starts = theta.shape[0]
+        lam = np.full(n_starts, 1e-3)
+        best_theta, best_chi2 = theta.copy(), np.full(n_starts, np.inf)
         for _ in range(iterations):
             r, jac = self.value_and_jacobian(theta)
             chi2 = np.einsum("sn,sn->s", r, r)
-            i = int(np.argmin(chi2))
-            if chi2[i] < best_chi2:
-                best_theta, best_chi2 = theta[i].copy(), float(chi2[i])
+            better = chi2 < best_chi2
+            best_theta[better], best_chi2[better] = theta[better], chi2[better]
             jtj = np.einsum("snp,snq->spq", jac, jac)
             g = np.einsum("snp,sn->sp", jac, r)
             diag = np.einsum("spp->sp", jtj) + 1e-30
             trials = []
-            for s in range(theta.shape[0]):
+            for s in range(n_starts):
                 a = jtj[s] + lam[s] * np.diag(diag[s])
                 try:
                     d = -np.linalg.solve(a, g[s])
@@ -142,18 +164,18 @@ class FitProblem:
                     d = -np.linalg.lstsq(a, g[s], rcond=None)[0]
                 for alpha in (1.0, 0.4, 0.1):
                     trials.append(np.clip(theta[s] + alpha * d, self.lo, self.hi))
-            trials = np.array(trials)
-            rt = self.residuals(trials)
-            ct = np.einsum("kn,kn->k", rt, rt).reshape(theta.shape[0], 3)
+            trials = np.array(trials).reshape(n_starts, 3, -1)
+            rt = self.residuals(trials.reshape(n_starts * 3, -1))
+            ct = np.einsum("kn,kn->k", rt, rt).reshape(n_starts, 3)
             j = np.argmin(ct, axis=1)
-            new = trials.reshape(theta.shape[0], 3, -1)[np.arange(theta.shape[0]), j]
-            improved = ct[np.arange(theta.shape[0]), j] < chi2
+            new, c_new = trials[np.arange(n_starts), j], ct[np.arange(n_starts), j]
+            improved = c_new < chi2
             theta = np.where(improved[:, None], new, theta)
             lam = np.where(improved, lam * 0.3, lam * 10.0)
-            k = int(np.argmin(ct.min(axis=1)))
-            if ct[k].min() < best_chi2:
-                best_theta, best_chi2 = trials.reshape(theta.shape[0], 3, -1)[k, np.argmin(ct[k])].copy(), float(ct[k].min())
-        return best_theta, best_chi2
+            better = c_new < best_chi2
+            best_theta[better], best_chi2[better] = new[better], c_new[better]
+        order = np.argsort(best_chi2)
+        return best_theta[order], best_chi2[order]
 
     def refine(self, theta: np.ndarray, max_nfev: int = 40) -> tuple[np.ndarray, float, np.ndarray, int]:
         """least_squares (trf, bounds) from theta; returns theta, χ², (JᵀJ)⁻¹, evaluations."""
@@ -196,8 +218,10 @@ def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[s
             if "GAP_PATH" in taken:
                 cand.effect["name"] = f"GAP_PATH{len(taken) + 1}"
         prob = FitProblem(target, base, cand)
-        theta, chi2 = prob.screen()
-        results.append((FitResult(cand, theta, chi2, chi2_base - chi2 - cand.p * ln_n), prob))
+        thetas, chi2s = prob.screen()
+        res = FitResult(cand, thetas[0], float(chi2s[0]), chi2_base - float(chi2s[0]) - cand.p * ln_n)
+        res.other_starts = list(thetas[1:REFINE_STARTS])
+        results.append((res, prob))
     results.sort(key=lambda t: -t[0].dbic)
     chosen, groups = [], set()
     for res, prob in results:  # refine the best of the leading groups
@@ -208,7 +232,10 @@ def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[s
         groups.add(res.candidate.group)
         chosen.append((res, prob))
     for res, prob in chosen:
-        theta, chi2, cov, nfev = prob.refine(res.theta)
+        # from the best screened starts (separate basins: a body mode in or above the band)
+        fits = [prob.refine(t) for t in [res.theta, *res.other_starts]]
+        theta, chi2, cov, nfev = min(fits, key=lambda fit: fit[1])
+        nfev = sum(fit[3] for fit in fits)
         if chi2 <= res.chi2 + 1e-9:
             res.theta, res.chi2 = theta, chi2
         res.cov = cov * max(1.0, res.chi2 / max(target.n - res.candidate.p, 1))
@@ -219,3 +246,24 @@ def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[s
         r.effect = r.candidate.effect_with(r.candidate.physical(r.theta))
     out.sort(key=lambda r: (not r.refined, -r.dbic))
     return out
+
+
+def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> float:
+    """Refine the named effects' parameters together (backfitting the greedy picks), in place
+    when that lowers χ²; returns the joint χ². A first effect fitted alone bends to take up
+    part of a second one (two body modes, say), and the greedy second step cannot undo it."""
+    prob = FitProblem(target, base, [f.candidate for f in fits], [f.theta for f in fits])
+    theta0 = np.concatenate([f.theta for f in fits])
+    theta, chi2, cov, nfev = prob.refine(theta0)
+    if not chi2 < fits[-1].chi2:
+        return fits[-1].chi2
+    n_free = max(target.n - len(theta), 1)
+    cov = cov * max(1.0, chi2 / n_free)
+    start = 0
+    for f in fits:
+        block = slice(start, start + f.candidate.p)
+        f.theta, f.cov, f.chi2 = theta[block], cov[block, block], chi2
+        f.effect = f.candidate.effect_with(f.candidate.physical(f.theta))
+        f.nfev += nfev
+        start = block.stop
+    return chi2

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .workflow import RIGID_LIMIT
+from .deformation import DEFORMATION_ALPHA
 
 UPDATED_SYSTEM = "system-updated.json"
 
@@ -89,10 +89,13 @@ def _effect_table(eff: dict) -> str:
                    for k, v in eff["parameters"].items())
     m = eff["main"]
     note = ""
-    if eff.get("rigid_like_shape") is not None and eff["rigid_like_shape"] > RIGID_LIMIT:
-        note = (f"<p>Note: {eff['rigid_like_shape']:.0%} of the fitted mode shape is a rigid motion of the chassis "
-                f"at the measured points: a resonator on the rigid body (an absorber, say), which the library "
-                f"does not have, rather than a flexible chassis mode.</p>")
+    test = eff.get("deformation")
+    if test is not None and test["p_value"] > DEFORMATION_ALPHA:
+        note = (f"<p>Note: the fitted mode does not deform the chassis significantly at the measured points "
+                f"(non-rigid part: χ² {_num(test['statistic'], 3)} on {test['dof']} degrees of freedom, p = "
+                f"{_num(test['p_value'], 2)}; {test['rigid_share']:.0%} of the shape is a rigid motion). It may be a "
+                f"resonator on the rigid body (an absorber, say), which the library does not have, rather than a "
+                f"flexible chassis mode.</p>")
     return note + (f"<p><b>{_e(eff['label'])}</b>: ΔBIC {_num(eff['dbic'], 5)}; main parameter {_e(m['name'])} = "
             f"{_num(m['value'], 5)} ± {_num(m['std'], 2)}</p><table><tr><th>parameter</th><th>value</th><th>1σ</th></tr>{rows}</table>")
 

@@ -8,11 +8,10 @@ whose ``system`` is the *nominal* system (the workflow is never told the effect)
 Hidden effects:
 
 - any library ``effects[]`` entry (added to the system and simulated by the library);
-- ``flexible_body`` (named ``body_mode`` by the library, generated richer): an explicit
-  flexible chassis degree of freedom (unit modal mass, ``frequency_hz``, ``damping_ratio``)
-  with mode shapes (x, y, z) at points and mounts *and at the suspension corners*
-  (``suspension_participation``), so the corner springs and dampers act on the mode and
-  couple it to the rigid chassis — which the library's body mode cannot represent;
+- ``flexible_body`` (named ``body_mode`` by the library, generated richer): the chassis as
+  a free-free beam in bending or torsion (:mod:`.beam`), whose first two (``modes``)
+  flexible modes are all added, with shape fields at every point, mount and suspension
+  corner; the library fits one mode with free participations;
 - ``tuned_absorber`` (out of the library): a mass on a spring and damper at a chassis point
   or mount (``at``) along ``direction``, tuned to ``frequency_hz`` with ``damping_ratio``;
 - ``force_component`` (out of the library): an extra order-2 force of constant amplitude
@@ -38,6 +37,8 @@ from models.response import dynamic_matrices, term_gains
 from models.rigid import point_map
 from models.statics import idle_point
 from models.system import EFFECT_TYPES, RodMount, parse_system
+
+from .beam import beam_body_modes
 
 OUT_OF_LIBRARY = ("tuned_absorber", "force_component")
 RICHER = {"flexible_body": "body_mode"}
@@ -118,37 +119,13 @@ def simulate_hidden(system: dict, effect: dict | None, channels: list[dict], rpm
     data = copy.deepcopy(system)
     kind = (effect or {}).get("type")
     specs = [_spec_of(c) for c in channels]
-    if effect is None or kind in EFFECT_TYPES:
-        if effect is not None:
+    if effect is None or kind in EFFECT_TYPES or kind == "flexible_body":
+        if kind == "flexible_body":  # the beam's modes, simulated by the library
+            data["effects"] = list(data.get("effects", [])) + beam_body_modes(parse_system(data), effect)
+        elif effect is not None:
             data["effects"] = list(data.get("effects", [])) + [effect]
-        spec = parse_system(data)
-        batch = batch_from_spec(spec)
+        batch = batch_from_spec(parse_system(data))
         x, tangent = solve_augmented(batch, rpm)
-        return channels_from_response(batch, specs, rpm, x, tangent)[0]
-    if kind == "flexible_body":
-        data["effects"] = list(data.get("effects", [])) + [{
-            "type": "body_mode", "frequency_hz": effect["frequency_hz"], "damping_ratio": effect["damping_ratio"],
-            "participation": effect["participation"]}]
-        spec = parse_system(data)
-        batch = batch_from_spec(spec)
-        n = 12 + batch.mode_freq.shape[1]
-        mode = n - 1
-        corners = {c.name: c for c in spec.suspension}
-        t_c = batch.corner_maps()[0]
-
-        def suspension(omega):
-            dz = np.zeros((len(omega), n, n), dtype=complex)
-            for name, phi in effect.get("suspension_participation", {}).items():
-                s = list(corners).index(name)
-                kc = np.diag(corners[name].k)[None] + 1j * omega[:, None, None] * np.diag(corners[name].c)[None]
-                phi = np.asarray(phi, dtype=float)
-                cross = np.einsum("ai,wab,b->wi", t_c[s], kc, phi)  # T_cᵀ (K + iωC) φ
-                dz[:, 6:12, mode] += cross
-                dz[:, mode, 6:12] += cross
-                dz[:, mode, mode] += np.einsum("a,wab,b->w", phi, kc, phi)
-            return dz, np.zeros((len(omega), n), dtype=complex)
-
-        x, tangent = solve_augmented(batch, rpm, [suspension])
         return channels_from_response(batch, specs, rpm, x, tangent)[0]
     spec = parse_system(data)
     batch = batch_from_spec(spec)

@@ -12,8 +12,9 @@ Verdicts
   reduced χ² above ``1 + 3·sqrt(2/ν)``, a runs test z below ``RUNS_Z_LIMIT`` (too few sign
   changes along rpm), or a channel whose residual has a smooth trend in frequency
   (:func:`.residuals.smooth_structure`, family-wise p < 1e-4); the report says where. Also
-  when an added body mode's shape is more than ``RIGID_LIMIT`` a rigid motion of the chassis
-  (:func:`rigid_like`): that is a resonator on the rigid body, not a chassis mode.
+  when an added body mode does not deform the chassis significantly (its shape's non-rigid
+  part at the measured points, p > ``DEFORMATION_ALPHA``; :mod:`.deformation`): the data are
+  then as well explained by a resonator on the rigid chassis, which the library does not have.
 
 The greedy loop stops as soon as the reduced χ² is within ``1 ± 3·sqrt(2/ν)`` and the runs
 test passes.
@@ -25,19 +26,18 @@ import time
 import numpy as np
 
 from models.layout import batch_from_spec
-from models.rigid import point_map
 from models.system import parse_system
 
 from .localise import gap_table, in_situ_stiffness, localise
 from .measurement import Measurement
-from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, search
+from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, refit_jointly, search
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
+from .deformation import DEFORMATION_ALPHA, deformation_test
 
 MAX_EFFECTS = 2
+# Effects the greedy second step may add again: a chassis has more than one body mode.
+REPEATABLE = {"body_mode"}
 RUNS_Z_LIMIT = -4.0
-# A body mode whose shape is more than this share a rigid motion of the chassis is named a
-# resonator on the rigid body (outside the library): the verdict is `unexplained`.
-RIGID_LIMIT = 0.95
 
 
 def consistent(chi2: float, nu: int, runs: float, smooth_p: float = 1.0) -> bool:
@@ -93,9 +93,10 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             if best.dbic <= threshold:
                 break
             added.append(best)
-            labels.add(best.label)
-            spec = _with_effects(spec, [best.effect])
-            chi2 = best.chi2
+            if best.candidate.type not in REPEATABLE:
+                labels.add(best.label)
+            chi2 = best.chi2 if len(added) == 1 else refit_jointly(target, base, added)
+            spec = _with_effects(base, [r.effect for r in added])
         p_total = sum(r.candidate.p for r in added)
         model1 = target.simulate(batch_from_spec(spec))[0]
         after = localise(target, model1, p_total)
@@ -104,8 +105,12 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
         report_effects = [r.summary() for r in added]
         for r, summary in zip(added, report_effects):
             if r.candidate.type == "body_mode":
-                summary["rigid_like_shape"] = rigid_like(base, summary["parameters"])
-        resonator = any(e.get("rigid_like_shape", 0.0) > RIGID_LIMIT for e in report_effects)
+                summary["deformation"] = deformation_test(base, [q.name for q in r.candidate.params], r.theta, r.cov)
+        # A named body mode whose deformation of the chassis is not significant may be a
+        # resonator. The rule guards the name the verdict gives (the first effect); a second,
+        # weaker body mode (one above the band, say) only closes the fit and keeps its test.
+        first = report_effects[0] if report_effects else {}
+        resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
         if not added:
             verdict = "none" if ok else "unexplained"
         elif not ok or resonator:
@@ -128,8 +133,8 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             "effect": report_effects[0] if added else None,
             "runner_ups": steps[0]["runner_ups"] if steps else [],
             "ambiguous_with": ([steps[0]["best"]] + steps[0]["rivals"]) if ambiguous else [],
-            "unexplained": ({"reason": ("a body mode whose shape is a rigid motion of the chassis: a resonator on the body, "
-                                        "outside the library" if resonator and ok else "structured residuals"),
+            "unexplained": ({"reason": ("a body mode that does not deform the chassis (its shape is a rigid motion "
+                                        "at the measured points): a resonator on the body, outside the library" if resonator and ok else "structured residuals"),
                              "where": after["where"], "reduced_chi2": after["reduced_chi2"], "runs_z": after["runs_z"],
                              "structured_channels": after["structured_channels"], "partial_effects": [r.summary() for r in added]} if verdict == "unexplained" else None),
             "steps": steps,
@@ -144,32 +149,6 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             "elapsed_s": time.perf_counter() - t0,
         }
         return report
-
-
-def rigid_like(spec, parameters: dict) -> float:
-    """Share of a fitted body-mode shape that a rigid motion of the chassis explains, 0…1.
-
-    The participations (x, y, z; absent components 0) at the named points and mounts are
-    projected, by least squares, on the rigid motions ``u + θ × (r − r̄)`` of the same points
-    (6 parameters). An elastic mode of a free body is mass-orthogonal to its rigid motions, so
-    a "mode" whose shape is almost all rigid is a resonator on the rigid body (an absorber,
-    say), not a flexible chassis mode (``RIGID_LIMIT``)."""
-    where = {m.name: m.position for m in spec.mounts} | {p.name: p.position for p in spec.points}
-    shape: dict[str, list[float]] = {}
-    for key, v in parameters.items():
-        if key.startswith("participation."):
-            name, i = key[len("participation."):-3], int(key[-2])
-            shape.setdefault(name, [0.0, 0.0, 0.0])[i] = v["value"]
-    if len(shape) < 3:
-        return float("nan")
-    r = np.array([where[n] for n in shape], dtype=float)
-    r -= r.mean(axis=0)
-    rows = np.concatenate([point_map(ri) for ri in r])  # (3P, 6)
-    u = np.concatenate([shape[n] for n in shape])
-    if not np.any(u):
-        return float("nan")
-    c, *_ = np.linalg.lstsq(rows, u, rcond=None)
-    return float(1.0 - np.sum((u - rows @ c) ** 2) / np.sum(u**2))
 
 
 def _in_situ_suspect(insitu: list[dict]) -> str | None:
