@@ -306,7 +306,7 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
     noises = sorted({r["noise"] for r in rows})
     nch = sorted({r["n_channels"] for r in rows})
     nrpm = sorted({r.get("n_rpm", 61) for r in rows})
-    lines += ["", f"ΔBIC threshold {threshold:g}; noise levels {', '.join(f'{n:.0%}' for n in noises)}; "
+    lines += ["", f"ΔBIC threshold {threshold:g}; noise levels {', '.join(f'{100 * n:g}%' for n in noises)}; "
               f"{' or '.join(str(n) for n in nch)} channels × {' or '.join(str(n) for n in nrpm)} rpm; {len(rows)} measurements.", "",
               "| target | measured | met |", "|---|---|---|",
               f"| named-effect cases correct (type and mount) ≥ 90 % | {f['library_correct']}/{f['library_cases']} = {f['library_correct_share']:.0%} | {'yes' if f['library_correct_share'] >= 0.9 else '**no**'} |",
