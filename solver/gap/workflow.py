@@ -28,11 +28,11 @@ import numpy as np
 from models.layout import batch_from_spec
 from models.system import parse_system
 
+from .deformation import DEFORMATION_ALPHA, deformation_test
 from .localise import gap_table, in_situ_stiffness, localise
 from .measurement import Measurement
 from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, refit_jointly, search
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
-from .deformation import DEFORMATION_ALPHA, deformation_test
 
 MAX_EFFECTS = 2
 # Effects the greedy second step may add again: a chassis has more than one body mode.
