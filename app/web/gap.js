@@ -83,6 +83,11 @@
         t.appendChild(el("tr")).append(el("td", { class: "text" }, k), el("td", {}, fmt(p.value, 5)), el("td", {}, fmt(p.std, 2)));
       }
       box.appendChild(t);
+      const d = eff.deformation;
+      if (d && d.p_value !== null && d.p_value !== undefined) {
+        box.appendChild(el("p", {}, `Deformation of the chassis at the measured points: χ² ${fmt(d.statistic, 3)} on ${d.dof} ` +
+          `degrees of freedom, p = ${fmt(d.p_value, 2)} (a body mode needs p < 0.001); ${fmt(100 * d.rigid_share, 3)} % of the shape is a rigid motion.`));
+      }
     }
     if ((rep.ambiguous_with || []).length) {
       box.appendChild(el("p", {}, "Not told apart: " + rep.ambiguous_with.map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 5)})`).join(", ")));

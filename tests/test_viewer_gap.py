@@ -1,0 +1,91 @@
+"""The model-gap page (app/web/gap.html) in Debian's Chromium (headless, python playwright)
+against a real server (tests/viewer_server.py: uvicorn on a free port, temporary SQLite).
+
+The page's verdict, effects, deformation test and overlays are compared with the API's own
+report for the same example (a direct POST /api/gap and GET /api/gap/{id}). Without
+/usr/bin/chromium (or playwright) these tests skip, unless MOUNTOPT_REQUIRE_BROWSER=1 (CI).
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+
+from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
+from .viewer_server import ViewerServer
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    srv = ViewerServer(tmp_path_factory.mktemp("gap-viewer") / "viewer.sqlite").start()
+    try:
+        yield srv
+    finally:
+        srv.stop()
+
+
+def api_report(server, example: str) -> dict:
+    status, body = server.post_json("/api/gap", {"example": example})
+    assert status == 202, body
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        job = server.get_json(f"/api/gap/{body['id']}")
+        if job["status"] in ("done", "failed"):
+            assert job["status"] == "done", job
+            return job["report"]
+        time.sleep(0.3)
+    raise AssertionError("the gap job did not finish in 120 s")
+
+
+def run_example(page, server, example: str):
+    page.goto(f"{server.url}/gap.html?example={example}")
+    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=120_000)
+
+
+def test_page_lists_the_examples_and_is_linked(page, server):
+    page.goto(server.url + "/")
+    link = page.wait_for_selector("header.top a[href='/gap.html']")
+    assert "gap" in link.inner_text().lower()
+    page.goto(f"{server.url}/gap.html")
+    page.wait_for_function("document.querySelectorAll('#example option').length > 1", timeout=30_000)
+    options = page.eval_on_selector_all("#example option", "os => os.map((o) => o.value).filter(Boolean)")
+    assert options == server.get_json("/api/gap/examples")["examples"]
+    assert sorted(options) == sorted(p.stem.removeprefix("measurement-") for p in (ROOT / "examples").glob("measurement-*.json"))
+    assert page.is_hidden("#result")
+    assert page.console.unexpected() == []
+
+
+def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlays(page, server):
+    report = api_report(server, "absorber")
+    run_example(page, server, "absorber")
+    assert page.inner_text("#verdict") == f"Verdict: {report['verdict']}"
+    effects = page.inner_text("#effects")
+    first = report["effects"][0]
+    assert effects.startswith(f"{first['label']}: ΔBIC")
+    assert f"Unexplained: {report['unexplained']['reason']}" in effects
+    # its first fit is a body mode (the absorber's best library stand-in): the page gives its
+    # deformation test with the API's numbers
+    assert first["type"] == "body_mode"
+    d = first["deformation"]
+    assert f"on {d['dof']} degrees of freedom" in effects
+    shown = float(effects.split("p = ")[1].split(" ")[0])
+    assert shown == pytest.approx(d["p_value"], rel=0.05)
+    # one overlay per channel, labelled with the channel's name
+    labels = page.eval_on_selector_all("#overlays svg", "ss => ss.map((s) => s.getAttribute('aria-label'))")
+    assert labels == [o["channel"] for o in report["overlays"]]
+    assert page.console.unexpected() == []
+
+
+def test_bad_measurement_shows_the_field_and_reason(page, server):
+    page.goto(f"{server.url}/gap.html")
+    page.fill("#measurement", '{"format": "mountopt.measurement/1", "name": "x"}')
+    page.click("#run")
+    page.wait_for_selector("#gap-errors li", timeout=30_000)
+    errors = page.eval_on_selector_all("#gap-errors li", "ls => ls.map((l) => l.textContent)")
+    status, body = server.post_json("/api/gap", {"format": "mountopt.measurement/1", "name": "x"})
+    assert status == 422
+    assert errors == body["errors"]
+    assert page.console.unexpected(allowed_statuses=(422,)) == []
