@@ -15,6 +15,7 @@ from solver.gap import matrix
 
 pytestmark = pytest.mark.slow
 
+
 @pytest.fixture(scope="module")
 def rows():
     return matrix._run_all(matrix.external_cases(), workers=min(2, os.cpu_count() or 1))

@@ -3,7 +3,7 @@
 The workflow is never told the hidden effect. The cases and the figures are those of
 ``python -m solver.gap.matrix`` (docs/model-gap.md): every library effect at two magnitudes
 and two noise levels, 60 null seeds, two out-of-library effects at two magnitudes and two
-noise levels, and a confusable pair. About 3 minutes on 2 cores.
+noise levels, and a confusable pair. About 6.5 minutes on 2 cores.
 """
 from __future__ import annotations
 

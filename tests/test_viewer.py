@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from .browser_support import VIEWPORT, Console, browser, page, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import ViewerServer, run_small_study, small_study, store_fake_study
+from .viewer_server import run_small_study, serve_for_module, small_study, store_fake_study
 
 ROOT = Path(__file__).resolve().parent.parent
 SHOTS = ROOT / "docs" / "screenshots"
@@ -26,12 +26,9 @@ SHOTS = ROOT / "docs" / "screenshots"
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    srv = ViewerServer(tmp_path_factory.mktemp("viewer") / "viewer.sqlite").start()
-    srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
-    try:
+    for srv in serve_for_module(tmp_path_factory, "viewer"):
+        srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
         yield srv
-    finally:
-        srv.stop()
 
 
 def open_study(page, server, study_id=None, state="ready"):

@@ -13,18 +13,14 @@ from pathlib import Path
 import pytest
 
 from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import ViewerServer
+from .viewer_server import serve_for_module
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    srv = ViewerServer(tmp_path_factory.mktemp("gap-viewer") / "viewer.sqlite").start()
-    try:
-        yield srv
-    finally:
-        srv.stop()
+    yield from serve_for_module(tmp_path_factory, "gap-viewer")
 
 
 def api_report(server, example: str) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import ViewerServer
+from .viewer_server import serve_for_module
 
 ROOT = Path(__file__).resolve().parent.parent
 SHOTS = ROOT / "docs" / "screenshots"
@@ -27,11 +27,7 @@ REM_HEM = "ride-seed001-rem-vs-hem.json"
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    srv = ViewerServer(tmp_path_factory.mktemp("ride-viewer") / "viewer.sqlite").start()
-    try:
-        yield srv
-    finally:
-        srv.stop()
+    yield from serve_for_module(tmp_path_factory, "ride-viewer")
 
 
 @pytest.fixture(scope="module")

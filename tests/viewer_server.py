@@ -97,6 +97,16 @@ class ViewerServer:
             return exc.code, json.loads(exc.read() or b"null")
 
 
+def serve_for_module(tmp_path_factory, name: str):  # noqa: ANN001
+    """The body of a module-scoped server fixture: ``yield from serve_for_module(...)``
+    yields a started server on a fresh SQLite file and stops it afterwards."""
+    srv = ViewerServer(tmp_path_factory.mktemp(name) / "viewer.sqlite").start()
+    try:
+        yield srv
+    finally:
+        srv.stop()
+
+
 def small_study(population: int = 16, generations: int = 3, samples: int = 6, seed: int = 3) -> dict:
     """The shipped robust study (30 variables, 6 objectives) at a test-sized budget."""
     data = json.loads((EXAMPLES / "robust-study.json").read_text())

@@ -30,6 +30,8 @@ import numpy as np
 
 from models.system import SystemSpec
 
+from .deformation import measured_chassis_locations
+
 BENDING_BETA = (4.730040744862704, 7.853204624095838, 10.995607838001671)
 
 
@@ -49,17 +51,10 @@ def _bending_shape(k: int, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return w(xi) / norm, dw(xi) / norm
 
 
-def _locations(spec: SystemSpec) -> dict[str, np.ndarray]:
-    """Every chassis location a body mode can name: chassis points, mounts, corners."""
-    out = {p.name: np.asarray(p.position, float) for p in spec.points if p.body == "chassis"}
-    out |= {m.name: np.asarray(m.position, float) for m in spec.mounts}
-    out |= {c.name: np.asarray(c.position, float) for c in spec.suspension}
-    return out
-
-
 def beam_body_modes(spec: SystemSpec, effect: dict) -> list[dict]:
     """The ``flexible_body`` effect as library ``body_mode`` entries, one per beam mode."""
-    where = _locations(spec)
+    # every chassis location a body mode can name: mounts, chassis points, corners
+    where = measured_chassis_locations(spec) | {c.name: c.position for c in spec.suspension}
     xs = np.array([r[0] for r in where.values()])
     x_front = float(effect.get("x_front", xs.max()))
     x_rear = float(effect.get("x_rear", xs.min()))

@@ -46,6 +46,8 @@ from models.layout import batch_from_spec
 from models.statics import idle_point
 from models.system import RodMount, SystemSpec
 
+from .deformation import measured_chassis_locations
+
 _INDEX = re.compile(r"^(.*)\[(\d)\]$")
 
 
@@ -159,7 +161,6 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     f_lo, f_hi = band_hz
     f_mid = float(np.sqrt(f_lo * f_hi))
     out: list[Candidate] = []
-    chassis_points = [p.name for p in spec.points if p.body == "chassis"]
     for j, m in enumerate(spec.mounts):
         rod = isinstance(m, RodMount)
         axes = ["axial"] if rod else ["u", "v", "w", "all"]
@@ -217,7 +218,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                      np.array(starts), "resonance_hz", m.name, ax))
     # body mode: x, y, z participation at every mount's chassis side, chassis point and
     # suspension corner (where the corner springs and dampers act on the mode)
-    where = [m.name for m in spec.mounts] + chassis_points
+    where = list(measured_chassis_locations(spec))
     corners = [c.name for c in spec.suspension]
     params = [Param("frequency_hz", ["frequency_hz"], 8.0, 120.0, log=True),
               Param("damping_ratio", ["damping_ratio"], 0.003, 0.5, log=True)]
