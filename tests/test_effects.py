@@ -269,7 +269,7 @@ def test_extra_path_leaves_the_tangents_of_nonlinear_mounts_as_they_were():
 def test_bracket_with_a_node_mass_equals_an_explicit_node():
     # A 3-DOF chain written out by hand (powertrain z, the four bracket nodes lumped, chassis
     # z): rubber K_r between powertrain and node, bracket K_b between node and chassis, node
-    # mass 4 m_b. The library eliminates the node instead (models.mounts.bracket_node_gains).
+    # mass 4 m_b. The library eliminates the node instead (models.mounts.mount_gains).
     from models.channels import ChannelSpec, simulate_channels
 
     kb, loss_b, mb = 8.0e5, 2.0, 1.5
