@@ -163,16 +163,40 @@ def run_studies(url: str, procs: Processes, names: list[str], deadline: float) -
     return out
 
 
+def run_gap(url: str, procs: Processes, deadline: float) -> dict:
+    """A model-gap run on the shipped example, run by the service's workers; its report."""
+    with httpx.Client(base_url=url, timeout=30) as http:
+        r = http.post("/api/gap", json={"example": "compact-inertia"})
+        if r.status_code != 202:
+            raise SmokeFailure(f"POST /api/gap gave {r.status_code}: {r.text[:500]}")
+        run_id = r.json()["id"]
+        while (run := http.get(f"/api/gap/{run_id}").json())["status"] in ("queued", "running"):
+            if time.time() > deadline:
+                raise SmokeFailure(f"model-gap run {run_id} still {run['status']} at the deadline ({run['progress']})")
+            procs.check_alive()
+            time.sleep(0.2)
+        effect = (run.get("report") or {}).get("effect") or {}
+        if run["status"] != "done" or effect.get("type") != "powertrain_inertia":
+            raise SmokeFailure(f"model-gap run {run_id} ended {run['status']} with {effect.get('type')!r} "
+                               f"(expected powertrain_inertia): {run.get('errors')}")
+        if http.get(f"/api/gap/{run_id}/report.html").status_code != 200:
+            raise SmokeFailure(f"model-gap run {run_id}: no HTML report")
+        return run
+
+
 def phase_sqlite(workdir: Path) -> str:
     t0 = time.time()
     procs = Processes(workdir)
     try:
         url = procs.serve(["--db", str(workdir / "smoke.sqlite"), "--workers", "1"], env_for(None), "serve-sqlite")
         [detail] = run_studies(url, procs, ["smoke sqlite"], t0 + PHASE_TIMEOUT_S)
+        gap = run_gap(url, procs, t0 + PHASE_TIMEOUT_S)
     finally:
         procs.stop()
     return (f"smoke sqlite: OK study {detail['id']} succeeded, {detail['generations_done']} generations, "
-            f"front {detail['front']} designs ({detail['feasible']} feasible, non-dominated) in {time.time() - t0:.1f} s")
+            f"front {detail['front']} designs ({detail['feasible']} feasible, non-dominated); model-gap run "
+            f"{gap['verdict']} ({gap['report']['effect']['type']}); "
+            f"in {time.time() - t0:.1f} s")
 
 
 def _pg_admin():
@@ -207,6 +231,7 @@ def phase_postgres(workdir: Path) -> str:
         for i in range(2):
             procs.start(["worker"], env, f"worker-{i}")
         details = run_studies(api, procs, ["smoke postgres 1", "smoke postgres 2"], t0 + PHASE_TIMEOUT_S)
+        gap = run_gap(api, procs, t0 + PHASE_TIMEOUT_S)
         with httpx.Client(base_url=api, timeout=30) as http:
             db = http.get("/healthz").json().get("database")
         if db != "postgresql":
@@ -223,7 +248,8 @@ def phase_postgres(workdir: Path) -> str:
             pass
     fronts = ", ".join(f"study {d['id']}: {d['front']} designs" for d in details)
     return (f"smoke postgres: OK {len(details)} studies succeeded once each on 2 worker processes "
-            f"(ran on pid {', '.join(workers)}); {fronts}; in {time.time() - t0:.1f} s")
+            f"(ran on pid {', '.join(workers)}); {fronts}; model-gap run {gap['verdict']} "
+            f"({gap['report']['effect']['type']}); in {time.time() - t0:.1f} s")
 
 
 def main() -> int:

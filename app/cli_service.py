@@ -231,7 +231,7 @@ def register(subparsers) -> None:  # noqa: ANN001
 
     worker = subparsers.add_parser("worker", help="run a worker process (uses DATABASE_URL)")
     worker.add_argument("--db", help="SQLite file when DATABASE_URL is not set")
-    worker.add_argument("--max-studies", type=int, default=None, help="exit after this many studies")
+    worker.add_argument("--max-studies", type=int, default=None, help="exit after this many studies or model-gap runs")
     worker.add_argument("--exit-when-idle", action="store_true", help="exit when the queue is empty")
     worker.add_argument("--processes", type=positive_int, default=None,
                         help="local evaluation processes (default 1: in the worker process, a thread per core; "

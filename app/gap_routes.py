@@ -1,93 +1,115 @@
 """HTTP API of the model-gap workflow: ``/api/gap``.
 
 - ``POST /api/gap``: a ``mountopt.measurement/1`` object, or ``{"example": NAME}`` for
-  ``examples/measurement-NAME.json`` (or the full file name). The measurement is validated
-  at once (422 with field paths on bad input); the run starts in a background thread and
-  the answer is ``202 {"id", "status"}``.
+  ``examples/measurement-NAME.json``. The measurement is validated at once (422 with field
+  paths on bad input) and stored as a queued run; a worker runs it (app/worker.py, model-gap
+  runs go before studies). The answer is ``202 {"id", "status", "url"}`` with ``Location``.
+- ``GET /api/gap``: the caller's runs, newest first (paged, without reports).
 - ``GET /api/gap/examples``: the example measurements.
-- ``GET /api/gap/{id}``: ``{"id", "status": queued|running|done|failed, "progress",
-  "report" (when done), "errors" (when failed)}``.
+- ``GET /api/gap/{id}``: ``{"id", "name", "status": queued|running|done|failed,
+  "progress", "attempts", times, "report" (when done), "errors" (when failed)}``.
 - ``GET /api/gap/{id}/report.html``: the self-contained HTML report (409 until done).
+- ``GET /api/gap/{id}/system.json``: the updated system, nominal plus ``effects[]`` (409
+  until done).
+- ``DELETE /api/gap/{id}``: remove the run (a worker running it drops it).
 
-Jobs live in an in-memory registry of at most ``MAX_JOBS`` entries (the oldest finished job
-is dropped first; 429 when all are still running, at most ``MAX_RUNNING`` run at once). They
-do not survive a restart of the process, and each API process has its own registry.
-A system given by file name is looked up in examples/ only (no paths).
+Runs live in the store (table ``gap_runs``): they survive a restart of the API and of the
+workers, and a run whose worker is killed is requeued after the stale timeout and run again
+(app/gap_storage.py). With auth on, a run belongs to the token that submitted it, exactly
+as a study does; the pending limit ``max_gap_runs_per_owner`` (queued or running) is per
+owner (429 past it). A system given by file name is looked up in examples/ only (no paths).
 """
 from __future__ import annotations
 
+import datetime as dt
 import json
-import threading
-import time
-import uuid
-from collections import OrderedDict
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Request
-from fastapi.responses import HTMLResponse, JSONResponse, Response
+from fastapi import APIRouter, Path as PathParam, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import HTMLResponse
+from pydantic import BaseModel
 
-from .api.schemas import ErrorResponse
+from .api.deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
+from .api.errors import ApiError, SafeJSONResponse, read_json
+from .api.schemas import ErrorResponse, MessageResponse
+from .gap_storage import GapRunStore
+from .storage import QuotaExceeded
 
 router = APIRouter(prefix="/api/gap", tags=["gap"])
 
-MAX_JOBS = 32
-MAX_RUNNING = 2
-MAX_BODY_BYTES = 32 * 1024 * 1024
 EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
+GapStatus = Literal["queued", "running", "done", "failed"]
+RunId = Annotated[str, PathParam(max_length=64, description="the run's id (24 hex digits)")]
 
-_jobs: "OrderedDict[str, dict]" = OrderedDict()
-_lock = threading.Lock()
+
+class GapRunCreated(BaseModel):
+    id: str
+    status: GapStatus
+    url: str
 
 
-def _errors(status: int, lines: list[str]) -> JSONResponse:
-    items = []
-    for line in lines:
-        path, sep, msg = line.partition(": ")
-        if not sep:
-            path, msg = "(top level)", line
-        items.append({"path": path, "msg": msg})
-    return JSONResponse(status_code=status, content={"detail": items, "errors": [f"{i['path']}: {i['msg']}" for i in items]})
+class GapRunSummary(BaseModel):
+    id: str
+    name: str
+    owner: str
+    status: GapStatus
+    progress: str
+    verdict: str | None
+    attempts: int
+    created_at: dt.datetime
+    started_at: dt.datetime | None
+    finished_at: dt.datetime | None
+
+
+class GapRunPage(BaseModel):
+    items: list[GapRunSummary]
+    total: int
+    limit: int
+    offset: int
+
+
+class GapRunPublic(GapRunSummary):
+    report: dict[str, Any] | None = None
+    errors: list[str] | None = None
 
 
 def example_names() -> list[str]:
     return sorted(p.stem.removeprefix("measurement-") for p in EXAMPLES_DIR.glob("measurement-*.json"))
 
 
-def _reject_constant(name: str):
-    raise ValueError(f"{name} is not allowed (JSON numbers must be finite)")
+def _validated(data: Any) -> tuple[dict[str, Any], str]:
+    """The measurement to store (an example's file read in) and its name; ApiError(422)."""
+    from solver.gap.measurement import MeasurementFileError, parse_measurement
 
-
-def _run(job_id: str, measurement) -> None:
-    from solver.gap.workflow import run_gap
-
-    job = _jobs[job_id]
-    job["status"], job["started"], job["progress"] = "running", time.time(), "starting"
-
-    def progress(msg: str) -> None:
-        job["progress"] = msg
-
+    if isinstance(data, dict) and set(data) == {"example"}:
+        name = data["example"]
+        names = example_names()
+        stem = name.removeprefix("measurement-").removesuffix(".json") if isinstance(name, str) else None
+        if stem not in names:
+            raise ApiError(422, [f"example: unknown example {name!r} (examples: {', '.join(names) or 'none'})"])
+        data = json.loads((EXAMPLES_DIR / f"measurement-{stem}.json").read_text())
     try:
-        job["report"] = run_gap(measurement, progress=progress)
-        job["status"], job["progress"] = "done", "done"
-    except Exception as exc:  # noqa: BLE001 - a failed job is reported, never raised
-        job["status"], job["errors"] = "failed", [f"(top level): the run failed: {type(exc).__name__}: {exc}"]
-    job["finished"] = time.time()
+        measurement = parse_measurement(data, allow_paths=False)
+    except MeasurementFileError as exc:
+        raise ApiError(422, exc.errors) from None
+    return data, measurement.name
 
 
-def _admit() -> str | None:
-    """Make room in the registry; None when every slot is busy."""
-    with _lock:
-        running = sum(j["status"] in ("queued", "running") for j in _jobs.values())
-        if running >= MAX_RUNNING:
-            return None
-        while len(_jobs) >= MAX_JOBS:
-            old = next((k for k, j in _jobs.items() if j["status"] in ("done", "failed")), None)
-            if old is None:
-                return None
-            del _jobs[old]
-        job_id = uuid.uuid4().hex[:12]
-        _jobs[job_id] = {"id": job_id, "status": "queued", "progress": "queued", "created": time.time()}
-        return job_id
+_ERROR = {"model": ErrorResponse}
+_MESSAGE = {"model": MessageResponse}
+START_RESPONSES = {202: {"description": "the run is queued; poll Location"},
+                   422: {**_ERROR, "description": "invalid measurement, with field paths"},
+                   429: {**_ERROR, "description": "too many model-gap runs pending for this owner"}}
+RUN_RESPONSES = {404: {**_MESSAGE, "description": "no such run"}}
+# explicit JSON content: the HTML report's route would document its errors as text/html
+_JSON = "#/components/schemas/{}"
+DONE_RESPONSES = {
+    404: {"description": "no such run",
+          "content": {"application/json": {"schema": {"$ref": _JSON.format("MessageResponse")}}}},
+    409: {"description": "the run has not finished",
+          "content": {"application/json": {"schema": {"$ref": _JSON.format("ErrorResponse")}}}}}
 
 
 @router.get("/examples", summary="Example measurements for POST /api/gap {\"example\": name}")
@@ -95,74 +117,67 @@ def list_examples() -> dict:
     return {"examples": example_names()}
 
 
-_ERROR = {"model": ErrorResponse}
-START_RESPONSES = {202: {"description": "the run started; poll Location"},
-                   413: {**_ERROR, "description": "request body too large"},
-                   422: {**_ERROR, "description": "invalid measurement, with field paths"},
-                   429: {**_ERROR, "description": "too many model-gap runs at once"}}
-JOB_RESPONSES = {404: {**_ERROR, "description": "no such job (jobs do not survive a restart)"}}
-_ERROR_SCHEMA = {"type": "object", "properties": {"detail": {"type": "array"}, "errors": {"type": "array", "items": {"type": "string"}}}}
-
-
-@router.post("", status_code=202, summary="Start a model-gap run on a measurement", responses=START_RESPONSES,
+@router.post("", status_code=202, response_model=GapRunCreated, responses=START_RESPONSES,
+             summary="Queue a model-gap run on a measurement",
              openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {"type": "object"}}}}})
-async def start_gap(request: Request):
-    from solver.gap.measurement import MeasurementFileError, parse_measurement
-
-    raw = await request.body()
-    if len(raw) > MAX_BODY_BYTES:
-        return _errors(413, [f"(top level): body larger than {MAX_BODY_BYTES} bytes"])
+async def start_gap(request: Request, response: Response, storage: StorageDep, settings: SettingsDep,
+                    principal: WriterDep) -> GapRunCreated:
+    request.app.state.submit_limiter.hit(principal.name)
+    data = await read_json(request, settings.max_body_bytes)
+    measurement, name = await run_in_threadpool(_validated, data)
     try:
-        data = json.loads(raw.decode("utf-8-sig"), parse_constant=_reject_constant)
-    except (UnicodeDecodeError, ValueError) as exc:
-        msg = f"invalid JSON: {exc.msg} (line {exc.lineno} column {exc.colno})" if isinstance(exc, json.JSONDecodeError) else f"invalid JSON: {exc}"
-        return _errors(422, [f"(top level): {msg}"])
-    base_dir = None
-    if isinstance(data, dict) and set(data) == {"example"}:
-        name = data["example"]
-        names = example_names()
-        if not isinstance(name, str) or name.removeprefix("measurement-").removesuffix(".json") not in names:
-            return _errors(422, [f"example: unknown example {name!r} (examples: {', '.join(names) or 'none'})"])
-        path = EXAMPLES_DIR / f"measurement-{name.removeprefix('measurement-').removesuffix('.json')}.json"
-        data = json.loads(path.read_text())
-        base_dir = EXAMPLES_DIR
-    try:
-        measurement = parse_measurement(data, base_dir=base_dir, allow_paths=False)
-    except MeasurementFileError as exc:
-        return _errors(422, exc.errors)
-    job_id = _admit()
-    if job_id is None:
-        return _errors(429, [f"(top level): {MAX_RUNNING} model-gap runs are already running; try again later"])
-    threading.Thread(target=_run, args=(job_id, measurement), name=f"gap-{job_id}", daemon=True).start()
-    return JSONResponse(status_code=202, content={"id": job_id, "status": "queued"},
-                        headers={"Location": f"/api/gap/{job_id}"})
+        run = await run_in_threadpool(GapRunStore(storage).create, measurement, name=name, owner=principal.name,
+                                      max_pending=settings.max_gap_runs_per_owner)
+    except QuotaExceeded as exc:
+        raise ApiError(429, [f"(owner): {exc} (MOUNTOPT_MAX_GAP_RUNS_PER_OWNER); try again when one has finished"])
+    url = f"/api/gap/{run.id}"
+    response.headers["Location"] = url
+    return GapRunCreated(id=run.id, status=run.status, url=url)
 
 
-@router.get("/{job_id}", summary="Status of a model-gap run, and its report when done", responses=JOB_RESPONSES)
-def get_gap(job_id: str):
-    from solver.gap.report import _finite
-
-    job = _jobs.get(job_id)
-    if job is None:
-        return _errors(404, [f"id: no model-gap job {job_id!r} (jobs do not survive a restart)"])
-    body = {k: job[k] for k in ("id", "status", "progress") if k in job}
-    if job["status"] == "done":
-        body["report"] = job["report"]
-    if job["status"] == "failed":
-        body["errors"] = job["errors"]
-    return Response(json.dumps(_finite(body), allow_nan=False), media_type="application/json")
+@router.get("", response_model=GapRunPage, summary="List model-gap runs, newest first (paged)")
+def list_runs(storage: StorageDep, settings: SettingsDep, principal: PrincipalDep,
+              limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+              offset: Annotated[int, Query(ge=0, le=10**9)] = 0) -> GapRunPage:
+    limit = min(limit, settings.max_page_size)
+    rows, total = GapRunStore(storage).page(owner=principal.owner, limit=limit, offset=offset)
+    return GapRunPage(items=[GapRunSummary.model_validate(r, from_attributes=True) for r in rows],
+                      total=total, limit=limit, offset=offset)
 
 
-@router.get("/{job_id}/report.html", summary="The self-contained HTML report of a finished run",
-            response_class=HTMLResponse, responses={
-                404: {"description": "no such job", "content": {"application/json": {"schema": _ERROR_SCHEMA}}},
-                409: {"description": "the run has not finished", "content": {"application/json": {"schema": _ERROR_SCHEMA}}}})
-def get_gap_html(job_id: str):
+@router.get("/{run_id}", response_model=GapRunPublic, responses=RUN_RESPONSES,
+            summary="Status of a model-gap run, and its report when done")
+def get_run(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> GapRunPublic:
+    run = GapRunStore(storage).get(run_id, owner=principal.owner)
+    public = GapRunPublic.model_validate(run, from_attributes=True)
+    public.errors = [f"(top level): {run.error}"] if run.status == "failed" and run.error else None
+    return public
+
+
+def _finished(storage, run_id: str, owner: str | None):  # noqa: ANN001
+    run = GapRunStore(storage).get(run_id, owner=owner)
+    if run.status != "done":
+        raise ApiError(409, [f"id: run {run_id} is {run.status}, not done"])
+    return run
+
+
+@router.get("/{run_id}/report.html", response_class=HTMLResponse, responses=DONE_RESPONSES,
+            summary="The self-contained HTML report of a finished run")
+def get_run_html(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> HTMLResponse:
     from solver.gap.report import render_html
 
-    job = _jobs.get(job_id)
-    if job is None:
-        return _errors(404, [f"id: no model-gap job {job_id!r} (jobs do not survive a restart)"])
-    if job["status"] != "done":
-        return _errors(409, [f"id: job {job_id} is {job['status']}, not done"])
-    return HTMLResponse(render_html(job["report"]))
+    return HTMLResponse(render_html(_finished(storage, run_id, principal.owner).report))
+
+
+@router.get("/{run_id}/system.json", responses=DONE_RESPONSES,
+            summary="The updated system of a finished run: the nominal one plus effects[]")
+def get_run_system(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> SafeJSONResponse:
+    run = _finished(storage, run_id, principal.owner)
+    return SafeJSONResponse(run.report["updated_system"],
+                            headers={"Content-Disposition": f'attachment; filename="system-updated-{run_id}.json"'})
+
+
+@router.delete("/{run_id}", status_code=204, responses=RUN_RESPONSES, summary="Delete a model-gap run")
+def delete_run(run_id: RunId, storage: StorageDep, principal: WriterDep) -> Response:
+    GapRunStore(storage).delete(run_id, owner=principal.owner)
+    return Response(status_code=204)

@@ -30,6 +30,7 @@ from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_handlers
 from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
 from .settings import Settings, get_settings
+from .gap_storage import GapRunStore
 from .storage import Storage
 from .worker import WorkerThread
 
@@ -52,7 +53,7 @@ def open_storage(settings: Settings, *, upgrade: bool | None = None) -> Storage:
 
 
 class _Reaper(threading.Thread):
-    """Requeues studies whose worker went silent, every heartbeat interval."""
+    """Requeues studies and model-gap runs whose worker went silent, every heartbeat interval."""
 
     def __init__(self, storage: Storage, settings: Settings):
         super().__init__(name="stale-reaper", daemon=True)
@@ -63,6 +64,8 @@ class _Reaper(threading.Thread):
             try:
                 for sid in self.storage.requeue_stale(self.settings.stale_timeout_s):
                     log.warning("requeued stale study %s", sid)
+                for run_id in GapRunStore(self.storage).requeue_stale(self.settings.stale_timeout_s):
+                    log.warning("requeued stale model-gap run %s", run_id)
             except Exception:  # noqa: BLE001
                 log.warning("stale requeue failed", exc_info=True)
 

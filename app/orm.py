@@ -9,6 +9,9 @@
 - ``checkpoints``: the latest solver checkpoint of each study (one row per study).
 - ``design_details``: cached full evaluations of Pareto designs.
 - ``api_tokens``: hashed bearer tokens (issue 8).
+- ``gap_runs``: model-gap runs (``POST /api/gap``): the measurement, status (queued,
+  running, done, failed), progress message, owning worker, heartbeat, and the report or
+  the error (revision 0003).
 
 Datetimes are timezone-aware UTC in Python on every backend.
 """
@@ -154,3 +157,33 @@ class ApiToken(Base):
     read_only: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
     last_used_at: Mapped[dt.datetime | None]
+
+
+GAP_STATUSES = ("queued", "running", "done", "failed")
+
+
+class GapRun(Base):
+    """One model-gap run; a worker claims it like a study (app/gap_storage.py)."""
+
+    __tablename__ = "gap_runs"
+    __table_args__ = (
+        CheckConstraint("status IN ('queued', 'running', 'done', 'failed')", name="status"),
+        Index("ix_gap_runs_status_created", "status", "created_at"),
+        Index("ix_gap_runs_owner_created", "owner", "created_at"),
+    )
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    owner: Mapped[str] = mapped_column(String(200), default="local")
+    measurement: Mapped[dict[str, Any]]
+    status: Mapped[str] = mapped_column(String(16), default="queued")
+    progress: Mapped[str] = mapped_column(String(500), default="queued")
+    verdict: Mapped[str | None] = mapped_column(String(32))
+    report: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    error: Mapped[str | None] = mapped_column(Text)
+    worker_id: Mapped[str | None] = mapped_column(String(200))
+    heartbeat_at: Mapped[dt.datetime | None]
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    started_at: Mapped[dt.datetime | None]
+    finished_at: Mapped[dt.datetime | None]

@@ -17,6 +17,8 @@ from fastapi import APIRouter, Body
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
+from .api.deps import PrincipalDep
+
 EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
 _EXAMPLE_RE = re.compile(r"^ride-[A-Za-z0-9._-]+\.json$")
 
@@ -52,8 +54,10 @@ def get_examples() -> dict:
 
 
 @router.post("")
-async def post_ride(body: dict = Body(...)):
-    """Run a ride scenario and return its results (see module docstring)."""
+async def post_ride(principal: PrincipalDep, body: dict = Body(...)):
+    """Run a ride scenario and return its results (see module docstring). With auth on it
+    needs a token, as every ``/api`` request does (a read-only one is enough: nothing is
+    stored)."""
     from models.ride.results import for_display
     from models.ride.scenario import ScenarioError, run_scenario
 

@@ -13,8 +13,10 @@ Limits (requests past them get 413 or 422 naming the limit):
 - ``max_study_evaluations``: population × samples × generations of one study;
 - ``max_queued_per_owner``: queued studies one owner may have waiting at once (the owner
   is the API token's name when auth is on, so this is per token; 422 past it);
-- ``submit_rate_limit`` per ``submit_rate_window_s``: study submissions one token (one
-  owner) may make in a sliding window, counted in each API process (429 with
+- ``max_gap_runs_per_owner``: model-gap runs one owner may have queued or running at once
+  (429 past it);
+- ``submit_rate_limit`` per ``submit_rate_window_s``: study and model-gap submissions one
+  token (one owner) may make in a sliding window, counted in each API process (429 with
   ``Retry-After`` past it; 0 turns the limit off).
 
 Access: ``auth`` (``MOUNTOPT_AUTH=1`` or ``mountopt serve --auth``) requires a bearer API
@@ -49,6 +51,7 @@ class Settings(BaseSettings):
     max_study_evaluations: int = Field(default=2_000_000, ge=1,
                                        description="limit of population × samples × generations")
     max_queued_per_owner: int = Field(default=20, ge=1)
+    max_gap_runs_per_owner: int = Field(default=4, ge=1, description="model-gap runs queued or running per owner")
     max_page_size: int = Field(default=200, ge=1)
     submit_rate_limit: int = Field(default=30, ge=0,
                                    description="submissions per token per submit_rate_window_s (0: unlimited)")

@@ -255,38 +255,41 @@ class Storage:
 
     def claim(self, worker_id: str) -> Claimed | None:
         """Atomically move the oldest queued study to running for ``worker_id`` (or None)."""
+        row = self.claim_oldest(Study, worker_id, (Study.id, Study.name, Study.spec, Study.attempts),
+                                 updated_at=utcnow())
+        return None if row is None else Claimed(id=row.id, name=row.name, spec=row.spec, attempts=row.attempts)
+
+    def claim_oldest(self, model: Any, worker_id: str, returning: tuple[Any, ...], **extra: Any) -> Any:
+        """queued -> running for the oldest queued row of ``model`` (studies, gap runs); the
+        returned columns of that row, or None when nothing is queued."""
         now = utcnow()
-        values = dict(status="running", worker_id=worker_id, heartbeat_at=now, updated_at=now,
-                      started_at=func.coalesce(Study.started_at, now), attempts=Study.attempts + 1)
+        values = dict(status="running", worker_id=worker_id, heartbeat_at=now,
+                      started_at=func.coalesce(model.started_at, now), attempts=model.attempts + 1, **extra)
+        oldest = select(model.id).where(model.status == "queued").order_by(model.created_at, model.id).limit(1)
         with self.session() as s:
             if self.sqlite:
                 # BEGIN IMMEDIATE (the write session) + UPDATE ... RETURNING: one statement.
-                oldest = (select(Study.id).where(Study.status == "queued")
-                          .order_by(Study.created_at, Study.id).limit(1).scalar_subquery())
-                row = s.execute(update(Study).where(Study.id == oldest, Study.status == "queued").values(**values)
-                                .returning(Study.id, Study.name, Study.spec, Study.attempts)
-                                .execution_options(synchronize_session=False)).first()
+                target = oldest.scalar_subquery()
             else:
-                study_id = s.scalar(select(Study.id).where(Study.status == "queued")
-                                    .order_by(Study.created_at, Study.id).limit(1)
-                                    .with_for_update(skip_locked=True))
-                if study_id is None:
+                target = s.scalar(oldest.with_for_update(skip_locked=True))
+                if target is None:
                     return None
-                row = s.execute(update(Study).where(Study.id == study_id).values(**values)
-                                .returning(Study.id, Study.name, Study.spec, Study.attempts)
-                                .execution_options(synchronize_session=False)).first()
-            if row is None:
-                return None
-            return Claimed(id=row.id, name=row.name, spec=row.spec, attempts=row.attempts)
+            return s.execute(update(model).where(model.id == target, model.status == "queued").values(**values)
+                             .returning(*returning).execution_options(synchronize_session=False)).first()
 
     def _guarded(self, s: Session, study_id: int, worker_id: str, /, **values: Any) -> None:
         """UPDATE the running study owned by worker_id, or raise LostClaim."""
         values.setdefault("updated_at", utcnow())
-        result = s.execute(update(Study)
-                           .where(Study.id == study_id, Study.status == "running", Study.worker_id == worker_id)
+        self.guarded_update(s, Study, study_id, worker_id, **values)
+
+    @staticmethod
+    def guarded_update(s: Session, model: Any, row_id: Any, worker_id: str, /, **values: Any) -> None:
+        """UPDATE the running row of ``model`` that worker_id holds, or raise LostClaim."""
+        result = s.execute(update(model)
+                           .where(model.id == row_id, model.status == "running", model.worker_id == worker_id)
                            .values(**values).execution_options(synchronize_session=False))
         if result.rowcount != 1:
-            raise LostClaim(f"study {study_id} is not running on worker {worker_id}")
+            raise LostClaim(f"{model.__tablename__} {row_id} is not running on worker {worker_id}")
 
     def heartbeat(self, study_id: int, worker_id: str) -> bool:
         """Refresh the heartbeat; returns cancel_requested. LostClaim if no longer ours."""
@@ -368,15 +371,18 @@ class Storage:
 
     def requeue_stale(self, timeout_s: float, *, now: dt.datetime | None = None) -> list[int]:
         """running -> queued for every study whose heartbeat is older than ``timeout_s``."""
+        return self.requeue_stale_rows(Study, timeout_s, now, updated_at=utcnow())
+
+    def requeue_stale_rows(self, model: Any, timeout_s: float, now: dt.datetime | None, **extra: Any) -> list[Any]:
         cutoff = (now or utcnow()) - dt.timedelta(seconds=timeout_s)
         with self.session() as s:
-            stale = select(Study.id).where(Study.status == "running", Study.heartbeat_at < cutoff)
+            stale = select(model.id).where(model.status == "running", model.heartbeat_at < cutoff)
             if not self.sqlite:
                 stale = stale.with_for_update(skip_locked=True)
             ids = list(s.scalars(stale))
             if ids:
-                s.execute(update(Study).where(Study.id.in_(ids), Study.status == "running")
-                          .values(status="queued", worker_id=None, updated_at=utcnow())
+                s.execute(update(model).where(model.id.in_(ids), model.status == "running")
+                          .values(status="queued", worker_id=None, **extra)
                           .execution_options(synchronize_session=False))
             return ids
 

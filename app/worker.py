@@ -1,4 +1,5 @@
-"""Workers: claim a queued study, run it, persist every generation, survive crashes.
+"""Workers: claim a queued study, run it, persist every generation, survive crashes; and
+run the queued model-gap runs (``POST /api/gap``, app/gap_storage.py) the same way.
 
 A :class:`Worker` loops (:meth:`Worker.serve`):
 
@@ -14,6 +15,10 @@ A :class:`Worker` loops (:meth:`Worker.serve`):
    back to the queue and resumes from its checkpoint elsewhere);
 6. on success the Pareto front is stored (succeeded); on any exception the study is
    marked failed with the error message, and the worker goes on with the next study.
+
+Model-gap runs are claimed before studies (a run takes seconds, a study minutes). A run has
+no checkpoints: its heartbeat and progress message are refreshed while the workflow runs,
+and a run whose worker was killed is requeued like a study and run again from the start.
 
 A worker killed with ``kill -9`` leaves its study running with a heartbeat that stops;
 after ``stale_timeout_s`` another worker (or the API) requeues it, and the next claimer
@@ -55,6 +60,7 @@ from typing import Any
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from .settings import Settings
+from .gap_storage import ClaimedGapRun, GapRunStore
 from .storage import Claimed, LostClaim, Storage, StorageError
 
 log = logging.getLogger("mountopt.worker")
@@ -144,11 +150,12 @@ class StudyRunner:
 
 
 class _Heartbeat(threading.Thread):
-    """Refreshes the heartbeat of one claimed study until stopped; notes cancel and loss."""
+    """Calls ``beat()`` every ``interval`` until stopped; notes a cancel (``beat()`` true)
+    and a lost claim (LostClaim)."""
 
-    def __init__(self, storage: Storage, study_id: int, worker_id: str, interval: float):
-        super().__init__(name=f"heartbeat-{study_id}", daemon=True)
-        self.storage, self.study_id, self.worker_id, self.interval = storage, study_id, worker_id, interval
+    def __init__(self, name: str, beat: Callable[[], Any], interval: float):
+        super().__init__(name=f"heartbeat-{name}", daemon=True)
+        self.beat, self.interval = beat, interval
         self.stop_event = threading.Event()
         self.cancel = threading.Event()
         self.lost = threading.Event()
@@ -156,13 +163,13 @@ class _Heartbeat(threading.Thread):
     def run(self) -> None:
         while not self.stop_event.wait(self.interval):
             try:
-                if self.storage.heartbeat(self.study_id, self.worker_id):
+                if self.beat():
                     self.cancel.set()
             except LostClaim:
                 self.lost.set()
                 return
             except Exception:  # noqa: BLE001 - a database hiccup: try again next beat
-                log.warning("heartbeat of study %s failed", self.study_id, exc_info=True)
+                log.warning("%s failed", self.name, exc_info=True)
 
     def stop(self) -> None:
         self.stop_event.set()
@@ -170,12 +177,23 @@ class _Heartbeat(threading.Thread):
             self.join(timeout=self.interval + 5)
 
 
+def _default_gap(measurement: dict[str, Any], progress: Callable[[str], None]) -> dict[str, Any]:
+    """Parse a stored measurement (a system by name from examples/ only) and run the workflow."""
+    from solver.gap.measurement import parse_measurement
+    from solver.gap.workflow import run_gap
+
+    return run_gap(parse_measurement(measurement, allow_paths=False), progress=progress)
+
+
 class Worker:
     """One worker; run several (threads or processes) on one store to scale."""
 
     def __init__(self, storage: Storage, settings: Settings, *, worker_id: str | None = None,
-                 load: Callable[[dict[str, Any]], Any] | None = None, run: Callable[..., Any] | None = None):
+                 load: Callable[[dict[str, Any]], Any] | None = None, run: Callable[..., Any] | None = None,
+                 gap: Callable[[dict[str, Any], Callable[[str], None]], dict[str, Any]] | None = None):
         self.storage = storage
+        self.gap_runs = GapRunStore(storage)
+        self.gap = gap or _default_gap
         self.settings = settings
         self.worker_id = worker_id or new_worker_id()
         self.load = load or _default_load
@@ -185,7 +203,8 @@ class Worker:
     # ----------------------------------------------------------------------- the loop
 
     def serve(self, *, max_studies: int | None = None, exit_when_idle: bool = False) -> int:
-        """Claim and run studies until :meth:`stop` (or limits); returns how many ran."""
+        """Claim and run studies and model-gap runs until :meth:`stop` (or limits); returns how
+        many ran."""
         done = 0
         backoff = self.settings.worker_poll_s
         log.info("worker %s serving", self.worker_id)
@@ -216,9 +235,16 @@ class Worker:
         self.stop_event.set()
 
     def run_once(self) -> bool:
-        """Requeue stale studies, claim one and run it. False when nothing was queued."""
+        """Requeue stale work, claim one model-gap run (they are short: they go first) or
+        else one study, and run it. False when nothing was queued."""
         for study_id in self.storage.requeue_stale(self.settings.stale_timeout_s):
             log.warning("requeued stale study %s", study_id)
+        for run_id in self.gap_runs.requeue_stale(self.settings.stale_timeout_s):
+            log.warning("requeued stale model-gap run %s", run_id)
+        gap_run = self.gap_runs.claim(self.worker_id)
+        if gap_run is not None:
+            self.run_gap_claimed(gap_run)
+            return True
         claimed = self.storage.claim(self.worker_id)
         if claimed is None:
             return False
@@ -230,7 +256,7 @@ class Worker:
     def run_claimed(self, claimed: Claimed) -> str:
         """Run a study this worker claimed; returns its outcome (succeeded, failed, ...)."""
         sid, wid = claimed.id, self.worker_id
-        beat = _Heartbeat(self.storage, sid, wid, self.settings.heartbeat_interval_s)
+        beat = _Heartbeat(f"study-{sid}", lambda: self.storage.heartbeat(sid, wid), self.settings.heartbeat_interval_s)
         beat.start()
         log.info("worker %s: running study %s (attempt %s)", wid, sid, claimed.attempts)
         stage = ["loading the study"]
@@ -270,23 +296,63 @@ class Worker:
             log.warning("worker %s: lost study %s (requeued or deleted); dropping it", wid, sid)
             return "lost"
         except Exception as exc:  # noqa: BLE001 - the study fails, the worker keeps serving
-            if _transient(exc):
-                # The database stayed away past the retry budget: leave the study running; its
-                # heartbeat stops, so it is requeued after the stale timeout and resumed.
-                log.error("worker %s: study %s: database unavailable for %s s; leaving it to be requeued",
-                          wid, sid, DB_RETRY_S)
-                return "abandoned"
-            message = f"{stage[0]}: {_error_message(exc)}"
-            log.error("worker %s: study %s failed: %s\n%s", wid, sid, message, traceback.format_exc())
-            try:
-                retrying(self.storage.fail, sid, wid, message, what=f"study {sid}: storing the failure")
-            except StorageError:
-                return "lost"
-            except Exception:  # noqa: BLE001
-                return "abandoned"
-            return "failed"
+            return self._failed(f"study {sid}", exc, stage[0], lambda message: self.storage.fail(sid, wid, message))
         finally:
             beat.stop()
+
+    # ----------------------------------------------------------------- one model-gap run
+
+    def run_gap_claimed(self, claimed: ClaimedGapRun) -> str:
+        """Run a model-gap run this worker claimed; returns done, failed, lost or abandoned.
+
+        The workflow cannot stop half-way: a worker asked to stop finishes the run first
+        (a killed one leaves it to be requeued as stale and run again).
+        """
+        rid, wid = claimed.id, self.worker_id
+        beat = _Heartbeat(f"gap-{rid}", lambda: self.gap_runs.beat(rid, wid), self.settings.heartbeat_interval_s)
+        beat.start()
+        log.info("worker %s: running model-gap run %s (attempt %s)", wid, rid, claimed.attempts)
+
+        def progress(message: str) -> None:
+            try:
+                self.gap_runs.beat(rid, wid, message)
+            except LostClaim:
+                beat.lost.set()
+            except Exception:  # noqa: BLE001 - progress is best effort; the heartbeat goes on
+                log.warning("model-gap run %s: progress not stored", rid, exc_info=True)
+
+        try:
+            report = self.gap(claimed.measurement, progress)
+            if beat.lost.is_set():
+                raise LostClaim(f"model-gap run {rid} was taken away from {wid}")
+            retrying(self.gap_runs.finish, rid, wid, report, what=f"model-gap run {rid}: storing the report")
+            return "done"
+        except LostClaim:
+            log.warning("worker %s: lost model-gap run %s (requeued or deleted); dropping it", wid, rid)
+            return "lost"
+        except Exception as exc:  # noqa: BLE001 - the run fails, the worker keeps serving
+            return self._failed(f"model-gap run {rid}", exc, "the run failed",
+                                lambda message: self.gap_runs.fail(rid, wid, message))
+        finally:
+            beat.stop()
+
+    def _failed(self, what: str, exc: Exception, stage: str, fail: Callable[[str], None]) -> str:
+        """Store the failure of ``what`` through ``fail(message)``; returns its outcome."""
+        wid = self.worker_id
+        if _transient(exc):
+            # The database stayed away past the retry budget: leave it running; its heartbeat
+            # stops, so it is requeued after the stale timeout and run again.
+            log.error("worker %s: %s: database unavailable for %s s; leaving it to be requeued", wid, what, DB_RETRY_S)
+            return "abandoned"
+        message = f"{stage}: {_error_message(exc)}"
+        log.error("worker %s: %s failed: %s\n%s", wid, what, message, traceback.format_exc())
+        try:
+            retrying(fail, message, what=f"{what}: storing the failure")
+        except StorageError:
+            return "lost"
+        except Exception:  # noqa: BLE001
+            return "abandoned"
+        return "failed"
 
 
 def _error_message(exc: BaseException) -> str:

@@ -17,6 +17,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import text
 
 from app.db import make_engine, upgrade
+from app.gap_storage import GapRunStore
 from app.main import create_app
 from app.settings import Settings
 from app.storage import Storage
@@ -112,6 +113,34 @@ def test_404_for_another_owners_study(client, tokens):
     page = client.get("/api/studies", headers=ann).json()
     assert page["total"] == 1 and page["items"][0]["owner"] == "ann"
     assert client.post(f"/api/studies/{sid}/cancel", headers=ann).status_code == 202
+
+
+GAP_EXAMPLE = {"example": "compact-inertia"}
+
+
+@requires_solver
+def test_model_gap_runs_and_ride_need_a_token_and_belong_to_it(client, tokens):
+    """The feature routers honour auth as the study API does (docs/operations.md, Access)."""
+    ann, bob, ro = bearer(tokens["ann"]), bearer(tokens["bob"]), bearer(tokens["reader"])
+    for headers in ({}, bearer("mt_not-a-token")):
+        assert client.post("/api/gap", json=GAP_EXAMPLE, headers=headers).status_code == 401
+        assert client.get("/api/gap", headers=headers).status_code == 401
+        assert client.post("/api/ride", json={"example": "ride-seed000-quarter-car.json"}, headers=headers).status_code == 401
+    assert client.post("/api/gap", json=GAP_EXAMPLE, headers=ro).status_code == 403
+    assert client.get("/api/gap/examples").status_code == 200  # shipped files: public
+    r = client.post("/api/gap", json=GAP_EXAMPLE, headers=ann)
+    assert r.status_code == 202, r.text
+    run_id = r.json()["id"]
+    assert GapRunStore(client.app.state.storage).get(run_id).owner == "ann"
+    for suffix in ("", "/report.html", "/system.json"):
+        r = client.get(f"/api/gap/{run_id}{suffix}", headers=bob)
+        assert r.status_code == 404 and "ann" not in r.text, suffix
+    assert client.delete(f"/api/gap/{run_id}", headers=bob).status_code == 404
+    assert client.get("/api/gap", headers=bob).json()["total"] == 0
+    assert client.get("/api/gap", headers=ann).json()["items"][0]["id"] == run_id
+    assert client.get(f"/api/gap/{run_id}", headers=ann).json()["status"] == "queued"  # no worker here
+    assert client.delete(f"/api/gap/{run_id}", headers=ro).status_code == 403
+    assert client.delete(f"/api/gap/{run_id}", headers=ann).status_code == 204
 
 
 @requires_solver

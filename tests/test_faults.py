@@ -136,6 +136,35 @@ def test_kill_9_a_worker_during_a_generation(storage, db_url, tmp_path):
         _stop(procs)
 
 
+def test_kill_9_a_worker_during_a_model_gap_run(storage, db_url, tmp_path):
+    """A model-gap run has no checkpoint: its run is requeued when the heartbeat goes stale
+    and run again from the start by the next worker, with the same verdict."""
+    import json
+
+    from app.gap_storage import GapRunStore
+
+    runs = GapRunStore(storage)
+    measurement = json.loads((ROOT / "examples" / "measurement-compact-inertia.json").read_text())
+    run_id = runs.create(measurement, name="kill-gap", owner="local").id
+    procs = _workers(1, db_url, tmp_path, "gap-a")
+    try:
+        # the workflow under way: past the claim, with a progress message of its own
+        victim_run = _wait(lambda: (lambda r: r if r.status == "running" and r.progress != "starting" else None)(
+            runs.get(run_id)), 120, "the model-gap run under way", poll=0.01)
+        os.kill(int(victim_run.worker_id.split(":")[1]), signal.SIGKILL)
+        procs[0].wait(10)
+        assert runs.get(run_id).status == "running"  # left behind by the dead worker
+        procs += _workers(1, db_url, tmp_path, "gap-b")
+        done = _wait(lambda: (lambda r: r if r.status in ("done", "failed") else None)(runs.get(run_id)),
+                     240, "the model-gap run to end")
+        assert done.status == "done" and done.attempts == 2, (done.status, done.error)
+        # examples/measurement-compact-inertia.json hides a powertrain inertia error (docs/model-gap.md, Examples)
+        assert done.report["verdict"] == "effect" and done.report["effect"]["type"] == "powertrain_inertia"
+        assert runs.page()[1] == 1  # one run: nothing lost, nothing duplicated
+    finally:
+        _stop(procs)
+
+
 # ---------------------------------------------------------- restart PostgreSQL
 
 

@@ -1,4 +1,5 @@
-"""The model-gap CLI (exit codes, one line per error) and the /api/gap job API."""
+"""The model-gap CLI (exit codes, one line per error) and the /api/gap job API (runs in the
+store, run by a real worker)."""
 from __future__ import annotations
 
 import copy
@@ -7,11 +8,13 @@ import time
 from pathlib import Path
 
 import pytest
-from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
-from app import cli_gap, gap_routes
+from app import cli_gap
 from app.cli import main as cli_main
+from app.gap_storage import GapRunStore
+from app.main import create_app
+from app.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "measurement-compact-inertia.json"
@@ -93,11 +96,11 @@ def test_register_adds_both_commands():
 
 
 @pytest.fixture()
-def client():
-    app = FastAPI()
-    app.include_router(gap_routes.router)
-    gap_routes._jobs.clear()
-    with TestClient(app) as c:
+def client(tmp_path):
+    """The real app on its own SQLite file, with one embedded worker thread that runs the jobs."""
+    settings = Settings(db=tmp_path / "gap.sqlite", database_url=None, worker_poll_s=0.1,
+                        max_gap_runs_per_owner=2, submit_rate_limit=0)
+    with TestClient(create_app(settings, upgrade=True, workers=1, reaper=False)) as c:
         yield c
 
 
@@ -153,16 +156,34 @@ def test_api_bad_input_422_with_paths(client):
     assert client.get("/api/gap/unknown/report.html").status_code == 404
 
 
-def test_api_registry_is_bounded(client, monkeypatch):
-    monkeypatch.setattr(gap_routes, "MAX_JOBS", 2)
-    for i in range(3):
-        gap_routes._jobs[f"old{i}"] = {"id": f"old{i}", "status": "done", "progress": "done", "report": {}}
-    job_id = gap_routes._admit()
-    assert job_id is not None and len(gap_routes._jobs) <= 2 and "old0" not in gap_routes._jobs
-    monkeypatch.setattr(gap_routes, "MAX_RUNNING", 1)
+def test_api_runs_are_stored_listed_and_deleted(client):
     r = client.post("/api/gap", json={"example": "compact-inertia"})
-    assert r.status_code == 429  # the queued job above holds the only slot
-    gap_routes._jobs.clear()
+    job = wait(client, r.json()["id"])
+    row = GapRunStore(client.app.state.storage).get(job["id"])  # the store holds the run and its report
+    assert row.status == "done" and row.report["verdict"] == job["report"]["verdict"] == "effect"
+    page = client.get("/api/gap").json()
+    assert page["total"] == 1 and page["items"][0]["id"] == job["id"] and page["items"][0]["verdict"] == "effect"
+    assert "report" not in page["items"][0]
+    system = client.get(f"/api/gap/{job['id']}/system.json")
+    assert system.status_code == 200 and system.json() == job["report"]["updated_system"]
+    assert [e["type"] for e in system.json()["effects"]] == ["powertrain_inertia"]
+    assert client.delete(f"/api/gap/{job['id']}").status_code == 204
+    assert client.get(f"/api/gap/{job['id']}").status_code == 404
+    assert client.delete(f"/api/gap/{job['id']}").status_code == 404
+
+
+def test_api_pending_runs_are_bounded_per_owner(client):
+    store = GapRunStore(client.app.state.storage)
+    body = json.loads(EXAMPLE.read_text())
+    client.app.state.threads[0].worker.stop()  # nothing runs: the runs stay queued
+    client.app.state.threads[0].join(30)
+    ids = [client.post("/api/gap", json=body).json()["id"] for _ in range(2)]  # max_gap_runs_per_owner = 2
+    r = client.post("/api/gap", json=body)
+    assert r.status_code == 429 and r.json()["detail"][0]["path"] == "(owner)"
+    assert "max_gap_runs_per_owner = 2" in r.json()["errors"][0]
+    assert client.get(f"/api/gap/{ids[0]}/report.html").status_code == 409
+    assert client.get(f"/api/gap/{ids[0]}/system.json").status_code == 409
+    assert [store.get(i).status for i in ids] == ["queued", "queued"]
 
 
 def test_viewer_page_is_self_contained():

@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    yield from serve_for_module(tmp_path_factory, "gap-viewer")
+    # one embedded worker thread runs the queued model-gap runs
+    yield from serve_for_module(tmp_path_factory, "gap-viewer", workers=1, worker_poll_s=0.1)
 
 
 def api_report(server, example: str) -> dict:
@@ -85,3 +86,22 @@ def test_bad_measurement_shows_the_field_and_reason(page, server):
     assert status == 422
     assert errors == body["errors"]
     assert page.console.unexpected(allowed_statuses=(422,)) == []
+
+
+def test_a_stored_run_comes_back_from_the_list_and_by_its_address(page, server):
+    run_example(page, server, "compact-inertia")
+    run_id = page.evaluate("new URLSearchParams(window.location.search).get('run')")
+    job = server.get_json(f"/api/gap/{run_id}")  # the address names the stored run
+    assert job["status"] == "done" and page.inner_text("#verdict") == f"Verdict: {job['report']['verdict']}"
+    assert page.get_attribute("#system-link", "href") == f"/api/gap/{run_id}/system.json"
+    # a fresh page lists the stored runs as the API does, newest first
+    page.goto(f"{server.url}/gap.html")
+    page.wait_for_selector(f"#runs tr[data-run='{run_id}']", timeout=30_000)
+    listed = page.eval_on_selector_all("#runs tr[data-run]", "rs => rs.map((r) => r.dataset.run)")
+    assert listed == [item["id"] for item in server.get_json("/api/gap?limit=20")["items"]]
+    page.click(f"#runs tr[data-run='{run_id}'] a")
+    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=30_000)
+    assert page.inner_text("#verdict") == f"Verdict: {job['report']['verdict']}"
+    effects = page.inner_text("#effects")
+    assert effects.startswith(f"{job['report']['effects'][0]['label']}: ΔBIC")
+    assert page.console.unexpected() == []

@@ -43,13 +43,13 @@ def _ensure_viewer_routes(app) -> None:  # noqa: ANN001
 
 
 class ViewerServer:
-    def __init__(self, db_path: Path, **settings: Any):
+    def __init__(self, db_path: Path, *, workers: int = 0, **settings: Any):
         from app.main import create_app, open_storage
         from app.settings import Settings
 
         self.settings = Settings(db=Path(db_path), database_url=None, **settings)
         self.storage = open_storage(self.settings, upgrade=True)
-        self.app = create_app(self.settings, storage=self.storage, workers=0, reaper=False)
+        self.app = create_app(self.settings, storage=self.storage, workers=workers, reaper=False)
         _ensure_viewer_routes(self.app)
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
@@ -97,10 +97,11 @@ class ViewerServer:
             return exc.code, json.loads(exc.read() or b"null")
 
 
-def serve_for_module(tmp_path_factory, name: str):  # noqa: ANN001
+def serve_for_module(tmp_path_factory, name: str, **server: Any):  # noqa: ANN001
     """The body of a module-scoped server fixture: ``yield from serve_for_module(...)``
-    yields a started server on a fresh SQLite file and stops it afterwards."""
-    srv = ViewerServer(tmp_path_factory.mktemp(name) / "viewer.sqlite").start()
+    yields a started server on a fresh SQLite file and stops it afterwards (``server``:
+    ViewerServer's keywords, e.g. ``workers=1`` for embedded worker threads)."""
+    srv = ViewerServer(tmp_path_factory.mktemp(name) / "viewer.sqlite", **server).start()
     try:
         yield srv
     finally:

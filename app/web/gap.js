@@ -1,4 +1,5 @@
-// Model-gap page: submit a measurement to POST /api/gap, poll the job, show the report.
+// Model-gap page: submit a measurement to POST /api/gap, poll the run, show the report; list
+// the stored runs (GET /api/gap), and show one again with gap.html?run=ID.
 // Plain JS and inline SVG (no external libraries).
 (function () {
   "use strict";
@@ -57,14 +58,39 @@
 
   async function poll(id) {
     const started = Date.now();
+    // the address names the run: a reload (or a link sent to a colleague) shows it again
+    window.history.replaceState(null, "", `?run=${encodeURIComponent(id)}`);
     for (;;) {
       const r = await fetch(`/api/gap/${encodeURIComponent(id)}`);
       const job = await r.json();
-      if (r.status !== 200) { setStatus(`job ${id}: ${r.status}`); showErrors(job.errors); return; }
-      setStatus(`job ${id}: ${job.status} (${job.progress || ""}, ${((Date.now() - started) / 1000).toFixed(0)} s)`);
-      if (job.status === "done") { show(id, job.report); return; }
-      if (job.status === "failed") { showErrors(job.errors); return; }
+      if (r.status !== 200) { setStatus(`run ${id}: ${r.status}`); showErrors(job.errors || [job.detail]); return; }
+      setStatus(`run ${id}: ${job.status} (${job.progress || ""}, ${((Date.now() - started) / 1000).toFixed(0)} s)`);
+      if (job.status === "done") { show(id, job.report); loadRuns(); return; }
+      if (job.status === "failed") { showErrors(job.errors); loadRuns(); return; }
       await new Promise((res) => setTimeout(res, 700));
+    }
+  }
+
+  async function loadRuns() {
+    const t = $("runs");
+    let page;
+    try {
+      const r = await fetch("/api/gap?limit=20");
+      if (!r.ok) return;
+      page = await r.json();
+    } catch (e) { return; }
+    t.textContent = "";
+    $("runs-empty").hidden = page.items.length > 0;
+    if (!page.items.length) return;
+    const head = t.appendChild(el("tr"));
+    for (const h of ["measurement", "status", "verdict", "submitted", ""]) head.appendChild(el("th", { class: "text" }, h));
+    for (const run of page.items) {
+      const tr = t.appendChild(el("tr", { "data-run": run.id }));
+      tr.append(el("td", { class: "text" }, run.name), el("td", { class: "text" }, run.status),
+        el("td", { class: "text" }, run.verdict || "–"), el("td", { class: "text" }, new Date(run.created_at).toLocaleString()));
+      const link = el("a", { href: `?run=${encodeURIComponent(run.id)}` }, "show");
+      link.addEventListener("click", (ev) => { ev.preventDefault(); showErrors([]); poll(run.id); });
+      tr.appendChild(el("td", { class: "text" })).appendChild(link);
     }
   }
 
@@ -102,6 +128,7 @@
     $("chi2").textContent = `Reduced χ²: ${fmt(rep.before.reduced_chi2)} → ${fmt(rep.after.reduced_chi2)} ` +
       `(noise band ${fmt(rep.after.consistent_band[0], 3)}–${fmt(rep.after.consistent_band[1], 3)}); run time ${fmt(rep.elapsed_s, 2)} s.`;
     $("html-link").href = `/api/gap/${encodeURIComponent(id)}/report.html`;
+    $("system-link").href = `/api/gap/${encodeURIComponent(id)}/system.json`;
     table(rep);
     overlays(rep.overlays);
   }
@@ -163,9 +190,13 @@
     return s;
   }
 
-  // gap.html?example=NAME preselects an example and runs it (links from docs and demos).
+  // gap.html?example=NAME preselects an example and runs it (links from docs and demos);
+  // gap.html?run=ID shows a stored run.
+  loadRuns();
   loadExamples().then(() => {
-    const name = new URLSearchParams(window.location.search).get("example");
-    if (name) { $("example").value = name; $("run").click(); }
+    const query = new URLSearchParams(window.location.search);
+    const name = query.get("example"), run = query.get("run");
+    if (run) poll(run);
+    else if (name) { $("example").value = name; $("run").click(); }
   });
 })();
