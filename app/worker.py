@@ -272,7 +272,7 @@ class Worker:
             if cancel:
                 beat.cancel.set()
 
-        try:
+        def body() -> str:
             study = self.load(claimed.spec)
             ck = retrying(self.storage.latest_checkpoint, sid, what=f"study {sid}: reading the checkpoint")
             stage[0] = f"evaluating generation {0 if ck is None else ck.generation + 1}"
@@ -292,13 +292,9 @@ class Worker:
             pareto = [d.to_dict() if hasattr(d, "to_dict") else dict(d) for d in result.pareto]
             retrying(self.storage.finish, sid, wid, pareto, what=f"study {sid}: storing the front")
             return "succeeded"
-        except LostClaim:
-            log.warning("worker %s: lost study %s (requeued or deleted); dropping it", wid, sid)
-            return "lost"
-        except Exception as exc:  # noqa: BLE001 - the study fails, the worker keeps serving
-            return self._failed(f"study {sid}", exc, stage[0], lambda message: self.storage.fail(sid, wid, message))
-        finally:
-            beat.stop()
+
+        return self._settle(f"study {sid}", beat, body, lambda: stage[0],
+                            lambda message: self.storage.fail(sid, wid, message))
 
     # ----------------------------------------------------------------- one model-gap run
 
@@ -321,18 +317,27 @@ class Worker:
             except Exception:  # noqa: BLE001 - progress is best effort; the heartbeat goes on
                 log.warning("model-gap run %s: progress not stored", rid, exc_info=True)
 
-        try:
+        def body() -> str:
             report = self.gap(claimed.measurement, progress)
             if beat.lost.is_set():
                 raise LostClaim(f"model-gap run {rid} was taken away from {wid}")
             retrying(self.gap_runs.finish, rid, wid, report, what=f"model-gap run {rid}: storing the report")
             return "done"
+
+        return self._settle(f"model-gap run {rid}", beat, body, lambda: "the run failed",
+                            lambda message: self.gap_runs.fail(rid, wid, message))
+
+    def _settle(self, what: str, beat: _Heartbeat, body: Callable[[], str], stage: Callable[[], str],
+                fail: Callable[[str], None]) -> str:
+        """``body()``'s outcome; on a lost claim "lost" (nothing written); on any other
+        exception the failure stored through ``fail("<stage>: <error>")``. Stops the heartbeat."""
+        try:
+            return body()
         except LostClaim:
-            log.warning("worker %s: lost model-gap run %s (requeued or deleted); dropping it", wid, rid)
+            log.warning("worker %s: lost %s (requeued or deleted); dropping it", self.worker_id, what)
             return "lost"
-        except Exception as exc:  # noqa: BLE001 - the run fails, the worker keeps serving
-            return self._failed(f"model-gap run {rid}", exc, "the run failed",
-                                lambda message: self.gap_runs.fail(rid, wid, message))
+        except Exception as exc:  # noqa: BLE001 - the study or run fails, the worker keeps serving
+            return self._failed(what, exc, stage(), fail)
         finally:
             beat.stop()
 

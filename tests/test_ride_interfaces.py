@@ -4,10 +4,11 @@ import json
 import math
 
 import pytest
-from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
 from app import cli_ride, ride_routes
+from app.main import create_app
+from app.settings import Settings
 
 
 def _small_scenario(tmp_path=None):
@@ -63,10 +64,11 @@ def test_cli_missing_file_and_bad_json(tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def client():
-    app = FastAPI()
-    app.include_router(ride_routes.router)
-    return TestClient(app)
+def client(tmp_path_factory):
+    """The real app (auth off) on its own SQLite file: POST /api/ride asks who calls."""
+    settings = Settings(db=tmp_path_factory.mktemp("ride-api") / "ride.sqlite", database_url=None)
+    with TestClient(create_app(settings, upgrade=True, reaper=False)) as c:
+        yield c
 
 
 def test_api_examples_lists_ride_files(client):
