@@ -133,9 +133,11 @@ def run_small_study(server: ViewerServer, **kwargs: Any) -> int:
     return body["id"]
 
 
-def store_fake_study(storage, n_designs: int = 10_000, generations: int = 10, seed: int = 0) -> int:  # noqa: ANN001
-    """A finished study with ``n_designs`` stored designs (``generations`` × population),
-    written through the storage layer; objectives and variables are random but plausible."""
+def store_fake_study(storage, n_designs: int = 10_000, generations: int = 10, seed: int = 0,  # noqa: ANN001
+                     owner: str = "local") -> int:
+    """A finished study of ``owner`` with ``n_designs`` stored designs (``generations`` ×
+    population), written through the storage layer; objectives and variables are random but
+    plausible."""
     from app.worker import new_worker_id
 
     spec = small_study(population=n_designs // generations, generations=generations)
@@ -143,7 +145,7 @@ def store_fake_study(storage, n_designs: int = 10_000, generations: int = 10, se
     from solver.study import load_study
 
     study = load_study(spec, base_dir=EXAMPLES)
-    row = storage.create_study(study.to_json(), name=spec["name"], owner="local", generations_total=generations)
+    row = storage.create_study(study.to_json(), name=spec["name"], owner=owner, generations_total=generations)
     wid = new_worker_id("fake")
     from app.orm import Study as StudyRow
     from app.storage import utcnow
