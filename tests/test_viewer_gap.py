@@ -2,7 +2,8 @@
 against a real server (tests/viewer_server.py: uvicorn on a free port, temporary SQLite).
 
 The page's verdict, effects, deformation test and overlays are compared with the API's own
-report for the same example (a direct POST /api/gap and GET /api/gap/{id}). Without
+report for the same example (a direct POST /api/gap and GET /api/gap/{id}); a stored run
+comes back from the list and by its address (docs/screenshots/gap.png). Without
 /usr/bin/chromium (or playwright) these tests skip, unless MOUNTOPT_REQUIRE_BROWSER=1 (CI).
 """
 from __future__ import annotations
@@ -105,3 +106,4 @@ def test_a_stored_run_comes_back_from_the_list_and_by_its_address(page, server):
     effects = page.inner_text("#effects")
     assert effects.startswith(f"{job['report']['effects'][0]['label']}: ΔBIC")
     assert page.console.unexpected() == []
+    page.screenshot(path=str(ROOT / "docs" / "screenshots" / "gap.png"), full_page=True)
