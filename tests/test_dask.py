@@ -8,7 +8,7 @@ import pytest
 from solver.parallel import DaskChunkMapper, dask_chunk_mapper
 from solver.runner import run_study
 
-from .study_helpers import front_rows_with_reestimates as _front, parallel_study as _study
+from .study_helpers import front_rows_with_reestimates, parallel_study
 
 distributed = pytest.importorskip("distributed")
 
@@ -33,13 +33,13 @@ async def _die():
 
 
 def test_localcluster_gives_the_same_front_as_local(client):
-    local = run_study(_study())
+    local = run_study(parallel_study())
     seen = []
     with distributed.get_task_stream(client) as stream:
         # 24 systems per chunk: 4 chunks per generation, so both workers get work.
-        remote = run_study(_study(), map_chunks=dask_chunk_mapper(client), chunk_size=24,
+        remote = run_study(parallel_study(), map_chunks=dask_chunk_mapper(client), chunk_size=24,
                            on_generation=lambda record, blob: seen.append(record.generation))
-    np.testing.assert_array_equal(_front(local), _front(remote))
+    np.testing.assert_array_equal(front_rows_with_reestimates(local), front_rows_with_reestimates(remote))
     assert seen == [1, 2, 3]
     assert len({task["worker"] for task in stream.data}) == 2
     assert len(stream.data) >= 3 * 4
@@ -47,7 +47,7 @@ def test_localcluster_gives_the_same_front_as_local(client):
 
 def test_a_lost_worker_retries_its_chunks_without_losing_the_generation(client):
     """Kill one worker process while chunks are queued: Dask reschedules them (retries)."""
-    local = run_study(_study())
+    local = run_study(parallel_study())
     killed = []
 
     class KillFirstGeneration(DaskChunkMapper):
@@ -61,6 +61,6 @@ def test_a_lost_worker_retries_its_chunks_without_losing_the_generation(client):
             return client.gather(futures)
 
     map_and_kill = KillFirstGeneration(client, retries=3)
-    remote = run_study(_study(), map_chunks=map_and_kill, chunk_size=8)
-    np.testing.assert_array_equal(_front(local), _front(remote))
+    remote = run_study(parallel_study(), map_chunks=map_and_kill, chunk_size=8)
+    np.testing.assert_array_equal(front_rows_with_reestimates(local), front_rows_with_reestimates(remote))
     assert killed

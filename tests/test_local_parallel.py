@@ -9,18 +9,18 @@ import pytest
 from solver.parallel import ProcessChunkMapper
 from solver.runner import run_study
 
-from .study_helpers import front_rows_with_reestimates as _front, parallel_study as _study
+from .study_helpers import front_rows_with_reestimates, parallel_study
 
 
 def test_local_process_pool_gives_the_same_front_as_one_process():
     """Two spawned processes with one kernel thread each, chunks split evenly between them."""
-    local = run_study(_study())
+    local = run_study(parallel_study())
     with ProcessChunkMapper(2) as pool:
         seen = []
         real_map = pool.pool.map
         pool.pool.map = lambda func, chunks, samples: seen.append(len(chunks)) or real_map(func, chunks, samples)
-        pooled = run_study(_study(), map_chunks=pool, chunk_size=4096)
-    np.testing.assert_array_equal(_front(local), _front(pooled))
+        pooled = run_study(parallel_study(), map_chunks=pool, chunk_size=4096)
+    np.testing.assert_array_equal(front_rows_with_reestimates(local), front_rows_with_reestimates(pooled))
     # 16 designs × 6 samples fit one 4096-system chunk, but each of the 2 processes gets one.
     assert seen and all(n == 2 for n in seen)
 
@@ -41,14 +41,14 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     real_map = mapper.pool.map
     monkeypatch.setattr(mapper.pool, "map", lambda func, chunks, samples: seen.append(len(chunks))
                         or real_map(func, chunks, samples))
-    threaded = run_study(_study(), chunk_size=24)
+    threaded = run_study(parallel_study(), chunk_size=24)
     numba.set_num_threads(1)
     try:
         assert parallel.in_process_mapper() is None
-        single = run_study(_study(), chunk_size=24)
+        single = run_study(parallel_study(), chunk_size=24)
     finally:
         numba.set_num_threads(threads)
-    np.testing.assert_array_equal(_front(single), _front(threaded))
+    np.testing.assert_array_equal(front_rows_with_reestimates(single), front_rows_with_reestimates(threaded))
     # 16 designs × 6 samples in chunks of 24 systems: 4 per generation, a multiple of the threads
     assert seen and all(n >= threads and n % threads == 0 for n in seen)
 
@@ -102,8 +102,8 @@ class _LosesAProcessInTheFirstGeneration(ProcessChunkMapper):
 
 
 def test_a_killed_pool_process_restarts_the_pool_without_losing_the_generation():
-    local = run_study(_study())
+    local = run_study(parallel_study())
     with _LosesAProcessInTheFirstGeneration(2) as pool:
-        pooled = run_study(_study(), map_chunks=pool)
-    np.testing.assert_array_equal(_front(local), _front(pooled))
+        pooled = run_study(parallel_study(), map_chunks=pool)
+    np.testing.assert_array_equal(front_rows_with_reestimates(local), front_rows_with_reestimates(pooled))
     assert pool.killed and pool.restarts >= 1

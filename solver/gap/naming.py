@@ -94,7 +94,7 @@ class FitProblem:
     def __init__(self, target: Target, base: SystemSpec, cands: Candidate | list[Candidate],
                  thetas: list[np.ndarray] | None = None):
         self.cands = [cands] if isinstance(cands, Candidate) else list(cands)
-        self.target, self.cand = target, self.cands[0]
+        self.target = target
         k = len(base.effects)
         thetas = thetas if thetas is not None else [c.starts_internal()[0] for c in self.cands]
         data = base.model_dump(mode="json")
@@ -141,9 +141,10 @@ class FitProblem:
     def screen(self, iterations: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Damped Gauss–Newton from every start (``max(SCREEN_ITERATIONS, p // 2)`` steps
         unless given); each start's best point and χ², (S, p) and (S,), best first."""
+        (cand,) = self.cands  # screening is per candidate; a joint problem only refines
         if iterations is None:
-            iterations = max(SCREEN_ITERATIONS, self.cand.p // 2)
-        theta = self.cand.starts_internal()
+            iterations = max(SCREEN_ITERATIONS, cand.p // 2)
+        theta = cand.starts_internal()
         n_starts = theta.shape[0]
         lam = np.full(n_starts, 1e-3)
         best_theta, best_chi2 = theta.copy(), np.full(n_starts, np.inf)
