@@ -34,13 +34,15 @@ from pydantic import BaseModel
 from .api.deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
 from .api.errors import ApiError, SafeJSONResponse, read_json
 from .api.schemas import ErrorResponse, MessageResponse
+from .api.studies import AUTH, WRITE
 from .gap_storage import GapRunStore
+from .orm import GAP_STATUSES
 from .storage import QuotaExceeded
 
 router = APIRouter(prefix="/api/gap", tags=["gap"])
 
 EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
-GapStatus = Literal["queued", "running", "done", "failed"]
+GapStatus = Literal[GAP_STATUSES]  # type: ignore[valid-type]
 RunId = Annotated[str, PathParam(max_length=64, description="the run's id (24 hex digits)")]
 
 
@@ -94,22 +96,32 @@ def _validated(data: Any) -> tuple[dict[str, Any], str]:
         measurement = parse_measurement(data, allow_paths=False)
     except MeasurementFileError as exc:
         raise ApiError(422, exc.errors) from None
+    if isinstance(data.get("system"), str):
+        # stored inline, as a study's system is: a rerun after a requeue (or a deploy that
+        # changed examples/) runs on the system this submission was checked against
+        data = {**data, "system": json.loads(Path(measurement.system_source).read_text(encoding="utf-8"))}
     return data, measurement.name
 
 
 _ERROR = {"model": ErrorResponse}
 _MESSAGE = {"model": MessageResponse}
-START_RESPONSES = {202: {"description": "the run is queued; poll Location"},
+START_RESPONSES = {**WRITE, 202: {"description": "the run is queued; poll Location"},
+                   413: {**_ERROR, "description": "request body too large"},
                    422: {**_ERROR, "description": "invalid measurement, with field paths"},
-                   429: {**_ERROR, "description": "too many model-gap runs pending for this owner"}}
-RUN_RESPONSES = {404: {**_MESSAGE, "description": "no such run"}}
-# explicit JSON content: the HTML report's route would document its errors as text/html
-_JSON = "#/components/schemas/{}"
-DONE_RESPONSES = {
-    404: {"description": "no such run",
-          "content": {"application/json": {"schema": {"$ref": _JSON.format("MessageResponse")}}}},
-    409: {"description": "the run has not finished",
-          "content": {"application/json": {"schema": {"$ref": _JSON.format("ErrorResponse")}}}}}
+                   429: {**_ERROR, "description": "too many model-gap runs pending for this owner, or too many "
+                                                  "submissions (Retry-After)"}}
+RUN_RESPONSES = {**AUTH, 404: {**_MESSAGE, "description": "no such run"}}
+
+
+def _json(schema: str, description: str) -> dict[str, Any]:
+    # explicit JSON content: the HTML report's route would document its errors as text/html
+    return {"description": description,
+            "content": {"application/json": {"schema": {"$ref": f"#/components/schemas/{schema}"}}}}
+
+
+DONE_RESPONSES = {401: _json("MessageResponse", AUTH[401]["description"]),
+                  404: _json("MessageResponse", "no such run"),
+                  409: _json("ErrorResponse", "the run has not finished")}
 
 
 @router.get("/examples", summary="Example measurements for POST /api/gap {\"example\": name}")
@@ -135,7 +147,7 @@ async def start_gap(request: Request, response: Response, storage: StorageDep, s
     return GapRunCreated(id=run.id, status=run.status, url=url)
 
 
-@router.get("", response_model=GapRunPage, summary="List model-gap runs, newest first (paged)")
+@router.get("", response_model=GapRunPage, responses=AUTH, summary="List model-gap runs, newest first (paged)")
 def list_runs(storage: StorageDep, settings: SettingsDep, principal: PrincipalDep,
               limit: Annotated[int, Query(ge=1, le=1000)] = 50,
               offset: Annotated[int, Query(ge=0, le=10**9)] = 0) -> GapRunPage:
@@ -177,7 +189,7 @@ def get_run_system(run_id: RunId, storage: StorageDep, principal: PrincipalDep) 
                             headers={"Content-Disposition": f'attachment; filename="system-updated-{run_id}.json"'})
 
 
-@router.delete("/{run_id}", status_code=204, responses=RUN_RESPONSES, summary="Delete a model-gap run")
+@router.delete("/{run_id}", status_code=204, responses={**WRITE, **RUN_RESPONSES}, summary="Delete a model-gap run")
 def delete_run(run_id: RunId, storage: StorageDep, principal: WriterDep) -> Response:
     GapRunStore(storage).delete(run_id, owner=principal.owner)
     return Response(status_code=204)

@@ -7,7 +7,10 @@ Status
     ``queued -> running -> done | failed``, and nothing else, except ``running -> queued``
     by :meth:`GapRunStore.requeue_stale` when the heartbeat is older than the stale timeout
     (the worker was killed): the next claimer runs the measurement again from the start.
-    The workflow is deterministic, so the report does not depend on who ran it.
+    The workflow is deterministic and the stored measurement holds its system inline, so
+    the report does not depend on who ran it. A run whose worker went silent
+    ``MAX_ATTEMPTS`` times (a measurement that kills its worker, e.g. out of memory) is
+    failed instead of requeued, so it cannot take the workers down in a loop.
 
     - ``queued -> running`` only by :meth:`GapRunStore.claim`, atomic as a study's claim
       (``UPDATE ... RETURNING`` in ``BEGIN IMMEDIATE`` on SQLite, ``FOR UPDATE SKIP LOCKED``
@@ -29,13 +32,14 @@ import secrets
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import delete, func, select
+from sqlalchemy import delete, func, select, update
 from sqlalchemy.orm import load_only
 
 from .orm import GapRun, utcnow
 from .storage import NotFound, QuotaExceeded, Storage, json_safe
 
 PROGRESS_CHARS = 500
+MAX_ATTEMPTS = 3
 
 
 @dataclass(frozen=True)
@@ -79,7 +83,7 @@ class GapRunStore:
         with self.storage.session(write=False) as s:
             total = s.scalar(select(func.count()).select_from(GapRun).where(*where))
             cols = (GapRun.id, GapRun.name, GapRun.owner, GapRun.status, GapRun.progress, GapRun.verdict,
-                    GapRun.error, GapRun.attempts, GapRun.created_at, GapRun.started_at, GapRun.finished_at)
+                    GapRun.attempts, GapRun.created_at, GapRun.started_at, GapRun.finished_at)
             rows = s.scalars(select(GapRun).options(load_only(*cols)).where(*where)
                              .order_by(GapRun.created_at.desc(), GapRun.id).limit(limit).offset(offset)).all()
             return list(rows), int(total or 0)
@@ -109,9 +113,10 @@ class GapRunStore:
     def finish(self, run_id: str, worker_id: str, report: dict[str, Any]) -> None:
         """running -> done with the report."""
         now = utcnow()
+        verdict = report.get("verdict")
         with self.storage.session() as s:
             self.storage.guarded_update(s, GapRun, run_id, worker_id, status="done", progress="done",
-                                        report=json_safe(report), verdict=str(report.get("verdict"))[:32],
+                                        report=json_safe(report), verdict=None if verdict is None else str(verdict)[:32],
                                         heartbeat_at=now, finished_at=now, error=None)
 
     def fail(self, run_id: str, worker_id: str, error: str) -> None:
@@ -121,5 +126,15 @@ class GapRunStore:
                                         error=error[:10_000], finished_at=utcnow())
 
     def requeue_stale(self, timeout_s: float, *, now: dt.datetime | None = None) -> list[str]:
-        """running -> queued for every run whose heartbeat is older than ``timeout_s``."""
+        """running -> queued for every run whose heartbeat is older than ``timeout_s``; those
+        that have had ``MAX_ATTEMPTS`` already -> failed. Returns the requeued ids."""
+        now = now or utcnow()
+        cutoff = now - dt.timedelta(seconds=timeout_s)
+        with self.storage.session() as s:
+            s.execute(update(GapRun).where(GapRun.status == "running", GapRun.heartbeat_at < cutoff,
+                                           GapRun.attempts >= MAX_ATTEMPTS)
+                      .values(status="failed", progress="failed", worker_id=None, finished_at=now,
+                              error=f"its worker stopped answering in each of {MAX_ATTEMPTS} attempts (killed, or "
+                                    "out of memory?); not run again")
+                      .execution_options(synchronize_session=False))
         return self.storage.requeue_stale_rows(GapRun, timeout_s, now, progress="queued (its worker went silent)")

@@ -167,7 +167,7 @@ class GapRun(Base):
 
     __tablename__ = "gap_runs"
     __table_args__ = (
-        CheckConstraint("status IN ('queued', 'running', 'done', 'failed')", name="status"),
+        CheckConstraint(f"status IN ({', '.join(repr(v) for v in GAP_STATUSES)})", name="status"),
         Index("ix_gap_runs_status_created", "status", "created_at"),
         Index("ix_gap_runs_owner_created", "owner", "created_at"),
     )

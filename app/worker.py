@@ -16,7 +16,7 @@ A :class:`Worker` loops (:meth:`Worker.serve`):
 6. on success the Pareto front is stored (succeeded); on any exception the study is
    marked failed with the error message, and the worker goes on with the next study.
 
-Model-gap runs are claimed before studies (a run takes seconds, a study minutes). A run has
+Model-gap runs are claimed before studies (a run takes seconds, at most minutes). A run has
 no checkpoints: its heartbeat and progress message are refreshed while the workflow runs,
 and a run whose worker was killed is requeued like a study and run again from the start.
 
@@ -301,8 +301,9 @@ class Worker:
     def run_gap_claimed(self, claimed: ClaimedGapRun) -> str:
         """Run a model-gap run this worker claimed; returns done, failed, lost or abandoned.
 
-        The workflow cannot stop half-way: a worker asked to stop finishes the run first
-        (a killed one leaves it to be requeued as stale and run again).
+        The workflow stops only at its progress reports: a run deleted or taken away meanwhile
+        ends there; a worker asked to stop finishes the run first (a killed one leaves it to be
+        requeued as stale and run again).
         """
         rid, wid = claimed.id, self.worker_id
         beat = _Heartbeat(f"gap-{rid}", lambda: self.gap_runs.beat(rid, wid), self.settings.heartbeat_interval_s)
@@ -310,10 +311,14 @@ class Worker:
         log.info("worker %s: running model-gap run %s (attempt %s)", wid, rid, claimed.attempts)
 
         def progress(message: str) -> None:
+            # A run deleted or requeued meanwhile stops here (LostClaim out of the workflow).
+            if beat.lost.is_set():
+                raise LostClaim(f"model-gap run {rid} was taken away from {wid}")
             try:
                 self.gap_runs.beat(rid, wid, message)
             except LostClaim:
                 beat.lost.set()
+                raise
             except Exception:  # noqa: BLE001 - progress is best effort; the heartbeat goes on
                 log.warning("model-gap run %s: progress not stored", rid, exc_info=True)
 

@@ -161,6 +161,8 @@ def test_api_runs_are_stored_listed_and_deleted(client):
     job = wait(client, r.json()["id"])
     row = GapRunStore(client.app.state.storage).get(job["id"])  # the store holds the run and its report
     assert row.status == "done" and row.report["verdict"] == job["report"]["verdict"] == "effect"
+    # the example names its system by file; the stored run holds it inline (reruns use it)
+    assert row.measurement["system"] == json.loads(SYSTEM.read_text())
     page = client.get("/api/gap").json()
     assert page["total"] == 1 and page["items"][0]["id"] == job["id"] and page["items"][0]["verdict"] == "effect"
     assert "report" not in page["items"][0]

@@ -10,7 +10,7 @@ import threading
 import pytest
 
 from app.db import make_engine
-from app.gap_storage import GapRunStore
+from app.gap_storage import MAX_ATTEMPTS, GapRunStore
 from app.settings import Settings
 from app.storage import LostClaim, NotFound, QuotaExceeded, Storage
 from app.worker import Worker
@@ -100,6 +100,24 @@ class TestGapRunContract:
         again = runs.claim("next")
         assert again.id == a and again.attempts == 2
 
+    def test_a_run_that_keeps_losing_its_worker_fails_after_max_attempts(self, runs):
+        (run_id,) = _queue(runs, 1)
+        clock = dt.datetime.now(dt.timezone.utc)
+        for attempt in range(1, MAX_ATTEMPTS + 1):
+            assert runs.claim(f"w{attempt}").attempts == attempt
+            clock += dt.timedelta(seconds=120)  # the worker dies: its heartbeat goes stale
+            requeued = runs.requeue_stale(60.0, now=clock)
+            assert requeued == ([run_id] if attempt < MAX_ATTEMPTS else [])
+        row = runs.get(run_id)
+        assert row.status == "failed" and f"each of {MAX_ATTEMPTS} attempts" in row.error
+        assert runs.claim("w-next") is None  # not run again
+
+    def test_a_report_without_a_verdict_stores_none(self, runs):
+        (run_id,) = _queue(runs, 1)
+        runs.claim("w")
+        runs.finish(run_id, "w", {"updated_system": {}})
+        assert runs.get(run_id).verdict is None
+
     def test_delete_takes_the_run_from_its_worker(self, runs):
         run_id, keep = _queue(runs, 2)
         runs.claim("w")
@@ -147,3 +165,19 @@ class TestGapRunContract:
         failed = runs.get(bad)
         assert failed.status == "failed" and failed.error == "the run failed: ValueError: the stand-in refuses the second run"
         assert storage.list_studies()[0][0].status == "queued"
+
+    def test_a_run_deleted_while_it_runs_stops_at_its_next_progress_report(self, storage, runs):
+        (run_id,) = _queue(runs, 1)
+        reached = []
+
+        def gap(measurement, progress):  # noqa: ANN001 - the workflow's stand-in
+            progress("localised")
+            runs.delete(run_id)  # someone deletes the run meanwhile
+            progress("fitting candidates (step 1)")
+            reached.append("the end")  # not reached: the report above raised LostClaim
+            return {"verdict": "none"}
+
+        settings = Settings(database_url="sqlite://", heartbeat_interval_s=0.05, stale_timeout_s=1.0)
+        worker = Worker(storage, settings, worker_id="w", gap=gap)
+        assert worker.run_gap_claimed(runs.claim("w")) == "lost"
+        assert reached == [] and runs.page()[1] == 0

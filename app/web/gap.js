@@ -56,13 +56,17 @@
     poll(answer.id);
   });
 
+  let current = 0;  // the newest poll; an older one stops (another run was asked for)
+
   async function poll(id) {
+    const mine = ++current;
     const started = Date.now();
     // the address names the run: a reload (or a link sent to a colleague) shows it again
     window.history.replaceState(null, "", `?run=${encodeURIComponent(id)}`);
     for (;;) {
       const r = await fetch(`/api/gap/${encodeURIComponent(id)}`);
       const job = await r.json();
+      if (mine !== current) return;
       if (r.status !== 200) { setStatus(`run ${id}: ${r.status}`); showErrors(job.errors || [job.detail]); return; }
       setStatus(`run ${id}: ${job.status} (${job.progress || ""}, ${((Date.now() - started) / 1000).toFixed(0)} s)`);
       if (job.status === "done") { show(id, job.report); loadRuns(); return; }

@@ -35,7 +35,7 @@
   // A link cannot carry a header: with a token set, fetch the file and hand over its blob.
   document.addEventListener("click", async (ev) => {
     const a = ev.target instanceof Element ? ev.target.closest("a[href]") : null;
-    if (!a || !token() || !protectedUrl(a.href) || ev.defaultPrevented) return;
+    if (!a || !token() || !protectedUrl(a.href)) return;
     ev.preventDefault();
     const response = await window.fetch(a.href);
     if (!response.ok) return;
@@ -47,7 +47,7 @@
       link.click();
       link.remove();
     } else {
-      window.open(blobUrl, a.target || "_self");
+      window.open(blobUrl, a.target || "_self", a.target === "_blank" ? "noopener" : "");
     }
     setTimeout(() => URL.revokeObjectURL(blobUrl), 60_000);
   }, true);
