@@ -20,7 +20,8 @@ Status
 
 Owners and quotas
     A run's ``owner`` is the API token's name; :meth:`create` refuses (QuotaExceeded) when
-    the owner has ``max_pending`` runs queued or running. :meth:`get` and :meth:`page` with
+    the owner has ``max_pending`` runs queued or running (count and insert serialised per
+    owner, as a study's quota is). :meth:`get` and :meth:`page` with
     ``owner`` see only that owner's runs (None: every run, auth off).
 
 Ids are 24 random hex digits, so a run's address cannot be guessed.
@@ -58,6 +59,7 @@ class GapRunStore:
     def create(self, measurement: dict[str, Any], *, name: str, owner: str, max_pending: int | None = None) -> GapRun:
         with self.storage.session() as s:
             if max_pending is not None:
+                self.storage.lock_owner(s, owner)
                 pending = s.scalar(select(func.count()).select_from(GapRun)
                                    .where(GapRun.owner == owner, GapRun.status.in_(("queued", "running"))))
                 if pending >= max_pending:

@@ -53,7 +53,8 @@ Reading results
 Owners and quotas
     A study's ``owner`` is the name of the API token that submitted it (``default_owner``,
     ``local``, with auth off). ``create_study(max_queued=)`` counts that owner's queued
-    studies, so the queued quota is per token.
+    studies, so the queued quota is per token. The count and the insert are serialised per
+    owner (:meth:`lock_owner`), so simultaneous submissions never pass the quota together.
 
 Tokens
     :meth:`create_token` returns a new ``mt_...`` token once and stores only its SHA-256
@@ -71,6 +72,7 @@ import datetime as dt
 import hashlib
 import math
 import secrets
+import zlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -177,13 +179,10 @@ class Storage:
 
     def create_study(self, spec: dict[str, Any], *, name: str, owner: str, generations_total: int,
                      max_queued: int | None = None) -> Study:
-        """Insert a queued study; QuotaExceeded if ``owner`` already has ``max_queued`` queued.
-
-        On SQLite the check and the insert are serialised (BEGIN IMMEDIATE); on PostgreSQL two
-        simultaneous submissions of one owner may pass the check together (at most one over).
-        """
+        """Insert a queued study; QuotaExceeded if ``owner`` already has ``max_queued`` queued."""
         with self.session() as s:
             if max_queued is not None:
+                self.lock_owner(s, owner)
                 queued = s.scalar(select(func.count()).select_from(Study)
                                   .where(Study.owner == owner, Study.status == "queued"))
                 if queued >= max_queued:
@@ -250,6 +249,14 @@ class Storage:
                 study.cancel_requested = True
                 return "running"
             raise IllegalTransition(f"study {study_id} is already {study.status}")
+
+    def lock_owner(self, s: Session, owner: str) -> None:
+        """Serialise this transaction with every other one that locks ``owner`` (a quota's
+        count and insert). SQLite: already so (BEGIN IMMEDIATE takes the write lock first);
+        PostgreSQL: a transaction-scoped advisory lock on the owner's CRC-32 (a collision of
+        two owners only makes them wait for each other)."""
+        if not self.sqlite:
+            s.execute(select(func.pg_advisory_xact_lock(zlib.crc32(owner.encode("utf-8", "surrogatepass")))))
 
     # -------------------------------------------------------------------------- claims
 

@@ -144,6 +144,27 @@ class TestGapRunContract:
         page, total = runs.page(owner="bob")
         assert total == 1 and page[0].owner == "bob"
 
+    def test_pending_quota_holds_under_simultaneous_submissions(self, runs, db_url):
+        created, refused = [], []
+        barrier = threading.Barrier(6)
+
+        def submit() -> None:
+            engine = make_engine(db_url)  # its own pool, like another API process
+            barrier.wait()
+            try:
+                created.append(GapRunStore(Storage(engine)).create(MEASUREMENT, name="m", owner="ann", max_pending=2).id)
+            except QuotaExceeded:
+                refused.append(1)
+            finally:
+                engine.dispose()
+
+        threads = [threading.Thread(target=submit) for _ in range(6)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(30)
+        assert (len(created), len(refused)) == (2, 4) and runs.page(owner="ann")[1] == 2
+
     def test_a_worker_runs_gap_runs_before_studies(self, storage, runs):
         storage.create_study({"format": "mountopt.study/1"}, name="s", owner="local", generations_total=1)
         ok, bad = _queue(runs, 2)

@@ -216,6 +216,29 @@ class TestStorageContract:
         storage.claim("w")  # ann's first one leaves the queue
         storage.create_study(SPEC, name="x", owner="ann", generations_total=1, max_queued=2)
 
+    def test_queued_quota_holds_under_simultaneous_submissions(self, storage, db_url):
+        created, refused = [], []
+        barrier = threading.Barrier(8)
+
+        def submit() -> None:
+            engine = make_engine(db_url)  # its own pool, like another API process
+            store = Storage(engine)
+            barrier.wait()
+            try:
+                created.append(store.create_study(SPEC, name="x", owner="ann", generations_total=1, max_queued=3).id)
+            except QuotaExceeded:
+                refused.append(1)
+            finally:
+                engine.dispose()
+
+        threads = [threading.Thread(target=submit) for _ in range(8)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(30)
+        assert (len(created), len(refused)) == (3, 5)  # the count and the insert are serialised
+        assert storage.list_studies(owner="ann")[1] == 3
+
     def test_tokens_are_stored_hashed(self, storage):
         token = storage.create_token("ci", read_only=True)
         found = storage.find_token(token)
