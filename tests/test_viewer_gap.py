@@ -8,6 +8,7 @@ comes back from the list and by its address (docs/screenshots/gap.png). Without
 """
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -107,3 +108,24 @@ def test_a_stored_run_comes_back_from_the_list_and_by_its_address(page, server):
     assert effects.startswith(f"{job['report']['effects'][0]['label']}: ΔBIC")
     assert page.console.unexpected() == []
     page.screenshot(path=str(ROOT / "docs" / "screenshots" / "gap.png"), full_page=True)
+
+
+def test_the_updated_system_starts_a_study(page, server):
+    """The gap page's link loads the shipped study on the run's updated system, which the
+    server accepts and stores with the named effect (the optimisation on the corrected model)."""
+    run_example(page, server, "compact-inertia")
+    run_id = page.evaluate("new URLSearchParams(window.location.search).get('run')")
+    system = server.get_json(f"/api/gap/{run_id}/system.json")
+    page.click("#study-link")
+    page.wait_for_function("document.getElementById('study-json').value.includes('powertrain_inertia')", timeout=30_000)
+    assert f"updated by model-gap run {run_id} (added: powertrain_inertia)" in page.inner_text("#form-status")
+    doc = json.loads(page.input_value("#study-json"))
+    assert doc["system"] == system and doc["format"] == "mountopt.study/1"
+    page.click("#submit")
+    page.wait_for_selector("#form-status a[href^='/study.html?id=']", timeout=30_000)
+    study_id = int(page.get_attribute("#form-status a", "href").split("=")[1])
+    spec = server.get_json(f"/api/studies/{study_id}/spec")
+    assert [e["type"] for e in spec["system"]["effects"]] == ["powertrain_inertia"]
+    assert spec["system"]["effects"] == system["effects"]
+    server.post_json(f"/api/studies/{study_id}/cancel", {})  # it need not run here
+    assert page.console.unexpected() == []

@@ -133,6 +133,7 @@
       `(noise band ${fmt(rep.after.consistent_band[0], 3)}–${fmt(rep.after.consistent_band[1], 3)}); run time ${fmt(rep.elapsed_s, 2)} s.`;
     $("html-link").href = `/api/gap/${encodeURIComponent(id)}/report.html`;
     $("system-link").href = `/api/gap/${encodeURIComponent(id)}/system.json`;
+    $("study-link").href = `/?gap=${encodeURIComponent(id)}#submit-title`;
     table(rep);
     overlays(rep.overlays);
   }

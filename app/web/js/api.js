@@ -58,6 +58,7 @@ export const api = {
   populationDesign: (id, g, i) => getJSON(`/api/studies/${id}/generations/${g}/designs/${i}`),
   examples: () => getJSON("/api/examples"),
   example: (file) => getJSON(`/api/examples/${encodeURIComponent(file)}`),
+  gapSystem: (id) => getJSON(`/api/gap/${encodeURIComponent(id)}/system.json`),
   submit: (text) => postJSON("/api/studies", text),
   validate: (text) => postJSON("/api/studies/validate", text),
   cancel: (id) => postJSON(`/api/studies/${id}/cancel`),

@@ -68,11 +68,32 @@ async function loadExamples() {
   }
 }
 
+// /?gap=ID: the shipped study on the system a model-gap run updated (nominal + effects[]),
+// so the optimisation runs on the model that matches the measured vehicle.
+async function loadFromGapRun(id, textarea, status) {
+  try {
+    const [system, examples] = await Promise.all([api.gapSystem(id), api.examples()]);
+    const file = examples.find((e) => e.kind === "study")?.file;
+    if (!file) throw new Error("there is no shipped study example to start from");
+    const doc = await api.example(file);
+    doc.system = system;
+    doc.name = `${doc.name || "study"} (system of model-gap run ${id})`;
+    textarea.value = JSON.stringify(doc, null, 2);
+    showErrors([]);
+    const added = (system.effects || []).map((e) => e.type).join(", ") || "no effect";
+    setStatus(status, `Loaded ${file} on the system updated by model-gap run ${id} (added: ${added}). Check it and submit.`);
+  } catch (e) {
+    setStatus(status, `Could not load the system of model-gap run ${id}: ${e.message}`, "errors");
+  }
+}
+
 export function initSubmitForm({ onCreated }) {
   const form = $("#submit-form");
   const textarea = $("#study-json");
   const status = $("#form-status");
   loadExamples();
+  const gapRun = new URLSearchParams(window.location.search).get("gap");
+  if (gapRun) loadFromGapRun(gapRun, textarea, status);
 
   $("#load-example").addEventListener("click", async () => {
     const file = $("#example").value;
