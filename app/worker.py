@@ -67,6 +67,7 @@ log = logging.getLogger("mountopt.worker")
 
 DB_RETRY_S = 90.0  # how long a running study's store calls are retried while the database is away
 MAX_IDLE_BACKOFF_S = 15.0
+PROGRESS_WRITE_S = 0.5  # a model-gap run's progress message is written at most this often
 
 
 def _transient(exc: BaseException) -> bool:
@@ -178,11 +179,12 @@ class _Heartbeat(threading.Thread):
 
 
 def _default_gap(measurement: dict[str, Any], progress: Callable[[str], None]) -> dict[str, Any]:
-    """Parse a stored measurement (a system by name from examples/ only) and run the workflow."""
+    """Parse a stored measurement (its system inline, or by name from examples/ only) and run
+    the workflow, telling ``progress`` of every stage and candidate."""
     from solver.gap.measurement import parse_measurement
     from solver.gap.workflow import run_gap
 
-    return run_gap(parse_measurement(measurement, allow_paths=False), progress=progress)
+    return run_gap(parse_measurement(measurement, allow_paths=False), progress=progress, detail=progress)
 
 
 class Worker:
@@ -310,10 +312,15 @@ class Worker:
         beat.start()
         log.info("worker %s: running model-gap run %s (attempt %s)", wid, rid, claimed.attempts)
 
+        last_write = [0.0]
+
         def progress(message: str) -> None:
             # A run deleted or requeued meanwhile stops here (LostClaim out of the workflow).
             if beat.lost.is_set():
                 raise LostClaim(f"model-gap run {rid} was taken away from {wid}")
+            if time.monotonic() - last_write[0] < PROGRESS_WRITE_S:
+                return  # the next message will do: at most one progress write per PROGRESS_WRITE_S
+            last_write[0] = time.monotonic()
             try:
                 self.gap_runs.beat(rid, wid, message)
             except LostClaim:

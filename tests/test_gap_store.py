@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import datetime as dt
 import threading
+import time
 
 import pytest
 
@@ -193,7 +194,8 @@ class TestGapRunContract:
 
         def gap(measurement, progress):  # noqa: ANN001 - the workflow's stand-in
             progress("localised")
-            runs.delete(run_id)  # someone deletes the run meanwhile
+            runs.delete(run_id)  # someone deletes the run meanwhile: the next heartbeat sees it
+            time.sleep(0.3)
             progress("fitting candidates (step 1)")
             reached.append("the end")  # not reached: the report above raised LostClaim
             return {"verdict": "none"}

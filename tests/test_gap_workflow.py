@@ -97,8 +97,16 @@ def test_magnitude_only_channels_null_and_named():
 def test_report_files_and_updated_system(tmp_path):
     m = measure({"type": "hydraulic_mount", "mount": "RHM", "axis": "w", "fluid_mass": 8.0, "track_damping": 250.0,
                  "chamber_stiffness": 3e5}, noise=0.02, seed=2, compact=True)
-    rep = run_gap(m)
+    stages, details = [], []
+    rep = run_gap(m, progress=stages.append, detail=details.append)
     assert rep["verdict"] == "effect" and rep["effect"]["label"] == "hydraulic_mount RHM w"
+    # progress: each stage, then each candidate of the step as it is screened and refined
+    assert stages[:2] == ["localised", "fitting candidates (step 1)"]
+    screened = [d for d in details if d.startswith("step 1: screening ")]
+    n = len(screened)
+    assert n > 20 and all(d.startswith(f"step 1: screening {i + 1}/{n}: ") for i, d in enumerate(screened))
+    refined = [d.split(": ", 2)[2] for d in details if d.startswith("step 1: refining ")]
+    assert "hydraulic_mount RHM w" in refined and details.index(f"step 1: refining 1/{len(refined)}: {refined[0]}") > n - 1
     paths = write_outputs(rep, tmp_path)
     report = json.loads(paths["report"].read_text())
     assert report["verdict"] == "effect" and report["after"]["reduced_chi2"] < report["before"]["reduced_chi2"]

@@ -25,6 +25,7 @@ log-scaled parameters, so relative there).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -207,13 +208,16 @@ class FitProblem:
 
 
 def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[str] = frozenset(),
-           refine_top: int = REFINE_TOP) -> list[FitResult]:
-    """Fit every candidate on top of ``base``; results sorted by ΔBIC, best first."""
+           refine_top: int = REFINE_TOP, detail: Callable[[str], None] | None = None) -> list[FitResult]:
+    """Fit every candidate on top of ``base``; results sorted by ΔBIC, best first.
+    ``detail`` hears of each candidate as it is screened and refined (for progress bars)."""
+    tell = detail or (lambda message: None)
     f = target.measurement.frequency_hz
     cands = [c for c in build_candidates(base, (float(f.min()), float(f.max()))) if c.label not in exclude]
     ln_n = np.log(target.n)
     results: list[tuple[FitResult, FitProblem]] = []
-    for cand in cands:
+    for i, cand in enumerate(cands):
+        tell(f"screening {i + 1}/{len(cands)}: {cand.label}")
         if cand.type == "extra_path":
             taken = {getattr(e, "name", None) for e in base.effects}
             if "GAP_PATH" in taken:
@@ -232,7 +236,8 @@ def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[s
             continue
         groups.add(res.candidate.group)
         chosen.append((res, prob))
-    for res, prob in chosen:
+    for j, (res, prob) in enumerate(chosen):
+        tell(f"refining {j + 1}/{len(chosen)}: {res.candidate.label}")
         # from the best screened starts (separate basins: a body mode in or above the band)
         fits = [prob.refine(t) for t in [res.theta, *res.other_starts]]
         theta, chi2, cov, nfev = min(fits, key=lambda fit: fit[1])

@@ -54,9 +54,11 @@ def _with_effects(spec, effects: list[dict]):
 
 
 def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
-            margin: float = AMBIGUITY_MARGIN, progress=None) -> dict:
+            margin: float = AMBIGUITY_MARGIN, progress=None, detail=None) -> dict:
     """Run the workflow; returns the report dict (``report["updated_system"]`` is the
-    nominal system plus the named effects, as a system-file object)."""
+    nominal system plus the named effects, as a system-file object). ``progress(message)``
+    hears of each stage (a few calls), ``detail(message)`` of each candidate screened or
+    refined (about 50 per step: "step 1: screening 12/45: bracket_compliance LHM")."""
     t0 = time.perf_counter()
     say = progress or (lambda msg: None)
     with single_thread():
@@ -76,7 +78,8 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             if step > 0 and consistent(cur["chi2"], nu, cur["runs_z"], cur["smooth_p"]):
                 break
             say(f"fitting candidates (step {step + 1})")
-            results = search(target, spec, chi2, exclude=labels)
+            step_detail = None if detail is None else (lambda message, k=step + 1: detail(f"step {k}: {message}"))
+            results = search(target, spec, chi2, exclude=labels, detail=step_detail)
             best = results[0]
             significant = [r for r in results if r.refined and r.dbic > threshold]
             rivals = []
