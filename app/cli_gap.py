@@ -26,8 +26,20 @@ def cmd_gap(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise CliError([f"--out: {args.out} exists and is not a directory"])
-    say = (lambda msg: print(f"gap: {msg}", file=sys.stderr)) if not args.quiet else None
-    report = run_gap(measurement, progress=say)
+    say = detail = None
+    if not args.quiet:
+        # On a terminal each candidate overwrites one status line; in a log, the stages only.
+        tty = sys.stderr.isatty()
+
+        def say(msg: str) -> None:
+            print(f"\r\033[Kgap: {msg}" if tty else f"gap: {msg}", file=sys.stderr)
+
+        if tty:
+            def detail(msg: str) -> None:
+                print(f"\r\033[Kgap: {msg}"[:120], end="", file=sys.stderr, flush=True)
+    report = run_gap(measurement, progress=say, detail=detail)
+    if detail is not None:
+        print("\r\033[K", end="", file=sys.stderr)
     try:
         paths = write_outputs(report, out)
     except OSError as exc:
