@@ -90,3 +90,34 @@ def storage(db_url):
     store = Storage(engine)
     yield store
     engine.dispose()
+
+
+def at_once(db_url: str, n: int, work) -> list:
+    """``work(storage, i)`` in ``n`` threads released together, each on a Storage of its own
+    engine and pool (as separate processes would be); their results (an exception raised by
+    ``work`` is returned in its place)."""
+    import threading
+
+    from app.db import make_engine
+    from app.storage import Storage
+
+    results: list = [None] * n
+    barrier = threading.Barrier(n)
+
+    def run(i: int) -> None:
+        engine = make_engine(db_url)
+        try:
+            store = Storage(engine)
+            barrier.wait()
+            results[i] = work(store, i)
+        except Exception as exc:  # noqa: BLE001 - handed back to the test
+            results[i] = exc
+        finally:
+            engine.dispose()
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(n)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    return results

@@ -5,16 +5,16 @@ tests/test_gap_interfaces.py and tests/test_faults.py run the real one)."""
 from __future__ import annotations
 
 import datetime as dt
-import threading
 import time
 
 import pytest
 
-from app.db import make_engine
 from app.gap_storage import MAX_ATTEMPTS, GapRunStore
 from app.settings import Settings
 from app.storage import LostClaim, NotFound, QuotaExceeded, Storage
 from app.worker import Worker
+
+from .conftest import at_once
 
 MEASUREMENT = {"format": "mountopt.measurement/1", "name": "m", "channels": [{"x": 1.0}]}
 
@@ -43,27 +43,19 @@ class TestGapRunContract:
 
     def test_claim_is_atomic_between_threads(self, runs, db_url):
         ids = _queue(runs, 6)
-        got: dict[str, list[str]] = {"a": [], "b": []}
-        barrier = threading.Barrier(2)
 
-        def claimer(name: str) -> None:
-            engine = make_engine(db_url)  # its own engine and pool, like another process
-            mine = GapRunStore(Storage(engine))
-            barrier.wait()
-            while (c := mine.claim(f"worker-{name}")) is not None:
-                got[name].append(c.id)
-            engine.dispose()
+        def claim_all(store: Storage, i: int) -> list[str]:
+            got, mine = [], GapRunStore(store)
+            while (c := mine.claim(f"worker-{i}")) is not None:
+                got.append(c.id)
+            return got
 
-        threads = [threading.Thread(target=claimer, args=(n,)) for n in got]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join(30)
-        assert sorted(got["a"] + got["b"]) == sorted(ids), got  # each run claimed exactly once
-        for name, mine in got.items():
+        got = at_once(db_url, 2, claim_all)
+        assert sorted(got[0] + got[1]) == sorted(ids), got  # each run claimed exactly once
+        for i, mine in enumerate(got):
             for run_id in mine:
                 row = runs.get(run_id)
-                assert row.status == "running" and row.worker_id == f"worker-{name}" and row.attempts == 1
+                assert row.status == "running" and row.worker_id == f"worker-{i}" and row.attempts == 1
 
     def test_claim_order_and_guarded_writes(self, runs):
         assert runs.claim("w") is None
@@ -146,25 +138,10 @@ class TestGapRunContract:
         assert total == 1 and page[0].owner == "bob"
 
     def test_pending_quota_holds_under_simultaneous_submissions(self, runs, db_url):
-        created, refused = [], []
-        barrier = threading.Barrier(6)
-
-        def submit() -> None:
-            engine = make_engine(db_url)  # its own pool, like another API process
-            barrier.wait()
-            try:
-                created.append(GapRunStore(Storage(engine)).create(MEASUREMENT, name="m", owner="ann", max_pending=2).id)
-            except QuotaExceeded:
-                refused.append(1)
-            finally:
-                engine.dispose()
-
-        threads = [threading.Thread(target=submit) for _ in range(6)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join(30)
-        assert (len(created), len(refused)) == (2, 4) and runs.page(owner="ann")[1] == 2
+        results = at_once(db_url, 6, lambda store, i: GapRunStore(store).create(MEASUREMENT, name="m", owner="ann",
+                                                                                max_pending=2))
+        refused = [r for r in results if isinstance(r, QuotaExceeded)]
+        assert (len(results) - len(refused), len(refused)) == (2, 4) and runs.page(owner="ann")[1] == 2
 
     def test_a_worker_runs_gap_runs_before_studies(self, storage, runs):
         storage.create_study({"format": "mountopt.study/1"}, name="s", owner="local", generations_total=1)

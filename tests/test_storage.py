@@ -6,14 +6,14 @@ import json
 import math
 import subprocess
 import sys
-import threading
 
 import pytest
 from sqlalchemy import select, text
 
-from app.db import make_engine
 from app.orm import ApiToken
 from app.storage import IllegalTransition, LostClaim, NotFound, QuotaExceeded, Storage
+
+from .conftest import at_once
 
 SPEC = {"format": "mountopt.study/1", "name": "s", "system": {"inline": True}}
 
@@ -43,28 +43,19 @@ class TestStorageContract:
 
     def test_claim_is_atomic_between_threads(self, storage, db_url):
         ids = _queue(storage, 6)
-        claimed: dict[str, list[int]] = {"a": [], "b": []}
-        barrier = threading.Barrier(2)
 
-        def claimer(name: str) -> None:
-            engine = make_engine(db_url)  # its own engine and pool, like another process
-            store = Storage(engine)
-            barrier.wait()
-            while (c := store.claim(f"worker-{name}")) is not None:
-                claimed[name].append(c.id)
-            engine.dispose()
+        def claim_all(store: Storage, i: int) -> list[int]:
+            got = []
+            while (c := store.claim(f"worker-{i}")) is not None:
+                got.append(c.id)
+            return got
 
-        threads = [threading.Thread(target=claimer, args=(n,)) for n in claimed]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join(30)
-        got = claimed["a"] + claimed["b"]
-        assert sorted(got) == sorted(ids), claimed  # each study claimed exactly once
-        for name, mine in claimed.items():
+        claimed = at_once(db_url, 2, claim_all)
+        assert sorted(claimed[0] + claimed[1]) == sorted(ids), claimed  # each study claimed exactly once
+        for i, mine in enumerate(claimed):
             for study_id in mine:
                 row = storage.get_study(study_id)
-                assert row.status == "running" and row.worker_id == f"worker-{name}" and row.attempts == 1
+                assert row.status == "running" and row.worker_id == f"worker-{i}" and row.attempts == 1
 
     def test_claim_is_atomic_between_processes(self, storage, db_url):
         ids = _queue(storage, 6)
@@ -217,26 +208,10 @@ class TestStorageContract:
         storage.create_study(SPEC, name="x", owner="ann", generations_total=1, max_queued=2)
 
     def test_queued_quota_holds_under_simultaneous_submissions(self, storage, db_url):
-        created, refused = [], []
-        barrier = threading.Barrier(8)
-
-        def submit() -> None:
-            engine = make_engine(db_url)  # its own pool, like another API process
-            store = Storage(engine)
-            barrier.wait()
-            try:
-                created.append(store.create_study(SPEC, name="x", owner="ann", generations_total=1, max_queued=3).id)
-            except QuotaExceeded:
-                refused.append(1)
-            finally:
-                engine.dispose()
-
-        threads = [threading.Thread(target=submit) for _ in range(8)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join(30)
-        assert (len(created), len(refused)) == (3, 5)  # the count and the insert are serialised
+        results = at_once(db_url, 8, lambda store, i: store.create_study(SPEC, name="x", owner="ann",
+                                                                         generations_total=1, max_queued=3))
+        refused = [r for r in results if isinstance(r, QuotaExceeded)]
+        assert (len(results) - len(refused), len(refused)) == (3, 5)  # the count and the insert are serialised
         assert storage.list_studies(owner="ann")[1] == 3
 
     def test_tokens_are_stored_hashed(self, storage):
