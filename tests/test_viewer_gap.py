@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+import urllib.error
 from pathlib import Path
 
 import pytest
@@ -128,4 +129,21 @@ def test_the_updated_system_starts_a_study(page, server):
     assert [e["type"] for e in spec["system"]["effects"]] == ["powertrain_inertia"]
     assert spec["system"]["effects"] == system["effects"]
     server.post_json(f"/api/studies/{study_id}/cancel", {})  # it need not run here
+    assert page.console.unexpected() == []
+
+
+def test_a_run_is_deleted_from_the_list(page, server):
+    api_report(server, "compact-inertia")
+    run = server.get_json("/api/gap?limit=1")["items"][0]  # the newest: that run
+    page.goto(f"{server.url}/gap.html")
+    page.wait_for_selector(f"#runs tr[data-run='{run['id']}']", timeout=30_000)
+    page.once("dialog", lambda dialog: dialog.accept())
+    page.click(f"#runs tr[data-run='{run['id']}'] button")
+    page.wait_for_selector(f"#runs tr[data-run='{run['id']}']", state="detached", timeout=30_000)
+    assert page.inner_text("#status") == f"run {run['id']} deleted"
+    try:
+        server.get_json(f"/api/gap/{run['id']}")
+        raise AssertionError("the deleted run is still there")
+    except urllib.error.HTTPError as exc:
+        assert exc.code == 404
     assert page.console.unexpected() == []

@@ -94,8 +94,23 @@
         el("td", { class: "text" }, run.verdict || "–"), el("td", { class: "text" }, new Date(run.created_at).toLocaleString()));
       const link = el("a", { href: `?run=${encodeURIComponent(run.id)}` }, "show");
       link.addEventListener("click", (ev) => { ev.preventDefault(); showErrors([]); poll(run.id); });
-      tr.appendChild(el("td", { class: "text" })).appendChild(link);
+      const remove = el("button", { type: "button", class: "secondary", "aria-label": `delete the run ${run.name}` }, "delete");
+      remove.addEventListener("click", () => deleteRun(run));
+      const actions = tr.appendChild(el("td", { class: "text" }));
+      actions.append(link, " ", remove);
     }
+  }
+
+  async function deleteRun(run) {
+    if (!window.confirm(`Delete the model-gap run "${run.name}" and its report?`)) return;
+    const r = await fetch(`/api/gap/${encodeURIComponent(run.id)}`, { method: "DELETE" });
+    if (r.status !== 204) {
+      const body = await r.json().catch(() => ({}));
+      showErrors(body.errors || [`(top level): ${body.detail || `HTTP ${r.status}`}`]);
+      return;
+    }
+    setStatus(`run ${run.id} deleted`);
+    loadRuns();
   }
 
   function show(id, rep) {
