@@ -33,7 +33,7 @@ import secrets
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import delete, func, select, update
+from sqlalchemy import delete, func, select
 from sqlalchemy.orm import load_only
 
 from .orm import GapRun, utcnow
@@ -131,12 +131,8 @@ class GapRunStore:
         """running -> queued for every run whose heartbeat is older than ``timeout_s``; those
         that have had ``MAX_ATTEMPTS`` already -> failed. Returns the requeued ids."""
         now = now or utcnow()
-        cutoff = now - dt.timedelta(seconds=timeout_s)
-        with self.storage.session() as s:
-            s.execute(update(GapRun).where(GapRun.status == "running", GapRun.heartbeat_at < cutoff,
-                                           GapRun.attempts >= MAX_ATTEMPTS)
-                      .values(status="failed", progress="failed", worker_id=None, finished_at=now,
-                              error=f"its worker stopped answering in each of {MAX_ATTEMPTS} attempts (killed, or "
-                                    "out of memory?); not run again")
-                      .execution_options(synchronize_session=False))
-        return self.storage.requeue_stale_rows(GapRun, timeout_s, now, progress="queued (its worker went silent)")
+        given_up = dict(status="failed", progress="failed", finished_at=now,
+                        error=f"its worker stopped answering in each of {MAX_ATTEMPTS} attempts (killed, or "
+                              "out of memory?); not run again")
+        return self.storage.requeue_stale_rows(GapRun, timeout_s, now, max_attempts=MAX_ATTEMPTS, given_up=given_up,
+                                               progress="queued (its worker went silent)")

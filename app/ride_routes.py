@@ -13,11 +13,11 @@ import json
 import re
 from pathlib import Path
 
-from fastapi import APIRouter, Body
+from fastapi import APIRouter, Body, Depends
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
-from .api.deps import PrincipalDep
+from .api.deps import get_principal
 
 EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
 _EXAMPLE_RE = re.compile(r"^ride-[A-Za-z0-9._-]+\.json$")
@@ -53,8 +53,8 @@ def get_examples() -> dict:
     return {"examples": list_examples()}
 
 
-@router.post("")
-async def post_ride(principal: PrincipalDep, body: dict = Body(...)):
+@router.post("", dependencies=[Depends(get_principal)])
+async def post_ride(body: dict = Body(...)):
     """Run a ride scenario and return its results (see module docstring). With auth on it
     needs a token, as every ``/api`` request does (a read-only one is enough: nothing is
     stored)."""

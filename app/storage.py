@@ -380,9 +380,19 @@ class Storage:
         """running -> queued for every study whose heartbeat is older than ``timeout_s``."""
         return self.requeue_stale_rows(Study, timeout_s, now, updated_at=utcnow())
 
-    def requeue_stale_rows(self, model: Any, timeout_s: float, now: dt.datetime | None, **extra: Any) -> list[Any]:
-        cutoff = (now or utcnow()) - dt.timedelta(seconds=timeout_s)
+    def requeue_stale_rows(self, model: Any, timeout_s: float, now: dt.datetime | None, *,
+                           max_attempts: int | None = None, given_up: dict[str, Any] | None = None,
+                           **extra: Any) -> list[Any]:
+        """running -> queued (with ``extra``) for the rows of ``model`` whose heartbeat is older
+        than ``timeout_s``; with ``max_attempts``, those that had that many attempts get the
+        values ``given_up`` instead (in the same transaction). Returns the requeued ids."""
+        now = now or utcnow()
+        cutoff = now - dt.timedelta(seconds=timeout_s)
         with self.session() as s:
+            if max_attempts is not None:
+                s.execute(update(model).where(model.status == "running", model.heartbeat_at < cutoff,
+                                              model.attempts >= max_attempts)
+                          .values(worker_id=None, **(given_up or {})).execution_options(synchronize_session=False))
             stale = select(model.id).where(model.status == "running", model.heartbeat_at < cutoff)
             if not self.sqlite:
                 stale = stale.with_for_update(skip_locked=True)
