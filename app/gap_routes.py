@@ -41,7 +41,6 @@ from .storage import QuotaExceeded
 
 router = APIRouter(prefix="/api/gap", tags=["gap"])
 
-EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
 GapStatus = Literal[GAP_STATUSES]  # type: ignore[valid-type]
 RunId = Annotated[str, PathParam(max_length=64, description="the run's id (24 hex digits)")]
 
@@ -77,23 +76,24 @@ class GapRunPublic(GapRunSummary):
     errors: list[str] | None = None
 
 
-def example_names() -> list[str]:
-    return sorted(p.stem.removeprefix("measurement-") for p in EXAMPLES_DIR.glob("measurement-*.json"))
+def example_names(folder: Path) -> list[str]:
+    return sorted(p.stem.removeprefix("measurement-") for p in folder.glob("measurement-*.json"))
 
 
-def _validated(data: Any) -> tuple[dict[str, Any], str]:
-    """The measurement to store (an example's file read in) and its name; ApiError(422)."""
+def _validated(data: Any, folder: Path) -> tuple[dict[str, Any], str]:
+    """The measurement to store (an example's file of ``folder`` read in) and its name;
+    ApiError(422)."""
     from solver.gap.measurement import MeasurementFileError, parse_measurement
 
     if isinstance(data, dict) and set(data) == {"example"}:
         name = data["example"]
-        names = example_names()
+        names = example_names(folder)
         stem = name.removeprefix("measurement-").removesuffix(".json") if isinstance(name, str) else None
         if stem not in names:
             raise ApiError(422, [f"example: unknown example {name!r} (examples: {', '.join(names) or 'none'})"])
-        data = json.loads((EXAMPLES_DIR / f"measurement-{stem}.json").read_text())
+        data = json.loads((folder / f"measurement-{stem}.json").read_text())
     try:
-        measurement = parse_measurement(data, allow_paths=False)
+        measurement = parse_measurement(data, allow_paths=False, examples_dir=folder)
     except MeasurementFileError as exc:
         raise ApiError(422, exc.errors) from None
     if isinstance(data.get("system"), str):
@@ -125,8 +125,8 @@ DONE_RESPONSES = {401: _json("MessageResponse", AUTH[401]["description"]),
 
 
 @router.get("/examples", summary="Example measurements for POST /api/gap {\"example\": name}")
-def list_examples() -> dict:
-    return {"examples": example_names()}
+def list_examples(settings: SettingsDep) -> dict:
+    return {"examples": example_names(settings.examples_path())}
 
 
 @router.post("", status_code=202, response_model=GapRunCreated, responses=START_RESPONSES,
@@ -136,7 +136,7 @@ async def start_gap(request: Request, response: Response, storage: StorageDep, s
                     principal: WriterDep) -> GapRunCreated:
     request.app.state.submit_limiter.hit(principal.name)
     data = await read_json(request, settings.max_body_bytes)
-    measurement, name = await run_in_threadpool(_validated, data)
+    measurement, name = await run_in_threadpool(_validated, data, settings.examples_path())
     try:
         run = await run_in_threadpool(GapRunStore(storage).create, measurement, name=name, owner=principal.name,
                                       max_pending=settings.max_gap_runs_per_owner)

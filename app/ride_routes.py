@@ -2,10 +2,14 @@
 
 Include with ``app.include_router(router)``.  The body is a scenario (format
 ``mountopt.ride/1``, see models/ride/scenario.py) or ``{"example": "ride-....json"}`` naming
-a file of ``examples/``.  The response is the run result with a ``table`` (weighted r.m.s.
-per case, or quarter-car first-mode peaks), PSDs decimated to at most 500 points and time
-histories to at most 2000 points per series; NaN never appears (null instead).  Invalid
-scenarios give 422 with ``{"detail": [{"loc": [...], "msg": ...}], "errors": ["path: reason"]}``.
+a file of the examples folder (``MOUNTOPT_EXAMPLES_DIR``).  The response is the run result
+with a ``table`` (weighted r.m.s. per case, or quarter-car first-mode peaks), PSDs decimated
+to at most 500 points and time histories to at most 2000 points per series; NaN never
+appears (null instead).  The body is read strictly (NaN and Infinity refused with their
+path); invalid scenarios give the app-wide 422 ``{"detail": [{"path", "msg"}], "errors":
+["path: reason"]}``.  A ride runs inside the request, so a scenario costlier than
+``max_ride_steps`` time steps is refused, and each request counts towards the token's
+submission rate (``submit_rate_limit``).
 """
 from __future__ import annotations
 
@@ -13,30 +17,20 @@ import json
 import re
 from pathlib import Path
 
-from fastapi import APIRouter, Body, Depends
+from fastapi import APIRouter, Request
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import JSONResponse
 
-from .api.deps import get_principal
+from .api.deps import PrincipalDep, SettingsDep
+from .api.errors import ApiError, SafeJSONResponse, read_json
 
-EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
 _EXAMPLE_RE = re.compile(r"^ride-[A-Za-z0-9._-]+\.json$")
 
 router = APIRouter(prefix="/api/ride", tags=["ride"])
 
 
-def _unprocessable(errors: list[str]) -> JSONResponse:
-    detail = []
-    for e in errors:
-        path, _, msg = e.partition(": ")
-        loc = ["body"] + [int(x) if x.isdigit() else x for x in re.split(r"[.\[\]]+", path) if x]
-        detail.append({"loc": loc, "msg": msg or e, "type": "value_error"})
-    return JSONResponse(status_code=422, content={"detail": detail, "errors": errors})
-
-
-def list_examples() -> list[dict]:
+def list_examples(directory: Path) -> list[dict]:
     out = []
-    for p in sorted(EXAMPLES_DIR.glob("ride-*.json")):
+    for p in sorted(directory.glob("ride-*.json")):
         try:
             d = json.loads(p.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError):
@@ -48,29 +42,50 @@ def list_examples() -> list[dict]:
 
 
 @router.get("/examples")
-def get_examples() -> dict:
-    """The ride scenario files shipped in ``examples/``."""
-    return {"examples": list_examples()}
+def get_examples(settings: SettingsDep) -> dict:
+    """The ride scenario files shipped in the examples folder."""
+    return {"examples": list_examples(settings.examples_path())}
 
 
-@router.post("", dependencies=[Depends(get_principal)])
-async def post_ride(body: dict = Body(...)):
-    """Run a ride scenario and return its results (see module docstring). With auth on it
-    needs a token, as every ``/api`` request does (a read-only one is enough: nothing is
-    stored)."""
+def _checked(body, max_steps: int):  # noqa: ANN001
+    """The scenario's cost in time steps, or ApiError(422) naming the field and the reason."""
+    from models.ride.scenario import ScenarioError, time_steps
+
+    try:
+        steps = time_steps(body)
+    except ScenarioError as exc:
+        raise ApiError(422, exc.errors) from None
+    if steps > max_steps:
+        raise ApiError(422, [f"simulation.duration: the scenario needs {steps:.3g} time steps over its cases, more "
+                             f"than max_ride_steps = {max_steps:.3g} (MOUNTOPT_MAX_RIDE_STEPS): shorten it, lower "
+                             "simulation.fs or run it with `mountopt ride`"])
+    return steps
+
+
+def _run(body):  # noqa: ANN001
     from models.ride.results import for_display
     from models.ride.scenario import ScenarioError, run_scenario
 
-    if set(body) == {"example"}:
-        name = body["example"]
-        if not isinstance(name, str) or not _EXAMPLE_RE.match(name) or not (EXAMPLES_DIR / name).is_file():
-            return _unprocessable([f"example: no ride example named {name!r} "
-                                   f"(see GET /api/ride/examples)"])
-        body = json.loads((EXAMPLES_DIR / name).read_text(encoding="utf-8"))
     try:
-        result = await run_in_threadpool(run_scenario, body)
+        return for_display(run_scenario(body))
     except ScenarioError as exc:
-        return _unprocessable(exc.errors)
-    except (ValueError, KeyError, TypeError) as exc:
-        return _unprocessable([f"(root): {exc}"])
-    return for_display(result)
+        raise ApiError(422, exc.errors) from None
+    except (RuntimeError, ValueError) as exc:  # an integration the scenario's numbers make fail
+        raise ApiError(422, [f"simulation: the run failed: {exc}"]) from None
+
+
+@router.post("", response_class=SafeJSONResponse,
+             openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {"type": "object"}}}}})
+async def post_ride(request: Request, settings: SettingsDep, principal: PrincipalDep):
+    """Run a ride scenario and return its results (see module docstring). With auth on it
+    needs a token, as every ``/api`` request does (a read-only one is enough: nothing is
+    stored)."""
+    request.app.state.submit_limiter.hit(principal.name)
+    body = await read_json(request, settings.max_body_bytes)
+    if isinstance(body, dict) and set(body) == {"example"}:
+        name, folder = body["example"], settings.examples_path()
+        if not isinstance(name, str) or not _EXAMPLE_RE.match(name) or not (folder / name).is_file():
+            raise ApiError(422, [f"example: no ride example named {name!r} (see GET /api/ride/examples)"])
+        body = json.loads((folder / name).read_text(encoding="utf-8"))
+    await run_in_threadpool(_checked, body, settings.max_ride_steps)
+    return SafeJSONResponse(await run_in_threadpool(_run, body))

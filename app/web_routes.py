@@ -114,7 +114,7 @@ def population_columns(generations: list[Any]) -> tuple[bytes, dict[str, int]]:
 @router.get("/viewer/studies/{study_id}/population", include_in_schema=False)
 def study_population(study_id: int, storage: StorageDep, principal: PrincipalDep) -> Response:
     """The stored generations of a study as binary columns for the viewer (a compact form of
-    ``GET /api/studies/{id}/generations``: 10,000 designs in about 0.3 s instead of 1 s).
+    ``GET /api/studies/{id}/generations``: 10,000 designs in about 0.1 s instead of 1 s, docs/viewer.md).
 
     The layout is in the ``X-Mountopt-Layout`` header, e.g. ``n=10000;objectives=6;
     variables=30;constraints=5``; see :func:`population_columns` for the column order.

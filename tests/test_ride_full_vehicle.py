@@ -160,3 +160,34 @@ def test_bad_fields_are_named():
     del missing["cases"]
     with pytest.raises(ScenarioError, match=r"vehicle\.tyre: is required"):
         fv.run_scenario(missing)
+
+
+@pytest.mark.parametrize("change, path, reason", [
+    # (warmup + duration) * fs: 5 s + 1e6 s at 2 kHz would be 2e9 steps (16 GB per state)
+    ({"simulation": {"duration": 1e6}}, "simulation.duration", "must be <= 3600"),
+    ({"simulation": {"duration": 3000.0, "fs": 2000.0}}, "simulation.duration", "more than 5e+06"),
+    ({"simulation": {"fs": 1e9}}, "simulation.fs", "must be <= 50000"),
+    # order 2 at 20000 rpm is 667 Hz: above fs/2 = 500 Hz it would alias into the band
+    ({"simulation": {"fs": 1000.0}, "operating": {"rpm": 20000.0}}, "simulation.fs", "is not below fs/2 = 500 Hz"),
+    ({"road": {"dx": 1e-7}}, "road.dx", "samples per track"),
+    ({"operating": {"rpm": 1e9}}, "operating.rpm", "must be <= 20000"),
+])
+def test_hostile_sizes_are_refused_before_any_array(change, path, reason):
+    sc = json.loads((EX / "ride-seed001-rem-vs-hem.json").read_text())
+    for part, fields in change.items():
+        sc[part].update(fields)
+    with pytest.raises(ScenarioError) as e:
+        expand_cases(sc)
+    assert any(err.startswith(f"cases[0].{path}: ") and reason in err for err in e.value.errors), e.value.errors
+
+
+def test_time_steps_count_every_case():
+    from models.ride.scenario import time_steps
+    sc = json.loads((EX / "ride-seed001-rem-vs-hem.json").read_text())
+    sims = [c["simulation"] for c in expand_cases(sc)]
+    # two cases, each (warmup + duration) * fs steps: the example's 5 s + 20 s at 2 kHz
+    assert [(s["warmup"], s["duration"], s["fs"]) for s in sims] == [(5.0, 20.0, 2000.0)] * 2
+    assert time_steps(sc) == 2 * 25 * 2000
+    sc["cases"] = sc["cases"] * 40
+    with pytest.raises(ScenarioError, match=r"^invalid ride scenario:\n  cases: at most 64 cases, got 80$"):
+        time_steps(sc)

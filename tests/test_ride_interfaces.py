@@ -2,17 +2,20 @@
 import argparse
 import json
 import math
+from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 
-from app import cli_ride, ride_routes
+from app import cli_ride
 from app.main import create_app
 from app.settings import Settings
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
 
 def _small_scenario(tmp_path=None):
-    sc = json.loads((ride_routes.EXAMPLES_DIR / "ride-seed001-rem-vs-hem.json").read_text())
+    sc = json.loads((EXAMPLES / "ride-seed001-rem-vs-hem.json").read_text())
     sc["simulation"].update({"duration": 2.0, "warmup": 0.5, "fs": 500.0})
     return sc
 
@@ -96,7 +99,7 @@ def test_api_runs_scenario_with_decimated_series(client):
 
 def test_api_example_by_name_and_422_paths(client):
     r = client.post("/api/ride", json={"example": "no-such.json"})
-    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "example"]
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "example"
     sc = _small_scenario()
     sc["mounts"] = "REM"
     sc["mount_sets"]["REM"][1]["k"] = "stiff"
@@ -104,16 +107,54 @@ def test_api_example_by_name_and_422_paths(client):
     assert r.status_code == 422
     # the example's cases re-resolve the mount set, so the error is reported per case
     assert "cases[0].mounts[1].k: must be a finite number" in r.json()["errors"]
-    assert r.json()["detail"][0]["loc"] == ["body", "cases", 0, "mounts", 1, "k"]
+    assert r.json()["detail"][0] == {"path": "cases[0].mounts[1].k", "msg": "must be a finite number"}
     r = client.post("/api/ride", json={"format": "mountopt.ride/1", "model": "bicycle"})
     assert r.status_code == 422 and r.json()["errors"] == ["model: must be 'full_vehicle' or 'quarter_car', got 'bicycle'"]
 
 
 def test_api_quarter_car_small_grid(client):
-    sc = json.loads((ride_routes.EXAMPLES_DIR / "ride-seed000-quarter-car.json").read_text())
+    sc = json.loads((EXAMPLES / "ride-seed000-quarter-car.json").read_text())
     sc["excitation"] = {"amplitudes_m": [2e-4], "omega_rad_s": {"start": 10, "stop": 50, "step": 5}}
     sc["mounts"] = sc["mounts"][:2]
     r = client.post("/api/ride", json=sc)
     assert r.status_code == 200
     t = r.json()["table"]
     assert [row["case"] for row in t] == ["case1 elastomer", "case2 hydraulic, standard decoupler"]
+
+
+def test_api_refuses_nan_and_costly_scenarios_naming_the_field(tmp_path):
+    settings = Settings(db=tmp_path / "ride.sqlite", database_url=None, max_ride_steps=60_000, submit_rate_limit=3)
+    with TestClient(create_app(settings, upgrade=True, reaper=False)) as c:
+        sc = _small_scenario()
+        raw = json.dumps(sc).replace('"duration": 2.0', '"duration": NaN')
+        r = c.post("/api/ride", content=raw, headers={"content-type": "application/json"})
+        assert r.status_code == 422 and r.json()["errors"] == ["simulation.duration: must be a finite number (got NaN)"]
+        # the small scenario: 2 cases × (0.5 + 2) s × 500 Hz = 2500 steps; the example 100,000
+        r = c.post("/api/ride", json={"example": "ride-seed001-rem-vs-hem.json"})
+        assert r.status_code == 422
+        assert r.json()["detail"][0]["path"] == "simulation.duration"
+        assert "needs 1e+05 time steps over its cases, more than max_ride_steps = 6e+04" in r.json()["errors"][0]
+        # every request counts towards the submission rate: the fourth in the window is refused
+        assert c.post("/api/ride", json=sc).status_code == 200
+        r = c.post("/api/ride", json=sc)
+        assert r.status_code == 429 and "submit_rate_limit = 3" in r.json()["errors"][0] and r.headers["Retry-After"]
+
+
+def test_examples_dir_setting_serves_ride_and_gap_examples(tmp_path):
+    """MOUNTOPT_EXAMPLES_DIR (the Docker image sets it) is where every examples route looks."""
+    folder = tmp_path / "examples"
+    folder.mkdir()
+    (folder / "ride-only.json").write_text(json.dumps({**_small_scenario(), "name": "the only ride"}))
+    measurement = json.loads((EXAMPLES / "measurement-nominal.json").read_text())
+    measurement["system"] = json.loads((EXAMPLES / measurement["system"]).read_text())
+    (folder / "measurement-only.json").write_text(json.dumps(measurement))
+    settings = Settings(db=tmp_path / "x.sqlite", database_url=None, examples_dir=folder)
+    with TestClient(create_app(settings, upgrade=True, reaper=False)) as c:
+        assert [e["file"] for e in c.get("/api/ride/examples").json()["examples"]] == ["ride-only.json"]
+        assert c.get("/api/gap/examples").json() == {"examples": ["only"]}
+        r = c.post("/api/ride", json={"example": "ride-only.json"})
+        assert r.status_code == 200 and [row["case"] for row in r.json()["table"]] == ["REM 1400 rpm", "HEM 1400 rpm"]
+        r = c.post("/api/ride", json={"example": "ride-seed000-quarter-car.json"})
+        assert r.status_code == 422 and r.json()["detail"][0]["path"] == "example"
+        assert c.post("/api/gap", json={"example": "only"}).status_code == 202
+        assert c.post("/api/gap", json={"example": "nominal"}).status_code == 422

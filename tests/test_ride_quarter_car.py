@@ -1,5 +1,6 @@
 """Seed 000 quarter car with engine (models/ride/quarter_car.py)."""
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -64,3 +65,20 @@ def test_quarter_car_validation_paths():
         run_scenario(sc)
     assert e.value.errors == ["vehicle.m_s: must be > 0, got 0",
                               "mounts[1].seed000: must be one of ['case1', 'case2', 'case3'], got 'case9'"]
+
+
+def test_quarter_car_hostile_sizes_are_refused():
+    from models.ride.scenario import ScenarioError
+    sc = json.loads(EX.read_text())
+    # the shipped grid: 100 frequencies 2.5..250 rad/s; one integration outputs settle 3 s
+    # plus the longest period 2π/2.5 s at 40 points per shortest period 2π/250 s
+    n_times = int((3.0 + 2 * math.pi / 2.5) / (2 * math.pi / 250 / 40)) + 1
+    assert qc.time_steps(qc.validate(sc)) == 3 * 3 * 100 * n_times
+    slow = json.loads(EX.read_text())
+    slow["excitation"]["omega_rad_s"]["start"] = 1e-4   # a period of 17 hours, sampled at 1 ms
+    with pytest.raises(ScenarioError, match=r"excitation\.omega_rad_s: .* state samples per integration"):
+        qc.validate(slow)
+    many = json.loads(EX.read_text())
+    many["excitation"]["amplitudes_m"] = [1e-4] * 6
+    with pytest.raises(ScenarioError, match=r"mounts: 3 mounts × 6 amplitudes = 18 integrations, more than 16"):
+        qc.validate(many)

@@ -227,9 +227,48 @@ def validate(sc) -> dict:
     _num(errors, sim, "points_per_period", "simulation", 4)
     if sim.get("method") not in ("RK45", "DOP853", "LSODA", "Radau", "BDF"):
         _err(errors, "simulation.method", "must be RK45, DOP853, LSODA, Radau or BDF")
+    if not errors:
+        _check_sizes(errors, sc)
     if errors:
         raise ScenarioError(errors)
     return sc
+
+
+# Hostile sizes are refused before any array is allocated.
+MAX_CASES = 16            #: mounts × amplitudes (each one integration of every frequency at once)
+MIN_RTOL = 1e-10
+MAX_STATE_SAMPLES = 20_000_000   #: states × output times of one integration (160 MB)
+
+
+def _check_sizes(errors: list[str], sc: dict) -> None:
+    sim = sc["simulation"]
+    cases = len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"])
+    if cases > MAX_CASES:
+        _err(errors, "mounts", f"{len(sc['mounts'])} mounts × {len(sc['excitation']['amplitudes_m'])} amplitudes "
+             f"= {cases} integrations, more than {MAX_CASES}")
+    if sim["rtol"] < MIN_RTOL:
+        _err(errors, "simulation.rtol", f"must be >= {MIN_RTOL:g}, got {sim['rtol']:g}")
+    samples = 4 * omega_grid(sc["excitation"]).size * _output_times(sc)
+    if samples > MAX_STATE_SAMPLES:
+        _err(errors, "excitation.omega_rad_s", f"{samples:.3g} state samples per integration (4 states × frequencies "
+             f"× output times of settle_s + the longest period at points_per_period of the shortest), more than "
+             f"{MAX_STATE_SAMPLES:.3g}: narrow the range, coarsen the step or lower points_per_period")
+
+
+def _output_times(sc: dict) -> int:
+    """Output times of one integration: ``settle_s`` plus the longest period, sampled at
+    ``points_per_period`` per shortest period (as :func:`max_chassis_displacement`)."""
+    om, sim = sc["excitation"]["omega_rad_s"], sc["simulation"]
+    t_end = sim["settle_s"] + 2 * math.pi / om["start"]
+    return int(t_end / (2 * math.pi / om["stop"] / sim["points_per_period"])) + 1
+
+
+def time_steps(sc: dict) -> int:
+    """Time steps of a validated quarter-car scenario: output times × frequencies (each
+    frequency is its own quarter car, integrated side by side), summed over the
+    integrations; the cost measure of :func:`models.ride.scenario.time_steps`."""
+    per_integration = _output_times(sc) * omega_grid(sc["excitation"]).size
+    return len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"]) * per_integration
 
 
 def omega_grid(exc: dict) -> np.ndarray:

@@ -52,6 +52,17 @@ import numbers
 
 FORMAT = "mountopt.ride/1"
 
+# Hostile sizes are refused before any array is allocated (every run is fixed-step).
+MAX_CASES = 64
+MAX_MOUNTS = 16
+MAX_RPM = 20_000.0
+MAX_SPEED_KMH = 500.0
+MAX_FS = 50_000.0
+MAX_DURATION_S = 3600.0
+MAX_WARMUP_S = 600.0
+MAX_STEPS_PER_CASE = 5_000_000   #: (warmup + duration) * fs
+MAX_ROAD_SAMPLES = 20_000_000    #: road length / dx, per track
+
 DEFAULTS = {
     "simulation": {"duration": 20.0, "fs": 1000.0, "discard": 0.0, "warmup": 5.0, "hydraulic_mode": "auto",
                    "switch_hz": 50.0},
@@ -184,6 +195,9 @@ def validate(sc) -> dict:
     elif isinstance(mounts, list):
         if not mounts:
             v.err("mounts", "must list at least one mount")
+        elif len(mounts) > MAX_MOUNTS:
+            v.err("mounts", f"at most {MAX_MOUNTS} mounts, got {len(mounts)}")
+            mounts = []
         for i, m in enumerate(mounts):
             _check_mount(v, m, f"mounts[{i}]")
     elif mounts is not None:
@@ -199,9 +213,9 @@ def validate(sc) -> dict:
             v.err("engine_excitation.enabled", "must be true or false")
     op = v.get(sc, "operating", "")
     if op is not None:
-        v.num(op, "rpm", "operating", 0, strict_lo=True)
+        v.num(op, "rpm", "operating", 0, MAX_RPM, strict_lo=True)
         if op.get("speed_kmh") is not None:
-            v.num(op, "speed_kmh", "operating", 0)
+            v.num(op, "speed_kmh", "operating", 0, MAX_SPEED_KMH)
         else:
             dtr = v.get(sc, "drivetrain", "")
             if dtr is not None:
@@ -237,12 +251,12 @@ def validate(sc) -> dict:
             if band and band[0] >= band[1]:
                 v.err("road.band", "lower limit must be below the upper one")
     sim = sc["simulation"] = {**DEFAULTS["simulation"], **(sc.get("simulation") or {})}
-    v.num(sim, "duration", "simulation", 0, strict_lo=True)
-    fs = v.num(sim, "fs", "simulation", 0, strict_lo=True)
+    v.num(sim, "duration", "simulation", 0, MAX_DURATION_S, strict_lo=True)
+    fs = v.num(sim, "fs", "simulation", 0, MAX_FS, strict_lo=True)
     if fs is not None and fs < 250:
         v.err("simulation.fs", f"must be >= 250 Hz to resolve the weightings up to 100 Hz, got {fs}")
     disc = v.num(sim, "discard", "simulation", 0)
-    v.num(sim, "warmup", "simulation", 0)
+    v.num(sim, "warmup", "simulation", 0, MAX_WARMUP_S)
     dur = sim.get("duration")
     if isinstance(disc, numbers.Real) and isinstance(dur, numbers.Real) and disc >= dur:
         v.err("simulation.discard", "must be shorter than simulation.duration")
@@ -250,9 +264,61 @@ def validate(sc) -> dict:
         v.err("simulation.hydraulic_mode", "must be 'auto', 'inertia_track' or 'decoupler'")
     v.num(sim, "switch_hz", "simulation", 0, strict_lo=True)
     sc["outputs"] = {**DEFAULTS["outputs"], **(sc.get("outputs") or {})}
+    if not v.errors:
+        _check_sizes(v, sc)
     if v.errors:
         raise ScenarioError(v.errors)
     return sc
+
+
+def _check_sizes(v: _V, sc: dict) -> None:
+    """Refuse runs whose arrays would be hostile in size, and an engine order the time step
+    cannot represent (above the Nyquist frequency it would alias into the band)."""
+    from .full_vehicle import speed_kmh
+    from .road import ISO_BAND
+
+    sim, op = sc["simulation"], sc["operating"]
+    steps = (sim["warmup"] + sim["duration"]) * sim["fs"]
+    if steps > MAX_STEPS_PER_CASE:
+        v.err("simulation.duration", f"(warmup + duration) * fs = {steps:.3g} time steps, more than "
+              f"{MAX_STEPS_PER_CASE:.3g}: shorten the run or lower fs")
+    order = sc["engine_excitation"].get("order", 2)
+    f_engine = order * op["rpm"] / 60.0
+    if sc["engine_excitation"].get("enabled", True) and f_engine >= sim["fs"] / 2:
+        v.err("simulation.fs", f"the engine's order-{order} frequency {f_engine:.4g} Hz at operating.rpm = "
+              f"{op['rpm']:g} is not below fs/2 = {sim['fs'] / 2:g} Hz: raise fs")
+    road = sc.get("road")
+    if road is None:
+        return
+    if op.get("speed_kmh") is not None:
+        v_kmh = op["speed_kmh"]
+    else:
+        dtr = sc["drivetrain"]
+        v_kmh = speed_kmh(op["rpm"], dtr["wheel_radius"], dtr["final_drive"], dtr["gears"][op["gear"] - 1])
+        if v_kmh > MAX_SPEED_KMH:
+            v.err("operating.gear", f"gives {v_kmh:.4g} km/h at operating.rpm = {op['rpm']:g}, above {MAX_SPEED_KMH:g}")
+            return
+    axles = sc["vehicle"]["axles"]
+    length = max(v_kmh / 3.6 * (sim["duration"] + sim["warmup"]) + axles["a"] + axles["b"] + 20.0, 4.0 / ISO_BAND[0])
+    samples = length / road["dx"]
+    if samples > MAX_ROAD_SAMPLES:
+        v.err("road.dx", f"a road of {length:.4g} m at dx = {road['dx']:g} m is {samples:.3g} samples per track, "
+              f"more than {MAX_ROAD_SAMPLES:.3g}: raise dx or shorten the run")
+
+
+def time_steps(scenario) -> int:
+    """Validate a scenario (:class:`ScenarioError` if invalid) and count its integration time
+    steps summed over its cases: the cost measure the API's ``max_ride_steps`` limits (full
+    vehicle: (warmup + duration) * fs per case; quarter car:
+    :func:`models.ride.quarter_car.time_steps`)."""
+    if isinstance(scenario, dict) and scenario.get("model") == "quarter_car":
+        from . import quarter_car
+        return quarter_car.time_steps(quarter_car.validate(scenario))
+    if isinstance(scenario, dict) and scenario.get("model", "full_vehicle") != "full_vehicle":
+        raise ScenarioError([f"model: must be 'full_vehicle' or 'quarter_car', got {scenario.get('model')!r}"])
+    cases = expand_cases({k: v for k, v in scenario.items() if k != "model"} if isinstance(scenario, dict) else scenario)
+    return int(sum(round((c["simulation"]["warmup"] + c["simulation"]["duration"]) * c["simulation"]["fs"])
+                   for c in cases))
 
 
 def _set_path(obj, dotted: str, value, where: str):
@@ -289,6 +355,8 @@ def expand_cases(sc) -> list[dict]:
         return [validate(sc)]
     if not isinstance(cases, list) or not cases:
         raise ScenarioError(["cases: must be a non-empty list"])
+    if len(cases) > MAX_CASES:
+        raise ScenarioError([f"cases: at most {MAX_CASES} cases, got {len(cases)}"])
     base = {k: v for k, v in sc.items() if k != "cases"}
     out, errors = [], []
     for i, case in enumerate(cases):

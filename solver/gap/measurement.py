@@ -187,11 +187,12 @@ def _resolve_system(ref: str, base_dirs: list[Path], allow_paths: bool) -> tuple
 
 
 def parse_measurement(data: object, *, base_dir: str | Path | None = None,
-                      allow_paths: bool = True) -> Measurement:
+                      allow_paths: bool = True, examples_dir: str | Path | None = None) -> Measurement:
     """Validate a decoded measurement file.
 
     ``base_dir``: where a system given by file name is looked for first (then examples/).
     ``allow_paths=False`` (the API) accepts only plain file names from examples/.
+    ``examples_dir``: that examples folder (default: the repository's ``examples/``).
     """
     if not isinstance(data, dict):
         raise MeasurementFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
@@ -202,7 +203,7 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
         raise MeasurementFileError(lines[:MAX_ERRORS]) from None
     # the system
     if isinstance(mf.system, str):
-        dirs = ([Path(base_dir)] if base_dir is not None and allow_paths else []) + [EXAMPLES_DIR]
+        dirs = ([Path(base_dir)] if base_dir is not None and allow_paths else []) + [Path(examples_dir or EXAMPLES_DIR)]
         spec, source = _resolve_system(mf.system, dirs, allow_paths)
     else:
         try:

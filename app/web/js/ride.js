@@ -50,7 +50,7 @@ const fixedOr = (v, d) => (v === null || v === undefined || !Number.isFinite(v) 
 
 // ------------------------------------------------------------------ errors
 
-// 422 bodies of /api/ride: {detail: [{loc: ["body", ...], msg}], errors: ["path: reason"]}.
+// 422 bodies of /api/ride: {detail: [{path, msg}], errors: ["path: reason"]} (older: detail[].loc).
 export function errorItems(status, body) {
   if (body && Array.isArray(body.errors) && body.errors.length) {
     return body.errors.map((e) => {
