@@ -13,7 +13,9 @@ Sessions
 
     On SQLite every write transaction starts with ``BEGIN IMMEDIATE`` (the write lock is
     taken up front, so concurrent writers queue on the busy timeout instead of failing
-    with a lock upgrade); reads use a deferred ``BEGIN``.
+    with a lock upgrade); reads use a deferred ``BEGIN``. A claim or a stale requeue first
+    looks in a read transaction and writes only when it found a row, so idle workers polling
+    an empty queue take no write lock.
 
 Study status
     ``queued -> running -> succeeded | failed | cancelled``, and nothing else, except:
@@ -172,6 +174,13 @@ class Storage:
             with session.begin():
                 yield session
 
+    def _any(self, query: Any) -> bool:
+        """Whether ``query`` finds a row, in a read transaction. An idle worker's claim and
+        requeue look first, so that polling an empty queue never takes SQLite's write lock
+        (the write that follows re-checks under the lock)."""
+        with self.session(write=False) as s:
+            return s.scalar(query) is not None
+
     def dispose(self) -> None:
         self.engine.dispose()
 
@@ -273,6 +282,8 @@ class Storage:
         values = dict(status="running", worker_id=worker_id, heartbeat_at=now,
                       started_at=func.coalesce(model.started_at, now), attempts=model.attempts + 1, **extra)
         oldest = select(model.id).where(model.status == "queued").order_by(model.created_at, model.id).limit(1)
+        if not self._any(oldest):
+            return None
         with self.session() as s:
             if self.sqlite:
                 # BEGIN IMMEDIATE (the write session) + UPDATE ... RETURNING: one statement.
@@ -388,6 +399,8 @@ class Storage:
         values ``given_up`` instead (in the same transaction). Returns the requeued ids."""
         now = now or utcnow()
         cutoff = now - dt.timedelta(seconds=timeout_s)
+        if not self._any(select(model.id).where(model.status == "running", model.heartbeat_at < cutoff).limit(1)):
+            return []
         with self.session() as s:
             if max_attempts is not None:
                 s.execute(update(model).where(model.status == "running", model.heartbeat_at < cutoff,

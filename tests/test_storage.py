@@ -81,6 +81,30 @@ class TestStorageContract:
         assert storage.claim("w").id == ids[1]
         assert storage.claim("w") is None
 
+    def test_an_idle_poll_writes_nothing(self, storage):
+        """An idle worker's requeue and claims (studies and model-gap runs) only read: many
+        workers polling an empty queue never take SQLite's write lock."""
+        from sqlalchemy import event
+
+        from app.gap_storage import GapRunStore
+
+        statements: list[str] = []
+        listener = lambda conn, cursor, statement, *args: statements.append(" ".join(statement.upper().split()))  # noqa: E731
+        event.listen(storage.engine, "before_cursor_execute", listener)
+        try:
+            gap_runs = GapRunStore(storage)
+            assert storage.requeue_stale(60.0) == [] and gap_runs.requeue_stale(60.0) == []
+            assert storage.claim("w") is None and gap_runs.claim("w") is None
+            assert storage.claim("w") is None and gap_runs.claim("w") is None
+        finally:
+            event.remove(storage.engine, "before_cursor_execute", listener)
+        writes = [st for st in statements if st.startswith(("UPDATE", "INSERT", "DELETE", "BEGIN IMMEDIATE"))
+                  or "FOR UPDATE" in st]
+        assert statements and writes == [], writes
+        # ... and with work queued the claim still writes, in one transaction
+        (sid,) = _queue(storage, 1)
+        assert storage.claim("w").id == sid
+
     def test_guarded_transitions_refuse_illegal_moves(self, storage):
         (sid,) = _queue(storage, 1)
         with pytest.raises(IllegalTransition):  # queued -> succeeded without a claim
