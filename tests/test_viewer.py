@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from .browser_support import VIEWPORT, Console, browser, page, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import run_small_study, serve_for_module, small_study, store_fake_study
+from .viewer_server import FakeStudy, run_small_study, serve_for_module, small_study, store_fake_study
 
 ROOT = Path(__file__).resolve().parent.parent
 SHOTS = ROOT / "docs" / "screenshots"
@@ -46,6 +46,28 @@ def trace(page, chart: str, name: str) -> dict:
 
 def flat(pairs) -> list[float]:
     return [v for pair in sorted(pairs) for v in pair]
+
+
+def api_error(server, path: str) -> tuple[int, dict]:
+    """The status and body of a refused GET."""
+    import urllib.error
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(server.url + path, timeout=60):
+            raise AssertionError(f"{path} answered")
+    except urllib.error.HTTPError as exc:
+        return exc.code, json.loads(exc.read())
+
+
+def stored_count(page) -> int:
+    return len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
+
+
+def page_error(page) -> str:
+    page.wait_for_selector("body[data-ready=error]", timeout=60_000)
+    assert page.is_visible("#page-error")
+    return page.inner_text("#page-error")
 
 
 def axis_title(page, chart: str, axis: str) -> str:
@@ -232,6 +254,16 @@ def test_invalid_study_shows_the_field_error_and_creates_nothing(page, server):
     page.click("#submit")
     item = page.wait_for_selector('#form-errors li[data-path="design_variables[0].path"]', timeout=30_000)
     assert "positon" in item.inner_text()
+    # the error's button selects the field and scrolls the editor to it
+    page.evaluate("(() => { const t = document.getElementById('study-json'); t.scrollTop = t.scrollHeight; })()")
+    page.click('#form-errors li[data-path="design_variables[0].path"] button')
+    seen = page.evaluate("""(() => {
+        const t = document.getElementById('study-json');
+        const line = t.value.slice(0, t.selectionStart).split('\\n').length - 1;
+        const y = line * parseFloat(getComputedStyle(t).lineHeight);
+        return [t.value.slice(t.selectionStart, t.selectionEnd), t.scrollTop <= y && y < t.scrollTop + t.clientHeight];
+    })()""")
+    assert seen == ['"path"', True]
     assert page.get_attribute("#study-json", "aria-invalid") == "true"
     assert server.get_json("/api/studies")["total"] == before
     # The browser logs the refused request itself; nothing else may be logged as an error.
@@ -291,5 +323,180 @@ def test_ten_thousand_designs_load_and_draw(browser, server):
         assert [s for s in stages if s in timings] == stages  # every stage reached, the bench reads them
         assert [timings[s] for s in stages] == sorted(timings[s] for s in stages)
         assert console.unexpected() == []
+    finally:
+        context.close()
+
+
+def test_a_running_study_updates_in_place_and_keeps_the_readers_choices(page, server):
+    fake = FakeStudy(server.storage, population=12, generations=3, seed=5)
+    fake.record(1)
+    open_study(page, server, fake.id)
+    assert "1/3 generations" in page.inner_text("#summary") and "latest generation, running" in page.inner_text("#summary")
+    assert stored_count(page) == 12
+    names = server.get_json(f"/api/studies/{fake.id}/pareto")["objective_names"]
+    # the reader's choices: an axis, a sort, a compare tick and a brushed range
+    page.select_option("#x-objective", names[2])  # chassis_ke_rms.mean, in mJ
+    page.click(f'#pareto-table th button[data-key="f:{names[0]}"]')
+    page.wait_for_selector(f'#pareto-table th[aria-sort="ascending"] button[data-key="f:{names[0]}"]')
+    page.check('#pareto-table tbody tr[data-k="0"] input[type=checkbox]')
+    overlay = page.locator("#parcoords canvas.pc-overlay")
+    overlay.scroll_into_view_if_needed()
+    box = overlay.bounding_box()
+    page.mouse.move(box["x"] + 46, box["y"] + 100)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 46, box["y"] + 330, steps=8)
+    page.mouse.up()
+    page.wait_for_function("document.getElementById('brush-status').textContent.startsWith('brushed')")
+    page.evaluate("window.__marker = 'still the same page'")
+    fake.record(2)  # a new generation is stored
+    page.wait_for_selector("body[data-updates='1']", timeout=30_000)
+    page.wait_for_function("document.getElementById('summary').textContent.includes('2/3 generations')")
+    assert page.evaluate("window.__marker") == "still the same page"  # not reloaded
+    assert page.evaluate("window.__viewer.data.n") == 24
+    assert page.input_value("#x-objective") == names[2]
+    assert "Chassis kinetic energy" in axis_title(page, "scatter", "xaxis")
+    brushed = set(page.evaluate("window.__viewer.table.rows.map((r) => window.__viewer.data.pareto.designs[r].k)"))
+    assert trace(page, "scatter", "Pareto designs")["x"] == pytest.approx(
+        [1e3 * d["objectives"][names[2]] for d in server.get_json(f"/api/studies/{fake.id}/pareto")["designs"] if d["k"] in brushed])
+    assert page.locator(f'#pareto-table th[aria-sort="ascending"] button[data-key="f:{names[0]}"]').count() == 1
+    shown = [int(k) for k in page.eval_on_selector_all("#pareto-table tbody tr", "trs => trs.map((t) => t.dataset.k)")]
+    front = {d["k"]: d for d in server.get_json(f"/api/studies/{fake.id}/pareto")["designs"]}
+    assert shown == sorted(shown, key=lambda k: front[k]["objectives"][names[0]])  # still sorted by that column
+    assert page.evaluate("window.__viewer.table.chosen") == ([0] if 0 in front else [])
+    if 0 in front and 0 in shown:
+        assert page.is_checked('#pareto-table tbody tr[data-k="0"] input[type=checkbox]')
+    assert page.evaluate("window.__viewer.brush.active") and page.evaluate("window.__viewer.parcoords.ranges.size") == 1
+    assert page.inner_text("#brush-status").startswith("brushed") and page.inner_text("#brush-status").endswith(
+        f"of 24 designs, {page.evaluate('window.__viewer.table.rows.length')} of {len(front)} Pareto designs")
+    # the end of the study: its final front, and no more updates
+    fake.record(3)
+    fake.finish()
+    page.wait_for_function("document.getElementById('summary').textContent.includes('final, re-evaluated')", timeout=30_000)
+    assert page.evaluate("window.__marker") == "still the same page"
+    assert page.input_value("#x-objective") == names[2]
+    assert page.console.unexpected() == []
+
+
+def test_a_queued_study_says_it_waits_and_follows_its_cancellation(page, server):
+    status, body = server.post_json("/api/studies", small_study(population=8, generations=1, samples=2))
+    assert status == 201, body
+    open_study(page, server, body["id"])  # no worker in this module: it stays queued
+    summary = page.inner_text("#summary")
+    assert "status queued" in summary and "running" not in summary
+    assert page.is_visible("#waiting")
+    assert page.inner_text("#waiting").startswith("Waiting for the first generation (the study is queued)")
+    server.post_json(f"/api/studies/{body['id']}/cancel", {})
+    assert server.get_json(f"/api/studies/{body['id']}")["status"] == "cancelled"
+    page.wait_for_function("document.getElementById('summary').textContent.includes('status cancelled')", timeout=30_000)
+    assert page.inner_text("#waiting").startswith("This study ended (cancelled) before its first generation")
+    assert page.console.unexpected() == []
+
+
+def test_a_cancelled_study_is_not_called_running(page, server):
+    fake = FakeStudy(server.storage, population=12, generations=3, seed=6)
+    fake.record(1)
+    fake.end("cancelled")
+    open_study(page, server, fake.id)
+    pareto = server.get_json(f"/api/studies/{fake.id}/pareto")
+    summary = page.inner_text("#summary")
+    assert "status cancelled" in summary and "running" not in summary
+    assert f"{len(pareto['designs'])} Pareto designs (latest generation)" in summary
+    assert page.is_hidden("#waiting")
+    assert page.console.unexpected() == []
+
+
+@pytest.mark.parametrize("query, message", [
+    ("", "No study id in the address: open a study from the list."),
+    ("?id=doesnotexist", '"doesnotexist" is not a study id: open a study from the list.'),
+    ("?id=-1", '"-1" is not a study id: open a study from the list.'),
+])
+def test_a_study_address_without_a_study_id_says_so(page, server, query, message):
+    page.goto(f"{server.url}/study.html{query}")
+    assert page_error(page) == f"{message} Back to the list of studies"
+    assert page.get_attribute("#page-error a", "href") == "/"
+    assert page.is_hidden("#scatter") and page.is_hidden("#pareto-table")  # no empty cards
+    assert page.console.unexpected() == []
+
+
+def test_an_unknown_study_shows_the_servers_reason_instead_of_empty_cards(page, server):
+    code, body = api_error(server, "/api/studies/999")
+    assert code == 404
+    page.goto(f"{server.url}/study.html?id=999")
+    text = page_error(page)
+    assert text == f"Could not load study 999: {body['detail']}. Back to the list of studies"
+    assert "(top level)" not in text
+    assert page.is_hidden("#scatter") and page.is_hidden("#csv")
+    assert page.console.unexpected(allowed_statuses=(404,)) == []
+
+
+def test_design_page_errors_name_the_problem_and_link_back(page, server):
+    sid = server.study_id
+    code, body = api_error(server, f"/api/studies/{sid}/designs/999")
+    assert code == 404
+    page.goto(f"{server.url}/design.html?study={sid}&k=999")
+    assert page_error(page) == f"Could not load the design: {body['detail']}. Back to study {sid}"
+    assert page.get_attribute("#page-error a", "href") == f"/study.html?id={sid}"
+    assert page.get_attribute("#crumb-study", "href") == f"/study.html?id={sid}"
+    assert page.is_hidden("#layout3d") and page.is_hidden("#modal")
+    for query in (f"study={sid}", f"study={sid}&k=abc", f"study={sid}&gen=0&i=1"):
+        page.goto(f"{server.url}/design.html?{query}")
+        assert page_error(page).startswith("No design in the address"), query
+    # a comparison that cannot be loaded leaves the first design on screen
+    code, body = api_error(server, f"/api/studies/{sid}/designs/998")
+    page.goto(f"{server.url}/design.html?study={sid}&k=0&vs=998")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.get_attribute("body", "data-ready") == "1"
+    assert page.inner_text("#notice") == f"No comparison: could not load Pareto design 998 ({body['detail']})."
+    assert page.locator(".modal-table").count() == 1
+    assert page.console.unexpected(allowed_statuses=(404,)) == []
+
+
+def test_error_status_lines_are_red(page, server):
+    page.goto(server.url + "/")
+    page.wait_for_selector("body[data-ready]")
+    page.fill("#study-json", "{ not json")
+    page.click("#validate")
+    page.wait_for_selector("#form-status.errors")
+    bad = page.evaluate("getComputedStyle(document.documentElement).getPropertyValue('--bad').trim()")
+    assert bad == "#b3261e"
+    style = page.evaluate("(() => { const s = getComputedStyle(document.getElementById('form-status'));"
+                          " return [s.color, s.paddingLeft]; })()")
+    assert style == ["rgb(179, 38, 30)", "0px"]
+
+
+def test_studies_list_fits_at_1280(page, server):
+    # a long name, as users give them
+    spec = small_study(population=8, generations=1, samples=2)
+    spec["name"] = "a study with a rather long name that describes its system, its budget and its purpose in full"
+    status, body = server.post_json("/api/studies", spec)
+    assert status == 201, body
+    page.goto(server.url + "/")
+    page.wait_for_selector(f"#studies tbody tr[data-id='{body['id']}']")
+    box = page.evaluate("document.querySelector('#studies').parentElement.getBoundingClientRect().right")
+    right = page.evaluate(f"document.querySelector(\"#studies tr[data-id='{body['id']}'] button\").getBoundingClientRect().right")
+    assert right <= box  # the Cancel button of the Actions column is on screen
+    assert page.evaluate("(() => { const s = document.querySelector('#studies').parentElement; return s.scrollWidth <= s.clientWidth; })()")
+    server.post_json(f"/api/studies/{body['id']}/cancel", {})
+
+
+def test_history_legend_is_clear_of_the_panel_titles(page, server):
+    open_study(page, server)
+    legend = page.evaluate("document.querySelector('#history .legend').getBoundingClientRect().bottom")
+    tops = page.evaluate("Array.from(document.querySelectorAll('#history .annotation')).map((a) => a.getBoundingClientRect().top)")
+    assert tops and legend <= min(tops)
+
+
+def test_no_page_scrolls_sideways_on_a_phone(browser, server):
+    context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True)
+    page = context.new_page()
+    try:
+        for path in ("/", f"/study.html?id={server.study_id}", f"/design.html?study={server.study_id}&k=0", "/ride.html", "/gap.html"):
+            page.goto(server.url + path)
+            page.wait_for_selector("body[data-ready], body[data-loaded]", timeout=60_000) if path != "/gap.html" else \
+                page.wait_for_function("document.querySelectorAll('#example option').length > 1", timeout=30_000)
+            if path == "/":
+                page.wait_for_selector("#example option[value='robust-study.json']", state="attached")
+            width = page.evaluate("document.documentElement.scrollWidth")
+            assert width <= 390, (path, width)
     finally:
         context.close()

@@ -27,7 +27,8 @@ def server(tmp_path_factory):
     yield from serve_for_module(tmp_path_factory, "gap-viewer", workers=1, worker_poll_s=0.1)
 
 
-def api_report(server, example: str) -> dict:
+def api_run(server, example: str) -> tuple[str, dict]:
+    """A model-gap run made through the API, to the end: its id and its report."""
     status, body = server.post_json("/api/gap", {"example": example})
     assert status == 202, body
     deadline = time.time() + 120
@@ -35,9 +36,29 @@ def api_report(server, example: str) -> dict:
         job = server.get_json(f"/api/gap/{body['id']}")
         if job["status"] in ("done", "failed"):
             assert job["status"] == "done", job
-            return job["report"]
+            return body["id"], job["report"]
         time.sleep(0.3)
     raise AssertionError("the gap job did not finish in 120 s")
+
+
+def api_report(server, example: str) -> dict:
+    return api_run(server, example)[1]
+
+
+@pytest.fixture(scope="module")
+def stored_runs(server):
+    """Two finished runs of the compact-inertia example: (id, report) each."""
+    return [api_run(server, "compact-inertia") for _ in range(2)]
+
+
+def only_expected_console_errors(page) -> list[str]:
+    """The console errors other than the browser's own lines for refused or aborted requests."""
+    return [e for e in page.console.errors if not e.startswith("Failed to load resource")]
+
+
+def show_run(page, server, run_id: str) -> None:
+    page.goto(f"{server.url}/gap.html?run={run_id}")
+    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=60_000)
 
 
 def run_example(page, server, example: str):
@@ -146,4 +167,97 @@ def test_a_run_is_deleted_from_the_list(page, server):
         raise AssertionError("the deleted run is still there")
     except urllib.error.HTTPError as exc:
         assert exc.code == 404
+    assert page.console.unexpected() == []
+
+
+def test_a_submission_that_gets_no_answer_is_reported_and_can_be_repeated(page, server):
+    posts = []
+
+    def refuse(route):
+        if route.request.method != "POST":
+            return route.continue_()
+        posts.append(route.request.post_data)
+        if len(posts) == 1:
+            return route.abort()  # the network fails
+        return route.fulfill(status=502, content_type="text/html", body="<html><body>Bad gateway</body></html>")
+
+    page.route(lambda url: url.endswith("/api/gap"), refuse)
+    page.goto(f"{server.url}/gap.html")
+    page.wait_for_function("document.querySelectorAll('#example option').length > 1", timeout=30_000)
+    page.select_option("#example", "compact-inertia")
+    # two clicks in one go: the button is disabled by the first, so one submission only
+    page.evaluate("(() => { const b = document.getElementById('run'); b.click(); b.click(); })()")
+    page.wait_for_function("document.getElementById('status').textContent.startsWith('Not run')", timeout=30_000)
+    assert len(posts) == 1 and json.loads(posts[0]) == {"example": "compact-inertia"}
+    assert page.inner_text("#status") == "Not run: could not reach the server (Failed to fetch)."
+    assert "errors" in page.get_attribute("#status", "class")
+    assert page.is_enabled("#run")  # free again for another try
+    page.click("#run")  # a proxy answers with its own HTML page
+    page.wait_for_function("document.getElementById('status').textContent.includes('502')", timeout=30_000)
+    assert len(posts) == 2
+    assert page.inner_text("#status") == "Not run: could not reach the server (HTTP 502)."
+    assert page.eval_on_selector_all("#gap-errors li", "ls => ls.length") == 0  # no "{}" or raw HTML
+    assert page.is_hidden("#result")
+    assert only_expected_console_errors(page) == []
+
+
+def test_a_failed_poll_says_so_and_tries_again(page, server, stored_runs):
+    run_id, report = stored_runs[0]
+    polls = []
+
+    def flaky(route):
+        polls.append(route.request.url)
+        if len(polls) == 1:
+            return route.abort()
+        if len(polls) == 2:
+            return route.fulfill(status=500, content_type="text/plain", body="Internal Server Error")
+        return route.continue_()
+
+    page.route(lambda url: url.endswith(f"/api/gap/{run_id}"), flaky)
+    page.goto(f"{server.url}/gap.html?run={run_id}")
+    page.wait_for_function("document.getElementById('status').textContent.includes('trying again')", timeout=30_000)
+    assert page.inner_text("#status") == f"run {run_id}: could not reach the server (Failed to fetch); trying again in 1 s"
+    assert "errors" in page.get_attribute("#status", "class")
+    page.wait_for_function("document.getElementById('status').textContent.includes('HTTP 500')", timeout=30_000)
+    assert page.inner_text("#status") == f"run {run_id}: could not reach the server (HTTP 500); trying again in 2 s"
+    # the third poll gets through: the run's report, as the API has it
+    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=30_000)
+    assert len(polls) == 3
+    assert page.inner_text("#verdict") == f"Verdict: {report['verdict']}"
+    assert page.inner_text("#status").startswith(f"run {run_id}: done")
+    assert only_expected_console_errors(page) == []
+
+
+def test_deleting_the_run_on_screen_removes_it_from_the_page_and_the_address(page, server, stored_runs):
+    (other, _), (shown, report) = stored_runs
+    show_run(page, server, shown)
+    assert page.get_attribute("#html-link", "href") == f"/api/gap/{shown}/report.html"
+    page.wait_for_selector(f"#runs tr[data-run='{other}']", timeout=30_000)
+    page.on("dialog", lambda dialog: dialog.accept())
+    # another run: the one on screen stays
+    page.click(f"#runs tr[data-run='{other}'] button")
+    page.wait_for_selector(f"#runs tr[data-run='{other}']", state="detached", timeout=30_000)
+    assert page.is_visible("#result") and page.inner_text("#verdict") == f"Verdict: {report['verdict']}"
+    assert page.evaluate("window.location.search") == f"?run={shown}"
+    # the run on screen: its result, its links and its address go with it
+    page.click(f"#runs tr[data-run='{shown}'] button")
+    page.wait_for_selector(f"#runs tr[data-run='{shown}']", state="detached", timeout=30_000)
+    assert page.inner_text("#status") == f"run {shown} deleted"
+    assert page.is_hidden("#result")
+    assert page.evaluate("window.location.search") == ""
+    links = page.eval_on_selector_all("#result a", "as => as.map((a) => a.getAttribute('href'))")
+    assert links and not any(shown in href for href in links)
+    listed = page.eval_on_selector_all("#runs tr[data-run]", "rs => rs.map((r) => r.dataset.run)")
+    assert listed == [item["id"] for item in server.get_json("/api/gap?limit=20")["items"]]
+    assert shown not in listed and other not in listed
+    page.reload()  # the address names nothing: no "404" on reload
+    page.wait_for_selector("#runs tr, #runs-empty:not([hidden])", timeout=30_000)
+    assert page.inner_text("#status") == "" and page.is_hidden("#result")
+    assert page.console.unexpected() == []
+
+
+def test_an_unknown_example_in_the_address_is_named(page, server):
+    page.goto(f"{server.url}/gap.html?example=nonexistent")
+    page.wait_for_function("document.getElementById('status').textContent !== ''", timeout=30_000)
+    assert page.inner_text("#status") == 'Unknown example "nonexistent": pick one from the list.'
     assert page.console.unexpected() == []

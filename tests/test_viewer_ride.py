@@ -54,6 +54,12 @@ def traces(page, chart: str) -> list[dict]:
         name: t.name, visible: t.visible, x: Array.from(t.x || []), y: Array.from(t.y || [])}))""", chart)
 
 
+def drawn_lines(page, chart: str) -> int:
+    """The curves Plotly has actually drawn in the chart's SVG (not its data: that is set
+    even when nothing is drawn)."""
+    return page.evaluate("(id) => document.querySelectorAll(`#${id} .scatterlayer .trace path.js-line`).length", chart)
+
+
 def axis(page, chart: str, name: str) -> dict:
     return page.evaluate("([id, a]) => { const ax = document.getElementById(id).layout[a];"
                          " return {type: ax.type, title: ax.title.text}; }", [chart, name])
@@ -125,10 +131,16 @@ def test_rem_vs_hem_shows_the_api_values_side_by_side(page, server, rem_hem_api)
     page.wait_for_function("document.getElementById('psd').layout.yaxis.title.text.includes('pitch')")
     assert [t["name"] for t in traces(page, "psd")] == names
     assert "(rad/s²)²/Hz" in axis(page, "psd", "yaxis")["title"]
+    assert drawn_lines(page, "psd") == 2 and drawn_lines(page, "time") == 2  # redrawn, not blank
     page.focus("#show-case-1")
     page.keyboard.press("Space")
     page.wait_for_function("document.getElementById('time').data[1].visible === false")
     assert [t["visible"] for t in traces(page, "psd")] == [True, False]
+    assert drawn_lines(page, "psd") == 1 and drawn_lines(page, "time") == 1
+    # a second run draws both charts again, every case shown
+    assert run_and_wait(page) == "done"
+    assert [t["visible"] for t in traces(page, "psd")] == [True, True]
+    assert drawn_lines(page, "psd") == 2 and drawn_lines(page, "time") == 2
     assert page.console.unexpected() == []
 
 

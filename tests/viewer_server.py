@@ -133,51 +133,77 @@ def run_small_study(server: ViewerServer, **kwargs: Any) -> int:
     return body["id"]
 
 
+class FakeStudy:
+    """A study of ``owner`` written straight through the storage layer, one generation at a
+    time: ``record(gen)`` stores generation ``gen`` (random but plausible objectives and
+    variables), ``finish()`` stores the final front, ``end(status)`` ends it otherwise
+    (e.g. "cancelled"). Until then it is running, as a worker's study is."""
+
+    def __init__(self, storage, population: int, generations: int, seed: int = 0, owner: str = "local"):  # noqa: ANN001
+        from app.orm import Study as StudyRow
+        from app.storage import utcnow
+        from app.worker import new_worker_id
+        from solver.study import load_study
+
+        spec = small_study(population=population, generations=generations)
+        spec["name"] = f"fake study with {population * generations} designs"
+        self.storage, self.pop, self.generations = storage, population, generations
+        self.study = load_study(spec, base_dir=EXAMPLES)
+        row = storage.create_study(self.study.to_json(), name=spec["name"], owner=owner, generations_total=generations)
+        self.id = row.id
+        self.wid = new_worker_id("fake")
+        with storage.session() as s:  # claim this very study (other queued studies stay queued)
+            r = s.get(StudyRow, row.id)
+            r.status, r.worker_id, r.heartbeat_at, r.started_at, r.attempts = "running", self.wid, utcnow(), utcnow(), 1
+        self.rng = np.random.default_rng(seed)
+        self.lo = np.array([v.lower for v in self.study.spec.design_variables])
+        self.hi = np.array([v.upper for v in self.study.spec.design_variables])
+        self.F = self.G = self.X = None
+
+    def record(self, gen: int) -> None:
+        from solver.recorder import ranks
+
+        pop, rng, study = self.pop, self.rng, self.study
+        n_obj, n_con = len(study.objective_names), len(study.constraint_names)
+        X = self.lo + (self.hi - self.lo) * rng.random((pop, self.lo.size))
+        F = np.abs(rng.normal(1.0 / gen, 0.3, (pop, n_obj)))
+        G = rng.normal(-0.2 * gen, 0.5, (pop, n_con))
+        feasible = np.all(G <= 0, axis=1)
+        rank = ranks(F, feasible)
+        self.storage.record_generation(self.id, self.wid, {
+            "generation": gen, "n_evals": pop * gen, "n_systems": pop * gen * study.samples, "elapsed_s": gen * 1.0,
+            "hypervolume": 1 - 0.5 / gen, "feasible": int(feasible.sum()), "population": pop, "redraws": 0,
+            "X": X.tolist(), "F": F.tolist(), "G": G.tolist(), "rank": rank.tolist()}, None)
+        self.X, self.F, self.G = X, F, G
+
+    def finish(self) -> int:
+        from solver.recorder import ranks
+
+        study, X, F, G = self.study, self.X, self.F, self.G
+        feasible = np.all(G <= 0, axis=1)
+        front = np.flatnonzero(feasible & (ranks(F, feasible) == 0))
+        pareto = [{"index": int(i), "feasible": True, "x": dict(zip(study.variable_paths, X[i].tolist())),
+                   "objectives": dict(zip(study.objective_names, F[i].tolist())),
+                   "constraints": dict(zip(study.constraint_names, G[i].tolist())),
+                   "reevaluated": dict(zip(study.objective_names, (F[i] * 1.05).tolist()))} for i in front]
+        self.storage.finish(self.id, self.wid, pareto)
+        return self.id
+
+    def end(self, status: str) -> None:
+        from app.orm import Study as StudyRow
+        from app.storage import utcnow
+
+        with self.storage.session() as s:
+            r = s.get(StudyRow, self.id)
+            r.status, r.finished_at = status, utcnow()
+
+
 def store_fake_study(storage, n_designs: int = 10_000, generations: int = 10, seed: int = 0,  # noqa: ANN001
                      owner: str = "local") -> int:
     """A finished study of ``owner`` with ``n_designs`` stored designs (``generations`` ×
     population), written through the storage layer; objectives and variables are random but
     plausible."""
-    from app.worker import new_worker_id
-
-    spec = small_study(population=n_designs // generations, generations=generations)
-    spec["name"] = f"fake study with {n_designs} designs"
-    from solver.study import load_study
-
-    study = load_study(spec, base_dir=EXAMPLES)
-    row = storage.create_study(study.to_json(), name=spec["name"], owner=owner, generations_total=generations)
-    wid = new_worker_id("fake")
-    from app.orm import Study as StudyRow
-    from app.storage import utcnow
-
-    with storage.session() as s:  # claim this very study (other queued studies stay queued)
-        r = s.get(StudyRow, row.id)
-        r.status, r.worker_id, r.heartbeat_at, r.started_at, r.attempts = "running", wid, utcnow(), utcnow(), 1
-    rng = np.random.default_rng(seed)
-    pop = n_designs // generations
-    lo = np.array([v.lower for v in study.spec.design_variables])
-    hi = np.array([v.upper for v in study.spec.design_variables])
-    n_obj, n_con = len(study.objective_names), len(study.constraint_names)
-    F = G = X = None
+    fake = FakeStudy(storage, n_designs // generations, generations, seed=seed, owner=owner)
     for gen in range(1, generations + 1):
-        X = lo + (hi - lo) * rng.random((pop, lo.size))
-        F = np.abs(rng.normal(1.0 / gen, 0.3, (pop, n_obj)))
-        G = rng.normal(-0.2 * gen, 0.5, (pop, n_con))
-        feasible = np.all(G <= 0, axis=1)
-        from solver.recorder import ranks
-
-        rank = ranks(F, feasible)
-        storage.record_generation(row.id, wid, {
-            "generation": gen, "n_evals": pop * gen, "n_systems": pop * gen * study.samples, "elapsed_s": gen * 1.0,
-            "hypervolume": 1 - 0.5 / gen, "feasible": int(feasible.sum()), "population": pop, "redraws": 0,
-            "X": X.tolist(), "F": F.tolist(), "G": G.tolist(), "rank": rank.tolist()}, None)
-    feasible = np.all(G <= 0, axis=1)
-    from solver.recorder import ranks
-
-    front = np.flatnonzero(feasible & (ranks(F, feasible) == 0))
-    pareto = [{"index": int(i), "feasible": True, "x": dict(zip(study.variable_paths, X[i].tolist())),
-               "objectives": dict(zip(study.objective_names, F[i].tolist())),
-               "constraints": dict(zip(study.constraint_names, G[i].tolist())),
-               "reevaluated": dict(zip(study.objective_names, (F[i] * 1.05).tolist()))} for i in front]
-    storage.finish(row.id, wid, pareto)
-    return row.id
+        fake.record(gen)
+    return fake.finish()

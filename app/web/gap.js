@@ -1,222 +1,287 @@
 // Model-gap page: submit a measurement to POST /api/gap, poll the run, show the report; list
 // the stored runs (GET /api/gap), and show one again with gap.html?run=ID.
-// Plain JS and inline SVG (no external libraries).
-(function () {
-  "use strict";
-  const $ = (id) => document.getElementById(id);
-  const SVG = "http://www.w3.org/2000/svg";
+// An ES module: HTTP through js/api.js (and so with js/token.js's token); inline SVG.
+import { ApiError, deleteJSON, getJSON, postJSON } from "./js/api.js";
 
-  function el(tag, attrs, text) {
-    const e = document.createElement(tag);
-    for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
-    if (text !== undefined) e.textContent = text;
-    return e;
-  }
-  function svgEl(tag, attrs) {
-    const e = document.createElementNS(SVG, tag);
-    for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, String(v));
-    return e;
-  }
-  const fmt = (x, d = 4) => (x === null || x === undefined || !isFinite(x)) ? "–" : Number(x).toPrecision(d);
+const $ = (id) => document.getElementById(id);
+const SVG = "http://www.w3.org/2000/svg";
 
-  function setStatus(text) { $("status").textContent = text; }
-  function showErrors(lines) {
-    const ul = $("gap-errors");
-    ul.textContent = "";
-    for (const line of lines || []) ul.appendChild(el("li", {}, line));
-  }
+function el(tag, attrs, text) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+function svgEl(tag, attrs) {
+  const e = document.createElementNS(SVG, tag);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, String(v));
+  return e;
+}
+const fmt = (x, d = 4) => (x === null || x === undefined || !isFinite(x)) ? "–" : Number(x).toPrecision(d);
 
-  async function loadExamples() {
+const RETRY_MS = [1000, 2000, 4000, 8000, 15000];  // a failed poll waits this long, then the last again
+const sleep = (ms) => new Promise((res) => setTimeout(res, ms));
+const runUrl = (id) => `/api/gap/${encodeURIComponent(id)}`;
+const named = () => new URLSearchParams(window.location.search).get("run");
+
+function setStatus(text, kind = "") {
+  $("status").textContent = text;
+  $("status").className = `status-line ${kind}`;
+}
+function showErrors(lines) {
+  const ul = $("gap-errors");
+  ul.textContent = "";
+  for (const line of lines || []) ul.appendChild(el("li", {}, line));
+}
+// The server's own lines for a refused request ("path: reason"), if it gave any.
+function errorLines(e) {
+  if (Array.isArray(e.body?.errors) && e.body.errors.length) return e.body.errors;
+  return (e.items || []).filter((i) => i.path !== "(top level)").map(ApiError.text);
+}
+
+async function loadExamples() {
+  try {
+    const body = await getJSON("/api/gap/examples");
+    for (const name of body.examples || []) $("example").appendChild(el("option", { value: name }, name));
+  } catch (e) { /* the page still works with pasted files */ }
+}
+
+$("file").addEventListener("change", async (ev) => {
+  const f = ev.target.files[0];
+  if (f) { $("measurement").value = await f.text(); $("example").value = ""; }
+});
+
+function requestBody() {
+  const example = $("example").value, text = $("measurement").value;
+  if (text.trim()) return text;
+  return example ? JSON.stringify({ example }) : null;
+}
+
+// One submission at a time: the button stays disabled until the server has answered
+// (a double click would otherwise start two runs).
+async function submit() {
+  const button = $("run");
+  if (button.disabled) return;
+  showErrors([]);
+  const body = requestBody();
+  if (!body) { setStatus("Not run: paste a measurement, upload one or pick an example.", "errors"); return; }
+  button.disabled = true;
+  setStatus("submitting…");
+  let answer;
+  try {
+    answer = await postJSON("/api/gap", body);
+  } catch (e) {
+    const lines = errorLines(e);
+    setStatus(lines.length ? `Not run: the server found ${lines.length} problem(s) (HTTP ${e.status}).` : `Not run: ${e.message}.`, "errors");
+    showErrors(lines);
+    return;
+  } finally {
+    button.disabled = false;
+  }
+  follow(answer.id);
+}
+$("run").addEventListener("click", submit);
+
+let current = 0;  // the newest poll; an older one stops (another run was asked for)
+
+function follow(id) {
+  poll(id).catch((e) => { setStatus(`run ${id}: ${e.message}`, "errors"); console.warn(e); });
+}
+
+async function poll(id) {
+  const mine = ++current;
+  const started = Date.now();
+  if (named() !== id) hideResult();  // the result on screen is another run's
+  // the address names the run: a reload (or a link sent to a colleague) shows it again
+  window.history.replaceState(null, "", `?run=${encodeURIComponent(id)}`);
+  let failures = 0;
+  for (;;) {
+    let job;
     try {
-      const r = await fetch("/api/gap/examples");
-      const body = await r.json();
-      for (const name of body.examples || []) $("example").appendChild(el("option", { value: name }, name));
-    } catch (e) { /* the page still works with pasted files */ }
-  }
-
-  $("file").addEventListener("change", async (ev) => {
-    const f = ev.target.files[0];
-    if (f) { $("measurement").value = await f.text(); $("example").value = ""; }
-  });
-
-  $("run").addEventListener("click", async () => {
-    showErrors([]);
-    let body;
-    if ($("example").value && !$("measurement").value.trim()) {
-      body = JSON.stringify({ example: $("example").value });
-    } else {
-      body = $("measurement").value;
-      if (!body.trim() && $("example").value) body = JSON.stringify({ example: $("example").value });
-    }
-    if (!body || !body.trim()) { showErrors(["(top level): paste a measurement, upload one or pick an example"]); return; }
-    setStatus("submitting…");
-    const r = await fetch("/api/gap", { method: "POST", headers: { "Content-Type": "application/json" }, body });
-    const answer = await r.json().catch(() => ({}));
-    if (r.status !== 202) { setStatus(`refused (${r.status})`); showErrors(answer.errors || [JSON.stringify(answer)]); return; }
-    poll(answer.id);
-  });
-
-  let current = 0;  // the newest poll; an older one stops (another run was asked for)
-
-  async function poll(id) {
-    const mine = ++current;
-    const started = Date.now();
-    // the address names the run: a reload (or a link sent to a colleague) shows it again
-    window.history.replaceState(null, "", `?run=${encodeURIComponent(id)}`);
-    for (;;) {
-      const r = await fetch(`/api/gap/${encodeURIComponent(id)}`);
-      const job = await r.json();
+      job = await getJSON(runUrl(id));
+    } catch (e) {
       if (mine !== current) return;
-      if (r.status !== 200) { setStatus(`run ${id}: ${r.status}`); showErrors(job.errors || [job.detail]); return; }
-      setStatus(`run ${id}: ${job.status} (${job.progress || ""}, ${((Date.now() - started) / 1000).toFixed(0)} s)`);
-      if (job.status === "done") { show(id, job.report); loadRuns(); return; }
-      if (job.status === "failed") { showErrors(job.errors); loadRuns(); return; }
-      await new Promise((res) => setTimeout(res, 700));
+      if (!(e instanceof ApiError) || !e.transient) { setStatus(`run ${id}: ${e.message}`, "errors"); showErrors(errorLines(e)); return; }
+      // the run goes on on the server: ask again, less often the longer it fails
+      const wait = RETRY_MS[Math.min(failures++, RETRY_MS.length - 1)];
+      setStatus(`run ${id}: ${e.message}; trying again in ${wait / 1000} s`, "errors");
+      await sleep(wait);
+      if (mine !== current) return;
+      continue;
     }
+    if (mine !== current) return;
+    failures = 0;
+    setStatus(`run ${id}: ${job.status} (${job.progress || ""}, ${((Date.now() - started) / 1000).toFixed(0)} s)`,
+      job.status === "failed" ? "errors" : "");
+    if (job.status === "done") { show(id, job.report); loadRuns(); return; }
+    if (job.status === "failed") { showErrors(job.errors); loadRuns(); return; }
+    await sleep(700);
   }
+}
 
-  async function loadRuns() {
-    const t = $("runs");
-    let page;
-    try {
-      const r = await fetch("/api/gap?limit=20");
-      if (!r.ok) return;
-      page = await r.json();
-    } catch (e) { return; }
-    t.textContent = "";
-    $("runs-empty").hidden = page.items.length > 0;
-    if (!page.items.length) return;
-    const head = t.appendChild(el("tr"));
-    for (const h of ["measurement", "status", "verdict", "submitted", ""]) head.appendChild(el("th", { class: "text" }, h));
-    for (const run of page.items) {
-      const tr = t.appendChild(el("tr", { "data-run": run.id }));
-      tr.append(el("td", { class: "text" }, run.name), el("td", { class: "text" }, run.status),
-        el("td", { class: "text" }, run.verdict || "–"), el("td", { class: "text" }, new Date(run.created_at).toLocaleString()));
-      const link = el("a", { href: `?run=${encodeURIComponent(run.id)}` }, "show");
-      link.addEventListener("click", (ev) => { ev.preventDefault(); showErrors([]); poll(run.id); });
-      const remove = el("button", { type: "button", class: "secondary", "aria-label": `delete the run ${run.name}` }, "delete");
-      remove.addEventListener("click", () => deleteRun(run));
-      const actions = tr.appendChild(el("td", { class: "text" }));
-      actions.append(link, " ", remove);
-    }
+async function loadRuns() {
+  const t = $("runs");
+  let page;
+  try {
+    page = await getJSON("/api/gap?limit=20");
+  } catch (e) {
+    $("runs-empty").hidden = false;
+    $("runs-empty").textContent = `Could not load the runs: ${e.message}.`;
+    return;
   }
-
-  async function deleteRun(run) {
-    if (!window.confirm(`Delete the model-gap run "${run.name}" and its report?`)) return;
-    const r = await fetch(`/api/gap/${encodeURIComponent(run.id)}`, { method: "DELETE" });
-    if (r.status !== 204) {
-      const body = await r.json().catch(() => ({}));
-      showErrors(body.errors || [`(top level): ${body.detail || `HTTP ${r.status}`}`]);
-      return;
-    }
-    setStatus(`run ${run.id} deleted`);
-    loadRuns();
+  t.textContent = "";
+  $("runs-empty").hidden = page.items.length > 0;
+  $("runs-empty").textContent = "No runs yet.";
+  if (!page.items.length) return;
+  const head = t.appendChild(el("tr"));
+  for (const h of ["measurement", "status", "verdict", "submitted", "actions"]) head.appendChild(el("th", { class: "text" }, h));
+  for (const run of page.items) {
+    const tr = t.appendChild(el("tr", { "data-run": run.id }));
+    tr.append(el("td", { class: "text" }, run.name), el("td", { class: "text" }, run.status),
+      el("td", { class: "text" }, run.verdict || "–"), el("td", { class: "text" }, new Date(run.created_at).toLocaleString("en-GB")));
+    const link = el("a", { href: `?run=${encodeURIComponent(run.id)}` }, "show");
+    link.addEventListener("click", (ev) => { ev.preventDefault(); showErrors([]); follow(run.id); });
+    const remove = el("button", { type: "button", class: "secondary", "aria-label": `delete the run ${run.name}` }, "delete");
+    remove.addEventListener("click", () => deleteRun(run));
+    const actions = tr.appendChild(el("td", { class: "text" }));
+    actions.append(link, " ", remove);
   }
+}
 
-  function show(id, rep) {
-    $("result").hidden = false;
-    const v = $("verdict");
-    v.className = "verdict " + rep.verdict;
-    v.textContent = "Verdict: " + rep.verdict;
-    const box = $("effects");
-    box.textContent = "";
-    for (const eff of rep.effects || []) {
-      box.appendChild(el("p", {}, `${eff.label}: ΔBIC ${fmt(eff.dbic, 5)}; ${eff.main.name} = ${fmt(eff.main.value, 5)} ± ${fmt(eff.main.std, 2)}`));
-      const t = el("table", { class: "data" });
-      t.appendChild(el("tr")).append(el("th", {}, "parameter"), el("th", {}, "value"), el("th", {}, "1σ"));
-      for (const [k, p] of Object.entries(eff.parameters)) {
-        t.appendChild(el("tr")).append(el("td", { class: "text" }, k), el("td", {}, fmt(p.value, 5)), el("td", {}, fmt(p.std, 2)));
-      }
-      box.appendChild(t);
-      const d = eff.deformation;
-      if (d && d.p_value !== null && d.p_value !== undefined) {
-        box.appendChild(el("p", {}, `Deformation of the chassis at the measured points: χ² ${fmt(d.statistic, 3)} on ${d.dof} ` +
-          `degrees of freedom, p = ${fmt(d.p_value, 2)} (a body mode needs p < 0.001); ${fmt(100 * d.rigid_share, 3)} % of the shape is a rigid motion.`));
-      }
-    }
-    if ((rep.ambiguous_with || []).length) {
-      box.appendChild(el("p", {}, "Not told apart: " + rep.ambiguous_with.map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 5)})`).join(", ")));
-    }
-    if (rep.unexplained) {
-      const w = rep.unexplained.where;
-      box.appendChild(el("p", {}, `Unexplained: ${rep.unexplained.reason} — channels: ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));
-    }
-    if ((rep.runner_ups || []).length) {
-      box.appendChild(el("p", {}, "Runner-ups: " + rep.runner_ups.slice(0, 4).map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 4)})`).join(", ")));
-    }
-    $("chi2").textContent = `Reduced χ²: ${fmt(rep.before.reduced_chi2)} → ${fmt(rep.after.reduced_chi2)} ` +
-      `(noise band ${fmt(rep.after.consistent_band[0], 3)}–${fmt(rep.after.consistent_band[1], 3)}); run time ${fmt(rep.elapsed_s, 2)} s.`;
-    $("html-link").href = `/api/gap/${encodeURIComponent(id)}/report.html`;
-    $("system-link").href = `/api/gap/${encodeURIComponent(id)}/system.json`;
-    $("study-link").href = `/?gap=${encodeURIComponent(id)}#submit-title`;
-    table(rep);
-    overlays(rep.overlays);
+async function deleteRun(run) {
+  if (!window.confirm(`Delete the model-gap run "${run.name}" and its report?`)) return;
+  try {
+    await deleteJSON(runUrl(run.id));
+  } catch (e) {
+    setStatus(`run ${run.id} not deleted: ${e.message}`, "errors");
+    return;
   }
-
-  function table(rep) {
-    const t = $("gap-table");
-    t.textContent = "";
-    const labels = rep.before.table.band_labels;
-    const head = t.appendChild(el("tr"));
-    head.appendChild(el("th", { class: "text" }, "channel"));
-    for (const l of ["all"].concat(labels)) head.appendChild(el("th", { colspan: 2 }, l));
-    rep.before.table.channels.forEach((r0, i) => {
-      const r1 = rep.after.table.channels[i];
-      const tr = t.appendChild(el("tr"));
-      tr.appendChild(el("td", { class: "text" }, r0.channel));
-      const cells = [[r0, r1]].concat(labels.map((l) => [r0.bands[l], r1.bands[l]]));
-      for (const [a, b] of cells) {
-        tr.appendChild(el("td", { class: b.chi2_per_dof > 2 ? "bad" : "ok" }, `${fmt(a.chi2_per_dof, 3)} → ${fmt(b.chi2_per_dof, 3)}`));
-        tr.appendChild(el("td", {}, `${fmt(a.db_error, 2)} → ${fmt(b.db_error, 2)} dB`));
-      }
-    });
+  if (named() === run.id) {
+    // it was on screen (or being followed): its result, links and address are gone too
+    current++;
+    hideResult();
+    window.history.replaceState(null, "", window.location.pathname);
   }
-
-  function overlays(list) {
-    const box = $("overlays");
-    box.textContent = "";
-    for (const ov of list) box.appendChild(overlay(ov));
-  }
-
-  function overlay(ov, W = 340, H = 160) {
-    const s = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": ov.channel });
-    const all = ov.measured.concat(ov.before, ov.after);
-    const ymax = Math.max(...all) * 1.08 || 1;
-    const x0 = 46, x1 = W - 8, y0 = H - 24, y1 = 10, r = ov.rpm;
-    const sx = (v) => x0 + (v - r[0]) / ((r[r.length - 1] - r[0]) || 1) * (x1 - x0);
-    const sy = (v) => y0 - Math.min(Math.max(v / ymax, 0), 1.05) * (y0 - y1);
-    s.appendChild(svgEl("rect", { x: x0, y: y1, width: x1 - x0, height: y0 - y1, fill: "#fff", stroke: "#bbb" }));
-    for (let k = 0; k <= 4; k++) {
-      const t = svgEl("text", { x: x0 - 4, y: sy(ymax * k / 4) + 3, "font-size": 9, "text-anchor": "end", fill: "#555" });
-      t.textContent = (ymax * k / 4).toPrecision(3);
-      s.appendChild(t);
-    }
-    for (const v of [r[0], (r[0] + r[r.length - 1]) / 2, r[r.length - 1]]) {
-      const t = svgEl("text", { x: sx(v), y: H - 10, "font-size": 9, "text-anchor": "middle", fill: "#555" });
-      t.textContent = v.toFixed(0);
-      s.appendChild(t);
-    }
-    r.forEach((v, i) => {
-      const m = ov.measured[i], n = ov.noise[i];
-      s.appendChild(svgEl("line", { x1: sx(v), x2: sx(v), y1: sy(m - 2 * n), y2: sy(m + 2 * n), stroke: "#999", "stroke-width": 0.6 }));
-      s.appendChild(svgEl("circle", { cx: sx(v), cy: sy(m), r: 1.6, fill: "#222" }));
-    });
-    const path = (ys) => "M" + r.map((v, i) => `${sx(v).toFixed(1)},${sy(ys[i]).toFixed(1)}`).join(" L");
-    s.appendChild(svgEl("path", { d: path(ov.before), fill: "none", stroke: "#d62728", "stroke-width": 1.4, "stroke-dasharray": "4 3" }));
-    s.appendChild(svgEl("path", { d: path(ov.after), fill: "none", stroke: "#1f77b4", "stroke-width": 1.6 }));
-    const title = svgEl("text", { x: x0 + 4, y: y1 + 11, "font-size": 10, "font-weight": "bold" });
-    title.textContent = `${ov.channel} [${ov.unit}]${ov.magnitude_only ? " (magnitude only)" : ""}`;
-    s.appendChild(title);
-    return s;
-  }
-
-  // gap.html?example=NAME preselects an example and runs it (links from docs and demos);
-  // gap.html?run=ID shows a stored run.
+  setStatus(`run ${run.id} deleted`);
   loadRuns();
-  loadExamples().then(() => {
-    const query = new URLSearchParams(window.location.search);
-    const name = query.get("example"), run = query.get("run");
-    if (run) poll(run);
-    else if (name) { $("example").value = name; $("run").click(); }
+}
+
+function hideResult() {
+  $("result").hidden = true;
+  for (const id of ["html-link", "system-link", "study-link"]) $(id).href = "#";
+}
+
+function show(id, rep) {
+  $("result").hidden = false;
+  const v = $("verdict");
+  v.className = "verdict " + rep.verdict;
+  v.textContent = "Verdict: " + rep.verdict;
+  const box = $("effects");
+  box.textContent = "";
+  for (const eff of rep.effects || []) {
+    box.appendChild(el("p", {}, `${eff.label}: ΔBIC ${fmt(eff.dbic, 5)}; ${eff.main.name} = ${fmt(eff.main.value, 5)} ± ${fmt(eff.main.std, 2)}`));
+    const t = el("table", { class: "data" });
+    t.appendChild(el("tr")).append(el("th", {}, "parameter"), el("th", {}, "value"), el("th", {}, "1σ"));
+    for (const [k, p] of Object.entries(eff.parameters)) {
+      t.appendChild(el("tr")).append(el("td", { class: "text" }, k), el("td", {}, fmt(p.value, 5)), el("td", {}, fmt(p.std, 2)));
+    }
+    box.appendChild(t);
+    const d = eff.deformation;
+    if (d && d.p_value !== null && d.p_value !== undefined) {
+      box.appendChild(el("p", {}, `Deformation of the chassis at the measured points: χ² ${fmt(d.statistic, 3)} on ${d.dof} ` +
+        `degrees of freedom, p = ${fmt(d.p_value, 2)} (a body mode needs p < 0.001); ${fmt(100 * d.rigid_share, 3)} % of the shape is a rigid motion.`));
+    }
+  }
+  if ((rep.ambiguous_with || []).length) {
+    box.appendChild(el("p", {}, "Not told apart: " + rep.ambiguous_with.map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 5)})`).join(", ")));
+  }
+  if (rep.unexplained) {
+    const w = rep.unexplained.where;
+    box.appendChild(el("p", {}, `Unexplained: ${rep.unexplained.reason} — channels: ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));
+  }
+  if ((rep.runner_ups || []).length) {
+    box.appendChild(el("p", {}, "Runner-ups: " + rep.runner_ups.slice(0, 4).map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 4)})`).join(", ")));
+  }
+  $("chi2").textContent = `Reduced χ²: ${fmt(rep.before.reduced_chi2)} → ${fmt(rep.after.reduced_chi2)} ` +
+    `(noise band ${fmt(rep.after.consistent_band[0], 3)}–${fmt(rep.after.consistent_band[1], 3)}); run time ${fmt(rep.elapsed_s, 2)} s.`;
+  $("html-link").href = `/api/gap/${encodeURIComponent(id)}/report.html`;
+  $("system-link").href = `/api/gap/${encodeURIComponent(id)}/system.json`;
+  $("study-link").href = `/?gap=${encodeURIComponent(id)}#submit-title`;
+  table(rep);
+  overlays(rep.overlays);
+}
+
+function table(rep) {
+  const t = $("gap-table");
+  t.textContent = "";
+  const labels = rep.before.table.band_labels;
+  const head = t.appendChild(el("tr"));
+  head.appendChild(el("th", { class: "text" }, "channel"));
+  for (const l of ["all"].concat(labels)) head.appendChild(el("th", { colspan: 2 }, l));
+  rep.before.table.channels.forEach((r0, i) => {
+    const r1 = rep.after.table.channels[i];
+    const tr = t.appendChild(el("tr"));
+    tr.appendChild(el("td", { class: "text" }, r0.channel));
+    const cells = [[r0, r1]].concat(labels.map((l) => [r0.bands[l], r1.bands[l]]));
+    for (const [a, b] of cells) {
+      tr.appendChild(el("td", { class: b.chi2_per_dof > 2 ? "bad" : "ok" }, `${fmt(a.chi2_per_dof, 3)} → ${fmt(b.chi2_per_dof, 3)}`));
+      tr.appendChild(el("td", {}, `${fmt(a.db_error, 2)} → ${fmt(b.db_error, 2)} dB`));
+    }
   });
-})();
+}
+
+function overlays(list) {
+  const box = $("overlays");
+  box.textContent = "";
+  for (const ov of list) box.appendChild(overlay(ov));
+}
+
+function overlay(ov, W = 340, H = 176) {
+  const s = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": ov.channel });
+  const all = ov.measured.concat(ov.before, ov.after);
+  const ymax = Math.max(...all) * 1.08 || 1;
+  // room above the frame for the title, at the right for the last tick, below for the axis name
+  const x0 = 46, x1 = W - 16, y0 = H - 36, y1 = 20, r = ov.rpm;
+  const sx = (v) => x0 + (v - r[0]) / ((r[r.length - 1] - r[0]) || 1) * (x1 - x0);
+  const sy = (v) => y0 - Math.min(Math.max(v / ymax, 0), 1.05) * (y0 - y1);
+  s.appendChild(svgEl("rect", { x: x0, y: y1, width: x1 - x0, height: y0 - y1, fill: "#fff", stroke: "#bbb" }));
+  for (let k = 0; k <= 4; k++) {
+    const t = svgEl("text", { x: x0 - 4, y: sy(ymax * k / 4) + 3, "font-size": 9, "text-anchor": "end", fill: "#555" });
+    t.textContent = (ymax * k / 4).toPrecision(3);
+    s.appendChild(t);
+  }
+  for (const v of [r[0], (r[0] + r[r.length - 1]) / 2, r[r.length - 1]]) {
+    const t = svgEl("text", { x: sx(v), y: y0 + 12, "font-size": 9, "text-anchor": "middle", fill: "#555" });
+    t.textContent = v.toFixed(0);
+    s.appendChild(t);
+  }
+  const xName = svgEl("text", { x: (x0 + x1) / 2, y: H - 6, "font-size": 9, "text-anchor": "middle", fill: "#555" });
+  xName.textContent = "engine speed [rpm]";
+  s.appendChild(xName);
+  r.forEach((v, i) => {
+    const m = ov.measured[i], n = ov.noise[i];
+    s.appendChild(svgEl("line", { x1: sx(v), x2: sx(v), y1: sy(m - 2 * n), y2: sy(m + 2 * n), stroke: "#999", "stroke-width": 0.6 }));
+    s.appendChild(svgEl("circle", { cx: sx(v), cy: sy(m), r: 1.6, fill: "#222" }));
+  });
+  const path = (ys) => "M" + r.map((v, i) => `${sx(v).toFixed(1)},${sy(ys[i]).toFixed(1)}`).join(" L");
+  s.appendChild(svgEl("path", { d: path(ov.before), fill: "none", stroke: "#d62728", "stroke-width": 1.4, "stroke-dasharray": "4 3" }));
+  s.appendChild(svgEl("path", { d: path(ov.after), fill: "none", stroke: "#1f77b4", "stroke-width": 1.6 }));
+  const title = svgEl("text", { x: x0, y: y1 - 6, "font-size": 10, "font-weight": "bold" });
+  title.textContent = `${ov.channel} [${ov.unit}]${ov.magnitude_only ? " (magnitude only)" : ""}`;
+  s.appendChild(title);
+  return s;
+}
+
+// gap.html?example=NAME preselects an example and runs it (links from docs and demos);
+// gap.html?run=ID shows a stored run.
+loadRuns();
+loadExamples().then(() => {
+  const query = new URLSearchParams(window.location.search);
+  const name = query.get("example"), run = query.get("run");
+  if (run) follow(run);
+  else if (name) {
+    $("example").value = name;
+    if ($("example").value === name) submit();
+    else setStatus(`Unknown example "${name}": pick one from the list.`, "errors");
+  }
+});

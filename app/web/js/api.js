@@ -1,10 +1,10 @@
 // HTTP access to the mountopt API: JSON in, JSON out, errors as ApiError with field paths.
 
 export class ApiError extends Error {
-  constructor(status, body) {
+  constructor(status, body, message) {
     const items = ApiError.items(body);
-    super(items.length ? items.map((i) => `${i.path}: ${i.msg}`).join("; ") : `HTTP ${status}`);
-    this.status = status;
+    super(message || (items.length ? items.map(ApiError.text).join("; ") : `HTTP ${status}`));
+    this.status = status; // 0: no answer at all (network down, request aborted)
     this.body = body;
     this.items = items;
   }
@@ -16,6 +16,17 @@ export class ApiError extends Error {
     if (typeof body.detail === "string") return [{ path: "(top level)", msg: body.detail }];
     return [];
   }
+
+  // One item as a sentence: "(top level)" is the API's name for the whole document, not
+  // something to show a reader.
+  static text(item) {
+    return item.path === "(top level)" ? item.msg : `${item.path}: ${item.msg}`;
+  }
+
+  // Worth asking again later: no answer, or the server (or a proxy in front) failed.
+  get transient() {
+    return this.status === 0 || this.status >= 500;
+  }
 }
 
 async function request(method, url, body) {
@@ -24,11 +35,22 @@ async function request(method, url, body) {
     init.headers["content-type"] = "application/json";
     init.body = typeof body === "string" ? body : JSON.stringify(body);
   }
-  const response = await fetch(url, init);
-  const text = await response.text();
+  let response, text;
+  try {
+    response = await fetch(url, init);
+    text = await response.text();
+  } catch (e) {
+    throw new ApiError(0, null, `could not reach the server (${e.message})`);
+  }
   let data = null;
   if (text) {
-    try { data = JSON.parse(text); } catch { data = { detail: text }; }
+    try {
+      data = JSON.parse(text);
+    } catch {
+      // not the API's answer (a proxy's error page, a crash): say so, not the raw HTML
+      throw new ApiError(response.status, null, response.ok ? "the server's answer is not JSON"
+        : `could not reach the server (HTTP ${response.status})`);
+    }
   }
   if (!response.ok) throw new ApiError(response.status, data);
   return data;
@@ -45,6 +67,7 @@ async function population(id) {
 
 export const getJSON = (url) => request("GET", url);
 export const postJSON = (url, body) => request("POST", url, body);
+export const deleteJSON = (url) => request("DELETE", url);
 
 export const api = {
   studies: (limit = 100) => getJSON(`/api/studies?limit=${limit}`),

@@ -11,9 +11,12 @@ import { summaryTable } from "./design/summary.js";
 
 const t0 = performance.now();
 const q = params();
-const studyId = Number(q.get("study"));
-const ref = q.has("k") ? { k: Number(q.get("k")) } : { gen: Number(q.get("gen")), i: Number(q.get("i")) };
-const vs = q.has("vs") ? Number(q.get("vs")) : null;
+// Whole numbers only: "abc" or "" must not become a request for design NaN or 0.
+const whole = (name) => (/^\d+$/.test(q.get(name) ?? "") ? Number(q.get(name)) : null);
+const studyId = whole("study");
+const ref = q.has("k") ? { k: whole("k") } : { gen: whole("gen"), i: whole("i") };
+const refValid = ref.k !== undefined ? ref.k !== null : ref.gen !== null && ref.gen >= 1 && ref.i !== null;
+const vs = q.has("vs") ? whole("vs") : null;
 
 function modalSection(designs) {
   $("#modal").replaceChildren(...designs.map((d) => el("div", { class: "modal-block", dataset: { design: d.title } },
@@ -32,12 +35,41 @@ async function fillCompareMenu(pareto, current) {
   });
 }
 
+// The page cannot show the design: the reason and the way back, instead of empty cards.
+function fail(text) {
+  setStatus($("#summary-line"), "");
+  const back = studyId ? el("a", { href: `/study.html?id=${studyId}` }, `Back to study ${studyId}`) : el("a", { href: "/" }, "Back to the list of studies");
+  $("#page-error").replaceChildren(text, " ", back);
+  $("#page-error").hidden = false;
+  document.body.dataset.ready = "error";
+}
+
+// A second design that cannot be loaded spoils only the comparison: say so, show the first.
+async function comparedDesign() {
+  if (!q.has("vs")) return null;
+  if (vs === null) return { error: `"${q.get("vs")}" is not a Pareto design number` };
+  try {
+    return { design: await loadDesign(studyId, { k: vs }) };
+  } catch (e) {
+    return { error: e.message };
+  }
+}
+
 async function main() {
-  if (!studyId) throw new Error("no study id in the address");
+  if (!studyId) return fail("No study in the address: open a design from its study's page.");
   $("#back").href = `/study.html?id=${studyId}`;
-  const [study, pareto, design] = await Promise.all([api.study(studyId), api.pareto(studyId), loadDesign(studyId, ref)]);
+  $("#crumb-study").href = `/study.html?id=${studyId}`;
+  $("#crumb-study").textContent = `study ${studyId}`;
+  if (!refValid) return fail("No design in the address (k=…, or gen=…&i=…): open one from the study's page.");
+  let study, pareto, design;
+  try {
+    [study, pareto, design] = await Promise.all([api.study(studyId), api.pareto(studyId), loadDesign(studyId, ref)]);
+  } catch (e) {
+    return fail(`Could not load the design: ${e.message}.`);
+  }
   const designs = [design];
-  if (vs !== null) designs.push(await loadDesign(studyId, { k: vs }));
+  const second = await comparedDesign();
+  if (second?.design) designs.push(second.design);
   document.title = `mountopt · ${design.title} · ${study.name}`;
   $("#crumb-study").textContent = `study ${study.id}`;
   $("#crumb-study").href = `/study.html?id=${study.id}`;
@@ -46,11 +78,14 @@ async function main() {
   setStatus($("#summary-line"), `${study.name} · ${design.feasible ? "feasible" : "infeasible"}`
     + (ev ? ` · bounce ${ev.modes.bounce_hz.toFixed(2)} Hz · TRA index ${ev.tra.index.toFixed(3)}` : ""));
   fillCompareMenu(pareto, design.ref.k);
+  const notes = [];
   if (design.ref.k === undefined) {
-    $("#notice").hidden = false;
-    $("#notice").textContent = "This design is not on the final Pareto front: its statistics are the optimisation's "
-      + "estimates of its generation; the cloud below is its Monte Carlo re-evaluation.";
+    notes.push("This design is not on the final Pareto front: its statistics are the optimisation's "
+      + "estimates of its generation; the cloud below is its Monte Carlo re-evaluation.");
   }
+  if (second?.error) notes.push(`No comparison: could not load Pareto design ${q.get("vs")} (${second.error}).`);
+  $("#notice").hidden = !notes.length;
+  $("#notice").textContent = notes.join(" ");
   $("#figures").replaceChildren(summaryTable(designs, pareto.objective_names));
   modalSection(designs);
   await drawLayout($("#layout3d"), designs[0], designs[1] || null);
@@ -64,7 +99,6 @@ async function main() {
 }
 
 main().catch((e) => {
-  setStatus($("#summary-line"), `Could not load the design: ${e.message}`, "errors");
-  document.body.dataset.ready = "error";
+  fail(`Could not show the design: ${e.message}.`);
   console.warn(e);
 });

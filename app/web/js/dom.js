@@ -24,6 +24,17 @@ export function setStatus(node, text, kind = "") {
   node.className = `status-line ${kind}`;
 }
 
+// Select [from, to) in a textarea and scroll it there: focus() alone does not scroll to a
+// selection made before it, so the field stayed out of sight in a long document.
+export function selectInTextarea(textarea, from, to) {
+  textarea.focus();
+  textarea.setSelectionRange(from, to);
+  const line = textarea.value.slice(0, from).split("\n").length - 1;
+  const style = getComputedStyle(textarea);
+  const lineHeight = parseFloat(style.lineHeight) || 1.2 * parseFloat(style.fontSize);
+  textarea.scrollTop = Math.max(0, line * lineHeight - textarea.clientHeight / 3);
+}
+
 export function params() {
   return new URLSearchParams(window.location.search);
 }

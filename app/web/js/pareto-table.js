@@ -26,6 +26,12 @@ export class ParetoTable {
   draw(data, paretoRows) {
     this.data = data;
     this.rows = paretoRows;
+    // a running study's new front may no longer hold a design chosen for comparison
+    const present = new Set(data.pareto.designs.map((d) => d.k));
+    if (this.chosen.some((k) => !present.has(k))) {
+      this.chosen = this.chosen.filter((k) => present.has(k));
+      this.onCompareChange(this.chosen);
+    }
     const cols = this.columns(data);
     const col = cols.find((c) => c.key === this.sort.key) || cols[0];
     const designs = paretoRows.map((r) => data.pareto.designs[r]);

@@ -4,7 +4,7 @@
 // and the displacement-against-frequency curves (quarter car). The API is SI; the page shows
 // m/s², rad/s², mm, N/mm, Hz, km/h and rpm.
 import { getJSON } from "./api.js";
-import { $, el, params, plotly, setStatus, PLOT_CONFIG, baseLayout } from "./dom.js";
+import { $, el, params, plotly, selectInTextarea, setStatus, PLOT_CONFIG, baseLayout } from "./dom.js";
 import { fmt } from "./units.js";
 
 const FORMAT = "mountopt.ride/1";
@@ -96,11 +96,9 @@ function selectField(path) {
     const again = text.indexOf(`"${last}"`);
     if (again >= 0) at = again;
   }
-  textarea.focus();
-  if (at >= 0) {
-    const end = text.indexOf('"', at + 1) + 1;
-    textarea.setSelectionRange(at, end > at ? end : at + 1);
-  }
+  if (at < 0) { textarea.focus(); return; }
+  const end = text.indexOf('"', at + 1) + 1;
+  selectInTextarea(textarea, at, end > at ? end : at + 1);
 }
 
 function showErrors(items) {
@@ -327,7 +325,13 @@ const legend = { orientation: "h", x: 0, y: 1.02, yanchor: "bottom" };
 
 function message(node, text) {
   plotly().purge(node);
-  node.replaceChildren(el("p", { class: "hint" }, text));
+  node.replaceChildren(el("p", { class: "hint", dataset: { message: "1" } }, text));
+}
+
+// Only the "No PSDs…" message may go: emptying the node would also remove Plotly's own
+// DOM, and Plotly.react on a node it has drawn before only updates, so it drew nothing.
+function clearMessage(node) {
+  node.querySelector(":scope > p[data-message]")?.remove();
 }
 
 function drawPsd() {
@@ -340,7 +344,7 @@ function drawPsd() {
     $("#psd-note").textContent = "";
     return;
   }
-  node.replaceChildren();
+  clearMessage(node);
   const traces = cases.map((c, i) => {
     const f = c.psd?.f_hz || [];
     const p = c.psd?.[key] || [];
@@ -371,7 +375,7 @@ function drawTime() {
     $("#time-note").textContent = "";
     return;
   }
-  node.replaceChildren();
+  clearMessage(node);
   const traces = cases.map((c, i) => ({
     type: "scatter", mode: "lines", name: c.name, line: lineStyle(i, 1), visible: state.visible[i],
     x: c.time?.t || [], y: (c.time?.[key] || []).map((v) => (v === null ? null : v * sig.scale)),
@@ -408,7 +412,8 @@ function drawQuarterCar() {
   plotly().react($("#qc-displacement"), disp, baseLayout({
     legend, margin: { l: 70, r: 20, t: 40, b: 50 },
     xaxis: { title: { text: "Engine excitation frequency [Hz]" } },
-    yaxis: { title: { text: `Max chassis displacement x<sub>s,max</sub> [mm]${a !== undefined ? `, α = ${fmt(a * 1e3, 3)} mm` : ""}` }, rangemode: "tozero" },
+    // short: a long title is clipped at this chart's height (the card's heading names it)
+    yaxis: { title: { text: `x<sub>s,max</sub> [mm]${a !== undefined ? `, α = ${fmt(a * 1e3, 3)} mm` : ""}` }, rangemode: "tozero" },
   }), PLOT_CONFIG);
   const prop = $("#qc-mount-prop").value;
   const mount = r.cases.map((c, i) => ({

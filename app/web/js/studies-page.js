@@ -33,7 +33,7 @@ function actions(s) {
 function row(s) {
   const tr = el("tr", { dataset: { id: String(s.id), status: s.status } },
     el("td", {}, String(s.id)),
-    el("td", { class: "text" }, el("a", { href: `/study.html?id=${s.id}` }, s.name)),
+    el("td", { class: "text name" }, el("a", { href: `/study.html?id=${s.id}` }, s.name)),
     el("td", { class: "text" }, el("span", { class: `badge ${s.status}` }, s.status),
       s.cancel_requested && s.status === "running" ? " (cancelling)" : "",
       s.error ? el("div", { class: "hint", title: s.error }, s.error.slice(0, 80)) : ""),
@@ -55,7 +55,7 @@ export async function refresh() {
     body.replaceChildren(...page.items.map(row));
     if (!page.items.length) body.append(el("tr", {}, el("td", { colspan: "8", class: "text" }, "No studies yet: submit one below.")));
     active = page.items.some((s) => ACTIVE.has(s.status));
-    setStatus(status, `${page.total} studies${active ? " · updating every 2 s" : ""} · ${new Date().toLocaleTimeString("en-GB")}`);
+    setStatus(status, `${page.total} stud${page.total === 1 ? "y" : "ies"}${active ? " · updating every 2 s" : ""} · ${new Date().toLocaleTimeString("en-GB")}`);
   } catch (e) {
     setStatus(status, `Could not load the studies: ${e.message}`, "errors");
   }

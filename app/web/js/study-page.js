@@ -13,7 +13,10 @@ import { withUnit, fmt } from "./units.js";
 
 const t0 = performance.now();
 const timings = (window.__viewerTimings = {});
-const studyId = Number(params().get("id"));
+const rawId = params().get("id");
+const studyId = /^\d+$/.test(rawId ?? "") ? Number(rawId) : NaN;
+const ACTIVE = ["queued", "running"];
+const WATCH_MS = 3000;
 const brush = new Brush();
 let data = null;
 let redrawTimer = null;
@@ -143,15 +146,22 @@ function paretoIndexOf(i) {
 
 // ------------------------------------------------------------------------- set-up
 
+// The menus' options; the reader's choices stay when a running study is redrawn.
 function fillMenus() {
   const options = (extra = []) => [...data.objectives.map((o) => el("option", { value: o.name }, withUnit(o))), ...extra];
-  $("#x-objective").replaceChildren(...options());
-  $("#y-objective").replaceChildren(...options());
-  $("#color-objective").replaceChildren(...options([el("option", { value: "generation" }, "Generation")]));
   const names = data.objectives.map((o) => o.name);
-  $("#x-objective").value = names[0];
-  $("#y-objective").value = names[Math.min(1, names.length - 1)];
-  $("#color-objective").value = names[Math.min(2, names.length - 1)] ?? "generation";
+  const fill = (id, opts, fallback) => {
+    const menu = $(id), before = menu.value;
+    menu.replaceChildren(...opts);
+    menu.value = before && opts.some((o) => o.value === before) ? before : fallback;
+  };
+  fill("#x-objective", options(), names[0]);
+  fill("#y-objective", options(), names[Math.min(1, names.length - 1)]);
+  fill("#color-objective", options([el("option", { value: "generation" }, "Generation")]), names[Math.min(2, names.length - 1)] ?? "generation");
+}
+
+// Once: the handlers read the current `data`, which an update replaces.
+function wireMenus() {
   for (const id of ["#x-objective", "#y-objective", "#color-objective"]) {
     $(id).addEventListener("change", () => {
       drawScatter();
@@ -175,33 +185,50 @@ function fillMenus() {
 
 function summary(study, pareto) {
   const hv = study.hypervolume === null ? "–" : fmt(study.hypervolume, 3);
+  const source = pareto.source === "final" ? "final, re-evaluated" : `latest generation${study.status === "running" ? ", running" : ""}`;
   const parts = [`status ${study.status}`, study.algorithm ?? "nsga2", `${study.generations_done}/${study.generations_total} generations`,
     `population ${study.population ?? "?"}`, `${study.samples ?? "?"} samples per design`, `${study.n_evals} robust evaluations`,
-    `hypervolume ${hv}`, `${pareto.designs.length} Pareto designs (${pareto.source === "final" ? "final, re-evaluated" : "latest generation, running"})`];
+    `hypervolume ${hv}`, `${pareto.designs.length} Pareto designs (${source})`];
   if (data?.n) parts.push(`${data.n} stored designs${data.failed ? ` (${data.failed} with failed evaluations, not plotted)` : ""}`);
   return parts.join(" · ");
 }
 
-async function load() {
-  if (!Number.isInteger(studyId) || studyId <= 0) {
-    setStatus($("#summary"), "No study id: open a study from the list.", "errors");
-    return;
-  }
-  $("#csv").href = api.csvUrl(studyId);
-  $("#csv").setAttribute("download", `study-${studyId}-pareto.csv`);
-  // All three at once: the server prepares the (large) populations while the browser draws
-  // the first view of the front.
+// A study without a stored generation has nothing to draw yet: say why the charts are empty.
+function waitingNote(study) {
+  const note = $("#waiting");
+  note.hidden = study.generations_done > 0;
+  note.textContent = ACTIVE.includes(study.status)
+    ? `Waiting for the first generation (the study is ${study.status}): this page updates itself when it is stored.`
+    : `This study ended (${study.status}) before its first generation was stored: there is nothing to show.`;
+}
+
+// The page cannot show the study: the reason and a way back, instead of empty cards.
+function fail(text) {
+  setStatus($("#summary"), "");
+  $("#page-error").replaceChildren(text, " ", el("a", { href: "/" }, "Back to the list of studies"));
+  $("#page-error").hidden = false;
+  document.body.dataset.ready = "error";
+}
+
+// The study, its front and its stored generations, all requested at once: the server
+// prepares the (large) populations while the browser draws the first view of the front.
+async function fetchStudy() {
   const populations = api.population(studyId).then((value) => ({ value }), (error) => ({ error }));
   const [study, pareto] = await Promise.all([api.study(studyId), api.pareto(studyId)]);
-  timings.fetched = performance.now() - t0;
+  return { study, pareto, populations };
+}
+
+async function show({ study, pareto, populations }) {
+  timings.fetched ??= performance.now() - t0;
   document.title = `mountopt · ${study.name}`;
   $("#title").textContent = `Study ${study.id}: ${study.name}`;
   $("#crumb").textContent = `study ${study.id}`;
   data = new StudyData(study, pareto);
   fillMenus();
   setStatus($("#summary"), summary(study, pareto));
+  waitingNote(study);
   await drawScatter();
-  timings.paretoDrawn = performance.now() - t0;
+  timings.paretoDrawn ??= performance.now() - t0;
   // The table only once the populations are in: laying out its thousands of cells keeps the
   // main thread from reading their body (measured: 0.5–0.9 s later).
   try {
@@ -212,31 +239,55 @@ async function load() {
     console.warn("binary populations unavailable, reading the JSON generations:", e.message);
     data.setGenerations(await api.generations(studyId));
   }
-  timings.generationsLoaded = performance.now() - t0;
+  timings.generationsLoaded ??= performance.now() - t0;
   table.draw(data, visibleParetoRows());
   setStatus($("#summary"), summary(study, pareto));
   await drawAll();
-  timings.complete = performance.now() - t0;
-  document.body.dataset.ready = "1";
-  if (study.status === "queued" || study.status === "running") setTimeout(() => watch(study.generations_done), 3000);
 }
 
-// While a study runs, reload when a new generation is stored.
-async function watch(done) {
+async function load() {
+  if (!rawId) return fail("No study id in the address: open a study from the list.");
+  if (!(studyId > 0)) return fail(`"${rawId}" is not a study id: open a study from the list.`);
+  let fetched;
   try {
-    const study = await api.study(studyId);
-    if (study.generations_done !== done || !["queued", "running"].includes(study.status)) {
-      window.location.reload();
-      return;
+    fetched = await fetchStudy();
+  } catch (e) {
+    return fail(`Could not load study ${studyId}: ${e.message}.`);
+  }
+  $("#csv").href = api.csvUrl(studyId);
+  $("#csv").setAttribute("download", `study-${studyId}-pareto.csv`);
+  wireMenus();
+  await show(fetched);
+  timings.complete = performance.now() - t0;
+  document.body.dataset.ready = "1";
+  watch(fetched.study);
+}
+
+// While a study runs, fetch it again when a new generation is stored (or its status
+// changes) and redraw in place: the menus, the brushing, the table's sort and the
+// compare ticks are the reader's and stay (a reload would reset them).
+function watch(study) {
+  if (!ACTIVE.includes(study.status)) return;
+  setTimeout(async () => {
+    let latest = study;
+    try {
+      const now = await api.study(studyId);
+      if (now.generations_done !== study.generations_done || now.status !== study.status) {
+        const fetched = await fetchStudy();
+        await show(fetched);
+        latest = fetched.study;
+        document.body.dataset.updates = String(Number(document.body.dataset.updates || 0) + 1);
+      }
+    } catch (e) {
+      console.warn("could not update the study, trying again:", e.message);
     }
-  } catch { /* try again */ }
-  setTimeout(() => watch(done), 3000);
+    watch(latest);
+  }, WATCH_MS);
 }
 
 window.__viewer = { get data() { return data; }, parcoords, scatter, table, brush };
 
 load().catch((e) => {
-  setStatus($("#summary"), `Could not load study ${studyId}: ${e.message}`, "errors");
-  document.body.dataset.ready = "error";
+  fail(`Could not show study ${studyId}: ${e.message}.`);
   console.warn(e);
 });

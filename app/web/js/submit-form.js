@@ -1,7 +1,7 @@
 // The submit form: load a shipped example or a file, check it, submit it, and show
 // the server's 422 errors against their field paths.
 import { api, ApiError } from "./api.js";
-import { $, el, setStatus } from "./dom.js";
+import { $, el, selectInTextarea, setStatus } from "./dom.js";
 
 const FORMAT = "mountopt.study/1";
 
@@ -44,8 +44,7 @@ function selectField(textarea, path) {
   }
   if (at < 0) at = text.indexOf(needle);
   if (at < 0) return;
-  textarea.focus();
-  textarea.setSelectionRange(at, at + needle.length);
+  selectInTextarea(textarea, at, at + needle.length);
 }
 
 function showErrors(items) {

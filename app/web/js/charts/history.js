@@ -10,8 +10,11 @@ export function drawHistory(node, history) {
   const traces = [];
   const layout = baseLayout({
     grid: { rows, columns: cols, pattern: "independent", xgap: 0.12, ygap: 0.38 },
-    height: 230 * rows + 40, showlegend: true, legend: { orientation: "h", x: 1, xanchor: "right", y: 1.0, yanchor: "bottom" },
-    margin: { l: 55, r: 10, t: 70, b: 40 }, annotations: [],
+    // the legend at the very top of the figure (container coordinates), above the top row's
+    // panel titles, which sit 14 % of a panel's height above it
+    height: 230 * rows + 60, showlegend: true,
+    legend: { orientation: "h", x: 1, xanchor: "right", yref: "container", y: 1, yanchor: "top" },
+    margin: { l: 55, r: 10, t: 90, b: 40 }, annotations: [],
   });
   const axisName = (p) => (p === 0 ? "" : String(p + 1));
   const title = (p, text) => {
