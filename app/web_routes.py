@@ -21,6 +21,7 @@ from fastapi import APIRouter, HTTPException, Response
 from fastapi.responses import FileResponse
 
 from .api.deps import PrincipalDep, StorageDep
+from .api.studies import StudyId
 
 router = APIRouter(tags=["viewer"])
 
@@ -112,7 +113,7 @@ def population_columns(generations: list[Any]) -> tuple[bytes, dict[str, int]]:
 
 
 @router.get("/viewer/studies/{study_id}/population", include_in_schema=False)
-def study_population(study_id: int, storage: StorageDep, principal: PrincipalDep) -> Response:
+def study_population(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> Response:
     """The stored generations of a study as binary columns for the viewer (a compact form of
     ``GET /api/studies/{id}/generations``: 10,000 designs in about 0.1 s instead of 1 s, docs/viewer.md).
 

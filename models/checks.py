@@ -22,7 +22,11 @@ SINGULAR_RATIO = 1e-10
 def physical_errors(spec: SystemSpec) -> list[str]:
     """One "path: reason" line per physical impossibility of a valid system file."""
     batch = batch_from_spec(spec)
-    modes = generalized_modes(linear_carrying_stiffness(batch), batch.mp)
+    try:
+        modes = generalized_modes(linear_carrying_stiffness(batch), batch.mp)
+    except np.linalg.LinAlgError as exc:  # numbers the field checks let through but no solver can use
+        return [f"mounts: the system's stiffness and mass matrices cannot be solved ({exc}): check the "
+                "positions, stiffnesses and inertias for extreme values"]
     eig = (2 * np.pi * modes.frequencies_hz[0]) ** 2
     if eig[0] <= SINGULAR_RATIO * eig[-1]:
         free = DOF_NAMES[int(np.argmax(np.abs(modes.energy_fraction[0, :, 0])))]

@@ -247,6 +247,18 @@ NonNegativeVec3 = Annotated[
     tuple[NonNegative, NonNegative, NonNegative], _fixed_length(3, "a list of 3 numbers")
 ]
 Direction = Annotated[Vec3, AfterValidator(_nonzero)]
+
+MAX_COORDINATE_M = 1000.0  # a vehicle is metres long; 1e155 m overflows the eigen-solvers
+
+
+def _plausible_coordinate(value: float) -> float:
+    if abs(value) > MAX_COORDINATE_M:
+        raise ValueError(f"a coordinate in m must lie within ±{MAX_COORDINATE_M:g} (got {value:g})")
+    return value
+
+
+Coordinate = Annotated[Num, AfterValidator(_plausible_coordinate)]
+Position = Annotated[tuple[Coordinate, Coordinate, Coordinate], _fixed_length(3, "a list of 3 numbers")]
 Inertia = Annotated[
     tuple[Vec3, Vec3, Vec3], _fixed_length(3, "a 3x3 list of lists"), AfterValidator(_inertia_ok)
 ]
@@ -312,7 +324,7 @@ class Powertrain(_Model):
     """
 
     mass: Positive
-    cg: Vec3
+    cg: Position
     inertia: Inertia
     crank_axis: Direction
 
@@ -326,7 +338,7 @@ class Chassis(_Model):
     """The chassis (body) rigid body: ``mass`` in kg, ``cg`` in m, ``inertia`` in kg*m^2."""
 
     mass: Positive
-    cg: Vec3
+    cg: Position
     inertia: Inertia
 
 
@@ -374,7 +386,7 @@ class RubberMount(_Model):
 
     name: Name
     kind: Literal["rubber"]
-    position: Vec3
+    position: Position
     axes: LocalAxes
     k0: PositiveVec3
     lmax: PositiveVec3
@@ -474,7 +486,7 @@ class RodMount(_Model):
 
     name: Name
     kind: Literal["rod"]
-    position: Vec3
+    position: Position
     axis: Direction
     k0: Positive
     lmax: Positive
@@ -631,7 +643,7 @@ class ExtraPath(_Model):
 
     type: Literal["extra_path"]
     name: Name
-    position: Vec3
+    position: Position
     k: NonNegativeVec3
     loss_angle_deg: LossAngle = 0.0
 
@@ -654,7 +666,7 @@ class SuspensionCorner(_Model):
     ``k`` (N/m) and damping ``c`` (N*s/m) in global x, y, z."""
 
     name: Name
-    position: Vec3
+    position: Position
     k: NonNegativeVec3
     c: NonNegativeVec3
 
@@ -672,7 +684,7 @@ class Engine(_Model):
     reciprocating_mass: NonNegative
     crank_radius: NonNegative
     rod_ratio: Annotated[Num, Field(gt=0, lt=1)]
-    centre: Vec3
+    centre: Position
     cylinder_axis: Direction
     gas_torque_order2: Num
     gas_torque_phase_deg: Num = 0.0
@@ -694,7 +706,7 @@ class Point(_Model):
 
     name: Name
     body: Literal["powertrain", "chassis"]
-    position: Vec3
+    position: Position
 
 
 class LoadCase(_Model):
@@ -855,6 +867,8 @@ def read_json_file(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> Any:
         raise ValueError(f"line {exc.lineno} column {exc.colno}: invalid JSON: {exc.msg}") from None
     except ValueError as exc:  # e.g. an integer with too many digits
         raise ValueError(f"{path}: invalid JSON: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"{path}: invalid JSON: nested too deeply") from None
 
 
 def load_system_file(path: str | Path) -> SystemSpec:

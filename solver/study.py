@@ -6,7 +6,9 @@ uncertain parameter. Every problem is reported as one ``"path: reason"`` line.
 """
 from __future__ import annotations
 
+import itertools
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -16,7 +18,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
-from models.system import SystemFileError, SystemSpec, format_validation_errors, parse_system
+from models.system import (MAX_COORDINATE_M, SystemFileError, SystemSpec, format_validation_errors, parse_system,
+                           read_json_file)
 
 FORMAT = "mountopt.study/1"
 EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples"
@@ -228,27 +231,49 @@ def _pydantic_errors(exc: ValidationError, prefix: str = "") -> list[str]:
     return [prefix + line for line in format_validation_errors(exc)]
 
 
-def _resolve_system(spec: StudySpec, base_dir: Path | None) -> SystemSpec:
+MAX_SYSTEM_NAME = 255  # a file name, not a path (longer names make the OS raise)
+
+
+def _resolve_system(spec: StudySpec, base_dir: Path | None, allow_paths: bool = True) -> SystemSpec:
+    """The study's system: inline, or a file. With ``allow_paths`` (the CLI: a study file
+    may name a system beside it) a name is looked up under ``base_dir`` and then among the
+    shipped examples; without (the API) only a plain file name of ``base_dir`` or the
+    examples is accepted, so a submission cannot read (or probe for) other files."""
     if isinstance(spec.system, dict):
         try:
             return parse_system(spec.system)
         except SystemFileError as exc:
             raise StudyFileError([f"system.{e}" for e in exc.errors]) from None
     name = spec.system
-    if "/" in name.replace("\\", "/").lstrip("./") and base_dir is None:
+    plain = Path(name).name == name and not name.startswith(".") and "\\" not in name
+    if len(name) > MAX_SYSTEM_NAME:
+        raise StudyFileError([f"system: a file name of at most {MAX_SYSTEM_NAME} characters (got {len(name)})"])
+    if not plain and (base_dir is None or not allow_paths):
         raise StudyFileError([f"system: {name!r} must be a shipped example name or an inline system"])
     candidates = [base_dir / name] if base_dir is not None else []
     candidates.append(EXAMPLES_DIR / Path(name).name)
     for path in candidates:
-        if path.is_file():
+        try:
+            found = path.is_file()
+        except OSError:  # e.g. a path component the OS refuses
+            continue
+        if found:
             try:
-                return parse_system(json.loads(path.read_text(encoding="utf-8")))
+                return parse_system(read_json_file(path))
             except SystemFileError as exc:
-                raise StudyFileError([f"system ({path.name}): {e}" for e in exc.errors]) from None
-            except (OSError, ValueError) as exc:
+                raise StudyFileError([_in_file(e, path.name) for e in exc.errors]) from None
+            except ValueError as exc:
                 raise StudyFileError([f"system: could not read {path.name}: {exc}"]) from None
     shipped = sorted(p.name for p in EXAMPLES_DIR.glob("*.json"))
     raise StudyFileError([f"system: no system file {name!r} (shipped examples: {', '.join(shipped)})"])
+
+
+def _in_file(error: str, file_name: str) -> str:
+    """``"format: must be ..."`` of a system file -> ``"system.format: must be ... (in FILE)"``."""
+    path, sep, reason = error.partition(": ")
+    if not sep or path.startswith("("):
+        return f"system: {error} (in {file_name})"
+    return f"system.{path}: {reason} (in {file_name})"
 
 
 def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[str]):
@@ -276,6 +301,62 @@ def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[s
     return np.array(cols, dtype=int), np.array(lower), np.array(upper)
 
 
+# Parameters with a physical domain that a design or its scatter must not leave: outside it
+# the generation's batched eigen-solvers and mass-matrix draws fail as a whole (the study
+# would fail), so such bounds are refused at submission (docs/operations.md).
+_COORDINATE = re.compile(r"\.(cg|position|centre)\[\d\]$")
+_BODY_MASS = re.compile(r"^(powertrain|chassis)\.mass$")
+_INERTIA = re.compile(r"^(powertrain|chassis)\.inertia\[(\d)\]\[(\d)\]$")
+MAX_COORDINATE_STD_M = 1.0      # scatter, not a different car
+MAX_MASS_RELATIVE_STD = 1 / 3   # a mass 3 σ below nominal is still positive
+
+
+def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[str]:
+    """Design-variable bounds that let a design leave the physical domain: a body mass not
+    above 0, a coordinate beyond ±MAX_COORDINATE_M, an inertia that is not positive definite
+    somewhere in the box (checked at its vertices: positive-definite matrices form a convex
+    set, so a box whose vertices are all positive definite is so throughout)."""
+    errors = []
+    for i, (col, lo, hi) in enumerate(zip(cols, lower, upper)):
+        path = layout.paths[col]
+        if _BODY_MASS.match(path) and lo <= 0:
+            errors.append(f"design_variables[{i}].lower: {path} must stay > 0 over the bounds (got {lo:g})")
+        if _COORDINATE.search(path) and max(abs(lo), abs(hi)) > MAX_COORDINATE_M:
+            errors.append(f"design_variables[{i}]: {path} must stay within ±{MAX_COORDINATE_M:g} m "
+                          f"(got [{lo:g}, {hi:g}])")
+    for body in ("powertrain", "chassis"):
+        entries = [(i, col, _INERTIA.match(layout.paths[col])) for i, col in enumerate(cols)]
+        entries = [(i, col, int(m[2]), int(m[3])) for i, col, m in entries if m and m[1] == body]
+        if not entries:
+            continue
+        inertia = np.zeros((3, 3))
+        for r, c in itertools.product(range(3), repeat=2):
+            inertia[r, c] = layout.nominal[layout.index(f"{body}.inertia[{min(r, c)}][{max(r, c)}]")]
+        for corner in itertools.product(*[(lower[i], upper[i]) for i, *_ in entries]):
+            for (_, _, r, c), value in zip(entries, corner):
+                inertia[r, c] = inertia[c, r] = value
+            if np.linalg.eigvalsh(inertia)[0] <= 0:
+                which = ", ".join(f"design_variables[{i}]" for i, *_ in entries)
+                errors.append(f"design_variables[{entries[0][0]}]: {body}.inertia is not positive definite at a "
+                              f"corner of the bounds of {which} ({np.round(inertia, 6).tolist()} kg·m²)")
+                break
+    return errors
+
+
+def _scatter_error(where: str, layout: ParameterLayout, col: int, std: float, relative_std: float) -> str | None:
+    """A scatter that would move a coordinate by metres or make a body mass or a principal
+    inertia negative in a sizeable share of the samples."""
+    path, nominal = layout.paths[col], float(layout.nominal[col])
+    sigma = std + relative_std * abs(nominal)
+    if _COORDINATE.search(path) and sigma > MAX_COORDINATE_STD_M:
+        return f"{where}: a scatter of {sigma:g} m on {path} is more than {MAX_COORDINATE_STD_M:g} m"
+    inertia = _INERTIA.match(path)
+    if (_BODY_MASS.match(path) or (inertia and inertia[2] == inertia[3])) and sigma > MAX_MASS_RELATIVE_STD * abs(nominal):
+        return (f"{where}: a scatter of {sigma:g} on {path} is more than a third of its value {nominal:g} "
+                "(the samples would have negative masses)")
+    return None
+
+
 def _uncertain(spec: StudySpec, layout: ParameterLayout, errors: list[str]):
     std: dict[int, tuple[float, float]] = {}
     for i, par in enumerate(spec.uncertainty.parameters):
@@ -283,8 +364,12 @@ def _uncertain(spec: StudySpec, layout: ParameterLayout, errors: list[str]):
         if not matched:
             errors.append(f"uncertainty.parameters[{i}].match: {par.match!r} matches no parameter; "
                           f"valid paths near it: {', '.join(layout.near(par.match))}")
+        field_name = "std" if par.std else "relative_std"
         for col in matched:  # a later entry overrides an earlier one for the same column
             std[col] = (par.std or 0.0, par.relative_std or 0.0)
+            problem = _scatter_error(f"uncertainty.parameters[{i}].{field_name}", layout, col, *std[col])
+            if problem and problem not in errors:
+                errors.append(problem)
     cols = np.array(sorted(std), dtype=int)
     return cols, np.array([std[c][0] for c in cols]), np.array([std[c][1] for c in cols])
 
@@ -332,18 +417,21 @@ def _size_errors(spec: StudySpec) -> list[str]:
     return errors
 
 
-def load_study(data: Any, *, base_dir: Path | None = None) -> Study:
-    """Validate a decoded study file; raises StudyFileError with every problem found."""
+def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = True) -> Study:
+    """Validate a decoded study file; raises StudyFileError with every problem found.
+    ``base_dir``, ``allow_paths``: where a system named by file is found (see
+    :func:`_resolve_system`; the API passes ``allow_paths=False``)."""
     if not isinstance(data, dict):
         raise StudyFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
     try:
         spec = StudySpec.model_validate(data)
     except ValidationError as exc:
         raise StudyFileError(_pydantic_errors(exc)) from None
-    system = _resolve_system(spec, base_dir)
+    system = _resolve_system(spec, base_dir, allow_paths)
     errors = [f"system.{e}" for e in physical_errors(system)]
     layout = ParameterLayout.from_spec(system)
     cols, lower, upper = _columns_and_bounds(spec, layout, errors)
+    errors += _domain_errors(layout, cols, lower, upper)
     u_cols, u_std, u_rel = _uncertain(spec, layout, errors)
     errors += _metric_errors(spec, system) + _size_errors(spec)
     if errors:
@@ -362,9 +450,7 @@ def load_study_file(path: str | Path) -> Study:
     """Read and validate a study file; a relative system name is resolved beside it."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise StudyFileError([f"could not read ({exc.strerror or exc})"]) from None
-    except json.JSONDecodeError as exc:
-        raise StudyFileError([f"line {exc.lineno} column {exc.colno}: invalid JSON: {exc.msg}"]) from None
+        data = read_json_file(path)  # size-capped, strict about nesting
+    except ValueError as exc:  # the caller names the file
+        raise StudyFileError([str(exc).removeprefix(f"{path}: ")]) from None
     return load_study(data, base_dir=path.parent)

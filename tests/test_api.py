@@ -439,6 +439,27 @@ def test_validate_checks_like_a_submission_and_creates_nothing(client):
     assert client.get("/api/studies").json()["total"] == 0
 
 
+def test_a_system_by_name_is_a_plain_example_name(client, tmp_path):
+    """The API reads no file but the shipped examples: a path (absolute, relative or with
+    ..) is refused before any file is touched, so a submission can neither read another file
+    nor learn whether it exists (before 2026-12-17 /etc/passwd got "could not read passwd")."""
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    outside = tmp_path / "copy.json"
+    outside.write_text((examples / "fwd-diesel-i4.json").read_text())
+    for name in (str(outside), str(examples / "fwd-diesel-i4.json"), "../examples/fwd-diesel-i4.json",
+                 "/etc/passwd", "./fwd-diesel-i4.json"):
+        r = client.post("/api/studies/validate", json={**small_study(), "system": name})
+        assert r.status_code == 422 and r.json()["errors"] == [
+            f"system: {name!r} must be a shipped example name or an inline system"], (name, r.text)
+    r = client.post("/api/studies/validate", json={**small_study(), "system": "a" * 256})
+    assert r.status_code == 422 and r.json()["errors"] == ["system: a file name of at most 255 characters (got 256)"]
+    # a shipped file of the wrong kind: its errors keep their field path (not "(top level)")
+    r = client.post("/api/studies/validate", json={**small_study(), "system": "robust-study.json"})
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "system.format"
+    assert r.json()["detail"][0]["msg"].endswith("(in robust-study.json)")
+    assert client.post("/api/studies/validate", json={**small_study(), "system": "fwd-diesel-i4.json"}).status_code == 200
+
+
 def test_every_response_says_its_time_in_the_app(client):
     """Server-Timing (W3C Server Timing, `app;dur=<ms>`) on successes and on errors."""
     import re

@@ -71,6 +71,10 @@ def test_system_resolved_beside_the_file_first(tmp_path, good):
     (lambda d: (d["channels"][0].pop("re"), d["channels"][0].pop("im")), "channels[0].re: field required (give re[] and im[], or magnitude[])"),
     (lambda d: d["channels"][0].update(noise_std=0.0), "channels[0].noise_std: must be > 0"),
     (lambda d: d["channels"][0].update(noise_std=[1.0] * 5), "channels[0].noise_std: must be a number or one value per rpm"),
+    # beyond the physical ranges the residuals value/σ overflow χ² (the run then failed in the
+    # worker, or its report could not be drawn, before 2026-12-17)
+    (lambda d: d["channels"][1].update(noise_std=1e-300), "channels[1].noise_std: 1e-300 is outside the physical range [1e-12, 1e+09]"),
+    (lambda d: d["channels"][1]["re"].__setitem__(7, 1e300), "channels[1].re: values up to 1e+300 are not a measured phasor"),
     (lambda d: d["channels"][3].update(name=d["channels"][0]["name"]), "channels[3].name: duplicate name"),
     (lambda d: d["channels"][0].update(colour="red"), "channels[0].colour: unknown field"),
     (lambda d: d.update(channels=[]), "channels: at least one channel is required"),

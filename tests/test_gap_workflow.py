@@ -15,7 +15,7 @@ from models.layout import batch_from_spec
 from models.system import parse_system
 from solver.gap.beam import beam_body_modes
 from solver.gap.measurement import parse_measurement
-from solver.gap.report import write_outputs
+from solver.gap.report import render_html, write_outputs
 from solver.gap.synth import _spec_of, default_channels, simulate_hidden, synthesize
 from solver.gap.workflow import run_gap
 
@@ -114,6 +114,10 @@ def test_report_files_and_updated_system(tmp_path):
     assert [e.type for e in updated.effects] == ["hydraulic_mount"]
     text = paths["html"].read_text()
     assert text.count("<svg") == len(m.channels) and "<script src" not in text and "http://" not in text.replace("http://www.w3.org/2000/svg", "")
+    # the stored report (the API's) holds null for a non-finite figure: drawn as "–", marked bad
+    report["after"]["table"]["channels"][0]["chi2_per_dof"] = None
+    row = render_html(report).split(f"<tr><td>{report['after']['table']['channels'][0]['channel']}</td>", 1)[1]
+    assert row.startswith("<td class='bad'>") and row.split("</td>", 1)[0].endswith(" → –")
     # re-running the updated system closes the gap
     from solver.gap.residuals import Target
     t = Target(m)

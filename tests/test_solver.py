@@ -212,3 +212,34 @@ def test_study_errors_name_fields():
     errors = _errors(data)
     for prefix in ("algorithm.name:", "uncertainty.sampling:", "bogus: unknown field"):
         assert any(e.startswith(prefix) for e in errors), (prefix, errors)
+
+
+def test_bounds_and_scatter_outside_the_physical_domain_are_refused():
+    """Each of these passed validation and then failed the whole study at generation 0
+    (a negative mass or a non-positive-definite inertia leaves no mass matrix to draw
+    samples for; 1e200 m positions overflow the eigen-solver), so they are refused at
+    submission with the field (docs/operations.md, "When a study fails")."""
+    def refused(edit) -> list[str]:
+        data = small_study()
+        edit(data)
+        return _errors(data)
+
+    n = len(small_study()["design_variables"])
+    assert refused(lambda d: d["design_variables"].append({"path": "powertrain.mass", "lower": -100, "upper": 300})) == [
+        f"design_variables[{n}].lower: powertrain.mass must stay > 0 over the bounds (got -100)"]
+    # the example's powertrain inertia has I_xx = 6.1, I_yy = 3.05 kg·m²: an off-diagonal entry
+    # of ±5 makes the leading 2×2 minor 6.1·3.05 − 25 < 0 at a corner of the box ...
+    (line,) = refused(lambda d: d["design_variables"].append({"path": "powertrain.inertia[0][1]", "lower": -5, "upper": 5}))
+    assert line.startswith(f"design_variables[{n}]: powertrain.inertia is not positive definite at a corner")
+    # ... while ±4 keeps it positive (18.6 − 16 > 0, and the 3×3 determinant stays positive)
+    load_study(_with(small_study(), {"path": "powertrain.inertia[0][1]", "lower": -4, "upper": 4}))
+    (line,) = refused(lambda d: d["design_variables"][0].update(lower=-1e200, upper=1e200))
+    assert line == "design_variables[0]: mounts.LHM.position[0] must stay within ±1000 m (got [-1e+200, 1e+200])"
+    lines = refused(lambda d: d["uncertainty"]["parameters"].append({"match": "powertrain.mass", "relative_std": 0.5}))
+    assert lines == [f"uncertainty.parameters[{len(small_study()['uncertainty']['parameters'])}].relative_std: a scatter "
+                     "of 86 on powertrain.mass is more than a third of its value 172 (the samples would have negative masses)"]
+
+
+def _with(data: dict, variable: dict) -> dict:
+    data["design_variables"].append(variable)
+    return data

@@ -96,6 +96,18 @@ def test_negative_mass(example):
     assert_error(errors, "powertrain.mass", "> 0")
 
 
+def test_implausible_coordinates(example):
+    """Coordinates beyond ±1000 m are refused at the field: from about 1e155 m the squares in
+    the stiffness matrix overflow and the eigen-solver fails (a 500 before 2026-12-17)."""
+    def edit(d):
+        d["powertrain"]["cg"] = [1e300, 0.0, 0.5]
+        d["mounts"][1]["position"][2] = -1000.5
+    errors = refused(edited(example, edit))
+    assert_error(errors, "powertrain.cg[0]", "±1000")
+    assert_error(errors, "mounts[1].position[2]", "got -1000.5")
+    parse_system(edited(example, lambda d: d["chassis"].update(cg=[-1000.0, 0.0, 0.5])))  # the limit itself is allowed
+
+
 def test_zero_chassis_mass(example):
     errors = refused(edited(example, lambda d: d["chassis"].update(mass=0)))
     assert_error(errors, "chassis.mass", "> 0")

@@ -61,6 +61,10 @@ def test_endpoint_returns_the_stored_records(storage, tmp_path):
         response = client.get(f"/viewer/studies/{study_id}/population")
         assert response.status_code == 200
         assert client.get(f"/viewer/studies/{study_id + 99}/population").status_code == 404
+        # ids outside the 32-bit column are refused at the path, as on /api/studies/{id}
+        for bad in ("0", "-1", str(2**31), str(2**63)):
+            r = client.get(f"/viewer/studies/{bad}/population")
+            assert r.status_code == 422 and r.json()["detail"][0]["path"] == "path.study_id", (bad, r.text)
     layout = dict(kv.split("=") for kv in response.headers["x-mountopt-layout"].split(";"))
     n, n_obj, n_var = int(layout["n"]), int(layout["objectives"]), int(layout["variables"])
     got = columns(response.content, n)

@@ -174,7 +174,7 @@ def load_submission(data: Any, settings) -> Any:
     from solver.study import StudyFileError, load_study
 
     try:
-        study = load_study(data, base_dir=settings.examples_path())
+        study = load_study(data, base_dir=settings.examples_path(), allow_paths=False)
     except StudyFileError as exc:
         raise ApiError(422, exc.errors or ["(top level): invalid study"]) from None
     except (ValueError, TypeError, OverflowError) as exc:  # a check that tripped over odd input

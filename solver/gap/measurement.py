@@ -186,6 +186,27 @@ def _resolve_system(ref: str, base_dirs: list[Path], allow_paths: bool) -> tuple
     raise MeasurementFileError([f"system: no system file {_show(ref)} (looked in {where})"])
 
 
+# Physical ranges of order phasors in m/s² or N and of their noise: beyond them the
+# normalised residuals (value / σ) overflow the fit's χ² instead of meaning anything.
+MAX_VALUE = 1e9
+MIN_NOISE_STD = 1e-12
+
+
+def _plausible(at: str, ch, values: np.ndarray, sigma: np.ndarray, errors: list[str]) -> bool:  # noqa: ANN001
+    """Append an error (and return False) for values or noise outside the physical ranges."""
+    field = "magnitude" if ch.magnitude is not None else ("re" if np.abs(values.real).max() >= np.abs(values.imag).max() else "im")
+    peak = float(np.abs(values).max())
+    if peak > MAX_VALUE:
+        errors.append(f"{at}.{field}: values up to {peak:.3g} are not a measured phasor (at most {MAX_VALUE:g} m/s² or N)")
+    elif sigma.min() < MIN_NOISE_STD or sigma.max() > MAX_VALUE:
+        bad = sigma.min() if sigma.min() < MIN_NOISE_STD else sigma.max()
+        errors.append(f"{at}.noise_std: {bad:.3g} is outside the physical range "
+                      f"[{MIN_NOISE_STD:g}, {MAX_VALUE:g}] (m/s² or N)")
+    else:
+        return True
+    return False
+
+
 def parse_measurement(data: object, *, base_dir: str | Path | None = None,
                       allow_paths: bool = True, examples_dir: str | Path | None = None) -> Measurement:
     """Validate a decoded measurement file.
@@ -295,6 +316,8 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
         else:
             values = np.asarray(ch.re, dtype=float) + 1j * np.asarray(ch.im, dtype=float)
         sigma = np.broadcast_to(np.asarray(noise, dtype=float), (n_w,)).copy()
+        if not _plausible(at, ch, values, sigma, errors):
+            continue
         if ch.quantity == "mount_force":
             group = "mount"
         channels.append(Channel(ch.name, spec_c, values, sigma, ch.magnitude is not None, group, owner))

@@ -143,7 +143,8 @@ def render_html(rep: dict) -> str:
     for r0, r1 in zip(b["table"]["channels"], a["table"]["channels"]):
         cells = [(r0["chi2_per_dof"], r1["chi2_per_dof"], r0["db_error"], r1["db_error"])]
         cells += [(r0["bands"][l]["chi2_per_dof"], r1["bands"][l]["chi2_per_dof"], r0["bands"][l]["db_error"], r1["bands"][l]["db_error"]) for l in labels]
-        tds = "".join(f"<td class='{'bad' if c1 > 2 else 'ok'}'>{_num(c0, 3)} → {_num(c1, 3)}</td><td>{_num(d0, 2)} → {_num(d1, 2)} dB</td>"
+        # a stored report has null for a non-finite figure: not 'ok'
+        tds = "".join(f"<td class='{'ok' if c1 is not None and c1 <= 2 else 'bad'}'>{_num(c0, 3)} → {_num(c1, 3)}</td><td>{_num(d0, 2)} → {_num(d1, 2)} dB</td>"
                       for c0, c1, d0, d1 in cells)
         out.append(f"<tr><td>{_e(r0['channel'])}</td>{tds}</tr>")
     out.append("</table>")
