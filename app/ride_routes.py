@@ -22,6 +22,8 @@ from fastapi.concurrency import run_in_threadpool
 
 from .api.deps import PrincipalDep, SettingsDep
 from .api.errors import ApiError, SafeJSONResponse, read_json
+from .api.schemas import ErrorResponse
+from .api.studies import AUTH
 
 _EXAMPLE_RE = re.compile(r"^ride-[A-Za-z0-9._-]+\.json$")
 
@@ -74,7 +76,14 @@ def _run(body):  # noqa: ANN001
         raise ApiError(422, [f"simulation: the run failed: {exc}"]) from None
 
 
-@router.post("", response_class=SafeJSONResponse,
+_ERROR = {"model": ErrorResponse}
+RIDE_RESPONSES = {**AUTH, 200: {"description": "the run's results"},
+                  413: {**_ERROR, "description": "request body too large"},
+                  422: {**_ERROR, "description": "invalid or too costly scenario, with field paths"},
+                  429: {**_ERROR, "description": "too many submissions (Retry-After)"}}
+
+
+@router.post("", response_class=SafeJSONResponse, responses=RIDE_RESPONSES, summary="Run a ride scenario",
              openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {"type": "object"}}}}})
 async def post_ride(request: Request, settings: SettingsDep, principal: PrincipalDep):
     """Run a ride scenario and return its results (see module docstring). With auth on it
