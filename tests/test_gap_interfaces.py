@@ -191,5 +191,5 @@ def test_api_pending_runs_are_bounded_per_owner(client):
 def test_viewer_page_is_self_contained():
     html = (ROOT / "app" / "web" / "gap.html").read_text()
     js = (ROOT / "app" / "web" / "gap.js").read_text()
-    assert '<script src="/gap.js"></script>' in html and "plotly" not in html.lower() + js.lower()
+    assert '<script type="module" src="/gap.js"></script>' in html and "plotly" not in html.lower() + js.lower()
     assert "/api/gap" in js and "createElementNS" in js
