@@ -871,6 +871,15 @@ def read_json_file(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> Any:
         raise ValueError(f"{path}: invalid JSON: nested too deeply") from None
 
 
+def error_in_file(error: str, prefix: str, file_name: str) -> str:
+    """An error of a system file that another document names: ``"format: must be ..."`` ->
+    ``"system.format: must be ... (in FILE)"``, so the field path stays first."""
+    path, sep, reason = error.partition(": ")
+    if not sep or path.startswith("(") or " " in path:
+        return f"{prefix}: {error} (in {file_name})"
+    return f"{prefix}.{path}: {reason} (in {file_name})"
+
+
 def load_system_file(path: str | Path) -> SystemSpec:
     """Read a JSON system file and parse it; SystemFileError on any failure."""
     try:

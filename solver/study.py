@@ -18,8 +18,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
-from models.system import (MAX_COORDINATE_M, SystemFileError, SystemSpec, format_validation_errors, parse_system,
-                           read_json_file)
+from models.system import (MAX_COORDINATE_M, SystemFileError, SystemSpec, error_in_file, format_validation_errors,
+                           parse_system, read_json_file)
 
 FORMAT = "mountopt.study/1"
 EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples"
@@ -261,19 +261,11 @@ def _resolve_system(spec: StudySpec, base_dir: Path | None, allow_paths: bool = 
             try:
                 return parse_system(read_json_file(path))
             except SystemFileError as exc:
-                raise StudyFileError([_in_file(e, path.name) for e in exc.errors]) from None
+                raise StudyFileError([error_in_file(e, "system", path.name) for e in exc.errors]) from None
             except ValueError as exc:
                 raise StudyFileError([f"system: could not read {path.name}: {exc}"]) from None
     shipped = sorted(p.name for p in EXAMPLES_DIR.glob("*.json"))
     raise StudyFileError([f"system: no system file {name!r} (shipped examples: {', '.join(shipped)})"])
-
-
-def _in_file(error: str, file_name: str) -> str:
-    """``"format: must be ..."`` of a system file -> ``"system.format: must be ... (in FILE)"``."""
-    path, sep, reason = error.partition(": ")
-    if not sep or path.startswith("("):
-        return f"system: {error} (in {file_name})"
-    return f"system.{path}: {reason} (in {file_name})"
 
 
 def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[str]):

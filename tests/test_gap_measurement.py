@@ -109,6 +109,15 @@ def test_inline_system_errors_carry_the_system_prefix(good):
     assert errors_of(data) == ["system.powertrain.mass: must be > 0 (got -3)"]
 
 
+def test_a_named_system_file_keeps_its_field_paths(good):
+    """Errors inside a system file named by the measurement start with the field (the API's
+    422 splits them into path and reason)."""
+    data = copy.deepcopy(good)
+    data["system"] = "robust-study.json"  # a study, not a system
+    lines = errors_of(data, allow_paths=False)
+    assert lines[0].startswith("system.format: ") and lines[0].endswith(" (in robust-study.json)"), lines
+
+
 def test_api_mode_refuses_paths(good):
     data = copy.deepcopy(good)
     data["system"] = "../examples/fwd-diesel-i4.json"

@@ -23,7 +23,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from models.channels import ChannelSpec
 from models.checks import physical_errors
-from models.system import (RodMount, SystemFileError, SystemSpec, _finite_number, format_validation_errors,
+from models.system import (RodMount, SystemFileError, SystemSpec, _finite_number, error_in_file, format_validation_errors,
                            load_system_file, parse_system, read_json_file)
 
 FORMAT = "mountopt.measurement/1"
@@ -176,12 +176,15 @@ def _resolve_system(ref: str, base_dirs: list[Path], allow_paths: bool) -> tuple
     for d in base_dirs:
         for n in names:
             p = (d / n)
-            if p.is_file():
+            try:
+                found = p.is_file()
+            except OSError:  # a name the OS refuses
+                continue
+            if found:
                 try:
                     return load_system_file(p), str(p)
                 except SystemFileError as exc:
-                    raise MeasurementFileError([f"system ({p.name}).{e}" if not e.startswith("line") else f"system ({p.name}): {e}"
-                                                for e in exc.errors]) from None
+                    raise MeasurementFileError([error_in_file(e, "system", p.name) for e in exc.errors]) from None
     where = ", ".join(str(d) for d in base_dirs)
     raise MeasurementFileError([f"system: no system file {_show(ref)} (looked in {where})"])
 
