@@ -19,15 +19,125 @@ class CliError(Exception):
         self.lines = lines
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer ≥ 1 (argparse prints the one-line usage error, exit 2)."""
+class Parser(argparse.ArgumentParser):
+    """argparse with the CLI's error form: one ``mountopt: --flag: reason`` line, exit 2
+    (argparse's own form is a usage line plus ``prog: error: argument --flag: reason``)."""
+
+    def error(self, message: str):  # noqa: ANN201 - argparse's signature (it never returns)
+        self.exit(EXIT_BAD_INPUT, f"mountopt: {message.removeprefix('argument ')}\n")
+
+
+def _integer(text: str) -> int:
     try:
-        value = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer ≥ 1 (argparse prints the one-line usage error, exit 2)."""
+    value = _integer(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} must be at least 1")
     return value
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer ≥ 0."""
+    value = _integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 0")
+    return value
+
+
+def port_number(text: str) -> int:
+    """argparse type: a TCP port, 0..65535 (0: the OS picks a free one)."""
+    value = _integer(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be 0..65535 (got {value})")
+    return value
+
+
+PROCESSES_PER_CPU = 4  # more processes than this only thrash (and N in the thousands exhausts the machine)
+
+
+def max_processes() -> int:
+    return PROCESSES_PER_CPU * (os.cpu_count() or 1)
+
+
+def _process_count(text: str, minimum: int) -> int:
+    value = _integer(text)
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"{value} must be at least {minimum}")
+    if value > max_processes():
+        raise argparse.ArgumentTypeError(f"at most {max_processes()} ({PROCESSES_PER_CPU} × the {os.cpu_count() or 1} "
+                                         f"CPUs of this machine; got {value})")
+    return value
+
+
+def process_count(text: str) -> int:
+    """argparse type: local evaluation processes, 1 .. PROCESSES_PER_CPU × the CPU count."""
+    return _process_count(text, 1)
+
+
+def worker_count(text: str) -> int:
+    """argparse type: embedded worker processes, 0 .. PROCESSES_PER_CPU × the CPU count."""
+    return _process_count(text, 0)
+
+
+def in_file(path: str, lines: list[str]) -> list[str]:
+    """``lines`` about the file ``path``, each prefixed with the path once (loaders name it themselves in some)."""
+    return [line if line.startswith(f"{path}:") else f"{path}: {line}" for line in lines]
+
+
+def pydantic_lines(exc, name_of, reword=lambda reason: reason) -> list[str]:  # noqa: ANN001 - a ValidationError
+    """One ``name: reason (got value)`` line per error of ``exc``; ``name_of(loc)`` names the flag or variable
+    and ``reword`` may rename the fields a model-wide reason mentions."""
+    lines = []
+    for err in exc.errors():
+        reason = reword(err["msg"].removeprefix("Value error, ").replace("Input should be", "must be"))
+        got = f" (got {err['input']!r})" if err["loc"] and not isinstance(err.get("input"), dict) else ""
+        lines.append(f"{name_of(err['loc'])}: {reason}{got}")
+    return lines
+
+
+def read_json_input(path: str):
+    """The JSON document in the file ``path`` (capped in size, like every loader); CliError otherwise."""
+    from models.system import read_json_file
+
+    try:
+        return read_json_file(path)
+    except ValueError as exc:
+        raise CliError(in_file(path, [str(exc)])) from None
+    except RecursionError:
+        raise CliError([f"{path}: invalid JSON: nested too deeply"]) from None
+
+
+def output_dir(flag: str, path: str) -> Path:
+    """The output directory ``path``, created now: a bad ``--out`` fails before the computation, not after it."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise CliError([f"{flag}: {path} exists and is not a directory"])
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError([f"{flag}: cannot create {path} ({exc.strerror or exc})"]) from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise CliError([f"{flag}: {path} is not writable"])
+    return out
+
+
+def output_file(flag: str, path: str) -> Path:
+    """The output file ``path``, checked (not written) before the computation: its directory must exist and be writable."""
+    out = Path(path)
+    parent = out.parent
+    if out.is_dir():
+        raise CliError([f"{flag}: {path} is a directory"])
+    if not parent.is_dir():
+        raise CliError([f"{flag}: {parent} is not a directory" if parent.exists() else f"{flag}: no directory {parent}"])
+    if not os.access(parent, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        raise CliError([f"{flag}: {path} is not writable"])
+    return out
 
 
 def _load_system(path: str):
@@ -37,28 +147,49 @@ def _load_system(path: str):
     try:
         spec = load_system_file(path)
     except SystemFileError as exc:
-        raise CliError([line if line.startswith(f"{path}:") else f"{path}: {line}" for line in exc.errors]) from None
+        raise CliError(in_file(path, exc.errors)) from None
     errors = physical_errors(spec)
     if errors:
-        raise CliError([f"{path}: {line}" for line in errors])
+        raise CliError(in_file(path, errors))
     return spec
 
 
+_EVALUATE_FLAGS = {("tra_frequency_hz",): "--tra-frequency", ("sweep_rpm", 0): "--sweep-from",
+                   ("sweep_rpm", 1): "--sweep-to", ("sweep_rpm", 2): "--sweep-points"}
+
+
+def evaluation_settings(args: argparse.Namespace):
+    """The evaluate flags, checked as ``POST /api/evaluate`` checks its settings (one definition:
+    ``models.evaluate.EvaluateSettings``, which imports no web framework)."""
+    from pydantic import ValidationError
+
+    from models.evaluate import EvaluateSettings, EvaluationSettings
+
+    try:
+        checked = EvaluateSettings(tra_frequency_hz=args.tra_frequency,
+                                   sweep_rpm=(args.sweep_from, args.sweep_to, args.sweep_points))
+    except ValidationError as exc:
+        raise CliError(pydantic_lines(exc, lambda loc: _EVALUATE_FLAGS.get(tuple(loc), "--sweep-from/--sweep-to"))) from None
+    lo, hi, n = checked.sweep_rpm
+    if lo >= hi:  # the API's check too (app/api/misc.py)
+        raise CliError([f"--sweep-from/--sweep-to: the first speed must be below the last (got {lo:g} and {hi:g})"])
+    return EvaluationSettings(tra_frequency_hz=checked.tra_frequency_hz, sweep_rpm=(lo, hi, n))
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from models.evaluate import EvaluationSettings, evaluate
+    from models.evaluate import evaluate
     from models.layout import batch_from_spec
     from models.summary import evaluation_dict
 
+    from .storage import json_safe
     from .textreport import evaluation_text
 
+    settings = evaluation_settings(args)
     spec = _load_system(args.system)
-    if args.sweep_points < 2 or args.sweep_points > 10_000:
-        raise CliError([f"--sweep-points: must be between 2 and 10000 (got {args.sweep_points})"])
-    settings = EvaluationSettings(tra_frequency_hz=args.tra_frequency, sweep_rpm=(args.sweep_from, args.sweep_to, args.sweep_points))
     batch = batch_from_spec(spec)
     summary = evaluation_dict(batch, evaluate(batch, settings))
-    if args.json:
-        json.dump(summary, sys.stdout, indent=1)
+    if args.json:  # strict JSON, as the API writes it: a non-finite value is null
+        json.dump(json_safe(summary), sys.stdout, indent=1, allow_nan=False)
         sys.stdout.write("\n")
     else:
         sys.stdout.write(evaluation_text(spec.name, summary, list(spec.powertrain.crank_axis)))
@@ -75,8 +206,8 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     try:
         study = load_study_file(args.study)
     except StudyFileError as exc:
-        raise CliError([f"{args.study}: {line}" for line in exc.errors]) from None
-    run_dir = RunDirectory(Path(args.out))
+        raise CliError(in_file(args.study, exc.errors)) from None
+    run_dir = RunDirectory(output_dir("--out", args.out))
     checkpoint = None
     if args.resume:
         checkpoint = run_dir.load_checkpoint()
@@ -96,8 +227,9 @@ def cmd_study_run(args: argparse.Namespace) -> int:
         os.environ[SCHEDULER_ENV] = args.dask
     try:
         map_chunks, client = mapper_from_environment()
-    except OSError as exc:
-        raise CliError([f"--dask / {SCHEDULER_ENV}: cannot reach the Dask scheduler ({exc})"]) from None
+    except (OSError, ValueError) as exc:  # unreachable, or not an address at all ("bogus")
+        flag = "--dask" if args.dask else SCHEDULER_ENV
+        raise CliError([f"{flag}: cannot reach the Dask scheduler {os.environ[SCHEDULER_ENV]!r} ({exc})"]) from None
     pool = local_mapper(args.processes) if map_chunks is None else None
     try:
         result = run_study(study, checkpoint=checkpoint, on_generation=on_generation, map_chunks=map_chunks or pool,
@@ -116,7 +248,7 @@ def cmd_study_run(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mountopt", description="Robust engine-mount design.")
+    parser = Parser(prog="mountopt", description="Robust engine-mount design.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     ev = sub.add_parser("evaluate", help="evaluate one system file and print the report")
@@ -136,9 +268,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     run.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)")
     run.add_argument("--chunk-size", type=positive_int, default=None, help="systems per physics call / Dask task (4096)")
-    run.add_argument("--processes", type=positive_int, default=None,
+    run.add_argument("--processes", type=process_count, default=None,
                      help="local evaluation processes (default 1: this process, a thread per core; "
-                          "N > 1: a pool of N processes)")
+                          f"N > 1: a pool of N processes; at most {PROCESSES_PER_CPU} × the CPU count)")
     run.set_defaults(func=cmd_study_run)
 
     from . import cli_gap, cli_ride, cli_service
@@ -150,8 +282,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    return run_command(build_parser().parse_args(argv))
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run the parsed command: CliError -> its lines and exit 2; any other exception is a bug (exit 70)."""
     try:
         return args.func(args)
     except CliError as exc:

@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from .cli import CliError
+from .cli import CliError, in_file, non_negative_int, output_dir, output_file, read_json_input
 
 
 def cmd_gap(args: argparse.Namespace) -> int:
@@ -22,10 +22,10 @@ def cmd_gap(args: argparse.Namespace) -> int:
     try:
         measurement = load_measurement_file(args.measurement)
     except MeasurementFileError as exc:
-        raise CliError([f"{args.measurement}: {line}" for line in exc.errors]) from None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CliError([f"--out: {args.out} exists and is not a directory"])
+        raise CliError(in_file(args.measurement, exc.errors)) from None
+    except RecursionError:  # in case the loader does not catch it itself
+        raise CliError([f"{args.measurement}: invalid JSON: nested too deeply"]) from None
+    out = output_dir("--out", args.out)  # before the workflow, which takes seconds to minutes
     say = detail = None
     if not args.quiet:
         # On a terminal each candidate overwrites one status line; in a log, the stages only.
@@ -63,42 +63,85 @@ def cmd_gap(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_file(path: Path) -> bool:
+    try:
+        return path.is_file()
+    except OSError:  # e.g. a JSON text too long to be a file name: it is not a file
+        return False
+
+
 def _effect_arg(text: str | None):
+    """--effect: a JSON object, or @FILE (or a FILE name) holding one."""
     if text is None:
         return None
-    src = text
     path = Path(text[1:] if text.startswith("@") else text)
-    if text.startswith("@") or (not text.lstrip().startswith("{") and path.is_file()):
+    if text.startswith("@") or (not text.lstrip().startswith("{") and _is_file(path)):
         try:
-            src = path.read_text()
-        except OSError as exc:
-            raise CliError([f"--effect: could not read {path} ({exc.strerror or exc})"]) from None
-    try:
-        effect = json.loads(src)
-    except json.JSONDecodeError as exc:
-        raise CliError([f"--effect: invalid JSON: {exc.msg} (column {exc.colno})"]) from None
+            effect = read_json_input(str(path))
+        except CliError as exc:
+            raise CliError([f"--effect: {line}" for line in exc.lines]) from None
+    else:
+        try:
+            effect = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise CliError([f"--effect: invalid JSON: {exc.msg} (column {exc.colno})"]) from None
+        except RecursionError:
+            raise CliError(["--effect: invalid JSON: nested too deeply"]) from None
     if not isinstance(effect, dict) or not isinstance(effect.get("type"), str):
         raise CliError(["--effect.type: field required (a JSON object with a 'type')"])
     return effect
 
 
+def _effect_failure(exc: Exception, effect: dict | None, system_path: str) -> str:
+    """A failure of the simulation as one line: a missing effect field is named (KeyError says only its key)."""
+    reason = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+    if effect is None:
+        return f"{system_path}: {reason}"
+    if isinstance(reason, str) and reason.isidentifier() and reason not in effect:
+        return f"--effect.{reason}: field required"
+    return f"--effect: {reason}"
+
+
+MAX_LISTED_CHANNELS = 12
+
+
+def _check_channel_names(names: list[str], spec, compact: bool) -> None:  # noqa: ANN001
+    """--magnitude-only: refuse names that are not channels (a typo would silently write re/im)."""
+    from solver.gap.synth import default_channels
+
+    known = [c["name"] for c in default_channels(spec, compact)]
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        shown = ", ".join(known[:MAX_LISTED_CHANNELS]) + (", ..." if len(known) > MAX_LISTED_CHANNELS else "")
+        raise CliError([f"--magnitude-only: no channel {n!r} (channels: {shown})" for n in unknown])
+
+
+def _write(flag: str, path: Path, text: str) -> None:
+    try:
+        path.write_text(text)
+    except OSError as exc:
+        raise CliError([f"{flag}: could not write ({exc.strerror or exc})"]) from None
+
+
 def cmd_synth(args: argparse.Namespace) -> int:
+    from models.checks import physical_errors
     from models.system import SystemFileError, parse_system
     from solver.gap.synth import OUT_OF_LIBRARY, RICHER, synthesize
 
     effect = _effect_arg(args.effect)
+    system = read_json_input(args.system)
     try:
-        system = json.loads(Path(args.system).read_text(encoding="utf-8-sig"))
-    except OSError as exc:
-        raise CliError([f"{args.system}: could not read ({exc.strerror or exc})"]) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CliError([f"{args.system}: invalid JSON ({exc})"]) from None
-    try:
-        parse_system(system)
+        spec = parse_system(system)
     except SystemFileError as exc:
-        raise CliError([f"{args.system}: {line}" for line in exc.errors]) from None
+        raise CliError(in_file(args.system, exc.errors)) from None
+    errors = physical_errors(spec)  # as evaluate does: an impossible system simulates to NaN
+    if errors:
+        raise CliError(in_file(args.system, errors))
     if not (args.noise > 0 and args.noise < 10):
         raise CliError([f"--noise: must be > 0 and < 10 (got {args.noise})"])
+    _check_channel_names(args.magnitude_only or [], spec, args.compact)
+    out = output_file("--out", args.out)  # both checked before anything is simulated or written
+    truth = output_file("--truth", args.truth) if args.truth else None
     if effect is not None and effect["type"] not in OUT_OF_LIBRARY and effect["type"] not in RICHER:
         try:
             parse_system(dict(system, effects=list(system.get("effects", [])) + [effect]))
@@ -110,13 +153,15 @@ def cmd_synth(args: argparse.Namespace) -> int:
         data = synthesize(system, effect, noise=args.noise, seed=args.seed, compact=args.compact,
                           magnitude_only=tuple(args.magnitude_only or ()))
     except (KeyError, ValueError, TypeError) as exc:
-        raise CliError([f"--effect: {exc}"]) from None
+        raise CliError([_effect_failure(exc, effect, args.system)]) from None
     try:
-        Path(args.out).write_text(json.dumps(data, indent=1))
-        if args.truth:
-            Path(args.truth).write_text(json.dumps({"effect": effect, "noise": args.noise, "seed": args.seed}, indent=1))
-    except OSError as exc:
-        raise CliError([f"--out: could not write ({exc.strerror or exc})"]) from None
+        text = json.dumps(data, indent=1, allow_nan=False)  # strict JSON: `mountopt gap` refuses NaN anyway
+    except ValueError:
+        raise CliError([f"{args.system}: the simulated measurement is not finite (NaN or infinity); "
+                        "check the system's masses, stiffnesses and positions"]) from None
+    _write("--out", out, text)
+    if truth is not None:
+        _write("--truth", truth, json.dumps({"effect": effect, "noise": args.noise, "seed": args.seed}, indent=1))
     print(f"wrote {args.out}: {len(data['channels'])} channels x {len(data['sweep']['rpm'])} rpm")
     return 0
 
@@ -133,7 +178,7 @@ def register(subparsers) -> None:
     syn.add_argument("--effect", help="hidden effect: JSON object, or @FILE (an effects[] entry, or flexible_body, "
                                       "tuned_absorber, force_component; see solver/gap/synth.py)")
     syn.add_argument("--noise", type=float, default=0.02, help="relative noise: σ = REL × channel RMS (0.02)")
-    syn.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    syn.add_argument("--seed", type=non_negative_int, default=0, help="random seed, an integer >= 0 (0)")
     syn.add_argument("--compact", action="store_true", help="12-channel set (z at both sides of each mount, one force each)")
     syn.add_argument("--magnitude-only", nargs="*", metavar="CHANNEL", help="channels written as magnitude[] only")
     syn.add_argument("--truth", help="also write the hidden effect to this file (not into the measurement)")

@@ -64,19 +64,42 @@ def write_outputs(result: dict, out: Path) -> list[Path]:
     return written
 
 
+def _read_capped(path: str) -> str:
+    """The scenario text; ValueError past the size cap of every input file (``/dev/zero`` never ends)."""
+    from models.system import MAX_FILE_BYTES
+
+    with open(path, "rb") as fh:
+        raw = fh.read(MAX_FILE_BYTES + 1)
+    if len(raw) > MAX_FILE_BYTES:
+        raise ValueError(f"larger than {MAX_FILE_BYTES} bytes")
+    return raw.decode("utf-8")
+
+
 def cmd_ride(args: argparse.Namespace) -> int:
     from models.ride.results import table_text
     from models.ride.scenario import ScenarioError, run_scenario
 
+    from .cli import CliError, output_dir
+
     path = args.scenario
     try:
-        sc = json.loads(Path(path).read_text(encoding="utf-8"))
+        sc = json.loads(_read_capped(path))
     except FileNotFoundError:
         return _fail([f"{path}: no such file"])
     except (OSError, UnicodeDecodeError) as exc:
         return _fail([f"{path}: cannot read: {exc}"])
     except json.JSONDecodeError as exc:
         return _fail([f"{path}: invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"])
+    except RecursionError:
+        return _fail([f"{path}: invalid JSON: nested too deeply"])
+    except ValueError as exc:  # too large, or an integer with too many digits
+        return _fail([f"{path}: cannot read: {exc}"])
+    out = None
+    if args.out is not None:
+        try:
+            out = output_dir("--out", args.out)  # before the simulation, not after it
+        except CliError as exc:
+            return _fail(exc.lines)
     if args.out is not None and isinstance(sc, dict):
         # time histories and PSDs are only worth writing when asked for
         outs = sc.get("outputs") if isinstance(sc.get("outputs"), dict) else {}
@@ -89,9 +112,9 @@ def cmd_ride(args: argparse.Namespace) -> int:
         return _fail([f"{path}: {exc}"])
     sys.stdout.write(f"{result.get('name', '')}\n")
     sys.stdout.write(table_text(result))
-    if args.out is not None:
+    if out is not None:
         try:
-            files = write_outputs(result, Path(args.out))
+            files = write_outputs(result, out)
         except OSError as exc:
             return _fail([f"{args.out}: cannot write: {exc}"])
         sys.stdout.write(f"wrote {len(files)} files to {args.out}\n")
@@ -99,11 +122,12 @@ def cmd_ride(args: argparse.Namespace) -> int:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="mountopt")
+    from .cli import Parser, run_command
+
+    parser = Parser(prog="mountopt")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    return run_command(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -19,19 +19,23 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
 import signal
 import sys
 import threading
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from .cli import positive_int
+from .cli import CliError, Parser, port_number, positive_int, process_count, pydantic_lines, run_command, worker_count
 
 EXAMPLE_STUDY = "robust-study.json"
 EXAMPLE_SIZE = {"population": 40, "generations": 6, "samples": 8, "reevaluation_samples": 50}
 
 
 def _settings(args: argparse.Namespace):
+    from pydantic import ValidationError
+
     from .settings import Settings
 
     overrides: dict[str, Any] = {}
@@ -39,10 +43,100 @@ def _settings(args: argparse.Namespace):
         overrides["db"] = Path(args.db)
     if getattr(args, "auth", False):
         overrides["auth"] = True
-    settings = Settings(**overrides)
+    try:
+        settings = Settings(**overrides)
+    except ValidationError as exc:  # a bad MOUNTOPT_* variable: one line each, naming the variable
+        def name_of(loc) -> str:  # noqa: ANN001
+            if not loc:
+                return "settings"
+            return "--db" if loc[0] == "db" and "db" in overrides else _env_name(str(loc[0]))
+
+        def reword(reason: str) -> str:
+            return re.sub(r"\b[a-z][a-z0-9_]*\b", lambda m: _env_name(m[0]) if m[0] in Settings.model_fields else m[0],
+                          reason)
+
+        raise CliError(pydantic_lines(exc, name_of, reword)) from None
     if getattr(args, "db", None) and settings.database_url:
         print("mountopt: --db is ignored because DATABASE_URL is set", file=sys.stderr)
     return settings
+
+
+def _env_name(field: str) -> str:
+    """The environment variable of a Settings field (``max_page_size`` -> ``MOUNTOPT_MAX_PAGE_SIZE``)."""
+    from .settings import Settings
+
+    info = Settings.model_fields.get(field)
+    choices = getattr(getattr(info, "validation_alias", None), "choices", None)
+    return str(choices[0]) if choices else f"MOUNTOPT_{field.upper()}"
+
+
+def _db_label(args: argparse.Namespace, settings) -> str:  # noqa: ANN001
+    """What chose the database, for the error lines: DATABASE_URL, --db or MOUNTOPT_DB."""
+    if settings.database_url:
+        return "DATABASE_URL"
+    return "--db" if getattr(args, "db", None) else "MOUNTOPT_DB"
+
+
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def _check_sqlite_file(args: argparse.Namespace, settings, *, must_exist: bool = False) -> None:  # noqa: ANN001
+    """Refuse an embedded database path that is a directory or another kind of file
+    (SQLite would say only "unable to open database file" or "file is not a database")."""
+    if not settings.embedded:
+        return
+    label, path = _db_label(args, settings), Path(settings.db).expanduser()
+    if path.is_dir():
+        raise CliError([f"{label}: {path} is a directory, not a SQLite database file"])
+    if not path.parent.is_dir() and path.parent.exists():
+        raise CliError([f"{label}: {path.parent} is not a directory"])
+    if not path.exists():
+        if must_exist:
+            raise CliError([f"{label}: {path} does not exist (`mountopt db upgrade` creates it)"])
+        return
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(len(SQLITE_HEADER))
+    except OSError as exc:
+        raise CliError([f"{label}: cannot read {path} ({exc.strerror or exc})"]) from None
+    if head and head != SQLITE_HEADER:  # an empty file is an empty database to SQLite
+        raise CliError([f"{label}: {path} is not a SQLite database"])
+
+
+@contextmanager
+def _database_errors(args: argparse.Namespace, settings):  # noqa: ANN001
+    """Failures to open the database (a bad --db or DATABASE_URL, an old schema) as one line naming its source."""
+    from sqlalchemy.exc import ArgumentError, DBAPIError
+
+    from .db import DatabaseNotAtHead
+
+    label = _db_label(args, settings)
+    scheme = settings.url.partition(":")[0]
+    try:
+        yield
+    except DatabaseNotAtHead as exc:
+        raise CliError([str(exc)]) from None
+    except ArgumentError:  # not a URL, or a dialect SQLAlchemy does not know
+        raise CliError([f"{label}: unsupported database {scheme!r} (use sqlite:///FILE or "
+                        "postgresql+psycopg://USER:PASSWORD@HOST/NAME)"]) from None
+    except ModuleNotFoundError as exc:
+        if not settings.database_url:
+            raise
+        raise CliError([f"{label}: the driver of {scheme!r} is not installed (no module {exc.name!r})"]) from None
+    except DBAPIError as exc:
+        reason = str(exc.orig).strip().splitlines()[0] if str(exc.orig).strip() else type(exc.orig).__name__
+        raise CliError([f"{label}: cannot open the database ({reason})"]) from None
+    except OSError as exc:  # e.g. the SQLite file's directory cannot be created (it is under a file)
+        raise CliError([f"{label}: cannot open {settings.db} ({exc.strerror or exc})"]) from None
+
+
+def open_checked_storage(args: argparse.Namespace, settings, *, upgrade: bool | None = None):  # noqa: ANN001
+    """``app.main.open_storage`` with bad-input failures as CliError (exit 2)."""
+    from .main import open_storage
+
+    _check_sqlite_file(args, settings)
+    with _database_errors(args, settings):
+        return open_storage(settings, upgrade=upgrade)
 
 
 def _logging(verbose: bool = False) -> None:
@@ -76,16 +170,11 @@ def submit_example_if_empty(storage, settings) -> int | None:  # noqa: ANN001
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from .db import DatabaseNotAtHead
-    from .main import create_app, freeze_heap, open_storage
+    from .main import create_app, freeze_heap
 
     _logging(args.verbose)
     settings = _settings(args)
-    try:
-        storage = open_storage(settings, upgrade=not args.no_upgrade)
-    except DatabaseNotAtHead as exc:
-        print(f"mountopt: {exc}", file=sys.stderr)
-        return 2
+    storage = open_checked_storage(args, settings, upgrade=not args.no_upgrade)
     if not args.no_example:
         sid = submit_example_if_empty(storage, settings)
         if sid is not None:
@@ -163,17 +252,11 @@ def _stop_workers(children) -> None:  # noqa: ANN001
 
 
 def cmd_worker(args: argparse.Namespace) -> int:
-    from .db import DatabaseNotAtHead
-    from .main import open_storage
     from .worker import StudyRunner, Worker
 
     _logging(args.verbose)
     settings = _settings(args)
-    try:
-        storage = open_storage(settings)  # only the embedded SQLite default upgrades itself
-    except DatabaseNotAtHead as exc:
-        print(f"mountopt: {exc}", file=sys.stderr)
-        return 2
+    storage = open_checked_storage(args, settings)  # only the embedded SQLite default upgrades itself
     runner = StudyRunner(args.processes)
     worker = Worker(storage, settings, run=runner)
 
@@ -193,19 +276,54 @@ def cmd_worker(args: argparse.Namespace) -> int:
     return 0
 
 
+def _known_revisions() -> list[str]:
+    from alembic.script import ScriptDirectory
+
+    from .db import alembic_config
+
+    return sorted(r.revision for r in ScriptDirectory.from_config(alembic_config()).walk_revisions())
+
+
+def _check_revision(revision: str) -> None:
+    """Refuse a plain revision name the migrations do not have before the database is touched
+    (Alembic's relative forms such as ``+1`` are left to Alembic)."""
+    known = _known_revisions()
+    if re.fullmatch(r"\w+", revision) and revision not in (*known, "head", "heads", "base"):
+        raise CliError([f"revision: no migration {revision!r} (known: {', '.join(known)}, head)"])
+
+
+def _upgrade(engine, revision: str) -> None:  # noqa: ANN001
+    from alembic.util import CommandError
+
+    from .db import upgrade
+
+    try:
+        upgrade(engine, revision)
+    except CommandError as exc:  # e.g. a relative revision past the head
+        raise CliError([f"revision: {exc} (known: {', '.join(_known_revisions())}, head)"]) from None
+
+
 def cmd_db(args: argparse.Namespace) -> int:
-    from .db import current_revision, head_revision, make_engine, upgrade
+    from .db import current_revision, head_revision, make_engine
 
     settings = _settings(args)
-    engine = make_engine(settings.url, busy_timeout_ms=settings.sqlite_busy_timeout_ms)
+    if args.db_command == "upgrade":
+        _check_revision(args.revision)
+    _check_sqlite_file(args, settings, must_exist=args.db_command == "current")  # `current` must not create it
+    with _database_errors(args, settings):
+        engine = make_engine(settings.url, busy_timeout_ms=settings.sqlite_busy_timeout_ms)
     try:
         where = engine.url.render_as_string(hide_password=True)
         if args.db_command == "upgrade":
-            before = current_revision(engine)
-            upgrade(engine, args.revision)
-            print(f"mountopt: {where}: {before or 'empty'} -> {current_revision(engine)}")
+            with _database_errors(args, settings):
+                before = current_revision(engine)
+            _upgrade(engine, args.revision)
+            after = current_revision(engine)
+            note = "" if before != after or args.revision in ("head", "heads") else " (nothing to do: mountopt does not downgrade)"
+            print(f"mountopt: {where}: {before or 'empty'} -> {after}{note}")
         else:
-            current = current_revision(engine)
+            with _database_errors(args, settings):
+                current = current_revision(engine)
             head = head_revision()
             state = "at head" if current == head else f"head is {head}: run `mountopt db upgrade`"
             print(f"{where}: {current or 'empty'} ({state})")
@@ -218,9 +336,10 @@ def register(subparsers) -> None:  # noqa: ANN001
     """Add ``serve``, ``worker`` and ``db`` to the ``mountopt`` subparsers."""
     serve = subparsers.add_parser("serve", help="start the API with an embedded worker (SQLite by default)")
     serve.add_argument("--host", default="127.0.0.1", help="interface to listen on (127.0.0.1)")
-    serve.add_argument("--port", type=int, default=8000, help="port (8000; 0 picks a free one)")
+    serve.add_argument("--port", type=port_number, default=8000, help="port, 0..65535 (8000; 0 picks a free one)")
     serve.add_argument("--db", help="SQLite file of the embedded default (var/mountopt.sqlite)")
-    serve.add_argument("--workers", type=int, default=1, help="embedded worker processes (1)")
+    serve.add_argument("--workers", type=worker_count, default=1,
+                       help="embedded worker processes (1; 0 is --no-worker; at most 4 × the CPU count)")
     serve.add_argument("--no-worker", action="store_true", help="no embedded worker (run `mountopt worker`s)")
     serve.add_argument("--no-upgrade", action="store_true", help="do not apply migrations; refuse an old schema")
     serve.add_argument("--no-example", action="store_true", help="do not submit the example study to an empty database")
@@ -231,11 +350,12 @@ def register(subparsers) -> None:  # noqa: ANN001
 
     worker = subparsers.add_parser("worker", help="run a worker process (uses DATABASE_URL)")
     worker.add_argument("--db", help="SQLite file when DATABASE_URL is not set")
-    worker.add_argument("--max-studies", type=int, default=None, help="exit after this many studies or model-gap runs")
+    worker.add_argument("--max-studies", type=positive_int, default=None,
+                        help="exit after this many studies or model-gap runs (at least 1)")
     worker.add_argument("--exit-when-idle", action="store_true", help="exit when the queue is empty")
-    worker.add_argument("--processes", type=positive_int, default=None,
+    worker.add_argument("--processes", type=process_count, default=None,
                         help="local evaluation processes (default 1: in the worker process, a thread per core; "
-                             "N > 1: a pool of N processes)")
+                             "N > 1: a pool of N processes; at most 4 × the CPU count)")
     worker.add_argument("-v", "--verbose", action="store_true")
     worker.set_defaults(func=cmd_worker)
 
@@ -255,11 +375,10 @@ def register(subparsers) -> None:  # noqa: ANN001
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (until app/cli.py wires register in): python -m app.cli_service ..."""
-    parser = argparse.ArgumentParser(prog="mountopt")
+    """Stand-alone entry: python -m app.cli_service ... (the same errors and exit codes as ``mountopt``)."""
+    parser = Parser(prog="mountopt")
     register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.func(args)
+    return run_command(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

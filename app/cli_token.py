@@ -14,24 +14,29 @@ from __future__ import annotations
 
 import argparse
 import sys
+import unicodedata
+
+from .cli import CliError
 
 
 def _storage(args: argparse.Namespace):
-    from .cli_service import _settings
-    from .main import open_storage
+    from .cli_service import _settings, open_checked_storage
 
-    return open_storage(_settings(args))  # the embedded SQLite default upgrades itself
+    return open_checked_storage(args, _settings(args))  # the embedded SQLite default upgrades itself
+
+
+def _check_name(name: str) -> None:
+    # A newline or tab would break `token list` (one token a line, tab-separated) and the logs.
+    if any(unicodedata.category(c).startswith("C") for c in name):
+        raise CliError(["--name: must not contain control characters"])
 
 
 def cmd_token(args: argparse.Namespace) -> int:
-    from .db import DatabaseNotAtHead
     from .storage import TokenNameTaken
 
-    try:
-        storage = _storage(args)
-    except DatabaseNotAtHead as exc:
-        print(f"mountopt: {exc}", file=sys.stderr)
-        return 2
+    if args.token_command == "create":
+        _check_name(args.name)
+    storage = _storage(args)
     try:
         if args.token_command == "create":
             try:

@@ -5,8 +5,10 @@ This is the single entry point the solver and the CLI use; everything is batched
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from .batch import SystemBatch
 from .modal import Modes, generalized_modes
@@ -14,6 +16,18 @@ from .mounts import mount_gains, powertrain_stiffness
 from .response import dynamic_matrices, forced_response, point_accelerations, to_db
 from .statics import WorkingPoints, load_cases_and_idle
 from .tra import decoupling_index, tra_angle_deg, tra_direction
+
+
+class EvaluateSettings(BaseModel):
+    """The bounds of the evaluation settings a caller may ask for (``POST /api/evaluate``'s
+    ``settings`` and ``mountopt evaluate``'s flags): f_TRA in Hz, the sweep in rpm."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    tra_frequency_hz: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)] = 10.5
+    sweep_rpm: tuple[Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
+                     Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
+                     Annotated[int, Field(ge=2, le=2000)]] = (600.0, 1200.0, 61)
 
 
 @dataclass(frozen=True)

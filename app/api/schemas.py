@@ -6,6 +6,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from models.evaluate import EvaluateSettings  # noqa: F401 - the request schema's settings
+
 Status = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 MaybeFloat = float | None
 
@@ -141,15 +143,6 @@ class ExamplePublic(BaseModel):
     format: str | None
     name: str | None
     kind: Literal["system", "study", "measurement", "other"]
-
-
-class EvaluateSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-    tra_frequency_hz: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)] = 10.5
-    sweep_rpm: tuple[Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
-                     Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
-                     Annotated[int, Field(ge=2, le=2000)]] = (600.0, 1200.0, 61)
 
 
 class EvaluateRequest(BaseModel):
