@@ -96,7 +96,8 @@ def pydantic_lines(exc, name_of, reword=lambda reason: reason) -> list[str]:  # 
     lines = []
     for err in exc.errors():
         reason = reword(err["msg"].removeprefix("Value error, ").replace("Input should be", "must be"))
-        got = f" (got {err['input']!r})" if err["loc"] and not isinstance(err.get("input"), dict) else ""
+        # a reason about a whole object or sequence names its values itself
+        got = f" (got {err['input']!r})" if err["loc"] and not isinstance(err.get("input"), (dict, list, tuple)) else ""
         lines.append(f"{name_of(err['loc'])}: {reason}{got}")
     return lines
 
@@ -170,10 +171,7 @@ def evaluation_settings(args: argparse.Namespace):
                                    sweep_rpm=(args.sweep_from, args.sweep_to, args.sweep_points))
     except ValidationError as exc:
         raise CliError(pydantic_lines(exc, lambda loc: _EVALUATE_FLAGS.get(tuple(loc), "--sweep-from/--sweep-to"))) from None
-    lo, hi, n = checked.sweep_rpm
-    if lo >= hi:  # the API's check too (app/api/misc.py)
-        raise CliError([f"--sweep-from/--sweep-to: the first speed must be below the last (got {lo:g} and {hi:g})"])
-    return EvaluationSettings(tra_frequency_hz=checked.tra_frequency_hz, sweep_rpm=(lo, hi, n))
+    return EvaluationSettings(tra_frequency_hz=checked.tra_frequency_hz, sweep_rpm=tuple(checked.sweep_rpm))
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Annotated
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from .batch import SystemBatch
 from .modal import Modes, generalized_modes
@@ -28,6 +28,13 @@ class EvaluateSettings(BaseModel):
     sweep_rpm: tuple[Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
                      Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
                      Annotated[int, Field(ge=2, le=2000)]] = (600.0, 1200.0, 61)
+
+    @field_validator("sweep_rpm")
+    @classmethod
+    def _first_below_last(cls, sweep: tuple[float, float, int]) -> tuple[float, float, int]:
+        if not sweep[0] < sweep[1]:
+            raise ValueError(f"the first speed must be below the last (got {sweep[0]:g} and {sweep[1]:g})")
+        return sweep
 
 
 @dataclass(frozen=True)

@@ -235,6 +235,14 @@ def test_evaluate_bad_input_is_422(client, body, path):
     assert any(p.startswith(path) for p in _paths(r)), r.json()
 
 
+def test_a_falling_sweep_is_named_with_its_values(client):
+    # one check for the API and the CLI: models.evaluate.EvaluateSettings
+    r = client.post("/api/evaluate", json={"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [900, 700, 5]}})
+    assert r.status_code == 422
+    assert r.json()["detail"] == [{"path": "settings.sweep_rpm",
+                                   "msg": "the first speed must be below the last (got 900 and 700)"}], r.json()
+
+
 def test_examples_health_and_docs(client):
     files = {e["file"]: e for e in client.get("/api/examples").json()}
     assert files["robust-study.json"]["kind"] == "study" and files["fwd-diesel-i4.json"]["kind"] == "system"

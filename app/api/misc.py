@@ -80,7 +80,8 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
             lines = []
             for err in exc.errors(include_url=False):
                 path = ".".join(str(p) for p in err["loc"]) or "(top level)"
-                msg = {"extra_forbidden": "unknown field", "missing": "field required"}.get(err["type"], err["msg"])
+                msg = {"extra_forbidden": "unknown field", "missing": "field required"}.get(
+                    err["type"], err["msg"].removeprefix("Value error, "))
                 lines.append(f"{path}: {msg}")
             raise ApiError(422, lines) from None
         system, ev_settings, prefix = request.system, request.settings, "system."
@@ -90,9 +91,6 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
                 names = [n for n, d in _examples(settings.examples_path()).items() if d.get("format") == SYSTEM_FORMAT]
                 raise ApiError(422, [f"system: no shipped system example {system!r} (there are: {', '.join(names)})"])
             system = doc
-    lo, hi, _n = ev_settings.sweep_rpm
-    if not lo < hi:
-        raise ApiError(422, ["settings.sweep_rpm: the first speed must be below the last"])
     try:
         spec = parse_and_check(system)
     except SystemFileError as exc:
