@@ -64,36 +64,17 @@ def write_outputs(result: dict, out: Path) -> list[Path]:
     return written
 
 
-def _read_capped(path: str) -> str:
-    """The scenario text; ValueError past the size cap of every input file (``/dev/zero`` never ends)."""
-    from models.system import MAX_FILE_BYTES
-
-    with open(path, "rb") as fh:
-        raw = fh.read(MAX_FILE_BYTES + 1)
-    if len(raw) > MAX_FILE_BYTES:
-        raise ValueError(f"larger than {MAX_FILE_BYTES} bytes")
-    return raw.decode("utf-8")
-
-
 def cmd_ride(args: argparse.Namespace) -> int:
     from models.ride.results import table_text
     from models.ride.scenario import ScenarioError, run_scenario
 
-    from .cli import CliError, output_dir
+    from .cli import CliError, output_dir, read_json_input
 
     path = args.scenario
     try:
-        sc = json.loads(_read_capped(path))
-    except FileNotFoundError:
-        return _fail([f"{path}: no such file"])
-    except (OSError, UnicodeDecodeError) as exc:
-        return _fail([f"{path}: cannot read: {exc}"])
-    except json.JSONDecodeError as exc:
-        return _fail([f"{path}: invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"])
-    except RecursionError:
-        return _fail([f"{path}: invalid JSON: nested too deeply"])
-    except ValueError as exc:  # too large, or an integer with too many digits
-        return _fail([f"{path}: cannot read: {exc}"])
+        sc = read_json_input(path)  # the size cap and the messages of every loader
+    except CliError as exc:
+        return _fail(exc.lines)
     out = None
     if args.out is not None:
         try:

@@ -294,5 +294,5 @@ def test_ride_reads_at_most_the_file_size_cap():
     out = subprocess.run([sys.executable, "-m", "app.cli", "ride", "/dev/zero"], cwd=ROOT, capture_output=True,
                          text=True, timeout=120, preexec_fn=_address_space_limit)
     assert "Traceback" not in out.stderr and "internal error" not in out.stderr
-    assert out.stderr.splitlines() == [f"mountopt: /dev/zero: cannot read: larger than {MAX_FILE_BYTES} bytes"]
+    assert out.stderr.splitlines() == [f"mountopt: /dev/zero: could not read (larger than {MAX_FILE_BYTES} bytes)"]
     assert out.returncode == 2

@@ -63,7 +63,8 @@ def test_cli_missing_file_and_bad_json(tmp_path, capsys):
     f.write_text("{not json")
     assert _run_cli(["ride", str(f)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[0].endswith("no such file") and "invalid JSON at line 1" in err[1]
+    assert err[0].endswith("nope.json: could not read (No such file or directory)")
+    assert err[1].startswith(f"mountopt: {f}: line 1 column 2: invalid JSON: "), err
 
 
 @pytest.fixture(scope="module")
