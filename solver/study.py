@@ -7,7 +7,6 @@ uncertain parameter. Every problem is reported as one ``"path: reason"`` line.
 from __future__ import annotations
 
 import itertools
-import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -107,7 +107,6 @@ def test_tra_index_is_zero_when_the_tra_is_a_mode_at_f_tra():
     layout = ParameterLayout.from_spec(spec)
     batch = layout.assemble(layout.matrix(1))
     f_pitch = math.sqrt(1.3 * 4 * 2.0e5 * 0.3**2 / 6.0) / (2 * math.pi)
-    from models.evaluate import EvaluationSettings
 
     ev = evaluate(batch, EvaluationSettings(tra_frequency_hz=f_pitch))
     assert ev.tra_index[0] == pytest.approx(0.0, abs=1e-12)
