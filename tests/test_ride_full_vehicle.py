@@ -171,6 +171,10 @@ def test_bad_fields_are_named():
     ({"simulation": {"fs": 1000.0}, "operating": {"rpm": 20000.0}}, "simulation.fs", "is not below fs/2 = 500 Hz"),
     ({"road": {"dx": 1e-7}}, "road.dx", "samples per track"),
     ({"operating": {"rpm": 1e9}}, "operating.rpm", "must be <= 20000"),
+    # a mount of 1e20 N/m beside 2e5 N/m tyres: the state matrix's exponential is at round-off
+    # and awb rose 66 % (0.345 -> 0.574 m/s²); 1e12 still agreed with 1e10 to 2e-6
+    ({"mount_sets": {"REM": [{"name": "M1", "position": [0.23, -0.08], "kind": "rubber", "k": 1e20, "c": 98.0}]}},
+     "mounts[0].k", "must be at most 1e+12 in magnitude"),
 ])
 def test_hostile_sizes_are_refused_before_any_array(change, path, reason):
     sc = json.loads((EX / "ride-seed001-rem-vs-hem.json").read_text())

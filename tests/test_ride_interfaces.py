@@ -123,6 +123,16 @@ def test_api_quarter_car_small_grid(client):
     assert [row["case"] for row in t] == ["case1 elastomer", "case2 hydraulic, standard decoupler"]
 
 
+def test_api_refuses_a_stiff_quarter_car_by_its_cost(client):
+    # A tyre of 1e12 N/m: RK45 would step at the wheel-hop rate, 1.3e5 rad/s, for hours; the
+    # cost counts those steps (models/ride/quarter_car.py fastest_rate), so it is refused at once.
+    sc = json.loads((EXAMPLES / "ride-seed000-quarter-car.json").read_text())
+    sc["vehicle"]["k_t"] = 1e12
+    r = client.post("/api/ride", json=sc)
+    assert r.status_code == 422, r.text
+    assert "needs 1.29e+09 time steps over its cases, more than max_ride_steps = 1e+07" in r.json()["errors"][0]
+
+
 def test_api_refuses_nan_and_costly_scenarios_naming_the_field(tmp_path):
     settings = Settings(db=tmp_path / "ride.sqlite", database_url=None, max_ride_steps=60_000, submit_rate_limit=3)
     with TestClient(create_app(settings, upgrade=True, reaper=False)) as c:

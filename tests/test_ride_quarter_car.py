@@ -67,6 +67,42 @@ def test_quarter_car_validation_paths():
                               "mounts[1].seed000: must be one of ['case1', 'case2', 'case3'], got 'case9'"]
 
 
+def test_a_stiff_car_costs_the_steps_its_fastest_eigenvalue_forces():
+    """A tyre of 1e9 N/m makes RK45 step at the wheel-hop rate, not at the output rate (it
+    took 8 s for 3 frequencies against 0.4 s); the cost counts it, so the API refuses it."""
+    sc = json.loads(EX.read_text())
+    sc["vehicle"]["k_t"] = 1e9
+    checked = qc.validate(sc)
+    # The wheel on k_sl + k_t is lightly damped (zeta = 7e-3), so |lambda| is its undamped
+    # natural frequency (a damped oscillator's poles have |lambda|^2 = k/m); the chassis is slower.
+    wheel_hop = math.sqrt((qc.TABLE1["k_sl"] + 1e9) / qc.TABLE1["m_u"])
+    assert qc.fastest_rate(checked) == pytest.approx(wheel_hop, rel=1e-3)
+    t_end = 3.0 + 2 * math.pi / 2.5
+    assert qc.time_steps(checked) == 3 * 3 * 100 * int(qc.STEPS_PER_RATE * t_end * qc.fastest_rate(checked))
+    # the shipped car: the outputs set the cost (the mount's damping rate, 327 1/s, is slower)
+    n_times = int(t_end / (2 * math.pi / 250 / 40)) + 1
+    assert qc.time_steps(qc.validate(json.loads(EX.read_text()))) == 3 * 3 * 100 * n_times
+
+
+def test_unphysical_numbers_and_implicit_methods_are_refused():
+    from models.ride.scenario import ScenarioError
+    sc = json.loads(EX.read_text())
+    sc["vehicle"]["k_t"] = 1e13
+    sc["simulation"]["method"] = "Radau"
+    sc["mounts"][0] = {"name": "negative", "fit": {"K": {"form": "power_law", "b1": -1e5, "b2": 0.1},
+                                                   "C": {"form": "power_law", "b1": 100.0, "b2": 0.0}}}
+    with pytest.raises(ScenarioError) as e:
+        qc.validate(sc)
+    assert e.value.errors == ["vehicle.k_t: must be at most 1e+12 in magnitude (SI units), got 1e+13",
+                              "simulation.method: must be RK45 or DOP853 (explicit), got 'Radau'"]
+    del sc["vehicle"]["k_t"], sc["simulation"]["method"]
+    sc["vehicle"]["k_t"] = 1.9e5
+    with pytest.raises(ScenarioError) as e:
+        qc.validate(sc)
+    assert e.value.errors == ["mounts[0]: K(w) must be in (0, 1e+12] N/m and C(w) in [0, 1e+12] N s/m at every "
+                              "frequency of excitation.omega_rad_s"]
+
+
 def test_quarter_car_hostile_sizes_are_refused():
     from models.ride.scenario import ScenarioError
     sc = json.loads(EX.read_text())

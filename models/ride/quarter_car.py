@@ -37,6 +37,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import characterisation as ch
+from .scenario import MAX_MAGNITUDE
 
 #: Seed 000 Table 1.
 TABLE1 = {"m_s": 375.0, "m_u": 59.0, "b_sl": 700.0, "b_snl": 200.0, "b_sy": 400.0,
@@ -143,6 +144,8 @@ def _num(errors, obj, key, path, lo=None, strict=False, required=True):
         return None
     if lo is not None and (v <= lo if strict else v < lo):
         _err(errors, p, f"must be {'>' if strict else '>='} {lo}, got {v}")
+    elif abs(v) > MAX_MAGNITUDE:
+        _err(errors, p, f"must be at most {MAX_MAGNITUDE:g} in magnitude (SI units), got {v:g}")
     return v
 
 
@@ -225,8 +228,10 @@ def validate(sc) -> dict:
     _num(errors, sim, "settle_s", "simulation", 0)
     _num(errors, sim, "rtol", "simulation", 0, strict=True)
     _num(errors, sim, "points_per_period", "simulation", 4)
-    if sim.get("method") not in ("RK45", "DOP853", "LSODA", "Radau", "BDF"):
-        _err(errors, "simulation.method", "must be RK45, DOP853, LSODA, Radau or BDF")
+    if sim.get("method") not in METHOD_COST:
+        # The implicit methods (Radau, BDF, LSODA) difference a dense Jacobian of all 4 x n
+        # states side by side: 100 frequencies took 66-92 s an integration against RK45's 2 s.
+        _err(errors, "simulation.method", f"must be RK45 or DOP853 (explicit), got {sim.get('method')!r}")
     if not errors:
         _check_sizes(errors, sc)
     if errors:
@@ -235,6 +240,9 @@ def validate(sc) -> dict:
 
 
 # Hostile sizes are refused before any array is allocated.
+#: An output step's cost against RK45's (the seed 000 car, 100 frequencies, rtol 1e-4,
+#: 2026-12-17: RK45 2.1 s, DOP853 14.7 s an integration).
+METHOD_COST = {"RK45": 1.0, "DOP853": 7.0}
 MAX_CASES = 16            #: mounts × amplitudes (each one integration of every frequency at once)
 MIN_RTOL = 1e-10
 MAX_STATE_SAMPLES = 20_000_000   #: states × output times of one integration (160 MB)
@@ -253,6 +261,13 @@ def _check_sizes(errors: list[str], sc: dict) -> None:
         _err(errors, "excitation.omega_rad_s", f"{samples:.3g} state samples per integration (4 states × frequencies "
              f"× output times of settle_s + the longest period at points_per_period of the shortest), more than "
              f"{MAX_STATE_SAMPLES:.3g}: narrow the range, coarsen the step or lower points_per_period")
+    w = omega_grid(sc["excitation"])
+    for i, mount in enumerate(sc["mounts"]):
+        with np.errstate(all="ignore"):
+            km, bm = mount_coefficients(mount, w)
+        if not (np.all((km > 0) & (km <= MAX_MAGNITUDE)) and np.all((bm >= 0) & (bm <= MAX_MAGNITUDE))):
+            _err(errors, f"mounts[{i}]", f"K(w) must be in (0, {MAX_MAGNITUDE:g}] N/m and C(w) in [0, "
+                 f"{MAX_MAGNITUDE:g}] N s/m at every frequency of excitation.omega_rad_s")
 
 
 def _output_times(sc: dict) -> int:
@@ -263,12 +278,49 @@ def _output_times(sc: dict) -> int:
     return int(t_end / (2 * math.pi / om["stop"] / sim["points_per_period"])) + 1
 
 
+#: Steps per unit of t·|λ|max once the fastest eigenvalue sets RK45's step (measured 1.8-2.1
+#: with k_t from 1e7 to 1e9 N/m on the seed 000 car, 2026-12-17).
+STEPS_PER_RATE = 2.0
+
+
+def fastest_rate(sc: dict) -> float:
+    """|λ|max (1/s) of the linear part's state matrix over the excitation grid, with the mount
+    at each frequency's K(w), C(w) and the asymmetric damper's slope b_sy added to b_sl (the
+    b_snl sqrt term is left out: its slope is unbounded only at dv = 0).
+
+    Notes
+    -----
+    ``A = [[0, I], [-M⁻¹K, -M⁻¹B]]`` with ``M = diag(m_s, m_u)``,
+    ``K = [[k_sl + k_m, -k_sl], [-k_sl, k_sl + k_t]]`` and B alike from b_sl + b_sy and b_m.
+    An explicit integrator's step is about 1/|λ|max once that exceeds the excitation's rate.
+    """
+    p = sc["vehicle"]
+    w = omega_grid(sc["excitation"])
+    fastest = 0.0
+    for mount in sc["mounts"]:
+        km, bm = mount_coefficients(mount, w)
+        b = p["b_sl"] + p["b_sy"]
+        a = np.zeros((w.size, 4, 4))
+        a[:, 0, 2] = a[:, 1, 3] = 1.0
+        a[:, 2, 0], a[:, 2, 1] = -(p["k_sl"] + km) / p["m_s"], p["k_sl"] / p["m_s"]
+        a[:, 3, 0], a[:, 3, 1] = p["k_sl"] / p["m_u"], -(p["k_sl"] + p["k_t"]) / p["m_u"]
+        a[:, 2, 2], a[:, 2, 3] = -(b + bm) / p["m_s"], b / p["m_s"]
+        a[:, 3, 2], a[:, 3, 3] = b / p["m_u"], -b / p["m_u"]
+        fastest = max(fastest, float(np.abs(np.linalg.eigvals(a)).max()))
+    return fastest
+
+
 def time_steps(sc: dict) -> int:
-    """Time steps of a validated quarter-car scenario: output times × frequencies (each
-    frequency is its own quarter car, integrated side by side), summed over the
-    integrations; the cost measure of :func:`models.ride.scenario.time_steps`."""
-    per_integration = _output_times(sc) * omega_grid(sc["excitation"]).size
-    return len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"]) * per_integration
+    """Time steps of a validated quarter-car scenario, in RK45 steps, summed over its
+    integrations: per integration the frequencies (each its own quarter car, integrated side
+    by side) × the larger of the output times and the steps the fastest eigenvalue forces
+    (:func:`fastest_rate`: a tyre of 1e12 N/m would take hours, not seconds); the cost
+    measure of :func:`models.ride.scenario.time_steps`."""
+    om = sc["excitation"]["omega_rad_s"]
+    t_end = sc["simulation"]["settle_s"] + 2 * math.pi / om["start"]
+    steps = max(_output_times(sc), int(STEPS_PER_RATE * t_end * fastest_rate(sc)))
+    per_integration = METHOD_COST[sc["simulation"]["method"]] * steps * omega_grid(sc["excitation"]).size
+    return int(len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"]) * per_integration)
 
 
 def omega_grid(exc: dict) -> np.ndarray:

@@ -54,6 +54,9 @@ FORMAT = "mountopt.ride/1"
 
 # Hostile sizes are refused before any array is allocated (every run is fixed-step).
 MAX_CASES = 64
+#: Of any number (SI units). A mount of 1e20 N/m beside tyres of 2e5 N/m leaves the state
+#: matrix's exponential at round-off, and the weighted r.m.s. rose 66 % without a word.
+MAX_MAGNITUDE = 1e12
 MAX_MOUNTS = 16
 MAX_RPM = 20_000.0
 MAX_SPEED_KMH = 500.0
@@ -116,6 +119,8 @@ class _V:
             self.err(p, f"must be {'>' if strict_lo else '>='} {lo}, got {v}")
         if hi is not None and v > hi:
             self.err(p, f"must be <= {hi}, got {v}")
+        elif abs(v) > MAX_MAGNITUDE:
+            self.err(p, f"must be at most {MAX_MAGNITUDE:g} in magnitude (SI units), got {v:g}")
         return v
 
     def vec(self, obj, key, path, length, lo=None, strict_lo=False):
