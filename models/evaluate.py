@@ -15,7 +15,7 @@ from .modal import Modes, generalized_modes
 from .mounts import mount_gains, powertrain_stiffness
 from .response import dynamic_matrices, forced_response, point_accelerations, to_db
 from .statics import WorkingPoints, load_cases_and_idle
-from .tra import decoupling_index, tra_angle_deg, tra_direction
+from .tra import decoupling_index, tra_angle_deg, tra_motion
 
 
 class EvaluateSettings(BaseModel):
@@ -101,8 +101,9 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
         k_real = np.where(batch.freq_axes, mount_gains(batch, k_t, omega_tra).chassis_fixed()[:, 0].real, k_real)
     k_pp = powertrain_stiffness(d_p, k_real)
     modes = generalized_modes(k_pp, batch.mp)
-    direction = tra_direction(batch.mp, batch.crank_axis)
-    index = decoupling_index(k_pp, batch.mp, direction, settings.tra_frequency_hz)
+    motion = tra_motion(batch.mp, batch.crank_axis)
+    direction = motion[:, 3:]
+    index = decoupling_index(k_pp, batch.mp, motion, settings.tra_frequency_hz)
 
     # The sweep and the idle speed are solved in one call: W + 1 frequencies.
     sweep = settings.sweep()

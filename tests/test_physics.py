@@ -17,7 +17,8 @@ from models.modal import generalized_modes
 from models.mounts import powertrain_stiffness
 from models.rigid import GRAVITY
 from models.system import parse_system
-from models.tra import tra_direction
+from models.rigid import point_map, skew
+from models.tra import decoupling_index, tra_motion
 
 from .study_helpers import example_system
 
@@ -83,9 +84,10 @@ def test_tra_of_diagonal_and_full_inertia_against_inverse_times_crank_axis():
     e = np.array([0.2, 1.0, -0.1]) / np.linalg.norm([0.2, 1.0, -0.1])
     diag = np.diag([5.0, 3.0, 7.0])
     m = np.zeros((1, 6, 6))
+    m[0, :3, :3] = 150.0 * np.eye(3)  # coordinates at the CG
     m[0, 3:, 3:] = diag
     expected = e / np.diag(diag)
-    np.testing.assert_allclose(tra_direction(m, e[None])[0], expected / np.linalg.norm(expected), rtol=1e-12)
+    np.testing.assert_allclose(tra_motion(m, e[None])[0], [0, 0, 0, *(expected / np.linalg.norm(expected))], atol=1e-15)
 
     J = np.array([[6.1, 0.85, -0.62], [0.85, 3.05, 0.21], [-0.62, 0.21, 7.4]])
     adj = np.array([
@@ -95,7 +97,41 @@ def test_tra_of_diagonal_and_full_inertia_against_inverse_times_crank_axis():
     ])
     theta = adj @ e  # det(J) > 0 only scales
     m[0, 3:, 3:] = J
-    np.testing.assert_allclose(tra_direction(m, e[None])[0], theta / np.linalg.norm(theta), rtol=1e-12)
+    np.testing.assert_allclose(tra_motion(m, e[None])[0], [0, 0, 0, *(theta / np.linalg.norm(theta))], atol=1e-15)
+
+
+def test_tra_and_index_do_not_depend_on_where_the_coordinates_are():
+    # A scatter point mass or a cg_offset moves the CG to c while the coordinates stay at the
+    # nominal one. The same body and mounts written about a point p = −c (the CG at c from
+    # there) must give the TRA and the index of DESIGN.md physics 5 written at the CG. The
+    # change of coordinates, independently of the code: a point moves by T(c)·q_p there, so
+    # q_cg = T_c q_p with T_c = [[I, −skew(c)], [0, I]], and M_p = T_cᵀ M_cg T_c (K alike).
+    rng = np.random.default_rng(7)
+    e = np.array([0.1, 1.0, 0.05]) / np.linalg.norm([0.1, 1.0, 0.05])
+    J = np.array([[9.0, 0.8, -0.5], [0.8, 14.0, 0.3], [-0.5, 0.3, 12.0]])
+    m_cg = np.zeros((6, 6))
+    m_cg[:3, :3], m_cg[3:, 3:] = 180.0 * np.eye(3), J
+    a = rng.standard_normal((6, 6))
+    k_cg = a @ a.T * 2e5 + np.eye(6) * 1e5
+    theta = np.linalg.solve(J, e)
+    theta /= np.linalg.norm(theta)
+    q_cg = np.concatenate([np.zeros(3), theta])
+    w2 = (2 * np.pi * 10.5) ** 2
+    index_cg = np.linalg.norm((k_cg - w2 * m_cg) @ q_cg) / np.linalg.norm(w2 * m_cg @ q_cg)
+
+    c = np.array([0.03, -0.02, 0.05])
+    t_c = np.eye(6)
+    t_c[:3, 3:] = -skew(c)
+    np.testing.assert_array_equal(t_c[:3], point_map(c))
+    m_p, k_p = t_c.T @ m_cg @ t_c, t_c.T @ k_cg @ t_c
+    motion = tra_motion(m_p[None], e[None])[0]
+    # a rotation θ about the CG at c moves the origin by θ × (0 − c) = c × θ
+    np.testing.assert_allclose(motion, [*np.cross(c, theta), *theta], rtol=1e-12, atol=1e-15)
+    assert decoupling_index(k_p[None], m_p[None], motion[None], 10.5)[0] == pytest.approx(index_cg, rel=1e-12)
+    # The rotation [0, θ] about the origin, the formula read literally there, is another motion:
+    literal = np.concatenate([np.zeros(3), theta])
+    literal_index = np.linalg.norm((k_p - w2 * m_p) @ literal) / np.linalg.norm(w2 * m_p @ literal)
+    assert abs(literal_index / index_cg - 1) > 0.05
 
 
 def test_tra_index_is_zero_when_the_tra_is_a_mode_at_f_tra():
