@@ -25,14 +25,18 @@ SYSTEM_FILES = [os.path.join(ROOT, "examples", "fwd-diesel-i4.json")] + sorted(
     glob.glob(os.path.join(ROOT, "tests", "data", "systems", "*.json"))
 )
 
-FREQ_RTOL = 1e-3  # 0.1 %
-FRACTION_ATOL = 0.005  # 0.5 percentage points
-TRA_INDEX_RTOL = 5e-3
-TRA_DIRECTION_ATOL = 1e-6
-KE_RTOL = 5e-3
-ACCEL_DB_ATOL = 0.05
-STATIC_RTOL, STATIC_ATOL = 5e-3, 1e-9
-MAX_RTOL = 5e-3
+# Both sides solve the same definitions in double precision; they agreed to 2e-13 on every
+# quantity (2026-12-17). Tolerances near round-off let a definition slip fail: with the
+# reference's g at 9.81 instead of 9.80665 the earlier 0.1-0.5 % tolerances passed everything
+# but the statics, and so did η = φ instead of tan φ (KE 4.5e-3 against 5e-3).
+FREQ_RTOL = 1e-9
+FRACTION_ATOL = 1e-9
+TRA_INDEX_RTOL = 1e-9
+TRA_DIRECTION_ATOL = 1e-9
+KE_RTOL = 1e-9
+ACCEL_DB_ATOL = 1e-8
+STATIC_RTOL, STATIC_ATOL = 1e-9, 1e-12
+MAX_RTOL = 1e-9
 
 
 @functools.lru_cache(maxsize=None)
