@@ -736,6 +736,7 @@ class SystemSpec(_Model):
     @model_validator(mode="after")
     def _effect_references(self) -> "SystemSpec":
         mounts = {m.name: m for m in self.mounts}
+        on_powertrain = {p.name for p in self.points if p.body == "powertrain"}
         known = set(mounts) | {p.name for p in self.points} | {c.name for c in self.suspension}
         problems = []
         for i, effect in enumerate(self.effects):
@@ -750,6 +751,9 @@ class SystemSpec(_Model):
                 for name in effect.participation:
                     if name not in known:
                         problems.append((("effects", i, "participation", name), "no mount, point or suspension corner of that name", name))
+                    elif name in on_powertrain:  # the response would add the chassis mode to it
+                        problems.append((("effects", i, "participation", name),
+                                         "is a powertrain point: a chassis mode moves chassis points only", name))
             if isinstance(effect, ExtraPath) and effect.name in mounts:
                 problems.append((("effects", i, "name"), f"{effect.name!r} is already a mount name", effect.name))
         _raise_at("SystemSpec", problems)

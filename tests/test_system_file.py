@@ -377,3 +377,14 @@ def test_load_nan_token(tmp_path, example):
     with pytest.raises(SystemFileError) as info:
         load_system_file(path)
     assert_error(info.value.errors, "powertrain.mass", "finite")
+
+
+def test_a_body_mode_cannot_move_a_powertrain_point(example):
+    # The response adds a chassis mode's shape to the points it names, and a channel only on the
+    # chassis; a powertrain point in it gave 26.64 dB at idle against 25.87 dB as a channel.
+    def edit(data):
+        data["points"].append({"name": "PT", "body": "powertrain", "position": [0.1, 0.0, 0.6]})
+        data["effects"] = [{"type": "body_mode", "frequency_hz": 40.0, "damping_ratio": 0.02,
+                            "participation": {"PT": [0.0, 0.0, 0.1], "LHSF": [0.0, 0.0, 0.1]}}]
+    errors = refused(edited(example, edit))
+    assert errors == ["effects[0].participation.PT: is a powertrain point: a chassis mode moves chassis points only"], errors
