@@ -461,6 +461,10 @@ class FittedAxis(_Model):
     damping: FittedCurve
 
 
+#: The local axes of a rubber mount an effect's ``axis`` names.
+AXES_OF = {"u": {"u"}, "v": {"v"}, "w": {"w"}, "all": {"u", "v", "w"}}
+
+
 class FittedMount(RubberMount):
     """A rubber mount whose dynamic stiffness on the ``fits`` axes is a fitted lab curve
     ``K(ω) + iωC(ω)`` (seed 000), replacing ``β k_t (1 + i tan φ)`` there; the static law
@@ -747,6 +751,14 @@ class SystemSpec(_Model):
                 problems.append((("effects", i, "axis"), f"mount {target} is a rod: use axis 'axial'", effect.axis))
             elif target is not None and isinstance(mounts[target], RubberMount) and getattr(effect, "axis", "all") == "axial":
                 problems.append((("effects", i, "axis"), f"mount {target} is a rubber mount: use u, v, w or all", effect.axis))
+            if target in mounts and isinstance(mounts[target], FittedMount) and isinstance(
+                    effect, (MountStiffnessScale, Damping, FrequencyStiffening)):
+                axes = AXES_OF[getattr(effect, "axis", "all")]
+                fitted = {f.axis for f in mounts[target].fits}
+                if axes <= fitted:  # a lab curve is the whole dynamic stiffness of its axis
+                    problems.append((("effects", i, "mount"), f"mount {target} is fitted on axis {', '.join(sorted(axes))}: "
+                                     f"its lab curve K(ω) + iωC(ω) replaces the rubber law there, so {effect.type} "
+                                     "would do nothing", target))
             if isinstance(effect, BodyMode):
                 for name in effect.participation:
                     if name not in known:

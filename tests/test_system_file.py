@@ -388,3 +388,25 @@ def test_a_body_mode_cannot_move_a_powertrain_point(example):
                             "participation": {"PT": [0.0, 0.0, 0.1], "LHSF": [0.0, 0.0, 0.1]}}]
     errors = refused(edited(example, edit))
     assert errors == ["effects[0].participation.PT: is a powertrain point: a chassis mode moves chassis points only"], errors
+
+
+def test_rubber_law_effects_on_a_fitted_axis_are_refused():
+    # On a fitted axis the lab curve K(w) + iwC(w) replaces beta k_t (1 + i tan phi): a scale of
+    # 2.0 on LHM w changed the sweep by exactly 0.0. Refused where every axis it names is fitted.
+    data = json.loads((EXAMPLE.parent / "fwd-diesel-i4-fitted.json").read_text())
+    data["effects"] = [{"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 2.0},
+                       {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "all", "scale": 2.0}]
+    errors = refused(data)
+    assert errors == ["effects[0].mount: mount LHM is fitted on axis w: its lab curve K(ω) + iωC(ω) replaces the "
+                      "rubber law there, so mount_stiffness_scale would do nothing"], errors
+
+
+def test_the_gap_library_offers_no_rubber_law_effect_on_a_fitted_axis():
+    from solver.gap.candidates import build_candidates
+
+    spec = parse_system(json.loads((EXAMPLE.parent / "fwd-diesel-i4-fitted.json").read_text()))
+    names = {c.label for c in build_candidates(spec, (20.0, 40.0))}
+    assert "mount_stiffness_scale LHM w" not in names
+    # u, v and "all" still act on the rubber axes u and v; the rubber RHM keeps its w
+    assert {"mount_stiffness_scale LHM u", "mount_stiffness_scale LHM all", "damping LHM loss angle",
+            "mount_stiffness_scale RHM w"} <= names

@@ -44,7 +44,7 @@ import numpy as np
 
 from models.layout import batch_from_spec
 from models.statics import idle_point
-from models.system import RodMount, SystemSpec
+from models.system import AXES_OF, RodMount, SystemSpec
 
 from .deformation import measured_chassis_locations
 
@@ -163,31 +163,36 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     out: list[Candidate] = []
     for j, m in enumerate(spec.mounts):
         rod = isinstance(m, RodMount)
-        axes = ["axial"] if rod else ["u", "v", "w", "all"]
-        out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name}",
-                             {"type": "frequency_stiffening", "mount": m.name, "exponent": 0.0, "reference_hz": 10.0},
-                             [Param("exponent", ["exponent"], 0.0, 1.0)], np.array([[0.0]]), "exponent", m.name,
-                             variant="power_law"))
-        out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name} fractional zener",
-                             {"type": "frequency_stiffening", "mount": m.name, "model": "fractional_zener",
-                              "reference_hz": 10.0, "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0},
-                             [Param("strength", ["strength"], 1.0, 10.0, log=True),
-                              Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
-                              Param("order", ["order"], 0.05, 1.0)],
-                             np.array([[1.3, f_lo, 0.5], [1.3, f_hi * 2, 0.5], [1.3, f_mid, 1.0]]), "strength", m.name,
-                             variant="fractional_zener"))
+        # a fitted axis's lab curve replaces the rubber law: these effects would do nothing there
+        fitted = {f.axis for f in getattr(m, "fits", [])}
+        axes = ["axial"] if rod else [a for a, on in AXES_OF.items() if not on <= fitted]
+        rubber_law = rod or fitted != {"u", "v", "w"}
+        if rubber_law:
+            out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name}",
+                                 {"type": "frequency_stiffening", "mount": m.name, "exponent": 0.0, "reference_hz": 10.0},
+                                 [Param("exponent", ["exponent"], 0.0, 1.0)], np.array([[0.0]]), "exponent", m.name,
+                                 variant="power_law"))
+            out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name} fractional zener",
+                                 {"type": "frequency_stiffening", "mount": m.name, "model": "fractional_zener",
+                                  "reference_hz": 10.0, "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0},
+                                 [Param("strength", ["strength"], 1.0, 10.0, log=True),
+                                  Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
+                                  Param("order", ["order"], 0.05, 1.0)],
+                                 np.array([[1.3, f_lo, 0.5], [1.3, f_hi * 2, 0.5], [1.3, f_mid, 1.0]]), "strength", m.name,
+                                 variant="fractional_zener"))
         for ax in axes:
             out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {m.name} {ax}",
                                  {"type": "mount_stiffness_scale", "mount": m.name, "axis": ax, "scale": 1.0},
                                  [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", m.name, ax))
-        out.append(Candidate("damping", f"damping {m.name} loss angle",
-                             {"type": "damping", "mount": m.name, "loss_angle_delta_deg": 0.0},
-                             [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -m.loss_angle_deg + 0.05, 40.0)],
-                             np.array([[0.0]]), "loss_angle_delta_deg", m.name, variant="hysteretic"))
-        out.append(Candidate("damping", f"damping {m.name} viscous",
-                             {"type": "damping", "mount": m.name, "model": "viscous", "reference_hz": f_mid},
-                             [Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
-                             np.array([[f_mid], [f_lo], [f_hi]]), "reference_hz", m.name, variant="viscous"))
+        if rubber_law:
+            out.append(Candidate("damping", f"damping {m.name} loss angle",
+                                 {"type": "damping", "mount": m.name, "loss_angle_delta_deg": 0.0},
+                                 [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -m.loss_angle_deg + 0.05, 40.0)],
+                                 np.array([[0.0]]), "loss_angle_delta_deg", m.name, variant="hysteretic"))
+            out.append(Candidate("damping", f"damping {m.name} viscous",
+                                 {"type": "damping", "mount": m.name, "model": "viscous", "reference_hz": f_mid},
+                                 [Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
+                                 np.array([[f_mid], [f_lo], [f_hi]]), "reference_hz", m.name, variant="viscous"))
         kmax = float(np.max(kd[j, :1] if rod else kd[j]))
         for sensors, suffix in (("body", ""), ("bracket", " (sensors on the bracket)")):
             # a mass in the template switches the node terms on
