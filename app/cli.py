@@ -306,4 +306,8 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m app.cli` runs this file as __main__; the subcommands import app.cli, whose
+    # CliError is another class than __main__'s, so run that module's main instead.
+    from app.cli import main as _main
+
+    sys.exit(_main())

@@ -848,6 +848,24 @@ def format_validation_errors(exc: ValidationError) -> list[str]:
     return lines
 
 
+#: What reads each mountopt document format.
+FORMAT_READERS = {
+    "mountopt.system/1": "`mountopt evaluate` and POST /api/evaluate",
+    "mountopt.study/1": "`mountopt study run` and POST /api/studies",
+    "mountopt.measurement/1": "`mountopt gap` and POST /api/gap",
+    "mountopt.ride/1": "`mountopt ride` and POST /api/ride",
+}
+
+
+def other_format_error(data: object, expected: str) -> str | None:
+    """One line when ``data`` is another mountopt format than ``expected`` (instead of a
+    wall of "field required" lines), else None."""
+    fmt = data.get("format") if isinstance(data, dict) else None
+    if fmt != expected and isinstance(fmt, str) and fmt in FORMAT_READERS:
+        return f"format: this is a {fmt} document, not a {expected} one: {FORMAT_READERS[fmt]} read it"
+    return None
+
+
 def parse_system(data: object) -> SystemSpec:
     """Validate a decoded JSON object as a system file.
 
@@ -855,6 +873,8 @@ def parse_system(data: object) -> SystemSpec:
     """
     if not isinstance(data, dict):
         raise SystemFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
+    if (wrong := other_format_error(data, "mountopt.system/1")) is not None:
+        raise SystemFileError([wrong])
     try:
         return SystemSpec.model_validate(data)
     except ValidationError as exc:

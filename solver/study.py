@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from models.checks import physical_errors
 from models.layout import ParameterLayout
 from models.system import (MAX_COORDINATE_M, SystemFileError, SystemSpec, error_in_file, format_validation_errors,
-                           parse_system, read_json_file)
+                           other_format_error, parse_system, read_json_file)
 
 FORMAT = "mountopt.study/1"
 EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples"
@@ -414,6 +414,8 @@ def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = T
     :func:`_resolve_system`; the API passes ``allow_paths=False``)."""
     if not isinstance(data, dict):
         raise StudyFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
+    if (wrong := other_format_error(data, "mountopt.study/1")) is not None:
+        raise StudyFileError([wrong])
     try:
         spec = StudySpec.model_validate(data)
     except ValidationError as exc:

@@ -296,3 +296,28 @@ def test_ride_reads_at_most_the_file_size_cap():
     assert "Traceback" not in out.stderr and "internal error" not in out.stderr
     assert out.stderr.splitlines() == [f"mountopt: /dev/zero: could not read (larger than {MAX_FILE_BYTES} bytes)"]
     assert out.returncode == 2
+
+
+# --- a document of another format --------------------------------------------------------------
+
+STUDY = EXAMPLES / "robust-study.json"
+
+
+@pytest.mark.parametrize("argv, given, readers", [
+    (["evaluate", STUDY], STUDY, "mountopt.study/1 document, not a mountopt.system/1 one: "
+     "`mountopt study run` and POST /api/studies read it"),
+    (["study", "run", SYSTEM, "--out", "{tmp}/o"], SYSTEM, "mountopt.system/1 document, not a "
+     "mountopt.study/1 one: `mountopt evaluate` and POST /api/evaluate read it"),
+    (["gap", RIDE, "--out", "{tmp}/o"], RIDE, "mountopt.ride/1 document, not a "
+     "mountopt.measurement/1 one: `mountopt ride` and POST /api/ride read it"),
+    (["ride", MEASUREMENT], MEASUREMENT, "mountopt.measurement/1 document, not a "
+     "mountopt.ride/1 one: `mountopt gap` and POST /api/gap read it"),
+])
+def test_another_format_is_named_in_one_line(argv, given, readers, tmp_path):
+    # `python -m app.cli`, as a subprocess: run as __main__ the module once raised a CliError
+    # that its own handler (another class object) did not catch: "internal error", exit 70.
+    argv = [str(a).replace("{tmp}", str(tmp_path)) for a in argv]
+    out = subprocess.run([sys.executable, "-m", "app.cli", *argv], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300)
+    assert out.stderr.splitlines() == [f"mountopt: {given}: format: this is a {readers}"], out.stderr
+    assert out.returncode == 2

@@ -311,11 +311,19 @@ def _check_sizes(v: _V, sc: dict) -> None:
               f"more than {MAX_ROAD_SAMPLES:.3g}: raise dx or shorten the run")
 
 
+def _refuse_other_formats(scenario) -> None:
+    from models.system import other_format_error
+
+    if (wrong := other_format_error(scenario, FORMAT)) is not None:
+        raise ScenarioError([wrong])
+
+
 def time_steps(scenario) -> int:
     """Validate a scenario (:class:`ScenarioError` if invalid) and count its integration time
     steps summed over its cases: the cost measure the API's ``max_ride_steps`` limits (full
     vehicle: (warmup + duration) * fs per case; quarter car:
     :func:`models.ride.quarter_car.time_steps`)."""
+    _refuse_other_formats(scenario)
     if isinstance(scenario, dict) and scenario.get("model") == "quarter_car":
         from . import quarter_car
         return quarter_car.time_steps(quarter_car.validate(scenario))
@@ -396,6 +404,7 @@ def run_scenario(scenario) -> dict:
     :func:`models.ride.quarter_car.run_scenario`).  Raises :class:`ScenarioError`."""
     if not isinstance(scenario, dict):
         raise ScenarioError(["(root): must be an object"])
+    _refuse_other_formats(scenario)
     model = scenario.get("model", "full_vehicle")
     if model == "quarter_car":
         from .quarter_car import run_scenario as run

@@ -24,7 +24,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 from models.channels import ChannelSpec
 from models.checks import physical_errors
 from models.system import (RodMount, SystemFileError, SystemSpec, _finite_number, error_in_file, format_validation_errors,
-                           load_system_file, parse_system, read_json_file)
+                           load_system_file, other_format_error, parse_system, read_json_file)
 
 FORMAT = "mountopt.measurement/1"
 MAX_CHANNELS = 512
@@ -220,6 +220,8 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
     """
     if not isinstance(data, dict):
         raise MeasurementFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
+    if (wrong := other_format_error(data, "mountopt.measurement/1")) is not None:
+        raise MeasurementFileError([wrong])
     try:
         mf = MeasurementFile.model_validate(data)
     except ValidationError as exc:
