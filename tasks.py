@@ -27,6 +27,11 @@ def ensure_env() -> None:
         print("tasks: installing mountopt and its dependencies into .venv", flush=True)
         subprocess.check_call([str(BIN / "python"), "-m", "pip", "install", "-q", "--upgrade", "pip"])
         subprocess.check_call([str(BIN / "python"), "-m", "pip", "install", "-q", "-e", f"{ROOT}[test]"])
+        # numba compiles the physics kernels on their first call and caches them: do it here,
+        # said, rather than in a first study that seems to hang
+        print("tasks: compiling the numerical kernels once (about a minute; cached afterwards)", flush=True)
+        subprocess.call([str(BIN / "mountopt"), "evaluate", str(ROOT / "examples" / "fwd-diesel-i4.json")],
+                        cwd=ROOT, stdout=subprocess.DEVNULL)
         STAMP.touch()
 
 
