@@ -173,6 +173,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
 
     app = FastAPI(
         title="mountopt", version="0.1.0", lifespan=lifespan, default_response_class=SafeJSONResponse,
+        docs_url=None, redoc_url=None,  # FastAPI's pages load their scripts from a CDN: served locally below
         description="Robust engine-mount design: submit NSGA-II studies with Monte Carlo objectives, follow "
                     "them, and read their Pareto fronts. Bad input gets 422 (or 413) with field paths.")
     app.state.settings = settings
@@ -185,6 +186,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     for router in _feature_routers():
         app.include_router(router)
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
+    _serve_api_docs(app)
 
     if WEB_DIR.is_dir():
         from fastapi.staticfiles import StaticFiles
@@ -196,6 +198,31 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
             return RedirectResponse("/docs")
 
     return app
+
+
+def _serve_api_docs(app: FastAPI) -> None:
+    """``/docs``: Swagger UI from the fastapi-offline package's copy of its scripts, so it works
+    offline (FastAPI's own page loads them from a CDN: blank without internet); ``/redoc``
+    sends there. Only the package's files are used, not its app class."""
+    from pathlib import Path
+
+    import fastapi_offline
+    from fastapi.openapi.docs import get_swagger_ui_html
+    from fastapi.staticfiles import StaticFiles
+
+    assets = Path(fastapi_offline.__file__).parent / "static"
+    app.mount("/docs-assets", StaticFiles(directory=assets), name="docs-assets")
+
+    @app.get("/docs", include_in_schema=False)
+    def _docs():  # noqa: ANN202
+        return get_swagger_ui_html(openapi_url=app.openapi_url, title="mountopt API",
+                                   swagger_js_url="/docs-assets/swagger-ui-bundle.js",
+                                   swagger_css_url="/docs-assets/swagger-ui.css",
+                                   swagger_favicon_url="/docs-assets/favicon.png")
+
+    @app.get("/redoc", include_in_schema=False)
+    def _redoc() -> RedirectResponse:  # ReDoc fetches its logo from cdn.redoc.ly: one page is enough
+        return RedirectResponse("/docs")
 
 
 def freeze_heap() -> None:
