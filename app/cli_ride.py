@@ -17,10 +17,14 @@ EXIT_BAD_INPUT = 2
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    p = subparsers.add_parser("ride", help="run a ride-comfort scenario (models/ride)",
-                              description=__doc__.split("\n\n")[0])
+    p = subparsers.add_parser("ride", help="run a ride-comfort scenario",
+                              description="Run a ride-comfort scenario (mountopt.ride/1): the 10-DOF full vehicle "
+                                          "of seeds 001/002 or the seed 000 quarter car. Prints the weighted r.m.s. "
+                                          "of every case (quarter car: the first-mode peaks); --out DIR also writes "
+                                          "result.json and the time histories and PSDs as CSV.")
     p.add_argument("scenario", help="scenario JSON file (format mountopt.ride/1)")
     p.add_argument("--out", metavar="DIR", help="write result.json and CSV series here")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_ride)
     return p
 
@@ -29,6 +33,10 @@ def _fail(lines) -> int:
     for line in lines:
         print(f"mountopt: {line}", file=sys.stderr)
     return EXIT_BAD_INPUT
+
+
+def _say(message: str) -> None:
+    print(f"ride: {message}", file=sys.stderr, flush=True)
 
 
 def _slug(name: str) -> str:
@@ -86,7 +94,7 @@ def cmd_ride(args: argparse.Namespace) -> int:
         outs = sc.get("outputs") if isinstance(sc.get("outputs"), dict) else {}
         sc["outputs"] = {**outs, "psd": True, "time_histories": True}
     try:
-        result = run_scenario(sc)
+        result = run_scenario(sc, progress=None if args.quiet else _say)
     except ScenarioError as exc:
         return _fail([f"{path}: {e}" for e in exc.errors])
     except (ValueError, KeyError, TypeError) as exc:

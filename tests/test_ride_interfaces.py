@@ -43,6 +43,24 @@ def test_cli_prints_cases_side_by_side_and_writes_outputs(tmp_path, capsys):
     assert "00_REM_1400_rpm_time.csv" in names and "01_HEM_1400_rpm_psd.csv" in names
 
 
+def test_cli_says_each_case_and_turns_a_wide_table(tmp_path, capsys):
+    sc = _small_scenario()
+    sc["cases"] = [{**c, "name": f"{c['name']} #{i}"} for i in range(3) for c in sc["cases"]]  # 6 cases
+    f = tmp_path / "sc.json"
+    f.write_text(json.dumps(sc))
+    assert _run_cli(["ride", str(f)]) == 0
+    out, err = capsys.readouterr()
+    names = [c["name"] for c in sc["cases"]]
+    assert err.splitlines() == [f"ride: case {i + 1}/6: {n}" for i, n in enumerate(names)]
+    # six columns side by side would be wider than 100 characters: one row per case instead
+    lines = out.splitlines()
+    assert lines[2].split() == ["case", "awb", "awphi", "awteta", "ab", "aphi", "ateta"]
+    assert [line.rsplit(None, 6)[0] for line in lines[4:]] == names
+    assert max(len(line) for line in lines[2:]) <= 100
+    assert _run_cli(["ride", str(f), "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_cli_bad_input_exit_2_one_line_per_error(tmp_path, capsys):
     sc = _small_scenario()
     sc["simulation"]["fs"] = 10.0

@@ -118,3 +118,15 @@ def test_quarter_car_hostile_sizes_are_refused():
     many["excitation"]["amplitudes_m"] = [1e-4] * 6
     with pytest.raises(ScenarioError, match=r"mounts: 3 mounts × 6 amplitudes = 18 integrations, more than 16"):
         qc.validate(many)
+
+
+def test_progress_hears_of_each_integration():
+    sc = json.loads(EX.read_text())
+    sc["mounts"] = sc["mounts"][:2]
+    sc["excitation"] = {"amplitudes_m": [1e-4, 2e-4], "omega_rad_s": {"start": 20.0, "stop": 30.0, "step": 5.0}}
+    heard = []
+    run_scenario(sc, progress=heard.append)
+    assert heard == ["integration 1/4: case1 elastomer, amplitude 0.0001 m",
+                     "integration 2/4: case1 elastomer, amplitude 0.0002 m",
+                     "integration 3/4: case2 hydraulic, standard decoupler, amplitude 0.0001 m",
+                     "integration 4/4: case2 hydraulic, standard decoupler, amplitude 0.0002 m"]

@@ -313,8 +313,9 @@ def run_case(sc: dict) -> dict:
     return out
 
 
-def run_scenario(scenario: dict) -> dict:
-    """Validate and run a ``"mountopt.ride/1"`` scenario (see :mod:`models.ride.scenario`).
+def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progress: (str) -> None
+    """Validate and run a ``"mountopt.ride/1"`` scenario (see :mod:`models.ride.scenario`);
+    ``progress(message)``, if given, hears of each case before it runs.
 
     Returns ``{"format": "mountopt.ride-result/1", "name", "cases": [case result, ...]}``;
     a scenario without ``cases`` gives one case.  Each case result has ``rms`` (``awb``
@@ -326,8 +327,12 @@ def run_scenario(scenario: dict) -> dict:
     """
     from .scenario import expand_cases
     cases = expand_cases(scenario)
-    return {"format": "mountopt.ride-result/1", "name": scenario.get("name", ""),
-            "cases": [run_case(c) for c in cases]}
+    results = []
+    for i, case in enumerate(cases):
+        if progress is not None:
+            progress(f"case {i + 1}/{len(cases)}: {case.get('name', '')}")
+        results.append(run_case(case))
+    return {"format": "mountopt.ride-result/1", "name": scenario.get("name", ""), "cases": results}
 
 
 def frequency_response(model: LinearModel, f_hz) -> np.ndarray:

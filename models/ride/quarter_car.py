@@ -329,7 +329,7 @@ def omega_grid(exc: dict) -> np.ndarray:
     return om["start"] + om["step"] * np.arange(n)
 
 
-def run_scenario(scenario: dict) -> dict:
+def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progress: (str) -> None
     """Run a quarter-car scenario: max chassis displacement against excitation frequency for
     every mount case and amplitude, the mode peaks, and the first-mode reduction of every
     case against the first (reference) case.
@@ -337,7 +337,8 @@ def run_scenario(scenario: dict) -> dict:
     Returns ``{"format": "mountopt.ride-quarter-car-result/1", "name", "model": "quarter_car",
     "omega_rad_s": [...], "amplitudes_m": [...], "cases": [{"name", "by_amplitude": [{
     "amplitude_m", "x_s_max_m": [...], "x_s_max_linear_m": [...], "peaks": [...],
-    "first_mode": {...}, "first_mode_reduction_pct": float}]}], "elapsed_s"}``.
+    "first_mode": {...}, "first_mode_reduction_pct": float}]}], "elapsed_s"}``;
+    ``progress(message)``, if given, hears of each integration before it runs.
     """
     t0 = time.perf_counter()
     sc = validate(scenario)
@@ -345,10 +346,14 @@ def run_scenario(scenario: dict) -> dict:
     w = omega_grid(sc["excitation"])
     sim = sc["simulation"]
     cases = []
+    total = len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"])
     for m in sc["mounts"]:
         km, bm = mount_coefficients(m, w)
         rows = []
         for a in sc["excitation"]["amplitudes_m"]:
+            if progress is not None:
+                progress(f"integration {len(cases) * len(sc['excitation']['amplitudes_m']) + len(rows) + 1}/{total}: "
+                         f"{m['name']}, amplitude {float(a):g} m")
             r = max_chassis_displacement(p, w, km, bm, float(a), settle_s=sim["settle_s"], rtol=sim["rtol"],
                                          method=sim["method"], points_per_period=int(sim["points_per_period"]))
             peaks = mode_peaks(w, r["x_s_max"])

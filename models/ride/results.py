@@ -53,7 +53,8 @@ def for_display(result: dict, psd_points: int = 500, time_points: int = 2000) ->
 
 
 def table_text(result: dict) -> str:
-    """Plain-text table, cases side by side (one column per case)."""
+    """Plain-text table, cases side by side (one column per case), or one row per case where
+    side by side would be wider than :data:`MAX_TABLE_WIDTH`."""
     disp = for_display(result)
     rows = disp["table"]
     if result.get("model") == "quarter_car":
@@ -75,7 +76,15 @@ def table_text(result: dict) -> str:
         lines = ["weighted r.m.s. (awb m/s^2 Wk; awphi, awteta rad/s^2 We; a* unweighted)"]
         head = ["measure"] + [r["case"] for r in rows]
         body = [[k] + ["-" if r[k] is None else f"{r[k]:.4g}" for r in rows] for k in RMS_KEYS]
+        if len(_aligned(head, body)[0]) > MAX_TABLE_WIDTH:  # many cases: one row each instead
+            head, body = ["case", *RMS_KEYS], [[r["case"]] + [row[i + 1] for row in body] for i, r in enumerate(rows)]
+    return "\n".join(lines + _aligned(head, body)) + "\n"
+
+
+MAX_TABLE_WIDTH = 100  #: characters; a wider side-by-side table wraps into noise on a terminal
+
+
+def _aligned(head: list, body: list[list]) -> list[str]:
     widths = [max(len(str(x[i])) for x in [head] + body) for i in range(len(head))]
     fmt = lambda row: "  ".join(str(x).ljust(w) for x, w in zip(row, widths)).rstrip()  # noqa: E731
-    lines += [fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in body]
-    return "\n".join(lines) + "\n"
+    return [fmt(head), fmt(["-" * w for w in widths])] + [fmt(r) for r in body]

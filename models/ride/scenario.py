@@ -397,11 +397,12 @@ def expand_cases(sc) -> list[dict]:
     return out
 
 
-def run_scenario(scenario) -> dict:
+def run_scenario(scenario, progress=None) -> dict:  # noqa: ANN001 - progress: (str) -> None
     """Run any ride scenario, dispatching on its ``model`` field: ``"full_vehicle"`` (the
     default, also when ``model`` is absent: the 10-DOF model of seeds 001/002,
     :func:`models.ride.full_vehicle.run_scenario`) or ``"quarter_car"`` (seed 000,
-    :func:`models.ride.quarter_car.run_scenario`).  Raises :class:`ScenarioError`."""
+    :func:`models.ride.quarter_car.run_scenario`).  ``progress(message)``, if given, hears of
+    each case or integration before it runs.  Raises :class:`ScenarioError`."""
     if not isinstance(scenario, dict):
         raise ScenarioError(["(root): must be an object"])
     _refuse_other_formats(scenario)
@@ -413,4 +414,4 @@ def run_scenario(scenario) -> dict:
         scenario = {k: v for k, v in scenario.items() if k != "model"}
     else:
         raise ScenarioError([f"model: must be 'full_vehicle' or 'quarter_car', got {model!r}"])
-    return run(scenario)
+    return run(scenario, progress=progress)
