@@ -125,7 +125,7 @@ def _write(flag: str, path: Path, text: str) -> None:
 
 def cmd_synth(args: argparse.Namespace) -> int:
     from models.checks import physical_errors
-    from models.system import SystemFileError, parse_system
+    from models.system import EFFECT_TYPES, SystemFileError, parse_system
     from solver.gap.synth import OUT_OF_LIBRARY, RICHER, synthesize
 
     effect = _effect_arg(args.effect)
@@ -142,6 +142,9 @@ def cmd_synth(args: argparse.Namespace) -> int:
     _check_channel_names(args.magnitude_only or [], spec, args.compact)
     out = output_file("--out", args.out)  # both checked before anything is simulated or written
     truth = output_file("--truth", args.truth) if args.truth else None
+    if effect is not None and effect["type"] not in (*EFFECT_TYPES, *OUT_OF_LIBRARY, *RICHER):
+        raise CliError([f"--effect.type: unknown effect type {effect['type']!r} (the library's: {', '.join(EFFECT_TYPES)}; "
+                        f"richer or outside it: {', '.join((*RICHER, *OUT_OF_LIBRARY))})"])
     if effect is not None and effect["type"] not in OUT_OF_LIBRARY and effect["type"] not in RICHER:
         try:
             parse_system(dict(system, effects=list(system.get("effects", [])) + [effect]))

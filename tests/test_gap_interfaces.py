@@ -76,7 +76,10 @@ def test_cli_synth_measurement(tmp_path, capsys):
     (["--effect", '{"type": "mount_stiffness_scale", "mount": "NOPE", "scale": 2}'], "mountopt: --effect.mount: no mount 'NOPE'"),
     (["--effect", '{"type": "mount_stiffness_scale", "mount": "LHM", "scale": -2}'], "mountopt: --effect.scale: must be > 0"),
     (["--effect", "{not json"], "mountopt: --effect: invalid JSON"),
-    (["--effect", '{"type": "warp_drive"}'], "mountopt: --effect.type: unknown effect type 'warp_drive'"),
+    # the generator's own kinds are named too, not only the library's
+    (["--effect", '{"type": "warp_drive"}'], "mountopt: --effect.type: unknown effect type 'warp_drive' (the library's: "
+     "frequency_stiffening, mount_stiffness_scale, damping, hydraulic_mount, bracket_compliance, body_mode, "
+     "powertrain_inertia, excitation, extra_path; richer or outside it: flexible_body, tuned_absorber, force_component)\n"),
     (["--noise", "-1"], "mountopt: --noise: must be > 0"),
 ])
 def test_cli_synth_bad_input(tmp_path, capsys, args, expected):
