@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import unicodedata
 
 from .cli import CliError
 
@@ -26,9 +25,11 @@ def _storage(args: argparse.Namespace):
 
 
 def _check_name(name: str) -> None:
-    # A newline or tab would break `token list` (one token a line, tab-separated) and the logs.
-    if any(unicodedata.category(c).startswith("C") for c in name):
-        raise CliError(["--name: must not contain control characters"])
+    """Before the database is opened: the storage's own rule (app/storage.py)."""
+    from .storage import token_name_error
+
+    if (problem := token_name_error(name.strip())) is not None:
+        raise CliError([f"--name: {problem}"])
 
 
 def cmd_token(args: argparse.Namespace) -> int:

@@ -74,6 +74,7 @@ import datetime as dt
 import hashlib
 import math
 import secrets
+import unicodedata
 import zlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -126,6 +127,17 @@ def json_safe(value: Any) -> Any:
 
 TOKEN_PREFIX = "mt_"
 TOKEN_TOUCH_S = 60.0
+
+
+def token_name_error(name: str) -> str | None:
+    """Why ``name`` (stripped) cannot name a token, or None: 1 to 200 characters and no control
+    characters (a newline or tab would break `token list`, one tab-separated token a line, and
+    the logs)."""
+    if not name or len(name) > 200:
+        return "a token name must be 1 to 200 characters"
+    if any(unicodedata.category(c).startswith("C") for c in name):
+        return "must not contain control characters"
+    return None
 
 
 class TokenNameTaken(StorageError):
@@ -525,8 +537,8 @@ class Storage:
         TokenNameTaken if a token of that name exists (revoke it first to rotate).
         """
         name = name.strip()
-        if not name or len(name) > 200:
-            raise ValueError("a token name must be 1 to 200 characters")
+        if (problem := token_name_error(name)) is not None:
+            raise ValueError(problem)
         token = TOKEN_PREFIX + secrets.token_urlsafe(32)
         try:
             with self.session() as s:

@@ -238,6 +238,13 @@ class TestStorageContract:
         assert (len(results) - len(refused), len(refused)) == (3, 5)  # the count and the insert are serialised
         assert storage.list_studies(owner="ann")[1] == 3
 
+    def test_a_token_name_with_control_characters_is_refused(self, storage):
+        # the storage's own contract, not only the CLI's: a tab or newline breaks `token list`
+        for name in ("ann\tadmin", "bob\nreader", "x\x00", "", "a" * 201):
+            with pytest.raises(ValueError):
+                storage.create_token(name)
+        assert storage.list_tokens() == []
+
     def test_tokens_are_stored_hashed(self, storage):
         token = storage.create_token("ci", read_only=True)
         found = storage.find_token(token)
