@@ -176,8 +176,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
     settings = _settings(args)
     storage = open_checked_storage(args, settings, upgrade=not args.no_upgrade)
     if not args.no_example:
-        sid = submit_example_if_empty(storage, settings)
-        if sid is not None:
+        example = settings.examples_path() / EXAMPLE_STUDY
+        if not example.is_file():  # MOUNTOPT_EXAMPLES_DIR may hold other files: serve anyway
+            print(f"mountopt: no example study {example} to submit (MOUNTOPT_EXAMPLES_DIR); serving without it",
+                  file=sys.stderr, flush=True)
+        elif (sid := submit_example_if_empty(storage, settings)) is not None:
             print(f"mountopt: submitted the example study as study {sid}", flush=True)
     if settings.auth:
         print("mountopt: auth is on: every /api request needs 'Authorization: Bearer <token>'", flush=True)

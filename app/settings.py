@@ -35,7 +35,7 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from pydantic import AliasChoices, Field, model_validator
+from pydantic import AliasChoices, DirectoryPath, Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_DB = Path("var") / "mountopt.sqlite"
@@ -72,7 +72,7 @@ class Settings(BaseSettings):
     auth: bool = Field(default=False, description="require bearer API tokens")
     default_owner: str = "local"
 
-    examples_dir: Path | None = Field(default=None, description="shipped examples (default: the package's)")
+    examples_dir: DirectoryPath | None = Field(default=None, description="shipped examples (default: the package's)")
 
     @model_validator(mode="after")
     def _timeouts(self) -> "Settings":

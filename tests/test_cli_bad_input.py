@@ -171,6 +171,11 @@ def test_invalid_settings_name_the_environment_variable(sqlite_env, tmp_path, ca
     sqlite_env.setenv("MOUNTOPT_STALE_TIMEOUT_S", "1")
     assert_refused(run(["token", "list", "--db", db], capsys),
                    "settings: MOUNTOPT_STALE_TIMEOUT_S must be larger than MOUNTOPT_HEARTBEAT_INTERVAL_S")
+    sqlite_env.delenv("MOUNTOPT_STALE_TIMEOUT_S")
+    # was an OSError from the first examples route, after the server had started
+    sqlite_env.setenv("MOUNTOPT_EXAMPLES_DIR", str(tmp_path / "nowhere"))
+    assert_refused(run(["serve", "--db", db, "--no-worker"], capsys),
+                   f"MOUNTOPT_EXAMPLES_DIR: Path does not point to a directory (got '{tmp_path / 'nowhere'}')")
     assert not db.exists()
 
 
