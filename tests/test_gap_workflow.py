@@ -197,3 +197,27 @@ def test_deformation_test_is_a_wald_test_of_the_non_rigid_part():
     assert deformation_test(spec, names, bent, cov)["p_value"] < 1e-3
     # without a covariance the test is not made
     assert math.isnan(deformation_test(spec, names, bent, None)["p_value"])
+
+
+def test_every_library_parameter_has_a_unit():
+    from solver.gap.candidates import build_candidates
+    from models.system import load_system_file
+
+    spec = load_system_file(Path(__file__).resolve().parents[1] / "examples" / "fwd-diesel-i4.json")
+    units = {q.name.split(".")[0].split("[")[0]: q.unit for c in build_candidates(spec, (20.0, 40.0)) for q in c.params}
+    assert units["chamber_stiffness"] == "N/m" and units["participation"] == "m" and units["scale"] == ""
+    assert units["track_damping"] == "N·s/m" and units["loss_angle_delta_deg"] == "°"
+
+
+def test_a_parameter_whose_interval_takes_in_zero_is_not_identified():
+    # e.g. lower_chamber_stiffness 85 ± 390 N/m on the hydraulic example: the data do not fix it
+    from solver.gap.candidates import Candidate, Param
+    from solver.gap.naming import FitResult
+
+    cand = Candidate("hydraulic_mount", "hydraulic_mount RHM w", {}, [
+        Param("fluid_mass", ["fluid_mass"], 0.1, 100.0, log=True),
+        Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, 1e6)], np.array([[1.0, 0.0]]), "fluid_mass")
+    fit = FitResult(cand, np.array([math.log(8.0), 85.0]), chi2=1.0, dbic=-50.0, cov=np.diag([0.05**2, 390.0**2]))
+    params = fit.parameters()
+    assert params["fluid_mass"] == {"value": pytest.approx(8.0), "std": pytest.approx(0.4), "unit": "kg", "identified": True}
+    assert params["lower_chamber_stiffness"] == {"value": 85.0, "std": 390.0, "unit": "N/m", "identified": False}

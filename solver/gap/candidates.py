@@ -51,6 +51,18 @@ from .deformation import measured_chassis_locations
 _INDEX = re.compile(r"^(.*)\[(\d)\]$")
 
 
+#: Units of the library's fitted parameters (effects[] fields, models/system.py).
+PARAMETER_UNITS = {
+    "exponent": "", "strength": "", "order": "", "scale": "", "damping_ratio": "", "mass_scale": "",
+    "inertia_scale": "", "gas_torque_scale": "", "extra_force_ratio": "",
+    "reference_hz": "Hz", "relaxation_hz": "Hz", "frequency_hz": "Hz",
+    "loss_angle_delta_deg": "°", "loss_angle_deg": "°", "chamber_loss_angle_deg": "°", "gas_phase_delta_deg": "°",
+    "stiffness": "N/m", "chamber_stiffness": "N/m", "lower_chamber_stiffness": "N/m", "k": "N/m",
+    "fluid_mass": "kg", "mass": "kg", "track_damping": "N·s/m",
+    "participation": "m", "cg_offset": "m", "position": "m",
+}
+
+
 @dataclass
 class Param:
     name: str
@@ -58,6 +70,11 @@ class Param:
     lower: float
     upper: float
     log: bool = False
+
+    @property
+    def unit(self) -> str:
+        """The SI unit of the value ("" for a ratio): by the name, before any index."""
+        return PARAMETER_UNITS[self.name.split(".")[0].split("[")[0]]
 
     def to_internal(self, v):
         return np.log(v) if self.log else np.asarray(v, dtype=float)

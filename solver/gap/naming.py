@@ -67,12 +67,15 @@ class FitResult:
     def label(self) -> str:
         return self.candidate.label
 
-    def parameters(self) -> dict[str, dict[str, float]]:
+    def parameters(self) -> dict[str, dict]:
+        """Per fitted parameter its ``value``, 1-σ ``std``, ``unit`` and whether the data
+        ``identified`` it: a 1-σ below its magnitude (else the interval takes in zero)."""
         out = {}
         for i, q in enumerate(self.candidate.params):
             v = float(q.to_physical(self.theta[i]))
             s = float(np.sqrt(max(self.cov[i, i], 0.0))) if self.cov is not None else float("nan")
-            out[q.name] = {"value": v, "std": v * s if q.log else s}
+            std = v * s if q.log else s
+            out[q.name] = {"value": v, "std": std, "unit": q.unit, "identified": bool(std < abs(v))}
         return out
 
     def summary(self) -> dict:

@@ -85,7 +85,8 @@ def overlay_svg(ov: dict, width: int = 360, height: int = 170) -> str:
 
 
 def _effect_table(eff: dict) -> str:
-    rows = "".join(f"<tr><td>{_e(k)}</td><td>{_num(v['value'], 5)}</td><td>± {_num(v['std'], 2)}</td></tr>"
+    rows = "".join(f"<tr><td>{_e(k)}</td><td>{_num(v['value'], 5)}</td><td>± {_num(v['std'], 2)}</td>"
+                   f"<td>{_e(v.get('unit', ''))}</td><td>{'' if v.get('identified', True) else 'not identified (1σ ≥ |value|)'}</td></tr>"
                    for k, v in eff["parameters"].items())
     m = eff["main"]
     note = ""
@@ -97,7 +98,7 @@ def _effect_table(eff: dict) -> str:
                 f"resonator on the rigid body (an absorber, say), which the library does not have, rather than a "
                 f"flexible chassis mode.</p>")
     return note + (f"<p><b>{_e(eff['label'])}</b>: ΔBIC {_num(eff['dbic'], 5)}; main parameter {_e(m['name'])} = "
-            f"{_num(m['value'], 5)} ± {_num(m['std'], 2)}</p><table><tr><th>parameter</th><th>value</th><th>1σ</th></tr>{rows}</table>")
+            f"{_num(m['value'], 5)} ± {_num(m['std'], 2)}</p><table><tr><th>parameter</th><th>value</th><th>1σ</th><th>unit</th><th></th></tr>{rows}</table>")
 
 
 def render_html(rep: dict) -> str:
