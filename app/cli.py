@@ -223,6 +223,9 @@ def cmd_study_run(args: argparse.Namespace) -> int:
 
     if args.dask:
         os.environ[SCHEDULER_ENV] = args.dask
+    if os.environ.get(SCHEDULER_ENV) and not args.quiet:  # a refused address takes the 30 s timeout to say so
+        print(f"mountopt: connecting to the Dask scheduler {os.environ[SCHEDULER_ENV]} (gives up after 30 s)",
+              file=sys.stderr, flush=True)
     try:
         map_chunks, client = mapper_from_environment()
     except (OSError, ValueError) as exc:  # unreachable, or not an address at all ("bogus")

@@ -117,6 +117,9 @@ def test_study_bad_dask_address(study_file, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr("solver.runner.run_study", _trap)
     assert_refused(run(["study", "run", study_file, "--out", tmp_path / "o", "--dask", "bogus", "--quiet"], capsys),
                    "--dask: cannot reach the Dask scheduler 'bogus' (missing port number in address 'bogus')")
+    # without --quiet it says first what it waits for: a refused address takes the 30 s timeout
+    code, _, err = run(["study", "run", study_file, "--out", tmp_path / "o2", "--dask", "bogus"], capsys)
+    assert code == 2 and err.splitlines()[0] == "mountopt: connecting to the Dask scheduler bogus (gives up after 30 s)"
 
 
 # --- the database and the settings ----------------------------------------------------------
