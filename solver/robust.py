@@ -118,7 +118,8 @@ class RobustEvaluator:
         with np.errstate(invalid="ignore", divide="ignore"):
             mean = np.nansum(metrics, axis=1) / count
             dev = np.where(valid, metrics - mean[:, None, :], 0.0)
-            std = np.sqrt(np.sum(dev**2, axis=1) / (count - 1))
+            # ddof = 1 needs two valid samples: with none, 0/(0 - 1) would be -0, the best STDV
+            std = np.where(count > 1, np.sqrt(np.sum(dev**2, axis=1) / np.maximum(count - 1, 1)), np.nan)
         stats = np.stack([mean, std], axis=-1)
         F = np.stack([stats[:, m, k] for m, k in self.objective_index], axis=1)
         failed = 1.0 - valid.all(axis=2).mean(axis=1)  # share of samples with any failed metric

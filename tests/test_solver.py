@@ -77,6 +77,31 @@ def test_common_random_numbers_give_identical_statistics(study):
     assert np.all(alone.stats[0, :, 1] > 0)  # the scatter is really applied
 
 
+def test_a_statistic_its_valid_samples_cannot_give_is_the_penalty(study, monkeypatch):
+    # ddof = 1: no valid sample gives no MEAN and no STDV (0/(0 - 1) was -0, the best STDV
+    # there is); one valid sample gives a MEAN but no STDV (docs/physics.md, Robust evaluation).
+    from solver.robust import FAILED_OBJECTIVE
+
+    evaluator = RobustEvaluator(study)
+    samples = evaluator.scatter.draw(generation_rng(1, 4), study.samples, study.nominal_x[None])
+    real = evaluator.sample_metrics
+    is_std = np.array([k == 1 for _, k in evaluator.objective_index])
+
+    def evaluate_with_valid_samples(n_valid):
+        def failing(designs, sample_set):
+            metrics = real(designs, sample_set)  # (P, S, metrics)
+            metrics[:, n_valid:] = np.nan
+            return metrics
+        monkeypatch.setattr(evaluator, "sample_metrics", failing)
+        return evaluator.evaluate(study.nominal_x[None], samples)
+
+    none, one, two = (evaluate_with_valid_samples(n) for n in (0, 1, 2))
+    assert np.all(none.F[0] == FAILED_OBJECTIVE) and none.G[0, -1] == 1.0
+    assert np.all(one.F[0, is_std] == FAILED_OBJECTIVE) and np.all(np.abs(one.F[0, ~is_std]) < 1e3)
+    assert one.G[0, -1] == pytest.approx(1 - 1 / study.samples)
+    assert np.all(np.abs(two.F[0]) < 1e3) and np.all(two.F[0, is_std] > 0)
+
+
 def test_sample_sets_change_between_generations_and_repeat_from_the_seed(study):
     scatter = Scatter(study)
     x = study.nominal_x[None]
