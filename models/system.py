@@ -299,13 +299,19 @@ def _unique_names(items: list, field: str) -> list:
     return items
 
 
-def _softening(k0: float, lmax: float, fmax: float) -> str | None:
+#: ``"softening": true`` on a mount: fmax < k0*lmax is meant (DESIGN.md: refused "when a
+#: softening curve was not meant"); its tangent falls with deflection, and a working point
+#: past the peak has no equilibrium, which the physical checks then report.
+SofteningMeant = Annotated[bool, Field(strict=True, description="fmax < k0*lmax is meant: a softening law")]
+
+
+def softening_reason(k0: float, lmax: float, fmax: float) -> str | None:
     # Equality is the linear law; allow round-off in k0*lmax.
     linear = k0 * lmax
     if fmax < linear * (1.0 - 1e-12):
         return (
             f"fmax < k0*lmax gives a softening law (a < 0): fmax = {_num(fmax)} N but "
-            f"k0*lmax = {_num(linear)} N; raise fmax or lower k0 or lmax"
+            f"k0*lmax = {_num(linear)} N; raise fmax or lower k0 or lmax, or set \"softening\": true if it is meant"
         )
     return None
 
@@ -394,12 +400,13 @@ class RubberMount(_Model):
     n: ExponentVec3
     beta: Positive
     loss_angle_deg: LossAngle
+    softening: SofteningMeant = False
 
     @model_validator(mode="after")
     def _stiffening(self) -> RubberMount:
         problems = []
         for i in range(3):
-            reason = _softening(self.k0[i], self.lmax[i], self.fmax[i])
+            reason = None if self.softening else softening_reason(self.k0[i], self.lmax[i], self.fmax[i])
             if reason:
                 problems.append((("fmax", i), reason, self.fmax[i]))
         _raise_at("RubberMount", problems)
@@ -498,10 +505,11 @@ class RodMount(_Model):
     n: Exponent
     beta: Positive
     loss_angle_deg: LossAngle
+    softening: SofteningMeant = False
 
     @model_validator(mode="after")
     def _stiffening(self) -> RodMount:
-        reason = _softening(self.k0, self.lmax, self.fmax)
+        reason = None if self.softening else softening_reason(self.k0, self.lmax, self.fmax)
         _raise_at("RodMount", [(("fmax",), reason, self.fmax)] if reason else [])
         return self
 

@@ -151,8 +151,30 @@ def test_softening_rubber(example):
     errors = refused(edited(example, lambda d: d["mounts"][0]["fmax"].__setitem__(2, 1000.0)))
     assert errors == [
         "mounts[0].fmax[2]: fmax < k0*lmax gives a softening law (a < 0): fmax = 1000 N but "
-        "k0*lmax = 1480 N; raise fmax or lower k0 or lmax"
+        "k0*lmax = 1480 N; raise fmax or lower k0 or lmax, or set \"softening\": true if it is meant"
     ]
+
+
+def test_a_meant_softening_law_is_accepted_and_evaluated(example):
+    # DESIGN.md refuses fmax < k0*lmax "when a softening curve was not meant": the flag says it is.
+    # The tangent of f(l) = k0 l + a sign(l)|l|^n, a = (fmax - k0 lmax)/lmax^n < 0, is
+    # k_t = k0 + n a |l|^(n-1), which the static solution must show (DESIGN.md physics 1).
+    data = edited(example, lambda d: d["mounts"][0].update(softening=True) or d["mounts"][0]["fmax"].__setitem__(2, 1000.0))
+    spec = parse_system(data)
+    assert spec.mounts[0].softening is True
+    from models.evaluate import evaluate
+    from models.layout import batch_from_spec
+
+    ev = evaluate(batch_from_spec(spec))
+    m = spec.mounts[0]
+    k0, lmax, fmax, n = m.k0[2], m.lmax[2], 1000.0, m.n3[2]
+    a = (fmax - k0 * lmax) / lmax**n
+    w = abs(ev.idle.deflection[0, 0, 0, 2])
+    assert ev.idle.converged[0, 0] and w > 0
+    assert ev.idle.tangent[0, 0, 0, 2] == pytest.approx(k0 + n * a * w ** (n - 1), rel=1e-9)
+    assert ev.idle.tangent[0, 0, 0, 2] < k0  # it softens
+    with pytest.raises(SystemFileError):
+        parse_system(edited(example, lambda d: d["mounts"][0].update(softening="yes")))  # strictly a boolean
 
 
 def test_softening_rod(example):
