@@ -1,15 +1,21 @@
-"""Everything about one design: its nominal evaluation and its Monte Carlo cloud.
+"""Everything about one design: its nominal evaluation, its Monte Carlo cloud and its
+system file.
 
-Used by the API's ``GET /api/studies/{id}/designs/{k}`` and the viewer's detail page.
+Used by the API's ``GET /api/studies/{id}/designs/{k}`` (and ``.../system.json``) and the
+viewer's detail page.
 """
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
 
+from models.checks import parse_and_check
 from models.evaluate import EvaluationSettings, evaluate
 from models.excitation import ORDER, engine_speed_rad
+from models.layout import ParameterLayout
+from models.system import softening_reason
 from models.rigid import point_map
 from models.summary import evaluation_dict
 
@@ -88,19 +94,119 @@ def monte_carlo_cloud(study: Study, x: np.ndarray, samples: int = CLOUD_SAMPLES)
     return {"samples": samples, "redraws": sample_set.redraws, "values": cloud}
 
 
+def design_values(study: Study, x: np.ndarray) -> np.ndarray:
+    """The full parameter row of design x (the system's nominal values elsewhere): (1, P)."""
+    values = study.layout.matrix(1)
+    values[:, study.variable_columns] = x
+    return values
+
+
+def nominal_statics(ev) -> dict[str, Any]:  # noqa: ANN001 - an Evaluation of one system
+    """Whether the nominal working points converged: a load case that did not has no
+    deflections to show, and without the idle point the modes and responses mean nothing."""
+    return {"idle_converged": bool(ev.idle.converged[0, 0]),
+            "load_cases_converged": bool(ev.load_cases.converged[0].all())}
+
+
 def design_detail(study: Study, x: list[float] | np.ndarray, *, samples: int = CLOUD_SAMPLES) -> dict[str, Any]:
     """Nominal evaluation of design x (no scatter), its layout, seat-floor contributions and
     Monte Carlo cloud, as JSON-safe data."""
     x = np.asarray(x, dtype=float)
-    values = study.layout.matrix(1)
-    values[:, study.variable_columns] = x
-    batch = study.layout.assemble(values)
+    batch = study.layout.assemble(design_values(study, x))
     s = study.spec.settings
     ev = evaluate(batch, EvaluationSettings(s.tra_frequency_hz, tuple(s.sweep_rpm)))
     return finite({
         "x": dict(zip(study.variable_paths, x.tolist())),
         "evaluation": evaluation_dict(batch, ev),
+        "statics": nominal_statics(ev),
         "geometry": mount_geometry(batch),
         "seat_contributions": seat_contributions(batch, ev.idle_x, float(batch.idle_rpm[0])),
         "cloud": monte_carlo_cloud(study, x, samples),
     })
+
+
+# ------------------------------------------------------------------ the system file
+
+_PART = re.compile(r"([^.\[\]]+)((?:\[\d+\])*)")
+
+
+class DesignPathError(ValueError):
+    """A design-variable path that does not lead to a number of the system document."""
+
+
+def _child(node: Any, key: str, path: str) -> Any:
+    """A dict's field, or the list item of that ``name`` (``mounts.LHM``)."""
+    if isinstance(node, dict) and key in node:
+        return node[key]
+    if isinstance(node, list):
+        for item in node:
+            if isinstance(item, dict) and item.get("name") == key:
+                return item
+    raise DesignPathError(f"{path}: no {key!r} in the system document")
+
+
+def set_path(document: dict[str, Any], path: str, value: float) -> None:
+    """Write ``value`` at a parameter path (models.layout's: ``mounts.LHM.k0[2]``,
+    ``powertrain.inertia[0][1]``, ``effects[0].scale``) of a system document, in place.
+
+    List items are found by ``name`` (or by index in brackets); an inertia entry is written
+    to both symmetric places, as the layout has one path for both.
+    """
+    parts = path.split(".")
+    node: Any = document
+    for n, part in enumerate(parts):
+        m = _PART.fullmatch(part)
+        if m is None:
+            raise DesignPathError(f"{path}: cannot read the part {part!r}")
+        key, indices = m[1], [int(i) for i in re.findall(r"\d+", m[2])]
+        last = n == len(parts) - 1
+        if last and not indices:
+            parent = node if isinstance(node, dict) else None
+            if parent is None or not isinstance(parent.get(key), (int, float)):
+                raise DesignPathError(f"{path}: {key!r} is not a number of the system document")
+            parent[key] = value
+            return
+        node = _child(node, key, path)
+        if last and key == "inertia" and len(indices) == 2:
+            a, b = indices
+            node[a][b] = node[b][a] = value
+            return
+        for j, i in enumerate(indices):
+            if not isinstance(node, list) or i >= len(node):
+                raise DesignPathError(f"{path}: no item [{i}] in {key!r}")
+            if last and j == len(indices) - 1:
+                if not isinstance(node[i], (int, float)):
+                    raise DesignPathError(f"{path}: not a number of the system document")
+                node[i] = value
+                return
+            node = node[i]
+    raise DesignPathError(f"{path}: empty path")
+
+
+def design_system(study: Study, x: list[float] | np.ndarray, *, name: str | None = None,
+                  notes: str | None = None) -> dict[str, Any]:
+    """The study's system with design x applied: a ``mountopt.system/1`` document (SI).
+
+    Checked as ``mountopt evaluate`` checks a file (``models.checks.parse_and_check``):
+    SystemFileError with the field paths when the design is no valid system file, e.g. a
+    load case whose working point does not converge. A mount whose law the design makes
+    soften (fmax < k0·lmax) is marked ``"softening": true``, as the file format asks. The written file is read back: its
+    parameters are exactly the design's, so it evaluates to the design's nominal results.
+    """
+    x = np.asarray(x, dtype=float)
+    document = study.system.model_dump(mode="json", exclude_none=True)
+    for path, value in zip(study.variable_paths, x.tolist()):
+        set_path(document, path, value)
+    for mount in document["mounts"]:  # the study searched a softening law: the file says it is meant
+        laws = zip(*(np.broadcast_to(np.asarray(mount[k], dtype=float), (3,)) for k in ("k0", "lmax", "fmax")))
+        if any(softening_reason(*law) for law in laws):
+            mount["softening"] = True
+    if name is not None:
+        document["name"] = name
+    if notes is not None:
+        document["notes"] = notes
+    spec = parse_and_check(document)
+    layout = ParameterLayout.from_spec(spec)
+    if layout.paths != study.layout.paths or not np.array_equal(layout.nominal, design_values(study, x)[0]):
+        raise RuntimeError("the written system file does not read back as the design")  # a bug, not the input
+    return document

@@ -74,6 +74,21 @@ def axis_title(page, chart: str, axis: str) -> str:
     return page.evaluate("([id, a]) => document.getElementById(id).layout[a].title.text", [chart, axis])
 
 
+def converged_cloud(detail: dict, title: str) -> tuple[str, list[float], list[float]]:
+    """The cloud trace the design page should draw: its name, and LHSF_Z and RHSF_Z of the
+    samples whose statics converged (the others are no samples of the design)."""
+    values, n = detail["cloud"]["values"], detail["cloud"]["samples"]
+    ok = [bool(c) for c in values["converged"]]
+    name = f"{title}: {n} samples" if all(ok) else f"{title}: {sum(ok)} of {n} samples converged"
+    return name, [v for v, c in zip(values["LHSF_Z"], ok) if c], [v for v, c in zip(values["RHSF_Z"], ok) if c]
+
+
+def brush_y(page, frac: float) -> float:
+    """A y offset in the parallel-coordinates canvas: frac 0 at the top of the axes, 1 at the bottom."""
+    top, bottom = page.evaluate("[window.__viewer.parcoords.plotTop, window.__viewer.parcoords.plotBottom]")
+    return top + frac * (bottom - top)
+
+
 # --------------------------------------------------------------------------- tests
 
 
@@ -139,10 +154,10 @@ def test_clicking_a_point_opens_its_detail_with_the_api_frequencies(page, server
     assert [text for _, text in shown] == [f"{f:.2f}" for f in api_freqs]
     # The charts of the detail: layout with TRA, deflections with their limits, sweep, cloud, contributions.
     assert trace(page, "layout3d", "TRA") is not None
-    assert trace(page, "loadcases", "limit lmax") is not None
-    cloud = trace(page, "cloud", f"Pareto design #{k}: {detail['cloud']['samples']} samples")
-    assert cloud["x"] == pytest.approx(detail["cloud"]["values"]["LHSF_Z"])
-    assert cloud["y"] == pytest.approx(detail["cloud"]["values"]["RHSF_Z"])
+    assert trace(page, "loadcases", "lmax (force-law knee)") is not None
+    name, x, y = converged_cloud(detail, f"Pareto design #{k}")
+    cloud = trace(page, "cloud", name)
+    assert cloud["x"] == pytest.approx(x) and cloud["y"] == pytest.approx(y)
     sweep = trace(page, "sweep", f"Pareto design #{k}")
     assert len(sweep["x"]) == len(detail["evaluation"]["response"]["sweep"]["rpm"])
     page.screenshot(path=str(SHOTS / "detail.png"), full_page=True)
@@ -157,8 +172,9 @@ def test_any_stored_design_opens_with_its_full_detail(page, server):
     detail = server.get_json(f"/api/studies/{server.study_id}/generations/1/designs/3")
     shown = page.eval_on_selector_all(".modal-table td.freq", "tds => tds.map((td) => Number(td.dataset.value))")
     assert shown == pytest.approx(detail["evaluation"]["modes"]["frequencies_hz"], rel=1e-12)
-    cloud = trace(page, "cloud", f"Design 3 of generation 1: {detail['cloud']['samples']} samples")
-    assert cloud["x"] == pytest.approx(detail["cloud"]["values"]["LHSF_Z"])
+    name, x, y = converged_cloud(detail, "Design 3 of generation 1")
+    cloud = trace(page, "cloud", name)
+    assert cloud["x"] == pytest.approx(x) and cloud["y"] == pytest.approx(y)
     assert page.console.unexpected() == []
 
 
@@ -229,10 +245,10 @@ def test_brushing_the_parallel_coordinates_filters_the_other_charts(page, server
     box = overlay.bounding_box()
     # Brush the upper half of the first axis (the first objective) with the mouse.
     x = box["x"] + 46
-    page.mouse.move(x, box["y"] + 100)
+    page.mouse.move(x, box["y"] + brush_y(page, 0.01))
     page.mouse.down()
-    page.mouse.move(x, box["y"] + 180, steps=5)
-    page.mouse.move(x, box["y"] + 250, steps=5)
+    page.mouse.move(x, box["y"] + brush_y(page, 0.27), steps=5)
+    page.mouse.move(x, box["y"] + brush_y(page, 0.5), steps=5)
     page.mouse.up()
     page.wait_for_function("document.getElementById('brush-status').textContent.startsWith('brushed')")
     after = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
@@ -342,9 +358,9 @@ def test_a_running_study_updates_in_place_and_keeps_the_readers_choices(page, se
     overlay = page.locator("#parcoords canvas.pc-overlay")
     overlay.scroll_into_view_if_needed()
     box = overlay.bounding_box()
-    page.mouse.move(box["x"] + 46, box["y"] + 100)
+    page.mouse.move(box["x"] + 46, box["y"] + brush_y(page, 0.01))
     page.mouse.down()
-    page.mouse.move(box["x"] + 46, box["y"] + 330, steps=8)
+    page.mouse.move(box["x"] + 46, box["y"] + brush_y(page, 0.76), steps=8)
     page.mouse.up()
     page.wait_for_function("document.getElementById('brush-status').textContent.startsWith('brushed')")
     page.evaluate("window.__marker = 'still the same page'")
@@ -500,3 +516,203 @@ def test_no_page_scrolls_sideways_on_a_phone(browser, server):
             assert width <= 390, (path, width)
     finally:
         context.close()
+
+
+# ------------------------------------------------- failed designs, system file, layout, labels
+
+
+def generation_record(server, study_id: int, generation: int = 1) -> dict:
+    return server.get_json(f"/api/studies/{study_id}/generations?offset={generation - 1}&limit=1")[0]["record"]
+
+
+def figure(page, label: str) -> str:
+    """The first design's cell of a key-figures row."""
+    return page.evaluate("""(label) => {
+        const row = Array.from(document.querySelectorAll('.summary-table tbody tr')).find((r) => r.cells[0].textContent === label);
+        return row ? row.cells[1].textContent : null;
+    }""", label)
+
+
+def test_a_design_without_a_valid_sample_shows_failed_not_penalties(page, server):
+    sid = server.study_id
+    record = generation_record(server, sid)
+    # the solver's failed-sample share is the last constraint column: 1 = no sample evaluated
+    i = next(i for i, g in enumerate(record["G"]) if g[-1] == 1.0)
+    assert max(record["F"][i]) == 1e30  # the penalty the page must not show as a result
+    detail = server.get_json(f"/api/studies/{sid}/generations/1/designs/{i}")
+    assert detail["samples"] == {"total": 6, "valid": 0, "failed_share": 1.0}
+    page.goto(f"{server.url}/design.html?study={sid}&gen=1&i={i}")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.is_visible("#validity")
+    assert page.inner_text("#validity").startswith("No valid sample: the statics did not converge in any sample (0 of 6).")
+    assert "failed: no valid sample" in page.inner_text("#summary-line")
+    text = page.inner_text("main")
+    for penalty in ("e+30", "e+33", "1e30", "-0\t"):
+        assert penalty not in text, penalty
+    objectives = server.get_json(f"/api/studies/{sid}")["objective_names"]
+    cells = [c for c in page.eval_on_selector_all(".summary-table td", "tds => tds.map((t) => t.textContent)") if c == "— (no valid sample)"]
+    assert len(cells) == len(objectives) == 6
+    # load cases whose nominal statics did not converge: hatched grey, named, out of the maximum
+    unconverged = [c for c, v in detail["evaluation"]["load_cases"].items() if not v["converged"]]
+    assert unconverged and all(detail["evaluation"]["load_cases"][c]["newton_iterations"] == -1 for c in unconverged)
+    bars = page.evaluate("document.getElementById('loadcases').data.map((t) => [t.name, t.marker?.pattern?.shape || ''])")
+    for c in unconverged:
+        assert [f"{c} (did not converge)", "/"] in bars and [c, ""] not in [b for b in bars]
+    assert figure(page, "Max mount deflection") == f"— (did not converge: {', '.join(unconverged)})"
+    assert f"Hatched grey: {', '.join(unconverged)}" in page.inner_text("#lc-note")
+    # the cloud: only converged samples, with the counts in the labels
+    name, x, _ = converged_cloud(detail, f"Design {i} of generation 1")
+    converged = sum(bool(c) for c in detail["cloud"]["values"]["converged"])
+    assert name == f"Design {i} of generation 1: {converged} of 200 samples converged"
+    assert trace(page, "cloud", name)["x"] == pytest.approx(x)
+    hidden = page.evaluate("(n) => document.getElementById('cloud').data.find((t) => t.name === n)?.visible",
+                           f"Design {i} of generation 1: {200 - converged} of 200 not converged (no result)")
+    assert hidden == "legendonly"
+    page.screenshot(path=str(SHOTS / "detail-failed.png"), full_page=True)
+    assert page.console.unexpected() == []
+
+
+def test_one_valid_sample_has_a_mean_but_no_stdv(page, server):
+    """STDV with ddof = 1 of one valid sample is stored as the penalty: shown as such."""
+    fake = FakeStudy(server.storage, population=4, generations=1, seed=8)
+    study = fake.study
+    n_obj, n_con = len(study.objective_names), len(study.constraint_names)
+    X = fake.lo + (fake.hi - fake.lo) * fake.rng.random((4, fake.lo.size))
+    F = [[4.2 if "mean" in name else 1e30 for name in study.objective_names]] * 4
+    G = [[-0.5] * n_con + [5 / 6]] * 4  # 5 of the 6 samples failed
+    server.storage.record_generation(fake.id, fake.wid, {
+        "generation": 1, "n_evals": 4, "n_systems": 24, "elapsed_s": 1.0, "hypervolume": 0.0, "feasible": 0,
+        "population": 4, "redraws": 0, "X": X.tolist(), "F": F, "G": G, "rank": [0, 1, 2, 3]}, None)
+    assert server.get_json(f"/api/studies/{fake.id}/generations/1/designs/0")["samples"]["valid"] == 1
+    page.goto(f"{server.url}/design.html?study={fake.id}&gen=1&i=0")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.inner_text("#validity").startswith("1 of 6 samples valid")
+    assert figure(page, "TRA decoupling index MEAN (optimisation)") == "4.2"
+    assert figure(page, "TRA decoupling index STDV (optimisation)") == "— (one valid sample)"
+    assert figure(page, "Chassis kinetic energy (RMS over sweep) STDV (optimisation)") == "— (one valid sample)"
+    assert n_obj == 6 and "e+30" not in page.inner_text("#figures")
+    fake.end("cancelled")
+    assert page.console.unexpected() == []
+
+
+def test_the_wheel_over_the_3d_layout_scrolls_the_page(page, server):
+    page.goto(f"{server.url}/design.html?study={server.study_id}&k=0")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    names = page.evaluate("document.getElementById('layout3d').data.filter((t) => t.showlegend !== false).map((t) => t.name)")
+    assert {"mount u axes", "mount v axes", "mount w axes"} <= set(names)
+    box = page.locator("#layout3d").bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    eye = page.evaluate("JSON.stringify(document.getElementById('layout3d')._fullLayout.scene.camera.eye)")
+    before = page.evaluate("window.scrollY")
+    page.mouse.wheel(0, 300)
+    page.wait_for_function("(y) => window.scrollY > y", arg=before, timeout=5_000)
+    assert page.evaluate("window.scrollY") >= before + 100
+    assert page.evaluate("JSON.stringify(document.getElementById('layout3d')._fullLayout.scene.camera.eye)") == eye  # no zoom
+    assert page.console.unexpected() == []
+
+
+def _system_file_designs(server, sid):
+    """(address query, detail) of stored designs with and without a system file: the Pareto
+    designs, then generation 1."""
+    found = {}
+    for d in server.get_json(f"/api/studies/{sid}/pareto")["designs"]:
+        detail = server.get_json(f"/api/studies/{sid}/designs/{d['k']}")
+        found.setdefault(not detail["system_file"]["errors"], (f"k={d['k']}", detail))
+    for i in range(len(generation_record(server, sid)["X"])):
+        if len(found) == 2:
+            break
+        detail = server.get_json(f"/api/studies/{sid}/generations/1/designs/{i}")
+        found.setdefault(not detail["system_file"]["errors"], (f"gen=1&i={i}", detail))
+    return found
+
+
+def test_the_system_file_link_downloads_the_design(page, server):
+    from models.system import parse_system
+
+    sid = server.study_id
+    found = _system_file_designs(server, sid)
+    assert set(found) == {True, False}  # the study has designs of both kinds
+    query, detail = found[True]
+    page.goto(f"{server.url}/design.html?study={sid}&{query}")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.is_visible("#system-file") and page.inner_text("#system-file") == "Download system file"
+    assert page.get_attribute("#system-file", "href") == detail["system_file"]["path"]
+    with page.expect_download() as info:
+        page.click("#system-file")
+    assert info.value.suggested_filename == detail["system_file"]["filename"]
+    document = json.loads(Path(info.value.path()).read_text())
+    assert document["format"] == "mountopt.system/1"
+    system = parse_system(document)
+    mounts = {m.name: m for m in system.mounts}
+    assert mounts["LHM"].k0[2] == detail["x"]["mounts.LHM.k0[2]"] and mounts["LTR"].lmax == detail["x"]["mounts.LTR.lmax"]
+    assert mounts["RHM"].position[1] == detail["x"]["mounts.RHM.position[1]"]
+    # a design no system file may hold (a load case without equilibrium): the reason instead of the link
+    query, detail = found[False]
+    page.goto(f"{server.url}/design.html?study={sid}&{query}")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.is_hidden("#system-file")
+    note = page.inner_text("#system-file-note")
+    assert note.startswith("No system file: this design cannot be written as a mountopt.system/1 file (")
+    assert detail["system_file"]["errors"][0] in note and "did not converge" in note
+    assert page.console.unexpected() == []
+
+
+def test_load_cases_show_lmax_as_the_knee_and_the_deflection_constraint(page, server):
+    page.goto(f"{server.url}/design.html?study={server.study_id}&k=0")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    limit = trace(page, "loadcases", "constraint: max deflection MEAN ≤ 12.0 mm")  # the study's 0.012 m
+    assert limit is not None and limit["y"] == [12.0, 12.0]
+    assert trace(page, "loadcases", "limit lmax") is None and trace(page, "loadcases", "lmax (force-law knee)") is not None
+    assert figure(page, "Worst deflection / lmax") is None and figure(page, "Worst deflection / lmax (force-law knee)").endswith(" %")
+    detail = server.get_json(f"/api/studies/{server.study_id}/designs/0")
+    assert figure(page, "Max mount deflection / study constraint") == f"{100 * detail['evaluation']['max_mount_deflection_m'] / 0.012:.0f} %"
+    assert page.console.unexpected() == []
+
+
+def test_parallel_coordinates_labels_fit_and_name_their_axis(page, server):
+    open_study(page, server)
+    boxes = page.evaluate("""(() => {
+        const pc = window.__viewer.parcoords, s = Math.SQRT1_2;
+        return pc.dims.map((d, j) => {
+            const x0 = pc.x(j) - 2, y0 = pc.top - 22;  // the label's start, at 45°
+            return {shown: d.shown, full: d.full, left: x0, right: x0 + d.shownWidth * s, top: y0 - d.shownWidth * s - 11,
+                    width: pc.width, spacing: pc.dims.length > 1 ? pc.x(1) - pc.x(0) : 0};
+        });
+    })()""")
+    assert len(boxes) == 36  # 6 objectives, 30 variables
+    assert all(b["top"] >= 0 and b["right"] <= b["width"] for b in boxes)  # on the canvas, none cut at the top
+    # parallel labels at 45° stand apart by spacing·sin 45°: more than a line of text
+    assert boxes[0]["spacing"] * 0.7071 >= 14
+    shown = [b["shown"] for b in boxes[:6]]
+    assert shown[:3] == ["TRA index MEAN", "TRA index STDV", "chassis KE MEAN [mJ]"]
+    assert shown[4] == "LHSF_Z accel MEAN [dB]" and not any(s.endswith("…") for s in shown)
+    # the full name is the tooltip of the label
+    overlay = page.locator("#parcoords canvas.pc-overlay")
+    overlay.scroll_into_view_if_needed()
+    box = overlay.bounding_box()
+    # 40 px along the fifth label from its start, 4 px into its glyphs (across the 45° baseline)
+    page.mouse.move(box["x"] + boxes[4]["left"] + 25.5, box["y"] + page.evaluate("window.__viewer.parcoords.top") - 22 - 31.1)
+    assert page.get_attribute("#parcoords canvas.pc-overlay", "title") == \
+        "Acceleration LHSF_Z MEAN [dB re 1 m/s²] (point_accel_db[LHSF.z].mean)"
+    assert page.console.unexpected() == []
+
+
+def test_the_list_shows_the_eta_of_a_running_study_and_deletes_a_study(page, server):
+    fake = FakeStudy(server.storage, population=12, generations=3, seed=9)
+    fake.record(1)
+    items = {s["id"]: s for s in server.get_json("/api/studies?limit=1000")["items"]}
+    assert items[fake.id]["status"] == "running" and items[fake.id]["eta_s"] >= 0
+    assert items[server.study_id]["eta_s"] is None  # succeeded: no estimate
+    page.goto(server.url + "/")
+    row = page.wait_for_selector(f"#studies tbody tr[data-id='{fake.id}']")
+    eta = row.query_selector(".eta").inner_text()
+    assert eta.startswith(" · ETA ") and eta.split("ETA ")[1].split()[-1] in ("s", "min")
+    assert row.query_selector("button[aria-label^='Delete']") is None  # running: cancel first
+    fake.end("cancelled")
+    page.click("#refresh")
+    page.wait_for_selector(f"#studies tbody tr[data-id='{fake.id}'][data-status='cancelled']")
+    page.once("dialog", lambda d: d.accept() if d.message.startswith(f"Delete study {fake.id} ") else d.dismiss())
+    page.click(f"#studies tbody tr[data-id='{fake.id}'] button[aria-label='Delete study {fake.id}']")
+    page.wait_for_selector(f"#studies tbody tr[data-id='{fake.id}']", state="detached")
+    assert api_error(server, f"/api/studies/{fake.id}")[0] == 404
+    assert page.console.unexpected() == []

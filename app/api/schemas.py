@@ -67,8 +67,14 @@ class StudySummary(BaseModel):
     finished_at: dt.datetime | None
 
 
-class StudyPage(BaseModel):
-    items: list[StudySummary]
+class StudyListItem(StudySummary):
+    """A study of the list, with the estimate the list shows for a running one."""
+
+    eta_s: MaybeFloat = Field(default=None, description="estimated seconds to completion (running studies)")
+
+
+class StudyListPage(BaseModel):
+    items: list[StudyListItem]
     total: int
     limit: int
     offset: int

@@ -22,10 +22,10 @@ from fastapi.responses import StreamingResponse
 
 from ..storage import NotFound, Storage, json_safe
 from .deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
-from .errors import ApiError, read_json
+from .errors import ApiError, SafeJSONResponse, read_json
 from .schemas import (StudyValidated, CancelPublic, ErrorResponse, GenerationPublic, GenerationSummary, MessageResponse,
-                      ParetoDesignPublic, ParetoExport, ParetoPublic, Status, StudyCreated, StudyPage, StudyPublic,
-                      StudySummary)
+                      ParetoDesignPublic, ParetoExport, ParetoPublic, Status, StudyCreated, StudyListItem, StudyListPage,
+                      StudyPublic, StudySummary)
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
 
@@ -221,14 +221,20 @@ async def validate_study(request: Request, settings: SettingsDep, principal: Pri
                           generations=study.generations, samples=study.samples)
 
 
-@router.get("", response_model=StudyPage, responses=AUTH, summary="List studies, newest first (paged)")
+def _list_item(storage: Storage, row) -> StudyListItem:  # noqa: ANN001
+    # Only a running study has an ETA, so only its generation times are read.
+    eta = _eta(row, storage.generation_summaries(row.id)) if row.status == "running" else None
+    return StudyListItem(**StudySummary.model_validate(row).model_dump(), eta_s=eta)
+
+
+@router.get("", response_model=StudyListPage, responses=AUTH, summary="List studies, newest first (paged)")
 def list_studies(storage: StorageDep, settings: SettingsDep, principal: PrincipalDep,
                  limit: Annotated[int, Query(ge=1, le=1000)] = 50,
                  offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
-                 status: Status | None = None) -> StudyPage:
+                 status: Status | None = None) -> StudyListPage:
     limit = min(limit, settings.max_page_size)
     rows, total = storage.list_studies(owner=principal.owner, status=status, limit=limit, offset=offset)
-    return StudyPage(items=[StudySummary.model_validate(r) for r in rows], total=total, limit=limit, offset=offset)
+    return StudyListPage(items=[_list_item(storage, r) for r in rows], total=total, limit=limit, offset=offset)
 
 
 @router.get("/{study_id}", response_model=StudyPublic, responses=NOT_FOUND,
@@ -326,30 +332,57 @@ def _pareto(storage: Storage, row) -> ParetoPublic:  # noqa: ANN001
                         designs=_live_front(last.record or {}, names))
 
 
-@router.get("/{study_id}/designs/{k}", responses=NOT_FOUND,
-            summary="Full evaluation of Pareto design k: modes, energy table, TRA, load cases, sweep, Monte Carlo cloud")
-def get_design(study_id: StudyId, k: DesignK, storage: StorageDep, principal: PrincipalDep) -> dict[str, Any]:
-    row = storage.get_study(study_id, owner=principal.owner)
-    cached = storage.design_detail(study_id, k)
-    if cached is not None:
-        return cached
-    design = storage.pareto_design(study_id, k)
-    study = _studies.get(row)
+def _sample_validity(failed_share: Any, samples: int | None) -> dict[str, Any] | None:
+    """How many of the optimisation's samples of a design evaluated: the viewer shows the
+    penalties of a design without valid samples as failed, not as results."""
+    if not isinstance(failed_share, (int, float)) or not math.isfinite(failed_share) or not samples:
+        return None
+    share = min(max(float(failed_share), 0.0), 1.0)
+    return {"total": samples, "valid": int(round((1.0 - share) * samples)), "failed_share": share}
+
+
+def _pareto_x(study, design, study_id: int, k: int) -> list[float]:  # noqa: ANN001
     x_by_path = design.design.get("x") or {}
     x = [x_by_path.get(p) for p in study.variable_paths]
     if any(v is None for v in x):
         raise NotFound(f"Pareto design {k} of study {study_id} has no complete design vector")
+    return x
+
+
+@router.get("/{study_id}/designs/{k}", responses=NOT_FOUND,
+            summary="Full evaluation of Pareto design k: modes, energy table, TRA, load cases, sweep, Monte Carlo cloud")
+def get_design(study_id: StudyId, k: DesignK, storage: StorageDep, principal: PrincipalDep) -> dict[str, Any]:
+    row = storage.get_study(study_id, owner=principal.owner)
+    design = storage.pareto_design(study_id, k)
+    study = _studies.get(row)
+    x = _pareto_x(study, design, study_id, k)
+    failed = (design.design.get("constraints") or {}).get("failed_share")
+    # Not cached with the detail: details stored before these fields lack them.
+    extra = {"samples": _sample_validity(failed, study.samples),
+             "system_file": _system_file_status(study, x, row, *_pareto_file(study_id, k))}
+    cached = storage.design_detail(study_id, k)
+    if cached is not None:
+        return {**cached, **extra}
     from solver.details import design_detail
 
     detail = json_safe({"study_id": study_id, "k": k, "feasible": design.feasible,
                         "objectives": design.design.get("objectives"), "reevaluated": design.design.get("reevaluated"),
                         **design_detail(study, x)})
     storage.put_design_detail(study_id, k, detail)
-    return detail
+    return {**detail, **extra}
 
 
 GenerationN = Annotated[int, Path(ge=1, le=INT32_MAX, description="the generation, from 1")]
 DesignI = Annotated[int, Path(ge=0, le=INT32_MAX, description="the design's index in that generation's population")]
+
+
+def _population_design(storage: Storage, row, g: int, i: int) -> tuple[Any, dict[str, Any]]:  # noqa: ANN001
+    """The loaded study and the stored record of design i of generation g."""
+    record = storage.generation(row.id, g).record
+    population = record.get("X") or []
+    if i >= len(population):
+        raise NotFound(f"generation {g} of study {row.id} has {len(population)} designs, no design {i}")
+    return _studies.get(row), record
 
 
 @router.get("/{study_id}/generations/{g}/designs/{i}", responses=NOT_FOUND,
@@ -357,18 +390,92 @@ DesignI = Annotated[int, Path(ge=0, le=INT32_MAX, description="the design's inde
 def get_population_design(study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep,
                           principal: PrincipalDep) -> dict[str, Any]:
     row = storage.get_study(study_id, owner=principal.owner)
-    record = storage.generation(study_id, g).record
-    population = record.get("X") or []
-    if i >= len(population):
-        raise NotFound(f"generation {g} of study {study_id} has {len(population)} designs, no design {i}")
-    study = _studies.get(row)
+    study, record = _population_design(storage, row, g, i)
     from solver.details import design_detail
 
     constraints = record["G"][i]
+    # The solver appends the failed-sample share to the constraints (solver/robust.py).
+    failed = constraints[-1] if len(constraints) == len(study.constraint_names) + 1 else None
     return json_safe({"study_id": study_id, "generation": g, "index": i,
                       "feasible": all(v <= 0.0 for v in constraints),
                       "objectives": dict(zip(study.objective_names, record["F"][i])),
-                      **design_detail(study, population[i])})
+                      "samples": _sample_validity(failed, study.samples),
+                      "system_file": _system_file_status(study, record["X"][i], row, *_population_file(study_id, g, i)),
+                      **design_detail(study, record["X"][i])})
+
+
+# ------------------------------------------------------------------ system files of designs
+
+def _pareto_file(study_id: int, k: int) -> tuple[str, str, str]:
+    """What the file holds, its address and its download name."""
+    return (f"Pareto design {k}", f"/api/studies/{study_id}/designs/{k}/system.json",
+            f"study-{study_id}-design-{k}-system.json")
+
+
+def _population_file(study_id: int, g: int, i: int) -> tuple[str, str, str]:
+    return (f"design {i} of generation {g}", f"/api/studies/{study_id}/generations/{g}/designs/{i}/system.json",
+            f"study-{study_id}-gen-{g}-design-{i}-system.json")
+
+
+SYSTEM_FILE = {**NOT_FOUND,
+               200: {"content": {"application/json": {}}, "description": "a mountopt.system/1 document (attachment)"},
+               409: {"model": ErrorResponse,
+                     "description": "the design is no valid system file: the system's field paths and reasons "
+                                    "(e.g. a load case without equilibrium)"}}
+
+
+def _system_document(study, x: list[float], row, what: str) -> dict[str, Any]:  # noqa: ANN001
+    """The study's system with design x applied; SystemFileError when no file may hold it."""
+    from solver.details import design_system
+
+    name = f"{study.system.name} · {what} of study {row.id}"
+    if len(name) > 200:  # the system file's limit on a name
+        name = f"{what} of study {row.id}"[:200]
+    notes = (f"The system of study {row.id} ({row.name}) with the {len(study.variable_paths)} design variables of "
+             f"its {what} applied; written by mountopt.")
+    return design_system(study, x, name=name, notes=notes)
+
+
+def _system_file(study, x: list[float], row, what: str, filename: str) -> SafeJSONResponse:  # noqa: ANN001
+    """The design's system file as a download (docs/viewer.md)."""
+    from models.system import SystemFileError
+
+    try:
+        document = _system_document(study, x, row, what)
+    except SystemFileError as exc:
+        raise ApiError(409, exc.errors) from None  # paths in the system file, as mountopt evaluate names them
+    return SafeJSONResponse(document, headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+
+
+def _system_file_status(study, x: list[float], row, what: str, path: str, filename: str) -> dict[str, Any]:  # noqa: ANN001
+    """Whether the design page can offer the system file: its address, or why not (the
+    page then says so instead of offering a download that would be an error)."""
+    from models.system import SystemFileError
+
+    try:
+        _system_document(study, x, row, what)
+    except SystemFileError as exc:
+        return {"path": path, "filename": filename, "errors": list(exc.errors)}
+    return {"path": path, "filename": filename, "errors": []}
+
+
+@router.get("/{study_id}/designs/{k}/system.json", response_class=SafeJSONResponse, responses=SYSTEM_FILE,
+            summary="Pareto design k as a mountopt.system/1 file: the study's system with its design variables")
+def get_design_system(study_id: StudyId, k: DesignK, storage: StorageDep, principal: PrincipalDep) -> SafeJSONResponse:
+    row = storage.get_study(study_id, owner=principal.owner)
+    design = storage.pareto_design(study_id, k)
+    study = _studies.get(row)
+    return _system_file(study, _pareto_x(study, design, study_id, k), row, *_pareto_file(study_id, k)[::2])
+
+
+@router.get("/{study_id}/generations/{g}/designs/{i}/system.json", response_class=SafeJSONResponse,
+            responses=SYSTEM_FILE,
+            summary="Design i of generation g as a mountopt.system/1 file: the study's system with its design variables")
+def get_population_design_system(study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep,
+                                 principal: PrincipalDep) -> SafeJSONResponse:
+    row = storage.get_study(study_id, owner=principal.owner)
+    study, record = _population_design(storage, row, g, i)
+    return _system_file(study, record["X"][i], row, *_population_file(study_id, g, i)[::2])
 
 
 def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterator[str]:

@@ -85,5 +85,6 @@ export const api = {
   submit: (text) => postJSON("/api/studies", text),
   validate: (text) => postJSON("/api/studies/validate", text),
   cancel: (id) => postJSON(`/api/studies/${id}/cancel`),
+  deleteStudy: (id) => deleteJSON(`/api/studies/${id}`),
   csvUrl: (id) => `/api/studies/${id}/export.csv`,
 };

@@ -5,9 +5,11 @@ import { $, el, params, setStatus } from "./dom.js";
 import { loadDesign } from "./design/source.js";
 import { drawLayout } from "./design/layout3d.js";
 import { modalTable } from "./design/modal-table.js";
-import { drawLoadCases } from "./design/load-cases.js";
+import { constraintLabel, deflectionConstraint, drawLoadCases, LMAX_NAME } from "./design/load-cases.js";
 import { drawCloud, drawContributions, drawSweep } from "./design/response.js";
 import { summaryTable } from "./design/summary.js";
+import { showSystemFile } from "./design/system-file.js";
+import { idleConverged, sampleCounts, unconvergedCases, validityNotes } from "./design/validity.js";
 
 const t0 = performance.now();
 const q = params();
@@ -55,6 +57,33 @@ async function comparedDesign() {
   }
 }
 
+// Every number of the page that is no result, said once at the top (per design when comparing).
+function showValidity(designs) {
+  const notes = designs.flatMap((d) => validityNotes(d).map((n) => ({ ...n, text: designs.length > 1 ? `${d.title}: ${n.text}` : n.text })));
+  const box = $("#validity");
+  box.replaceChildren(...notes.map((n) => el("p", { class: n.kind }, n.text)));
+  box.className = `validity ${notes.some((n) => n.kind === "failed") ? "failed" : "partial"}`;
+  box.hidden = !notes.length;
+}
+
+function loadCaseNote(designs, constraint) {
+  const parts = [`Black ticks: ${LMAX_NAME}, the deflection where an axis's force law reaches fmax; a reference, not a limit.`];
+  parts.push(constraint ? `Red dashed: the study's ${constraintLabel(constraint)}${constraint.stat === "std" ? " (a STDV, not drawn)" : ""}.`
+    : "The study has no max_mount_deflection constraint.");
+  const failed = [...new Set(designs.flatMap(unconvergedCases))];
+  if (failed.length) parts.push(`Hatched grey: ${failed.join(", ")}, whose statics did not converge (the last Newton iterate, cut off at the top).`);
+  $("#lc-note").textContent = parts.join(" ");
+}
+
+function summaryLine(study, design) {
+  const ev = design.evaluation;
+  const s = sampleCounts(design);
+  const parts = [study.name, design.feasible ? "feasible" : "infeasible"];
+  if (s && s.valid < s.total) parts.push(s.valid ? `${s.valid} of ${s.total} samples valid` : "failed: no valid sample");
+  if (ev && idleConverged(design)) parts.push(`bounce ${ev.modes.bounce_hz.toFixed(2)} Hz`, `TRA index ${ev.tra.index.toFixed(3)}`);
+  return parts.join(" · ");
+}
+
 async function main() {
   if (!studyId) return fail("No study in the address: open a design from its study's page.");
   $("#back").href = `/study.html?id=${studyId}`;
@@ -74,10 +103,11 @@ async function main() {
   $("#crumb-study").textContent = `study ${study.id}`;
   $("#crumb-study").href = `/study.html?id=${study.id}`;
   $("#title").textContent = designs.length > 1 ? `${designs[0].title} vs ${designs[1].title}` : design.title;
-  const ev = design.evaluation;
-  setStatus($("#summary-line"), `${study.name} · ${design.feasible ? "feasible" : "infeasible"}`
-    + (ev ? ` · bounce ${ev.modes.bounce_hz.toFixed(2)} Hz · TRA index ${ev.tra.index.toFixed(3)}` : ""));
+  setStatus($("#summary-line"), summaryLine(study, design));
+  showSystemFile($("#system-file"), $("#system-file-note"), design);
   fillCompareMenu(pareto, design.ref.k);
+  showValidity(designs);
+  const constraint = deflectionConstraint(study.constraint_names);
   const notes = [];
   if (design.ref.k === undefined) {
     notes.push("This design is not on the final Pareto front: its statistics are the optimisation's "
@@ -86,10 +116,11 @@ async function main() {
   if (second?.error) notes.push(`No comparison: could not load Pareto design ${q.get("vs")} (${second.error}).`);
   $("#notice").hidden = !notes.length;
   $("#notice").textContent = notes.join(" ");
-  $("#figures").replaceChildren(summaryTable(designs, pareto.objective_names));
+  $("#figures").replaceChildren(summaryTable(designs, pareto.objective_names, constraint));
   modalSection(designs);
   await drawLayout($("#layout3d"), designs[0], designs[1] || null);
-  await drawLoadCases($("#loadcases"), designs[0], designs[1] || null);
+  await drawLoadCases($("#loadcases"), designs[0], designs[1] || null, constraint);
+  loadCaseNote(designs, constraint);
   await drawSweep($("#sweep"), designs);
   await drawCloud($("#cloud"), designs);
   await drawContributions($("#contrib-bars"), $("#contrib-polar"), designs);

@@ -9,10 +9,32 @@ const FAST_POLL_MS = 2000;
 const SLOW_POLL_MS = 15000;
 let timer = null;
 
+// "45 s", "3 min 05 s", "2 h 10 min": an estimate, so no more precision than that.
+export function duration(seconds) {
+  const s = Math.max(0, Math.round(seconds));
+  if (s < 60) return `${s} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${String(s % 60).padStart(2, "0")} s`;
+  return `${Math.floor(s / 3600)} h ${String(Math.floor((s % 3600) / 60)).padStart(2, "0")} min`;
+}
+
 function progressCell(s) {
   const pct = Math.round((s.progress || 0) * 100);
   const bar = el("progress", { max: "100", value: String(pct), "aria-label": `study ${s.id} progress` });
-  return el("td", { class: "text" }, bar, ` ${s.generations_done}/${s.generations_total} gen · ${pct} %`);
+  // The API estimates from the last generations' pace (running studies only).
+  const eta = s.status === "running" && Number.isFinite(s.eta_s)
+    ? el("span", { class: "eta", title: "estimated time to completion, from the pace of the last generations" }, ` · ETA ${duration(s.eta_s)}`) : "";
+  return el("td", { class: "text" }, bar, ` ${s.generations_done}/${s.generations_total} gen · ${pct} %`, eta);
+}
+
+async function deleteStudy(s, button) {
+  if (!window.confirm(`Delete study ${s.id} “${s.name}” and all its results? This cannot be undone.`)) return;
+  button.disabled = true;
+  try {
+    await api.deleteStudy(s.id);
+  } catch (e) {
+    setStatus($("#list-status"), `Could not delete study ${s.id}: ${e.message}`, "errors");
+  }
+  refresh();
 }
 
 function actions(s) {
@@ -26,6 +48,10 @@ function actions(s) {
         refresh();
       },
     }, "Cancel"));
+  }
+  if (s.status !== "running") {  // a running study is cancelled first: its worker holds it
+    td.append(" ", el("button", { type: "button", class: "secondary danger", "aria-label": `Delete study ${s.id}`,
+      onclick: (ev) => deleteStudy(s, ev.target) }, "Delete"));
   }
   return td;
 }

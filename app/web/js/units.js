@@ -1,13 +1,14 @@
 // Units as NVH engineers read them. Inside the API everything is SI (m, N/m, J, Hz);
 // the viewer shows mm, N/mm, mJ, Hz and dB re 1 m/s².
 
+// compact and compactUnit: for axis labels with little room (parallel coordinates).
 const METRICS = {
-  tra_index: { label: "TRA decoupling index", unit: "–", scale: 1 },
-  chassis_ke_rms: { label: "Chassis kinetic energy (RMS over sweep)", unit: "mJ", scale: 1e3 },
-  point_accel_db: { label: "Acceleration", unit: "dB re 1 m/s²", scale: 1 },
-  bounce_hz: { label: "Bounce frequency", unit: "Hz", scale: 1 },
-  max_mount_deflection: { label: "Max mount deflection", unit: "mm", scale: 1e3 },
-  max_rotation_deg: { label: "Max powertrain rotation", unit: "°", scale: 1 },
+  tra_index: { label: "TRA decoupling index", compact: "TRA index", unit: "–", scale: 1 },
+  chassis_ke_rms: { label: "Chassis kinetic energy (RMS over sweep)", compact: "chassis KE", unit: "mJ", scale: 1e3 },
+  point_accel_db: { label: "Acceleration", compact: "accel", unit: "dB re 1 m/s²", compactUnit: "dB", scale: 1 },
+  bounce_hz: { label: "Bounce frequency", compact: "bounce", unit: "Hz", scale: 1 },
+  max_mount_deflection: { label: "Max mount deflection", compact: "max deflection", unit: "mm", scale: 1e3 },
+  max_rotation_deg: { label: "Max powertrain rotation", compact: "max rotation", unit: "°", scale: 1 },
 };
 
 const STATS = { mean: "MEAN", std: "STDV" };
@@ -23,6 +24,7 @@ export function objectiveInfo(name) {
   const base = METRICS[metric] || { label: metric, unit: "", scale: 1 };
   const where = arg ? ` ${arg.replace(".", " ").toUpperCase().replace(/ ([XYZ])$/, "_$1")}` : "";
   const statLabel = STATS[stat] || stat;
+  const unit = base.compactUnit || base.unit;
   return {
     name,
     metric,
@@ -31,6 +33,9 @@ export function objectiveInfo(name) {
     unit: base.unit,
     short: `${metric}${arg ? `[${arg}]` : ""}${statLabel ? " " + statLabel : ""}${rest}`,
     label: `${base.label}${where}${statLabel ? " " + statLabel : ""}${rest}`,
+    // "LHSF_Z accel MEAN [dB]"
+    compact: `${where.trim()}${where ? " " : ""}${base.compact || metric}${statLabel ? " " + statLabel : ""}${rest}`
+      + (unit && unit !== "–" ? ` [${unit}]` : ""),
   };
 }
 
@@ -51,12 +56,12 @@ const VARS = {
 
 export function variableInfo(path) {
   const m = /^mounts\.([^.]+)\.([a-z_0-9]+)(?:\[(\d+)\])?$/i.exec(path);
-  if (!m) return { name: path, short: path, label: path, unit: "", scale: 1 };
+  if (!m) return { name: path, short: path, label: path, compact: path, unit: "", scale: 1 };
   const [, mount, field, index] = m;
   const v = VARS[field] || { unit: "", scale: 1, axes: [] };
   const axis = index !== undefined ? v.axes[Number(index)] ?? index : "";
   const short = `${mount} ${field}${axis ? " " + axis : ""}`;
-  return { name: path, short, label: short, unit: v.unit, scale: v.scale };
+  return { name: path, short, label: short, compact: v.unit ? `${short} [${v.unit}]` : short, unit: v.unit, scale: v.scale };
 }
 
 export function fmt(value, digits = 3) {

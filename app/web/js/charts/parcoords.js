@@ -1,11 +1,15 @@
 // Parallel coordinates of the objectives and the design variables on a 2D canvas.
 // Brushing: drag along an axis to select a range (one per axis); click an axis without
 // dragging to clear its range. The ranges filter the other charts through onBrush.
+// Axis labels stand at 45° above the axes with the room they need (at most LABEL_MAX px
+// long, cut with "…"); the full name is the tooltip of the label and of the axis.
 import { el } from "../dom.js";
 import { fKey, xKey } from "../study-data.js";
 import { extent, minMax, setupCanvas, tickLabel, viridis } from "./canvas.js";
 
-const TOP = 96, BOTTOM = 28, SIDE = 46, HEIGHT = 430, AXIS_HIT = 14, BINS = 12;
+const BOTTOM = 28, SIDE = 46, PLOT_HEIGHT = 306, AXIS_HIT = 14, BINS = 12;
+const FONT = "11px system-ui, sans-serif";
+const LABEL_ANGLE = Math.PI / 4, LABEL_MAX = 150, LABEL_GAP = 22, LABEL_LINE = 13;
 
 export class ParallelCoordinates {
   constructor(node, onBrush) {
@@ -32,7 +36,9 @@ export class ParallelCoordinates {
       if (!col) return;
       const values = new Float64Array(rows.length);
       for (let r = 0; r < rows.length; r++) values[r] = col[rows[r]] * info.scale;
-      dims.push({ key, scale: info.scale, label: info.short, unit: info.unit && info.unit !== "–" ? info.unit : "", values, range: extent(values) });
+      const unit = info.unit && info.unit !== "–" ? info.unit : "";
+      dims.push({ key, scale: info.scale, label: info.compact, full: info.label + (unit ? ` [${unit}]` : ""),
+        name: info.name, values, range: extent(values) });
     };
     data.objectives.forEach((o) => add(fKey(o.name), o));
     data.variables.filter((v) => variablePaths.includes(v.name)).forEach((v) => add(xKey(v.name), v));
@@ -46,16 +52,55 @@ export class ParallelCoordinates {
     const [cmin, cmax] = minMax(cvals);
     this.colorBin = new Uint8Array(rows.length);
     for (let r = 0; r < rows.length; r++) this.colorBin[r] = Math.min(BINS - 1, Math.max(0, Math.floor(((cvals[r] - cmin) / (cmax - cmin || 1)) * BINS)));
-    this.width = Math.max(this.node.parentElement?.clientWidth || 1200, 80 * dims.length + 2 * SIDE);
+    this.layoutLabels();
+    this.width = Math.max(this.node.parentElement?.clientWidth || 1200, 80 * dims.length + SIDE + this.right);
     this.node.style.width = `${this.width}px`;
-    this.node.style.height = `${HEIGHT}px`;
+    this.node.style.height = `${this.height}px`;
     this.render();
     return Promise.resolve();
   }
 
-  x(j) { return SIDE + (j * (this.width - 2 * SIDE)) / Math.max(1, this.dims.length - 1); }
-  y(d, v) { return TOP + (1 - (v - d.range[0]) / (d.range[1] - d.range[0])) * (HEIGHT - TOP - BOTTOM); }
-  valueAt(d, y) { return d.range[0] + (1 - (y - TOP) / (HEIGHT - TOP - BOTTOM)) * (d.range[1] - d.range[0]); }
+  // The labels as drawn (cut to LABEL_MAX px) and the room above and right of the axes they take.
+  layoutLabels() {
+    const ctx = document.createElement("canvas").getContext("2d");
+    ctx.font = FONT;
+    let longest = 0;
+    for (const d of this.dims) {
+      d.shown = d.label;
+      if (ctx.measureText(d.shown).width > LABEL_MAX) {
+        while (d.shown.length > 1 && ctx.measureText(`${d.shown}…`).width > LABEL_MAX) d.shown = d.shown.slice(0, -1);
+        d.shown = `${d.shown.trimEnd()}…`;
+      }
+      d.shownWidth = ctx.measureText(d.shown).width;
+      longest = Math.max(longest, d.shownWidth);
+    }
+    this.top = Math.ceil(LABEL_GAP + longest * Math.sin(LABEL_ANGLE) + LABEL_LINE);
+    const last = this.dims[this.dims.length - 1];
+    this.right = Math.max(SIDE, Math.ceil((last?.shownWidth || 0) * Math.cos(LABEL_ANGLE) + 8));
+    this.height = this.top + PLOT_HEIGHT + BOTTOM;
+  }
+
+  // The plot's vertical extent in CSS px from the canvas top (tests brush inside it).
+  get plotTop() { return this.top; }
+  get plotBottom() { return this.height - BOTTOM; }
+
+  x(j) { return SIDE + (j * (this.width - SIDE - this.right)) / Math.max(1, this.dims.length - 1); }
+  y(d, v) { return this.top + (1 - (v - d.range[0]) / (d.range[1] - d.range[0])) * PLOT_HEIGHT; }
+  valueAt(d, y) { return d.range[0] + (1 - (y - this.top) / PLOT_HEIGHT) * (d.range[1] - d.range[0]); }
+
+  // The axis whose label or line is under the point, or -1: its full name is the tooltip.
+  axisAt(px, py) {
+    for (let j = 0; j < this.dims.length; j++) {
+      const x = this.x(j);
+      if (Math.abs(x - px) <= AXIS_HIT && py >= this.top - 16 && py <= this.plotBottom + 16) return j;
+      // the label's own frame: along the text from its start, and across it
+      const dx = px - (x - 2), dy = py - (this.top - LABEL_GAP);
+      const along = dx * Math.cos(LABEL_ANGLE) - dy * Math.sin(LABEL_ANGLE);
+      const across = dx * Math.sin(LABEL_ANGLE) + dy * Math.cos(LABEL_ANGLE);
+      if (along >= 0 && along <= this.dims[j].shownWidth && across >= -LABEL_LINE + 2 && across <= 3) return j;
+    }
+    return -1;
+  }
 
   selected(r) {
     for (const [j, [lo, hi]] of this.ranges) { const v = this.dims[j].values[r]; if (!(v >= lo && v <= hi)) return false; }
@@ -63,10 +108,11 @@ export class ParallelCoordinates {
   }
 
   render() {
-    const ctx = setupCanvas(this.lines, this.width, HEIGHT);
+    const ctx = setupCanvas(this.lines, this.width, this.height);
     const dims = this.dims;
+    const top = this.top;
     const xs = dims.map((_, j) => this.x(j));
-    const ys = dims.map((d) => { const s = (HEIGHT - TOP - BOTTOM) / (d.range[1] - d.range[0]); return [d.range[1], s]; });
+    const ys = dims.map((d) => { const s = PLOT_HEIGHT / (d.range[1] - d.range[0]); return [d.range[1], s]; });
     const paths = Array.from({ length: BINS }, () => new Path2D());
     const dim = new Path2D();
     for (let r = 0; r < this.n; r++) {
@@ -75,7 +121,7 @@ export class ParallelCoordinates {
       for (let j = 0; j < dims.length; j++) {
         const v = dims[j].values[r];
         if (!Number.isFinite(v)) { pen = false; continue; }
-        const y = TOP + (ys[j][0] - v) * ys[j][1];
+        const y = top + (ys[j][0] - v) * ys[j][1];
         if (pen) path.lineTo(xs[j], y); else { path.moveTo(xs[j], y); pen = true; }
       }
     }
@@ -90,19 +136,20 @@ export class ParallelCoordinates {
   }
 
   renderOverlay(drag = null) {
-    const ctx = setupCanvas(this.overlay, this.width, HEIGHT);
-    ctx.font = "11px system-ui, sans-serif";
+    const ctx = setupCanvas(this.overlay, this.width, this.height);
+    const top = this.top, bottom = this.plotBottom;
+    ctx.font = FONT;
     ctx.fillStyle = "#1d2330";
     ctx.strokeStyle = "#1d2330";
     this.dims.forEach((d, j) => {
       const x = this.x(j);
       ctx.lineWidth = 1;
-      ctx.beginPath(); ctx.moveTo(x, TOP); ctx.lineTo(x, HEIGHT - BOTTOM); ctx.stroke();
-      ctx.save(); ctx.translate(x - 2, TOP - 22); ctx.rotate(-Math.PI / 6);
-      ctx.textAlign = "left"; ctx.fillText(d.label + (d.unit ? ` [${d.unit}]` : ""), 0, 0); ctx.restore();
+      ctx.beginPath(); ctx.moveTo(x, top); ctx.lineTo(x, bottom); ctx.stroke();
+      ctx.save(); ctx.translate(x - 2, top - LABEL_GAP); ctx.rotate(-LABEL_ANGLE);
+      ctx.textAlign = "left"; ctx.fillText(d.shown, 0, 0); ctx.restore();
       ctx.textAlign = "center"; ctx.fillStyle = "#5b6577";
-      ctx.fillText(tickLabel(d.range[1]), x, TOP - 6);
-      ctx.fillText(tickLabel(d.range[0]), x, HEIGHT - BOTTOM + 14);
+      ctx.fillText(tickLabel(d.range[1]), x, top - 6);
+      ctx.fillText(tickLabel(d.range[0]), x, bottom + 14);
       ctx.fillStyle = "#1d2330";
       const r = drag && drag.j === j ? [Math.min(drag.a, drag.b), Math.max(drag.a, drag.b)] : this.ranges.get(j);
       if (r) {
@@ -120,16 +167,20 @@ export class ParallelCoordinates {
     this.overlay.addEventListener("pointerdown", (ev) => {
       const [px, py] = pos(ev);
       const j = this.dims.findIndex((_, k) => Math.abs(this.x(k) - px) <= AXIS_HIT);
-      if (j < 0 || py < TOP - 4 || py > HEIGHT - BOTTOM + 4) return;
+      if (j < 0 || py < this.top - 4 || py > this.plotBottom + 4) return;
       const v = this.valueAt(this.dims[j], py);
       drag = { j, a: v, b: v, y0: py, moved: false };
       this.overlay.setPointerCapture(ev.pointerId);
       ev.preventDefault();
     });
     this.overlay.addEventListener("pointermove", (ev) => {
-      if (!drag) return;
+      if (!drag) {
+        const j = this.axisAt(...pos(ev));
+        this.overlay.title = j < 0 ? "" : `${this.dims[j].full} (${this.dims[j].name})`;
+        return;
+      }
       const [, py] = pos(ev);
-      drag.b = this.valueAt(this.dims[drag.j], Math.min(HEIGHT - BOTTOM, Math.max(TOP, py)));
+      drag.b = this.valueAt(this.dims[drag.j], Math.min(this.plotBottom, Math.max(this.top, py)));
       drag.moved = drag.moved || Math.abs(py - drag.y0) > 3;
       this.renderOverlay(drag);
     });

@@ -44,7 +44,8 @@ export function layoutTraces(detail, { suffix = "", faded = false } = {}) {
         const p = P(m.position), d = m.axes[a];
         ax.push(p[0], p[0] + d[0] * 40, null); ay.push(p[1], p[1] + d[1] * 40, null); az.push(p[2], p[2] + d[2] * 40, null);
       }
-      traces.push({ type: "scatter3d", mode: "lines", name: `mount ${"uvw"[a]} axes`, x: ax, y: ay, z: az, line: { width: 3, color }, hoverinfo: "skip", showlegend: a === 0 });
+      traces.push({ type: "scatter3d", mode: "lines", name: `mount ${"uvw"[a]} axes`, legendgroup: "mount axes", x: ax, y: ay, z: az,
+        line: { width: 3, color }, hoverinfo: "skip" });
     });
   }
   // CG to mounts, to read the lever arms.
@@ -74,5 +75,17 @@ export function drawLayout(node, detail, other = null) {
     scene: { xaxis: axis("x"), yaxis: axis("y"), zaxis: axis("z"), aspectmode: "data",
       camera: { eye: { x: -1.5, y: -1.6, z: 0.9 }, up: { x: 0, y: 0, z: 1 } } },
   });
-  return plotly().react(node, traces, layout, PLOT_CONFIG);
+  passWheelToPage(node);
+  // The wheel scrolls the page, not the scene (the page is long); the scene still zooms
+  // with the mode bar's zoom tool and a drag.
+  return plotly().react(node, traces, layout, { ...PLOT_CONFIG, scrollZoom: false });
+}
+
+// scrollZoom: false stops the zoom, but the 3D camera's own wheel listener still cancels
+// the event, so the page would not scroll: stop the event above the scene (capture phase)
+// and the browser scrolls the page as over any other card.
+function passWheelToPage(node) {
+  if (node.dataset.wheelToPage) return;
+  node.dataset.wheelToPage = "1";
+  node.addEventListener("wheel", (ev) => ev.stopPropagation(), { capture: true });
 }

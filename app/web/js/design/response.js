@@ -2,6 +2,7 @@
 // accelerations (LHSF_Z against RHSF_Z, the paper's Figures 13–14) and the bounce/roll/pitch
 // contributions to the seat-floor acceleration at idle (the paper's Figures 8 and 11).
 import { markerType, plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { cloudConverged, idleConverged } from "./validity.js";
 
 const COLORS = ["#1f5fbf", "#d7263d"];
 
@@ -16,18 +17,34 @@ export function drawSweep(node, designs) {
   return plotly().react(node, traces, layout, PLOT_CONFIG);
 }
 
+// Only samples whose statics converged are samples of the design: the others (last Newton
+// iterate) are kept as hidden grey crosses, to be shown from the legend, and the counts
+// are in the legend labels.
+export function cloudTraceName(d) {
+  const { valid, total } = cloudConverged(d);
+  return valid === total ? `${d.title}: ${total} samples` : `${d.title}: ${valid} of ${total} samples converged`;
+}
+
 export function drawCloud(node, designs, xName = "LHSF_Z", yName = "RHSF_Z") {
   const traces = [];
   const type = markerType(designs.reduce((n, d) => n + (d.cloud?.values?.[xName]?.length ?? 0), 0));
   designs.forEach((d, n) => {
     const v = d.cloud?.values;
     if (!v?.[xName] || !v?.[yName]) return;
-    traces.push({ type, mode: "markers", name: `${d.title}: ${d.cloud.samples} samples`, x: v[xName], y: v[yName],
+    const { flags, valid, total } = cloudConverged(d);
+    const pick = (values, ok) => values.filter((_, i) => flags[i] === ok);
+    traces.push({ type, mode: "markers", name: cloudTraceName(d), x: pick(v[xName], true), y: pick(v[yName], true),
       marker: { size: 5, color: COLORS[n], opacity: 0.5 }, hovertemplate: `${xName} %{x:.2f} dB<br>${yName} %{y:.2f} dB<extra></extra>` });
+    if (valid < total) {
+      // Plotly leaves an empty trace out of the legend: with no converged sample this label carries the count.
+      traces.push({ type, mode: "markers", name: `${d.title}: ${total - valid} of ${total} not converged (no result)`, visible: "legendonly",
+        x: pick(v[xName], false), y: pick(v[yName], false), marker: { size: 6, symbol: "x", color: "#9aa0a6", opacity: 0.6 },
+        hovertemplate: "statics did not converge: not a sample of the design<extra></extra>" });
+    }
     const pts = d.evaluation.response.points;
     const [px, pa] = xName.split("_"), [qy, qa] = yName.split("_");
     const nx = pts[px]?.accel_db?.[pa.toLowerCase()], ny = pts[qy]?.accel_db?.[qa.toLowerCase()];
-    if (Number.isFinite(nx) && Number.isFinite(ny)) {
+    if (Number.isFinite(nx) && Number.isFinite(ny) && idleConverged(d)) {
       traces.push({ type: "scatter", mode: "markers", name: `${d.title}: nominal`, x: [nx], y: [ny],
         marker: { size: 13, symbol: "star", color: COLORS[n], line: { width: 1.5, color: "#111" } } });
     }
