@@ -84,11 +84,19 @@ RIDE_RESPONSES = {**AUTH, 200: {"description": "the run's results"},
 
 
 @router.post("", response_class=SafeJSONResponse, responses=RIDE_RESPONSES, summary="Run a ride scenario",
-             openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {"type": "object"}}}}})
+             openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {
+                 "type": "object", "description": "a mountopt.ride/1 scenario, or {\"example\": \"ride-....json\"}"}}}}})
 async def post_ride(request: Request, settings: SettingsDep, principal: PrincipalDep):
-    """Run a ride scenario and return its results (see module docstring). With auth on it
-    needs a token, as every ``/api`` request does (a read-only one is enough: nothing is
-    stored)."""
+    """Run a ride scenario inside the request and return its results.
+
+    The body is a ``mountopt.ride/1`` scenario (the 10-DOF full vehicle of seeds 001/002, or
+    ``"model": "quarter_car"``, seed 000; examples: ``GET /api/ride/examples``) or
+    ``{"example": "ride-....json"}``. The result has a ``table`` (weighted r.m.s. per case, or
+    the quarter car's first-mode peaks), PSDs of at most 500 points and time histories of at
+    most 2000 points per series; null where a value is not finite. A scenario costlier than
+    ``max_ride_steps`` time steps (``MOUNTOPT_MAX_RIDE_STEPS``) is refused with 422: run it
+    with ``mountopt ride``. With auth on it needs a token, as every ``/api`` request does (a
+    read-only one is enough: nothing is stored)."""
     request.app.state.submit_limiter.hit(principal.name)
     body = await read_json(request, settings.max_body_bytes)
     if isinstance(body, dict) and set(body) == {"example"}:
