@@ -94,6 +94,13 @@ def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlay
     assert f"on {d['dof']} degrees of freedom" in effects
     shown = float(effects.split("p = ")[1].split(" ")[0])
     assert shown == pytest.approx(d["p_value"], rel=0.05)
+    # the parameter table: the API's unit of each, and which the data leave unidentified
+    rows = page.eval_on_selector_all("#effects table:first-of-type tr", "rs => rs.slice(1).map((r) => "
+                                     "[...r.cells].map((c) => c.textContent))")
+    want = [[name, p["unit"], "" if p["identified"] else "not identified (1σ ≥ |value|)"]
+            for name, p in first["parameters"].items()]
+    assert [[r[0], r[3], r[4]] for r in rows] == want
+    assert {"Hz", "m", ""} <= {p["unit"] for p in first["parameters"].values()}
     # one overlay per channel, labelled with the channel's name
     labels = page.eval_on_selector_all("#overlays svg", "ss => ss.map((s) => s.getAttribute('aria-label'))")
     assert labels == [o["channel"] for o in report["overlays"]]

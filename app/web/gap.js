@@ -181,9 +181,14 @@ function show(id, rep) {
   for (const eff of rep.effects || []) {
     box.appendChild(el("p", {}, `${eff.label}: ΔBIC ${fmt(eff.dbic, 5)}; ${eff.main.name} = ${fmt(eff.main.value, 5)} ± ${fmt(eff.main.std, 2)}`));
     const t = el("table", { class: "data" });
-    t.appendChild(el("tr")).append(el("th", {}, "parameter"), el("th", {}, "value"), el("th", {}, "1σ"));
+    t.appendChild(el("tr")).append(el("th", {}, "parameter"), el("th", {}, "value"), el("th", {}, "1σ"),
+      el("th", {}, "unit"), el("th", {}, ""));
     for (const [k, p] of Object.entries(eff.parameters)) {
-      t.appendChild(el("tr")).append(el("td", { class: "text" }, k), el("td", {}, fmt(p.value, 5)), el("td", {}, fmt(p.std, 2)));
+      // a 1σ as large as the value: the data do not fix this parameter (solver/gap/naming.py)
+      const unfixed = p.identified === false ? "not identified (1σ ≥ |value|)" : "";
+      t.appendChild(el("tr", unfixed ? { class: "unidentified" } : {})).append(el("td", { class: "text" }, k),
+        el("td", {}, fmt(p.value, 5)), el("td", {}, fmt(p.std, 2)), el("td", { class: "text" }, p.unit ?? ""),
+        el("td", { class: "text" }, unfixed));
     }
     box.appendChild(t);
     const d = eff.deformation;
