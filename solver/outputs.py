@@ -34,16 +34,31 @@ def atomic_write(path: Path, data: bytes | str) -> None:
     os.replace(tmp, path)
 
 
+def pareto_header(paths: list[str], objectives: list[str], reevaluated: list[str], constraints: list[str]) -> list[str]:
+    """The columns of a Pareto table, the same in ``pareto.csv`` and ``GET .../export.csv``:
+    ``k``, ``feasible`` (1 or 0), the variables, the objectives, their 200-sample re-estimates
+    and the constrained statistics (named after their constraint, holding the statistic's
+    value) with the failed-sample share."""
+    return ["k", "feasible", *paths, *objectives, *[f"reevaluated:{n}" for n in reevaluated],
+            *[f"constraint:{n}" for n in constraints]]
+
+
+def pareto_row(k: int, feasible: bool, design: dict[str, Any], paths: list[str], objectives: list[str],
+               reevaluated: list[str], constraints: list[str]) -> list[Any]:
+    """One design's row of :func:`pareto_header` (``design``: its ``x``, ``objectives``,
+    ``reevaluated`` and ``constraints`` by name); a missing or non-finite value is empty."""
+    x, o, r, c = (design.get(key) or {} for key in ("x", "objectives", "reevaluated", "constraints"))
+    cell = lambda v: "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else v  # noqa: E731
+    return [k, int(feasible), *[cell(x.get(n)) for n in paths], *[cell(o.get(n)) for n in objectives],
+            *[cell(r.get(n)) for n in reevaluated], *[cell(c.get(n)) for n in constraints]]
+
+
 def pareto_rows(result: StudyResult) -> tuple[list[str], list[list[Any]]]:
-    """Header and rows of the Pareto table (variables, estimates, re-evaluated estimates)."""
-    if not result.pareto:
-        return ["index", "feasible"], []
-    first = result.pareto[0]
-    header = (["index", "feasible"] + list(first.x) + list(first.objectives) + list(first.constraints)
-              + [f"reevaluated:{k}" for k in first.reevaluated])
-    rows = [[p.index, p.feasible, *p.x.values(), *p.objectives.values(), *p.constraints.values(),
-             *p.reevaluated.values()] for p in result.pareto]
-    return header, rows
+    """Header and rows of the Pareto table of a finished run (see :func:`pareto_header`)."""
+    first = result.pareto[0] if result.pareto else None
+    names = [list(getattr(first, key)) if first else [] for key in ("x", "objectives", "reevaluated", "constraints")]
+    rows = [pareto_row(p.index, p.feasible, p.to_dict(), *names) for p in result.pareto]
+    return pareto_header(*names), rows
 
 
 def pareto_csv(result: StudyResult) -> str:

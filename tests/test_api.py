@@ -305,8 +305,15 @@ def test_end_to_end_with_the_embedded_worker(tmp_path):
         design = c.get(f"/api/studies/{sid}/designs/{k}")
         assert design.status_code == 200 and "evaluation" in design.json()
         assert c.get(f"/api/studies/{sid}/designs/{k}").json() == design.json()  # cached
-        csv_lines = c.get(f"/api/studies/{sid}/export.csv").text.strip().splitlines()
-        assert len(csv_lines) == len(pareto["designs"]) + 1
+        exported = c.get(f"/api/studies/{sid}/export.csv").text
+        assert len(exported.strip().splitlines()) == len(pareto["designs"]) + 1
+        # the same study through `mountopt study run` writes the very same table (one writer,
+        # solver/outputs.py; the layouts had differed in order, flags and columns)
+        study_file = tmp_path / "stored-study.json"
+        study_file.write_text(json.dumps(c.get(f"/api/studies/{sid}/spec").json()))
+        from app.cli import main as cli_main
+        assert cli_main(["study", "run", str(study_file), "--out", str(tmp_path / "run"), "--quiet"]) == 0
+        assert (tmp_path / "run" / "pareto.csv").read_text() == exported.replace("\r\n", "\n")
         gens = c.get(f"/api/studies/{sid}/generations").json()
         assert [g["generation"] for g in gens] == [g["generation"] for g in detail["history"]]
         assert len(gens[0]["record"]["X"]) == 12

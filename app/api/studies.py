@@ -479,6 +479,9 @@ def get_population_design_system(study_id: StudyId, g: GenerationN, i: DesignI, 
 
 
 def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterator[str]:
+    """The Pareto table of ``mountopt study run``'s pareto.csv (solver.outputs), streamed."""
+    from solver.outputs import pareto_header, pareto_row
+
     buf = io.StringIO()
     writer = csv.writer(buf)
 
@@ -488,19 +491,13 @@ def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterato
         buf.truncate()
         return text
 
-    def cell(v: Any) -> Any:
-        return "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
-
     first = storage.pareto(study_id, limit=1)
-    if first:
-        d0 = first[0].design
-        obj = names["objective_names"] or list((d0.get("objectives") or {}).keys())
-        con = names["constraint_names"] or list((d0.get("constraints") or {}).keys())
-        ree = list((d0.get("reevaluated") or {}).keys())
-    else:
-        obj, con, ree = names["objective_names"], names["constraint_names"], []
-    paths = names["variable_paths"]
-    writer.writerow(["k", "feasible", *paths, *obj, *[f"reevaluated:{n}" for n in ree], *[f"constraint:{n}" for n in con]])
+    d0 = first[0].design if first else {}
+    columns = (names["variable_paths"],
+               names["objective_names"] or list((d0.get("objectives") or {}).keys()),
+               list((d0.get("reevaluated") or {}).keys()),
+               list((d0.get("constraints") or {}).keys()) or names["constraint_names"])  # with failed_share
+    writer.writerow(pareto_header(*columns))
     yield flush()
     offset = 0
     while True:
@@ -508,10 +505,7 @@ def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterato
         if not page:
             break
         for d in page:
-            g = d.design
-            x, o, c, r = (g.get(key) or {} for key in ("x", "objectives", "constraints", "reevaluated"))
-            writer.writerow([d.k, int(d.feasible), *[cell(x.get(p)) for p in paths], *[cell(o.get(n)) for n in obj],
-                             *[cell(r.get(n)) for n in ree], *[cell(c.get(n)) for n in con]])
+            writer.writerow(pareto_row(d.k, d.feasible, d.design, *columns))
         yield flush()
         offset += len(page)
 
