@@ -107,6 +107,23 @@ def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlay
     assert page.console.unexpected() == []
 
 
+def test_a_picked_example_shows_its_file_and_runs_as_edited(page, server):
+    page.goto(f"{server.url}/gap.html")
+    page.wait_for_selector("#example option[value='compact-inertia']", state="attached", timeout=30_000)
+    page.select_option("#example", "compact-inertia")
+    page.wait_for_function("document.getElementById('measurement').value.startsWith('{')", timeout=30_000)
+    shown = json.loads(page.input_value("#measurement"))
+    assert shown == server.get_json("/api/examples/measurement-compact-inertia.json")
+    assert page.inner_text("label[for=measurement]") == "Measurement JSON"
+    # edited, it runs as the edited text: the stored run has the edited name
+    page.fill("#measurement", json.dumps({**shown, "name": "edited in the page"}))
+    page.click("#run")
+    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=120_000)
+    run_id = page.evaluate("new URLSearchParams(window.location.search).get('run')")
+    assert server.get_json(f"/api/gap/{run_id}")["name"] == "edited in the page"
+    assert page.console.unexpected() == []
+
+
 def test_bad_measurement_shows_the_field_and_reason(page, server):
     page.goto(f"{server.url}/gap.html")
     page.fill("#measurement", '{"format": "mountopt.measurement/1", "name": "x"}')

@@ -51,10 +51,23 @@ $("file").addEventListener("change", async (ev) => {
   if (f) { $("measurement").value = await f.text(); $("example").value = ""; }
 });
 
+// A picked example shows its file in the editor; sent unchanged it runs as the example,
+// edited it runs as the edited text.
+let exampleText = "";
+$("example").addEventListener("change", async () => {
+  const name = $("example").value;
+  $("measurement").value = exampleText = "";
+  if (!name) return;
+  try {
+    const text = JSON.stringify(await getJSON(`/api/examples/measurement-${name}.json`), null, 1);
+    if ($("example").value === name) $("measurement").value = exampleText = text;
+  } catch (e) { /* the example still runs by its name */ }
+});
+
 function requestBody() {
   const example = $("example").value, text = $("measurement").value;
-  if (text.trim()) return text;
-  return example ? JSON.stringify({ example }) : null;
+  if (example && (!text.trim() || text === exampleText)) return JSON.stringify({ example });
+  return text.trim() ? text : null;
 }
 
 // One submission at a time: the button stays disabled until the server has answered
