@@ -274,8 +274,12 @@ def _output_times(sc: dict) -> int:
     """Output times of one integration: ``settle_s`` plus the longest period, sampled at
     ``points_per_period`` per shortest period (as :func:`max_chassis_displacement`)."""
     om, sim = sc["excitation"]["omega_rad_s"], sc["simulation"]
-    t_end = sim["settle_s"] + 2 * math.pi / om["start"]
-    return int(t_end / (2 * math.pi / om["stop"] / sim["points_per_period"])) + 1
+    return int(_t_end(sc) / (2 * math.pi / om["stop"] / sim["points_per_period"])) + 1
+
+
+def _t_end(sc: dict) -> float:
+    """An integration's length: ``settle_s`` plus the longest period (s)."""
+    return sc["simulation"]["settle_s"] + 2 * math.pi / sc["excitation"]["omega_rad_s"]["start"]
 
 
 #: Steps per unit of t·|λ|max once the fastest eigenvalue sets RK45's step (measured 1.8-2.1
@@ -296,10 +300,10 @@ def fastest_rate(sc: dict) -> float:
     """
     p = sc["vehicle"]
     w = omega_grid(sc["excitation"])
+    b = p["b_sl"] + p["b_sy"]
     fastest = 0.0
     for mount in sc["mounts"]:
         km, bm = mount_coefficients(mount, w)
-        b = p["b_sl"] + p["b_sy"]
         a = np.zeros((w.size, 4, 4))
         a[:, 0, 2] = a[:, 1, 3] = 1.0
         a[:, 2, 0], a[:, 2, 1] = -(p["k_sl"] + km) / p["m_s"], p["k_sl"] / p["m_s"]
@@ -316,9 +320,7 @@ def time_steps(sc: dict) -> int:
     by side) × the larger of the output times and the steps the fastest eigenvalue forces
     (:func:`fastest_rate`: a tyre of 1e12 N/m would take hours, not seconds); the cost
     measure of :func:`models.ride.scenario.time_steps`."""
-    om = sc["excitation"]["omega_rad_s"]
-    t_end = sc["simulation"]["settle_s"] + 2 * math.pi / om["start"]
-    steps = max(_output_times(sc), int(STEPS_PER_RATE * t_end * fastest_rate(sc)))
+    steps = max(_output_times(sc), int(STEPS_PER_RATE * _t_end(sc) * fastest_rate(sc)))
     per_integration = METHOD_COST[sc["simulation"]["method"]] * steps * omega_grid(sc["excitation"]).size
     return int(len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"]) * per_integration)
 
@@ -347,13 +349,14 @@ def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progr
     sim = sc["simulation"]
     cases = []
     total = len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"])
+    started = 0
     for m in sc["mounts"]:
         km, bm = mount_coefficients(m, w)
         rows = []
         for a in sc["excitation"]["amplitudes_m"]:
+            started += 1
             if progress is not None:
-                progress(f"integration {len(cases) * len(sc['excitation']['amplitudes_m']) + len(rows) + 1}/{total}: "
-                         f"{m['name']}, amplitude {float(a):g} m")
+                progress(f"integration {started}/{total}: {m['name']}, amplitude {float(a):g} m")
             r = max_chassis_displacement(p, w, km, bm, float(a), settle_s=sim["settle_s"], rtol=sim["rtol"],
                                          method=sim["method"], points_per_period=int(sim["points_per_period"]))
             peaks = mode_peaks(w, r["x_s_max"])
