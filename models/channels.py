@@ -16,9 +16,10 @@ from .mounts import mount_gains
 from .response import dynamic_matrices, forced_response, mount_maps_full
 from .rigid import point_map
 from .statics import idle_point
+from .system import LOCAL_AXES
 
 DIRECTIONS = {"x": 0, "y": 1, "z": 2}
-MOUNT_AXES = {"u": 0, "v": 1, "w": 2, "axial": 0}
+MOUNT_AXES = {**{a: i for i, a in enumerate(LOCAL_AXES)}, "axial": 0}
 
 
 @dataclass(frozen=True)

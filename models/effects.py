@@ -25,15 +25,15 @@ import numpy as np
 
 from .batch import SystemBatch, mount_rotation
 from .rigid import point_map
-from .system import (BodyMode, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening,
+from .system import (AXES_OF, LOCAL_AXES, BodyMode, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening,
                      HydraulicMount, MountStiffnessScale, PowertrainInertia)
-
-_AXIS = {"u": [0], "v": [1], "w": [2], "axial": [0], "all": [0, 1, 2]}
 
 
 def _axes(effect, is_rod: bool) -> list[int]:
-    axis = getattr(effect, "axis", "all")
-    return [0] if is_rod else _AXIS[axis]
+    """Indices of the local axes ``effect`` acts on (a rod's one axis is index 0)."""
+    if is_rod:
+        return [0]
+    return [LOCAL_AXES.index(a) for a in AXES_OF[getattr(effect, "axis", "all")]]
 
 
 def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarray | None]) -> SystemBatch:

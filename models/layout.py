@@ -17,7 +17,7 @@ import numpy as np
 
 from .batch import CURVE_FORMS, CURVE_PARAMS, SystemBatch
 from .effects import apply_effects
-from .system import RodMount, SystemSpec
+from .system import LOCAL_AXES, RodMount, SystemSpec
 
 _VEC = ("[0]", "[1]", "[2]")
 # Slots of a fitted curve's parameters in its fixed-length vector (see models.batch).
@@ -107,7 +107,7 @@ class ParameterLayout:
             mg["beta"].append(add(p + "beta", mount.beta))
             mg["loss"].append(add(p + "loss_angle_deg", mount.loss_angle_deg))
             for i, fit in enumerate(getattr(mount, "fits", [])):
-                axis = "uvw".index(fit.axis)
+                axis = LOCAL_AXES.index(fit.axis)
                 for part in ("stiffness", "damping"):
                     curve = getattr(fit, part)
                     cols = np.full(CURVE_PARAMS, -1, dtype=int)

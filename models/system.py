@@ -468,8 +468,10 @@ class FittedAxis(_Model):
     damping: FittedCurve
 
 
+#: A rubber mount's local axes, in the order of their index in the mount arrays.
+LOCAL_AXES = ("u", "v", "w")
 #: The local axes of a rubber mount an effect's ``axis`` names.
-AXES_OF = {"u": {"u"}, "v": {"v"}, "w": {"w"}, "all": {"u", "v", "w"}}
+AXES_OF = {"u": ("u",), "v": ("v",), "w": ("w",), "all": LOCAL_AXES}
 
 
 class FittedMount(RubberMount):
@@ -761,7 +763,7 @@ class SystemSpec(_Model):
                 problems.append((("effects", i, "axis"), f"mount {target} is a rubber mount: use u, v, w or all", effect.axis))
             if target in mounts and isinstance(mounts[target], FittedMount) and isinstance(
                     effect, (MountStiffnessScale, Damping, FrequencyStiffening)):
-                axes = AXES_OF[getattr(effect, "axis", "all")]
+                axes = set(AXES_OF[getattr(effect, "axis", "all")])
                 fitted = {f.axis for f in mounts[target].fits}
                 if axes <= fitted:  # a lab curve is the whole dynamic stiffness of its axis
                     problems.append((("effects", i, "mount"), f"mount {target} is fitted on axis {', '.join(sorted(axes))}: "

@@ -44,7 +44,7 @@ import numpy as np
 
 from models.layout import batch_from_spec
 from models.statics import idle_point
-from models.system import AXES_OF, RodMount, SystemSpec
+from models.system import AXES_OF, LOCAL_AXES, RodMount, SystemSpec
 
 from .deformation import measured_chassis_locations
 
@@ -182,8 +182,8 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
         rod = isinstance(m, RodMount)
         # a fitted axis's lab curve replaces the rubber law: these effects would do nothing there
         fitted = {f.axis for f in getattr(m, "fits", [])}
-        axes = ["axial"] if rod else [a for a, on in AXES_OF.items() if not on <= fitted]
-        rubber_law = rod or fitted != {"u", "v", "w"}
+        axes = ["axial"] if rod else [a for a, on in AXES_OF.items() if not set(on) <= fitted]
+        rubber_law = rod or fitted != set(LOCAL_AXES)
         if rubber_law:
             out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name}",
                                  {"type": "frequency_stiffening", "mount": m.name, "exponent": 0.0, "reference_hz": 10.0},
