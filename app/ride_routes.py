@@ -49,27 +49,27 @@ def get_examples(settings: SettingsDep) -> dict:
     return {"examples": list_examples(settings.examples_path())}
 
 
-def _checked(body, max_steps: int):  # noqa: ANN001
-    """The scenario's cost in time steps, or ApiError(422) naming the field and the reason."""
-    from models.ride.scenario import ScenarioError, time_steps
+def _prepared(body, max_steps: int):  # noqa: ANN001
+    """The validated scenario, or ApiError(422) naming the field and the reason."""
+    from models.ride.scenario import ScenarioError, prepare
 
     try:
-        steps = time_steps(body)
+        prepared = prepare(body)
     except ScenarioError as exc:
         raise ApiError(422, exc.errors) from None
-    if steps > max_steps:
-        raise ApiError(422, [f"simulation.duration: the scenario needs {steps:.3g} time steps over its cases, more "
-                             f"than max_ride_steps = {max_steps:.3g} (MOUNTOPT_MAX_RIDE_STEPS): shorten it, lower "
+    if prepared.steps > max_steps:
+        raise ApiError(422, [f"simulation.duration: the scenario needs {prepared.steps:.3g} time steps over its cases, "
+                             f"more than max_ride_steps = {max_steps:.3g} (MOUNTOPT_MAX_RIDE_STEPS): shorten it, lower "
                              "simulation.fs or run it with `mountopt ride`"])
-    return steps
+    return prepared
 
 
-def _run(body):  # noqa: ANN001
+def _run(prepared):  # noqa: ANN001
     from models.ride.results import for_display
-    from models.ride.scenario import ScenarioError, run_scenario
+    from models.ride.scenario import ScenarioError
 
     try:
-        return for_display(run_scenario(body))
+        return for_display(prepared.run())
     except ScenarioError as exc:
         raise ApiError(422, exc.errors) from None
     except (RuntimeError, ValueError) as exc:  # an integration the scenario's numbers make fail
@@ -104,5 +104,5 @@ async def post_ride(request: Request, settings: SettingsDep, principal: Principa
         if not isinstance(name, str) or not _EXAMPLE_RE.match(name) or not (folder / name).is_file():
             raise ApiError(422, [f"example: no ride example named {name!r} (see GET /api/ride/examples)"])
         body = json.loads((folder / name).read_text(encoding="utf-8"))
-    await run_in_threadpool(_checked, body, settings.max_ride_steps)
-    return SafeJSONResponse(await run_in_threadpool(_run, body))
+    prepared = await run_in_threadpool(_prepared, body, settings.max_ride_steps)
+    return SafeJSONResponse(await run_in_threadpool(_run, prepared))

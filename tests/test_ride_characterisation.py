@@ -72,8 +72,8 @@ def test_csv_loader_errors_name_line_and_column():
     with pytest.raises(ch.MountDataError) as e:
         ch.parse_mount_csv(text, source="m.csv")
     assert e.value.errors == ["m.csv: line 4, column amplitude_m: not a number: 'x'",
-                              "m.csv: line 5, column K_n_per_m: must be > 0, got -5",
-                              "m.csv: line 6, column -: expected 4 values, got 3"]
+                              "m.csv: line 5, column K_n_per_m: must be > 0 (got -5)",
+                              "m.csv: line 6, column -: expected 4 values (got 3)"]
     with pytest.raises(ch.MountDataError) as e:
         ch.parse_mount_csv("frequency_hz,K_n_per_m,C_ns_per_m\n", source="")
     assert e.value.errors == ["line 1, column amplitude_m: missing from the header "

@@ -158,7 +158,7 @@ def test_bad_fields_are_named():
     missing = copy.deepcopy(sc)
     del missing["vehicle"]["tyre"]
     del missing["cases"]
-    with pytest.raises(ScenarioError, match=r"vehicle\.tyre: is required"):
+    with pytest.raises(ScenarioError, match=r"vehicle\.tyre: field required"):
         fv.run_scenario(missing)
 
 
@@ -193,5 +193,5 @@ def test_time_steps_count_every_case():
     assert [(s["warmup"], s["duration"], s["fs"]) for s in sims] == [(5.0, 20.0, 2000.0)] * 2
     assert time_steps(sc) == 2 * 25 * 2000
     sc["cases"] = sc["cases"] * 40
-    with pytest.raises(ScenarioError, match=r"^invalid ride scenario:\n  cases: at most 64 cases, got 80$"):
+    with pytest.raises(ScenarioError, match=r"^invalid ride scenario:\n  cases: at most 64 cases \(got 80\)$"):
         time_steps(sc)

@@ -70,7 +70,7 @@ def test_cli_bad_input_exit_2_one_line_per_error(tmp_path, capsys):
     assert _run_cli(["ride", str(f)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     # two cases (REM, HEM), two errors each
-    assert f"mountopt: {f}: cases[0].vehicle.body.mass: must be > 0, got -1" in err
+    assert f"mountopt: {f}: cases[0].vehicle.body.mass: must be > 0 (got -1)" in err
     assert sum("simulation.fs" in e for e in err) == 2 and len(err) == 4
     assert "Traceback" not in "".join(err)
 
@@ -128,7 +128,7 @@ def test_api_example_by_name_and_422_paths(client):
     assert "cases[0].mounts[1].k: must be a finite number" in r.json()["errors"]
     assert r.json()["detail"][0] == {"path": "cases[0].mounts[1].k", "msg": "must be a finite number"}
     r = client.post("/api/ride", json={"format": "mountopt.ride/1", "model": "bicycle"})
-    assert r.status_code == 422 and r.json()["errors"] == ["model: must be 'full_vehicle' or 'quarter_car', got 'bicycle'"]
+    assert r.status_code == 422 and r.json()["errors"] == ["model: must be 'full_vehicle' or 'quarter_car' (got 'bicycle')"]
 
 
 def test_api_quarter_car_small_grid(client):

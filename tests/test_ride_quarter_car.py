@@ -63,8 +63,8 @@ def test_quarter_car_validation_paths():
     sc["mounts"][1] = {"name": "x", "seed000": "case9"}
     with pytest.raises(ScenarioError) as e:
         run_scenario(sc)
-    assert e.value.errors == ["vehicle.m_s: must be > 0, got 0",
-                              "mounts[1].seed000: must be one of ['case1', 'case2', 'case3'], got 'case9'"]
+    assert e.value.errors == ["vehicle.m_s: must be > 0 (got 0)",
+                              "mounts[1].seed000: must be one of ['case1', 'case2', 'case3'] (got 'case9')"]
 
 
 def test_a_stiff_car_costs_the_steps_its_fastest_eigenvalue_forces():
@@ -93,8 +93,8 @@ def test_unphysical_numbers_and_implicit_methods_are_refused():
                                                    "C": {"form": "power_law", "b1": 100.0, "b2": 0.0}}}
     with pytest.raises(ScenarioError) as e:
         qc.validate(sc)
-    assert e.value.errors == ["vehicle.k_t: must be at most 1e+12 in magnitude (SI units), got 1e+13",
-                              "simulation.method: must be RK45 or DOP853 (explicit), got 'Radau'"]
+    assert e.value.errors == ["vehicle.k_t: must be at most 1e+12 in magnitude, in SI units (got 1e+13)",
+                              "simulation.method: must be RK45 or DOP853, the explicit methods (got 'Radau')"]
     del sc["vehicle"]["k_t"], sc["simulation"]["method"]
     sc["vehicle"]["k_t"] = 1.9e5
     with pytest.raises(ScenarioError) as e:

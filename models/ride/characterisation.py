@@ -145,7 +145,7 @@ def parse_mount_csv(text: str, source: str = "<csv>") -> dict:
                 break
             continue
         if len(cells) != len(header):
-            errors.append(f"line {ln}, column -: expected {len(header)} values, got {len(cells)}")
+            errors.append(f"line {ln}, column -: expected {len(header)} values (got {len(cells)})")
             continue
         vals = []
         for name in CSV_COLUMNS:
@@ -157,19 +157,19 @@ def parse_mount_csv(text: str, source: str = "<csv>") -> dict:
                 vals.append(None)
                 continue
             if not np.isfinite(v):
-                errors.append(f"line {ln}, column {name}: must be finite, got {s!r}")
+                errors.append(f"line {ln}, column {name}: must be finite (got {s!r})")
                 v = None
             elif name == "C_ns_per_m" and v < 0:
-                errors.append(f"line {ln}, column {name}: must be >= 0, got {v:g}")
+                errors.append(f"line {ln}, column {name}: must be >= 0 (got {v:g})")
             elif name != "C_ns_per_m" and v <= 0:
-                errors.append(f"line {ln}, column {name}: must be > 0, got {v:g}")
+                errors.append(f"line {ln}, column {name}: must be > 0 (got {v:g})")
             vals.append(v)
         if None not in vals:
             rows.append(tuple(vals))
     if header is None:
         errors.append("line 1, column -: no header line (file is empty or all comments)")
     elif not errors and len(rows) < 3:
-        errors.append(f"line {ln}, column -: need at least 3 data rows to fit, got {len(rows)}")
+        errors.append(f"line {ln}, column -: need at least 3 data rows to fit (got {len(rows)})")
     if errors:
         raise MountDataError([f"{source}: {e}" if source else e for e in errors])
     a = np.array(rows, float)
@@ -214,7 +214,7 @@ def fit_mount(data: dict, kind: str = "elastomer", amplitude_m=None, n_units: in
         fk = {"form": "sigmoid_net", **fit_sigmoid_net(w, k, n_units=n_units, seed=seed)}
         fc = {"form": "sigmoid_net", **fit_sigmoid_net(w, c, n_units=n_units, seed=seed + 1)}
     else:
-        raise ValueError(f"kind must be 'elastomer' or 'hydraulic', got {kind!r}")
+        raise ValueError(f"kind must be 'elastomer' or 'hydraulic' (got {kind!r})")
     return {"kind": kind, "amplitude_m": amp, "omega_range": [float(w.min()), float(w.max())],
             "K": fk, "C": fc}
 

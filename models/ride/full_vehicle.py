@@ -326,13 +326,18 @@ def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progr
     listing every ``"path: reason"``.
     """
     from .scenario import expand_cases
-    cases = expand_cases(scenario)
+    return run_cases(expand_cases(scenario), scenario.get("name", ""), progress)
+
+
+def run_cases(cases: list[dict], name: str, progress=None) -> dict:  # noqa: ANN001
+    """:func:`run_scenario` of the cases :func:`models.ride.scenario.expand_cases` has
+    returned; ``name`` is the scenario's."""
     results = []
     for i, case in enumerate(cases):
         if progress is not None:
             progress(f"case {i + 1}/{len(cases)}: {case.get('name', '')}")
         results.append(run_case(case))
-    return {"format": "mountopt.ride-result/1", "name": scenario.get("name", ""), "cases": results}
+    return {"format": "mountopt.ride-result/1", "name": name, "cases": results}
 
 
 def frequency_response(model: LinearModel, f_hz) -> np.ndarray:

@@ -30,14 +30,13 @@ from __future__ import annotations
 
 import copy
 import math
-import numbers
 import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import characterisation as ch
-from .scenario import MAX_MAGNITUDE
+from .scenario import MAX_MAGNITUDE, FieldChecker
 
 #: Seed 000 Table 1.
 TABLE1 = {"m_s": 375.0, "m_u": 59.0, "b_sl": 700.0, "b_snl": 200.0, "b_sy": 400.0,
@@ -132,21 +131,8 @@ def _err(errors, path, reason):
     errors.append(f"{path}: {reason}")
 
 
-def _num(errors, obj, key, path, lo=None, strict=False, required=True):
-    p = f"{path}.{key}".lstrip(".")
-    if not isinstance(obj, dict) or key not in obj:
-        if required:
-            _err(errors, p, "is required")
-        return None
-    v = obj[key]
-    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
-        _err(errors, p, "must be a finite number")
-        return None
-    if lo is not None and (v <= lo if strict else v < lo):
-        _err(errors, p, f"must be {'>' if strict else '>='} {lo}, got {v}")
-    elif abs(v) > MAX_MAGNITUDE:
-        _err(errors, p, f"must be at most {MAX_MAGNITUDE:g} in magnitude (SI units), got {v:g}")
-    return v
+def _num(errors, obj, key, path, lo=None, strict=False):
+    return FieldChecker(errors).num(obj, key, path, lo=lo, strict_lo=strict)
 
 
 def validate(sc) -> dict:
@@ -170,10 +156,10 @@ def validate(sc) -> dict:
         raise ScenarioError(["(root): must be an object"])
     sc = copy.deepcopy(sc)
     if sc.get("format") != FORMAT:
-        _err(errors, "format", f"must be {FORMAT!r}, got {sc.get('format')!r}")
+        _err(errors, "format", f"must be {FORMAT!r} (got {sc.get('format')!r})")
     veh = sc.get("vehicle")
     if not isinstance(veh, dict):
-        _err(errors, "vehicle", "is required (an object with the seed 000 Table 1 parameters)")
+        _err(errors, "vehicle", "field required (an object with the seed 000 Table 1 parameters)")
     else:
         for key in TABLE1:
             _num(errors, veh, key, "vehicle", 0, strict=key in ("m_s", "m_u", "k_t"))
@@ -187,10 +173,10 @@ def validate(sc) -> dict:
                 _err(errors, p, "must be an object")
                 continue
             if not isinstance(m.get("name"), str):
-                _err(errors, f"{p}.name", "is required (a string)")
+                _err(errors, f"{p}.name", "field required (a string)")
             if "seed000" in m:
                 if m["seed000"] not in ch.SEED000_CURVES:
-                    _err(errors, f"{p}.seed000", f"must be one of {sorted(ch.SEED000_CURVES)}, got {m['seed000']!r}")
+                    _err(errors, f"{p}.seed000", f"must be one of {sorted(ch.SEED000_CURVES)} (got {m['seed000']!r})")
             elif "fit" in m:
                 f = m["fit"]
                 for part in ("K", "C"):
@@ -231,7 +217,7 @@ def validate(sc) -> dict:
     if sim.get("method") not in METHOD_COST:
         # The implicit methods (Radau, BDF, LSODA) difference a dense Jacobian of all 4 x n
         # states side by side: 100 frequencies took 66-92 s an integration against RK45's 2 s.
-        _err(errors, "simulation.method", f"must be RK45 or DOP853 (explicit), got {sim.get('method')!r}")
+        _err(errors, "simulation.method", f"must be RK45 or DOP853, the explicit methods (got {sim.get('method')!r})")
     if not errors:
         _check_sizes(errors, sc)
     if errors:
@@ -255,7 +241,7 @@ def _check_sizes(errors: list[str], sc: dict) -> None:
         _err(errors, "mounts", f"{len(sc['mounts'])} mounts × {len(sc['excitation']['amplitudes_m'])} amplitudes "
              f"= {cases} integrations, more than {MAX_CASES}")
     if sim["rtol"] < MIN_RTOL:
-        _err(errors, "simulation.rtol", f"must be >= {MIN_RTOL:g}, got {sim['rtol']:g}")
+        _err(errors, "simulation.rtol", f"must be >= {MIN_RTOL:g} (got {sim['rtol']:g})")
     samples = 4 * omega_grid(sc["excitation"]).size * _output_times(sc)
     if samples > MAX_STATE_SAMPLES:
         _err(errors, "excitation.omega_rad_s", f"{samples:.3g} state samples per integration (4 states × frequencies "
@@ -340,10 +326,15 @@ def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progr
     "omega_rad_s": [...], "amplitudes_m": [...], "cases": [{"name", "by_amplitude": [{
     "amplitude_m", "x_s_max_m": [...], "x_s_max_linear_m": [...], "peaks": [...],
     "first_mode": {...}, "first_mode_reduction_pct": float}]}], "elapsed_s"}``;
-    ``progress(message)``, if given, hears of each integration before it runs.
+    ``progress(message)``, if given, hears of each integration before it runs.  Raises
+    :class:`models.ride.scenario.ScenarioError` listing every ``"path: reason"``.
     """
+    return run_validated(validate(scenario), progress)
+
+
+def run_validated(sc: dict, progress=None) -> dict:  # noqa: ANN001 - progress: (str) -> None
+    """:func:`run_scenario` of a scenario :func:`validate` has returned."""
     t0 = time.perf_counter()
-    sc = validate(scenario)
     p = {k: float(sc["vehicle"][k]) for k in TABLE1}
     w = omega_grid(sc["excitation"])
     sim = sc["simulation"]

@@ -49,6 +49,8 @@ from __future__ import annotations
 import copy
 import math
 import numbers
+from dataclasses import dataclass
+from typing import Callable
 
 FORMAT = "mountopt.ride/1"
 
@@ -83,9 +85,11 @@ class ScenarioError(ValueError):
         super().__init__("invalid ride scenario:\n  " + "\n  ".join(self.errors))
 
 
-class _V:
-    def __init__(self):
-        self.errors = []
+class FieldChecker:
+    """Collects ``"path: reason"`` strings while checking fields of parsed JSON."""
+
+    def __init__(self, errors: list[str] | None = None):
+        self.errors = [] if errors is None else errors
 
     def err(self, path, reason):
         self.errors.append(f"{path}: {reason}")
@@ -95,7 +99,7 @@ class _V:
             return None
         if key not in obj:
             if required:
-                self.err(f"{path}.{key}".lstrip("."), "is required")
+                self.err(f"{path}.{key}".lstrip("."), "field required")
             return None
         val = obj[key]
         if kind is not None and not isinstance(val, kind):
@@ -109,18 +113,18 @@ class _V:
         p = f"{path}.{key}".lstrip(".")
         if key not in obj:
             if required:
-                self.err(p, "is required")
+                self.err(p, "field required")
             return None
         v = obj[key]
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
             self.err(p, "must be a finite number")
             return None
         if lo is not None and (v <= lo if strict_lo else v < lo):
-            self.err(p, f"must be {'>' if strict_lo else '>='} {lo}, got {v}")
+            self.err(p, f"must be {'>' if strict_lo else '>='} {lo} (got {v})")
         if hi is not None and v > hi:
-            self.err(p, f"must be <= {hi}, got {v}")
+            self.err(p, f"must be <= {hi} (got {v})")
         elif abs(v) > MAX_MAGNITUDE:
-            self.err(p, f"must be at most {MAX_MAGNITUDE:g} in magnitude (SI units), got {v:g}")
+            self.err(p, f"must be at most {MAX_MAGNITUDE:g} in magnitude, in SI units (got {v:g})")
         return v
 
     def vec(self, obj, key, path, length, lo=None, strict_lo=False):
@@ -129,7 +133,7 @@ class _V:
         if v is None:
             return None
         if len(v) != length:
-            self.err(p, f"must have {length} entries, got {len(v)}")
+            self.err(p, f"must have {length} entries (got {len(v)})")
             return None
         for i, x in enumerate(v):
             self.num({i: x}, i, p, lo=lo, strict_lo=strict_lo)
@@ -140,7 +144,7 @@ def _kind_name(kind):
     return {dict: "an object", list: "a list", str: "a string"}.get(kind, str(kind))
 
 
-def _check_mount(v: _V, m, path):
+def _check_mount(v: FieldChecker, m, path):
     if not isinstance(m, dict):
         v.err(path, "must be an object")
         return
@@ -160,18 +164,18 @@ def _check_mount(v: _V, m, path):
             v.num(s, "m", f"{path}.{sub}", 0, strict_lo=True)
             v.num(s, "c", f"{path}.{sub}", 0)
     elif kind is not None:
-        v.err(f"{path}.kind", f"must be 'rubber' or 'hydraulic', got {kind!r}")
+        v.err(f"{path}.kind", f"must be 'rubber' or 'hydraulic' (got {kind!r})")
 
 
 def validate(sc) -> dict:
     """Check a single-case scenario (``cases`` already expanded); return it with defaults
     filled in.  Raises :class:`ScenarioError` listing every problem."""
-    v = _V()
+    v = FieldChecker()
     if not isinstance(sc, dict):
         raise ScenarioError(["(root): must be an object"])
     sc = copy.deepcopy(sc)
     if sc.get("format") != FORMAT:
-        v.err("format", f"must be {FORMAT!r}, got {sc.get('format')!r}")
+        v.err("format", f"must be {FORMAT!r} (got {sc.get('format')!r})")
     veh = v.get(sc, "vehicle", "")
     if veh is not None:
         for body in ("body", "engine"):
@@ -196,12 +200,12 @@ def validate(sc) -> dict:
         else:
             mounts = sc["mounts"] = copy.deepcopy(sets[mounts])
     if mounts is None and "mounts" not in sc:
-        v.err("mounts", "is required")
+        v.err("mounts", "field required")
     elif isinstance(mounts, list):
         if not mounts:
             v.err("mounts", "must list at least one mount")
         elif len(mounts) > MAX_MOUNTS:
-            v.err("mounts", f"at most {MAX_MOUNTS} mounts, got {len(mounts)}")
+            v.err("mounts", f"at most {MAX_MOUNTS} mounts (got {len(mounts)})")
             mounts = []
         for i, m in enumerate(mounts):
             _check_mount(v, m, f"mounts[{i}]")
@@ -213,7 +217,7 @@ def validate(sc) -> dict:
             v.num(exc, key, "engine_excitation", 0)
         v.vec(exc, "torque_coefficients", "engine_excitation", 3)
         if "order" in exc and exc["order"] not in (1, 2):
-            v.err("engine_excitation.order", f"must be 1 or 2, got {exc['order']!r}")
+            v.err("engine_excitation.order", f"must be 1 or 2 (got {exc['order']!r})")
         if "enabled" in exc and not isinstance(exc["enabled"], bool):
             v.err("engine_excitation.enabled", "must be true or false")
     op = v.get(sc, "operating", "")
@@ -232,9 +236,9 @@ def validate(sc) -> dict:
                     for i, x in enumerate(gears):
                         v.num({i: x}, i, "drivetrain.gears", 0, strict_lo=True)
                 if isinstance(g, bool) or not isinstance(g, int):
-                    v.err("operating.gear", "is required (1-based gear index) unless speed_kmh is given")
+                    v.err("operating.gear", "field required (1-based gear index) unless speed_kmh is given")
                 elif isinstance(gears, list) and not 1 <= g <= len(gears):
-                    v.err("operating.gear", f"must be between 1 and {len(gears)}, got {g}")
+                    v.err("operating.gear", f"must be between 1 and {len(gears)} (got {g})")
     rd = sc.get("road", None)
     if rd is not None:
         if not isinstance(rd, dict):
@@ -244,9 +248,9 @@ def validate(sc) -> dict:
             if rd.get("gd0") is not None:
                 v.num(rd, "gd0", "road", 0, strict_lo=True)
             elif rd.get("class") not in list("ABCDEFGH"):
-                v.err("road.class", f"must be one of A..H (ISO 8608), got {rd.get('class')!r}")
+                v.err("road.class", f"must be one of A..H (ISO 8608) (got {rd.get('class')!r})")
             if rd["method"] not in ("harmonic", "white_noise"):
-                v.err("road.method", f"must be 'harmonic' or 'white_noise', got {rd['method']!r}")
+                v.err("road.method", f"must be 'harmonic' or 'white_noise' (got {rd['method']!r})")
             if isinstance(rd["seed"], bool) or not isinstance(rd["seed"], int) or rd["seed"] < 0:
                 v.err("road.seed", "must be a non-negative integer")
             v.num(rd, "coherence", "road", 0, 1)
@@ -259,7 +263,7 @@ def validate(sc) -> dict:
     v.num(sim, "duration", "simulation", 0, MAX_DURATION_S, strict_lo=True)
     fs = v.num(sim, "fs", "simulation", 0, MAX_FS, strict_lo=True)
     if fs is not None and fs < 250:
-        v.err("simulation.fs", f"must be >= 250 Hz to resolve the weightings up to 100 Hz, got {fs}")
+        v.err("simulation.fs", f"must be >= 250 Hz to resolve the weightings up to 100 Hz (got {fs})")
     disc = v.num(sim, "discard", "simulation", 0)
     v.num(sim, "warmup", "simulation", 0, MAX_WARMUP_S)
     dur = sim.get("duration")
@@ -276,7 +280,7 @@ def validate(sc) -> dict:
     return sc
 
 
-def _check_sizes(v: _V, sc: dict) -> None:
+def _check_sizes(v: FieldChecker, sc: dict) -> None:
     """Refuse runs whose arrays would be hostile in size, and an engine order the time step
     cannot represent (above the Nyquist frequency it would alias into the band)."""
     from .full_vehicle import speed_kmh
@@ -318,20 +322,48 @@ def _refuse_other_formats(scenario) -> None:
         raise ScenarioError([wrong])
 
 
-def time_steps(scenario) -> int:
-    """Validate a scenario (:class:`ScenarioError` if invalid) and count its integration time
-    steps summed over its cases: the cost measure the API's ``max_ride_steps`` limits (full
-    vehicle: (warmup + duration) * fs per case; quarter car:
-    :func:`models.ride.quarter_car.time_steps`)."""
+@dataclass(frozen=True)
+class PreparedScenario:
+    """A validated ride scenario: its cost and the run it stands for.
+
+    ``steps`` is the number of integration time steps summed over its cases, the cost
+    measure the API's ``max_ride_steps`` limits (full vehicle: (warmup + duration) * fs per
+    case; quarter car: :func:`models.ride.quarter_car.time_steps`)."""
+
+    steps: int
+    _run: Callable[[Callable[[str], None] | None], dict]
+
+    def run(self, progress: Callable[[str], None] | None = None) -> dict:
+        """The results of :func:`run_scenario`; ``progress(message)`` as there."""
+        return self._run(progress)
+
+
+def prepare(scenario) -> PreparedScenario:  # noqa: ANN001
+    """Validate any ride scenario once, dispatching on its ``model`` field: ``"full_vehicle"``
+    (the default, also when ``model`` is absent: the 10-DOF model of seeds 001/002,
+    :mod:`models.ride.full_vehicle`) or ``"quarter_car"`` (seed 000,
+    :mod:`models.ride.quarter_car`).  Raises :class:`ScenarioError` listing every problem."""
     _refuse_other_formats(scenario)
-    if isinstance(scenario, dict) and scenario.get("model") == "quarter_car":
+    if not isinstance(scenario, dict):
+        raise ScenarioError(["(root): must be an object"])
+    model = scenario.get("model", "full_vehicle")
+    if model == "quarter_car":
         from . import quarter_car
-        return quarter_car.time_steps(quarter_car.validate(scenario))
-    if isinstance(scenario, dict) and scenario.get("model", "full_vehicle") != "full_vehicle":
-        raise ScenarioError([f"model: must be 'full_vehicle' or 'quarter_car', got {scenario.get('model')!r}"])
-    cases = expand_cases({k: v for k, v in scenario.items() if k != "model"} if isinstance(scenario, dict) else scenario)
-    return int(sum(round((c["simulation"]["warmup"] + c["simulation"]["duration"]) * c["simulation"]["fs"])
-                   for c in cases))
+        sc = quarter_car.validate(scenario)
+        return PreparedScenario(quarter_car.time_steps(sc), lambda progress: quarter_car.run_validated(sc, progress))
+    if model != "full_vehicle":
+        raise ScenarioError([f"model: must be 'full_vehicle' or 'quarter_car' (got {model!r})"])
+    from .full_vehicle import run_cases
+    cases = expand_cases({k: v for k, v in scenario.items() if k != "model"})
+    steps = int(sum(round((c["simulation"]["warmup"] + c["simulation"]["duration"]) * c["simulation"]["fs"])
+                    for c in cases))
+    return PreparedScenario(steps, lambda progress: run_cases(cases, scenario.get("name", ""), progress))
+
+
+def time_steps(scenario) -> int:  # noqa: ANN001
+    """Validate a scenario (:class:`ScenarioError` if invalid) and count its integration time
+    steps (:attr:`PreparedScenario.steps`)."""
+    return prepare(scenario).steps
 
 
 def _set_path(obj, dotted: str, value, where: str):
@@ -369,7 +401,7 @@ def expand_cases(sc) -> list[dict]:
     if not isinstance(cases, list) or not cases:
         raise ScenarioError(["cases: must be a non-empty list"])
     if len(cases) > MAX_CASES:
-        raise ScenarioError([f"cases: at most {MAX_CASES} cases, got {len(cases)}"])
+        raise ScenarioError([f"cases: at most {MAX_CASES} cases (got {len(cases)})"])
     base = {k: v for k, v in sc.items() if k != "cases"}
     out, errors = [], []
     for i, case in enumerate(cases):
@@ -398,20 +430,8 @@ def expand_cases(sc) -> list[dict]:
 
 
 def run_scenario(scenario, progress=None) -> dict:  # noqa: ANN001 - progress: (str) -> None
-    """Run any ride scenario, dispatching on its ``model`` field: ``"full_vehicle"`` (the
-    default, also when ``model`` is absent: the 10-DOF model of seeds 001/002,
-    :func:`models.ride.full_vehicle.run_scenario`) or ``"quarter_car"`` (seed 000,
-    :func:`models.ride.quarter_car.run_scenario`).  ``progress(message)``, if given, hears of
-    each case or integration before it runs.  Raises :class:`ScenarioError`."""
-    if not isinstance(scenario, dict):
-        raise ScenarioError(["(root): must be an object"])
-    _refuse_other_formats(scenario)
-    model = scenario.get("model", "full_vehicle")
-    if model == "quarter_car":
-        from .quarter_car import run_scenario as run
-    elif model == "full_vehicle":
-        from .full_vehicle import run_scenario as run
-        scenario = {k: v for k, v in scenario.items() if k != "model"}
-    else:
-        raise ScenarioError([f"model: must be 'full_vehicle' or 'quarter_car', got {model!r}"])
-    return run(scenario, progress=progress)
+    """Validate and run any ride scenario (:func:`prepare`): the full vehicle's results
+    (:func:`models.ride.full_vehicle.run_scenario`) or the quarter car's
+    (:func:`models.ride.quarter_car.run_scenario`).  ``progress(message)``, if given, hears
+    of each case or integration before it runs.  Raises :class:`ScenarioError`."""
+    return prepare(scenario).run(progress)
