@@ -26,7 +26,7 @@ from fastapi.responses import RedirectResponse
 from . import db
 from .api import api_router
 from .api.limits import RateLimiter
-from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_handlers
+from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_api_fallback, install_handlers
 from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
 from .settings import Settings, get_settings
@@ -185,6 +185,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     app.include_router(api_router)
     for router in _feature_routers():
         app.include_router(router)
+    install_api_fallback(app)
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     _serve_api_docs(app)
 

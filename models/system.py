@@ -104,6 +104,17 @@ def _fail(reason: str) -> PydanticCustomError:
     return PydanticCustomError("mountopt", "{reason}", {"reason": reason})
 
 
+def _system_reference(value: Any) -> Any:
+    if isinstance(value, (str, dict)):
+        return value
+    raise _fail(f"must be a system object or the file name of one (got {_show(value)})")
+
+
+#: A study's or an evaluate request's ``system``: a system document inline, or a file name.
+#: One message for a wrong type (pydantic would give one per member of the union).
+SystemReference = Annotated[str | dict[str, Any], BeforeValidator(_system_reference)]
+
+
 def _raise_at(title: str, problems: list[tuple[tuple[str | int, ...], str, object]]) -> None:
     """Raise all ``(loc, reason, input)`` problems at once, each at its own sub-path.
 
@@ -832,6 +843,10 @@ def _reason(err: dict) -> str:
         return f"must be {ctx.get('expected')} (got {_show(value)})"
     if kind in ("model_type", "model_attributes_type", "dict_type"):
         return f"must be an object (got {_show(value)})"
+    if kind in ("too_long", "too_short"):
+        bound = ctx["max_length"] if kind == "too_long" else ctx["min_length"]
+        return (f"must have at {'most' if kind == 'too_long' else 'least'} {bound} "
+                f"{'entry' if bound == 1 else 'entries'} (got {ctx['actual_length']})")
     if kind == "string_type":
         return f"must be a string (got {_show(value)})"
     if kind == "union_tag_not_found":

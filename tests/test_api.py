@@ -150,8 +150,23 @@ def test_bad_query_parameters_are_422_with_paths(client):
     assert r.status_code == 422 and _paths(r) == ["query.limit"]
     r = client.get("/api/studies", params={"status": "sleeping"})
     assert r.status_code == 422 and _paths(r) == ["query.status"]
-    assert client.get("/api/studies/abc").status_code == 422
+    assert client.get("/api/studies/0").status_code == 422  # ids start at 1
     assert client.get("/api/studies/123").status_code == 404
+
+
+def test_unknown_api_paths_are_404_and_wrong_methods_405_with_allow(client):
+    # an id that is not a number is no path of the API (not a study with a bad id)
+    r = client.get("/api/studies/abc")
+    assert r.status_code == 404 and r.json() == {"detail": "no API path /api/studies/abc (see /docs)"}
+    assert client.get("/api/nothing").status_code == 404
+    # RFC 9110 §15.5.6: 405 names the methods the path has in Allow
+    for method, path, allow in [("GET", "/api/studies/validate", "POST"), ("PUT", "/api/studies", "GET, POST"),
+                                ("GET", "/api/ride", "POST"), ("GET", "/api/studies/7/cancel", "POST"),
+                                ("POST", "/api/studies/7/pareto", "GET")]:
+        r = client.request(method, path)
+        assert (r.status_code, r.headers.get("allow")) == (405, allow), (method, path, r.text)
+        assert r.json() == {"detail": f"{method} is not allowed on {path} (allowed: {allow})"}
+    assert client.get("/").status_code == 200  # the viewer's static files are still served at /
 
 
 # ---------------------------------------------------------------- studies CRUD
@@ -241,6 +256,22 @@ def test_a_falling_sweep_is_named_with_its_values(client):
     assert r.status_code == 422
     assert r.json()["detail"] == [{"path": "settings.sweep_rpm",
                                    "msg": "the first speed must be below the last (got 900 and 700)"}], r.json()
+
+
+def test_evaluate_request_errors_are_worded_as_the_system_files(client):
+    # one line per field, as for a system file (models.system.format_validation_errors), not
+    # one per member of the str | object union or pydantic's "tuple should have ..." text
+    for body, errors in [
+        ({"system": 5}, ["system: must be a system object or the file name of one (got 5)"]),
+        ({"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [600] * 600}},
+         ["settings.sweep_rpm: must have at most 3 entries (got 600)"]),
+        ({"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [600, 1200, 5000]}},
+         ["settings.sweep_rpm[2]: must be <= 2000 (got 5000)"]),
+    ]:
+        r = client.post("/api/evaluate", json=body)
+        assert (r.status_code, r.json()["errors"]) == (422, errors)
+    r = client.post("/api/studies/validate", json={**small_study(), "system": 5})
+    assert (r.status_code, r.json()["errors"]) == (422, ["system: must be a system object or the file name of one (got 5)"])
 
 
 def test_examples_health_and_docs(client):

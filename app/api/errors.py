@@ -7,8 +7,9 @@ Every bad request gets a 4xx with field paths, never a 500:
   ±Infinity (rejected with their path), unknown keys, impossible physics, limits, bad
   query parameters;
 - 401 without a valid bearer token (auth on), 403 for a write with a read-only token;
-- 404 for unknown studies (and for other owners' studies), 409 for a transition the
-  study's state forbids;
+- 404 for unknown studies (and for other owners' studies) and unknown ``/api`` paths, 405
+  with ``Allow`` for a known path with another method, 409 for a transition the study's
+  state forbids;
 - 429 with ``Retry-After`` past the submission rate limit (naming the limit);
 - 503 while the database is unreachable.
 """
@@ -23,6 +24,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.responses import JSONResponse
+from starlette.routing import Match
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from sqlalchemy.exc import OperationalError
 
@@ -245,3 +247,25 @@ def install_handlers(app: FastAPI) -> None:
     async def _internal(request: Request, exc: Exception):  # pragma: no cover - a bug
         log.exception("unhandled error on %s %s", request.method, request.url.path)
         return SafeJSONResponse({"detail": f"internal error: {type(exc).__name__}"}, status_code=500)
+
+
+_ALL_METHODS = ["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"]
+
+
+def install_api_fallback(app: FastAPI) -> None:
+    """Answer an ``/api`` request no route takes: 405 with ``Allow`` when the path exists
+    with other methods, else 404. Add it after the API routes and before the viewer's static
+    mount at ``/``, which would otherwise answer both (404 for a GET, 405 "GET, HEAD" else)."""
+
+    @app.api_route("/api/{rest:path}", methods=_ALL_METHODS, include_in_schema=False)
+    async def _api_fallback(request: Request) -> JSONResponse:
+        path = request.scope["path"]
+        routes = app.router.routes
+        before = routes[:next(i for i, r in enumerate(routes) if getattr(r, "endpoint", None) is _api_fallback)]
+        allowed = [m for m in _ALL_METHODS if any(
+            r.matches({**request.scope, "method": m})[0] == Match.FULL for r in before)]
+        if allowed:
+            allow = ", ".join(allowed)
+            return JSONResponse({"detail": f"{request.method} is not allowed on {path} (allowed: {allow})"},
+                                status_code=405, headers={"Allow": allow})
+        return JSONResponse({"detail": f"no API path {path} (see /docs)"}, status_code=404)

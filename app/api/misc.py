@@ -66,7 +66,7 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
     from models.evaluate import EvaluationSettings, evaluate
     from models.layout import batch_from_spec
     from models.summary import evaluation_dict
-    from models.system import SystemFileError
+    from models.system import SystemFileError, format_validation_errors
 
     if not isinstance(data, dict):
         raise ApiError(422, [f"(top level): must be a JSON object (got {type(data).__name__})"])
@@ -77,13 +77,7 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
         try:
             request = EvaluateRequest.model_validate(data)
         except ValidationError as exc:
-            lines = []
-            for err in exc.errors(include_url=False):
-                path = ".".join(str(p) for p in err["loc"]) or "(top level)"
-                msg = {"extra_forbidden": "unknown field", "missing": "field required"}.get(
-                    err["type"], err["msg"].removeprefix("Value error, "))
-                lines.append(f"{path}: {msg}")
-            raise ApiError(422, lines) from None
+            raise ApiError(422, format_validation_errors(exc)) from None
         system, ev_settings, prefix = request.system, request.settings, "system."
         if isinstance(system, str):
             doc = _examples(settings.examples_path()).get(system)

@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from models.evaluate import EvaluateSettings  # noqa: F401 - the request schema's settings
+from models.system import SystemReference
 
 Status = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 MaybeFloat = float | None
@@ -156,7 +157,7 @@ class EvaluateRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    system: dict[str, Any] | str = Field(description="a system document, or the file name of a shipped example")
+    system: SystemReference = Field(description="a system document, or the file name of a shipped example")
     settings: EvaluateSettings = EvaluateSettings()
 
 

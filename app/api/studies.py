@@ -237,7 +237,7 @@ def list_studies(storage: StorageDep, settings: SettingsDep, principal: Principa
     return StudyListPage(items=[_list_item(storage, r) for r in rows], total=total, limit=limit, offset=offset)
 
 
-@router.get("/{study_id}", response_model=StudyPublic, responses=NOT_FOUND,
+@router.get("/{study_id:int}", response_model=StudyPublic, responses=NOT_FOUND,
             summary="Status, progress, hypervolume history and ETA of one study")
 def get_study(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> Response:
     row = storage.get_study(study_id, owner=principal.owner)
@@ -251,7 +251,7 @@ def get_study(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -
     return _cached("study", row, build)
 
 
-@router.get("/{study_id}/spec", responses=NOT_FOUND, summary="The stored study document (system inlined)")
+@router.get("/{study_id:int}/spec", responses=NOT_FOUND, summary="The stored study document (system inlined)")
 def get_spec(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> dict[str, Any]:
     return storage.get_study(study_id, owner=principal.owner).spec
 
@@ -278,7 +278,7 @@ def _generation_items(storage: Storage, study_id: int, offset: int, limit: int, 
                                record=g.record).model_dump(mode="json")
 
 
-@router.get("/{study_id}/generations", response_model=list[GenerationPublic], responses=NOT_FOUND,
+@router.get("/{study_id:int}/generations", response_model=list[GenerationPublic], responses=NOT_FOUND,
             summary="The stored generations (with the populations unless summary=true), streamed")
 def get_generations(study_id: StudyId, storage: StorageDep, principal: PrincipalDep, summary: bool = False,
                     limit: Annotated[int, Query(ge=1, le=100_000)] = 100_000,
@@ -310,7 +310,7 @@ def _public_design(d) -> ParetoDesignPublic:  # noqa: ANN001
                               reevaluated=d.design.get("reevaluated") or {})
 
 
-@router.get("/{study_id}/pareto", response_model=ParetoPublic, responses=NOT_FOUND,
+@router.get("/{study_id:int}/pareto", response_model=ParetoPublic, responses=NOT_FOUND,
             summary="The Pareto front (final, or the latest generation's while running)")
 def get_pareto(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> Response:
     row = storage.get_study(study_id, owner=principal.owner)
@@ -349,7 +349,7 @@ def _pareto_x(study, design, study_id: int, k: int) -> list[float]:  # noqa: ANN
     return x
 
 
-@router.get("/{study_id}/designs/{k}", responses=NOT_FOUND,
+@router.get("/{study_id:int}/designs/{k:int}", responses=NOT_FOUND,
             summary="Full evaluation of Pareto design k: modes, energy table, TRA, load cases, sweep, Monte Carlo cloud")
 def get_design(study_id: StudyId, k: DesignK, storage: StorageDep, principal: PrincipalDep) -> dict[str, Any]:
     row = storage.get_study(study_id, owner=principal.owner)
@@ -385,7 +385,7 @@ def _population_design(storage: Storage, row, g: int, i: int) -> tuple[Any, dict
     return _studies.get(row), record
 
 
-@router.get("/{study_id}/generations/{g}/designs/{i}", responses=NOT_FOUND,
+@router.get("/{study_id:int}/generations/{g:int}/designs/{i:int}", responses=NOT_FOUND,
             summary="Full evaluation of any stored design: design i of the population of generation g")
 def get_population_design(study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep,
                           principal: PrincipalDep) -> dict[str, Any]:
@@ -459,7 +459,7 @@ def _system_file_status(study, x: list[float], row, what: str, path: str, filena
     return {"path": path, "filename": filename, "errors": []}
 
 
-@router.get("/{study_id}/designs/{k}/system.json", response_class=SafeJSONResponse, responses=SYSTEM_FILE,
+@router.get("/{study_id:int}/designs/{k:int}/system.json", response_class=SafeJSONResponse, responses=SYSTEM_FILE,
             summary="Pareto design k as a mountopt.system/1 file: the study's system with its design variables")
 def get_design_system(study_id: StudyId, k: DesignK, storage: StorageDep, principal: PrincipalDep) -> SafeJSONResponse:
     row = storage.get_study(study_id, owner=principal.owner)
@@ -468,7 +468,7 @@ def get_design_system(study_id: StudyId, k: DesignK, storage: StorageDep, princi
     return _system_file(study, _pareto_x(study, design, study_id, k), row, *_pareto_file(study_id, k)[::2])
 
 
-@router.get("/{study_id}/generations/{g}/designs/{i}/system.json", response_class=SafeJSONResponse,
+@router.get("/{study_id:int}/generations/{g:int}/designs/{i:int}/system.json", response_class=SafeJSONResponse,
             responses=SYSTEM_FILE,
             summary="Design i of generation g as a mountopt.system/1 file: the study's system with its design variables")
 def get_population_design_system(study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep,
@@ -516,7 +516,7 @@ def _attachment(study_id: int, ext: str) -> dict[str, str]:
     return {"Content-Disposition": f'attachment; filename="study-{study_id}-pareto-{stamp}.{ext}"'}
 
 
-@router.get("/{study_id}/export.csv", responses={**NOT_FOUND, 200: {"content": {"text/csv": {}}}},
+@router.get("/{study_id:int}/export.csv", responses={**NOT_FOUND, 200: {"content": {"text/csv": {}}}},
             response_class=StreamingResponse, summary="The final Pareto front as CSV (streamed)")
 def export_csv(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> StreamingResponse:
     row = storage.get_study(study_id, owner=principal.owner)
@@ -533,7 +533,7 @@ def _export_json(storage: Storage, row, names: dict[str, Any]) -> Iterator[bytes
     yield b"}"
 
 
-@router.get("/{study_id}/export.json", response_model=ParetoExport, responses=NOT_FOUND,
+@router.get("/{study_id:int}/export.json", response_model=ParetoExport, responses=NOT_FOUND,
             summary="The final Pareto front as one JSON document (streamed)")
 def export_json(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> StreamingResponse:
     row = storage.get_study(study_id, owner=principal.owner)
@@ -541,7 +541,7 @@ def export_json(study_id: StudyId, storage: StorageDep, principal: PrincipalDep)
                              headers=_attachment(study_id, "json"))
 
 
-@router.post("/{study_id}/cancel", status_code=202, response_model=CancelPublic,
+@router.post("/{study_id:int}/cancel", status_code=202, response_model=CancelPublic,
              responses={**NOT_FOUND, **WRITE, 409: {"model": MessageResponse, "description": "already finished"}},
              summary="Cancel: at once if queued, between generations if running")
 def cancel_study(study_id: StudyId, storage: StorageDep, principal: WriterDep) -> CancelPublic:
@@ -549,7 +549,7 @@ def cancel_study(study_id: StudyId, storage: StorageDep, principal: WriterDep) -
     return CancelPublic(id=study_id, status=status, cancel_requested=True)
 
 
-@router.delete("/{study_id}", status_code=204, responses={**NOT_FOUND, **WRITE}, summary="Delete a study and its results")
+@router.delete("/{study_id:int}", status_code=204, responses={**NOT_FOUND, **WRITE}, summary="Delete a study and its results")
 def delete_study(study_id: StudyId, storage: StorageDep, principal: WriterDep) -> Response:
     storage.delete_study(study_id, owner=principal.owner)
     return Response(status_code=204)
