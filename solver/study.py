@@ -6,6 +6,7 @@ uncertain parameter. Every problem is reported as one ``"path: reason"`` line.
 """
 from __future__ import annotations
 
+import copy
 import itertools
 import re
 from dataclasses import dataclass, field
@@ -17,8 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
-from models.system import (MAX_COORDINATE_M, SystemFileError, SystemSpec, error_in_file, format_validation_errors,
+from models.system import (MAX_COORDINATE_M, SystemFileError, SystemReference, SystemSpec, error_in_file, format_validation_errors,
                            other_format_error, parse_system, read_json_file)
+
+from .system_document import set_path
 
 FORMAT = "mountopt.study/1"
 EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples"
@@ -164,7 +167,7 @@ class StudySpec(_Model):
     format: Literal["mountopt.study/1"]
     name: Annotated[str, Field(min_length=1, max_length=200)]
     notes: str | None = None
-    system: str | dict[str, Any]
+    system: SystemReference
     design_variables: Annotated[list[DesignVariable], Field(min_length=1, max_length=1000)]
     uncertainty: Uncertainty = Uncertainty()
     objectives: Annotated[list[Objective], Field(min_length=1, max_length=32)]
@@ -334,6 +337,35 @@ def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
     return errors
 
 
+def _field_rule_errors(system: SystemSpec, layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
+                       upper: np.ndarray) -> list[str]:
+    """Bounds at which a design would be no valid system file: each variable at each of its
+    bounds, the others nominal, read as a system file (k0 > 0, 0 <= loss angle < 90°,
+    idle_rpm > 0 ...). Those rules each bound one field from one side, so the two bounds
+    decide them over the whole box. Softening laws are allowed, as a study may search them
+    (solver.details.design_system marks them). Masses, coordinates and inertias are left to
+    :func:`_domain_errors`."""
+    base = system.model_dump(mode="json", exclude_none=True)
+    for mount in base["mounts"]:
+        if "k0" in mount:
+            mount["softening"] = True
+    errors = []
+    for i, (col, lo, hi) in enumerate(zip(cols, lower, upper)):
+        path = layout.paths[col]
+        if _BODY_MASS.match(path) or _COORDINATE.search(path) or _INERTIA.match(path):
+            continue
+        for side, value in (("lower", lo), ("upper", hi)):
+            document = copy.deepcopy(base)
+            set_path(document, path, float(value))
+            try:
+                parse_system(document)
+            except SystemFileError as exc:
+                errors.append(f"design_variables[{i}].{side}: a design with {path} = {value:g} would not be a "
+                              f"valid system ({exc.errors[0]})")
+                break
+    return errors
+
+
 def _scatter_error(where: str, layout: ParameterLayout, col: int, std: float, relative_std: float) -> str | None:
     """A scatter that would move a coordinate by metres or make a body mass or a principal
     inertia negative in a sizeable share of the samples."""
@@ -381,14 +413,19 @@ def _metric_errors(spec: StudySpec, system: SystemSpec) -> list[str]:
 def _size_errors(spec: StudySpec) -> list[str]:
     pop, samples = spec.algorithm.population, spec.uncertainty.samples
     freqs = spec.settings.sweep_rpm[2] + 1
-    systems = pop * max(samples, spec.settings.reevaluation_samples)
+    # the Pareto front's re-estimate runs population × reevaluation_samples systems at once
+    if spec.settings.reevaluation_samples > samples:
+        field, factor, samples = "settings.reevaluation_samples", "reevaluation_samples", spec.settings.reevaluation_samples
+    else:
+        field, factor = "algorithm.population", "samples"
+    systems = pop * samples
     need = systems * freqs * 12 * 16
     errors = []
     if systems > MAX_SYSTEMS_PER_GENERATION:
-        errors.append(f"algorithm.population: population × samples = {systems:,} systems per generation "
-                      f"exceeds the limit of {MAX_SYSTEMS_PER_GENERATION:,}")
+        errors.append(f"{field}: population × {factor} = {pop:,} × {samples:,} = {systems:,} systems "
+                      f"per generation exceeds the limit of {MAX_SYSTEMS_PER_GENERATION:,}")
     elif need > MAX_GENERATION_BYTES:
-        errors.append(f"settings.sweep_rpm: population × samples × sweep needs {need / 1024**3:.1f} GiB of "
+        errors.append(f"settings.sweep_rpm: population × {factor} × sweep needs {need / 1024**3:.1f} GiB of "
                       f"response phasors per generation; the limit is {MAX_GENERATION_BYTES / 1024**3:.0f} GiB")
     candidates = pop * spec.algorithm.prescreen
     if spec.algorithm.prescreen > 1 and candidates > MAX_PRESCREEN_CANDIDATES:
@@ -424,7 +461,7 @@ def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = T
     errors = [f"system.{e}" for e in physical_errors(system)]
     layout = ParameterLayout.from_spec(system)
     cols, lower, upper = _columns_and_bounds(spec, layout, errors)
-    errors += _domain_errors(layout, cols, lower, upper)
+    errors += _domain_errors(layout, cols, lower, upper) + _field_rule_errors(system, layout, cols, lower, upper)
     u_cols, u_std, u_rel = _uncertain(spec, layout, errors)
     errors += _metric_errors(spec, system) + _size_errors(spec)
     if errors:

@@ -228,6 +228,17 @@ def test_hostile_sizes_are_refused_with_the_limit_named():
     assert line.startswith("settings.sweep_rpm:") and "GiB" in line
 
 
+def test_the_systems_limit_names_the_sample_count_that_breaks_it():
+    # the Pareto re-estimate runs population × reevaluation_samples systems at once
+    data = small_study(population=1000, samples=2)
+    data["settings"]["reevaluation_samples"] = 100_000
+    assert _errors(data) == ["settings.reevaluation_samples: population × reevaluation_samples = 1,000 × 100,000 = "
+                             "100,000,000 systems per generation exceeds the limit of 5,000,000"]
+    data = small_study(population=1000, samples=10_000)
+    assert _errors(data) == ["algorithm.population: population × samples = 1,000 × 10,000 = 10,000,000 systems per "
+                             "generation exceeds the limit of 5,000,000"]
+
+
 def test_study_errors_name_fields():
     data = small_study()
     data["objectives"][2]["point"] = "NOPE"
@@ -263,6 +274,31 @@ def test_bounds_and_scatter_outside_the_physical_domain_are_refused():
     lines = refused(lambda d: d["uncertainty"]["parameters"].append({"match": "powertrain.mass", "relative_std": 0.5}))
     assert lines == [f"uncertainty.parameters[{len(small_study()['uncertainty']['parameters'])}].relative_std: a scatter "
                      "of 86 on powertrain.mass is more than a third of its value 172 (the samples would have negative masses)"]
+
+
+def test_bounds_that_make_a_design_no_valid_system_are_refused():
+    """A mount or engine parameter searched beyond its file rule (k0 > 0, loss angle < 90°,
+    idle_rpm > 0: DESIGN.md, system file) ran, and such designs came out as feasible Pareto
+    designs whose system file export then failed; each bound is read as a system file."""
+    data = small_study()
+    n = len(data["design_variables"])
+    k0 = next(i for i, v in enumerate(data["design_variables"]) if v["path"] == "mounts.LHM.k0[0]")
+    data["design_variables"][k0].update(lower=-1e5)
+    data["design_variables"] += [{"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120},
+                                 {"path": "engine.idle_rpm", "lower": -800, "upper": 900}]
+    assert _errors(data) == [
+        f"design_variables[{k0}].lower: a design with mounts.LHM.k0[0] = -100000 would not be a valid system "
+        "(mounts[0].k0[0]: must be > 0 (got -100000.0))",
+        f"design_variables[{n}].upper: a design with mounts.LHM.loss_angle_deg = 120 would not be a valid system "
+        "(mounts[0].loss_angle_deg: must be < 90 (got 120.0))",
+        f"design_variables[{n + 1}].lower: a design with engine.idle_rpm = -800 would not be a valid system "
+        "(engine.idle_rpm: must be > 0 (got -800.0))"]
+    # the same parameters inside their rules, and a k0 range that makes the law soften
+    # (fmax 2400 N < k0·lmax = 3e5 · 0.01 = 3000 N at the upper bound): a study may search it
+    data = small_study()
+    data["design_variables"][k0].update(lower=1e5, upper=3e5)
+    data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 12})
+    load_study(data)
 
 
 def _with(data: dict, variable: dict) -> dict:
