@@ -76,6 +76,28 @@ def test_in_situ_stiffness_recovers_the_scaled_mount():
     assert rep["before"]["localisation"]["where"]["mount_in_situ"] == "LHM"
 
 
+def test_in_situ_stiffness_skips_the_speeds_a_channel_reads_zero():
+    # a force that reads exactly 0 at some speeds (a dropout) leaves k = F/d undefined there:
+    # those speeds get no weight, and the others still give the hidden scale of 1.3
+    import warnings
+
+    from solver.gap.localise import in_situ_stiffness
+    from solver.gap.residuals import Target
+
+    data = synthesize(SYSTEM, {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3},
+                      noise=1e-4, seed=1)
+    (force,) = [c for c in data["channels"] if c.get("mount") == "LHM" and c.get("axis") == "w"]
+    for f in ("re", "im"):
+        force[f][:5] = [0.0] * 5
+    m = parse_measurement(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no division warnings either
+        ks = {(s["mount"], s["axis"]): s for s in in_situ_stiffness(Target(m), m.system)}
+    lhm = ks[("LHM", "w")]
+    assert all(math.isnan(v) for v in lhm["k_measured_re"][:5]) and all(math.isfinite(v) for v in lhm["k_measured_re"][5:])
+    assert lhm["magnitude_ratio"] == pytest.approx(1.3, rel=2e-3) and lhm["reliable"]
+
+
 def test_magnitude_only_channels_null_and_named():
     spec = parse_system(SYSTEM)
     forces = tuple(c["name"] for c in default_channels(spec) if c["quantity"] == "mount_force")

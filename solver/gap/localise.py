@@ -142,20 +142,24 @@ def in_situ_stiffness(target: Target, spec) -> list[dict]:
         d = (e @ (ap - ac)) / (-(omega**2))
         sd = np.sqrt(e**2 @ (sp**2 + sc**2)) / omega**2
         force = target.data[c]
-        k = force / d
-        rel = np.sqrt((target.sigma[c] / np.abs(force)) ** 2 + (sd / np.abs(d)) ** 2)
+        # a zero force or deflection (a dead channel) leaves k undefined there: weight 0
+        defined = (np.abs(force) > 0) & (np.abs(d) > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.where(defined, force / d, np.nan)
+            rel = np.where(defined, np.sqrt((target.sigma[c] / np.abs(force)) ** 2 + (sd / np.abs(d)) ** 2), np.inf)
         km = k_model[:, j, a]
         ratio = np.abs(k) / np.abs(km)
         dloss = np.degrees(np.angle(k) - np.angle(km))
-        w = 1.0 / np.maximum(rel, 1e-6) ** 2
+        w = np.where(defined, 1.0 / np.maximum(rel, 1e-6) ** 2, 0.0)
+        total = float(np.sum(w))
         out.append({
             "mount": s.mount, "axis": s.axis, "channel": ch.name,
             "rpm": meas.rpm.tolist(), "k_measured_re": k.real.tolist(), "k_measured_im": k.imag.tolist(),
             "k_model_re": km.real.tolist(), "k_model_im": km.imag.tolist(), "relative_std": rel.tolist(),
-            "magnitude_ratio": float(np.sum(w * ratio) / np.sum(w)),
-            "magnitude_ratio_std": float(1 / np.sqrt(np.sum(w))),
-            "loss_angle_difference_deg": float(np.sum(w * dloss) / np.sum(w)),
-            "loss_angle_difference_std_deg": float(np.degrees(1 / np.sqrt(np.sum(w)))),
-            "reliable": bool(np.median(rel) < 0.3),
+            "magnitude_ratio": float(np.sum(w * np.nan_to_num(ratio)) / total) if total else None,
+            "magnitude_ratio_std": float(1 / np.sqrt(total)) if total else None,
+            "loss_angle_difference_deg": float(np.sum(w * np.nan_to_num(dloss)) / total) if total else None,
+            "loss_angle_difference_std_deg": float(np.degrees(1 / np.sqrt(total))) if total else None,
+            "reliable": bool(total and np.median(rel) < 0.3),
         })
     return out

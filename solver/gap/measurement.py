@@ -201,6 +201,9 @@ def _plausible(at: str, ch, values: np.ndarray, sigma: np.ndarray, errors: list[
     peak = float(np.abs(values).max())
     if peak > MAX_VALUE:
         errors.append(f"{at}.{field}: values up to {peak:.3g} are not a measured phasor (at most {MAX_VALUE:g} m/s² or N)")
+    elif peak == 0:  # a noisy sensor never reads exactly 0 everywhere
+        errors.append(f"{at}.{field}: every value is 0, which no sensor with noise measures (a dead or "
+                      "unconnected channel?): leave the channel out")
     elif sigma.min() < MIN_NOISE_STD or sigma.max() > MAX_VALUE:
         bad = sigma.min() if sigma.min() < MIN_NOISE_STD else sigma.max()
         errors.append(f"{at}.noise_std: {bad:.3g} is outside the physical range "

@@ -158,9 +158,11 @@ def _in_situ_suspect(insitu: list[dict]) -> str | None:
     """The mount whose in-situ stiffness departs most (in standard deviations) from the model."""
     best, score = None, 3.0
     for s in insitu:
+        if not s["reliable"]:
+            continue
         z = abs(np.log(s["magnitude_ratio"])) / max(s["magnitude_ratio_std"], 1e-12)
         z = max(z, abs(s["loss_angle_difference_deg"]) / max(s["loss_angle_difference_std_deg"], 1e-12))
-        if s["reliable"] and z > score:
+        if z > score:
             best, score = s["mount"], z
     return best
 
