@@ -24,6 +24,11 @@ class Parser(argparse.ArgumentParser):
     (argparse's own form is a usage line plus ``prog: error: argument --flag: reason``)."""
 
     def error(self, message: str):  # noqa: ANN201 - argparse's signature (it never returns)
+        for action in self._actions:  # a missing subcommand: name the choices, not the internal dest
+            if isinstance(action, argparse._SubParsersAction) and message.endswith(f"required: {action.dest}"):
+                where = self.prog.partition(" ")[2]  # "study" for "mountopt study", "" at the top
+                message = (f"{where}: " if where else "") + (f"a command is required: {', '.join(action.choices)} "
+                                                            f"(see {self.prog} --help)")
         self.exit(EXIT_BAD_INPUT, f"mountopt: {message.removeprefix('argument ')}\n")
 
 
@@ -194,6 +199,32 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _checkpoint_to_resume(run_dir, out: str, document: dict):  # noqa: ANN001 - a RunDirectory
+    """The checkpoint of ``run_dir``, loaded, if it belongs to the study ``document``
+    (``Study.to_json()``; a raised ``algorithm.generations`` is allowed), and whether to record
+    the study: not in a run directory from before the study was recorded (no check there)."""
+    from solver.runner import CheckpointError, load_checkpoint
+
+    from .progress import study_differences
+
+    blob = run_dir.load_checkpoint()
+    if blob is None:
+        raise CliError([f"--resume: no checkpoint in {out}; run without --resume first"])
+    try:
+        saved = run_dir.saved_study()
+    except (OSError, ValueError) as exc:
+        raise CliError([f"--resume: {run_dir.study_path} is unreadable ({exc}): run without --resume into a new --out"]) from None
+    if saved is not None and (differences := study_differences(saved, document)):
+        shown = ", ".join(differences[:6]) + (f", and {len(differences) - 6} more" if len(differences) > 6 else "")
+        raise CliError([f"--resume: the checkpoint in {out} is of a different study ({shown}): run it with its own "
+                        f"study file ({run_dir.study_path}) or choose another --out"])
+    try:
+        checkpoint = load_checkpoint(blob)
+    except CheckpointError as exc:
+        raise CliError([f"--resume: {run_dir.checkpoint_path} is unreadable ({exc}): run without --resume into a new --out"]) from None
+    return checkpoint, saved is not None
+
+
 def cmd_study_run(args: argparse.Namespace) -> int:
     from solver.outputs import write_outputs
     from solver.runner import run_study
@@ -206,11 +237,11 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     except StudyFileError as exc:
         raise CliError(in_file(args.study, exc.errors)) from None
     run_dir = RunDirectory(output_dir("--out", args.out))
+    document = study.to_json()
     checkpoint = None
+    record_study = not args.resume
     if args.resume:
-        checkpoint = run_dir.load_checkpoint()
-        if checkpoint is None:
-            raise CliError([f"--resume: no checkpoint in {args.out}; run without --resume first"])
+        checkpoint, record_study = _checkpoint_to_resume(run_dir, args.out, document)
     elif run_dir.has_checkpoint():
         raise CliError([f"--out: {args.out} holds a checkpoint of an earlier run; pass --resume or choose another directory"])
     bar = ProgressBar(study, enabled=not args.quiet)
@@ -232,6 +263,8 @@ def cmd_study_run(args: argparse.Namespace) -> int:
         flag = "--dask" if args.dask else SCHEDULER_ENV
         raise CliError([f"{flag}: cannot reach the Dask scheduler {os.environ[SCHEDULER_ENV]!r} ({exc})"]) from None
     pool = local_mapper(args.processes) if map_chunks is None else None
+    if record_study:  # last before the run: a raised algorithm.generations is recorded once it applies
+        run_dir.save_study(document)
     try:
         result = run_study(study, checkpoint=checkpoint, on_generation=on_generation, map_chunks=map_chunks or pool,
                            chunk_size=args.chunk_size)
@@ -265,7 +298,10 @@ def build_parser() -> argparse.ArgumentParser:
     run = study.add_parser("run", help="run a mountopt.study/1 file locally")
     run.add_argument("study", help="mountopt.study/1 JSON file")
     run.add_argument("--out", required=True, help="output directory (pareto.csv, pareto.json, history.json, summary.txt)")
-    run.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
+    run.add_argument("--resume", action="store_true",
+                     help="continue from the checkpoint in --out, with the study of that run (its copy: "
+                          "--out/study-resolved.json); only algorithm.generations may differ, raised, to run "
+                          "on for more generations (also after the run finished)")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     run.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)")
     run.add_argument("--chunk-size", type=positive_int, default=None, help="systems per physics call / Dask task (4096)")

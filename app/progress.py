@@ -1,4 +1,4 @@
-"""Terminal progress of a local study run, and its run directory (checkpoint + history)."""
+"""Terminal progress of a local study run, and its run directory (checkpoint, history, study)."""
 from __future__ import annotations
 
 import json
@@ -11,14 +11,37 @@ from solver.recorder import GenerationRecord
 from solver.study import Study
 
 
+STUDY_FILE = "study-resolved.json"
+# A resumed run may go on for more generations than its checkpoint's run was set up for
+# (solver.runner.extend_generations); every other difference of the study is refused.
+EXTENSIBLE = ("algorithm", "generations")
+
+
 class RunDirectory:
     """``--out`` of ``mountopt study run``: checkpoint.pkl and history.jsonl, written after
-    every generation so a killed run resumes from its last generation."""
+    every generation so a killed run resumes from its last generation, and the study they
+    belong to (its system inlined), so ``--resume`` can refuse another one."""
 
     def __init__(self, path: Path):
         self.path = path
         self.checkpoint_path = path / "checkpoint.pkl"
         self.history_path = path / "history.jsonl"
+        self.study_path = path / STUDY_FILE
+
+    def save_study(self, document: dict) -> None:
+        """Record the study of the run (``Study.to_json()``); a re-loadable study file itself."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        atomic_write(self.study_path, json.dumps(finite(document), indent=1) + "\n")
+
+    def saved_study(self) -> dict | None:
+        """The recorded study; None in a run directory from before it was recorded.
+        ValueError if the file does not hold a JSON object."""
+        if not self.study_path.is_file():
+            return None
+        document = json.loads(self.study_path.read_bytes())
+        if not isinstance(document, dict):
+            raise ValueError(f"a JSON {type(document).__name__}, not a study")
+        return document
 
     def has_checkpoint(self) -> bool:
         return self.checkpoint_path.is_file()
@@ -59,6 +82,44 @@ class RunDirectory:
                 continue
             latest[record.generation] = record
         return [latest[g] for g in sorted(latest)]
+
+
+_MISSING = object()
+
+
+def _shown(value) -> str:
+    return "(none)" if value is _MISSING else json.dumps(value, ensure_ascii=False)
+
+
+def _difference(name: str, old, new) -> str:
+    """``name old ≠ new``, or only what differs when the values are long (lists, the system's parts)."""
+    if isinstance(old, list) and isinstance(new, list) and len(old) != len(new):
+        return f"{name} {len(old)} ≠ {len(new)} entries"
+    old_text, new_text = _shown(old), _shown(new)
+    if len(old_text) + len(new_text) <= 60:
+        return f"{name} {old_text} ≠ {new_text}"
+    return f"{name} differs"
+
+
+def study_differences(saved: dict, current: dict) -> list[str]:
+    """The top- and second-level fields in which the study ``current`` (``Study.to_json()``)
+    differs from the recorded one, as ``name old ≠ new``, in document order; a raised
+    ``algorithm.generations`` is no difference (see EXTENSIBLE)."""
+    current = json.loads(json.dumps(finite(current)))  # as the recorded one went through JSON
+    out = []
+    for key in [*saved, *(k for k in current if k not in saved)]:
+        old, new = saved.get(key, _MISSING), current.get(key, _MISSING)
+        if old == new:
+            continue
+        if not (isinstance(old, dict) and isinstance(new, dict)):
+            out.append(_difference(key, old, new))
+            continue
+        for sub in [*old, *(k for k in new if k not in old)]:
+            a, b = old.get(sub, _MISSING), new.get(sub, _MISSING)
+            raised = ((key, sub) == EXTENSIBLE and isinstance(a, int) and isinstance(b, int) and b > a)
+            if a != b and not raised:
+                out.append(_difference(f"{key}.{sub}", a, b))
+    return out
 
 
 class ProgressBar:

@@ -12,7 +12,9 @@ from dataclasses import asdict, dataclass, field
 from typing import Callable
 
 import numpy as np
+from pymoo.core.algorithm import Algorithm
 from pymoo.operators.sampling.lhs import LHS
+from pymoo.termination.max_gen import MaximumGenerationTermination
 from threadpoolctl import threadpool_limits
 
 from .problem import RobustMountProblem
@@ -121,16 +123,54 @@ def final_front(X: np.ndarray, F: np.ndarray, G: np.ndarray) -> tuple[np.ndarray
     return idx[np.sort(first)], bool(feasible.any())
 
 
+class CheckpointError(ValueError):
+    """A checkpoint that does not load: a torn, overwritten or foreign file."""
+
+
+# What pickle.loads raises on bytes that are not an intact pickle of this code's classes
+# (a bug in the unpickled objects' own code is not among them: it stays an internal error).
+_UNPICKLING_ERRORS = (pickle.UnpicklingError, EOFError, ValueError, IndexError, KeyError, TypeError, OverflowError,
+                      AttributeError, ImportError)
+
+
+def load_checkpoint(blob: bytes) -> Algorithm:
+    """The algorithm pickled in ``blob`` (a ``checkpoint`` of ``on_generation``); CheckpointError otherwise."""
+    if not blob:
+        raise CheckpointError("empty file")
+    try:
+        algorithm = pickle.loads(blob)
+    except _UNPICKLING_ERRORS as exc:
+        raise CheckpointError(f"{type(exc).__name__}: {exc}"[:200]) from exc
+    if not isinstance(algorithm, Algorithm) or not isinstance(algorithm.callback, GenerationRecorder):
+        raise CheckpointError(f"a pickled {type(algorithm).__name__}, not a study's checkpoint")
+    return algorithm
+
+
+def extend_generations(algorithm: Algorithm, generations: int) -> None:
+    """Let a resumed run go on to ``generations`` when that is more than it was set up for
+    (e.g. a finished run continued); never fewer. The n_gen criterion does not steer the
+    search, so the run then equals an uninterrupted one of ``generations``."""
+    term = algorithm.termination
+    if isinstance(term, MaximumGenerationTermination) and generations > term.n_max_gen:
+        term.n_max_gen = generations
+        if not term.force_termination:  # a search that ran out of new designs stays over
+            term.perc = (algorithm.n_gen - 1) / generations  # n_gen is already the next generation's
+
+
 def run_study(
     study: Study,
     *,
-    checkpoint: bytes | None = None,
+    checkpoint: bytes | Algorithm | None = None,
     on_generation: Callable[[GenerationRecord, bytes], None] | None = None,
     should_stop: Callable[[], bool] = lambda: False,
     map_chunks=None,
     chunk_size: int | None = None,
 ) -> StudyResult | None:
     """Run (or resume) a study; None if ``should_stop()`` turned true between generations.
+
+    checkpoint: the bytes of one (CheckpointError if they do not load) or what
+    :func:`load_checkpoint` made of them; the run goes on to ``study.generations`` if that
+    is more than the checkpoint's run was set up for.
 
     on_generation(record, checkpoint) is called after every generation; map_chunks, if given,
     maps the physics over chunks of designs on local processes or a Dask cluster (a chunk
@@ -144,9 +184,10 @@ def run_study(
             on_generation(record, blob)
 
     if checkpoint is not None:
-        algorithm = pickle.loads(checkpoint)
+        algorithm = checkpoint if isinstance(checkpoint, Algorithm) else load_checkpoint(checkpoint)
         recorder: GenerationRecorder = algorithm.callback
         recorder.resume_clock()
+        extend_generations(algorithm, study.generations)
     else:
         recorder = GenerationRecorder(study.samples)
         problem = RobustMountProblem(study, RobustEvaluator(study))

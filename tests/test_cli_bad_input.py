@@ -62,6 +62,11 @@ def a_file(tmp_path) -> Path:
 
 def test_argparse_errors_are_one_line(capsys):
     assert_refused(run(["evaluate"], capsys), "the following arguments are required: system")
+    # a missing subcommand names the choices (argparse named its internal dest, "study_command")
+    assert_refused(run([], capsys), "a command is required: evaluate, study, serve, worker, db, token, ride, gap, "
+                   "synth-measurement (see mountopt --help)")
+    assert_refused(run(["study"], capsys), "study: a command is required: run (see mountopt study --help)")
+    assert_refused(run(["db"], capsys), "db: a command is required: upgrade, current (see mountopt db --help)")
 
 
 @pytest.fixture()
