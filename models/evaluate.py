@@ -5,7 +5,7 @@ This is the single entry point the solver and the CLI use; everything is batched
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -16,6 +16,9 @@ from .mounts import mount_gains, powertrain_stiffness
 from .response import dynamic_matrices, forced_response, point_accelerations, to_db
 from .statics import WorkingPoints, load_cases_and_idle
 from .tra import decoupling_index, tra_angle_deg, tra_motion
+
+if TYPE_CHECKING:
+    from .layout import BatchNames
 
 
 class EvaluateSettings(BaseModel):
@@ -49,6 +52,106 @@ class EvaluationSettings:
         return np.linspace(first, last, int(count))
 
 
+# Plausibility limits of a static working point. They give warnings, not constraints: a study
+# constrains max_mount_deflection itself, and these only say that a number lies outside the model.
+#
+# The statics use the linearised rigid-body map u + θ × r (DESIGN.md "Point map": small
+# rotations). The exact map of a rotation by θ about one axis is R(θ)r − r: the linear map
+# replaces sin θ by θ and drops the (1 − cos θ)|r| term. At 10° sin θ ≈ θ is off by 0.5 %
+# (θ/sin θ − 1 = 0.51 %) and the dropped term is θ/2 ≈ 9 % of the first-order displacement
+# (4.6 mm at a mount 0.3 m from the CG), so beyond 10° the mount deflections and forces are
+# not those of the modelled system. The shipped example stays below 2°.
+ROTATION_LIMIT_DEG = 10.0
+# lmax is the knee of the force law (where it reaches fmax), the range a mount is characterised
+# over. At 3·lmax the law f = k0·l + a·|l|ⁿ (n = 3) is extrapolated to
+# 27·fmax − 24·k0·lmax, at least 3·fmax and for the shipped mounts 11–23·fmax: no rubber mount
+# or rod carries that without bottoming out. The shipped example reaches 1.1·lmax (bump, w).
+DEFLECTION_LIMIT_LMAX = 3.0
+
+IDLE_POINT_LABEL = "idle working point"
+
+
+def rotation_warning(case: str, rotation_rad) -> str | None:
+    """The warning for a powertrain rotation [rx, ry, rz] in rad of load case ``case``, or None.
+
+    The angle is the norm of the rotation vector (the angle about its resultant axis), in deg.
+    """
+    rot = np.degrees(np.asarray(rotation_rad, dtype=float))
+    angle = float(np.sqrt(np.sum(rot**2)))
+    if not angle > ROTATION_LIMIT_DEG:  # NaN (a failed solve) gives no warning here
+        return None
+    k = int(np.argmax(np.abs(rot)))
+    return (f"{case}: powertrain rotation {angle:.1f}° ({('rx', 'ry', 'rz')[k]} {rot[k]:+.1f}°) exceeds "
+            f"the {ROTATION_LIMIT_DEG:g}° limit of the small-rotation kinematics; "
+            "this working point is outside the model")
+
+
+def deflection_warning(case: str, mount: str, axis: str, deflection_m: float, lmax_m: float, others: int = 0) -> str:
+    """The warning for a mount deflection beyond DEFLECTION_LIMIT_LMAX·lmax (SI in, mm out)."""
+    more = f"; {others} more mount {'axis' if others == 1 else 'axes'} beyond {DEFLECTION_LIMIT_LMAX:g}·lmax" if others else ""
+    return (f"{case}: {mount} {axis} deflection {1e3 * deflection_m:+.1f} mm is "
+            f"{abs(deflection_m) / lmax_m:.3g}× its lmax {1e3 * lmax_m:.1f} mm (plausible up to "
+            f"{DEFLECTION_LIMIT_LMAX:g}·lmax: the force law is extrapolated far beyond its knee){more}")
+
+
+def mount_kinds(batch: SystemBatch) -> dict[str, str]:
+    """'rod', 'rubber' or 'path' (an added path, no mount) per name of ``batch.names.mounts``."""
+    return {name: ("path" if not batch.is_mount[j] else "rod" if batch.is_rod[j] else "rubber")
+            for j, name in enumerate(batch.names.mounts)}
+
+
+def deflection_axes(kind: str) -> list[str | None]:
+    """What the three components of a ``mount_deflection_m`` entry are; None: not a deflection
+    of the mount (a rod's two transverse components, along arbitrary completion axes)."""
+    return {"rod": ["axial", None, None], "path": ["x", "y", "z"]}.get(kind, ["u", "v", "w"])
+
+
+@dataclass(frozen=True)
+class Plausibility:
+    """Whether the static working points lie inside the model (see ROTATION_LIMIT_DEG and
+    DEFLECTION_LIMIT_LMAX). Holds references to the evaluation's arrays; nothing is formatted
+    until :meth:`warnings` is asked for, so a study pays only for the comparisons.
+
+    cases, idle : WorkingPoints (L and 1 cases); lmax : (N, m, 3) m;
+    counts : (m, 3) 1 on the axes that count (rods: axial only; added paths: none)
+    """
+
+    names: "BatchNames"
+    cases: WorkingPoints
+    idle: WorkingPoints
+    lmax: np.ndarray
+    counts: np.ndarray
+
+    def _q(self, item=slice(None)) -> np.ndarray:
+        """(..., L + 1, 6): the load cases, the idle working point last."""
+        return np.concatenate([self.cases.q[item], self.idle.q[item]], axis=-2)
+
+    def _ratio(self, item=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """Deflections (..., L + 1, m, 3) in m and |l| / lmax on the axes that count (0 elsewhere)."""
+        defl = np.concatenate([self.cases.deflection[item], self.idle.deflection[item]], axis=-3)
+        with np.errstate(invalid="ignore"):
+            return defl, np.nan_to_num(np.abs(defl) / self.lmax[item][..., None, :, :] * self.counts, nan=0.0)
+
+    def warnings(self, item: int = 0) -> list[str]:
+        """One line per broken limit and working point of batch item ``item`` (a load case
+        gives at most a rotation line and a line naming its largest deflection)."""
+        labels = tuple(self.names.load_cases) + (IDLE_POINT_LABEL,)
+        q = self._q(item)
+        defl, ratio = self._ratio(item)
+        out: list[str] = []
+        for c, case in enumerate(labels):
+            line = rotation_warning(case, q[c, 3:])
+            if line:
+                out.append(line)
+            over = ratio[c] > DEFLECTION_LIMIT_LMAX
+            if over.any():
+                j, k = np.unravel_index(int(np.argmax(ratio[c])), over.shape)
+                axis = "axial" if not self.counts[j, 1:].any() else "uvw"[k]  # a rod counts axially only
+                out.append(deflection_warning(case, self.names.mounts[j], axis, float(defl[c, j, k]),
+                                              float(self.lmax[item, j, k]), int(over.sum()) - 1))
+        return out
+
+
 @dataclass(frozen=True)
 class Evaluation:
     """Results for N systems (shapes with the batch axis first).
@@ -63,6 +166,7 @@ class Evaluation:
     idle_x : (N, n) phasors at idle_rpm; point_accel : (N, p, 3) complex m/s² at idle
     point_accel_db : (N, p, 3) dB re 1 m/s²
     max_mount_deflection : (N,) m; max_rotation_deg : (N,)
+    plausibility : Plausibility; ``warnings(item)`` lists its broken limits as text
     """
 
     load_cases: WorkingPoints
@@ -80,6 +184,13 @@ class Evaluation:
     point_accel_db: np.ndarray
     max_mount_deflection: np.ndarray
     max_rotation_deg: np.ndarray
+    plausibility: Plausibility
+
+    def warnings(self, item: int = 0) -> list[str]:
+        """Plausibility warnings of batch item ``item``: a static rotation beyond
+        ROTATION_LIMIT_DEG or a mount deflection beyond DEFLECTION_LIMIT_LMAX·lmax, each naming
+        the load case (or the idle working point) and the value. Empty when all is plausible."""
+        return self.plausibility.warnings(item)
 
     @property
     def statics_converged(self) -> np.ndarray:
@@ -123,4 +234,5 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
         sweep_rpm=sweep, sweep_x=x[:, :-1], chassis_ke=ke, chassis_ke_rms=np.sqrt(np.mean(ke**2, axis=1)),
         idle_x=x[:, -1], point_accel=accel, point_accel_db=to_db(accel),
         max_mount_deflection=max_defl, max_rotation_deg=max_rot,
+        plausibility=Plausibility(batch.names, cases, idle, batch.lmax, axial_only),
     )

@@ -6,7 +6,7 @@ from typing import Any
 import numpy as np
 
 from .batch import SystemBatch
-from .evaluate import Evaluation
+from .evaluate import Evaluation, deflection_axes, mount_kinds
 from .modal import DOF_NAMES
 
 _AXES = ("x", "y", "z")
@@ -15,6 +15,7 @@ _AXES = ("x", "y", "z")
 def evaluation_dict(batch: SystemBatch, ev: Evaluation, item: int = 0) -> dict[str, Any]:
     """Summary of batch item ``item`` with SI values (see DESIGN.md for the definitions)."""
     names = batch.names
+    kinds = mount_kinds(batch)
     modes = ev.modes
     energy = modes.energy_fraction[item]
     cases = {}
@@ -66,4 +67,9 @@ def evaluation_dict(batch: SystemBatch, ev: Evaluation, item: int = 0) -> dict[s
         },
         "max_mount_deflection_m": float(ev.max_mount_deflection[item]),
         "max_rotation_deg": float(ev.max_rotation_deg[item]),
+        # a rod's mount_deflection_m is [axial, -, -]: its other two components lie along
+        # arbitrary completion axes and carry no force (deflection_axes gives None there)
+        "mount_kind": kinds,
+        "mount_deflection_axes": {m: deflection_axes(kind) for m, kind in kinds.items()},
+        "warnings": ev.warnings(item),
     }

@@ -249,6 +249,8 @@ def _inertia_ok(j: tuple) -> tuple:
 
 Num = Annotated[float, BeforeValidator(_finite_number)]
 Positive = Annotated[Num, Field(gt=0)]
+#: The fastest engine speed a file may give, rpm: as the evaluate sweep (models.evaluate).
+MAX_ENGINE_RPM = 100_000
 NonNegative = Annotated[Num, Field(ge=0)]
 Exponent = Annotated[Num, Field(ge=1)]
 LossAngle = Annotated[Num, Field(ge=0, lt=90)]
@@ -713,7 +715,7 @@ class Engine(_Model):
     cylinder_axis: Direction
     gas_torque_order2: Num
     gas_torque_phase_deg: Num = 0.0
-    idle_rpm: Positive
+    idle_rpm: Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)]
     idle_mean_torque: Num
 
     @field_validator("cylinders")

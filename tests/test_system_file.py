@@ -230,6 +230,12 @@ def test_missing_field(example):
     assert errors == ["engine.idle_rpm: field required"]
 
 
+def test_an_engine_speed_beyond_the_evaluate_sweep_limit(example):
+    # 1e9 rpm was accepted and evaluated as a 33 MHz idle response
+    errors = refused(edited(example, lambda d: d["engine"].update(idle_rpm=1e9)))
+    assert errors == ["engine.idle_rpm: must be <= 100000 (got 1000000000.0)"]
+
+
 def test_missing_mount_kind(example):
     errors = refused(edited(example, lambda d: d["mounts"][2].pop("kind")))
     assert_error(errors, "mounts[2].kind", "required")
