@@ -24,6 +24,8 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.responses import JSONResponse
+from starlette.requests import ClientDisconnect
+from starlette.responses import Response
 from starlette.routing import Match
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from sqlalchemy.exc import OperationalError
@@ -242,6 +244,13 @@ def install_handlers(app: FastAPI) -> None:
     async def _db_down(request: Request, exc: OperationalError):
         log.error("database error on %s %s: %s", request.method, request.url.path, exc)
         return SafeJSONResponse({"detail": "the database is unavailable; try again"}, status_code=503)
+
+    @app.exception_handler(ClientDisconnect)
+    async def _gone(request: Request, _exc: ClientDisconnect):
+        # the client left mid-body (a short Content-Length, a dropped connection): nobody
+        # reads the answer, and it is no error of the server
+        log.info("client disconnected while sending %s %s", request.method, request.url.path)
+        return Response(status_code=400)
 
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception):  # pragma: no cover - a bug
