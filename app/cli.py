@@ -98,11 +98,14 @@ def in_file(path: str, lines: list[str]) -> list[str]:
 def pydantic_lines(exc, name_of, reword=lambda reason: reason) -> list[str]:  # noqa: ANN001 - a ValidationError
     """One ``name: reason (got value)`` line per error of ``exc``; ``name_of(loc)`` names the flag or variable
     and ``reword`` may rename the fields a model-wide reason mentions."""
+    from models.system import error_reason
+
     lines = []
     for err in exc.errors():
-        reason = reword(err["msg"].removeprefix("Value error, ").replace("Input should be", "must be"))
+        reason = reword(error_reason(err))
         # a reason about a whole object or sequence names its values itself
-        got = f" (got {err['input']!r})" if err["loc"] and not isinstance(err.get("input"), (dict, list, tuple)) else ""
+        shown = "(got " in reason or not err["loc"] or isinstance(err.get("input"), (dict, list, tuple))
+        got = "" if shown else f" (got {err['input']!r})"
         lines.append(f"{name_of(err['loc'])}: {reason}{got}")
     return lines
 

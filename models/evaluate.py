@@ -16,6 +16,7 @@ from .mounts import mount_gains, powertrain_stiffness
 from .response import dynamic_matrices, forced_response, point_accelerations, to_db
 from .statics import WorkingPoints, load_cases_and_idle
 from .tra import decoupling_index, tra_angle_deg, tra_motion
+from .system import MAX_ENGINE_RPM, Integer, Num
 
 if TYPE_CHECKING:
     from .layout import BatchNames
@@ -27,10 +28,9 @@ class EvaluateSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    tra_frequency_hz: Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)] = 10.5
-    sweep_rpm: tuple[Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
-                     Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)],
-                     Annotated[int, Field(ge=2, le=2000)]] = (600.0, 1200.0, 61)
+    tra_frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.5
+    sweep_rpm: tuple[Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)], Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
+                     Annotated[Integer, Field(ge=2, le=2000)]] = (600.0, 1200.0, 61)
 
     @field_validator("sweep_rpm")
     @classmethod

@@ -153,7 +153,7 @@ def _finite_number(value: object) -> float:
     except OverflowError:
         raise _fail("number too large") from None
     if not math.isfinite(x):
-        raise _fail(f"must be finite (got {x})")
+        raise _fail(f"must be a finite number (got {x})")
     return x
 
 
@@ -248,8 +248,10 @@ def _inertia_ok(j: tuple) -> tuple:
 
 
 Num = Annotated[float, BeforeValidator(_finite_number)]
+#: An integer: JSON true/false and strings are refused, 20.0 reads as 20.
+Integer = Annotated[int, BeforeValidator(_integer)]
 Positive = Annotated[Num, Field(gt=0)]
-#: The fastest engine speed a file may give, rpm: as the evaluate sweep (models.evaluate).
+#: The fastest engine speed of a system file, a sweep or a study, rpm.
 MAX_ENGINE_RPM = 100_000
 NonNegative = Annotated[Num, Field(ge=0)]
 Exponent = Annotated[Num, Field(ge=1)]
@@ -707,7 +709,7 @@ class Engine(_Model):
     ``idle_rpm`` in rev/min and ``idle_mean_torque`` in N*m about the crank axis.
     """
 
-    cylinders: Annotated[int, BeforeValidator(_integer)] = 4
+    cylinders: Integer = 4
     reciprocating_mass: NonNegative
     crank_radius: NonNegative
     rod_ratio: Annotated[Num, Field(gt=0, lt=1)]
@@ -831,7 +833,9 @@ def _path(loc: tuple) -> str:
     return out or "(top level)"
 
 
-def _reason(err: dict) -> str:
+def error_reason(err: dict) -> str:
+    """The reason of one pydantic error (an item of ``ValidationError.errors()``), worded as
+    the system file's messages: ``must be > 0 (got -5.0)``, ``field required``."""
     kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
     if kind == "missing":
         return "field required"
@@ -859,7 +863,7 @@ def _reason(err: dict) -> str:
         if ctx.get("discriminator") == "'type'":
             return f"unknown effect type {_show(ctx.get('tag'))} (one of {', '.join(EFFECT_TYPES)})"
         return f"must be 'rubber', 'fitted' or 'rod' (got {_show(ctx.get('tag'))})"
-    msg = err["msg"].removeprefix("Value error, ")
+    msg = err["msg"].removeprefix("Value error, ").replace("Input should be", "must be")
     return msg[:1].lower() + msg[1:]
 
 
@@ -871,7 +875,7 @@ def format_validation_errors(exc: ValidationError) -> list[str]:
         if err["type"] in ("union_tag_not_found", "union_tag_invalid"):
             # the problem is the tag field, not the whole mount or effect
             loc += ("type",) if (err.get("ctx") or {}).get("discriminator") == "'type'" else ("kind",)
-        lines.append(f"{_path(loc)}: {_reason(err)}")
+        lines.append(f"{_path(loc)}: {error_reason(err)}")
     return lines
 
 

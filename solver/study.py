@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,8 +19,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
-from models.system import (MAX_COORDINATE_M, SystemFileError, SystemReference, SystemSpec, error_in_file, format_validation_errors,
-                           other_format_error, parse_system, read_json_file)
+from models.system import (MAX_COORDINATE_M, MAX_ENGINE_RPM, Integer, Num, SystemFileError, SystemReference,
+                           SystemSpec, error_in_file, format_validation_errors, other_format_error, parse_system,
+                           read_json_file)
 
 from .system_document import set_path
 
@@ -41,7 +43,7 @@ MAX_SURROGATE_POPULATION = 5_000
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
 Stat = Literal["mean", "std"]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+Finite = Num  # strings and true/false refused, as in a system file
 
 
 class StudyFileError(ValueError):
@@ -81,7 +83,7 @@ class PointMass(_Model):
 
 
 class Uncertainty(_Model):
-    samples: Annotated[int, Field(ge=2, le=MAX_SAMPLES)] = 20
+    samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = 20
     sampling: Literal["mc", "lhs", "sobol"] = "lhs"
     parameters: Annotated[list[UncertainParameter], Field(max_length=1000)] = []
     point_masses: Annotated[list[PointMass], Field(max_length=2)] = []
@@ -126,21 +128,21 @@ class Constraint(Metric):
 
 class Settings(_Model):
     tra_frequency_hz: Annotated[Finite, Field(gt=0, le=1000)] = 10.5
-    sweep_rpm: tuple[Annotated[Finite, Field(gt=0, le=100_000)], Annotated[Finite, Field(gt=0, le=100_000)],
-                     Annotated[int, Field(ge=2, le=MAX_SWEEP_POINTS)]] = (600.0, 1200.0, 61)
+    sweep_rpm: tuple[Annotated[Finite, Field(gt=0, le=MAX_ENGINE_RPM)], Annotated[Finite, Field(gt=0, le=MAX_ENGINE_RPM)],
+                     Annotated[Integer, Field(ge=2, le=MAX_SWEEP_POINTS)]] = (600.0, 1200.0, 61)
     order: Literal[2] = 2
-    reevaluation_samples: Annotated[int, Field(ge=2, le=MAX_SAMPLES)] = 200
+    reevaluation_samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = 200
 
 
 class Algorithm(_Model):
     name: Literal["nsga2", "nsga3", "agemoea", "smsemoa"] = "nsga2"
-    population: Annotated[int, Field(ge=4, le=MAX_POPULATION)] = 100
-    generations: Annotated[int, Field(ge=1, le=MAX_GENERATIONS)] = 10
-    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = 1
+    population: Annotated[Integer, Field(ge=4, le=MAX_POPULATION)] = 100
+    generations: Annotated[Integer, Field(ge=1, le=MAX_GENERATIONS)] = 10
+    seed: Annotated[Integer, Field(ge=0, le=2**32 - 1)] = 1
     # > 1: mate this many times the offspring and evaluate the best by a surrogate (solver/prescreen.py)
-    prescreen: Annotated[int, Field(ge=1, le=50)] = 1
+    prescreen: Annotated[Integer, Field(ge=1, le=50)] = 1
     # > 0: offspring from this many generations of NSGA-II on quadratic surrogates (solver/surrogate.py)
-    surrogate_generations: Annotated[int, Field(ge=0, le=200)] = 0
+    surrogate_generations: Annotated[Integer, Field(ge=0, le=200)] = 0
 
     @property
     def label(self) -> str:
@@ -266,8 +268,19 @@ def _resolve_system(spec: StudySpec, base_dir: Path | None, allow_paths: bool = 
                 raise StudyFileError([error_in_file(e, "system", path.name) for e in exc.errors]) from None
             except ValueError as exc:
                 raise StudyFileError([f"system: could not read {path.name}: {exc}"]) from None
-    shipped = sorted(p.name for p in EXAMPLES_DIR.glob("*.json"))
-    raise StudyFileError([f"system: no system file {name!r} (shipped examples: {', '.join(shipped)})"])
+    raise StudyFileError([f"system: no system file {name!r} (shipped systems: {', '.join(_shipped_systems())})"])
+
+
+def _shipped_systems() -> list[str]:
+    """The examples that are system files (not the measurements, rides and studies beside them)."""
+    names = []
+    for path in sorted(EXAMPLES_DIR.glob("*.json")):
+        try:
+            if json.loads(path.read_text(encoding="utf-8")).get("format") == "mountopt.system/1":
+                names.append(path.name)
+        except (OSError, ValueError, AttributeError):
+            continue
+    return names
 
 
 def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[str]):

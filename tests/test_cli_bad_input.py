@@ -183,7 +183,7 @@ def test_invalid_settings_name_the_environment_variable(sqlite_env, tmp_path, ca
     # was an OSError from the first examples route, after the server had started
     sqlite_env.setenv("MOUNTOPT_EXAMPLES_DIR", str(tmp_path / "nowhere"))
     assert_refused(run(["serve", "--db", db, "--no-worker"], capsys),
-                   f"MOUNTOPT_EXAMPLES_DIR: Path does not point to a directory (got '{tmp_path / 'nowhere'}')")
+                   f"MOUNTOPT_EXAMPLES_DIR: path does not point to a directory (got '{tmp_path / 'nowhere'}')")
     assert not db.exists()
 
 
@@ -198,11 +198,11 @@ def test_token_name_with_control_characters(sqlite_env, tmp_path, capsys):
 
 @pytest.mark.parametrize("flags, line", [
     (["--tra-frequency", "nan"], "--tra-frequency: must be a finite number (got nan)"),
-    (["--tra-frequency", "-1"], "--tra-frequency: must be greater than 0 (got -1.0)"),
-    (["--tra-frequency", "0"], "--tra-frequency: must be greater than 0 (got 0.0)"),
-    (["--sweep-from", "-600"], "--sweep-from: must be greater than 0 (got -600.0)"),
+    (["--tra-frequency", "-1"], "--tra-frequency: must be > 0 (got -1.0)"),
+    (["--tra-frequency", "0"], "--tra-frequency: must be > 0 (got 0.0)"),
+    (["--sweep-from", "-600"], "--sweep-from: must be > 0 (got -600.0)"),
     (["--sweep-to", "inf"], "--sweep-to: must be a finite number (got inf)"),
-    (["--sweep-to", "1e300"], "--sweep-to: must be less than or equal to 100000 (got 1e+300)"),
+    (["--sweep-to", "1e300"], "--sweep-to: must be <= 100000 (got 1e+300)"),
     (["--sweep-from", "1200", "--sweep-to", "600"],
      "--sweep-from/--sweep-to: the first speed must be below the last (got 1200 and 600)"),
 ])

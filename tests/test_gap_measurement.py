@@ -56,7 +56,7 @@ def test_system_resolved_beside_the_file_first(tmp_path, good):
     (lambda d: d["sweep"]["rpm"].reverse(), "sweep.rpm: must be strictly increasing"),
     (lambda d: d["sweep"]["rpm"].__setitem__(3, -5.0), "sweep.rpm[3]: must be > 0"),
     (lambda d: d["channels"][1]["re"].pop(), "channels[1].re: must have one value per rpm (61, got 60)"),
-    (lambda d: d["channels"][1]["im"].__setitem__(4, float("nan")), "channels[1].im[4]: must be finite"),
+    (lambda d: d["channels"][1]["im"].__setitem__(4, float("nan")), "channels[1].im[4]: must be a finite number"),
     (lambda d: d["channels"][2].update(re=[0.0] * 61, im=[0.0] * 61),
      "channels[2].re: every value is 0, which no sensor with noise measures (a dead or unconnected channel?): "
      "leave the channel out"),

@@ -6,6 +6,8 @@ Conover 1979: each LHS marginal is exactly stratified, hence uniform).
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -15,7 +17,7 @@ from solver.runner import final_front, run_study
 from solver.study import StudyFileError, load_study
 from solver.uncertainty import Scatter, generation_rng
 
-from .study_helpers import small_study
+from .study_helpers import EXAMPLES, small_study
 
 
 def _front(result):
@@ -299,6 +301,14 @@ def test_bounds_that_make_a_design_no_valid_system_are_refused():
     data["design_variables"][k0].update(lower=1e5, upper=3e5)
     data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 12})
     load_study(data)
+
+
+def test_a_missing_system_file_lists_the_shipped_systems_only():
+    # the examples folder also holds studies, measurements and rides, which are no systems
+    systems = sorted(p.name for p in EXAMPLES.glob("*.json") if json.loads(p.read_text())["format"] == "mountopt.system/1")
+    assert "fwd-diesel-i4.json" in systems and "robust-study.json" not in systems
+    assert _errors({**small_study(), "system": "nope.json"}) == [
+        f"system: no system file 'nope.json' (shipped systems: {', '.join(systems)})"]
 
 
 def _with(data: dict, variable: dict) -> dict:

@@ -157,7 +157,7 @@ def parse_mount_csv(text: str, source: str = "<csv>") -> dict:
                 vals.append(None)
                 continue
             if not np.isfinite(v):
-                errors.append(f"line {ln}, column {name}: must be finite (got {s!r})")
+                errors.append(f"line {ln}, column {name}: must be a finite number (got {s!r})")
                 v = None
             elif name == "C_ns_per_m" and v < 0:
                 errors.append(f"line {ln}, column {name}: must be >= 0 (got {v:g})")

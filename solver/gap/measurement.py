@@ -23,7 +23,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from models.channels import ChannelSpec
 from models.checks import physical_errors
-from models.system import (RodMount, SystemFileError, SystemSpec, _finite_number, error_in_file, format_validation_errors,
+from models.system import (Num, RodMount, SystemFileError, SystemSpec, _finite_number, error_in_file, format_validation_errors,
                            load_system_file, other_format_error, parse_system, read_json_file)
 
 FORMAT = "mountopt.measurement/1"
@@ -74,7 +74,6 @@ def _name(v: object) -> str:
     return v
 
 
-Num = Annotated[float, BeforeValidator(_finite_number)]
 Numbers = Annotated[list[Num], BeforeValidator(_number_list)]
 Name = Annotated[str, BeforeValidator(_name)]
 
