@@ -303,6 +303,20 @@ def test_bounds_that_make_a_design_no_valid_system_are_refused():
     load_study(data)
 
 
+def test_study_numbers_are_read_as_strictly_as_a_system_files():
+    # "20" and true were coerced to 20 and 1; 20.0 is the integer 20 in JSON's one number type
+    data = small_study()
+    data["uncertainty"]["samples"] = "20"
+    data["algorithm"]["population"] = True
+    data["design_variables"][0]["lower"] = "0.05"
+    assert sorted(_errors(data)) == ["algorithm.population: must be an integer (got True)",
+                                     "design_variables[0].lower: must be a number (got '0.05')",
+                                     "uncertainty.samples: must be an integer (got '20')"]
+    data = small_study()
+    data["uncertainty"]["samples"] = 8.0
+    assert load_study(data).samples == 8
+
+
 def test_a_missing_system_file_lists_the_shipped_systems_only():
     # the examples folder also holds studies, measurements and rides, which are no systems
     systems = sorted(p.name for p in EXAMPLES.glob("*.json") if json.loads(p.read_text())["format"] == "mountopt.system/1")
