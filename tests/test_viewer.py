@@ -572,6 +572,29 @@ def test_a_design_without_a_valid_sample_shows_failed_not_penalties(page, server
     assert page.console.unexpected() == []
 
 
+def test_a_design_outside_the_model_says_so(page, server):
+    """A working point past 10° of rotation (the small-rotation point map, docs/physics.md 2)
+    is named on the design page with the evaluation's own warning text."""
+    from app.worker import Worker
+
+    data = small_study(population=4, generations=1, samples=2)
+    data["name"] = "a 1e6 N·m first gear"
+    data["system"] = json.loads((Path(__file__).resolve().parents[1] / "examples" / data["system"]).read_text())
+    data["system"]["load_cases"][2]["torque"] = 1e6  # 17° at the nominal design
+    status, body = server.post_json("/api/studies", data)
+    assert status == 201, body
+    Worker(server.storage, server.settings).serve(exit_when_idle=True)
+    detail = server.get_json(f"/api/studies/{body['id']}/designs/0")
+    warnings = detail["evaluation"]["warnings"]
+    assert any(w.startswith("full load 1st gear: powertrain rotation ") for w in warnings), warnings
+    page.goto(f"{server.url}/design.html?study={body['id']}&k=0")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    notice = page.inner_text("#notice")
+    for w in warnings:
+        assert f"Outside the model: {w}." in notice
+    assert page.console.unexpected() == []
+
+
 def test_one_valid_sample_has_a_mean_but_no_stdv(page, server):
     """STDV with ddof = 1 of one valid sample is stored as the penalty: shown as such."""
     fake = FakeStudy(server.storage, population=4, generations=1, seed=8)

@@ -114,6 +114,10 @@ async function main() {
       + "estimates of its generation; the cloud below is its Monte Carlo re-evaluation.");
   }
   if (second?.error) notes.push(`No comparison: could not load Pareto design ${q.get("vs")} (${second.error}).`);
+  // a working point past the small-rotation or force-law range (models/evaluate.py warnings)
+  for (const d of designs) {
+    for (const w of d.evaluation?.warnings || []) notes.push(`${designs.length > 1 ? `${d.title}: ` : ""}Outside the model: ${w}.`);
+  }
   $("#notice").hidden = !notes.length;
   $("#notice").textContent = notes.join(" ");
   $("#figures").replaceChildren(summaryTable(designs, pareto.objective_names, constraint));
