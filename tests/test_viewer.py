@@ -195,6 +195,34 @@ def test_two_designs_side_by_side(page, server):
     assert page.console.unexpected() == []
 
 
+def test_the_front_of_a_cancelled_study_opens_as_its_generation_members(page, server):
+    """A study that did not finish has no final Pareto designs: its front is the latest
+    generation's rank-0 designs (GET .../pareto source latest_generation, k = the member's
+    index), so the table, the scatter and Compare must open them as gen=G&i=k (k= was 404)."""
+    fake = FakeStudy(server.storage, population=40, generations=3, seed=5)
+    fake.record(1)
+    fake.record(2)
+    fake.end("cancelled")
+    pareto = server.get_json(f"/api/studies/{fake.id}/pareto")
+    assert pareto["source"] == "latest_generation" and pareto["generation"] == 2 and len(pareto["designs"]) >= 2
+    a, b = pareto["designs"][0]["k"], pareto["designs"][1]["k"]
+    open_study(page, server, fake.id)
+    href = page.get_attribute(f'#pareto-table tr[data-k="{a}"] a', "href")
+    assert href == f"/design.html?study={fake.id}&gen=2&i={a}"
+    page.check(f'#pareto-table tr[data-k="{a}"] input[type=checkbox]')
+    page.check(f'#pareto-table tr[data-k="{b}"] input[type=checkbox]')
+    with page.expect_navigation(url="**/design.html?**"):
+        page.click("#compare")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.get_attribute("body", "data-ready") == "1", page.inner_text("main")
+    assert page.url.endswith(f"/design.html?study={fake.id}&gen=2&i={a}&vs={b}")
+    heads = page.eval_on_selector_all(".summary-table thead th", "ths => ths.map((t) => t.textContent)")
+    assert f"Design {a} of generation 2" in heads and f"Design {b} of generation 2" in heads
+    options = page.eval_on_selector_all("#compare-with option", "os => os.map((o) => o.textContent)")
+    assert f"Design {b} of generation 2" in " ".join(options) and f"Design {a} of generation 2" not in " ".join(options)
+    assert page.console.unexpected() == []
+
+
 def test_history_has_one_entry_per_generation(page, server):
     generations = server.get_json(f"/api/studies/{server.study_id}/generations?summary=true")
     open_study(page, server)
@@ -344,7 +372,7 @@ def test_ten_thousand_designs_load_and_draw(browser, server):
 
 
 def test_a_running_study_updates_in_place_and_keeps_the_readers_choices(page, server):
-    fake = FakeStudy(server.storage, population=12, generations=3, seed=5)
+    fake = FakeStudy(server.storage, population=40, generations=3, seed=5)
     fake.record(1)
     open_study(page, server, fake.id)
     assert "1/3 generations" in page.inner_text("#summary") and "latest generation, running" in page.inner_text("#summary")
@@ -462,7 +490,7 @@ def test_design_page_errors_name_the_problem_and_link_back(page, server):
     page.goto(f"{server.url}/design.html?study={sid}&k=0&vs=998")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.get_attribute("body", "data-ready") == "1"
-    assert page.inner_text("#notice") == f"No comparison: could not load Pareto design 998 ({body['detail']})."
+    assert page.inner_text("#notice") == f"No comparison: could not load design 998 ({body['detail']})."
     assert page.locator(".modal-table").count() == 1
     assert page.console.unexpected(allowed_statuses=(404,)) == []
 

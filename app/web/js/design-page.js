@@ -19,16 +19,29 @@ const studyId = whole("study");
 const ref = q.has("k") ? { k: whole("k") } : { gen: whole("gen"), i: whole("i") };
 const refValid = ref.k !== undefined ? ref.k !== null : ref.gen !== null && ref.gen >= 1 && ref.i !== null;
 const vs = q.has("vs") ? whole("vs") : null;
+// ?vs= is a design of the page's own front: a Pareto design k, or a member i of the page's generation
+const vsRef = (v) => (ref.k !== undefined ? { k: v } : { gen: ref.gen, i: v });
 
 function modalSection(designs) {
   $("#modal").replaceChildren(...designs.map((d) => el("div", { class: "modal-block", dataset: { design: d.title } },
     designs.length > 1 ? el("h3", {}, d.title) : "", modalTable(d.evaluation))));
 }
 
-async function fillCompareMenu(pareto, current) {
+// The designs of the page's front to compare with: the final Pareto designs beside a Pareto
+// design, the latest generation's front beside one of its members, else none.
+function comparable(pareto) {
+  if (ref.k !== undefined) return pareto.source === "final" ? pareto.designs.filter((d) => d.k !== ref.k) : [];
+  if (pareto.source !== "latest_generation" || pareto.generation !== ref.gen) return [];
+  return pareto.designs.filter((d) => d.k !== ref.i);
+}
+
+async function fillCompareMenu(pareto) {
   const select = $("#compare-with");
-  select.replaceChildren(el("option", { value: "" }, "(none)"),
-    ...pareto.designs.filter((d) => d.k !== current).map((d) => el("option", { value: String(d.k) }, `Pareto design #${d.k}${d.feasible ? "" : " (infeasible)"}`)));
+  const label = (d) => (ref.k !== undefined ? `Pareto design #${d.k}` : `Design ${d.k} of generation ${ref.gen}`);
+  const options = comparable(pareto);
+  select.replaceChildren(el("option", { value: "" }, options.length ? "(none)" : "(no design of this front)"),
+    ...options.map((d) => el("option", { value: String(d.k) }, `${label(d)}${d.feasible ? "" : " (infeasible)"}`)));
+  select.disabled = !options.length && vs === null;
   if (vs !== null) select.value = String(vs);
   select.addEventListener("change", () => {
     const next = new URLSearchParams(window.location.search);
@@ -49,9 +62,9 @@ function fail(text) {
 // A second design that cannot be loaded spoils only the comparison: say so, show the first.
 async function comparedDesign() {
   if (!q.has("vs")) return null;
-  if (vs === null) return { error: `"${q.get("vs")}" is not a Pareto design number` };
+  if (vs === null) return { error: `"${q.get("vs")}" is not a design number` };
   try {
-    return { design: await loadDesign(studyId, { k: vs }) };
+    return { design: await loadDesign(studyId, vsRef(vs)) };
   } catch (e) {
     return { error: e.message };
   }
@@ -105,7 +118,7 @@ async function main() {
   $("#title").textContent = designs.length > 1 ? `${designs[0].title} vs ${designs[1].title}` : design.title;
   setStatus($("#summary-line"), summaryLine(study, design));
   showSystemFile($("#system-file"), $("#system-file-note"), design);
-  fillCompareMenu(pareto, design.ref.k);
+  fillCompareMenu(pareto);
   showValidity(designs);
   const constraint = deflectionConstraint(study.constraint_names);
   const notes = [];
@@ -113,7 +126,7 @@ async function main() {
     notes.push("This design is not on the final Pareto front: its statistics are the optimisation's "
       + "estimates of its generation; the cloud below is its Monte Carlo re-evaluation.");
   }
-  if (second?.error) notes.push(`No comparison: could not load Pareto design ${q.get("vs")} (${second.error}).`);
+  if (second?.error) notes.push(`No comparison: could not load design ${q.get("vs")} (${second.error}).`);
   // a working point past the small-rotation or force-law range (models/evaluate.py warnings)
   for (const d of designs) {
     for (const w of d.evaluation?.warnings || []) notes.push(`${designs.length > 1 ? `${d.title}: ` : ""}Outside the model: ${w}.`);

@@ -1,6 +1,7 @@
 // The sortable table of the Pareto designs. Header buttons sort (Enter/Space work, as
 // they are buttons); "compare" checkboxes pick two designs for the side-by-side view.
 import { el } from "./dom.js";
+import { paretoDesignQuery } from "./study-data.js";
 import { fmt } from "./units.js";
 
 export class ParetoTable {
@@ -52,7 +53,7 @@ export class ParetoTable {
     const body = designs.map((d) => el("tr", { dataset: { k: String(d.k) } },
       el("td", { class: "text" }, el("input", { type: "checkbox", "aria-label": `compare design ${d.k}`, checked: this.chosen.includes(d.k),
         onchange: (ev) => this.toggle(d.k, ev.target.checked) })),
-      el("td", { class: "text" }, el("a", { href: `/design.html?study=${this.studyId}&k=${d.k}` }, `#${d.k}`)),
+      el("td", { class: "text" }, el("a", { href: `/design.html?study=${this.studyId}&${paretoDesignQuery(data.pareto, d.k)}` }, `#${d.k}`)),
       el("td", { class: "text" }, el("span", { class: `badge ${d.feasible ? "feasible" : "infeasible"}` }, d.feasible ? "yes" : "no")),
       ...cols.slice(2).map((c) => el("td", {}, fmt(c.get(d), 4)))));
     this.table.replaceChildren(el("thead", {}, head), el("tbody", {}, body));

@@ -6,6 +6,13 @@ export const fKey = (name) => `f:${name}`;
 export const PENALTY = 1e20; // |F| at or above: a failed evaluation's penalty value
 export const xKey = (path) => `x:${path}`;
 
+// The design page's address of design k of a /pareto answer: a final front's designs are
+// stored as Pareto designs k; a front that is the latest generation's (a study running,
+// cancelled or failed) is that generation's population members.
+export function paretoDesignQuery(pareto, k) {
+  return pareto.source === "final" ? `k=${k}` : `gen=${pareto.generation}&i=${k}`;
+}
+
 export class StudyData {
   constructor(study, pareto) {
     this.study = study;

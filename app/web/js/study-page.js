@@ -2,7 +2,7 @@
 // the menus, the charts, the brushing and the table together.
 import { api } from "./api.js";
 import { $, el, params, setStatus } from "./dom.js";
-import { Brush, StudyData, xKey } from "./study-data.js";
+import { Brush, StudyData, paretoDesignQuery, xKey } from "./study-data.js";
 import { ParetoScatter } from "./charts/pareto-scatter.js";
 import { drawSplom } from "./charts/splom.js";
 import { ParallelCoordinates } from "./charts/parcoords.js";
@@ -127,11 +127,11 @@ async function drawAll() {
 
 function openDetail(hit) {
   if (hit.kind === "pareto") {
-    window.location.href = `/design.html?study=${studyId}&k=${hit.k}`;
+    window.location.href = `/design.html?study=${studyId}&${paretoDesignQuery(data.pareto, hit.k)}`;
     return;
   }
   const gen = data.cols.gen[hit.i], idx = data.cols.idx[hit.i];
-  const k = gen === data.lastGeneration ? paretoIndexOf(hit.i) : null;
+  const k = gen === data.lastGeneration && data.pareto.source === "final" ? paretoIndexOf(hit.i) : null;
   window.location.href = k !== null ? `/design.html?study=${studyId}&k=${k}` : `/design.html?study=${studyId}&gen=${gen}&i=${idx}`;
 }
 
@@ -179,7 +179,7 @@ function wireMenus() {
   $("#clear-brush").addEventListener("click", () => { parcoords.clear(); brush.clear(); scheduleRedraw(); });
   $("#compare").addEventListener("click", () => {
     const [a, b] = table.chosen;
-    window.location.href = `/design.html?study=${studyId}&k=${a}&vs=${b}`;
+    window.location.href = `/design.html?study=${studyId}&${paretoDesignQuery(data.pareto, a)}&vs=${b}`;
   });
 }
 
