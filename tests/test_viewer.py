@@ -223,6 +223,24 @@ def test_the_front_of_a_cancelled_study_opens_as_its_generation_members(page, se
     assert page.console.unexpected() == []
 
 
+def test_a_running_study_says_when_it_cannot_update(page, server):
+    """The study page of a running study polls the server; when the server cannot be
+    reached it says so on the page (it had only logged to the console, leaving "running" on
+    screen as if current), and the note goes once the server answers again."""
+    fake = FakeStudy(server.storage, population=8, generations=3, seed=6)
+    fake.record(1)
+    open_study(page, server, fake.id)
+    assert page.is_hidden("#stale")
+    page.route(f"**/api/studies/{fake.id}", lambda route: route.abort())  # the server is gone
+    page.wait_for_selector("#stale:not([hidden])", timeout=15_000)
+    note = page.inner_text("#stale")
+    assert note.startswith("Could not update the study (could not reach the server (") and "trying again every 3 s" in note
+    page.unroute(f"**/api/studies/{fake.id}")
+    page.wait_for_selector("#stale[hidden]", state="attached", timeout=15_000)
+    fake.end("cancelled")
+    assert [e for e in page.console.unexpected() if "ERR_FAILED" not in e] == []
+
+
 def test_history_has_one_entry_per_generation(page, server):
     generations = server.get_json(f"/api/studies/{server.study_id}/generations?summary=true")
     open_study(page, server)
@@ -745,6 +763,28 @@ def test_parallel_coordinates_labels_fit_and_name_their_axis(page, server):
     page.mouse.move(box["x"] + boxes[4]["left"] + 25.5, box["y"] + page.evaluate("window.__viewer.parcoords.top") - 22 - 31.1)
     assert page.get_attribute("#parcoords canvas.pc-overlay", "title") == \
         "Acceleration LHSF_Z MEAN [dB re 1 m/s²] (point_accel_db[LHSF.z].mean)"
+    assert page.console.unexpected() == []
+
+
+def test_the_list_keeps_the_keyboard_focus_and_its_live_region_quiet_across_polls(page, server):
+    """The list is rebuilt every 2 s while a study runs: the focused control (reached with
+    Tab) stays focused, and the live region is not rewritten when nothing changed (a screen
+    reader announces every rewrite; the poll's time sits outside it)."""
+    fake = FakeStudy(server.storage, population=12, generations=3, seed=10)
+    fake.record(1)
+    page.goto(server.url + "/")
+    page.wait_for_selector(f"#studies tbody tr[data-id='{fake.id}'] button[aria-label='Cancel study {fake.id}']")
+    page.focus(f"button[aria-label='Cancel study {fake.id}']")
+    page.evaluate("""() => { window.__liveWrites = 0;
+        new MutationObserver(() => window.__liveWrites++).observe(document.getElementById('list-status'),
+            {childList: true, characterData: true, subtree: true}); }""")
+    first = page.inner_text("#list-time")
+    page.wait_for_function("(t) => document.getElementById('list-time').textContent !== t", arg=first, timeout=10_000)
+    page.wait_for_function("(t) => document.getElementById('list-time').textContent !== t",
+                           arg=page.inner_text("#list-time"), timeout=10_000)  # two polls later
+    assert page.evaluate("document.activeElement.getAttribute('aria-label')") == f"Cancel study {fake.id}"
+    assert page.evaluate("window.__liveWrites") == 0
+    fake.end("cancelled")
     assert page.console.unexpected() == []
 
 

@@ -38,10 +38,10 @@ async function deleteStudy(s, button) {
 }
 
 function actions(s) {
-  const td = el("td", { class: "text" }, el("a", { href: `/study.html?id=${s.id}` }, "Open"));
+  const td = el("td", { class: "text" }, el("a", { href: `/study.html?id=${s.id}`, dataset: { focus: `open-${s.id}` } }, "Open"));
   if (ACTIVE.has(s.status) && !s.cancel_requested) {
     td.append(" ", el("button", {
-      type: "button", class: "secondary", "aria-label": `Cancel study ${s.id}`,
+      type: "button", class: "secondary", "aria-label": `Cancel study ${s.id}`, dataset: { focus: `cancel-${s.id}` },
       onclick: async (ev) => {
         ev.target.disabled = true;
         try { await api.cancel(s.id); } catch (e) { setStatus($("#list-status"), e.message, "errors"); }
@@ -50,7 +50,7 @@ function actions(s) {
     }, "Cancel"));
   }
   if (s.status !== "running") {  // a running study is cancelled first: its worker holds it
-    td.append(" ", el("button", { type: "button", class: "secondary danger", "aria-label": `Delete study ${s.id}`,
+    td.append(" ", el("button", { type: "button", class: "secondary danger", "aria-label": `Delete study ${s.id}`, dataset: { focus: `delete-${s.id}` },
       onclick: (ev) => deleteStudy(s, ev.target) }, "Delete"));
   }
   return td;
@@ -59,7 +59,7 @@ function actions(s) {
 function row(s) {
   const tr = el("tr", { dataset: { id: String(s.id), status: s.status } },
     el("td", {}, String(s.id)),
-    el("td", { class: "text name" }, el("a", { href: `/study.html?id=${s.id}` }, s.name)),
+    el("td", { class: "text name" }, el("a", { href: `/study.html?id=${s.id}`, dataset: { focus: `name-${s.id}` } }, s.name)),
     el("td", { class: "text" }, el("span", { class: `badge ${s.status}` }, s.status),
       s.cancel_requested && s.status === "running" ? " (cancelling)" : "",
       s.error ? el("div", { class: "hint", title: s.error }, s.error.slice(0, 80)) : ""),
@@ -78,10 +78,17 @@ export async function refresh() {
   try {
     const page = await api.studies(200);
     const body = $("#studies tbody");
+    // the rows are rebuilt every poll: put the keyboard focus back on the same control
+    const focused = body.contains(document.activeElement) ? document.activeElement.dataset.focus : null;
     body.replaceChildren(...page.items.map(row));
     if (!page.items.length) body.append(el("tr", {}, el("td", { colspan: "8", class: "text" }, "No studies yet: submit one below.")));
+    if (focused) body.querySelector(`[data-focus="${CSS.escape(focused)}"]`)?.focus();
     active = page.items.some((s) => ACTIVE.has(s.status));
-    setStatus(status, `${page.total} stud${page.total === 1 ? "y" : "ies"}${active ? " · updating every 2 s" : ""} · ${new Date().toLocaleTimeString("en-GB")}`);
+    // the live region changes only with the news (a screen reader announces every change);
+    // the time of the last poll sits beside it
+    const text = `${page.total} stud${page.total === 1 ? "y" : "ies"}${active ? " · updating every 2 s" : ""}`;
+    if (status.textContent !== text || status.className !== "status-line ") setStatus(status, text);
+    $("#list-time").textContent = `· ${new Date().toLocaleTimeString("en-GB")}`;
   } catch (e) {
     setStatus(status, `Could not load the studies: ${e.message}`, "errors");
   }

@@ -266,6 +266,8 @@ async function load() {
 // While a study runs, fetch it again when a new generation is stored (or its status
 // changes) and redraw in place: the menus, the brushing, the table's sort and the
 // compare ticks are the reader's and stay (a reload would reset them).
+let lastSeen = new Date(); // when the page last heard from the server
+
 function watch(study) {
   if (!ACTIVE.includes(study.status)) return;
   setTimeout(async () => {
@@ -278,8 +280,13 @@ function watch(study) {
         latest = fetched.study;
         document.body.dataset.updates = String(Number(document.body.dataset.updates || 0) + 1);
       }
+      lastSeen = new Date();
+      $("#stale").hidden = true;
     } catch (e) {
-      console.warn("could not update the study, trying again:", e.message);
+      // say so on the page: a silent failure would leave "running" on screen as if it were news
+      $("#stale").textContent = `Could not update the study (${e.message}); trying again every ${WATCH_MS / 1000} s. `
+        + `What is shown is from ${lastSeen.toLocaleTimeString()}.`;
+      $("#stale").hidden = false;
     }
     watch(latest);
   }, WATCH_MS);
