@@ -12,6 +12,7 @@
 - ``gap_runs``: model-gap runs (``POST /api/gap``): the measurement, status (queued,
   running, done, failed), progress message, owning worker, heartbeat, and the report or
   the error (revision 0003).
+- ``deleted_studies``: the ids of deleted studies, never given to another (revision 0004).
 
 Datetimes are timezone-aware UTC in Python on every backend.
 """
@@ -144,6 +145,17 @@ class DesignDetail(Base):
     k: Mapped[int] = mapped_column(Integer, primary_key=True)
     detail: Mapped[dict[str, Any]]
     created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+
+
+class DeletedStudy(Base):
+    """The id of a deleted study (revision 0004): an id is never given to another study, so a
+    bookmark or a shared link of a deleted study says so instead of opening a newer one."""
+
+    __tablename__ = "deleted_studies"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    owner: Mapped[str] = mapped_column(String(200))
+    deleted_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
 
 
 class ApiToken(Base):

@@ -52,6 +52,12 @@ Reading results
     export holds neither a session nor the whole result. :meth:`latest_generation` reads
     only the newest record.
 
+Deleting
+    :meth:`delete_study` removes the study and everything it owns in one transaction and
+    keeps its id in ``deleted_studies``: no later study gets that id (SQLite would hand out
+    the largest id again; new ids are allocated past the deleted ones there), and reading it
+    says when it was deleted.
+
 Owners and quotas
     A study's ``owner`` is the name of the API token that submitted it (``default_owner``,
     ``local``, with auth off). ``create_study(max_queued=)`` counts that owner's queued
@@ -85,7 +91,7 @@ from sqlalchemy import Engine, delete, func, select, update
 from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
-from .orm import TERMINAL, ApiToken, Checkpoint, DesignDetail, Generation, ParetoDesign, Study, utcnow
+from .orm import TERMINAL, ApiToken, Checkpoint, DeletedStudy, DesignDetail, Generation, ParetoDesign, Study, utcnow
 
 
 class StorageError(RuntimeError):
@@ -110,6 +116,15 @@ class QuotaExceeded(StorageError):
     def __init__(self, message: str, limit: int):
         super().__init__(message)
         self.limit = limit
+
+
+def _not_found(s: Session, study_id: int, owner: str | None) -> NotFound:
+    """NotFound for a missing study, saying when it was deleted (to its owner only: others
+    learn no more of another owner's studies than that there is none)."""
+    gone = s.get(DeletedStudy, study_id)
+    if gone is not None and (owner is None or gone.owner == owner):
+        return NotFound(f"study {study_id} was deleted on {gone.deleted_at:%Y-%m-%d %H:%M} UTC")
+    return NotFound(f"no study {study_id}")
 
 
 def json_safe(value: Any) -> Any:
@@ -212,6 +227,9 @@ class Storage:
             study = Study(name=name[:200], owner=owner, spec=json_safe(spec), status="queued",
                           generations_total=int(generations_total), progress=0.0, generations_done=0,
                           n_evals=0, cancel_requested=False, attempts=0)
+            if self.sqlite:  # past every id ever given (BEGIN IMMEDIATE: no writer in between)
+                study.id = 1 + max(s.scalar(select(func.max(Study.id))) or 0,
+                                   s.scalar(select(func.max(DeletedStudy.id))) or 0)
             s.add(study)
             s.flush()
             return study
@@ -221,7 +239,7 @@ class Storage:
         with self.session(write=False) as s:
             study = s.get(Study, study_id)
             if study is None or (owner is not None and study.owner != owner):
-                raise NotFound(f"no study {study_id}")
+                raise _not_found(s, study_id, owner)
             return study
 
     def list_studies(self, *, owner: str | None = None, status: str | None = None,
@@ -248,10 +266,11 @@ class Storage:
             # order, so a delete during a generation write waits instead of deadlocking.
             study = s.scalar(select(Study).where(Study.id == study_id).with_for_update())
             if study is None or (owner is not None and study.owner != owner):
-                raise NotFound(f"no study {study_id}")
+                raise _not_found(s, study_id, owner)
             for table in (Generation, ParetoDesign, Checkpoint, DesignDetail):
                 s.execute(delete(table).where(table.study_id == study_id))
             s.execute(delete(Study).where(Study.id == study_id))
+            s.add(DeletedStudy(id=study_id, owner=study.owner, deleted_at=utcnow()))
 
     def request_cancel(self, study_id: int, *, owner: str | None = None) -> str:
         """Cancel: a queued study becomes cancelled at once; a running one gets the flag.
@@ -261,7 +280,7 @@ class Storage:
         with self.session() as s:
             study = s.get(Study, study_id)
             if study is None or (owner is not None and study.owner != owner):
-                raise NotFound(f"no study {study_id}")
+                raise _not_found(s, study_id, owner)
             if study.status == "queued":
                 now = utcnow()
                 study.status, study.finished_at, study.cancel_requested = "cancelled", now, True

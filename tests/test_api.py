@@ -197,8 +197,11 @@ def test_submit_list_get_cancel_delete(client):
     assert r.status_code == 202 and r.json()["status"] == "cancelled"
     assert client.post(f"/api/studies/{sid}/cancel").status_code == 409
     assert client.delete(f"/api/studies/{sid}").status_code == 204
-    assert client.get(f"/api/studies/{sid}").status_code == 404
+    r = client.get(f"/api/studies/{sid}")
+    assert r.status_code == 404 and r.json()["detail"].startswith(f"study {sid} was deleted on ")
     assert client.delete(f"/api/studies/{sid}").status_code == 404
+    newer = client.post("/api/studies", json=small_study()).json()["id"]
+    assert newer > sid  # the deleted study's id is not given again
 
 
 @requires_solver

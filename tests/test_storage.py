@@ -222,6 +222,23 @@ class TestStorageContract:
         with pytest.raises(NotFound):
             storage.delete_study(sid)
 
+    def test_a_deleted_study_id_is_never_given_again_and_says_it_was_deleted(self, storage):
+        # SQLite gives a row the largest rowid + 1: deleting the newest study handed its id
+        # to the next one, and a bookmark of the old study opened the new one
+        first, newest = _queue(storage, 2)
+        storage.delete_study(newest)
+        again = storage.create_study(SPEC, name="x", owner="local", generations_total=1).id
+        assert again > newest > first
+        with pytest.raises(NotFound, match=rf"^study {newest} was deleted on \d{{4}}-\d\d-\d\d \d\d:\d\d UTC$"):
+            storage.get_study(newest)
+        with pytest.raises(NotFound, match=rf"^study {newest} was deleted on "):
+            storage.delete_study(newest)
+        # another owner learns nothing of it (as of any study not its own)
+        with pytest.raises(NotFound, match=rf"^no study {newest}$"):
+            storage.get_study(newest, owner="someone else")
+        with pytest.raises(NotFound, match=rf"^no study {again + 1}$"):
+            storage.get_study(again + 1)
+
     def test_queued_quota_per_owner(self, storage):
         for _ in range(2):
             storage.create_study(SPEC, name="x", owner="ann", generations_total=1, max_queued=2)
