@@ -285,3 +285,15 @@ def test_an_unknown_example_in_the_address_is_named(page, server):
     page.wait_for_function("document.getElementById('status').textContent !== ''", timeout=30_000)
     assert page.inner_text("#status") == 'Unknown example "nonexistent": pick one from the list.'
     assert page.console.unexpected() == []
+
+
+def test_a_result_does_not_scroll_sideways_on_a_phone(browser, server, stored_runs):
+    # the effect's parameter table was wider than a 390 px screen: it scrolls in its own box
+    context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True)
+    page = context.new_page()
+    try:
+        show_run(page, server, stored_runs[0][0])
+        assert page.evaluate("document.querySelector('#effects table').closest('.scroll-x') !== null")
+        assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    finally:
+        context.close()

@@ -203,7 +203,7 @@ function show(id, rep) {
         el("td", {}, fmt(p.value, 5)), el("td", {}, fmt(p.std, 2)), el("td", { class: "text" }, p.unit ?? ""),
         el("td", { class: "text" }, unfixed));
     }
-    box.appendChild(t);
+    box.appendChild(el("div", { class: "scroll-x" })).appendChild(t);  // a narrow screen scrolls the table, not the page
     const d = eff.deformation;
     if (d && d.p_value !== null && d.p_value !== undefined) {
       box.appendChild(el("p", {}, `Deformation of the chassis at the measured points: χ² ${fmt(d.statistic, 3)} on ${d.dof} ` +
