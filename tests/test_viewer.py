@@ -332,6 +332,35 @@ def test_invalid_study_shows_the_field_error_and_creates_nothing(page, server):
     assert page.console.unexpected(allowed_statuses=(422,)) == []
 
 
+def test_an_error_selects_its_own_field_not_a_same_named_one(page, server):
+    """The error's button found the n-th "metric" of the whole text (an objective's for
+    constraints[0].metric) and the top-level "design_variables" for design_variables[2]:
+    it selects the field the path names (app/web/js/json-paths.js)."""
+    page.goto(server.url + "/")
+    page.wait_for_selector("body[data-ready]")
+    def selected_after_validate(edit, path: str) -> tuple[str, list]:
+        bad = copy.deepcopy(small_study())
+        edit(bad)
+        text = json.dumps(bad, indent=2)
+        page.fill("#study-json", text)
+        page.click("#validate")
+        page.wait_for_selector(f'#form-errors li[data-path="{path}"]', timeout=30_000)
+        page.click(f'#form-errors li[data-path="{path}"] button')
+        return text, page.evaluate("(() => { const t = document.getElementById('study-json'); "
+                                   "return [t.selectionStart, t.value.slice(t.selectionStart, t.selectionEnd)]; })()")
+
+    # where each field starts, found here from the text's own layout (indent 2)
+    text, got = selected_after_validate(lambda d: d["constraints"][0].update(metric="bounce_hzz"), "constraints[0].metric")
+    assert got == [text.index('"metric"', text.index('\n  "constraints": [')), '"metric"']
+    text, got = selected_after_validate(lambda d: d["design_variables"][2].update(lower=1.0, upper=0.0),
+                                        "design_variables[2]")
+    third = text.index('\n  "design_variables": [')
+    for _ in range(3):
+        third = text.index("\n    {", third + 1)
+    assert got == [third + len("\n    "), "{"]
+    assert page.console.unexpected(allowed_statuses=(422,)) == []
+
+
 def test_example_loads_and_submits(page, server):
     before = server.get_json("/api/studies")["total"]
     page.goto(server.url + "/")

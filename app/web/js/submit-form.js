@@ -2,6 +2,7 @@
 // the server's 422 errors against their field paths.
 import { api, ApiError } from "./api.js";
 import { $, el, selectInTextarea, setStatus } from "./dom.js";
+import { fieldOffset } from "./json-paths.js";
 
 const FORMAT = "mountopt.study/1";
 
@@ -30,21 +31,16 @@ export function checkLocally(text) {
   return { doc, errors };
 }
 
-// Put the caret on the field an error names (the last key of its path) in the textarea.
+// Select the field an error names (the key of a member, the start of a list item); an error
+// about a missing field selects its parent.
 function selectField(textarea, path) {
-  const key = path.replace(/\[\d+\]/g, "").split(".").pop();
-  if (!key || key.startsWith("(")) return;
-  const indexes = [...path.matchAll(/\[(\d+)\]/g)].map((m) => Number(m[1]));
-  const text = textarea.value;
-  const needle = `"${key}"`;
-  let at = text.indexOf(needle);
-  // With a list index, skip to the n-th occurrence of the key (items of one list share keys).
-  if (indexes.length) {
-    for (let n = 0; n < indexes[indexes.length - 1] && at >= 0; n++) at = text.indexOf(needle, at + 1);
+  let place = null;
+  try {
+    place = fieldOffset(textarea.value, path);
+  } catch (e) {  // the text was edited into no JSON since: nothing to point at
+    return;
   }
-  if (at < 0) at = text.indexOf(needle);
-  if (at < 0) return;
-  selectInTextarea(textarea, at, at + needle.length);
+  if (place) selectInTextarea(textarea, place.from, place.to);
 }
 
 function showErrors(items) {
