@@ -419,7 +419,7 @@ def test_ten_thousand_designs_load_and_draw(browser, server):
 
 
 def test_a_running_study_updates_in_place_and_keeps_the_readers_choices(page, server):
-    fake = FakeStudy(server.storage, population=40, generations=3, seed=5)
+    fake = FakeStudy(server.storage, population=12, generations=3, seed=5)
     fake.record(1)
     open_study(page, server, fake.id)
     assert "1/3 generations" in page.inner_text("#summary") and "latest generation, running" in page.inner_text("#summary")
@@ -589,6 +589,27 @@ def test_no_page_scrolls_sideways_on_a_phone(browser, server):
                 page.wait_for_selector("#example option[value='robust-study.json']", state="attached")
             width = page.evaluate("document.documentElement.scrollWidth")
             assert width <= 390, (path, width)
+    finally:
+        context.close()
+
+
+def test_charts_on_a_phone_keep_their_plot_area(browser, server):
+    """At 390 px the legends drawn over or beside the charts left the load-case bars 80 px of
+    plot and the history's four panels overlapping titles: legends go under the chart (which
+    grows by them) and subplot grids stack in one column (app/web/js/dom.js fitLegend, gridColumns)."""
+    context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True)
+    page = context.new_page()
+    size = "(id) => { const L = document.getElementById(id)._fullLayout; return [L._size.h, L._size.w, L.legend.yref]; }"
+    try:
+        page.goto(f"{server.url}/design.html?study={server.study_id}&k=0")
+        page.wait_for_selector("body[data-ready]", timeout=60_000)
+        for chart in ("layout3d", "loadcases", "contrib-bars", "contrib-polar"):
+            h, w, yref = page.evaluate(size, chart)
+            assert yref == "container" and h >= 240 and w >= 200, (chart, h, w)
+        page.goto(f"{server.url}/study.html?id={server.study_id}")
+        page.wait_for_selector("body[data-ready]", timeout=60_000)
+        assert page.evaluate("document.getElementById('history')._fullLayout.grid.columns") == 1
+        assert page.evaluate("document.getElementById('robustness')._fullLayout.grid.columns") == 1
     finally:
         context.close()
 

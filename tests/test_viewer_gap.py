@@ -95,7 +95,7 @@ def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlay
     shown = float(effects.split("p = ")[1].split(" ")[0])
     assert shown == pytest.approx(d["p_value"], rel=0.05)
     # the parameter table: the API's unit of each, and which the data leave unidentified
-    rows = page.eval_on_selector_all("#effects table:first-of-type tr", "rs => rs.slice(1).map((r) => "
+    rows = page.eval_on_selector_all("#effects .scroll-x:first-of-type table tr", "rs => rs.slice(1).map((r) => "
                                      "[...r.cells].map((c) => c.textContent))")
     want = [[name, p["unit"], "" if p["identified"] else "not identified (1σ ≥ |value|)"]
             for name, p in first["parameters"].items()]
@@ -287,12 +287,12 @@ def test_an_unknown_example_in_the_address_is_named(page, server):
     assert page.console.unexpected() == []
 
 
-def test_a_result_does_not_scroll_sideways_on_a_phone(browser, server, stored_runs):
+def test_a_result_does_not_scroll_sideways_on_a_phone(browser, server):
     # the effect's parameter table was wider than a 390 px screen: it scrolls in its own box
     context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True)
     page = context.new_page()
     try:
-        show_run(page, server, stored_runs[0][0])
+        show_run(page, server, api_run(server, "compact-inertia")[0])  # its own: other tests delete theirs
         assert page.evaluate("document.querySelector('#effects table').closest('.scroll-x') !== null")
         assert page.evaluate("document.documentElement.scrollWidth") <= 390
     finally:

@@ -53,6 +53,49 @@ export const markerType = (n) => (n >= WEBGL_FROM ? "scattergl" : "scatter");
 
 export const PLOT_CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d", "select2d"] };
 
+// Narrower than this (a phone), a legend beside or over a chart left a sliver of plot (a
+// 9-entry legend over 80 px of bars): there it goes under the chart, which grows by it.
+export const NARROW_PX = 600;
+const LEGEND_ROW_PX = 24;
+const GROUP_GAP_PX = 10;  // Plotly's tracegroupgap
+
+export function fitLegend(node, traces, layout) {
+  const width = node.clientWidth || window.innerWidth;
+  if (width >= NARROW_PX || layout.showlegend === false) return layout;
+  const shown = traces.filter((t) => t.showlegend !== false && t.name);
+  if (shown.length < 2 && layout.showlegend !== true) return layout;  // Plotly shows no legend for one trace
+  const perRow = width < 420 ? 1 : 2;  // a phone: one entry a row; half a desktop page: two
+  const groups = new Set(shown.map((t) => t.legendgroup ?? "")).size;
+  const rows = groups > 1 ? shown.length : Math.ceil(shown.length / perRow);  // groups start new rows
+  const legendPx = LEGEND_ROW_PX * rows + GROUP_GAP_PX * (groups - 1) + 10;
+  // the legend sits under the axis labels: the bottom margin grows by it (Plotly's own push
+  // for a legend outside the plot shares that space with rotated tick labels)
+  const margin = { ...(layout.margin || {}) };
+  margin.b = (margin.b ?? 50) + legendPx;
+  return {
+    ...layout,
+    height: (layout.height || 450) + legendPx,
+    margin,
+    // horizontal (a vertical one at the left widens the left margin), perRow entries a row
+    legend: { ...(layout.legend || {}), orientation: "h", entrywidthmode: "fraction", entrywidth: 1 / perRow,
+              x: 0, xanchor: "left", y: 0, yanchor: "bottom", yref: "container", bgcolor: "rgba(255,255,255,0)" },
+  };
+}
+
+// How many panels of a subplot grid fit side by side in ``node``: ``wide`` on a desktop,
+// two on half of one, one on a phone (panel titles and axis titles overlapped there).
+export function gridColumns(node, wide) {
+  const width = node.clientWidth || window.innerWidth;
+  return Math.min(wide, width < 420 ? 1 : width < NARROW_PX ? 2 : wide);
+}
+
+// Plotly.react with the legend fitted to the screen (fitLegend).
+export function react(node, traces, layout, config = PLOT_CONFIG) {
+  const fitted = fitLegend(node, traces, layout);
+  if (node.style.height && fitted.height) node.style.height = `${fitted.height}px`;  // a box sized in the page
+  return plotly().react(node, traces, fitted, config);
+}
+
 export function baseLayout(extra = {}) {
   return {
     margin: { l: 60, r: 20, t: 30, b: 50 },

@@ -4,7 +4,7 @@
 // and the displacement-against-frequency curves (quarter car). The API is SI; the page shows
 // m/s², rad/s², mm, N/mm, Hz, km/h and rpm.
 import { getJSON } from "./api.js";
-import { $, el, params, plotly, selectInTextarea, setStatus, PLOT_CONFIG, baseLayout } from "./dom.js";
+import { $, el, params, plotly, selectInTextarea, setStatus, PLOT_CONFIG, baseLayout, react } from "./dom.js";
 import { fmt } from "./units.js";
 
 const FORMAT = "mountopt.ride/1";
@@ -358,7 +358,7 @@ function drawPsd() {
   const f0 = cases.find((c) => c.psd)?.psd.f_hz || [];
   const df = f0.length > 2 ? f0[2] - f0[1] : null;
   $("#psd-note").textContent = `Welch estimate (Hann window, 50 % overlap${df ? `, Δf = ${fmt(df, 3)} Hz` : ""}) of the unweighted ${sig.label}, one-sided, up to ${fmt(f0[f0.length - 1], 3)} Hz; log-log.`;
-  plotly().react(node, traces, baseLayout({
+  react(node, traces, baseLayout({
     legend, margin: { l: 70, r: 20, t: 40, b: 50 }, hovermode: "x unified",
     xaxis: { type: "log", title: { text: "Frequency [Hz]" }, exponentformat: "none" },
     yaxis: { type: "log", title: { text: `PSD of the ${sig.label} [${sig.unit}]` }, exponentformat: "power" },
@@ -391,7 +391,7 @@ function drawTime() {
       : `Every sample of the ${fmt(fs, 4)} Hz record (Δt = ${fmt(dt * 1e3, 3)} ms).`)
     + " Time from the end of the warm-up."
     : "";
-  plotly().react(node, traces, baseLayout({
+  react(node, traces, baseLayout({
     legend, margin: { l: 70, r: 20, t: 40, b: 50 },
     xaxis: { title: { text: "Time [s]" } },
     yaxis: { title: { text: `${sig.label} [${sig.unit}]` }, zeroline: true },
@@ -409,7 +409,7 @@ function drawQuarterCar() {
     hovertemplate: `%{x:.2f} Hz (%{customdata:.1f} rad/s)<br>%{y:.4g} mm<extra>${c.name}</extra>`,
   }));
   const a = r.amplitudes_m?.[j];
-  plotly().react($("#qc-displacement"), disp, baseLayout({
+  react($("#qc-displacement"), disp, baseLayout({
     legend, margin: { l: 70, r: 20, t: 40, b: 50 },
     xaxis: { title: { text: "Engine excitation frequency [Hz]" } },
     // short: a long title is clipped at this chart's height (the card's heading names it)
@@ -422,7 +422,7 @@ function drawQuarterCar() {
     y: prop === "k" ? (c.k_m_n_per_m || []).map((v) => (v === null ? null : v * 1e-3)) : c.b_m_ns_per_m || [],
     hovertemplate: `%{x:.2f} Hz (%{customdata:.1f} rad/s)<br>%{y:.4g} ${prop === "k" ? "N/mm" : "N·s/m"}<extra>${c.name}</extra>`,
   }));
-  plotly().react($("#qc-mount"), mount, baseLayout({
+  react($("#qc-mount"), mount, baseLayout({
     legend, margin: { l: 70, r: 20, t: 40, b: 50 },
     xaxis: { title: { text: "Frequency [Hz]" } },
     yaxis: { title: { text: prop === "k" ? "Dynamic stiffness K(ω) [N/mm]" : "Damping C(ω) [N·s/m]" } },

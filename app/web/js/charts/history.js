@@ -1,10 +1,10 @@
 // Iteration history (the paper's iteration-history figures): per generation, each
 // objective's best and median, the normalised hypervolume and the feasible share.
-import { plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { PLOT_CONFIG, baseLayout, gridColumns, react } from "../dom.js";
 
 export function drawHistory(node, history) {
   const panels = history.objectives.length + 2;
-  const cols = 4;
+  const cols = gridColumns(node, 4);
   const rows = Math.ceil(panels / cols);
   const gen = history.generation;
   const traces = [];
@@ -40,5 +40,5 @@ export function drawHistory(node, history) {
     x: gen, y: history.feasibleShare.map((v) => (v === null ? null : 100 * v)), line: { color: "#9a6700" } });
   title(hv + 1, "Feasible share [%]");
   layout[`yaxis${axisName(hv + 1)}`].range = [0, 105];
-  return plotly().react(node, traces, layout, PLOT_CONFIG);
+  return react(node, traces, layout, PLOT_CONFIG);
 }

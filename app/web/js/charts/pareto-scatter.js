@@ -1,7 +1,7 @@
 // The Pareto scatter: two objectives chosen from menus, coloured by a third. All stored
 // designs (feasible: coloured dots, infeasible: grey crosses) and the final Pareto designs
 // (large outlined diamonds); WebGL for many points, SVG for few (dom.markerType).
-import { markerType, plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { markerType, PLOT_CONFIG, baseLayout, react } from "../dom.js";
 import { fKey } from "../study-data.js";
 import { withUnit } from "../units.js";
 
@@ -69,7 +69,7 @@ export class ParetoScatter {
       margin: { l: 70, r: 10, t: 40, b: 55 },
       uirevision: `${x.name}|${y.name}`,
     });
-    const done = plotly().react(this.node, traces, layout, PLOT_CONFIG);
+    const done = react(this.node, traces, layout, PLOT_CONFIG);
     if (!this.bound) {
       this.bound = true;
       this.node.on("plotly_click", (ev) => {

@@ -1,5 +1,5 @@
 // MEAN against STDV for each index with both statistics (the paper's Figure 7).
-import { markerType, plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { gridColumns, markerType, PLOT_CONFIG, baseLayout, react } from "../dom.js";
 import { fKey } from "../study-data.js";
 
 export function robustPairs(objectives) {
@@ -18,7 +18,10 @@ export function drawRobustness(node, data, rows, paretoRows) {
     return Promise.resolve();
   }
   const traces = [];
-  const layout = baseLayout({ grid: { rows: 1, columns: pairs.length, pattern: "independent", xgap: 0.1 }, height: 340,
+  const cols = gridColumns(node, pairs.length);
+  const gridRows = Math.ceil(pairs.length / cols);
+  const layout = baseLayout({ grid: { rows: gridRows, columns: cols, pattern: "independent", xgap: 0.1, ygap: 0.3 },
+    height: 300 * gridRows + 40,
     legend: { orientation: "h", y: 1.12 }, margin: { l: 60, r: 10, t: 40, b: 55 } });
   const feasible = rows.filter((i) => data.cols.feasible[i]);
   const type = markerType(feasible.length + paretoRows.length);
@@ -36,5 +39,5 @@ export function drawRobustness(node, data, rows, paretoRows) {
     layout[`xaxis${ax}`] = { title: { text: `${m.label.replace(/ MEAN$/, "")} MEAN${unit}` }, zeroline: false };
     layout[`yaxis${ax}`] = { title: { text: `STDV${unit}` }, zeroline: false };
   });
-  return plotly().react(node, traces, layout, PLOT_CONFIG);
+  return react(node, traces, layout, PLOT_CONFIG);
 }

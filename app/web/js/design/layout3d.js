@@ -1,7 +1,7 @@
 // The mount layout in 3D (mm, ISO 8855 axes: x forward, y left, z up): the powertrain CG,
 // the mounts (rubber: squares with their local u, v, w axes; rods: along their axis), the
 // torque roll axis (TRA) through the CG and the crank axis.
-import { plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { PLOT_CONFIG, baseLayout, react } from "../dom.js";
 
 const MM = 1e3;
 const P = (v) => v.map((c) => c * MM);
@@ -78,7 +78,7 @@ export function drawLayout(node, detail, other = null) {
   passWheelToPage(node);
   // The wheel scrolls the page, not the scene (the page is long); the scene still zooms
   // with the mode bar's zoom tool and a drag.
-  return plotly().react(node, traces, layout, { ...PLOT_CONFIG, scrollZoom: false });
+  return react(node, traces, layout, { ...PLOT_CONFIG, scrollZoom: false });
 }
 
 // scrollZoom: false stops the zoom, but the 3D camera's own wheel listener still cancels

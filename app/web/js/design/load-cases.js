@@ -4,7 +4,7 @@
 // limit a design must keep is the study's max_mount_deflection constraint. Rods: the axial
 // component only. A load case whose statics did not converge is hatched grey: its numbers
 // are the last Newton iterate, not a working point, and the axis range ignores them.
-import { plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { PLOT_CONFIG, baseLayout, react } from "../dom.js";
 import { unconvergedCases } from "./validity.js";
 
 export const LMAX_NAME = "lmax (force-law knee)";
@@ -80,7 +80,7 @@ export function drawLoadCases(node, detail, other = null, constraint = null) {
   const layout = baseLayout({ barmode: "group", height: 360,
     yaxis: { title: { text: "|deflection| [mm]" }, rangemode: "tozero", ...(range && failed.length ? { range } : {}) },
     legend: { orientation: "h", y: 1.18 }, margin: { l: 60, r: 10, t: 50, b: 60 } });
-  return plotly().react(node, traces, layout, PLOT_CONFIG);
+  return react(node, traces, layout, PLOT_CONFIG);
 }
 
 // The worst converged case per mount axis as a share of lmax (the force-law knee).

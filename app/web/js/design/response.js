@@ -1,7 +1,7 @@
 // Responses: chassis kinetic energy over the sweep, the Monte Carlo cloud of the seat-floor
 // accelerations (LHSF_Z against RHSF_Z, the paper's Figures 13–14) and the bounce/roll/pitch
 // contributions to the seat-floor acceleration at idle (the paper's Figures 8 and 11).
-import { markerType, plotly, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { markerType, PLOT_CONFIG, baseLayout, react } from "../dom.js";
 import { cloudConverged, idleConverged } from "./validity.js";
 
 const COLORS = ["#1f5fbf", "#d7263d"];
@@ -14,7 +14,7 @@ export function drawSweep(node, designs) {
   });
   const layout = baseLayout({ height: 320, xaxis: { title: { text: "engine speed [rpm] (order 2 excitation)" } },
     yaxis: { title: { text: "chassis kinetic energy [mJ]" }, type: "log", dtick: 1, exponentformat: "power" }, legend: { orientation: "h", y: 1.15 } });
-  return plotly().react(node, traces, layout, PLOT_CONFIG);
+  return react(node, traces, layout, PLOT_CONFIG);
 }
 
 // Only samples whose statics converged are samples of the design: the others (last Newton
@@ -55,7 +55,7 @@ export function drawCloud(node, designs, xName = "LHSF_Z", yName = "RHSF_Z") {
   }
   const layout = baseLayout({ height: 360, xaxis: { title: { text: `${xName} [dB re 1 m/s²]` } }, yaxis: { title: { text: `${yName} [dB re 1 m/s²]` }, scaleanchor: "x" },
     legend: { orientation: "h", y: 1.15 } });
-  return plotly().react(node, traces, layout, PLOT_CONFIG);
+  return react(node, traces, layout, PLOT_CONFIG);
 }
 
 const PARTS = ["bounce", "roll", "pitch", "total"];
@@ -93,6 +93,6 @@ export function drawContributions(barNode, polarNode, designs) {
     }
   }
   const polarLayout = baseLayout({ height: 320, polar: { radialaxis: { title: { text: "m/s²" }, angle: 0 }, angularaxis: { direction: "counterclockwise" } },
-    legend: { font: { size: 10 } }, margin: { l: 30, r: 30, t: 30, b: 30 } });
-  return Promise.all([plotly().react(barNode, bars, barLayout, PLOT_CONFIG), plotly().react(polarNode, polar, polarLayout, PLOT_CONFIG)]);
+    legend: { font: { size: 10 } }, margin: { l: 45, r: 45, t: 30, b: 30 } });  // room for the 180° label
+  return Promise.all([react(barNode, bars, barLayout, PLOT_CONFIG), react(polarNode, polar, polarLayout, PLOT_CONFIG)]);
 }
