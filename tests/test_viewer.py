@@ -361,6 +361,27 @@ def test_an_error_selects_its_own_field_not_a_same_named_one(page, server):
     assert page.console.unexpected(allowed_statuses=(422,)) == []
 
 
+def test_a_check_without_an_answer_says_so_instead_of_listing_a_problem(page, server):
+    # the server down: "The server found 1 problem(s)" with a "(top level)" path to click
+    page.goto(server.url + "/")
+    page.wait_for_selector("body[data-ready]")
+    page.fill("#study-json", json.dumps(small_study(), indent=2))
+    page.route("**/api/studies/validate", lambda route: route.abort())
+    page.click("#validate")
+    page.wait_for_function("document.getElementById('form-status').textContent.startsWith('Not checked: ')")
+    assert page.inner_text("#form-status").startswith("Not checked: could not reach the server (")
+    assert page.locator("#form-errors li").count() == 0
+    page.unroute("**/api/studies/validate")
+    bad = small_study()
+    bad["system"] = "nope.json"
+    page.fill("#study-json", json.dumps(bad, indent=2))
+    page.click("#validate")
+    page.wait_for_function("document.getElementById('form-status').textContent.startsWith('Not checked: the server')")
+    assert page.inner_text("#form-status") == "Not checked: the server found 1 problem."
+    assert page.locator('#form-errors li[data-path="system"] button').count() == 1
+    assert [e for e in page.console.unexpected(allowed_statuses=(422,)) if "ERR_FAILED" not in e] == []
+
+
 def test_example_loads_and_submits(page, server):
     before = server.get_json("/api/studies")["total"]
     page.goto(server.url + "/")
@@ -529,9 +550,15 @@ def test_design_page_errors_name_the_problem_and_link_back(page, server):
     assert page.get_attribute("#page-error a", "href") == f"/study.html?id={sid}"
     assert page.get_attribute("#crumb-study", "href") == f"/study.html?id={sid}"
     assert page.is_hidden("#layout3d") and page.is_hidden("#modal")
-    for query in (f"study={sid}", f"study={sid}&k=abc", f"study={sid}&gen=0&i=1"):
+    for query in (f"study={sid}", f"study={sid}&k=abc"):
         page.goto(f"{server.url}/design.html?{query}")
         assert page_error(page).startswith("No design in the address"), query
+    page.goto(f"{server.url}/design.html?study={sid}&gen=0&i=1")
+    assert page_error(page).startswith("Generations count from 1: gen=0 names no design.")
+    # a study that does not exist: the way back is the list, not its (missing) page
+    page.goto(f"{server.url}/design.html?study=999&k=0")
+    assert page_error(page) == "Could not load the design: no study 999. Back to the list of studies"
+    assert page.get_attribute("#page-error a", "href") == "/"
     # a comparison that cannot be loaded leaves the first design on screen
     code, body = api_error(server, f"/api/studies/{sid}/designs/998")
     page.goto(f"{server.url}/design.html?study={sid}&k=0&vs=998")

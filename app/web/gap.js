@@ -85,7 +85,8 @@ async function submit() {
     answer = await postJSON("/api/gap", body);
   } catch (e) {
     const lines = errorLines(e);
-    setStatus(lines.length ? `Not run: the server found ${lines.length} problem(s) (HTTP ${e.status}).` : `Not run: ${e.message}.`, "errors");
+    setStatus(lines.length ? `Not run: the server found ${lines.length} problem${lines.length === 1 ? "" : "s"} (HTTP ${e.status}).`
+      : `Not run: ${e.message}.`, "errors");
     showErrors(lines);
     return;
   } finally {
@@ -124,7 +125,9 @@ async function poll(id) {
     }
     if (mine !== current) return;
     failures = 0;
-    setStatus(`run ${id}: ${job.status} (${job.progress || ""}, ${((Date.now() - started) / 1000).toFixed(0)} s)`,
+    // the progress line says the step while it runs; at the end it would repeat the status
+    const step = job.progress && job.progress !== job.status ? `${job.progress}, ` : "";
+    setStatus(`run ${id}: ${job.status} (${step}${((Date.now() - started) / 1000).toFixed(0)} s)`,
       job.status === "failed" ? "errors" : "");
     if (job.status === "done") { show(id, job.report); loadRuns(); return; }
     if (job.status === "failed") { showErrors(job.errors); loadRuns(); return; }

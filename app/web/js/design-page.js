@@ -51,9 +51,10 @@ async function fillCompareMenu(pareto) {
 }
 
 // The page cannot show the design: the reason and the way back, instead of empty cards.
-function fail(text) {
+function fail(text, { studyMissing = false } = {}) {
   setStatus($("#summary-line"), "");
-  const back = studyId ? el("a", { href: `/study.html?id=${studyId}` }, `Back to study ${studyId}`) : el("a", { href: "/" }, "Back to the list of studies");
+  const back = studyId && !studyMissing ? el("a", { href: `/study.html?id=${studyId}` }, `Back to study ${studyId}`)
+    : el("a", { href: "/" }, "Back to the list of studies");
   $("#page-error").replaceChildren(text, " ", back);
   $("#page-error").hidden = false;
   document.body.dataset.ready = "error";
@@ -102,12 +103,17 @@ async function main() {
   $("#back").href = `/study.html?id=${studyId}`;
   $("#crumb-study").href = `/study.html?id=${studyId}`;
   $("#crumb-study").textContent = `study ${studyId}`;
-  if (!refValid) return fail("No design in the address (k=…, or gen=…&i=…): open one from the study's page.");
+  if (!refValid) {
+    return fail(q.get("gen") === "0" ? "Generations count from 1: gen=0 names no design."
+      : "No design in the address (k=…, or gen=…&i=…): open one from the study's page.");
+  }
   let study, pareto, design;
   try {
     [study, pareto, design] = await Promise.all([api.study(studyId), api.pareto(studyId), loadDesign(studyId, ref)]);
   } catch (e) {
-    return fail(`Could not load the design: ${e.message}.`);
+    // the study itself is gone ("no study 9", "study 9 was deleted ..."): its page is no way back
+    const studyMissing = e.status === 404 && new RegExp(`^(no study ${studyId}$|study ${studyId} was deleted)`).test(e.message);
+    return fail(`Could not load the design: ${e.message}.`, { studyMissing });
   }
   const designs = [design];
   const second = await comparedDesign();

@@ -188,7 +188,7 @@ function summary(study, pareto) {
   const source = pareto.source === "final" ? "final, re-evaluated" : `latest generation${study.status === "running" ? ", running" : ""}`;
   const parts = [`status ${study.status}`, study.algorithm ?? "nsga2", `${study.generations_done}/${study.generations_total} generations`,
     `population ${study.population ?? "?"}`, `${study.samples ?? "?"} samples per design`, `${study.n_evals} robust evaluations`,
-    `hypervolume ${hv}`, `${pareto.designs.length} Pareto designs (${source})`];
+    `hypervolume ${hv}`, pareto.source === "none" ? "no generation yet" : `${pareto.designs.length} Pareto designs (${source})`];
   if (data?.n) parts.push(`${data.n} stored designs${data.failed ? ` (${data.failed} with failed evaluations, not plotted)` : ""}`);
   return parts.join(" · ");
 }

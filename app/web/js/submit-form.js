@@ -46,10 +46,26 @@ function selectField(textarea, path) {
 function showErrors(items) {
   const list = $("#form-errors");
   const textarea = $("#study-json");
-  list.replaceChildren(...items.map((i) => el("li", { dataset: { path: i.path } },
-    el("button", { type: "button", class: "link", title: "show this field in the JSON", onclick: () => selectField(textarea, i.path) },
-      el("code", {}, i.path)), ": ", i.msg)));
+  // a field's path selects it in the editor; "(top level)" names no field to show
+  const where = (i) => (i.path.startsWith("(") ? el("code", {}, i.path)
+    : el("button", { type: "button", class: "link", title: "show this field in the JSON", onclick: () => selectField(textarea, i.path) },
+      el("code", {}, i.path)));
+  list.replaceChildren(...items.map((i) => el("li", { dataset: { path: i.path } }, where(i), ": ", i.msg)));
   textarea.setAttribute("aria-invalid", items.length ? "true" : "false");
+}
+
+const problems = (n) => `${n} problem${n === 1 ? "" : "s"}`;
+
+// What a refused request says: the server's problems with their fields, or, when no answer
+// came (the server is down, the request was cut), that and nothing in the error list.
+function showRefusal(status, e, prefix) {
+  if (e instanceof ApiError && e.items.length) {
+    showErrors(e.items);
+    setStatus(status, `${prefix}the server found ${problems(e.items.length)}.`, "errors");
+  } else {
+    showErrors([]);
+    setStatus(status, `${prefix}${e.message}.`, "errors");
+  }
 }
 
 async function loadExamples() {
@@ -115,7 +131,7 @@ export function initSubmitForm({ onCreated }) {
     const { errors } = checkLocally(textarea.value);
     showErrors(errors);
     if (errors.some((e) => e.path === "(top level)")) {
-      setStatus(status, `${errors.length} problem(s) found.`, "errors");
+      setStatus(status, `${problems(errors.length)} found.`, "errors");
       return;
     }
     setStatus(status, "Checking with the server…");
@@ -125,9 +141,7 @@ export function initSubmitForm({ onCreated }) {
       setStatus(status, `Valid: ${ok.variables} variables, ${ok.objectives.length} objectives, population `
         + `${ok.population} × ${ok.generations} generations × ${ok.samples} samples. Nothing was created.`, "ok-msg");
     } catch (e) {
-      const items = e instanceof ApiError && e.items.length ? e.items : [{ path: "(top level)", msg: e.message }];
-      showErrors(items);
-      setStatus(status, `The server found ${items.length} problem(s).`, "errors");
+      showRefusal(status, e, "Not checked: ");
     }
   });
 
@@ -149,9 +163,7 @@ export function initSubmitForm({ onCreated }) {
         el("a", { href: `/study.html?id=${created.id}` }, "Open it"));
       onCreated?.(created);
     } catch (e) {
-      const items = e instanceof ApiError && e.items.length ? e.items : [{ path: "(top level)", msg: e.message }];
-      showErrors(items);
-      setStatus(status, `Not submitted: the server found ${items.length} problem(s).`, "errors");
+      showRefusal(status, e, "Not submitted: ");
     } finally {
       button.disabled = false;
     }
