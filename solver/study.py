@@ -42,7 +42,11 @@ MAX_SURROGATE_VARIABLES = 60
 MAX_SURROGATE_POPULATION = 5_000
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
+#: The metrics that cannot be negative (a norm, an energy, a frequency, a largest magnitude);
+#: point_accel_db, in dB, can.
+NON_NEGATIVE_METRICS = frozenset(METRICS) - {"point_accel_db"}
 Stat = Literal["mean", "std"]
+STAT_LABELS = {"mean": "MEAN", "std": "STDV"}  # the paper's names
 Finite = Num  # strings and true/false refused, as in a system file
 
 
@@ -417,6 +421,10 @@ def _metric_errors(spec: StudySpec, system: SystemSpec) -> list[str]:
         for i, item in enumerate(items):
             if item.point is not None and item.point not in points:
                 errors.append(f"{kind}[{i}].point: no point {item.point!r} in the system (points: {', '.join(sorted(points)) or 'none'})")
+    for i, c in enumerate(spec.constraints):
+        if c.max is not None and c.max < 0 and (c.stat == "std" or c.metric in NON_NEGATIVE_METRICS):
+            errors.append(f"constraints[{i}].max: {c.label} {STAT_LABELS[c.stat]} is never negative, so a max of "
+                          f"{c.max:g} leaves no design feasible")
     labels = [f"{o.label}.{s}" for o in spec.objectives for s in o.stats]
     if len(set(labels)) != len(labels):
         errors.append("objectives: the same metric statistic is listed twice")

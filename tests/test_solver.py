@@ -317,6 +317,19 @@ def test_study_numbers_are_read_as_strictly_as_a_system_files():
     assert load_study(data).samples == 8
 
 
+def test_a_constraint_no_design_can_meet_is_refused():
+    # max_mount_deflection is a largest |deflection| and a STDV is never negative: a
+    # negative max made every design infeasible; point_accel_db (dB) may well be negative
+    data = small_study()
+    k = len(data["constraints"])
+    data["constraints"] += [{"metric": "max_mount_deflection", "stat": "mean", "max": -0.001},
+                            {"metric": "point_accel_db", "point": "LHSF", "direction": "z", "stat": "std", "max": -1.0},
+                            {"metric": "point_accel_db", "point": "LHSF", "direction": "z", "stat": "mean", "max": -5.0}]
+    assert _errors(data) == [
+        f"constraints[{k}].max: max_mount_deflection MEAN is never negative, so a max of -0.001 leaves no design feasible",
+        f"constraints[{k + 1}].max: point_accel_db[LHSF.z] STDV is never negative, so a max of -1 leaves no design feasible"]
+
+
 def test_a_missing_system_file_lists_the_shipped_systems_only():
     # the examples folder also holds studies, measurements and rides, which are no systems
     systems = sorted(p.name for p in EXAMPLES.glob("*.json") if json.loads(p.read_text())["format"] == "mountopt.system/1")
