@@ -62,7 +62,7 @@ def drawn_lines(page, chart: str) -> int:
 
 def axis(page, chart: str, name: str) -> dict:
     return page.evaluate("([id, a]) => { const ax = document.getElementById(id).layout[a];"
-                         " return {type: ax.type, title: ax.title.text}; }", [chart, name])
+                         " return {type: ax.type, title: ax.title.text, range: ax.range}; }", [chart, name])
 
 
 # --------------------------------------------------------------------------- tests
@@ -115,6 +115,9 @@ def test_rem_vs_hem_shows_the_api_values_side_by_side(page, server, rem_hem_api)
     for t, c in zip(psd, cases):
         want = [(f, p) for f, p in zip(c["psd"]["f_hz"], c["psd"]["z"]) if f > 0 and p > 0]
         assert t["x"] == pytest.approx([f for f, _ in want]) and t["y"] == pytest.approx([p for _, p in want])
+    # ten decades under the highest PSD (below it a case shows round-off, as low as 1e-36)
+    top = max(p for c in cases for f, p in zip(c["psd"]["f_hz"], c["psd"]["z"]) if f > 0 and p > 0)
+    assert axis(page, "psd", "yaxis")["range"] == pytest.approx([math.log10(top) - 10, math.log10(top) + 0.3])
     # Time histories: one trace per case (the page asks for them; they change no r.m.s. value).
     th = traces(page, "time")
     assert [t["name"] for t in th] == names
@@ -128,7 +131,7 @@ def test_rem_vs_hem_shows_the_api_values_side_by_side(page, server, rem_hem_api)
     # Keyboard: the signal menus and the case check-boxes redraw the charts.
     page.focus("#psd-signal")
     page.keyboard.press("ArrowDown")  # pitch
-    page.wait_for_function("document.getElementById('psd').layout.yaxis.title.text.includes('pitch')")
+    page.wait_for_function("document.getElementById('psd').layout.yaxis.title.text.includes('rad/s²')")
     assert [t["name"] for t in traces(page, "psd")] == names
     assert "(rad/s²)²/Hz" in axis(page, "psd", "yaxis")["title"]
     assert drawn_lines(page, "psd") == 2 and drawn_lines(page, "time") == 2  # redrawn, not blank

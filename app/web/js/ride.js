@@ -334,6 +334,8 @@ function clearMessage(node) {
   node.querySelector(":scope > p[data-message]")?.remove();
 }
 
+const PSD_DECADES = 10;
+
 function drawPsd() {
   const node = $("#psd");
   const key = $("#psd-signal").value;
@@ -358,10 +360,15 @@ function drawPsd() {
   const f0 = cases.find((c) => c.psd)?.psd.f_hz || [];
   const df = f0.length > 2 ? f0[2] - f0[1] : null;
   $("#psd-note").textContent = `Welch estimate (Hann window, 50 % overlap${df ? `, Δf = ${fmt(df, 3)} Hz` : ""}) of the unweighted ${sig.label}, one-sided, up to ${fmt(f0[f0.length - 1], 3)} Hz; log-log.`;
+  // ten decades under the highest value: below, a case's PSD is the integrator's round-off
+  // (1e-36 where a case is excited above the plotted band), which autoscaling would show
+  const top = Math.max(...traces.filter((t) => t.visible !== false && t.visible !== "legendonly").flatMap((t) => t.y));
+  const range = Number.isFinite(top) && top > 0 ? [Math.log10(top) - PSD_DECADES, Math.log10(top) + 0.3] : undefined;
   react(node, traces, baseLayout({
     legend, margin: { l: 70, r: 20, t: 40, b: 50 }, hovermode: "x unified",
     xaxis: { type: "log", title: { text: "Frequency [Hz]" }, exponentformat: "none" },
-    yaxis: { type: "log", title: { text: `PSD of the ${sig.label} [${sig.unit}]` }, exponentformat: "power" },
+    // the signal is named in the menu above: a long title was cut at the chart's edge
+    yaxis: { type: "log", title: { text: `PSD [${sig.unit}]` }, exponentformat: "power", range },
   }), PLOT_CONFIG);
 }
 
