@@ -252,6 +252,9 @@ def test_history_has_one_entry_per_generation(page, server):
     counts = page.evaluate("document.getElementById('history').data.filter((d) => d.name === 'best' || d.name === 'median')"
                            ".map((d) => d.x.length)")
     assert counts and set(counts) == {len(generations)}
+    # panel titles carry their units (units.js: chassis_ke_rms is shown in mJ)
+    titles = page.evaluate("document.getElementById('history').layout.annotations.map((a) => a.text)")
+    assert "chassis KE MEAN [mJ]" in titles and "LHSF_Z accel MEAN [dB]" in titles
     assert page.console.unexpected() == []
 
 

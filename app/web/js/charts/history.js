@@ -30,7 +30,7 @@ export function drawHistory(node, history) {
       x: gen, y: o.best.map((v) => (v === null ? null : v * s)), line: { color: "#1f5fbf" } });
     traces.push({ ...ax, type: "scatter", mode: "lines+markers", name: "median", legendgroup: "median", showlegend: p === 0,
       x: gen, y: o.median.map((v) => (v === null ? null : v * s)), line: { color: "#9aa5b8", dash: "dot" } });
-    title(p, `${o.info.short}${o.info.unit && o.info.unit !== "–" ? ` [${o.info.unit}]` : ""}`);
+    title(p, o.info.compact);  // with its unit, e.g. "chassis KE MEAN [mJ]"
   });
   const hv = history.objectives.length;
   traces.push({ xaxis: `x${axisName(hv)}`, yaxis: `y${axisName(hv)}`, type: "scatter", mode: "lines+markers", name: "hypervolume",

@@ -51,13 +51,13 @@ export function drawSplom(node, data, rows, paretoRows) {
       ctx.fillStyle = "#5b6577";
       if (row === n - 1) {
         ctx.textAlign = "center";
-        ctx.fillText(objs[xi].short, x0 + cell / 2, y0 + cell + 26);
+        ctx.fillText(objs[xi].compact, x0 + cell / 2, y0 + cell + 26);
         ctx.textAlign = "left"; ctx.fillText(tickLabel(X.range[0]), x0, y0 + cell + 12);
         ctx.textAlign = "right"; ctx.fillText(tickLabel(X.range[1]), x0 + cell, y0 + cell + 12);
       }
       if (col === 0) {
         ctx.save(); ctx.translate(LEFT - 30, y0 + cell / 2); ctx.rotate(-Math.PI / 2); ctx.textAlign = "center";
-        ctx.fillText(objs[yi].short, 0, 0); ctx.restore();
+        ctx.fillText(objs[yi].compact, 0, 0); ctx.restore();
         ctx.textAlign = "right";
         ctx.fillText(tickLabel(Y.range[1]), LEFT - 4, y0 + 9); ctx.fillText(tickLabel(Y.range[0]), LEFT - 4, y0 + cell);
       }
