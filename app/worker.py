@@ -101,7 +101,7 @@ def new_worker_id(tag: str = "") -> str:
 def _default_load(spec: dict[str, Any]):
     from solver.study import load_study
 
-    return load_study(spec)
+    return load_study(spec, stored=True)  # a stored study runs as it was accepted
 
 
 _DASK: dict[str, Any] = {}

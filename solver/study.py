@@ -288,7 +288,9 @@ def _shipped_systems() -> list[str]:
 
 
 def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[str]):
-    cols, lower, upper = [], [], []
+    """The layout columns and bounds of the design variables, and each one's number in
+    ``design_variables`` (an unknown or repeated path is left out, with its error)."""
+    cols, lower, upper, numbers = [], [], [], []
     seen: dict[int, int] = {}
     for i, var in enumerate(spec.design_variables):
         where = f"design_variables[{i}].path"
@@ -309,7 +311,8 @@ def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[s
         cols.append(col)
         lower.append(var.lower)
         upper.append(var.upper)
-    return np.array(cols, dtype=int), np.array(lower), np.array(upper)
+        numbers.append(i)
+    return np.array(cols, dtype=int), np.array(lower), np.array(upper), numbers
 
 
 # Parameters with a physical domain that a design or its scatter must not leave: outside it
@@ -322,13 +325,14 @@ MAX_COORDINATE_STD_M = 1.0      # scatter, not a different car
 MAX_MASS_RELATIVE_STD = 1 / 3   # a mass 3 σ below nominal is still positive
 
 
-def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[str]:
+def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                   numbers: list[int]) -> list[str]:
     """Design-variable bounds that let a design leave the physical domain: a body mass not
     above 0, a coordinate beyond ±MAX_COORDINATE_M, an inertia that is not positive definite
     somewhere in the box (checked at its vertices: positive-definite matrices form a convex
     set, so a box whose vertices are all positive definite is so throughout)."""
     errors = []
-    for i, (col, lo, hi) in enumerate(zip(cols, lower, upper)):
+    for i, col, lo, hi in zip(numbers, cols, lower, upper):
         path = layout.paths[col]
         if _BODY_MASS.match(path) and lo <= 0:
             errors.append(f"design_variables[{i}].lower: {path} must stay > 0 over the bounds (got {lo:g})")
@@ -336,15 +340,16 @@ def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
             errors.append(f"design_variables[{i}]: {path} must stay within ±{MAX_COORDINATE_M:g} m "
                           f"(got [{lo:g}, {hi:g}])")
     for body in ("powertrain", "chassis"):
-        entries = [(i, col, _INERTIA.match(layout.paths[col])) for i, col in enumerate(cols)]
-        entries = [(i, col, int(m[2]), int(m[3])) for i, col, m in entries if m and m[1] == body]
+        # (the variable's number, its bounds, the entry's row and column)
+        entries = [(i, lo, hi, _INERTIA.match(layout.paths[col])) for i, col, lo, hi in zip(numbers, cols, lower, upper)]
+        entries = [(i, lo, hi, int(m[2]), int(m[3])) for i, lo, hi, m in entries if m and m[1] == body]
         if not entries:
             continue
         inertia = np.zeros((3, 3))
         for r, c in itertools.product(range(3), repeat=2):
             inertia[r, c] = layout.nominal[layout.index(f"{body}.inertia[{min(r, c)}][{max(r, c)}]")]
-        for corner in itertools.product(*[(lower[i], upper[i]) for i, *_ in entries]):
-            for (_, _, r, c), value in zip(entries, corner):
+        for corner in itertools.product(*[(lo, hi) for _, lo, hi, *_ in entries]):
+            for (_, _, _, r, c), value in zip(entries, corner):
                 inertia[r, c] = inertia[c, r] = value
             if np.linalg.eigvalsh(inertia)[0] <= 0:
                 which = ", ".join(f"design_variables[{i}]" for i, *_ in entries)
@@ -355,7 +360,7 @@ def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
 
 
 def _field_rule_errors(system: SystemSpec, layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
-                       upper: np.ndarray) -> list[str]:
+                       upper: np.ndarray, numbers: list[int]) -> list[str]:
     """Bounds at which a design would be no valid system file: each variable at each of its
     bounds, the others nominal, read as a system file (k0 > 0, 0 <= loss angle < 90°,
     idle_rpm > 0 ...). Those rules each bound one field from one side, so the two bounds
@@ -367,7 +372,7 @@ def _field_rule_errors(system: SystemSpec, layout: ParameterLayout, cols: np.nda
         if "k0" in mount:
             mount["softening"] = True
     errors = []
-    for i, (col, lo, hi) in enumerate(zip(cols, lower, upper)):
+    for i, col, lo, hi in zip(numbers, cols, lower, upper):
         path = layout.paths[col]
         if _BODY_MASS.match(path) or _COORDINATE.search(path) or _INERTIA.match(path):
             continue
@@ -421,14 +426,18 @@ def _metric_errors(spec: StudySpec, system: SystemSpec) -> list[str]:
         for i, item in enumerate(items):
             if item.point is not None and item.point not in points:
                 errors.append(f"{kind}[{i}].point: no point {item.point!r} in the system (points: {', '.join(sorted(points)) or 'none'})")
-    for i, c in enumerate(spec.constraints):
-        if c.max is not None and c.max < 0 and (c.stat == "std" or c.metric in NON_NEGATIVE_METRICS):
-            errors.append(f"constraints[{i}].max: {c.label} {STAT_LABELS[c.stat]} is never negative, so a max of "
-                          f"{c.max:g} leaves no design feasible")
     labels = [f"{o.label}.{s}" for o in spec.objectives for s in o.stats]
     if len(set(labels)) != len(labels):
         errors.append("objectives: the same metric statistic is listed twice")
     return errors
+
+
+def _unmeetable_constraints(spec: StudySpec) -> list[str]:
+    """Constraints no design can meet: a negative max of a metric or STDV that is never negative."""
+    return [f"constraints[{i}].max: {c.label} {STAT_LABELS[c.stat]} is never negative, so a max of {c.max:g} "
+            "leaves no design feasible"
+            for i, c in enumerate(spec.constraints)
+            if c.max is not None and c.max < 0 and (c.stat == "std" or c.metric in NON_NEGATIVE_METRICS)]
 
 
 def _size_errors(spec: StudySpec) -> list[str]:
@@ -466,10 +475,14 @@ def _size_errors(spec: StudySpec) -> list[str]:
     return errors
 
 
-def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = True) -> Study:
+def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = True, stored: bool = False) -> Study:
     """Validate a decoded study file; raises StudyFileError with every problem found.
     ``base_dir``, ``allow_paths``: where a system named by file is found (see
-    :func:`_resolve_system`; the API passes ``allow_paths=False``)."""
+    :func:`_resolve_system`; the API passes ``allow_paths=False``). ``stored``: the spec of
+    a study the store accepted earlier (``Study.to_json()``): the submission rules that only
+    keep a new study from searching designs no file may hold (:func:`_field_rule_errors`,
+    :func:`_unmeetable_constraints`) are not applied, so that a study accepted before they
+    existed still loads, runs and shows its results."""
     if not isinstance(data, dict):
         raise StudyFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
     if (wrong := other_format_error(data, "mountopt.study/1")) is not None:
@@ -481,8 +494,10 @@ def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = T
     system = _resolve_system(spec, base_dir, allow_paths)
     errors = [f"system.{e}" for e in physical_errors(system)]
     layout = ParameterLayout.from_spec(system)
-    cols, lower, upper = _columns_and_bounds(spec, layout, errors)
-    errors += _domain_errors(layout, cols, lower, upper) + _field_rule_errors(system, layout, cols, lower, upper)
+    cols, lower, upper, numbers = _columns_and_bounds(spec, layout, errors)
+    errors += _domain_errors(layout, cols, lower, upper, numbers)
+    if not stored:
+        errors += _field_rule_errors(system, layout, cols, lower, upper, numbers) + _unmeetable_constraints(spec)
     u_cols, u_std, u_rel = _uncertain(spec, layout, errors)
     errors += _metric_errors(spec, system) + _size_errors(spec)
     if errors:

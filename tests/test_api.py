@@ -204,6 +204,20 @@ def test_submit_list_get_cancel_delete(client):
     assert newer > sid  # the deleted study's id is not given again
 
 
+def test_a_study_stored_before_the_submission_rules_still_shows(client):
+    """A spec the store holds from before the 2026-12-17 submission rules (bounds past a
+    file rule) lost its objective names on GET (the stored spec no longer loaded)."""
+    from solver.study import load_study
+
+    spec = load_study(small_study(), base_dir=ROOT / "examples").to_json()
+    spec["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2.0, "upper": 120.0})
+    assert client.post("/api/studies/validate", json=spec).status_code == 422  # refused as a new submission
+    sid = client.app.state.storage.create_study(spec, name="old", owner="local", generations_total=2).id
+    r = client.get(f"/api/studies/{sid}")
+    assert r.status_code == 200 and len(r.json()["objective_names"]) == 6
+    assert r.json()["variable_paths"][-1] == "mounts.LHM.loss_angle_deg"
+
+
 @requires_solver
 def test_queued_studies_per_owner_are_limited(client):
     for _ in range(3):

@@ -317,6 +317,28 @@ def test_study_numbers_are_read_as_strictly_as_a_system_files():
     assert load_study(data).samples == 8
 
 
+def test_a_stored_study_loads_under_the_rules_it_was_accepted_by():
+    # a spec accepted before the submission rules of 2026-12-17 (bounds past a file rule, a
+    # constraint nobody meets) must still load from the store: its page, its designs, a resume
+    data = small_study()
+    data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120})
+    data["constraints"].append({"metric": "max_rotation_deg", "stat": "mean", "max": -1.0})
+    errors = _errors(data)
+    assert [e.split(":")[0] for e in errors] == [f"design_variables[{len(data['design_variables']) - 1}].upper",
+                                                  f"constraints[{len(data['constraints']) - 1}].max"]
+    study = load_study(data, stored=True)
+    assert study.variable_paths[-1] == "mounts.LHM.loss_angle_deg" and study.constraint_names[-1] == "max_rotation_deg.mean<=-1"
+
+
+def test_bound_errors_name_the_variable_by_its_own_number():
+    # an unknown path earlier in the list shifted every later number by one
+    data = small_study()
+    data["design_variables"][0]["path"] = "mounts.LHM.positon[0]"
+    data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120})
+    last = len(data["design_variables"]) - 1
+    assert [e.split(":")[0] for e in _errors(data)] == ["design_variables[0].path", f"design_variables[{last}].upper"]
+
+
 def test_a_constraint_no_design_can_meet_is_refused():
     # max_mount_deflection is a largest |deflection| and a STDV is never negative: a
     # negative max made every design infeasible; point_accel_db (dB) may well be negative

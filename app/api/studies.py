@@ -66,7 +66,7 @@ class _StudyCache:
                 return self.items[key]
         from solver.study import load_study
 
-        study = load_study(row.spec)
+        study = load_study(row.spec, stored=True)  # accepted earlier: as it was accepted
         with self.lock:
             self.items[key] = study
             while len(self.items) > self.size:
