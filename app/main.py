@@ -27,6 +27,7 @@ from . import db
 from .api import api_router
 from .api.limits import RateLimiter
 from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_api_fallback, install_handlers
+from .api.head import HeadAsGetMiddleware
 from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
 from .settings import Settings, get_settings
@@ -181,6 +182,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     app.state.submit_limiter = RateLimiter(settings.submit_rate_limit, settings.submit_rate_window_s)
     install_handlers(app)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes)
+    app.add_middleware(HeadAsGetMiddleware)
     app.add_middleware(ServerTimingMiddleware)  # outermost: times everything inside
     app.include_router(api_router)
     for router in _feature_routers():

@@ -853,6 +853,11 @@ def error_reason(err: dict) -> str:
         bound = ctx["max_length"] if kind == "too_long" else ctx["min_length"]
         return (f"must have at {'most' if kind == 'too_long' else 'least'} {bound} "
                 f"{'entry' if bound == 1 else 'entries'} (got {ctx['actual_length']})")
+    if kind in ("string_too_long", "string_too_short"):
+        bound = ctx["max_length"] if kind == "string_too_long" else ctx["min_length"]
+        length = len(value) if isinstance(value, str) else "?"
+        return (f"must have at {'most' if kind == 'string_too_long' else 'least'} {bound} "
+                f"character{'' if bound == 1 else 's'} (got {length})")
     if kind == "string_type":
         return f"must be a string (got {_show(value)})"
     if kind == "union_tag_not_found":

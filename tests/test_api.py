@@ -160,13 +160,19 @@ def test_unknown_api_paths_are_404_and_wrong_methods_405_with_allow(client):
     assert r.status_code == 404 and r.json() == {"detail": "no API path /api/studies/abc (see /docs)"}
     assert client.get("/api/nothing").status_code == 404
     # RFC 9110 §15.5.6: 405 names the methods the path has in Allow
-    for method, path, allow in [("GET", "/api/studies/validate", "POST"), ("PUT", "/api/studies", "GET, POST"),
+    for method, path, allow in [("GET", "/api/studies/validate", "POST"), ("PUT", "/api/studies", "GET, HEAD, POST"),
                                 ("GET", "/api/ride", "POST"), ("GET", "/api/studies/7/cancel", "POST"),
-                                ("POST", "/api/studies/7/pareto", "GET")]:
+                                ("POST", "/api/studies/7/pareto", "GET, HEAD")]:
         r = client.request(method, path)
         assert (r.status_code, r.headers.get("allow")) == (405, allow), (method, path, r.text)
         assert r.json() == {"detail": f"{method} is not allowed on {path} (allowed: {allow})"}
     assert client.get("/").status_code == 200  # the viewer's static files are still served at /
+    # RFC 9110 §9.3.2: HEAD is GET without the body, wherever GET is answered
+    for path in ("/api/studies", "/healthz", "/api/examples", "/"):
+        got, head = client.get(path), client.head(path)
+        assert (head.status_code, head.content) == (got.status_code, b""), path
+        assert head.headers["content-length"] == got.headers["content-length"], path
+    assert client.head("/api/studies/123").status_code == 404 and client.head("/api/nothing").status_code == 404
 
 
 # ---------------------------------------------------------------- studies CRUD

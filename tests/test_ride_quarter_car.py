@@ -88,13 +88,16 @@ def test_unphysical_numbers_and_implicit_methods_are_refused():
     from models.ride.scenario import ScenarioError
     sc = json.loads(EX.read_text())
     sc["vehicle"]["k_t"] = 1e13
+    sc["vehicle"]["m_s"] = -1e30  # one reason a field: the sign, not also the magnitude
     sc["simulation"]["method"] = "Radau"
     sc["mounts"][0] = {"name": "negative", "fit": {"K": {"form": "power_law", "b1": -1e5, "b2": 0.1},
                                                    "C": {"form": "power_law", "b1": 100.0, "b2": 0.0}}}
     with pytest.raises(ScenarioError) as e:
         qc.validate(sc)
-    assert e.value.errors == ["vehicle.k_t: must be at most 1e+12 in magnitude, in SI units (got 1e+13)",
+    assert e.value.errors == ["vehicle.m_s: must be > 0 (got -1e+30)",
+                              "vehicle.k_t: must be at most 1e+12 in magnitude, in SI units (got 1e+13)",
                               "simulation.method: must be RK45 or DOP853, the explicit methods (got 'Radau')"]
+    sc["vehicle"]["m_s"] = 375.0
     del sc["vehicle"]["k_t"], sc["simulation"]["method"]
     sc["vehicle"]["k_t"] = 1.9e5
     with pytest.raises(ScenarioError) as e:

@@ -562,6 +562,8 @@ def test_design_page_errors_name_the_problem_and_link_back(page, server):
     page.goto(f"{server.url}/design.html?study=999&k=0")
     assert page_error(page) == "Could not load the design: no study 999. Back to the list of studies"
     assert page.get_attribute("#page-error a", "href") == "/"
+    page.goto(f"{server.url}/design.html?study=0999&k=0")  # the server says "no study 999"
+    assert page_error(page).endswith("Back to the list of studies")
     # a comparison that cannot be loaded leaves the first design on screen
     code, body = api_error(server, f"/api/studies/{sid}/designs/998")
     page.goto(f"{server.url}/design.html?study={sid}&k=0&vs=998")
@@ -717,7 +719,7 @@ def test_a_design_outside_the_model_says_so(page, server):
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     notice = page.inner_text("#notice")
     for w in warnings:
-        assert f"Outside the model: {w}." in notice
+        assert f"Warning: {w}." in notice
     assert page.console.unexpected() == []
 
 

@@ -201,14 +201,9 @@ def install_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_request: Request, exc: RequestValidationError):
-        lines = []
-        for err in exc.errors():
-            msg = err.get("msg", "invalid")
-            if err.get("type") == "extra_forbidden":
-                msg = "unknown field"
-            elif err.get("type") == "missing":
-                msg = "field required"
-            lines.append(f"{_loc_path(tuple(err.get('loc', ())))}: {msg}")
+        from models.system import error_reason  # the files' wording: "must be <= 2147483647 (got ...)"
+
+        lines = [f"{_loc_path(tuple(err.get('loc', ())))}: {error_reason(err)}" for err in exc.errors()]
         return error_response(422, lines or ["(top level): invalid request"])
 
     @app.exception_handler(StarletteHTTPException)
@@ -258,7 +253,7 @@ def install_handlers(app: FastAPI) -> None:
         return SafeJSONResponse({"detail": f"internal error: {type(exc).__name__}"}, status_code=500)
 
 
-_ALL_METHODS = ["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"]
+_ALL_METHODS = ["GET", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"]  # HEAD: see below
 
 
 def install_api_fallback(app: FastAPI) -> None:
@@ -273,6 +268,8 @@ def install_api_fallback(app: FastAPI) -> None:
         before = routes[:next(i for i, r in enumerate(routes) if getattr(r, "endpoint", None) is _api_fallback)]
         allowed = [m for m in _ALL_METHODS if any(
             r.matches({**request.scope, "method": m})[0] == Match.FULL for r in before)]
+        if "GET" in allowed:  # app.api.head answers HEAD wherever GET is answered
+            allowed.insert(allowed.index("GET") + 1, "HEAD")
         if allowed:
             allow = ", ".join(allowed)
             return JSONResponse({"detail": f"{request.method} is not allowed on {path} (allowed: {allow})"},

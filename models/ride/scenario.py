@@ -121,7 +121,7 @@ class FieldChecker:
             return None
         if lo is not None and (v <= lo if strict_lo else v < lo):
             self.err(p, f"must be {'>' if strict_lo else '>='} {lo} (got {v})")
-        if hi is not None and v > hi:
+        elif hi is not None and v > hi:  # one reason a field
             self.err(p, f"must be <= {hi} (got {v})")
         elif abs(v) > MAX_MAGNITUDE:
             self.err(p, f"must be at most {MAX_MAGNITUDE:g} in magnitude, in SI units (got {v:g})")

@@ -112,7 +112,8 @@ async function main() {
     [study, pareto, design] = await Promise.all([api.study(studyId), api.pareto(studyId), loadDesign(studyId, ref)]);
   } catch (e) {
     // the study itself is gone ("no study 9", "study 9 was deleted ..."): its page is no way back
-    const studyMissing = e.status === 404 && new RegExp(`^(no study ${studyId}$|study ${studyId} was deleted)`).test(e.message);
+    const missing = /^(?:no study (\d+)$|study (\d+) was deleted)/.exec(e.message);
+    const studyMissing = e.status === 404 && missing !== null && Number(missing[1] ?? missing[2]) === studyId;
     return fail(`Could not load the design: ${e.message}.`, { studyMissing });
   }
   const designs = [design];
@@ -135,7 +136,7 @@ async function main() {
   if (second?.error) notes.push(`No comparison: could not load design ${q.get("vs")} (${second.error}).`);
   // a working point past the small-rotation or force-law range (models/evaluate.py warnings)
   for (const d of designs) {
-    for (const w of d.evaluation?.warnings || []) notes.push(`${designs.length > 1 ? `${d.title}: ` : ""}Outside the model: ${w}.`);
+    for (const w of d.evaluation?.warnings || []) notes.push(`${designs.length > 1 ? `${d.title}: ` : ""}Warning: ${w}.`);
   }
   $("#notice").hidden = !notes.length;
   $("#notice").textContent = notes.join(" ");
