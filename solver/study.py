@@ -382,8 +382,10 @@ def _field_rule_errors(system: SystemSpec, layout: ParameterLayout, cols: np.nda
             try:
                 parse_system(document)
             except SystemFileError as exc:
+                # an axis component moves its axis off the others (u ⟂ w is a file rule)
+                hint = "; a mount's axes cannot be varied one component at a time" if ".axes." in path else ""
                 errors.append(f"design_variables[{i}].{side}: a design with {path} = {value:g} would not be a "
-                              f"valid system ({exc.errors[0]})")
+                              f"valid system ({exc.errors[0]}){hint}")
                 break
     return errors
 

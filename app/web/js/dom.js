@@ -74,7 +74,7 @@ export function fitLegend(node, traces, layout) {
   margin.b = (margin.b ?? 50) + legendPx;
   return {
     ...layout,
-    height: (layout.height || 450) + legendPx,
+    height: (layout.height || node.clientHeight || 450) + legendPx,
     margin,
     // horizontal (a vertical one at the left widens the left margin), perRow entries a row
     legend: { ...(layout.legend || {}), orientation: "h", entrywidthmode: "fraction", entrywidth: 1 / perRow,
