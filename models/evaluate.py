@@ -5,7 +5,7 @@ This is the single entry point the solver and the CLI use; everything is batched
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -17,9 +17,6 @@ from .response import dynamic_matrices, forced_response, point_accelerations, to
 from .statics import WorkingPoints, load_cases_and_idle
 from .tra import decoupling_index, tra_angle_deg, tra_motion
 from .system import MAX_ENGINE_RPM, Integer, Num
-
-if TYPE_CHECKING:
-    from .layout import BatchNames
 
 
 class EvaluateSettings(BaseModel):
@@ -107,52 +104,6 @@ def deflection_axes(kind: str) -> list[str | None]:
 
 
 @dataclass(frozen=True)
-class Plausibility:
-    """Whether the static working points lie inside the model (see ROTATION_LIMIT_DEG and
-    DEFLECTION_LIMIT_LMAX). Holds references to the evaluation's arrays; nothing is formatted
-    until :meth:`warnings` is asked for, so a study pays only for the comparisons.
-
-    cases, idle : WorkingPoints (L and 1 cases); lmax : (N, m, 3) m;
-    counts : (m, 3) 1 on the axes that count (rods: axial only; added paths: none)
-    """
-
-    names: "BatchNames"
-    cases: WorkingPoints
-    idle: WorkingPoints
-    lmax: np.ndarray
-    counts: np.ndarray
-
-    def _q(self, item=slice(None)) -> np.ndarray:
-        """(..., L + 1, 6): the load cases, the idle working point last."""
-        return np.concatenate([self.cases.q[item], self.idle.q[item]], axis=-2)
-
-    def _ratio(self, item=slice(None)) -> tuple[np.ndarray, np.ndarray]:
-        """Deflections (..., L + 1, m, 3) in m and |l| / lmax on the axes that count (0 elsewhere)."""
-        defl = np.concatenate([self.cases.deflection[item], self.idle.deflection[item]], axis=-3)
-        with np.errstate(invalid="ignore"):
-            return defl, np.nan_to_num(np.abs(defl) / self.lmax[item][..., None, :, :] * self.counts, nan=0.0)
-
-    def warnings(self, item: int = 0) -> list[str]:
-        """One line per broken limit and working point of batch item ``item`` (a load case
-        gives at most a rotation line and a line naming its largest deflection)."""
-        labels = tuple(self.names.load_cases) + (IDLE_POINT_LABEL,)
-        q = self._q(item)
-        defl, ratio = self._ratio(item)
-        out: list[str] = []
-        for c, case in enumerate(labels):
-            line = rotation_warning(case, q[c, 3:])
-            if line:
-                out.append(line)
-            over = ratio[c] > DEFLECTION_LIMIT_LMAX
-            if over.any():
-                j, k = np.unravel_index(int(np.argmax(ratio[c])), over.shape)
-                axis = "axial" if not self.counts[j, 1:].any() else "uvw"[k]  # a rod counts axially only
-                out.append(deflection_warning(case, self.names.mounts[j], axis, float(defl[c, j, k]),
-                                              float(self.lmax[item, j, k]), int(over.sum()) - 1))
-        return out
-
-
-@dataclass(frozen=True)
 class Evaluation:
     """Results for N systems (shapes with the batch axis first).
 
@@ -166,7 +117,6 @@ class Evaluation:
     idle_x : (N, n) phasors at idle_rpm; point_accel : (N, p, 3) complex m/s² at idle
     point_accel_db : (N, p, 3) dB re 1 m/s²
     max_mount_deflection : (N,) m; max_rotation_deg : (N,)
-    plausibility : Plausibility; ``warnings(item)`` lists its broken limits as text
     """
 
     load_cases: WorkingPoints
@@ -184,18 +134,42 @@ class Evaluation:
     point_accel_db: np.ndarray
     max_mount_deflection: np.ndarray
     max_rotation_deg: np.ndarray
-    plausibility: Plausibility
-
-    def warnings(self, item: int = 0) -> list[str]:
-        """Plausibility warnings of batch item ``item``: a static rotation beyond
-        ROTATION_LIMIT_DEG or a mount deflection beyond DEFLECTION_LIMIT_LMAX·lmax, each naming
-        the load case (or the idle working point) and the value. Empty when all is plausible."""
-        return self.plausibility.warnings(item)
 
     @property
     def statics_converged(self) -> np.ndarray:
         """(N,) True where every load case and the idle point converged."""
         return self.load_cases.converged.all(axis=1) & self.idle.converged[:, 0]
+
+
+def counted_axes(batch: SystemBatch) -> np.ndarray:
+    """(m, 3) 1 on the local axes whose deflection counts: a rod's axial one only (its others
+    lie along arbitrary completion axes), none of an added path (no mount)."""
+    axes = np.where(batch.is_rod[:, None], np.array([1.0, 0.0, 0.0]), 1.0)
+    return axes * batch.is_mount[:, None]
+
+
+def plausibility_warnings(batch: SystemBatch, ev: Evaluation, item: int = 0) -> list[str]:
+    """Warnings of batch item ``item`` whose static working points lie outside the model: a
+    rotation beyond ROTATION_LIMIT_DEG, a counted deflection beyond DEFLECTION_LIMIT_LMAX·lmax.
+    One line per broken limit and working point (the load cases, then the idle point), naming
+    the largest deflection; empty when all is plausible."""
+    labels = tuple(batch.names.load_cases) + (IDLE_POINT_LABEL,)
+    q = np.concatenate([ev.load_cases.q[item], ev.idle.q[item]])  # (L + 1, 6)
+    defl = np.concatenate([ev.load_cases.deflection[item], ev.idle.deflection[item]])  # (L + 1, m, 3)
+    counts, lmax = counted_axes(batch), batch.lmax[item]
+    with np.errstate(invalid="ignore"):
+        ratio = np.nan_to_num(np.abs(defl) / lmax * counts, nan=0.0)
+    out: list[str] = []
+    for c, case in enumerate(labels):
+        if line := rotation_warning(case, q[c, 3:]):
+            out.append(line)
+        over = ratio[c] > DEFLECTION_LIMIT_LMAX
+        if over.any():
+            j, k = np.unravel_index(int(np.argmax(ratio[c])), over.shape)
+            axis = "axial" if batch.is_rod[j] else "uvw"[k]
+            out.append(deflection_warning(case, batch.names.mounts[j], axis, float(defl[c, j, k]),
+                                          float(lmax[j, k]), int(over.sum()) - 1))
+    return out
 
 
 def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> Evaluation:
@@ -224,9 +198,7 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     ke = energy[:, :-1]
     accel = point_accelerations(batch, x[:, -1:], rpm[:, -1:])[:, 0]
 
-    axial_only = np.where(batch.is_rod[:, None], np.array([1.0, 0.0, 0.0]), 1.0)  # (m, 3)
-    axial_only = axial_only * batch.is_mount[:, None]  # added paths are no mounts
-    max_defl = np.max(np.abs(cases.deflection) * axial_only, axis=(1, 2, 3), initial=0.0)
+    max_defl = np.max(np.abs(cases.deflection) * counted_axes(batch), axis=(1, 2, 3), initial=0.0)
     max_rot = np.degrees(np.max(np.abs(cases.q[..., 3:]), axis=(1, 2), initial=0.0))
     return Evaluation(
         load_cases=cases, idle=idle, modes=modes,
@@ -234,5 +206,4 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
         sweep_rpm=sweep, sweep_x=x[:, :-1], chassis_ke=ke, chassis_ke_rms=np.sqrt(np.mean(ke**2, axis=1)),
         idle_x=x[:, -1], point_accel=accel, point_accel_db=to_db(accel),
         max_mount_deflection=max_defl, max_rotation_deg=max_rot,
-        plausibility=Plausibility(batch.names, cases, idle, batch.lmax, axial_only),
     )

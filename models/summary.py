@@ -6,7 +6,7 @@ from typing import Any
 import numpy as np
 
 from .batch import SystemBatch
-from .evaluate import Evaluation, deflection_axes, mount_kinds
+from .evaluate import Evaluation, deflection_axes, mount_kinds, plausibility_warnings
 from .modal import DOF_NAMES
 
 _AXES = ("x", "y", "z")
@@ -71,5 +71,5 @@ def evaluation_dict(batch: SystemBatch, ev: Evaluation, item: int = 0) -> dict[s
         # arbitrary completion axes and carry no force (deflection_axes gives None there)
         "mount_kind": kinds,
         "mount_deflection_axes": {m: deflection_axes(kind) for m, kind in kinds.items()},
-        "warnings": ev.warnings(item),
+        "warnings": plausibility_warnings(batch, ev, item),
     }

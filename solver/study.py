@@ -47,7 +47,6 @@ METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mo
 NON_NEGATIVE_METRICS = frozenset(METRICS) - {"point_accel_db"}
 Stat = Literal["mean", "std"]
 STAT_LABELS = {"mean": "MEAN", "std": "STDV"}  # the paper's names
-Finite = Num  # strings and true/false refused, as in a system file
 
 
 class StudyFileError(ValueError):
@@ -64,14 +63,14 @@ class _Model(BaseModel):
 
 class DesignVariable(_Model):
     path: str = Field(min_length=1, max_length=300)
-    lower: Finite
-    upper: Finite
+    lower: Num
+    upper: Num
 
 
 class UncertainParameter(_Model):
     match: str = Field(min_length=1, max_length=300)
-    std: Annotated[Finite, Field(ge=0)] | None = None
-    relative_std: Annotated[Finite, Field(ge=0, le=1)] | None = None
+    std: Annotated[Num, Field(ge=0)] | None = None
+    relative_std: Annotated[Num, Field(ge=0, le=1)] | None = None
 
     @model_validator(mode="after")
     def _one_spread(self) -> "UncertainParameter":
@@ -82,8 +81,8 @@ class UncertainParameter(_Model):
 
 class PointMass(_Model):
     body: Literal["powertrain", "chassis"]
-    cube_side: Annotated[Finite, Field(ge=0, le=100)]
-    relative_mass_std: Annotated[Finite, Field(ge=0, le=10)]
+    cube_side: Annotated[Num, Field(ge=0, le=100)]
+    relative_mass_std: Annotated[Num, Field(ge=0, le=10)]
 
 
 class Uncertainty(_Model):
@@ -118,8 +117,8 @@ class Objective(Metric):
 
 class Constraint(Metric):
     stat: Stat = "mean"
-    min: Finite | None = None
-    max: Finite | None = None
+    min: Num | None = None
+    max: Num | None = None
 
     @model_validator(mode="after")
     def _bounds(self) -> "Constraint":
@@ -131,8 +130,8 @@ class Constraint(Metric):
 
 
 class Settings(_Model):
-    tra_frequency_hz: Annotated[Finite, Field(gt=0, le=1000)] = 10.5
-    sweep_rpm: tuple[Annotated[Finite, Field(gt=0, le=MAX_ENGINE_RPM)], Annotated[Finite, Field(gt=0, le=MAX_ENGINE_RPM)],
+    tra_frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.5
+    sweep_rpm: tuple[Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)], Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
                      Annotated[Integer, Field(ge=2, le=MAX_SWEEP_POINTS)]] = (600.0, 1200.0, 61)
     order: Literal[2] = 2
     reevaluation_samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = 200

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from app.textreport import evaluation_text
-from models.evaluate import DEFLECTION_LIMIT_LMAX, ROTATION_LIMIT_DEG, evaluate, mount_kinds, rotation_warning
+from models.evaluate import (DEFLECTION_LIMIT_LMAX, ROTATION_LIMIT_DEG, evaluate, mount_kinds, plausibility_warnings,
+                             rotation_warning)
 from models.layout import batch_from_spec
 from models.summary import evaluation_dict
 from models.system import parse_system
@@ -129,7 +130,7 @@ def test_a_huge_torque_warns_with_the_load_case_and_the_values():
     over = sorted(r for r in ratios if r[0] > DEFLECTION_LIMIT_LMAX)
     ratio, name, axis, value, lmax = over[-1]
     assert (name, axis) == ("LHM", "u") and value > 0.9
-    warnings = ev.warnings()
+    warnings = plausibility_warnings(batch, ev)
     assert len(warnings) == 2, warnings
     assert warnings[0].startswith(f"{case}: powertrain rotation {angle:.1f}° (ry {rot[1]:+.1f}°) exceeds the 10° limit")
     assert warnings[1].startswith(f"{case}: {name} {axis} deflection {1e3 * value:+.1f} mm is {ratio:.3g}× "
@@ -159,7 +160,7 @@ def test_the_shipped_example_has_no_warning():
                 l = ev.load_cases.deflection[0, c, [m["name"] for m in data["mounts"]].index(mount["name"])]
                 worst_ratio = max(worst_ratio, float(np.max(np.abs(l) / np.asarray(mount["lmax"]))))
     assert 1.0 < worst_ratio < DEFLECTION_LIMIT_LMAX
-    assert ev.warnings() == [] and summary["warnings"] == []
+    assert plausibility_warnings(batch, ev) == [] and summary["warnings"] == []
     text = evaluation_text("x", summary, [0.0, 1.0, 0.0])
     assert "warning" not in text and "IMPLAUSIBLE" not in text
 
@@ -171,7 +172,7 @@ def test_a_large_acceleration_warns_on_the_deflection_alone():
     lhm_w = summary["load_cases"]["bump"]["mount_deflection_m"]["LHM"][2]
     lmax = data["mounts"][0]["lmax"][2]
     assert abs(lhm_w) / lmax > DEFLECTION_LIMIT_LMAX
-    assert ev.warnings() == [f"bump: LHM w deflection {1e3 * lhm_w:+.1f} mm is {abs(lhm_w) / lmax:.3g}× its lmax "
+    assert plausibility_warnings(batch, ev) == [f"bump: LHM w deflection {1e3 * lhm_w:+.1f} mm is {abs(lhm_w) / lmax:.3g}× its lmax "
                              f"{1e3 * lmax:.1f} mm (plausible up to 3·lmax: the force law is extrapolated far "
                              f"beyond its knee); 1 more mount axis beyond 3·lmax"]
 
@@ -189,8 +190,8 @@ def test_the_cli_prints_the_axial_rod_row_and_the_warning(tmp_path):
     out = subprocess.run([sys.executable, "-m", "app.cli", "evaluate", str(path)], cwd=ROOT,
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
-    _, _, ev, _ = run(huge_torque())
-    assert f"warning: {ev.warnings()[0]}" in out.stdout
+    _, batch, ev, _ = run(huge_torque())
+    assert f"warning: {plausibility_warnings(batch, ev)[0]}" in out.stdout
     data = example()
     want = axial_deflection(data, ev.load_cases.q[0, 3], data["mounts"][2])
     assert report_rows(out.stdout)[("full load reverse", "LTR")] == [f"{1e3 * want:+.2f}", "–", "–", "axial"]
