@@ -25,7 +25,7 @@ import numpy as np
 
 from .batch import SystemBatch, mount_rotation
 from .rigid import point_map
-from .system import (AXES_OF, LOCAL_AXES, BodyMode, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening,
+from .system import (AXES_OF, LOCAL_AXES, BodyMode, _MountTarget, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening,
                      HydraulicMount, MountStiffnessScale, PowertrainInertia)
 
 
@@ -56,40 +56,8 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
         if isinstance(effect, BodyMode):
             modes.append((i, effect))
             continue
-        j = names.index(effect.mount)
-        ax = _axes(effect, bool(batch.is_rod[j]))
-        if isinstance(effect, MountStiffnessScale):
-            arrays["beta"][:, j, ax] *= col("scale")[:, None]
-        elif isinstance(effect, Damping):
-            phi = np.arctan(arrays["eta"][:, j, ax]) + np.radians(col("loss_angle_delta_deg"))[:, None]
-            arrays["eta"][:, j, ax] = np.tan(np.clip(phi, 0.0, np.radians(89.9)))
-            if effect.model == "viscous":
-                arrays["viscous_ref_hz"][:, j, ax] = col("reference_hz")[:, None]
-                arrays["freq_axes"][j, ax] = True
-        elif isinstance(effect, FrequencyStiffening):
-            arrays["stiff_ref_hz"][:, j, ax] = col("reference_hz")[:, None]
-            if effect.model == "fractional_zener":
-                arrays["zener_strength"][:, j, ax] = col("strength")[:, None]
-                arrays["zener_hz"][:, j, ax] = col("relaxation_hz")[:, None]
-                arrays["zener_order"][:, j, ax] = col("order")[:, None]
-            else:
-                arrays["stiff_exponent"][:, j, ax] = col("exponent")[:, None]
-            arrays["freq_axes"][j, ax] = True
-        elif isinstance(effect, HydraulicMount):
-            arrays["hyd_mass"][:, j, ax] = col("fluid_mass")[:, None]
-            arrays["hyd_damping"][:, j, ax] = col("track_damping")[:, None]
-            arrays["hyd_chamber"][:, j, ax] = (col("chamber_stiffness")
-                                               * (1 + 1j * np.tan(np.radians(col("chamber_loss_angle_deg")))))[:, None]
-            arrays["hyd_lower"][:, j, ax] = col("lower_chamber_stiffness")[:, None]
-            arrays["freq_axes"][j, ax] = True
-        elif isinstance(effect, BracketCompliance):
-            k = col("stiffness") * (1 + 1j * np.tan(np.radians(col("loss_angle_deg"))))[:, None]
-            arrays["bracket_k"][:, j, :] = k[:, ax[0]][:, None] if batch.is_rod[j] else k
-            arrays["freq_axes"][j, :] = True
-            if effect.mass > 0:  # the node mass adds body-side terms (models.response)
-                arrays["bracket_mass"][:, j, :] = col("mass")[:, None]
-                arrays["bracket_mass_axes"][j, ax] = True
-            arrays["sensors_on_bracket"][j] = effect.body_side_sensors == "bracket"
+        for name in effect.targets if isinstance(effect, _MountTarget) else [effect.mount]:
+            _apply_to_mount(batch, arrays, effect, names.index(name), col)
     out = replace(batch, **arrays)
     if paths:
         out = _append_paths(out, paths, column)
@@ -98,10 +66,48 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     return out
 
 
+def _apply_to_mount(batch: SystemBatch, arrays: dict, effect, j: int, col) -> None:
+    """Apply a mount effect to mount ``j`` (for a group, to each member with the same values)."""
+    ax = _axes(effect, bool(batch.is_rod[j]))
+    if isinstance(effect, MountStiffnessScale):
+        arrays["beta"][:, j, ax] *= col("scale")[:, None]
+    elif isinstance(effect, Damping):
+        phi = np.arctan(arrays["eta"][:, j, ax]) + np.radians(col("loss_angle_delta_deg"))[:, None]
+        arrays["eta"][:, j, ax] = np.tan(np.clip(phi, 0.0, np.radians(89.9)))
+        if effect.model == "viscous":
+            arrays["viscous_ref_hz"][:, j, ax] = col("reference_hz")[:, None]
+            arrays["freq_axes"][j, ax] = True
+    elif isinstance(effect, FrequencyStiffening):
+        arrays["beta"][:, j, ax] *= col("scale")[:, None]
+        arrays["stiff_ref_hz"][:, j, ax] = col("reference_hz")[:, None]
+        if effect.model == "fractional_zener":
+            arrays["zener_strength"][:, j, ax] = col("strength")[:, None]
+            arrays["zener_hz"][:, j, ax] = col("relaxation_hz")[:, None]
+            arrays["zener_order"][:, j, ax] = col("order")[:, None]
+        else:
+            arrays["stiff_exponent"][:, j, ax] = col("exponent")[:, None]
+        arrays["freq_axes"][j, ax] = True
+    elif isinstance(effect, HydraulicMount):
+        arrays["hyd_mass"][:, j, ax] = col("fluid_mass")[:, None]
+        arrays["hyd_damping"][:, j, ax] = col("track_damping")[:, None]
+        arrays["hyd_chamber"][:, j, ax] = (col("chamber_stiffness")
+                                           * (1 + 1j * np.tan(np.radians(col("chamber_loss_angle_deg")))))[:, None]
+        arrays["hyd_lower"][:, j, ax] = col("lower_chamber_stiffness")[:, None]
+        arrays["freq_axes"][j, ax] = True
+    elif isinstance(effect, BracketCompliance):
+        k = col("stiffness") * (1 + 1j * np.tan(np.radians(col("loss_angle_deg"))))[:, None]
+        arrays["bracket_k"][:, j, :] = k[:, ax[0]][:, None] if batch.is_rod[j] else k
+        arrays["freq_axes"][j, :] = True
+        if effect.mass > 0:  # the node mass adds body-side terms (models.response)
+            arrays["bracket_mass"][:, j, :] = col("mass")[:, None]
+            arrays["bracket_mass_axes"][j, ax] = True
+        arrays["sensors_on_bracket"][j] = effect.body_side_sensors == "bracket"
+
+
 def _apply_body_or_excitation(batch, arrays, effect, col) -> None:
     if isinstance(effect, PowertrainInertia):
         mass = batch.mp[:, 0, 0] * col("mass_scale")
-        inertia = batch.mp[:, 3:, 3:] * col("inertia_scale")[:, None, None]
+        inertia = principal_corrected(batch.mp[:, 3:, 3:], col("second_moment_scales")) * col("inertia_scale")[:, None, None]
         t = point_map(col("cg_offset"))
         mp = mass[:, None, None] * np.einsum("nki,nkj->nij", t, t)
         mp[:, 3:, 3:] += inertia
@@ -110,6 +116,23 @@ def _apply_body_or_excitation(batch, arrays, effect, col) -> None:
         arrays["gas_torque"] = arrays["gas_torque"] * col("gas_torque_scale")
         arrays["gas_phase"] = arrays["gas_phase"] + np.radians(col("gas_phase_delta_deg"))
         arrays["extra_force"] = arrays["extra_force"] + col("extra_force_ratio")
+
+
+def principal_corrected(inertia: np.ndarray, scales: np.ndarray) -> np.ndarray:
+    """Inertia tensors (N, 3, 3) with their principal second moments scaled.
+
+    ``scales`` (N, 3) multiply ``S_i = (λ_j + λ_k − λ_i)/2`` along the principal axes of
+    ``inertia``, in ascending order of its principal moments λ; the result has
+    ``λ'_i = s_j S_j + s_k S_k``. Positive factors keep it physical (positive definite and
+    meeting the triangle inequality), since ``J = tr(S)·I − S`` with ``S ⪰ 0``.
+    """
+    lam, vec = np.linalg.eigh(inertia)
+    second = 0.5 * (lam.sum(axis=1, keepdims=True) - 2.0 * lam)
+    second = second * scales
+    lam_new = second.sum(axis=1, keepdims=True) - second
+    corrected = np.einsum("nij,nj,nkj->nik", vec, lam_new, vec)
+    unscaled = np.all(scales == 1.0, axis=1)[:, None, None]  # exactly the file's tensor, not its round-off
+    return np.where(unscaled, inertia, corrected)
 
 
 def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:

@@ -549,8 +549,31 @@ MAX_EFFECTS = 32
 AxisName = Literal["u", "v", "w", "axial", "all"]
 
 
-class FrequencyStiffening(_Model):
-    """Rubber dynamic stiffness rising with frequency on every axis of ``mount``.
+class _MountTarget(_Model):
+    """An effect on one ``mount``, or on a group of ``mounts`` that share it (one rubber
+    compound from one supplier: the same law and the same parameters on every member)."""
+
+    mount: Name | None = None
+    mounts: Annotated[list[Name], Field(min_length=2, max_length=MAX_MOUNTS)] | None = None
+
+    @model_validator(mode="after")
+    def _one_target(self) -> "_MountTarget":
+        if (self.mount is None) == (self.mounts is None):
+            raise _fail("give either mount (one mount) or mounts (a group of them), not both"
+                        if self.mount is not None else "field required: mount (one mount) or mounts (a group of them)")
+        if self.mounts is not None and len(set(self.mounts)) != len(self.mounts):
+            raise _fail(f"mounts: a mount is named twice ({', '.join(self.mounts)})")
+        return self
+
+    @property
+    def targets(self) -> list[str]:
+        """The mounts the effect acts on."""
+        return [self.mount] if self.mount is not None else list(self.mounts or [])
+
+
+class FrequencyStiffening(_MountTarget):
+    """Rubber dynamic stiffness rising with frequency on every axis of ``mount`` (or of every
+    member of ``mounts``, one compound).
 
     ``model: power_law``: the magnitude grows as ``k(f) = k·(f/reference_hz)^exponent``, the
     loss angle stays. ``model: fractional_zener`` (the fractional-derivative standard linear
@@ -558,36 +581,37 @@ class FrequencyStiffening(_Model):
     ``Z(f) = (1 + strength·(i f/relaxation_hz)^order)/(1 + (i f/relaxation_hz)^order)``, so
     the stiffness and the loss angle both rise through the relaxation; ``strength`` is the
     ratio of the high- to the low-frequency modulus and ``order = 1`` the classical standard
-    linear solid. Either way the mount's stiffness magnitude holds at ``reference_hz``; the
-    power law adds no loss, the relaxation adds its phase to the mount's loss angle."""
+    linear solid. Either way the stiffness magnitude at ``reference_hz`` is ``scale`` times
+    the mount's (1: the model is right there); the power law adds no loss, the relaxation
+    adds its phase to the mount's loss angle."""
 
     type: Literal["frequency_stiffening"]
-    mount: Name
     model: Literal["power_law", "fractional_zener"] = "power_law"
     exponent: Annotated[Num, Field(ge=0, le=1)] = 0.0
     reference_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.0
+    scale: Annotated[Num, Field(gt=0, le=100)] = 1.0
     strength: Annotated[Num, Field(ge=1, le=100)] = 1.0
     relaxation_hz: Annotated[Num, Field(gt=0, le=1e5)] = 100.0
     order: Annotated[Num, Field(gt=0, le=1)] = 1.0
 
 
-class MountStiffnessScale(_Model):
-    """In-vehicle dynamic stiffness differing from the lab's (preload, amplitude): the
-    dynamic stiffness of ``mount`` on ``axis`` is multiplied by ``scale``."""
+class MountStiffnessScale(_MountTarget):
+    """In-vehicle dynamic stiffness differing from the lab's (preload, amplitude,
+    temperature): the dynamic stiffness of ``mount`` (or of each of ``mounts``) on ``axis``
+    is multiplied by ``scale``."""
 
     type: Literal["mount_stiffness_scale"]
-    mount: Name
     axis: AxisName = "all"
     scale: Annotated[Num, Field(gt=0, le=100)]
 
 
-class Damping(_Model):
-    """A loss-angle error (``loss_angle_delta_deg`` added to the mount's), or viscous
+class Damping(_MountTarget):
+    """A loss-angle error of ``mount`` or of each of ``mounts`` (``loss_angle_delta_deg``
+    added to the mount's), or viscous
     instead of hysteretic damping (``model: viscous``: the loss grows as f/reference_hz and
     equals the hysteretic one at reference_hz)."""
 
     type: Literal["damping"]
-    mount: Name
     loss_angle_delta_deg: Annotated[Num, Field(gt=-90, lt=90)] = 0.0
     model: Literal["hysteretic", "viscous"] = "hysteretic"
     reference_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.0
@@ -644,12 +668,21 @@ class BodyMode(_Model):
 
 
 class PowertrainInertia(_Model):
-    """Errors in the powertrain's mass (``mass_scale``), inertia tensor (``inertia_scale``)
-    and CG (``cg_offset`` m; the coordinates stay at the nominal CG)."""
+    """Errors in the powertrain's mass (``mass_scale``), inertia tensor and CG (``cg_offset``
+    m; the coordinates stay at the nominal CG).
+
+    The tensor is corrected as a whole (``inertia_scale``) and per principal axis
+    (``second_moment_scales``, along the nominal principal axes, in ascending order of the
+    principal moments). The per-axis factors scale the principal second moments of the mass,
+    ``S_i = ∫ x_i² dm = (λ_j + λ_k − λ_i)/2``, from which ``λ_i = S_j + S_k``: any positive
+    factors keep a physical rigid body (positive definite, triangle inequality)."""
 
     type: Literal["powertrain_inertia"]
     mass_scale: Annotated[Num, Field(gt=0, le=10)] = 1.0
     inertia_scale: Annotated[Num, Field(gt=0, le=10)] = 1.0
+    second_moment_scales: Annotated[tuple[Annotated[Num, Field(gt=0, le=10)], Annotated[Num, Field(gt=0, le=10)],
+                                          Annotated[Num, Field(gt=0, le=10)]],
+                                    _fixed_length(3, "a list of 3 numbers")] = (1.0, 1.0, 1.0)
     cg_offset: Vec3 = (0.0, 0.0, 0.0)
 
 
@@ -769,21 +802,24 @@ class SystemSpec(_Model):
         known = set(mounts) | {p.name for p in self.points} | {c.name for c in self.suspension}
         problems = []
         for i, effect in enumerate(self.effects):
-            target = getattr(effect, "mount", None)
-            if target is not None and target not in mounts:
-                problems.append((("effects", i, "mount"), f"no mount {_show(target)} (mounts: {', '.join(mounts)})", target))
-            elif target is not None and isinstance(mounts[target], RodMount) and getattr(effect, "axis", "axial") not in ("axial", "all"):
-                problems.append((("effects", i, "axis"), f"mount {target} is a rod: use axis 'axial'", effect.axis))
-            elif target is not None and isinstance(mounts[target], RubberMount) and getattr(effect, "axis", "all") == "axial":
-                problems.append((("effects", i, "axis"), f"mount {target} is a rubber mount: use u, v, w or all", effect.axis))
-            if target in mounts and isinstance(mounts[target], FittedMount) and isinstance(
-                    effect, (MountStiffnessScale, Damping, FrequencyStiffening)):
-                axes = set(AXES_OF[getattr(effect, "axis", "all")])
-                fitted = {f.axis for f in mounts[target].fits}
-                if axes <= fitted:  # a lab curve is the whole dynamic stiffness of its axis
-                    problems.append((("effects", i, "mount"), f"mount {target} is fitted on axis {', '.join(sorted(axes))}: "
-                                     f"its lab curve K(ω) + iωC(ω) replaces the rubber law there, so {effect.type} "
-                                     "would do nothing", target))
+            group = isinstance(effect, _MountTarget) and effect.mounts is not None
+            targets = effect.targets if isinstance(effect, _MountTarget) else [getattr(effect, "mount", None)]
+            for k, target in enumerate(targets):
+                at = ("effects", i, "mounts", k) if group else ("effects", i, "mount")
+                if target is not None and target not in mounts:
+                    problems.append((at, f"no mount {_show(target)} (mounts: {', '.join(mounts)})", target))
+                elif target is not None and isinstance(mounts[target], RodMount) and getattr(effect, "axis", "axial") not in ("axial", "all"):
+                    problems.append((("effects", i, "axis"), f"mount {target} is a rod: use axis 'axial'", effect.axis))
+                elif target is not None and isinstance(mounts[target], RubberMount) and getattr(effect, "axis", "all") == "axial":
+                    problems.append((("effects", i, "axis"), f"mount {target} is a rubber mount: use u, v, w or all", effect.axis))
+                if target in mounts and isinstance(mounts[target], FittedMount) and isinstance(
+                        effect, (MountStiffnessScale, Damping, FrequencyStiffening)):
+                    axes = set(AXES_OF[getattr(effect, "axis", "all")])
+                    fitted = {f.axis for f in mounts[target].fits}
+                    if axes <= fitted:  # a lab curve is the whole dynamic stiffness of its axis
+                        problems.append((at, f"mount {target} is fitted on axis {', '.join(sorted(axes))}: "
+                                         f"its lab curve K(ω) + iωC(ω) replaces the rubber law there, so {effect.type} "
+                                         "would do nothing", target))
             if isinstance(effect, BodyMode):
                 for name in effect.participation:
                     if name not in known:

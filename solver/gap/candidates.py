@@ -37,6 +37,7 @@ extra_path              position (box around the powertrain),       – (4 start
 from __future__ import annotations
 
 import copy
+import itertools
 import re
 from dataclasses import dataclass, field
 
@@ -44,7 +45,7 @@ import numpy as np
 
 from models.layout import batch_from_spec
 from models.statics import idle_point
-from models.system import AXES_OF, LOCAL_AXES, RodMount, SystemSpec
+from models.system import AXES_OF, LOCAL_AXES, RodMount, RubberMount, SystemSpec
 
 from .deformation import measured_chassis_locations
 
@@ -94,11 +95,18 @@ class Candidate:
     mount: str | None = None
     axis: str | None = None
     variant: str | None = None
+    mounts: list[str] | None = None  # a group of mounts sharing one compound
+    context: dict = field(default_factory=dict)  # what a derived main quantity needs (band, nominal inertia)
     group: str = field(init=False)
 
     def __post_init__(self):
-        # candidates of one group are the same physical explanation (type and mount)
-        self.group = self.type + (f" {self.mount}" if self.mount else "")
+        # candidates of one group are the same physical explanation (type and target)
+        self.group = self.type + (f" {self.target}" if self.target else "")
+
+    @property
+    def target(self) -> str | None:
+        """The mount, or the group's members joined by '+' ("LHM+RHM"), or None."""
+        return self.mount if self.mount else ("+".join(self.mounts) if self.mounts else None)
 
     @property
     def p(self) -> int:
@@ -138,6 +146,8 @@ class Candidate:
                 g[ik], g[im], g[i2] = 0.5 * kc / (kc + k2), -0.5, 0.5 / (kc + k2)
                 s = f * float(np.sqrt(max(g @ cov @ g, 0.0)))
             return "resonance_hz", f, s
+        if self.main in DERIVED_MAINS:
+            return self.main, *self._derived(theta, cov)
         if self.main in names:
             i = names.index(self.main)
         else:  # a vector parameter: its component largest in magnitude
@@ -147,6 +157,56 @@ class Candidate:
         v = float(q.to_physical(theta[i]))
         s = float(np.sqrt(max(cov[i, i], 0.0))) if cov is not None else 0.0
         return q.name, v, (v * s if q.log else s)
+
+
+    def _derived(self, theta: np.ndarray, cov: np.ndarray | None) -> tuple[float, float]:
+        """A derived main quantity and its 1-σ by the delta method (central differences in
+        the internal coordinates)."""
+        rule = DERIVED_MAINS[self.main]
+        value = lambda t: float(rule(self.physical(t), self.context))
+        v = value(theta)
+        if cov is None:
+            return v, 0.0
+        g = np.zeros(len(theta))
+        for i in range(len(theta)):
+            h = 1e-6 * max(1.0, abs(float(theta[i])))
+            up, down = theta.copy(), theta.copy()
+            up[i] += h
+            down[i] -= h
+            g[i] = (value(up) - value(down)) / (2 * h)
+        return v, float(np.sqrt(max(g @ cov @ g, 0.0)))
+
+
+def _stiffening_ratio(values: dict[str, float], context: dict) -> float:
+    """|k(f_hi)|/|k(f_lo)| over the measured band of a stiffening law."""
+    f_lo, f_hi = context["band_hz"]
+    if "exponent" in values:
+        return float((f_hi / f_lo) ** values["exponent"])
+    z = lambda f: (1 + values["strength"] * (1j * f / values["relaxation_hz"]) ** values["order"]) / (
+        1 + (1j * f / values["relaxation_hz"]) ** values["order"])
+    return float(abs(z(f_hi)) / abs(z(f_lo)))
+
+
+def _min_stiffness(values: dict[str, float], context: dict) -> float:
+    """The bracket's smallest local-axis stiffness, N/m."""
+    return min(v for k, v in values.items() if k.startswith("stiffness"))
+
+
+def _inertia_ratio(values: dict[str, float], context: dict) -> float:
+    """Of the ratios ``e_iᵀ J' e_i / λ_i`` along the nominal principal axes, the one farthest
+    from 1 (in log)."""
+    from models.effects import principal_corrected
+
+    inertia = np.asarray(context["inertia"], dtype=float)
+    scales = np.array([[values.get(f"second_moment_scales[{i}]", 1.0) for i in range(3)]])
+    corrected = principal_corrected(inertia[None], scales)[0] * values.get("inertia_scale", 1.0)
+    lam, vec = np.linalg.eigh(inertia)
+    ratios = np.einsum("ji,jk,ki->i", vec, corrected, vec) / lam
+    return float(ratios[np.argmax(np.abs(np.log(ratios)))])
+
+
+#: Main quantities derived from a candidate's parameters: comparable across variants.
+DERIVED_MAINS = {"stiffening_ratio": _stiffening_ratio, "min_stiffness": _min_stiffness, "inertia_ratio": _inertia_ratio}
 
 
 def _set(effect: dict, key: str, value: float) -> None:
@@ -210,6 +270,10 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                  {"type": "damping", "mount": m.name, "model": "viscous", "reference_hz": f_mid},
                                  [Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
                                  np.array([[f_mid], [f_lo], [f_hi]]), "reference_hz", m.name, variant="viscous"))
+        if rubber_law:
+            # the model's stiffness may be right at none of the band's frequencies: a
+            # stiffening law with its magnitude at the band's centre fitted too
+            out.append(_stiffening(m.name, None, f_mid, "power_law"))
         kmax = float(np.max(kd[j, :1] if rod else kd[j]))
         for sensors, suffix in (("body", ""), ("bracket", " (sensors on the bracket)")):
             # a mass in the template switches the node terms on
@@ -221,6 +285,14 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                   Param("mass", ["mass"], 0.0, 10.0)],
                                  np.array([[3 * kmax, 1.0, 0.5], [10 * kmax, 1.0, 0.5], [50 * kmax, 1.0, 0.5]]),
                                  "stiffness", m.name, variant=f"sensors on the {sensors}"))
+        if not rod:  # a bracket is often stiffer along one axis than across it
+            out.append(Candidate("bracket_compliance", f"bracket_compliance {m.name} per axis",
+                                 {"type": "bracket_compliance", "mount": m.name, "stiffness": [1e9, 1e9, 1e9],
+                                  "loss_angle_deg": 0.0, "mass": 0.5, "body_side_sensors": "body"},
+                                 [Param(f"stiffness[{a}]", [f"stiffness[{a}]"], 0.05 * kmax, 1e4 * kmax, log=True) for a in range(3)]
+                                 + [Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0), Param("mass", ["mass"], 0.0, 10.0)],
+                                 np.array([[3 * kmax] * 3 + [1.0, 0.5], [10 * kmax] * 3 + [1.0, 0.5], [50 * kmax] * 3 + [1.0, 0.5]]),
+                                 "min_stiffness", m.name, variant="per axis, sensors on the body"))
         if not rod:
             for a, ax in enumerate("uvw"):
                 kc = 0.5 * kd[j, a]
@@ -238,6 +310,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                       Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, float(kd[j, a])),
                                       Param("chamber_loss_angle_deg", ["chamber_loss_angle_deg"], 0.0, 30.0)],
                                      np.array(starts), "resonance_hz", m.name, ax))
+    out.extend(_compound_candidates(spec, f_mid))
     # body mode: x, y, z participation at every mount's chassis side, chassis point and
     # suspension corner (where the corner springs and dampers act on the mode)
     where = list(measured_chassis_locations(spec))
@@ -260,6 +333,14 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                           Param("inertia_scale", ["inertia_scale"], 0.5, 2.0, log=True)]
                          + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
                          np.array([[1.0, 1.0, 0.0, 0.0, 0.0]]), "inertia_scale"))
+    # the tensor corrected per principal axis (its second moments scaled: always a physical body)
+    out.append(Candidate("powertrain_inertia", "powertrain_inertia per principal axis",
+                         {"type": "powertrain_inertia", "mass_scale": 1.0, "second_moment_scales": [1.0, 1.0, 1.0],
+                          "cg_offset": [0.0, 0.0, 0.0]},
+                         [Param("mass_scale", ["mass_scale"], 0.5, 2.0, log=True)]
+                         + [Param(f"second_moment_scales[{i}]", [f"second_moment_scales[{i}]"], 0.3, 3.0, log=True) for i in range(3)]
+                         + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
+                         np.array([[1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]]), "inertia_ratio", variant="per principal axis"))
     out.append(Candidate("excitation", "excitation gas torque",
                          {"type": "excitation", "gas_torque_scale": 1.0, "gas_phase_delta_deg": 0.0},
                          [Param("gas_torque_scale", ["gas_torque_scale"], 0.0, 5.0),
@@ -279,4 +360,60 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     out.append(Candidate("extra_path", "extra_path",
                          {"type": "extra_path", "name": "GAP_PATH", "position": list(cg), "k": [0.0, 0.0, 0.0], "loss_angle_deg": 0.0},
                          params, np.array(starts), "k"))
+    context = {"band_hz": (float(f_lo), float(f_hi)), "inertia": np.asarray(spec.powertrain.inertia, dtype=float)}
+    for cand in out:
+        cand.context = context
+    return out
+
+
+def _stiffening(mount: str | None, mounts: list[str] | None, f_mid: float, model: str) -> Candidate:
+    """A stiffening law with its magnitude at the band's centre fitted (``scale``), on one
+    mount or on a group (one compound)."""
+    target = {"mount": mount} if mount is not None else {"mounts": list(mounts or [])}
+    name = mount if mount is not None else "+".join(mounts or [])
+    scale = Param("scale", ["scale"], 0.2, 5.0, log=True)
+    if model == "power_law":
+        return Candidate("frequency_stiffening", f"frequency_stiffening {name} power law, scale fitted",
+                         {"type": "frequency_stiffening", **target, "exponent": 0.0, "reference_hz": f_mid, "scale": 1.0},
+                         [Param("exponent", ["exponent"], 0.0, 1.0), scale], np.array([[0.05, 1.0], [0.2, 1.0]]),
+                         "stiffening_ratio", mount, variant="power law, scale fitted", mounts=mounts)
+    return Candidate("frequency_stiffening", f"frequency_stiffening {name} fractional zener, scale fitted",
+                     {"type": "frequency_stiffening", **target, "model": "fractional_zener", "reference_hz": f_mid,
+                      "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0, "scale": 1.0},
+                     [Param("strength", ["strength"], 1.0, 10.0, log=True),
+                      Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
+                      Param("order", ["order"], 0.05, 1.0), scale],
+                     np.array([[1.3, f_mid / 2, 0.5, 1.0], [1.3, f_mid * 3, 0.5, 1.0], [1.5, f_mid, 1.0, 1.0]]),
+                     "stiffening_ratio", mount, variant="fractional zener, scale fitted", mounts=mounts)
+
+
+def compound_groups(spec: SystemSpec) -> list[list[str]]:
+    """Groups of rubber mounts that may share a compound: all of them, and with three or four,
+    every pair and triple as well (the mounts of one supplier)."""
+    rubber = [m.name for m in spec.mounts if isinstance(m, RubberMount)]
+    if len(rubber) < 2:
+        return []
+    groups = [rubber]
+    if len(rubber) <= 4:
+        groups += [list(g) for size in range(2, len(rubber)) for g in itertools.combinations(rubber, size)]
+    return groups
+
+
+def _compound_candidates(spec: SystemSpec, f_mid: float) -> list[Candidate]:
+    """Effects of one rubber compound on a group of mounts: the same stiffening law, the same
+    loss-angle error or the same stiffness factor on every member."""
+    out = []
+    for group in compound_groups(spec):
+        name = "+".join(group)
+        phi = min(m.loss_angle_deg for m in spec.mounts if m.name in group)
+        out.append(_stiffening(None, group, f_mid, "power_law"))
+        out.append(_stiffening(None, group, f_mid, "fractional_zener"))
+        out.append(Candidate("damping", f"damping {name} loss angle",
+                             {"type": "damping", "mounts": group, "loss_angle_delta_deg": 0.0},
+                             [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -phi + 0.05, 40.0)],
+                             np.array([[0.0]]), "loss_angle_delta_deg", variant="hysteretic", mounts=group))
+        out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {name} all",
+                             {"type": "mount_stiffness_scale", "mounts": group, "axis": "all", "scale": 1.0},
+                             [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", axis="all",
+                             mounts=group))
     return out

@@ -23,7 +23,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from models.channels import ChannelSpec
 from models.checks import physical_errors
-from models.system import (Num, RodMount, SystemFileError, SystemSpec, _finite_number, error_in_file, format_validation_errors,
+from models.system import (MAX_POINTS, Num, Point, RodMount, SystemFileError, SystemSpec, _finite_number, error_in_file, format_validation_errors,
                            load_system_file, other_format_error, parse_system, read_json_file)
 
 FORMAT = "mountopt.measurement/1"
@@ -74,8 +74,18 @@ def _name(v: object) -> str:
     return v
 
 
+def _point(v: object) -> object:
+    if isinstance(v, (list, tuple)):
+        if len(v) != 3:
+            raise ValueError(f"must be a point name or coordinates [x, y, z] in m (got {len(v)} numbers)")
+        return tuple(_finite_number(x) for x in v)
+    return _name(v)
+
+
 Numbers = Annotated[list[Num], BeforeValidator(_number_list)]
 Name = Annotated[str, BeforeValidator(_name)]
+#: A channel's location: a point or mount name, or coordinates [x, y, z] (m, global axes).
+PointRef = Annotated[str | tuple[float, float, float], BeforeValidator(_point)]
 
 
 class _Model(BaseModel):
@@ -96,7 +106,7 @@ class ChannelData(_Model):
     name: Name
     quantity: Literal["acceleration", "mount_force"]
     body: Literal["powertrain", "chassis"] | None = None
-    point: Name | None = None
+    point: PointRef | None = None
     direction: Literal["x", "y", "z"] | None = None
     mount: Name | None = None
     axis: Literal["u", "v", "w", "axial"] | None = None
@@ -133,6 +143,7 @@ class MeasurementFile(_Model):
     notes: str | None = None
     system: Annotated[dict[str, Any] | str, BeforeValidator(_system)]
     sweep: Sweep
+    phase_reference: Literal["excitation", "unknown"] = "excitation"
     channels: Annotated[list[ChannelData], BeforeValidator(_channels)]
 
 
@@ -162,6 +173,7 @@ class Measurement:
     rpm: np.ndarray
     channels: list[Channel] = field(default_factory=list)
     raw: dict = field(default_factory=dict)
+    phase_unknown: bool = False  # phases referred to a tachometer with an unknown constant offset
 
     @property
     def frequency_hz(self) -> np.ndarray:
@@ -243,7 +255,7 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
     if phys:
         raise MeasurementFileError([f"system.{e}" for e in phys])
     rpm = np.asarray(mf.sweep.rpm, dtype=float)
-    errors: list[str] = []
+    spec, located, errors = _sensor_points(spec, mf.channels)
     if np.any(np.diff(rpm) <= 0):
         errors.append("sweep.rpm: must be strictly increasing")
     n_w = len(rpm)
@@ -265,17 +277,18 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
             for f in ("mount", "axis"):
                 if getattr(ch, f) is not None:
                     errors.append(f"{at}.{f}: not allowed for an acceleration channel")
-            if ch.point is not None and ch.body is not None:
-                if ch.point in points:
-                    if points[ch.point].body != ch.body:
-                        errors.append(f"{at}.point: point {ch.point!r} is on the {points[ch.point].body}, not the {ch.body}")
-                elif ch.point in mounts:
-                    owner = ch.point
+            point = located.get(i, ch.point)  # a tuple still: refused in _sensor_points
+            if isinstance(point, str) and ch.body is not None:
+                if point in points:
+                    if points[point].body != ch.body:
+                        errors.append(f"{at}.point: point {point!r} is on the {points[point].body}, not the {ch.body}")
+                elif point in mounts:
+                    owner = point
                 else:
-                    errors.append(f"{at}.point: no point or mount {_show(ch.point)} "
+                    errors.append(f"{at}.point: no point or mount {_show(point)} "
                                   f"(points: {', '.join(points) or 'none'}; mounts: {', '.join(mounts)})")
             group = ch.body or "chassis"
-            spec_c = ChannelSpec("acceleration", body=ch.body, location=ch.point, direction=ch.direction)
+            spec_c = ChannelSpec("acceleration", body=ch.body, location=point, direction=ch.direction)
         else:
             for f in ("mount", "axis"):
                 if getattr(ch, f) is None:
@@ -331,7 +344,45 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
     if errors:
         raise MeasurementFileError(errors[:MAX_ERRORS] + ([f"(top level): {len(errors) - MAX_ERRORS} more errors not shown"]
                                                           if len(errors) > MAX_ERRORS else []))
-    return Measurement(mf.name or spec.name, spec, source, rpm, channels, raw=data)
+    return Measurement(mf.name or spec.name, spec, source, rpm, channels, raw=data,
+                       phase_unknown=mf.phase_reference == "unknown")
+
+
+SENSOR_PREFIX = "sensor"
+
+
+def _sensor_points(spec: SystemSpec, channels: list[ChannelData]) -> tuple[SystemSpec, dict[int, str], list[str]]:
+    """Points for the channels located by coordinates.
+
+    Each distinct (body, coordinates) becomes a system point ``sensor1``, ``sensor2``, …
+    (a point of the system at the same place on the same body is used as it is), so the model,
+    a body mode's participations and the reports treat it as any named point. Returns the
+    system with those points, the point name per channel index, and the errors.
+    """
+    located: dict[int, str] = {}
+    errors: list[str] = []
+    where = {(p.body, tuple(float(x) for x in p.position)): p.name for p in spec.points}
+    names = {p.name for p in spec.points} | {m.name for m in spec.mounts}
+    added = []
+    for i, ch in enumerate(channels):
+        if not isinstance(ch.point, tuple) or ch.body is None:
+            continue
+        key = (ch.body, tuple(float(x) for x in ch.point))
+        if key not in where:
+            if len(spec.points) + len(added) >= MAX_POINTS:
+                errors.append(f"channels[{i}].point: too many locations (at most {MAX_POINTS} points with the system's)")
+                continue
+            n = len(added) + 1
+            while f"{SENSOR_PREFIX}{n}" in names:
+                n += 1
+            name = f"{SENSOR_PREFIX}{n}"
+            names.add(name)
+            added.append(Point(name=name, body=ch.body, position=key[1]))
+            where[key] = name
+        located[i] = where[key]
+    if added:
+        spec = spec.model_copy(update={"points": list(spec.points) + added})
+    return spec, located, errors
 
 
 def load_measurement_file(path: str | Path) -> Measurement:

@@ -81,6 +81,7 @@ class FitResult:
     def summary(self) -> dict:
         name, v, s = self.candidate.main_value(self.theta, self.cov)
         return {"type": self.candidate.type, "label": self.label, "mount": self.candidate.mount,
+                "mounts": self.candidate.mounts, "target": self.candidate.target,
                 "axis": self.candidate.axis, "variant": self.candidate.variant,
                 "dbic": self.dbic, "chi2": self.chi2, "n_parameters": self.candidate.p,
                 "main": {"name": name, "value": v, "std": s},
@@ -247,7 +248,7 @@ def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[s
         nfev = sum(fit[3] for fit in fits)
         if chi2 <= res.chi2 + 1e-9:
             res.theta, res.chi2 = theta, chi2
-        res.cov = cov * max(1.0, res.chi2 / max(target.n - res.candidate.p, 1))
+        res.cov = cov * max(1.0, res.chi2 / max(target.n - target.nuisance - res.candidate.p, 1))
         res.dbic = chi2_base - res.chi2 - res.candidate.p * ln_n
         res.refined, res.nfev = True, nfev
     out = [r for r, _ in results]
@@ -266,7 +267,7 @@ def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> fl
     theta, chi2, cov, nfev = prob.refine(theta0)
     if not chi2 < fits[-1].chi2:
         return fits[-1].chi2
-    n_free = max(target.n - len(theta), 1)
+    n_free = max(target.n - target.nuisance - len(theta), 1)
     cov = cov * max(1.0, chi2 / n_free)
     start = 0
     for f in fits:

@@ -49,6 +49,21 @@ class Target:
         self.names = [c.name for c in measurement.channels]
         self.dof_cw = np.where(self.mag[:, None], 1, 2) * np.ones_like(self.sigma, dtype=int)
         self.n = int(self.dof_cw.sum())
+        # an unknown phase reference is one more fitted parameter, common to every model
+        self.phase_fitted = bool(measurement.phase_unknown and (~self.mag).any())
+        self.nuisance = int(self.phase_fitted)
+
+    def referred(self, model: np.ndarray) -> np.ndarray:
+        """The model (N, C, W) turned by the common phase that fits the data best when the
+        phase reference is unknown: ``ψ = arg Σ conj(m)·y/σ²`` over the complex channels,
+        which minimises ``Σ |y − e^{iψ} m|²/σ²`` (magnitude channels do not see it)."""
+        if not self.phase_fitted:
+            return model
+        cx = ~self.mag
+        w = self.data[cx][None] / self.sigma[cx][None] ** 2
+        c = np.einsum("ncw,ncw->n", np.conj(model[:, cx]), w)
+        turn = np.where(np.abs(c) > 0, c / np.where(np.abs(c) > 0, np.abs(c), 1.0), 1.0)
+        return model * turn[:, None, None]
 
     def simulate(self, batch) -> np.ndarray:
         """Model phasors (N, C, W) of a SystemBatch."""
@@ -57,6 +72,7 @@ class Target:
     def residual_parts(self, model: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, C, W) real and imaginary normalised residuals; for magnitude channels the
         first holds the magnitude residual and the second is 0."""
+        model = self.referred(model)
         z = (self.data[None] - model) / self.sigma[None]
         re, im = z.real.copy(), z.imag.copy()
         if self.mag.any():

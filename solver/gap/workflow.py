@@ -73,7 +73,7 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
         spec = base
         labels: set[str] = set()
         for step in range(MAX_EFFECTS):
-            nu = target.n - sum(r.candidate.p for r in added)
+            nu = target.n - target.nuisance - sum(r.candidate.p for r in added)
             cur = localise(target, target.simulate(batch_from_spec(spec))[0], sum(r.candidate.p for r in added))
             if step > 0 and consistent(cur["chi2"], nu, cur["runs_z"], cur["smooth_p"]):
                 break
