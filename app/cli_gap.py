@@ -51,12 +51,18 @@ def cmd_gap(args: argparse.Namespace) -> int:
             m = eff["main"]
             what = "best partial fit: " if report["verdict"] == "unexplained" else ""
             line += f" — {what}{eff['label']} ({m['name']} = {m['value']:.4g} ± {m['std']:.2g}, ΔBIC {eff['dbic']:.1f})"
-        if report["unexplained"]:
-            w = report["unexplained"]["where"]
+        for extra in report["effects"][1:]:
+            line += f" + {extra['label']}"
+        rest = report["remaining"] or report["unexplained"]
+        if rest:
+            w = rest["where"]
             line += f"; structured residuals in {', '.join(w['channels'][:3]) or '-'} ({', '.join(w['bands'][:2]) or '-'}, side {w['side']})"
         if report["ambiguous_with"]:
-            line += " — " + " / ".join(x["label"] for x in report["ambiguous_with"])
+            line += " — not told apart from " + " / ".join(x["label"] for x in report["ambiguous_with"][1:])
         print(line)
+        for d in report["discriminating_measurements"] or []:
+            best = d["in_sweep"][0]
+            print(f"to tell it from {d['rival']}: measure {best['channel']} ({best['separation_sigma']:.0f} σ apart over the sweep)")
         print(f"reduced chi2: {report['before']['reduced_chi2']:.4g} -> {report['after']['reduced_chi2']:.4g} "
               f"(noise band {report['after']['consistent_band'][0]:.3f}-{report['after']['consistent_band'][1]:.3f})")
         print(f"wrote {paths['report']}, {paths['system']}, {paths['html']} ({report['elapsed_s']:.1f} s)")

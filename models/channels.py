@@ -66,30 +66,38 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
         return terms
 
     out = np.empty((batch.size, len(channels), len(rpm)), dtype=complex)
-    for c, ch in enumerate(channels):  # loop over channels, vectorised over N and W
-        if ch.quantity == "acceleration":
-            on_chassis = ch.body == "chassis"
-            if ch.location in points:
-                pos = batch.point_pos[:, points.index(ch.location)]
-                phi = batch.mode_point_phi[:, :, points.index(ch.location)]
+    moved: dict[tuple[str, str], np.ndarray] = {}  # a triax's three channels share one displacement
+
+    def displacement(body: str, location: str) -> np.ndarray:  # (N, W, 3), global axes
+        key = (body, location)
+        if key not in moved:
+            on_chassis = body == "chassis"
+            if location in points:
+                pos = batch.point_pos[:, points.index(location)]
+                phi = batch.mode_point_phi[:, :, points.index(location)]
             else:
-                j = mounts.index(ch.location)
+                j = mounts.index(location)
                 pos, phi = batch.mount_pos[:, j], batch.mode_mount_phi[:, :, j]
             cg = batch.cg_c if on_chassis else batch.cg_p
             body_x = x[..., 6:12] if on_chassis else x[..., :6]
-            disp = np.einsum("nai,nwi->nwa", point_map(pos - cg), body_x)
+            disp = np.matmul(body_x, np.swapaxes(point_map(pos - cg), 1, 2))
             if on_chassis:
-                disp = disp + np.einsum("nba,nwb->nwa", phi, x[..., 12:])
-                if ch.location not in points and batch.sensors_on_bracket[j]:
+                disp = disp + np.matmul(x[..., 12:], phi)
+                if location not in points and batch.sensors_on_bracket[j]:
                     disp = disp + _bracket_deflection(batch, mount_terms(), j, x)
-            out[:, c] = -(omega**2) * disp[..., DIRECTIONS[ch.direction]]
+            moved[key] = disp
+        return moved[key]
+
+    for c, ch in enumerate(channels):  # loop over channels, vectorised over N and W
+        if ch.quantity == "acceleration":
+            out[:, c] = -(omega**2) * displacement(ch.body, ch.location)[..., DIRECTIONS[ch.direction]]
         else:
             t = mount_terms()
             j, a = mounts.index(ch.mount), MOUNT_AXES[ch.axis]
             g = t["gains"]
-            out[:, c] = g.series[:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a], x)
+            out[:, c] = g.series[:, :, j, a] * np.matmul(x, t["maps"][:, j, a, :, None])[..., 0]
             if batch.bracket_mass_axes[j, a]:  # the force between rubber and bracket
-                out[:, c] += g.powertrain_node[:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a, :6], x[..., :6])
+                out[:, c] += g.powertrain_node[:, :, j, a] * np.matmul(x[..., :6], t["maps"][:, j, a, :6, None])[..., 0]
     return out
 
 

@@ -13,8 +13,9 @@ Notes
 - ``extra_path``: a linear spring (global axes) appended to the mounts for the dynamics. It
   carries no static load (a driveshaft or an exhaust is connected to the powertrain after it
   has settled on its mounts) and is not a mount for ``max_mount_deflection``.
-- ``mount_stiffness_scale`` multiplies β of the chosen axes; ``damping`` adds to the loss
-  angle or makes the loss viscous.
+- ``mount_stiffness_scale`` multiplies β of the chosen axes (the dynamic stiffness at the
+  working point), or with ``static`` the force law's k0 and fmax, so that the working point
+  is solved anew; ``damping`` adds to the loss angle or makes the loss viscous.
 """
 from __future__ import annotations
 
@@ -41,7 +42,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     as (N,) or (N, 3) arrays (keys ``effect{i}.{field}``)."""
     names = list(batch.names.mounts)
     arrays = {k: getattr(batch, k).copy() for k in (
-        "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "viscous_ref_hz", "hyd_mass", "hyd_damping",
+        "k0", "fmax", "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "viscous_ref_hz", "hyd_mass", "hyd_damping",
         "hyd_chamber", "hyd_lower", "bracket_k", "bracket_mass", "bracket_mass_axes", "sensors_on_bracket", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
     modes: list[tuple] = []
     paths: list[tuple[int, ExtraPath]] = []
@@ -70,7 +71,9 @@ def _apply_to_mount(batch: SystemBatch, arrays: dict, effect, j: int, col) -> No
     """Apply a mount effect to mount ``j`` (for a group, to each member with the same values)."""
     ax = _axes(effect, bool(batch.is_rod[j]))
     if isinstance(effect, MountStiffnessScale):
-        arrays["beta"][:, j, ax] *= col("scale")[:, None]
+        target = ("k0", "fmax") if effect.static else ("beta",)
+        for key in target:
+            arrays[key][:, j, ax] *= col("scale")[:, None]
     elif isinstance(effect, Damping):
         phi = np.arctan(arrays["eta"][:, j, ax]) + np.radians(col("loss_angle_delta_deg"))[:, None]
         arrays["eta"][:, j, ax] = np.tan(np.clip(phi, 0.0, np.radians(89.9)))

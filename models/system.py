@@ -596,13 +596,19 @@ class FrequencyStiffening(_MountTarget):
 
 
 class MountStiffnessScale(_MountTarget):
-    """In-vehicle dynamic stiffness differing from the lab's (preload, amplitude,
-    temperature): the dynamic stiffness of ``mount`` (or of each of ``mounts``) on ``axis``
-    is multiplied by ``scale``."""
+    """A stiffness of ``mount`` (or of each of ``mounts``) on ``axis`` differing from the
+    model's by the factor ``scale``.
+
+    ``static: false``: the in-vehicle dynamic stiffness differs from the lab's (preload,
+    amplitude, temperature); the working point stays. ``static: true``: the whole
+    force–deflection law scales (``k0`` and ``fmax``: a harder or softer rubber, another
+    batch), so the static load shares and working points move too, and the tangent
+    stiffness follows the law at the new deflection."""
 
     type: Literal["mount_stiffness_scale"]
     axis: AxisName = "all"
     scale: Annotated[Num, Field(gt=0, le=100)]
+    static: bool = False
 
 
 class Damping(_MountTarget):

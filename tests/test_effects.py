@@ -100,6 +100,39 @@ def test_mount_stiffness_scale_on_one_axis():
                    lambda w: 1.25 * hysteretic(w))
 
 
+def test_static_stiffness_scale_of_linear_mounts_moves_the_working_point_only():
+    # A linear law scaled by s: the tangent is s·k0 at any deflection, so the dynamics equal
+    # those of the dynamic scale, and the static deflection under the same load is 1/s of
+    # the nominal (Hooke: K' = sK, l' = K'⁻¹F = l/s).
+    s = 1.6
+    check_vertical(each_mount({"type": "mount_stiffness_scale", "scale": s, "static": True}), lambda w: s * hysteretic(w))
+    _, nominal = run(vertical_system())
+    _, scaled = run(vertical_system(each_mount({"type": "mount_stiffness_scale", "scale": s, "static": True})))
+    np.testing.assert_allclose(scaled.load_cases.deflection, nominal.load_cases.deflection / s, rtol=1e-9, atol=1e-15)
+
+
+def test_static_stiffness_scale_of_a_progressive_law_follows_the_law():
+    # Progressive law f(l) = k0 l + a l^n: with k0 and fmax scaled by s, the equilibrium of a
+    # symmetric vertical stack is s·f(l') = W/4, and the tangent there is s·(k0 + n a l'^(n-1)).
+    data = symmetric_system()
+    for m in data["mounts"]:
+        m["fmax"] = [3.0 * k * m["lmax"][0] for k in m["k0"]]
+    s = 0.7
+    scaled = copy.deepcopy(data)
+    scaled["effects"] = each_mount({"type": "mount_stiffness_scale", "scale": s, "static": True})
+    _, ev = run(scaled)
+    _, plain = run(data)
+    m = data["mounts"][0]
+    k0, lmax, fmax, n = m["k0"][2], m["lmax"][2], m["fmax"][2], m["n"]
+    a = (fmax - k0 * lmax) / lmax**n
+    static = 0  # the first load case: static, gravity only
+    lz = abs(ev.load_cases.deflection[0, static, 0, 2])
+    load = abs(plain.load_cases.deflection[0, static, 0, 2])
+    f_nominal = k0 * load + a * load**n
+    assert s * (k0 * lz + a * lz**n) == pytest.approx(f_nominal, rel=1e-9)
+    assert ev.load_cases.tangent[0, static, 0, 2] == pytest.approx(s * (k0 + n * a * lz ** (n - 1)), rel=1e-9)
+
+
 def test_loss_angle_error_and_viscous_damping():
     delta = 4.0
     check_vertical(each_mount({"type": "damping", "loss_angle_delta_deg": delta}),

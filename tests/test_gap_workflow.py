@@ -243,3 +243,62 @@ def test_a_parameter_whose_interval_takes_in_zero_is_not_identified():
     params = fit.parameters()
     assert params["fluid_mass"] == {"value": pytest.approx(8.0), "std": pytest.approx(0.4), "unit": "kg", "identified": True}
     assert params["lower_chamber_stiffness"] == {"value": 85.0, "std": 390.0, "unit": "N/m", "identified": False}
+
+
+def _turned(data: dict, psi: float) -> dict:
+    """The same measurement with every phase shifted by psi (a tachometer offset)."""
+    out = json.loads(json.dumps(data))
+    turn = complex(math.cos(psi), math.sin(psi))
+    for ch in out["channels"]:
+        z = (np.array(ch["re"]) + 1j * np.array(ch["im"])) * turn
+        ch["re"], ch["im"] = z.real.tolist(), z.imag.tolist()
+    out["phase_reference"] = "unknown"
+    return out
+
+
+def test_unknown_phase_reference_is_fitted_in_closed_form():
+    # ψ = arg Σ conj(m)·y/σ² minimises Σ|y − e^{iψ}m|²/σ² (the least-squares rotation);
+    # so the residuals of a turned file equal those of the original at the original's own
+    # best phase, and a file turned by 2.1 rad still names its effect.
+    from solver.gap.residuals import Target
+
+    data = synthesize(SYSTEM, {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3},
+                      noise=0.02, seed=8, compact=True)
+    turned = parse_measurement(_turned(data, 2.1))
+    target = Target(turned)
+    model = target.simulate(batch_from_spec(turned.system))
+    psi = np.angle(np.sum(np.conj(model[0]) * target.data / target.sigma**2))
+    grid = np.linspace(-np.pi, np.pi, 3601)
+    costs = [np.sum(np.abs(target.data - np.exp(1j * g) * model[0]) ** 2 / target.sigma**2) for g in grid]
+    assert abs(np.angle(np.exp(1j * (grid[int(np.argmin(costs))] - psi)))) < 2e-3
+    assert target.nuisance == 1 and target.residuals(model).shape[1] == target.n
+    rep = run_gap(turned)
+    assert rep["verdict"] == "effect" and rep["effect"]["label"] == "mount_stiffness_scale LHM w"
+    assert rep["effect"]["main"]["value"] == pytest.approx(1.3, rel=0.02)
+    assert rep["after"]["nu"] == target.n - 1 - rep["effect"]["n_parameters"]
+    # the true model fits the turned file within the noise once ψ is fitted, and is far off
+    # when the file is said to be referred to the excitation
+    true = batch_from_spec(parse_system(dict(SYSTEM, effects=[
+        {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3}])))
+    told = Target(parse_measurement(dict(_turned(data, 2.1), phase_reference="excitation")))
+    fitted_chi2 = float(np.sum(target.residuals(target.simulate(true)) ** 2)) / (target.n - 1)
+    told_chi2 = float(np.sum(told.residuals(told.simulate(true)) ** 2)) / told.n
+    assert fitted_chi2 < 1.1 and told_chi2 > 100
+
+
+def test_sensor_points_by_coordinates_equal_named_points():
+    # An accelerometer placed at a mount's elastic centre, given by its coordinates, reads
+    # what the mount-named channel reads (a rigid body moves every point by T(r)q).
+    data = synthesize(SYSTEM, None, noise=0.02, seed=9, compact=True)
+    spec = parse_system(SYSTEM)
+    where = {m.name: list(m.position) for m in spec.mounts}
+    by_coords = json.loads(json.dumps(data))
+    for ch in by_coords["channels"]:
+        if ch["quantity"] == "acceleration":
+            ch["point"] = where[ch["point"]]
+    a, b = parse_measurement(data), parse_measurement(by_coords)
+    ma = simulate_channels(batch_from_spec(a.system), [c.spec for c in a.channels], a.rpm)
+    mb = simulate_channels(batch_from_spec(b.system), [c.spec for c in b.channels], b.rpm)
+    np.testing.assert_allclose(mb, ma, rtol=1e-12, atol=1e-12 * np.abs(ma).max())
+    added = [p.name for p in b.system.points if p.name.startswith("sensor")]
+    assert len(added) == len({(c["body"], tuple(c["point"])) for c in by_coords["channels"] if c["quantity"] == "acceleration"})

@@ -216,6 +216,16 @@ function show(id, rep) {
   if ((rep.ambiguous_with || []).length) {
     box.appendChild(el("p", {}, "Not told apart: " + rep.ambiguous_with.map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 5)})`).join(", ")));
   }
+  for (const d of rep.discriminating_measurements || []) {
+    box.appendChild(el("p", {}, `To tell it from ${d.rival}, measure: ` + d.in_sweep.concat(d.extended.slice(0, 1)).map((x) =>
+      `${x.channel}${x.measured ? " (measured)" : ""}, ${fmt(x.separation_sigma, 3)} σ apart` +
+      (x.rpm_range ? ` at ${fmt(x.rpm_range[0], 4)}–${fmt(x.rpm_range[1], 4)} rpm` : "")).join("; ")));
+  }
+  if (rep.remaining) {
+    const w = rep.remaining.where;
+    box.appendChild(el("p", {}, `Partial: the first effect removes ${fmt(100 * rep.first_effect_removed, 3)} % of the excess χ²; ` +
+      `structure remains in channels ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));
+  }
   if (rep.unexplained) {
     const w = rep.unexplained.where;
     box.appendChild(el("p", {}, `Unexplained: ${rep.unexplained.reason} — channels: ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));

@@ -55,7 +55,7 @@ _INDEX = re.compile(r"^(.*)\[(\d)\]$")
 #: Units of the library's fitted parameters (effects[] fields, models/system.py).
 PARAMETER_UNITS = {
     "exponent": "", "strength": "", "order": "", "scale": "", "damping_ratio": "", "mass_scale": "",
-    "inertia_scale": "", "gas_torque_scale": "", "extra_force_ratio": "",
+    "inertia_scale": "", "second_moment_scales": "", "gas_torque_scale": "", "extra_force_ratio": "",
     "reference_hz": "Hz", "relaxation_hz": "Hz", "frequency_hz": "Hz",
     "loss_angle_delta_deg": "°", "loss_angle_deg": "°", "chamber_loss_angle_deg": "°", "gas_phase_delta_deg": "°",
     "stiffness": "N/m", "chamber_stiffness": "N/m", "lower_chamber_stiffness": "N/m", "k": "N/m",
@@ -247,7 +247,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
         if rubber_law:
             out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name}",
                                  {"type": "frequency_stiffening", "mount": m.name, "exponent": 0.0, "reference_hz": 10.0},
-                                 [Param("exponent", ["exponent"], 0.0, 1.0)], np.array([[0.0]]), "exponent", m.name,
+                                 [Param("exponent", ["exponent"], 0.0, 1.0)], np.array([[0.0]]), "stiffening_ratio", m.name,
                                  variant="power_law"))
             out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name} fractional zener",
                                  {"type": "frequency_stiffening", "mount": m.name, "model": "fractional_zener",
@@ -255,12 +255,14 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                  [Param("strength", ["strength"], 1.0, 10.0, log=True),
                                   Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
                                   Param("order", ["order"], 0.05, 1.0)],
-                                 np.array([[1.3, f_lo, 0.5], [1.3, f_hi * 2, 0.5], [1.3, f_mid, 1.0]]), "strength", m.name,
+                                 np.array([[1.3, f_lo, 0.5], [1.3, f_hi * 2, 0.5], [1.3, f_mid, 1.0]]), "stiffening_ratio", m.name,
                                  variant="fractional_zener"))
         for ax in axes:
-            out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {m.name} {ax}",
-                                 {"type": "mount_stiffness_scale", "mount": m.name, "axis": ax, "scale": 1.0},
-                                 [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", m.name, ax))
+            for static in (False, True):  # the dynamic stiffness only, or the whole force law
+                out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {m.name} {ax}{' static' if static else ''}",
+                                     {"type": "mount_stiffness_scale", "mount": m.name, "axis": ax, "scale": 1.0, "static": static},
+                                     [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", m.name, ax,
+                                     variant="force law" if static else "dynamic"))
         if rubber_law:
             out.append(Candidate("damping", f"damping {m.name} loss angle",
                                  {"type": "damping", "mount": m.name, "loss_angle_delta_deg": 0.0},
@@ -284,7 +286,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                   Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0),
                                   Param("mass", ["mass"], 0.0, 10.0)],
                                  np.array([[3 * kmax, 1.0, 0.5], [10 * kmax, 1.0, 0.5], [50 * kmax, 1.0, 0.5]]),
-                                 "stiffness", m.name, variant=f"sensors on the {sensors}"))
+                                 "min_stiffness", m.name, variant=f"sensors on the {sensors}"))
         if not rod:  # a bracket is often stiffer along one axis than across it
             out.append(Candidate("bracket_compliance", f"bracket_compliance {m.name} per axis",
                                  {"type": "bracket_compliance", "mount": m.name, "stiffness": [1e9, 1e9, 1e9],
@@ -332,7 +334,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                          [Param("mass_scale", ["mass_scale"], 0.5, 2.0, log=True),
                           Param("inertia_scale", ["inertia_scale"], 0.5, 2.0, log=True)]
                          + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
-                         np.array([[1.0, 1.0, 0.0, 0.0, 0.0]]), "inertia_scale"))
+                         np.array([[1.0, 1.0, 0.0, 0.0, 0.0]]), "inertia_ratio"))
     # the tensor corrected per principal axis (its second moments scaled: always a physical body)
     out.append(Candidate("powertrain_inertia", "powertrain_inertia per principal axis",
                          {"type": "powertrain_inertia", "mass_scale": 1.0, "second_moment_scales": [1.0, 1.0, 1.0],
@@ -383,7 +385,9 @@ def _stiffening(mount: str | None, mounts: list[str] | None, f_mid: float, model
                      [Param("strength", ["strength"], 1.0, 10.0, log=True),
                       Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
                       Param("order", ["order"], 0.05, 1.0), scale],
-                     np.array([[1.3, f_mid / 2, 0.5, 1.0], [1.3, f_mid * 3, 0.5, 1.0], [1.5, f_mid, 1.0, 1.0]]),
+                     # relaxation below, in and above the band, weak and strong: the fit's basins
+                     np.array([[s, f, a, 1.0] for s, f, a in ((1.3, f_mid / 2, 0.5), (1.3, f_mid * 3, 0.5), (1.5, f_mid, 1.0),
+                                                              (2.0, f_mid, 0.6), (2.0, f_mid / 4, 0.4), (2.0, f_mid * 6, 0.4))]),
                      "stiffening_ratio", mount, variant="fractional zener, scale fitted", mounts=mounts)
 
 
@@ -412,8 +416,9 @@ def _compound_candidates(spec: SystemSpec, f_mid: float) -> list[Candidate]:
                              {"type": "damping", "mounts": group, "loss_angle_delta_deg": 0.0},
                              [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -phi + 0.05, 40.0)],
                              np.array([[0.0]]), "loss_angle_delta_deg", variant="hysteretic", mounts=group))
-        out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {name} all",
-                             {"type": "mount_stiffness_scale", "mounts": group, "axis": "all", "scale": 1.0},
-                             [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", axis="all",
-                             mounts=group))
+        for static in (False, True):
+            out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {name} all{' static' if static else ''}",
+                                 {"type": "mount_stiffness_scale", "mounts": group, "axis": "all", "scale": 1.0, "static": static},
+                                 [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", axis="all",
+                                 variant="force law" if static else "dynamic", mounts=group))
     return out

@@ -46,6 +46,10 @@ DBIC_THRESHOLD = 2.5
 # Two explanations (type + mount) whose ΔBIC differ by less than this are not told apart
 # ("strong" evidence on the Kass–Raftery scale starts at a BIC difference of 6).
 AMBIGUITY_MARGIN = 6.0
+# Variants of one explanation (same type and target) whose ΔBIC differ by less than this are
+# not told apart (below 2: "not worth more than a bare mention", Kass & Raftery 1995); the
+# simplest is named.
+VARIANT_MARGIN = 2.0
 REFINE_TOP = 6
 REFINE_STARTS = 2  # refinements per chosen candidate: from its best screened starts
 SCREEN_ITERATIONS = 2  # the minimum; FitProblem.screen gives p // 2 to p-parameter candidates
@@ -211,13 +215,13 @@ class FitProblem:
         return res.x, float(r[0] @ r[0]), cov, int(res.nfev)
 
 
-def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[str] = frozenset(),
+def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude_groups: set[str] = frozenset(),
            refine_top: int = REFINE_TOP, detail: Callable[[str], None] | None = None) -> list[FitResult]:
     """Fit every candidate on top of ``base``; results sorted by ΔBIC, best first.
     ``detail`` hears of each candidate as it is screened and refined (for progress bars)."""
     tell = detail or (lambda message: None)
     f = target.measurement.frequency_hz
-    cands = [c for c in build_candidates(base, (float(f.min()), float(f.max()))) if c.label not in exclude]
+    cands = [c for c in build_candidates(base, (float(f.min()), float(f.max()))) if c.group not in exclude_groups]
     ln_n = np.log(target.n)
     results: list[tuple[FitResult, FitProblem]] = []
     for i, cand in enumerate(cands):
@@ -242,20 +246,43 @@ def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude: set[s
         chosen.append((res, prob))
     for j, (res, prob) in enumerate(chosen):
         tell(f"refining {j + 1}/{len(chosen)}: {res.candidate.label}")
-        # from the best screened starts (separate basins: a body mode in or above the band)
-        fits = [prob.refine(t) for t in [res.theta, *res.other_starts]]
-        theta, chi2, cov, nfev = min(fits, key=lambda fit: fit[1])
-        nfev = sum(fit[3] for fit in fits)
-        if chi2 <= res.chi2 + 1e-9:
-            res.theta, res.chi2 = theta, chi2
-        res.cov = cov * max(1.0, res.chi2 / max(target.n - target.nuisance - res.candidate.p, 1))
-        res.dbic = chi2_base - res.chi2 - res.candidate.p * ln_n
-        res.refined, res.nfev = True, nfev
+        _refine(target, res, prob, chi2_base, ln_n)
+    # the leading explanation's other variants, so that the simplest one the data allow is named
+    lead = max(chosen, key=lambda t: t[0].dbic)[0].candidate.group if chosen else None
+    for res, prob in results:
+        if res.candidate.group == lead and not res.refined:
+            tell(f"refining variant: {res.candidate.label}")
+            _refine(target, res, prob, chi2_base, ln_n)
     out = [r for r, _ in results]
     for r in out:
         r.effect = r.candidate.effect_with(r.candidate.physical(r.theta))
+    order = {id(c): i for i, c in enumerate(cands)}  # the library lists the simplest variant first
     out.sort(key=lambda r: (not r.refined, -r.dbic))
-    return out
+    return _simplest_variant_first(out, order)
+
+
+def _refine(target: Target, res: FitResult, prob: FitProblem, chi2_base: float, ln_n: float) -> None:
+    """Refine one screened candidate in place, from its best screened starts (separate
+    basins: a body mode in or above the band)."""
+    fits = [prob.refine(t) for t in [res.theta, *res.other_starts]]
+    theta, chi2, cov, _ = min(fits, key=lambda fit: fit[1])
+    if chi2 <= res.chi2 + 1e-9:
+        res.theta, res.chi2 = theta, chi2
+    res.cov = cov * max(1.0, res.chi2 / max(target.n - target.nuisance - res.candidate.p, 1))
+    res.dbic = chi2_base - res.chi2 - res.candidate.p * ln_n
+    res.refined, res.nfev = True, sum(fit[3] for fit in fits)
+
+
+def _simplest_variant_first(out: list[FitResult], order: dict[int, int]) -> list[FitResult]:
+    """Within the leading group (one type and target), the simplest variant (fewest
+    parameters, then the library's order) whose ΔBIC is within ``VARIANT_MARGIN`` of the
+    group's best goes first: the data do not tell such variants apart."""
+    if not out or not out[0].refined:
+        return out
+    group = out[0].candidate.group
+    close = [r for r in out if r.refined and r.candidate.group == group and r.dbic >= out[0].dbic - VARIANT_MARGIN]
+    pick = min(close, key=lambda r: (r.candidate.p, order[id(r.candidate)]))
+    return [pick] + [r for r in out if r is not pick]
 
 
 def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> float:

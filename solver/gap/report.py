@@ -103,7 +103,7 @@ def _effect_table(eff: dict) -> str:
 
 def render_html(rep: dict) -> str:
     v = rep["verdict"]
-    colour = {"effect": "#2a7", "none": "#555", "ambiguous": "#d90", "unexplained": "#c33"}[v]
+    colour = {"effect": "#2a7", "none": "#555", "ambiguous": "#d90", "partial": "#b70", "unexplained": "#c33"}[v]
     b, a = rep["before"], rep["after"]
     out = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>model gap: ", _e(rep["measurement"]),
            "</title><style>body{font-family:system-ui,sans-serif;margin:1.5em;max-width:1200px}table{border-collapse:collapse;"
@@ -119,6 +119,17 @@ def render_html(rep: dict) -> str:
     if rep["ambiguous_with"]:
         out.append("<p>Explanations that the data do not tell apart:</p><ul>" + "".join(
             f"<li>{_e(x['label'])} (ΔBIC {_num(x['dbic'], 5)})</li>" for x in rep["ambiguous_with"]) + "</ul>")
+    for d in rep.get("discriminating_measurements") or []:
+        out.append(f"<p>To tell the first from {_e(d['rival'])}, measure:</p><ul>" + "".join(
+            f"<li>{_e(x['channel'])}{' (measured)' if x['measured'] else ''}: {_num(x['separation_sigma'], 3)} σ apart"
+            + (f", rpm {_num(x['rpm_range'][0])}–{_num(x['rpm_range'][1])}" if x["rpm_range"] else "") + "</li>"
+            for x in d["in_sweep"] + d["extended"][:1]) + "</ul>")
+    if rep.get("remaining"):
+        u = rep["remaining"]
+        out.append(f"<p>Partial: the first effect removes {_num(100 * rep['first_effect_removed'], 3)} % of the excess χ²; "
+                   f"structure remains. Reduced χ² {_num(u['reduced_chi2'])}, runs z {_num(u['runs_z'], 3)}. "
+                   f"Where: channels {_e(', '.join(u['where']['channels']) or '–')}; bands {_e(', '.join(u['where']['bands']) or '–')}; "
+                   f"side {_e(u['where']['side'])}; mount {_e(u['where']['mount'])}.</p>")
     if rep["unexplained"]:
         u = rep["unexplained"]
         out.append(f"<p>Unexplained: {_e(u['reason'])}. Reduced χ² {_num(u['reduced_chi2'])}, runs z {_num(u['runs_z'], 3)}. "

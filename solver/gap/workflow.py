@@ -1,20 +1,25 @@
-"""The model-gap run: localise, name, add, re-run (DESIGN.md model-gap workflow).
+"""The model-gap run: localise, name, add, re-run (docs/model-gap.md).
 
 Verdicts
 --------
 - ``none``: no candidate improves on the model by more than the ΔBIC threshold and the
   residuals are consistent with the noise.
-- ``effect``: the best candidate (and, greedily, a second one) clears the threshold, no
-  other explanation (type + mount) comes within ``AMBIGUITY_MARGIN`` of it, and the residuals
-  after adding it are consistent with the noise.
-- ``ambiguous``: two or more explanations of different type or mount within the margin.
-- ``unexplained``: after at most two added effects the residuals are still structured:
-  reduced χ² above ``1 + 3·sqrt(2/ν)``, a runs test z below ``RUNS_Z_LIMIT`` (too few sign
-  changes along rpm), or a channel whose residual has a smooth trend in frequency
-  (:func:`.residuals.smooth_structure`, family-wise p < 1e-4); the report says where. Also
-  when an added body mode does not deform the chassis significantly (its shape's non-rigid
-  part at the measured points, p > ``DEFORMATION_ALPHA``; :mod:`.deformation`): the data are
-  then as well explained by a resonator on the rigid chassis, which the library does not have.
+- ``effect``: the best candidate (and, greedily, up to ``MAX_EFFECTS`` in all, each clearing
+  the threshold on top of the ones before) clears the threshold, no other explanation (type +
+  target) comes within ``AMBIGUITY_MARGIN`` of the first, and the residuals after adding them
+  are consistent with the noise: reduced χ² not above ``1 + 3·sqrt(2/ν)``, a runs test z not
+  below ``RUNS_Z_LIMIT`` and no channel with a smooth trend in frequency
+  (:func:`.residuals.smooth_structure`, family-wise p < 1e-4).
+- ``ambiguous``: two or more explanations of different type or target within the margin; the
+  report gives the rivals and the measurements that would tell them apart
+  (:mod:`.discriminate`).
+- ``partial``: the effects are named but structure remains, and the first effect alone
+  removes at least ``PARTIAL_FRACTION`` of the nominal model's excess χ² (χ² − ν); the report
+  says where the rest lives (channels, bands, side, mount).
+- ``unexplained``: structure remains and no library effect removes that share; or a named body
+  mode does not deform the chassis significantly (its shape's non-rigid part at the measured
+  points, p > ``DEFORMATION_ALPHA``; :mod:`.deformation`): the data are then as well explained
+  by a resonator on the rigid chassis, which the library does not have.
 
 The greedy loop stops as soon as the reduced χ² is within ``1 ± 3·sqrt(2/ν)`` and the runs
 test passes.
@@ -29,12 +34,16 @@ from models.layout import batch_from_spec
 from models.system import parse_system
 
 from .deformation import DEFORMATION_ALPHA, deformation_test
+from .discriminate import discriminating_measurements
 from .localise import gap_table, in_situ_stiffness, localise
 from .measurement import Measurement
 from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, refit_jointly, search
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
 
-MAX_EFFECTS = 2
+MAX_EFFECTS = 3
+# The share of the nominal model's excess χ² the first effect must remove for a "partial"
+# verdict when structure remains (docs/model-gap.md, "Verdicts").
+PARTIAL_FRACTION = 0.9
 # Effects the greedy second step may add again: a chassis has more than one body mode.
 REPEATABLE = {"body_mode"}
 RUNS_Z_LIMIT = -4.0
@@ -71,7 +80,7 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
         added: list = []
         steps = []
         spec = base
-        labels: set[str] = set()
+        groups: set[str] = set()
         for step in range(MAX_EFFECTS):
             nu = target.n - target.nuisance - sum(r.candidate.p for r in added)
             cur = localise(target, target.simulate(batch_from_spec(spec))[0], sum(r.candidate.p for r in added))
@@ -79,7 +88,7 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
                 break
             say(f"fitting candidates (step {step + 1})")
             step_detail = None if detail is None else (lambda message, k=step + 1: detail(f"step {k}: {message}"))
-            results = search(target, spec, chi2, exclude=labels, detail=step_detail)
+            results = search(target, spec, chi2, exclude_groups=groups, detail=step_detail)
             best = results[0]
             significant = [r for r in results if r.refined and r.dbic > threshold]
             rivals = []
@@ -97,14 +106,14 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
                 break
             added.append(best)
             if best.candidate.type not in REPEATABLE:
-                labels.add(best.label)
+                # a later step explains what is left by another effect, not the same one again
+                groups.add(best.candidate.group)
             chi2 = best.chi2 if len(added) == 1 else refit_jointly(target, base, added)
             spec = _with_effects(base, [r.effect for r in added])
         p_total = sum(r.candidate.p for r in added)
         model1 = target.simulate(batch_from_spec(spec))[0]
         after = localise(target, model1, p_total)
         ok = consistent(after["chi2"], after["nu"], after["runs_z"], after["smooth_p"])
-        ambiguous = bool(steps and steps[0]["accepted"] and steps[0]["rivals"])
         report_effects = [r.summary() for r in added]
         for r, summary in zip(added, report_effects):
             if r.candidate.type == "body_mode":
@@ -114,14 +123,14 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
         # weaker body mode (one above the band, say) only closes the fit and keeps its test.
         first = report_effects[0] if report_effects else {}
         resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
-        if not added:
-            verdict = "none" if ok else "unexplained"
-        elif not ok or resonator:
-            verdict = "unexplained"
-        elif ambiguous:
-            verdict = "ambiguous"
-        else:
-            verdict = "effect"
+        removed = _removed_fraction(before, steps[0]["best"]["chi2"], target, steps[0]["best"]["n_parameters"]) if added else 0.0
+        rivals = steps[0]["rivals"] if added and steps[0]["rivals"] else []
+        verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed)
+        discriminate = None
+        if verdict == "ambiguous":
+            named = _with_effects(base, [steps[0]["best"]["effect"]])
+            discriminate = [{"rival": rv["label"], **discriminating_measurements(target, named, _with_effects(base, [rv["effect"]]))}
+                            for rv in rivals[:2]]
         insitu = in_situ_stiffness(target, base)
         for loc in (before, after):
             loc["where"]["mount_in_situ"] = _in_situ_suspect(insitu)
@@ -135,11 +144,14 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             "effects": report_effects,
             "effect": report_effects[0] if added else None,
             "runner_ups": steps[0]["runner_ups"] if steps else [],
-            "ambiguous_with": ([steps[0]["best"]] + steps[0]["rivals"]) if ambiguous else [],
-            "unexplained": ({"reason": ("a body mode that does not deform the chassis (its shape is a rigid motion "
-                                        "at the measured points): a resonator on the body, outside the library" if resonator and ok else "structured residuals"),
+            "first_effect_removed": removed,
+            "ambiguous_with": ([steps[0]["best"]] + rivals) if verdict == "ambiguous" else [],
+            "discriminating_measurements": discriminate,
+            "remaining": ({"where": after["where"], "reduced_chi2": after["reduced_chi2"], "runs_z": after["runs_z"],
+                           "structured_channels": after["structured_channels"]} if verdict == "partial" else None),
+            "unexplained": ({"reason": _unexplained_reason(bool(added), resonator, ok, removed),
                              "where": after["where"], "reduced_chi2": after["reduced_chi2"], "runs_z": after["runs_z"],
-                             "structured_channels": after["structured_channels"], "partial_effects": [r.summary() for r in added]} if verdict == "unexplained" else None),
+                             "structured_channels": after["structured_channels"], "partial_effects": report_effects} if verdict == "unexplained" else None),
             "steps": steps,
             "before": {"chi2": before["chi2"], "nu": before["nu"], "reduced_chi2": before["reduced_chi2"],
                        "runs_z": before["runs_z"], "localisation": before, "table": gap_table(target, model0)},
@@ -152,6 +164,38 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             "elapsed_s": time.perf_counter() - t0,
         }
         return report
+
+
+def _removed_fraction(before: dict, chi2_first: float, target: Target, p_first: int) -> float:
+    """The share of the excess χ² (χ² − ν) of the nominal model that the first effect removes."""
+    excess0 = before["chi2"] - before["nu"]
+    if excess0 <= 0:
+        return 0.0
+    excess1 = chi2_first - (target.n - target.nuisance - p_first)
+    return float(np.clip(1.0 - max(excess1, 0.0) / excess0, 0.0, 1.0))
+
+
+def _verdict(named: bool, ok: bool, resonator: bool, rivals: bool, removed: float) -> str:
+    """The verdict (see the module docstring) from the named effects and the residuals after."""
+    if not named:
+        return "none" if ok else "unexplained"
+    if resonator:
+        return "unexplained"
+    if rivals:
+        return "ambiguous"
+    if ok:
+        return "effect"
+    return "partial" if removed >= PARTIAL_FRACTION else "unexplained"
+
+
+def _unexplained_reason(named: bool, resonator: bool, ok: bool, removed: float) -> str:
+    if resonator:
+        return ("a body mode that does not deform the chassis (its shape is a rigid motion at the measured points): "
+                "a resonator on the body, outside the library")
+    if not named:
+        return "no library effect improves on the model by the ΔBIC threshold, and the residuals are structured"
+    return (f"the best library effect removes {100 * removed:.0f} % of the excess χ² "
+            f"(a partial verdict needs {100 * PARTIAL_FRACTION:.0f} %)")
 
 
 def _in_situ_suspect(insitu: list[dict]) -> str | None:
