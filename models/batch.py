@@ -63,7 +63,8 @@ class SystemBatch:
 
     Frequency-dependent mount effects (``models.effects``), per local axis (N, m, 3):
     stiff_exponent and stiff_ref_hz (k ∝ (f/f_ref)^α), zener_strength (0 = none), zener_hz and
-    zener_order (fractional Zener law), viscous_ref_hz (0 = hysteretic),
+    zener_order (fractional Zener law; zener_complex (m, 3) marks a law normalised by the
+    complex Z(f_ref), else by its magnitude), viscous_ref_hz (0 = hysteretic),
     hyd_mass, hyd_damping, hyd_chamber (complex), hyd_lower (0 = no fluid path), bracket_k (complex, 0 = rigid),
     bracket_mass (kg at the bracket node; bracket_mass_axes (m, 3) marks the axes that have one),
     sensors_on_bracket (m,): the mount's chassis-side accelerations are the bracket node's;
@@ -111,6 +112,7 @@ class SystemBatch:
     zener_strength: np.ndarray
     zener_hz: np.ndarray
     zener_order: np.ndarray
+    zener_complex: np.ndarray
     viscous_ref_hz: np.ndarray
     hyd_mass: np.ndarray
     hyd_damping: np.ndarray
@@ -133,7 +135,7 @@ class SystemBatch:
     curve_k: np.ndarray
     curve_c: np.ndarray
 
-    STATIC_FIELDS = ("is_rod", "point_on_chassis", "names", "freq_axes", "bracket_mass_axes", "sensors_on_bracket", "is_mount",
+    STATIC_FIELDS = ("is_rod", "point_on_chassis", "names", "freq_axes", "zener_complex", "bracket_mass_axes", "sensors_on_bracket", "is_mount",
                      "curve_form_k", "curve_form_c")
 
     @classmethod
@@ -158,7 +160,8 @@ class SystemBatch:
             point_pos=point_pos, point_on_chassis=point_on_chassis,
             lc_torque=lc_torque, lc_accel_g=lc_accel_g, names=names,
             stiff_exponent=per_axis, stiff_ref_hz=per_axis + 1.0, zener_strength=per_axis,
-            zener_hz=per_axis + 1.0, zener_order=per_axis + 1.0, viscous_ref_hz=per_axis,
+            zener_hz=per_axis + 1.0, zener_order=per_axis + 1.0, zener_complex=np.zeros((n_mount, 3), dtype=bool),
+            viscous_ref_hz=per_axis,
             hyd_mass=per_axis, hyd_damping=per_axis, hyd_chamber=per_axis + 0j, hyd_lower=per_axis, bracket_k=per_axis + 0j, bracket_mass=per_axis,
             bracket_mass_axes=np.zeros((n_mount, 3), dtype=bool), sensors_on_bracket=np.zeros(n_mount, dtype=bool),
             freq_axes=np.zeros((n_mount, 3), dtype=bool), is_mount=np.ones(n_mount, dtype=bool),

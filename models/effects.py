@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from .batch import SystemBatch, mount_rotation
-from .rigid import point_map
+from .rigid import point_map, skew
 from .system import (AXES_OF, LOCAL_AXES, BodyMode, _MountTarget, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening,
                      HydraulicMount, MountStiffnessScale, PowertrainInertia)
 
@@ -42,7 +42,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     as (N,) or (N, 3) arrays (keys ``effect{i}.{field}``)."""
     names = list(batch.names.mounts)
     arrays = {k: getattr(batch, k).copy() for k in (
-        "k0", "fmax", "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "viscous_ref_hz", "hyd_mass", "hyd_damping",
+        "k0", "fmax", "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "zener_complex", "viscous_ref_hz", "hyd_mass", "hyd_damping",
         "hyd_chamber", "hyd_lower", "bracket_k", "bracket_mass", "bracket_mass_axes", "sensors_on_bracket", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
     modes: list[tuple] = []
     paths: list[tuple[int, ExtraPath]] = []
@@ -87,6 +87,7 @@ def _apply_to_mount(batch: SystemBatch, arrays: dict, effect, j: int, col) -> No
             arrays["zener_strength"][:, j, ax] = col("strength")[:, None]
             arrays["zener_hz"][:, j, ax] = col("relaxation_hz")[:, None]
             arrays["zener_order"][:, j, ax] = col("order")[:, None]
+            arrays["zener_complex"][j, ax] = effect.anchor == "complex"
         else:
             arrays["stiff_exponent"][:, j, ax] = col("exponent")[:, None]
         arrays["freq_axes"][j, ax] = True
@@ -110,7 +111,8 @@ def _apply_to_mount(batch: SystemBatch, arrays: dict, effect, j: int, col) -> No
 def _apply_body_or_excitation(batch, arrays, effect, col) -> None:
     if isinstance(effect, PowertrainInertia):
         mass = batch.mp[:, 0, 0] * col("mass_scale")
-        inertia = principal_corrected(batch.mp[:, 3:, 3:], col("second_moment_scales")) * col("inertia_scale")[:, None, None]
+        inertia = corrected_inertia(batch.mp[:, 3:, 3:], col("second_moment_scales"), col("principal_axes_rotation_deg"),
+                                    col("inertia_scale"))
         t = point_map(col("cg_offset"))
         mp = mass[:, None, None] * np.einsum("nki,nkj->nij", t, t)
         mp[:, 3:, 3:] += inertia
@@ -119,6 +121,23 @@ def _apply_body_or_excitation(batch, arrays, effect, col) -> None:
         arrays["gas_torque"] = arrays["gas_torque"] * col("gas_torque_scale")
         arrays["gas_phase"] = arrays["gas_phase"] + np.radians(col("gas_phase_delta_deg"))
         arrays["extra_force"] = arrays["extra_force"] + col("extra_force_ratio")
+
+
+def corrected_inertia(inertia: np.ndarray, scales: np.ndarray, rotation_deg: np.ndarray, factor: np.ndarray) -> np.ndarray:
+    """The powertrain_inertia correction of tensors (N, 3, 3): principal second moments
+    scaled (``scales`` (N, 3)), then turned by the rotation vector ``rotation_deg`` (N, 3),
+    then scaled as a whole by ``factor`` (N,)."""
+    turn = rotation_matrices(np.radians(rotation_deg))
+    return np.einsum("nij,njk,nlk->nil", turn, principal_corrected(inertia, scales), turn) * factor[:, None, None]
+
+
+def rotation_matrices(vector: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of rotation vectors (N, 3), rad (Rodrigues' formula)."""
+    angle = np.linalg.norm(vector, axis=-1)
+    axis = vector / np.where(angle > 0, angle, 1.0)[:, None]
+    k = skew(axis)
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1 - c) * np.einsum("nij,njk->nik", k, k)
 
 
 def principal_corrected(inertia: np.ndarray, scales: np.ndarray) -> np.ndarray:
@@ -158,7 +177,7 @@ def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:
         beta=cat(batch.beta, ones), eta=cat(batch.eta, np.repeat(np.tan(np.radians(loss))[..., None], 3, axis=-1)),
         stiff_exponent=cat(batch.stiff_exponent, zeros), stiff_ref_hz=cat(batch.stiff_ref_hz, ones),
         zener_strength=cat(batch.zener_strength, zeros), zener_hz=cat(batch.zener_hz, ones),
-        zener_order=cat(batch.zener_order, ones),
+        zener_order=cat(batch.zener_order, ones), zener_complex=np.concatenate([batch.zener_complex, np.zeros((e, 3), bool)]),
         viscous_ref_hz=cat(batch.viscous_ref_hz, zeros), hyd_mass=cat(batch.hyd_mass, zeros),
         hyd_damping=cat(batch.hyd_damping, zeros), hyd_chamber=cat(batch.hyd_chamber, zeros + 0j), hyd_lower=cat(batch.hyd_lower, zeros),
         bracket_k=cat(batch.bracket_k, zeros + 0j), bracket_mass=cat(batch.bracket_mass, zeros),

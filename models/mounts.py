@@ -119,7 +119,8 @@ def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray)
     ``f/f_ref`` (viscous) and the fluid path
     ``k_f = k_c (k_2 + iωc − ω²m)/(k_c + k_2 + iωc − ω²m)`` (k_c complex: bulge loss). A fitted
     mount axis uses its lab curves ``K(ω) + iωC(ω)`` in place of the rubber term. A fractional
-    Zener law multiplies the rubber term by ``Z(f)/|Z(f_ref)|`` instead of the power law.
+    Zener law multiplies the rubber term by ``Z(f)/|Z(f_ref)|`` (or ``Z(f)/Z(f_ref)``) instead
+    of the power law.
     :func:`mount_gains` puts a bracket in series. Without effects or fits this is ``β k_t (1 + iη)``
     (DESIGN.md physics 3).
     """
@@ -132,7 +133,8 @@ def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray)
     k = base * (1 + 1j * loss)
     zener = b(batch.zener_strength) > 0
     if zener.any():
-        k = k * np.where(zener, _zener(f, batch) / np.abs(_zener(b(batch.stiff_ref_hz), batch)), 1.0)
+        at_ref = _zener(b(batch.stiff_ref_hz), batch)
+        k = k * np.where(zener, _zener(f, batch) / np.where(batch.zener_complex, at_ref, np.abs(at_ref)), 1.0)
     fitted = batch.curve_form_k > 0
     if fitted.any():
         k = np.where(fitted, fitted_curve(batch.curve_form_k, b(batch.curve_k), w)

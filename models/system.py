@@ -583,7 +583,9 @@ class FrequencyStiffening(_MountTarget):
     ratio of the high- to the low-frequency modulus and ``order = 1`` the classical standard
     linear solid. Either way the stiffness magnitude at ``reference_hz`` is ``scale`` times
     the mount's (1: the model is right there); the power law adds no loss, the relaxation
-    adds its phase to the mount's loss angle."""
+    adds its phase to the mount's loss angle. ``anchor: complex`` (fractional Zener only)
+    divides by the complex ``Z(reference_hz)`` instead: the mount's stiffness *and* loss
+    angle hold at ``reference_hz``, as they do at the frequency of a lab test."""
 
     type: Literal["frequency_stiffening"]
     model: Literal["power_law", "fractional_zener"] = "power_law"
@@ -593,6 +595,7 @@ class FrequencyStiffening(_MountTarget):
     strength: Annotated[Num, Field(ge=1, le=100)] = 1.0
     relaxation_hz: Annotated[Num, Field(gt=0, le=1e5)] = 100.0
     order: Annotated[Num, Field(gt=0, le=1)] = 1.0
+    anchor: Literal["magnitude", "complex"] = "magnitude"
 
 
 class MountStiffnessScale(_MountTarget):
@@ -681,7 +684,10 @@ class PowertrainInertia(_Model):
     (``second_moment_scales``, along the nominal principal axes, in ascending order of the
     principal moments). The per-axis factors scale the principal second moments of the mass,
     ``S_i = ∫ x_i² dm = (λ_j + λ_k − λ_i)/2``, from which ``λ_i = S_j + S_k``: any positive
-    factors keep a physical rigid body (positive definite, triangle inequality)."""
+    factors keep a physical rigid body (positive definite, triangle inequality).
+    ``principal_axes_rotation_deg`` turns the corrected tensor's principal axes by a rotation
+    vector (degrees, global axes): ``J ← R J Rᵀ`` keeps the principal moments, so the body
+    stays physical, and changes the products of inertia."""
 
     type: Literal["powertrain_inertia"]
     mass_scale: Annotated[Num, Field(gt=0, le=10)] = 1.0
@@ -689,6 +695,7 @@ class PowertrainInertia(_Model):
     second_moment_scales: Annotated[tuple[Annotated[Num, Field(gt=0, le=10)], Annotated[Num, Field(gt=0, le=10)],
                                           Annotated[Num, Field(gt=0, le=10)]],
                                     _fixed_length(3, "a list of 3 numbers")] = (1.0, 1.0, 1.0)
+    principal_axes_rotation_deg: Vec3 = (0.0, 0.0, 0.0)
     cg_offset: Vec3 = (0.0, 0.0, 0.0)
 
 

@@ -95,6 +95,16 @@ def test_fractional_zener_stiffening_keeps_the_mount_magnitude_at_the_reference(
                    lambda w: hysteretic(w) * z(w / (2 * np.pi)) / abs(z(ref)))
 
 
+def test_fractional_zener_with_a_complex_anchor_keeps_stiffness_and_loss_at_the_reference():
+    # Z(f)/Z(f_ref): at f_ref the mount's complex stiffness (magnitude and loss angle) is the
+    # lab's, as after a lab test at that frequency (Pritz 1996 law, as above).
+    delta, fr, order, ref = 2.2, 35.0, 0.6, 30.0
+    z = lambda f: (1 + delta * (1j * f / fr) ** order) / (1 + (1j * f / fr) ** order)
+    check_vertical(each_mount({"type": "frequency_stiffening", "model": "fractional_zener", "strength": delta,
+                               "relaxation_hz": fr, "order": order, "reference_hz": ref, "anchor": "complex"}),
+                   lambda w: hysteretic(w) * z(w / (2 * np.pi)) / z(ref))
+
+
 def test_mount_stiffness_scale_on_one_axis():
     check_vertical(each_mount({"type": "mount_stiffness_scale", "axis": "w", "scale": 1.25}),
                    lambda w: 1.25 * hysteretic(w))
@@ -422,3 +432,37 @@ def test_fitted_example_runs_in_a_study_with_its_curve_as_a_design_variable():
     data["design_variables"].append({"path": "mounts.LHM.fits[0].stiffness.b1", "lower": 0.5 * b1, "upper": 1.5 * b1})
     result = run_study(load_study(data))
     assert result.pareto and "mounts.LHM.fits[0].stiffness.b1" in result.pareto[0].x
+
+
+def test_principal_second_moment_scales_keep_a_physical_body():
+    # λ_i = S_j + S_k with S_i = (λ_j + λ_k − λ_i)/2, the second moments of mass about the
+    # principal axes (Goldstein, Classical Mechanics, §5.3): scaling S by s gives the closed form
+    # below, and any positive s keeps J positive definite with λ_i ≤ λ_j + λ_k.
+    from models.effects import principal_corrected
+
+    lam = np.array([4.0, 6.0, 8.0])
+    second = np.array([(lam[1] + lam[2] - lam[0]) / 2, (lam[0] + lam[2] - lam[1]) / 2, (lam[0] + lam[1] - lam[2]) / 2])
+    s = np.array([0.3, 2.5, 1.7])
+    scaled = second * s
+    expected = np.array([scaled[1] + scaled[2], scaled[0] + scaled[2], scaled[0] + scaled[1]])
+    out = principal_corrected(np.diag(lam)[None], s[None])[0]
+    np.testing.assert_allclose(out, np.diag(expected), rtol=1e-12)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        moments = rng.uniform(0.2, 2.0, 3)  # a real body's second moments, so a physical tensor
+        tensor = q @ np.diag(moments.sum() - moments) @ q.T
+        got = np.linalg.eigvalsh(principal_corrected(tensor[None], np.exp(rng.normal(0, 1.0, (1, 3))))[0])
+        assert got.min() > 0 and got[2] <= got[0] + got[1] + 1e-9
+    np.testing.assert_array_equal(principal_corrected(np.diag(lam)[None], np.ones((1, 3))), np.diag(lam)[None])
+
+
+def test_principal_axes_rotation_turns_the_tensor():
+    # a quarter turn about z swaps the x and y principal moments: R diag(4, 6, 8) Rᵀ = diag(6, 4, 8)
+    from models.effects import corrected_inertia
+
+    out = corrected_inertia(np.diag([4.0, 6.0, 8.0])[None], np.ones((1, 3)), np.array([[0.0, 0.0, 90.0]]), np.ones(1))[0]
+    np.testing.assert_allclose(out, np.diag([6.0, 4.0, 8.0]), atol=1e-12)
+    data = vertical_system([{"type": "powertrain_inertia", "principal_axes_rotation_deg": [0.0, 0.0, 90.0]}])
+    batch, _ = run(data)
+    np.testing.assert_allclose(batch.mp[0, 3:, 3:], np.diag([6.0, 4.0, 8.0]), atol=1e-12)

@@ -1,7 +1,7 @@
 """The acceptance matrix of the model-gap workflow (issue 6) over synthetic data.
 
 The workflow is never told the hidden effect. The cases and the figures are those of
-``python -m solver.gap.matrix`` (docs/model-gap.md): every library effect at two magnitudes
+``python -m solver.gap.matrix`` (docs/gap-validation.md): every library effect at two magnitudes
 and two noise levels, 60 null seeds, two out-of-library effects at two magnitudes and two
 noise levels, and a confusable pair. About 6.5 minutes on 2 cores.
 """
@@ -59,7 +59,7 @@ def test_absorbers_are_unexplained_and_body_modes_deform_the_chassis(rows):
     # The absorbers come out unexplained (misfit or a fitted body mode that does not deform
     # the chassis significantly); every true body mode is fitted first as a body mode whose
     # deformation is significant (one of them, torsion at 3 %, stays unexplained for a weak
-    # second mode: docs/model-gap.md, "Unmet targets and limitations").
+    # second mode: docs/gap-validation.md, "Unmet targets and limitations").
     from solver.gap.deformation import DEFORMATION_ALPHA
 
     absorbers = [r for r in rows if r["truth"] == "tuned_absorber"]

@@ -60,7 +60,7 @@ PARAMETER_UNITS = {
     "loss_angle_delta_deg": "°", "loss_angle_deg": "°", "chamber_loss_angle_deg": "°", "gas_phase_delta_deg": "°",
     "stiffness": "N/m", "chamber_stiffness": "N/m", "lower_chamber_stiffness": "N/m", "k": "N/m",
     "fluid_mass": "kg", "mass": "kg", "track_damping": "N·s/m",
-    "participation": "m", "cg_offset": "m", "position": "m",
+    "participation": "m", "cg_offset": "m", "position": "m", "principal_axes_rotation_deg": "°",
 }
 
 
@@ -195,11 +195,12 @@ def _min_stiffness(values: dict[str, float], context: dict) -> float:
 def _inertia_ratio(values: dict[str, float], context: dict) -> float:
     """Of the ratios ``e_iᵀ J' e_i / λ_i`` along the nominal principal axes, the one farthest
     from 1 (in log)."""
-    from models.effects import principal_corrected
+    from models.effects import corrected_inertia
 
     inertia = np.asarray(context["inertia"], dtype=float)
     scales = np.array([[values.get(f"second_moment_scales[{i}]", 1.0) for i in range(3)]])
-    corrected = principal_corrected(inertia[None], scales)[0] * values.get("inertia_scale", 1.0)
+    turn = np.array([[values.get(f"principal_axes_rotation_deg[{i}]", 0.0) for i in range(3)]])
+    corrected = corrected_inertia(inertia[None], scales, turn, np.array([values.get("inertia_scale", 1.0)]))[0]
     lam, vec = np.linalg.eigh(inertia)
     ratios = np.einsum("ji,jk,ki->i", vec, corrected, vec) / lam
     return float(ratios[np.argmax(np.abs(np.log(ratios)))])
@@ -274,8 +275,11 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                                  np.array([[f_mid], [f_lo], [f_hi]]), "reference_hz", m.name, variant="viscous"))
         if rubber_law:
             # the model's stiffness may be right at none of the band's frequencies: a
-            # stiffening law with its magnitude at the band's centre fitted too
+            # stiffening law with its magnitude at the band's centre fitted too, or a
+            # relaxation whose anchor is fitted
             out.append(_stiffening(m.name, None, f_mid, "power_law"))
+            if not rod:
+                out.append(_stiffening(m.name, None, f_mid, "fractional_zener"))
         kmax = float(np.max(kd[j, :1] if rod else kd[j]))
         for sensors, suffix in (("body", ""), ("bracket", " (sensors on the bracket)")):
             # a mass in the template switches the node terms on
@@ -315,11 +319,14 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     out.extend(_compound_candidates(spec, f_mid))
     # body mode: x, y, z participation at every mount's chassis side, chassis point and
     # suspension corner (where the corner springs and dampers act on the mode)
-    where = list(measured_chassis_locations(spec))
+    located = measured_chassis_locations(spec)
+    tied = _tied_to_mounts(spec, located)
+    where = [w for w in located if w not in tied]
     corners = [c.name for c in spec.suspension]
     params = [Param("frequency_hz", ["frequency_hz"], 8.0, 120.0, log=True),
               Param("damping_ratio", ["damping_ratio"], 0.003, 0.5, log=True)]
-    params += [Param(f"participation.{w}[{a}]", [f"participation.{w}[{a}]"], -0.3, 0.3) for w in where for a in range(3)]
+    params += [Param(f"participation.{w}[{a}]", [f"participation.{x}[{a}]" for x in [w, *(t for t, m in tied.items() if m == w)]],
+                     -0.3, 0.3) for w in where for a in range(3)]
     params += [Param(f"participation.{c}[{a}]", [f"participation.{c}[{a}]"], -0.3, 0.3) for c in corners for a in range(3)]
     shape_start = [0.0, 0.0, 0.01] * len(where) + [0.0] * 3 * len(corners)
     # four starts in the band and one above it: a mode above the band still acts in it
@@ -327,7 +334,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     starts = [[f, 0.04] + shape_start for f in [*np.geomspace(f_lo * 1.05, f_hi * 0.95, 4), f_hi * 1.8]]
     out.append(Candidate("body_mode", "body_mode",
                          {"type": "body_mode", "frequency_hz": f_mid, "damping_ratio": 0.04,
-                          "participation": {w: [0.0, 0.0, 0.0] for w in where + corners}},
+                          "participation": {w: [0.0, 0.0, 0.0] for w in [*located, *corners]}},
                          params, np.array(starts), "frequency_hz"))
     out.append(Candidate("powertrain_inertia", "powertrain_inertia",
                          {"type": "powertrain_inertia", "mass_scale": 1.0, "inertia_scale": 1.0, "cg_offset": [0.0, 0.0, 0.0]},
@@ -338,11 +345,14 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     # the tensor corrected per principal axis (its second moments scaled: always a physical body)
     out.append(Candidate("powertrain_inertia", "powertrain_inertia per principal axis",
                          {"type": "powertrain_inertia", "mass_scale": 1.0, "second_moment_scales": [1.0, 1.0, 1.0],
-                          "cg_offset": [0.0, 0.0, 0.0]},
+                          "principal_axes_rotation_deg": [0.0, 0.0, 0.0], "cg_offset": [0.0, 0.0, 0.0]},
                          [Param("mass_scale", ["mass_scale"], 0.5, 2.0, log=True)]
                          + [Param(f"second_moment_scales[{i}]", [f"second_moment_scales[{i}]"], 0.3, 3.0, log=True) for i in range(3)]
+                         + [Param(f"principal_axes_rotation_deg[{i}]", [f"principal_axes_rotation_deg[{i}]"], -15.0, 15.0)
+                            for i in range(3)]
                          + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
-                         np.array([[1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]]), "inertia_ratio", variant="per principal axis"))
+                         np.array([[1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]), "inertia_ratio",
+                         variant="per principal axis"))
     out.append(Candidate("excitation", "excitation gas torque",
                          {"type": "excitation", "gas_torque_scale": 1.0, "gas_phase_delta_deg": 0.0},
                          [Param("gas_torque_scale", ["gas_torque_scale"], 0.0, 5.0),
@@ -368,6 +378,27 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     return out
 
 
+#: A chassis point this close to a mount's elastic centre (an accelerometer placed beside the
+#: mount) moves with the mount's chassis side in a body mode: a body-in-white mode's shape does
+#: not change over a few centimetres, and a free participation there would let the mode bend
+#: the body between the sensor and the mount.
+TIE_DISTANCE_M = 0.1
+
+
+def _tied_to_mounts(spec: SystemSpec, located: dict[str, tuple[float, float, float]]) -> dict[str, str]:
+    """Chassis points within TIE_DISTANCE_M of a mount: point name → mount name."""
+    mounts = {m.name: np.asarray(m.position, dtype=float) for m in spec.mounts}
+    out = {}
+    for name, pos in located.items():
+        if name in mounts:
+            continue
+        dist = {m: float(np.linalg.norm(np.asarray(pos) - p)) for m, p in mounts.items()}
+        nearest = min(dist, key=dist.get)
+        if dist[nearest] < TIE_DISTANCE_M:
+            out[name] = nearest
+    return out
+
+
 def _stiffening(mount: str | None, mounts: list[str] | None, f_mid: float, model: str) -> Candidate:
     """A stiffening law with its magnitude at the band's centre fitted (``scale``), on one
     mount or on a group (one compound)."""
@@ -379,27 +410,33 @@ def _stiffening(mount: str | None, mounts: list[str] | None, f_mid: float, model
                          {"type": "frequency_stiffening", **target, "exponent": 0.0, "reference_hz": f_mid, "scale": 1.0},
                          [Param("exponent", ["exponent"], 0.0, 1.0), scale], np.array([[0.05, 1.0], [0.2, 1.0]]),
                          "stiffening_ratio", mount, variant="power law, scale fitted", mounts=mounts)
-    return Candidate("frequency_stiffening", f"frequency_stiffening {name} fractional zener, scale fitted",
+    # the relaxation's phase matters as much as its magnitude: the law holds the mount's
+    # complex stiffness at an anchor frequency that is fitted
+    return Candidate("frequency_stiffening", f"frequency_stiffening {name} fractional zener, anchor fitted",
                      {"type": "frequency_stiffening", **target, "model": "fractional_zener", "reference_hz": f_mid,
-                      "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0, "scale": 1.0},
+                      "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0, "anchor": "complex"},
                      [Param("strength", ["strength"], 1.0, 10.0, log=True),
                       Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
-                      Param("order", ["order"], 0.05, 1.0), scale],
-                     # relaxation below, in and above the band, weak and strong: the fit's basins
-                     np.array([[s, f, a, 1.0] for s, f, a in ((1.3, f_mid / 2, 0.5), (1.3, f_mid * 3, 0.5), (1.5, f_mid, 1.0),
-                                                              (2.0, f_mid, 0.6), (2.0, f_mid / 4, 0.4), (2.0, f_mid * 6, 0.4))]),
-                     "stiffening_ratio", mount, variant="fractional zener, scale fitted", mounts=mounts)
+                      Param("order", ["order"], 0.05, 1.0),
+                      Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
+                     # relaxation below, in and above the band, anchors below, in and above it
+                     np.array([[s, f, a, r] for s, f, a, r in ((1.5, f_mid, 0.5, 10.0), (2.0, f_mid / 3, 0.5, f_mid),
+                                                              (2.0, f_mid * 3, 0.5, f_mid), (1.3, f_mid, 1.0, f_mid),
+                                                              (2.5, f_mid, 0.4, 60.0), (1.5, 100.0, 0.6, 10.0))]),
+                     "stiffening_ratio", mount, variant="fractional zener, anchor fitted", mounts=mounts)
 
 
 def compound_groups(spec: SystemSpec) -> list[list[str]]:
-    """Groups of rubber mounts that may share a compound: all of them, and with three or four,
-    every pair and triple as well (the mounts of one supplier)."""
+    """Groups of mounts that may share a compound: all rubber mounts, and with three or four,
+    every pair and triple of them as well (the mounts of one supplier); and, where there are
+    rods, every mount (a rod's bushings are rubber too, often of the same supplier)."""
     rubber = [m.name for m in spec.mounts if isinstance(m, RubberMount)]
-    if len(rubber) < 2:
-        return []
-    groups = [rubber]
-    if len(rubber) <= 4:
+    every = [m.name for m in spec.mounts]
+    groups = [rubber] if len(rubber) >= 2 else []
+    if 2 <= len(rubber) <= 4:
         groups += [list(g) for size in range(2, len(rubber)) for g in itertools.combinations(rubber, size)]
+    if len(every) > len(rubber) and len(every) >= 2:
+        groups.append(every)
     return groups
 
 

@@ -4,7 +4,7 @@ The cases come from ``tests/data/gap/cleanroom/generate.py``: an independent sim
 vehicles, written from the physics alone, with its own parameterisation of every effect, that
 draws its truths from a broad prior (its README.md). Its manifest splits the cases once into a
 development half and a test half. The workflow is tuned on the first; the second is run and
-reported once (docs/model-gap.md, "Held-out evaluation").
+reported once (docs/gap-validation.md).
 
     python -m solver.gap.cleanroom --split dev [--limit N] [--workers 2] [--out rows.json]
     python -m solver.gap.cleanroom --split test --out rows.json --markdown report.md
@@ -35,7 +35,12 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 GENERATOR = ROOT / "tests" / "data" / "gap" / "cleanroom" / "generate.py"
-OUTCOMES = ("right", "partial right", "wrong type", "wrong target", "ambiguous", "none", "unexplained", "partial wrong")
+# A truth whose signal (Σ|y_true − y_nominal|²/σ², after the best common phase when the phase
+# reference is unknown) is below this cannot be named reliably by any method: fitting the
+# true effect gains that χ² less p·ln n ≈ 8p, and it must also clear the ΔBIC threshold and
+# the ambiguity margin. Fixed before the held-out run; both shares are reported.
+DETECTABLE_CHI2 = 100.0
+OUTCOMES = ("right", "partial right", "wrong type", "wrong target", "ambiguous", "none", "unexplained", "partial wrong", "error")
 
 
 def generate(out_dir: Path, seed: int | None = None) -> list[dict]:
@@ -75,18 +80,28 @@ def run_case(entry: dict, data_dir: str) -> dict:
     from .measurement import load_measurement_file
     from .workflow import run_gap
 
-    m = load_measurement_file(Path(data_dir) / entry["file"])
     t0 = time.perf_counter()
-    rep = run_gap(m)
+    try:
+        rep = run_gap(load_measurement_file(Path(data_dir) / entry["file"]))
+    except Exception as exc:  # a case that fails is counted as such, not dropped
+        return _failed(entry, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
     elapsed = time.perf_counter() - t0
     named = [{k: e[k] for k in ("type", "label", "mount", "mounts", "target", "axis", "main", "parameters")} for e in rep["effects"]]
     row = {k: entry.get(k) for k in ("id", "vehicle", "split", "class", "family", "noise_rel", "phase_reference",
-                                     "coordinate_points", "signal_chi2", "expected", "main", "truth")}
+                                     "coordinate_points", "signal_chi2", "signal_chi2_phase_free", "expected", "main", "truth")}
     row.update(verdict=rep["verdict"], named=named, elapsed_s=elapsed,
                first_effect_removed=rep.get("first_effect_removed"),
                ambiguous_with=[a["label"] for a in rep["ambiguous_with"]],
                before_reduced_chi2=rep["before"]["reduced_chi2"], after_reduced_chi2=rep["after"]["reduced_chi2"],
                after_band=rep["after"]["consistent_band"], consistent=rep["after"]["consistent"])
+    return classify(row)
+
+
+def _failed(entry: dict, error: str, elapsed: float) -> dict:
+    row = {k: entry.get(k) for k in ("id", "vehicle", "split", "class", "family", "noise_rel", "phase_reference",
+                                     "coordinate_points", "signal_chi2", "signal_chi2_phase_free", "expected", "main", "truth")}
+    row.update(verdict="error", error=error, named=[], elapsed_s=elapsed, first_effect_removed=None, ambiguous_with=[],
+               before_reduced_chi2=float("nan"), after_reduced_chi2=float("nan"), after_band=[0.0, 0.0], consistent=False)
     return classify(row)
 
 
@@ -127,13 +142,21 @@ def _comparable_truth(row: dict) -> float:
     return float(row["main"]["value"])
 
 
+def _signal(row: dict) -> float:
+    key = "signal_chi2_phase_free" if row.get("phase_reference") == "unknown" else "signal_chi2"
+    return float(row.get(key) or 0.0)
+
+
 def figures(rows: list[dict]) -> dict:
     lib = [r for r in rows if r["class"] == "library"]
     null = [r for r in rows if r["class"] == "null"]
     ool = [r for r in rows if r["class"] == "out_of_library"]
     mains = [r for r in lib if r["main_ok"] is not None]
     effect = [r for r in rows if r["verdict"] == "effect"]
+    strong = [r for r in lib if _signal(r) >= DETECTABLE_CHI2]
     return {
+        "detectable": len(strong), "detectable_named_right": sum(r["named_right"] for r in strong),
+        "detectable_named_right_share": sum(r["named_right"] for r in strong) / max(len(strong), 1),
         "cases": len(rows), "library": len(lib), "named_right": sum(r["named_right"] for r in lib),
         "named_right_share": sum(r["named_right"] for r in lib) / max(len(lib), 1),
         "nulls": len(null), "null_false_positives": sum(r["verdict"] != "none" for r in null),
@@ -161,6 +184,8 @@ def markdown(rows: list[dict], fig: dict) -> str:
         out.append(f"| {cls} / {fam} | {len(mine)} | {cells} |" + (f" (+{extra} effect)" if extra else ""))
     out += ["", f"- library truths named right (type and target; partial counts): **{fig['named_right']}/{fig['library']}** "
             f"({100 * fig['named_right_share']:.1f} %)",
+            f"- of them with a signal χ² ≥ {DETECTABLE_CHI2:.0f} (detectable): **{fig['detectable_named_right']}/{fig['detectable']}** "
+            f"({100 * fig['detectable_named_right_share']:.1f} %)",
             f"- false positives on nulls: **{fig['null_false_positives']}/{fig['nulls']}** ({100 * fig['null_fp_share']:.1f} %)",
             f"- out-of-library truths with a plain `effect` verdict: **{fig['ool_plain_effect']}/{fig['out_of_library']}**",
             f"- main quantity within max(10 %, 3σ): **{fig['main_ok']}/{fig['main_checked']}** ({100 * fig['main_ok_share']:.1f} %)",

@@ -358,7 +358,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--json", help="write the rows and figures here")
-    ap.add_argument("--write-docs", action="store_true", help="replace the generated section of docs/model-gap.md")
+    ap.add_argument("--write-docs", action="store_true", help="replace the generated section of docs/gap-validation.md")
     ap.add_argument("--calibrate", action="store_true", help="null calibration of the ΔBIC threshold only")
     ap.add_argument("--unseen", action="store_true", help="run the unseen set instead (its own docs section)")
     ap.add_argument("--external", action="store_true", help="run the external files (tests/data/gap/external; own docs section)")
@@ -386,7 +386,7 @@ def main(argv=None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps({"rows": rows, "figures": fig}, indent=1, default=float))
     if args.write_docs:
-        doc = ROOT / "docs" / "model-gap.md"
+        doc = ROOT / "docs" / "gap-validation.md"
         body = doc.read_text()
         section = "unseen" if args.unseen else "external" if args.external else "matrix"
         a, b = f"<!-- {section}:begin -->", f"<!-- {section}:end -->"

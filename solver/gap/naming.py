@@ -51,6 +51,7 @@ AMBIGUITY_MARGIN = 6.0
 # simplest is named.
 VARIANT_MARGIN = 2.0
 REFINE_TOP = 6
+BLIND_VARIANCE = 1e6  # internal units²: far beyond any parameter's bounds
 REFINE_STARTS = 2  # refinements per chosen candidate: from its best screened starts
 SCREEN_ITERATIONS = 2  # the minimum; FitProblem.screen gives p // 2 to p-parameter candidates
 
@@ -212,6 +213,14 @@ class FitProblem:
         d = np.sqrt(np.diag(jtj))
         d = np.where(d > 0, 1.0 / np.where(d > 0, d, 1.0), 0.0)
         cov = d[:, None] * np.linalg.pinv(d[:, None] * jtj * d[None], rcond=1e-12) * d[None]
+        # A parameter the data do not see at all (a body mode's motion along an axis no
+        # channel measures) has no information: its variance is unbounded, not the zero that
+        # the pseudo-inverse gives it.
+        info = np.diag(jtj)
+        blind = info <= 1e-12 * max(float(info.max()), 1e-300)
+        cov[blind, :] = 0.0
+        cov[:, blind] = 0.0
+        cov[blind, blind] = BLIND_VARIANCE
         return res.x, float(r[0] @ r[0]), cov, int(res.nfev)
 
 

@@ -44,7 +44,7 @@ MAX_EFFECTS = 3
 # The share of the nominal model's excess χ² the first effect must remove for a "partial"
 # verdict when structure remains (docs/model-gap.md, "Verdicts").
 PARTIAL_FRACTION = 0.9
-# Effects the greedy second step may add again: a chassis has more than one body mode.
+# Effects a later step may add once more: a chassis has more than one body mode.
 REPEATABLE = {"body_mode"}
 RUNS_Z_LIMIT = -4.0
 
@@ -105,7 +105,7 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             if best.dbic <= threshold:
                 break
             added.append(best)
-            if best.candidate.type not in REPEATABLE:
+            if best.candidate.type not in REPEATABLE or sum(r.candidate.group == best.candidate.group for r in added) >= 2:
                 # a later step explains what is left by another effect, not the same one again
                 groups.add(best.candidate.group)
             chi2 = best.chi2 if len(added) == 1 else refit_jointly(target, base, added)
