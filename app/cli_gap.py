@@ -1,4 +1,4 @@
-"""``mountopt gap`` and ``mountopt synth-measurement`` (the model-gap workflow, issue 6).
+"""``mountopt gap`` and ``mountopt synth-measurement`` (the model-gap workflow, docs/model-gap.md).
 
 ``register(subparsers)`` adds both commands to the ``mountopt`` parser (app/cli.py calls it);
 ``python -m app.cli_gap ...`` runs them alone. Bad input exits with code 2 and one line per

@@ -93,10 +93,6 @@ def _sqlite_events(engine: Engine, busy_timeout_ms: int) -> None:
         conn.exec_driver_sql(f"BEGIN {mode}".strip())
 
 
-def is_sqlite(engine: Engine) -> bool:
-    return engine.dialect.name == "sqlite"
-
-
 # ----------------------------------------------------------------------------- migrations
 
 

@@ -8,7 +8,7 @@
 - ``pareto_designs``: the final front of a succeeded study.
 - ``checkpoints``: the latest solver checkpoint of each study (one row per study).
 - ``design_details``: cached full evaluations of Pareto designs.
-- ``api_tokens``: hashed bearer tokens (issue 8).
+- ``api_tokens``: hashed bearer tokens.
 - ``gap_runs``: model-gap runs (``POST /api/gap``): the measurement, status (queued,
   running, done, failed), progress message, owning worker, heartbeat, and the report or
   the error (revision 0003).
@@ -25,7 +25,6 @@ from sqlalchemy import (JSON, Boolean, CheckConstraint, DateTime, Float, Foreign
                         LargeBinary, MetaData, String, Text, TypeDecorator, UniqueConstraint)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
 TERMINAL = ("succeeded", "failed", "cancelled")
 
 NAMING = {
@@ -159,7 +158,7 @@ class DeletedStudy(Base):
 
 
 class ApiToken(Base):
-    """A bearer token; only its SHA-256 is stored (revision 0002, issue 8)."""
+    """A bearer token; only its SHA-256 is stored (revision 0002)."""
 
     __tablename__ = "api_tokens"
 

@@ -41,10 +41,3 @@ def force_coefficients(batch: SystemBatch) -> tuple[np.ndarray, np.ndarray]:
     constant = np.zeros((batch.size, 6), dtype=complex)
     constant[:, 3:] = gas[:, None] * batch.crank_axis
     return per_crank_speed2 / ORDER**2 + 0j, constant
-
-
-def powertrain_forces(batch: SystemBatch, rpm: np.ndarray) -> np.ndarray:
-    """Generalised order-2 force phasors on the powertrain: rpm (N, W) -> (N, W, 6) complex."""
-    f_q, f_c = force_coefficients(batch)
-    omega = ORDER * engine_speed_rad(rpm)
-    return omega[..., None] ** 2 * f_q[:, None, :] + f_c[:, None, :]

@@ -33,14 +33,6 @@ def force_law(l: np.ndarray, k0, lmax, fmax, n_exp) -> tuple[np.ndarray, np.ndar
     return force, tangent
 
 
-def axis_stiffness_matrices(rot: np.ndarray, k_local: np.ndarray) -> np.ndarray:
-    """Global 3×3 stiffness of each mount, ``R diag(k) Rᵀ``.
-
-    rot: (N, m, 3, 3); k_local: (N, m, 3) real or complex -> (N, m, 3, 3)
-    """
-    return np.einsum("nmik,nmk,nmjk->nmij", rot, k_local, rot)
-
-
 def powertrain_stiffness(d_p: np.ndarray, k_local: np.ndarray) -> np.ndarray:
     """Powertrain block ``K_pp = Σ D_pᵀ diag(k) D_p`` with the chassis fixed.
 

@@ -84,7 +84,7 @@ def test_rod_rows_show_the_axial_deflection_alone():
                 defl = summary["load_cases"][case["name"]]["mount_deflection_m"][mount["name"]]
                 assert rows[(case["name"], mount["name"])] == [f"{1e3 * v:+.2f}" for v in defl] + [""]
     # The case of the report: LTR in full load reverse is -8.06 mm axially; its transverse
-    # completion components (-12.65, +0.82 mm) are no longer printed.
+    # completion components (-12.65, +0.82 mm) are not printed.
     reverse = data["load_cases"][3]
     assert reverse["name"] == "full load reverse"
     ltr = axial_deflection(data, ev.load_cases.q[0, 3], data["mounts"][2])

@@ -26,9 +26,9 @@ SYSTEM_FILES = [os.path.join(ROOT, "examples", "fwd-diesel-i4.json")] + sorted(
 )
 
 # Both sides solve the same definitions in double precision; they agreed to 2e-13 on every
-# quantity (2026-12-17). Tolerances near round-off let a definition slip fail: with the
-# reference's g at 9.81 instead of 9.80665 the earlier 0.1-0.5 % tolerances passed everything
-# but the statics, and so did η = φ instead of tan φ (KE 4.5e-3 against 5e-3).
+# quantity. Tolerances near round-off let a definition slip fail: with the reference's g at
+# 9.81 instead of 9.80665, tolerances of 0.1-0.5 % would pass everything but the statics, and
+# so would η = φ instead of tan φ (KE 4.5e-3 against 5e-3).
 FREQ_RTOL = 1e-9
 FRACTION_ATOL = 1e-9
 TRA_INDEX_RTOL = 1e-9

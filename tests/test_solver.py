@@ -318,7 +318,7 @@ def test_study_numbers_are_read_as_strictly_as_a_system_files():
 
 
 def test_a_stored_study_loads_under_the_rules_it_was_accepted_by():
-    # a spec accepted before the submission rules of 2026-12-17 (bounds past a file rule, a
+    # a spec accepted under older, looser submission rules (bounds past a file rule, a
     # constraint nobody meets) must still load from the store: its page, its designs, a resume
     data = small_study()
     data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120})
@@ -331,7 +331,7 @@ def test_a_stored_study_loads_under_the_rules_it_was_accepted_by():
 
 
 def test_bound_errors_name_the_variable_by_its_own_number():
-    # an unknown path earlier in the list shifted every later number by one
+    # an unknown path earlier in the list must not shift every later number by one
     data = small_study()
     data["design_variables"][0]["path"] = "mounts.LHM.positon[0]"
     data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120})

@@ -98,7 +98,7 @@ def test_negative_mass(example):
 
 def test_implausible_coordinates(example):
     """Coordinates beyond ±1000 m are refused at the field: from about 1e155 m the squares in
-    the stiffness matrix overflow and the eigen-solver fails (a 500 before 2026-12-17)."""
+    the stiffness matrix overflow and the eigen-solver would fail with a 500."""
     def edit(d):
         d["powertrain"]["cg"] = [1e300, 0.0, 0.5]
         d["mounts"][1]["position"][2] = -1000.5

@@ -35,14 +35,7 @@ def get_session(storage: StorageDep) -> Iterator[Session]:
         yield session
 
 
-def get_write_session(storage: StorageDep) -> Iterator[Session]:
-    """One write transaction for the request (commit at the end, rollback on error)."""
-    with storage.session() as session:
-        yield session
-
-
 SessionDep = Annotated[Session, Depends(get_session)]
-WriteSessionDep = Annotated[Session, Depends(get_write_session)]
 
 
 @dataclass(frozen=True)

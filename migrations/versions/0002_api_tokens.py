@@ -1,4 +1,4 @@
-"""API tokens (hashed) for issue 8, and an index on studies(owner, status).
+"""API tokens (hashed) for bearer authentication, and an index on studies(owner, status).
 
 Revision ID: 0002
 Revises: 0001

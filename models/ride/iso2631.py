@@ -183,12 +183,3 @@ def psd_welch(x, fs: float, nperseg: int | None = None, **kw) -> tuple[np.ndarra
     kw.setdefault("window", "hann")
     kw.setdefault("detrend", "constant")
     return signal.welch(x, fs=fs, nperseg=nperseg, axis=-1, **kw)
-
-
-def third_octave_centres(n_lo: int, n_hi: int) -> np.ndarray:
-    """Exact one-third-octave centre frequencies 10**(n/10) Hz for band numbers n_lo..n_hi.
-
-    The standard computes its tabulated factors at these exact frequencies; its tables
-    print the nominal ones (e.g. band 10 -> 10 Hz, band 2 -> 1.585 Hz printed "1.6").
-    """
-    return 10.0 ** (np.arange(n_lo, n_hi + 1) / 10.0)

@@ -227,7 +227,7 @@ def validate(sc) -> dict:
 
 # Hostile sizes are refused before any array is allocated.
 #: An output step's cost against RK45's (the seed 000 car, 100 frequencies, rtol 1e-4,
-#: 2026-12-17: RK45 2.1 s, DOP853 14.7 s an integration).
+#: measured: RK45 2.1 s, DOP853 14.7 s an integration).
 METHOD_COST = {"RK45": 1.0, "DOP853": 7.0}
 MAX_CASES = 16            #: mounts × amplitudes (each one integration of every frequency at once)
 MIN_RTOL = 1e-10
@@ -269,7 +269,7 @@ def _t_end(sc: dict) -> float:
 
 
 #: Steps per unit of t·|λ|max once the fastest eigenvalue sets RK45's step (measured 1.8-2.1
-#: with k_t from 1e7 to 1e9 N/m on the seed 000 car, 2026-12-17).
+#: with k_t from 1e7 to 1e9 N/m on the seed 000 car).
 STEPS_PER_RATE = 2.0
 
 

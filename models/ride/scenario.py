@@ -57,7 +57,7 @@ FORMAT = "mountopt.ride/1"
 # Hostile sizes are refused before any array is allocated (every run is fixed-step).
 MAX_CASES = 64
 #: Of any number (SI units). A mount of 1e20 N/m beside tyres of 2e5 N/m leaves the state
-#: matrix's exponential at round-off, and the weighted r.m.s. rose 66 % without a word.
+#: matrix's exponential at round-off, and the weighted r.m.s. comes out wrong with no error.
 MAX_MAGNITUDE = 1e12
 MAX_MOUNTS = 16
 MAX_RPM = 20_000.0
