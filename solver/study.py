@@ -62,15 +62,28 @@ class _Model(BaseModel):
 
 
 class DesignVariable(_Model):
-    path: str = Field(min_length=1, max_length=300)
-    lower: Num
-    upper: Num
+    """A system parameter the optimiser varies between two bounds (docs/study-file.md)."""
+
+    path: str = Field(min_length=1, max_length=300,
+                      description="A scalar parameter of the system, e.g. 'mounts.LHM.k0[2]' (list items by name, "
+                                  "vector components by index). Its unit is the system field's.")
+    lower: Num = Field(description="Lower bound, in the unit of the parameter; below upper and at most the "
+                                   "system's own value.")
+    upper: Num = Field(description="Upper bound, in the unit of the parameter; above lower and at least the "
+                                   "system's own value.")
 
 
 class UncertainParameter(_Model):
-    match: str = Field(min_length=1, max_length=300)
-    std: Annotated[Num, Field(ge=0)] | None = None
-    relative_std: Annotated[Num, Field(ge=0, le=1)] | None = None
+    """Normal scatter of every system parameter a glob matches; exactly one of std, relative_std."""
+
+    match: str = Field(min_length=1, max_length=300,
+                       description="Glob over parameter paths: '*' one path segment, '**' any run of them, '?' one "
+                                   "character; a trailing [i] may be left out (e.g. 'mounts.*.k0' matches every "
+                                   "component of every mount's k0). A later entry overrides an earlier one.")
+    std: Annotated[Num, Field(ge=0)] | None = Field(
+        None, description="Absolute standard deviation, in the unit of the matched parameters (m for positions).")
+    relative_std: Annotated[Num, Field(ge=0, le=1)] | None = Field(
+        None, description="Standard deviation as a fraction of each matched parameter's nominal value (0.05 = 5 %).")
 
     @model_validator(mode="after")
     def _one_spread(self) -> "UncertainParameter":
@@ -80,22 +93,41 @@ class UncertainParameter(_Model):
 
 
 class PointMass(_Model):
-    body: Literal["powertrain", "chassis"]
-    cube_side: Annotated[Num, Field(ge=0, le=100)]
-    relative_mass_std: Annotated[Num, Field(ge=0, le=10)]
+    """An extra point mass on a body: δm ~ N(0, (relative_mass_std·m)²) uniform in a cube at the CG."""
+
+    body: Literal["powertrain", "chassis"] = Field(description="The body that carries the extra point mass.")
+    cube_side: Annotated[Num, Field(ge=0, le=100)] = Field(
+        description="Side of the cube (m), centred on the body's nominal CG, in which the point mass is placed "
+                    "uniformly.")
+    relative_mass_std: Annotated[Num, Field(ge=0, le=10)] = Field(
+        description="Standard deviation of the point mass as a fraction of the body's mass m (the mass may be "
+                    "negative).")
 
 
 class Uncertainty(_Model):
-    samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = 20
-    sampling: Literal["mc", "lhs", "sobol"] = "lhs"
-    parameters: Annotated[list[UncertainParameter], Field(max_length=1000)] = []
-    point_masses: Annotated[list[PointMass], Field(max_length=2)] = []
+    """The manufacturing scatter each design is evaluated under."""
+
+    samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = Field(
+        20, description="Perturbed copies of each design per generation (Monte Carlo samples).")
+    sampling: Literal["mc", "lhs", "sobol"] = Field(
+        "lhs", description="How the standardised sample set is drawn: 'mc' plain pseudo-random, 'lhs' Latin "
+                           "hypercube, 'sobol' scrambled Sobol points.")
+    parameters: Annotated[list[UncertainParameter], Field(max_length=1000)] = Field(
+        [], description="Normal scatter of system parameters, by glob.")
+    point_masses: Annotated[list[PointMass], Field(max_length=2)] = Field(
+        [], description="Extra point masses, at most one per body.")
 
 
 class Metric(_Model):
-    metric: Literal[METRICS]  # type: ignore[valid-type]
-    point: str | None = None
-    direction: Literal["x", "y", "z"] | None = None
+    """A performance index of a design (docs/physics.md, 7)."""
+
+    metric: Literal[METRICS] = Field(  # type: ignore[valid-type]
+        description="tra_index (-), chassis_ke_rms (J), point_accel_db (dB re 1 m/s²), bounce_hz (Hz), "
+                    "max_mount_deflection (m), max_rotation_deg (°).")
+    point: str | None = Field(None, description="For point_accel_db only: the name of a response point of the "
+                                                "system's points[].")
+    direction: Literal["x", "y", "z"] | None = Field(
+        None, description="For point_accel_db only: the global axis of the acceleration.")
 
     @model_validator(mode="after")
     def _point_metric(self) -> "Metric":
@@ -112,13 +144,19 @@ class Metric(_Model):
 
 
 class Objective(Metric):
-    stats: Annotated[list[Stat], Field(min_length=1, max_length=2)] = ["mean", "std"]
+    """A metric whose statistics over the samples are minimised."""
+
+    stats: Annotated[list[Stat], Field(min_length=1, max_length=2)] = Field(
+        ["mean", "std"], description="Which statistics become objectives: 'mean' (MEAN, the sample mean) and/or "
+                                     "'std' (STDV, the sample standard deviation, ddof = 1).")
 
 
 class Constraint(Metric):
-    stat: Stat = "mean"
-    min: Num | None = None
-    max: Num | None = None
+    """A bound on one statistic of a metric; give min, max or both."""
+
+    stat: Stat = Field("mean", description="The statistic bounded: 'mean' or 'std'.")
+    min: Num | None = Field(None, description="Lower bound of the statistic, in the metric's unit.")
+    max: Num | None = Field(None, description="Upper bound of the statistic, in the metric's unit.")
 
     @model_validator(mode="after")
     def _bounds(self) -> "Constraint":
@@ -130,22 +168,36 @@ class Constraint(Metric):
 
 
 class Settings(_Model):
-    tra_frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.5
+    """Evaluation settings shared by every design of the study."""
+
+    tra_frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = Field(
+        10.5, description="f_TRA (Hz): the frequency at which the TRA decoupling index is taken.")
     sweep_rpm: tuple[Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)], Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
-                     Annotated[Integer, Field(ge=2, le=MAX_SWEEP_POINTS)]] = (600.0, 1200.0, 61)
-    order: Literal[2] = 2
-    reevaluation_samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = 200
+                     Annotated[Integer, Field(ge=2, le=MAX_SWEEP_POINTS)]] = Field(
+        (600.0, 1200.0, 61), description="[first rpm, last rpm, points]: the engine-speed sweep of chassis_ke_rms.")
+    order: Literal[2] = Field(2, description="Engine order of the excitation; only 2 (an in-line four).")
+    reevaluation_samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = Field(
+        200, description="Fresh samples on which the final Pareto designs are re-evaluated.")
 
 
 class Algorithm(_Model):
-    name: Literal["nsga2", "nsga3", "agemoea", "smsemoa"] = "nsga2"
-    population: Annotated[Integer, Field(ge=4, le=MAX_POPULATION)] = 100
-    generations: Annotated[Integer, Field(ge=1, le=MAX_GENERATIONS)] = 10
-    seed: Annotated[Integer, Field(ge=0, le=2**32 - 1)] = 1
+    """The optimiser and its budget."""
+
+    name: Literal["nsga2", "nsga3", "agemoea", "smsemoa"] = Field("nsga2", description="The pymoo algorithm.")
+    population: Annotated[Integer, Field(ge=4, le=MAX_POPULATION)] = Field(
+        100, description="Designs per generation.")
+    generations: Annotated[Integer, Field(ge=1, le=MAX_GENERATIONS)] = Field(
+        10, description="Generations, the initial one included.")
+    seed: Annotated[Integer, Field(ge=0, le=2**32 - 1)] = Field(
+        1, description="Seed of the run: the same seed gives the same front, also after a resume.")
     # > 1: mate this many times the offspring and evaluate the best by a surrogate (solver/prescreen.py)
-    prescreen: Annotated[Integer, Field(ge=1, le=50)] = 1
+    prescreen: Annotated[Integer, Field(ge=1, le=50)] = Field(
+        1, description="NSGA-II only: mate this many times the offspring and evaluate those a k-NN surrogate "
+                       "prefers; 1 = off.")
     # > 0: offspring from this many generations of NSGA-II on quadratic surrogates (solver/surrogate.py)
-    surrogate_generations: Annotated[Integer, Field(ge=0, le=200)] = 0
+    surrogate_generations: Annotated[Integer, Field(ge=0, le=200)] = Field(
+        0, description="NSGA-II only, not with prescreen: take the offspring from this many generations of "
+                       "NSGA-II on quadratic response surfaces; 0 = off.")
 
     @property
     def label(self) -> str:
@@ -169,16 +221,23 @@ class Algorithm(_Model):
 
 
 class StudySpec(_Model):
-    format: Literal["mountopt.study/1"]
-    name: Annotated[str, Field(min_length=1, max_length=200)]
-    notes: str | None = None
-    system: SystemReference
-    design_variables: Annotated[list[DesignVariable], Field(min_length=1, max_length=1000)]
-    uncertainty: Uncertainty = Uncertainty()
-    objectives: Annotated[list[Objective], Field(min_length=1, max_length=32)]
-    constraints: Annotated[list[Constraint], Field(max_length=64)] = []
-    settings: Settings = Settings()
-    algorithm: Algorithm = Algorithm()
+    """A study file, ``"format": "mountopt.study/1"`` (docs/study-file.md)."""
+
+    format: Literal["mountopt.study/1"] = Field(description="The file format and its version.")
+    name: Annotated[str, Field(min_length=1, max_length=200)] = Field(description="The study's name, as listed.")
+    notes: str | None = Field(None, description="Free text, kept with the study.")
+    system: SystemReference = Field(
+        description="The system: a mountopt.system/1 document inline, or the file name of one (beside the study "
+                    "file, or a shipped example).")
+    design_variables: Annotated[list[DesignVariable], Field(min_length=1, max_length=1000)] = Field(
+        description="The parameters the optimiser varies, each once.")
+    uncertainty: Uncertainty = Field(Uncertainty(), description="The scatter each design is evaluated under.")
+    objectives: Annotated[list[Objective], Field(min_length=1, max_length=32)] = Field(
+        description="The metrics whose statistics are minimised.")
+    constraints: Annotated[list[Constraint], Field(max_length=64)] = Field(
+        [], description="Bounds on statistics of metrics.")
+    settings: Settings = Field(Settings(), description="Evaluation settings.")
+    algorithm: Algorithm = Field(Algorithm(), description="The optimiser and its budget.")
 
 
 @dataclass
