@@ -52,7 +52,7 @@ class EvaluationSettings:
 # Plausibility limits of a static working point. They give warnings, not constraints: a study
 # constrains max_mount_deflection itself, and these only say that a number lies outside the model.
 #
-# The statics use the linearised rigid-body map u + θ × r (DESIGN.md "Point map": small
+# The statics use the linearised rigid-body map u + θ × r (docs/design.md "Conventions", point map: small
 # rotations). The exact map of a rotation by θ about one axis is R(θ)r − r: the linear map
 # replaces sin θ by θ and drops the (1 − cos θ)|r| term. At 10° sin θ ≈ θ is off by 0.5 %
 # (θ/sin θ − 1 = 0.51 %) and the dropped term is θ/2 ≈ 9 % of the first-order displacement
@@ -173,7 +173,7 @@ def plausibility_warnings(batch: SystemBatch, ev: Evaluation, item: int = 0) -> 
 
 
 def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> Evaluation:
-    """Evaluate every system of the batch (DESIGN.md physics 1–7)."""
+    """Evaluate every system of the batch (docs/physics.md, 1–7)."""
     body_maps = batch.mount_maps()  # built once: statics, modes and sweep all use them
     d_p = body_maps[0]
     cases, idle = load_cases_and_idle(batch, d_p)

@@ -2,7 +2,7 @@
 
 Notes
 -----
-DESIGN.md, physics 6. At engine speed rpm, ``Ω = 2π·rpm/60`` and the order-2 circular
+docs/physics.md, 6. At engine speed rpm, ``Ω = 2π·rpm/60`` and the order-2 circular
 frequency is ``ω = 2Ω``. The shaking force acts along ``cylinder_axis`` at ``engine.centre``
 with amplitude ``4·m_rec·r·λ·Ω²`` and phase 0. The roll torque about the crank axis is
 ``T_gas·e^{iφ} − 2·m_rec·r²·Ω²`` (the inertia torque opposes the gas torque). Phasors follow

@@ -2,7 +2,7 @@
 
 Notes
 -----
-DESIGN.md, physics 4. Solve ``K φ = λ M φ`` with ``K = Σ D_pᵀ diag(β k_t) D_p`` at the idle
+docs/physics.md, 4. Solve ``K φ = λ M φ`` with ``K = Σ D_pᵀ diag(β k_t) D_p`` at the idle
 working point. With ``M = L Lᵀ`` (Cholesky), ``A = L⁻¹ K L⁻ᵀ`` is symmetric and
 ``φ = L⁻ᵀ y`` for its orthonormal eigenvectors y, so ``φᵀ M φ = I``. The kinetic-energy
 fraction of coordinate k in mode r is ``φ_kr (M φ_r)_k / (φ_rᵀ M φ_r)``; each column sums

@@ -2,7 +2,7 @@
 
 Notes
 -----
-Per local axis (DESIGN.md, physics 1)::
+Per local axis (docs/physics.md, 1)::
 
     f(l)  = k0·l + a·sign(l)·|l|ⁿ,   a = (fmax − k0·lmax) / lmaxⁿ
     k_t(l) = k0 + n·a·|l|ⁿ⁻¹
@@ -113,7 +113,7 @@ def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray)
     mount axis uses its lab curves ``K(ω) + iωC(ω)`` in place of the rubber term. A fractional
     Zener law multiplies the rubber term by ``Z(f)/|Z(f_ref)|`` instead of the power law.
     :func:`mount_gains` puts a bracket in series. Without effects or fits this is ``β k_t (1 + iη)``
-    (DESIGN.md physics 3).
+    (docs/physics.md, 3).
     """
     f = (omega / (2 * np.pi))[:, :, None, None]
     w = omega[:, :, None, None]

@@ -2,7 +2,7 @@
 
 Notes
 -----
-DESIGN.md, physics 6–7::
+docs/physics.md, 6–7::
 
     Z(ω) = Σ_mounts Bᵀ R diag(β k_t (1 + iη)) Rᵀ B + Σ_corners Tᵀ (K + iωC) T
            − ω² blkdiag(M_p, M_c),        B = [T_p | −T_c]

@@ -2,7 +2,7 @@
 
 Notes
 -----
-DESIGN.md, physics 2. The load on the powertrain for a load case is
+docs/physics.md, 2. The load on the powertrain for a load case is
 ``F = M_p[:, :3] · (−g (accel_g + e_z))`` plus the crank torque ``τ e_crank`` on the
 rotations; M_p is the (perturbed) mass matrix, so added point masses load the mounts too.
 Newton's method runs to 1e-12 m on the largest change of a deflection.

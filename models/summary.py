@@ -13,7 +13,7 @@ _AXES = ("x", "y", "z")
 
 
 def evaluation_dict(batch: SystemBatch, ev: Evaluation, item: int = 0) -> dict[str, Any]:
-    """Summary of batch item ``item`` with SI values (see DESIGN.md for the definitions)."""
+    """Summary of batch item ``item`` with SI values (docs/physics.md defines them)."""
     names = batch.names
     kinds = mount_kinds(batch)
     modes = ev.modes

@@ -314,7 +314,7 @@ def _unique_names(items: list, field: str) -> list:
     return items
 
 
-#: ``"softening": true`` on a mount: fmax < k0*lmax is meant (DESIGN.md: refused "when a
+#: ``"softening": true`` on a mount: fmax < k0*lmax is meant (docs/design.md, "Validation of input": refused "when a
 #: softening curve was not meant"); its tangent falls with deflection, and a working point
 #: past the peak has no equilibrium, which the physical checks then report.
 SofteningMeant = Annotated[bool, Field(strict=True, description="fmax < k0*lmax is meant: a softening law")]

@@ -2,7 +2,7 @@
 
 Notes
 -----
-DESIGN.md, physics 5. The TRA direction is ``θ = J⁻¹ e_crank``, normalised, through the CG,
+docs/physics.md, 5. The TRA direction is ``θ = J⁻¹ e_crank``, normalised, through the CG,
 and the decoupling index is ``‖(K − ω_t² M) q‖₂ / ‖ω_t² M q‖₂`` with ``q = [0, 0, 0, θ]``
 in coordinates at the CG: zero exactly when the TRA is a mode at f_TRA.
 

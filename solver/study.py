@@ -83,7 +83,7 @@ class UncertainParameter(_Model):
     std: Annotated[Num, Field(ge=0)] | None = Field(
         None, description="Absolute standard deviation, in the unit of the matched parameters (m for positions).")
     relative_std: Annotated[Num, Field(ge=0, le=1)] | None = Field(
-        None, description="Standard deviation as a fraction of each matched parameter's nominal value (0.05 = 5 %).")
+        None, description="Standard deviation as a fraction of each matched parameter's value in the design (0.05 = 5 %).")
 
     @model_validator(mode="after")
     def _one_spread(self) -> "UncertainParameter":

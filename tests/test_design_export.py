@@ -130,7 +130,7 @@ def test_mountopt_evaluate_reads_the_downloaded_file(finished, tmp_path):
 
 def test_a_softening_design_is_written_with_its_law_marked_as_meant(finished):
     """A study may search fmax < k0·lmax (a softening law); the file says it is meant
-    (``"softening": true``, DESIGN.md: refused only "when a softening curve was not meant")."""
+    (``"softening": true``, docs/design.md: refused only "when a softening curve was not meant")."""
     client, sid = finished
     record = client.get(f"/api/studies/{sid}/generations?offset=0&limit=1").json()[0]["record"]
     paths = client.get(f"/api/studies/{sid}").json()["variable_paths"]

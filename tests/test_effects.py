@@ -40,7 +40,7 @@ def run(data):
 
 def masses_and_shaking_force(data, ev):
     """Powertrain and chassis mass (kg), ω = 2Ω (rad/s) and the order-2 shaking force
-    ``4 m_rec r λ Ω²`` (N) over the sweep (DESIGN.md physics 6)."""
+    ``4 m_rec r λ Ω²`` (N) over the sweep (docs/physics.md, 6)."""
     e = data["engine"]
     crank = 2 * np.pi * ev.sweep_rpm / 60
     force = 4 * e["reciprocating_mass"] * e["crank_radius"] * e["rod_ratio"] * crank**2

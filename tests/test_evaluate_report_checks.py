@@ -45,7 +45,7 @@ def huge_torque() -> dict:
 
 def axial_deflection(data: dict, q: np.ndarray, mount: dict) -> float:
     """The rod's axial deflection from the powertrain displacement q = [u, θ] at the CG, the
-    chassis fixed: axis · (u + θ × (p − cg)) (DESIGN.md point map and force law)."""
+    chassis fixed: axis · (u + θ × (p − cg)) (docs/physics.md, Conventions and 1)."""
     axis = np.asarray(mount["axis"], dtype=float)
     r = np.asarray(mount["position"], dtype=float) - np.asarray(data["powertrain"]["cg"], dtype=float)
     return float(axis @ (q[:3] + np.cross(q[3:], r)) / np.linalg.norm(axis))

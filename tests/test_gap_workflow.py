@@ -173,7 +173,7 @@ def _rigid_basis(positions):
 def test_rigid_share_of_a_body_mode_shape():
     """Least-squares projection of x, y, z participations on the rigid chassis motions
     u + θ × r at the mounts and chassis points of the example (positions from
-    examples/fwd-diesel-i4.json); the basis is written out here (DESIGN.md point map)."""
+    examples/fwd-diesel-i4.json); the basis is written out here (docs/physics.md, Conventions)."""
     from solver.gap.deformation import measured_chassis_locations, rigid_fraction
 
     where = measured_chassis_locations(parse_system(SYSTEM))

@@ -51,7 +51,7 @@ def run(data):
 
 def test_point_mass_on_one_linear_mount():
     # Single-DOF oscillator: f = sqrt(k/m)/2π (any vibrations text, e.g. Rao, Mechanical
-    # Vibrations, eq. 2.15); the dynamic stiffness is β·k0 (DESIGN.md physics 3).
+    # Vibrations, eq. 2.15); the dynamic stiffness is β·k0 (docs/physics.md, 3).
     m, k, beta = 120.0, np.array([9.0e4, 1.6e5, 2.5e5]), 1.2
     data = symmetric_system(m=m)
     data["mounts"] = [_rubber("ONE", (0.0, 0.0, 0.0), k, beta=beta)]
@@ -66,7 +66,7 @@ def test_point_mass_on_one_linear_mount():
 
 def test_symmetric_layout_decouples_with_analytic_frequencies():
     # Four mounts at (±a, ±b, 0): K = diag(4kx, 4ky, 4kz, 4kz b², 4kz a², 4(kx b² + ky a²))
-    # from the point map u = θ × r (DESIGN.md conventions); f = sqrt(K_ii/M_ii)/2π.
+    # from the point map u = θ × r (docs/physics.md, Conventions); f = sqrt(K_ii/M_ii)/2π.
     m, J, (kx, ky, kz), a, b, beta = 150.0, (4.0, 6.0, 8.0), (1.0e5, 1.4e5, 2.0e5), 0.3, 0.2, 1.3
     _, ev = run(symmetric_system(m, J, (kx, ky, kz), a, b, beta))
     stiff = beta * np.array([4 * kx, 4 * ky, 4 * kz, 4 * kz * b**2, 4 * kz * a**2, 4 * (kx * b**2 + ky * a**2)])
@@ -79,7 +79,7 @@ def test_symmetric_layout_decouples_with_analytic_frequencies():
 
 
 def test_tra_of_diagonal_and_full_inertia_against_inverse_times_crank_axis():
-    # θ = J⁻¹ e (DESIGN.md physics 5). Diagonal: θ ∝ (e_x/Jxx, e_y/Jyy, e_z/Jzz). Full: the
+    # θ = J⁻¹ e (docs/physics.md, 5). Diagonal: θ ∝ (e_x/Jxx, e_y/Jyy, e_z/Jzz). Full: the
     # inverse by the adjugate (Cramer's rule), written out here independently of numpy.
     e = np.array([0.2, 1.0, -0.1]) / np.linalg.norm([0.2, 1.0, -0.1])
     diag = np.diag([5.0, 3.0, 7.0])
@@ -103,7 +103,7 @@ def test_tra_of_diagonal_and_full_inertia_against_inverse_times_crank_axis():
 def test_tra_and_index_do_not_depend_on_where_the_coordinates_are():
     # A scatter point mass or a cg_offset moves the CG to c while the coordinates stay at the
     # nominal one. The same body and mounts written about a point p = −c (the CG at c from
-    # there) must give the TRA and the index of DESIGN.md physics 5 written at the CG. The
+    # there) must give the TRA and the index of docs/physics.md, 5, written at the CG. The
     # change of coordinates, independently of the code: a point moves by T(c)·q_p there, so
     # q_cg = T_c q_p with T_c = [[I, −skew(c)], [0, I]], and M_p = T_cᵀ M_cg T_c (K alike).
     rng = np.random.default_rng(7)
@@ -153,7 +153,7 @@ def test_tra_index_is_zero_when_the_tra_is_a_mode_at_f_tra():
 
 def test_linear_law_static_deflection_is_mg_over_k():
     # Linear law (fmax = k0·lmax): 4 kz uz = −m g; braking at −0.8 g adds the d'Alembert
-    # load +0.8 m g along x, so 4 kx ux = 0.8 m g (DESIGN.md physics 2).
+    # load +0.8 m g along x, so 4 kx ux = 0.8 m g (docs/physics.md, 2).
     m, (kx, ky, kz) = 150.0, (1.0e5, 1.4e5, 2.0e5)
     data = symmetric_system(m=m, k=(kx, ky, kz))
     data["load_cases"] = [{"name": "static", "torque": 0.0, "accel_g": [0, 0, 0]},
@@ -168,7 +168,7 @@ def test_linear_law_static_deflection_is_mg_over_k():
 
 def test_cubic_law_against_a_hand_solved_static_point():
     # Choose the answer l* = 5 mm, then the mass that makes it the equilibrium:
-    # 4 (k0 l* + a l*³) = m g with a = (fmax − k0 lmax)/lmax³ (DESIGN.md physics 1).
+    # 4 (k0 l* + a l*³) = m g with a = (fmax − k0 lmax)/lmax³ (docs/physics.md, 1).
     k0, lmax, fmax, l_star = 1.0e5, 0.008, 2400.0, 0.005
     a = (fmax - k0 * lmax) / lmax**3
     m = 4 * (k0 * l_star + a * l_star**3) / GRAVITY
@@ -186,7 +186,7 @@ def test_12dof_response_reduces_to_a_two_dof_closed_form():
     # Both CGs at the origin, mounts at (±a, ±b, 0), corners at (±c, ±d, 0), force along z
     # at the CG: vertical motion decouples into the 2-DOF system
     #   [K1 − ω²m1, −K1; −K1, K1 + K2 + iωC2 − ω²m2] [X1; X2] = [F; 0]
-    # with K1 = 4βkz(1 + i tanφ), K2 = 4kz_s, C2 = 4cz_s, F = 4 m r λ Ω² (DESIGN.md 6), solved
+    # with K1 = 4βkz(1 + i tanφ), K2 = 4kz_s, C2 = 4cz_s, F = 4 m r λ Ω² (docs/physics.md, 6), solved
     # here by Cramer's rule.
     beta, loss, kz = 1.3, 6.0, 2.0e5
     data = symmetric_system(beta=beta, loss=loss)
@@ -214,7 +214,7 @@ def test_12dof_response_reduces_to_a_two_dof_closed_form():
 
 
 def test_energy_columns_sum_to_one_also_with_coupled_mass():
-    # Σ_k φ_kr (Mφ_r)_k = φ_rᵀ M φ_r by definition (DESIGN.md physics 4), for any M.
+    # Σ_k φ_kr (Mφ_r)_k = φ_rᵀ M φ_r by definition (docs/physics.md, 4), for any M.
     spec = parse_system(example_system())
     layout = ParameterLayout.from_spec(spec)
     batch = layout.assemble(layout.matrix(3))

@@ -1,7 +1,7 @@
 """Cross-check the project's `mountopt evaluate --json` against the independent reference.
 
 The reference (tests/reference/design_md.py) is a plain per-design implementation of
-DESIGN.md physics definitions 1-7 that shares no code with `models`, `solver` or `app`.  For the
+the physics definitions 1-7 of docs/physics.md that shares no code with `models`, `solver` or `app`.  For the
 shipped example and every system in tests/data/systems/ the CLI is run as a subprocess and each
 reported quantity is compared with the reference within the tolerances below.
 """

@@ -130,7 +130,7 @@ def test_single_hardening_mount_static_deflection_and_tangent_mode():
     # Derivation: same point-like system, but fmax > k0 lmax so a = (fmax - k0 lmax)/lmax^3 > 0.
     # Vertical equilibrium: k0 |l| + a |l|^3 = m g (l < 0), a depressed cubic with a single real
     # root solved here with numpy.roots.  The idle tangent is k_t = k0 + 3 a l^2, so the bounce
-    # frequency is sqrt(beta k_t / m) / (2 pi) (DESIGN.md 1, 3, 4).
+    # frequency is sqrt(beta k_t / m) / (2 pi) (docs/physics.md, 1, 3, 4).
     m, k0z, lmax, fmaxz, beta = 150.0, 1.0e5, 0.01, 2.5e3, 1.25
     k = (2.0e5, 3.0e5, k0z)
     fmax = (k[0] * lmax, k[1] * lmax, fmaxz)
@@ -191,10 +191,10 @@ def test_vertical_two_dof_forced_response():
     # Derivation: point-like powertrain and chassis share the point P, with one mount and one
     # suspension corner at P, so every T is [I | 0] and the z direction decouples:
     #   [kd - w^2 m_p, -kd; -kd, kd + kc + i w c - w^2 m_c] [Xp; Xc] = [F; 0],
-    # kd = beta kz (1 + i tan(phi)) (DESIGN.md 3, 6), F = 4 m_rec r lambda Omega^2 along z at P.
+    # kd = beta kz (1 + i tan(phi)) (docs/physics.md, 3, 6), F = 4 m_rec r lambda Omega^2 along z at P.
     # Eliminating Xp: Xc = kd F / ((kd - w^2 m_p)(kd + kc + i w c - w^2 m_c) - kd^2).
     # The crank torque only turns the powertrain (no rotational stiffness at P), so the chassis
-    # moves in z only: chassis_ke = 1/2 w^2 m_c |Xc|^2 (DESIGN.md 7) and the point accel at P is
+    # moves in z only: chassis_ke = 1/2 w^2 m_c |Xc|^2 (docs/physics.md, 7) and the point accel at P is
     # a_z = w^2 |Xc|, accel_db = 20 log10(w^2 |Xc|).
     m_p, m_c, kz, beta, phi_deg, kc, cc = 100.0, 1000.0, 4.0e5, 1.3, 6.0, 5.0e4, 1.5e3
     system = _point_system(
@@ -228,8 +228,8 @@ def test_vertical_two_dof_forced_response():
 @pytest.mark.parametrize("path", SYSTEM_FILES, ids=os.path.basename)
 def test_shipped_and_variant_systems_are_consistent(path):
     # Derivation: sum_k phi_kr (M phi_r)_k = phi_r^T M phi_r, so every energy-fraction column sums
-    # to exactly 1 (DESIGN.md 4).  theta = J^-1 e_c with J positive definite gives
-    # e_c . theta = e_c^T J^-1 e_c > 0 (DESIGN.md 5).  The sweep is 600..1200 rpm in 61 points.
+    # to exactly 1 (docs/physics.md, 4).  theta = J^-1 e_c with J positive definite gives
+    # e_c . theta = e_c^T J^-1 e_c > 0 (docs/physics.md, 5).  The sweep is 600..1200 rpm in 61 points.
     with open(path) as fh:
         system = json.load(fh)
     res = reference_evaluate(system)

@@ -1,7 +1,7 @@
 """Robust solver: reproducibility, resume, common random numbers, sampling, fronts.
 
-References: the MORDO method of Courteille et al. (seed paper 003, DESIGN.md "Robust
-evaluation"); Kolmogorov-Smirnov marginals of Latin hypercube samples (McKay, Beckman and
+References: the MORDO method of Courteille et al. (docs/physics.md, "Robust
+evaluation (studies)"); Kolmogorov-Smirnov marginals of Latin hypercube samples (McKay, Beckman and
 Conover 1979: each LHS marginal is exactly stratified, hence uniform).
 """
 from __future__ import annotations
@@ -280,7 +280,7 @@ def test_bounds_and_scatter_outside_the_physical_domain_are_refused():
 
 def test_bounds_that_make_a_design_no_valid_system_are_refused():
     """A mount or engine parameter searched beyond its file rule (k0 > 0, loss angle < 90°,
-    idle_rpm > 0: DESIGN.md, system file) ran, and such designs came out as feasible Pareto
+    idle_rpm > 0: docs/system-file.md) ran, and such designs came out as feasible Pareto
     designs whose system file export then failed; each bound is read as a system file."""
     data = small_study()
     n = len(data["design_variables"])

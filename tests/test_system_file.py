@@ -88,7 +88,7 @@ def test_rubber_n_as_list(example):
     assert spec.mounts[0].n == (1.0, 2.5, 3.0)
 
 
-# ---------------------------------------------------------------- DESIGN.md cases
+# ---------------------------------------------------------------- docs/design.md cases
 
 
 def test_negative_mass(example):
@@ -156,9 +156,9 @@ def test_softening_rubber(example):
 
 
 def test_a_meant_softening_law_is_accepted_and_evaluated(example):
-    # DESIGN.md refuses fmax < k0*lmax "when a softening curve was not meant": the flag says it is.
+    # docs/design.md refuses fmax < k0*lmax "when a softening curve was not meant": the flag says it is.
     # The tangent of f(l) = k0 l + a sign(l)|l|^n, a = (fmax - k0 lmax)/lmax^n < 0, is
-    # k_t = k0 + n a |l|^(n-1), which the static solution must show (DESIGN.md physics 1).
+    # k_t = k0 + n a |l|^(n-1), which the static solution must show (docs/physics.md, 1).
     data = edited(example, lambda d: d["mounts"][0].update(softening=True) or d["mounts"][0]["fmax"].__setitem__(2, 1000.0))
     spec = parse_system(data)
     assert spec.mounts[0].softening is True

@@ -1,5 +1,5 @@
 """The candidate effects: every library effect type × plausible targets, with bounded
-parameters and sensible starts (DESIGN.md ``effects[]``; models/system.py docstrings).
+parameters and sensible starts (docs/system-file.md ``effects[]``; models/system.py docstrings).
 
 Each candidate is an ``effects[]`` entry template plus the parameters the fit varies (their
 layout keys inside the entry, bounds, log or linear scale) and one or more start vectors.

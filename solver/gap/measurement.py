@@ -1,4 +1,4 @@
-"""The measured-data file, ``"format": "mountopt.measurement/1"`` (DESIGN.md).
+"""The measured-data file, ``"format": "mountopt.measurement/1"`` (docs/measurement-file.md).
 
 A measurement holds the tested ``system`` (inline, or a file name resolved beside the
 measurement file, then in ``examples/``), a ``sweep`` (``order`` 2 and ``rpm[]``) and

@@ -1,4 +1,4 @@
-"""The model-gap run: localise, name, add, re-run (DESIGN.md model-gap workflow).
+"""The model-gap run: localise, name, add, re-run (docs/model-gap.md).
 
 Verdicts
 --------

@@ -1,10 +1,10 @@
-"""Independent, per-design reference implementation of DESIGN.md physics definitions 1-7.
+"""Independent, per-design reference implementation of docs/physics.md definitions 1-7.
 
 This module is deliberately plain: loops over mounts and frequencies, small dense matrices,
 one design at a time.  It must NOT import anything from the project packages ``models``,
 ``solver`` or ``app``; it exists to cross-check their vectorised physics.
 
-Conventions (DESIGN.md, "Conventions"):
+Conventions (docs/physics.md, "Conventions"):
 
 * ISO 8855 axes (x forward, y left, z up), SI units, frequencies in Hz at the interface.
 * Each rigid body has generalised coordinates ``q = [ux, uy, uz, rx, ry, rz]`` at its own
@@ -14,7 +14,7 @@ Conventions (DESIGN.md, "Conventions"):
   ``T(r) = [I3 | -skew(r)]`` (shape 3x6).
 * Body mass matrix ``blkdiag(m I3, J)`` with J the full inertia tensor about the CG.
 
-Physics (DESIGN.md, "Physics definitions" 1-7):
+Physics (docs/physics.md, 1-7):
 
 1. Mount force law per local axis: ``f(l) = k0 l + a sign(l)|l|^n``,
    ``a = (fmax - k0 lmax)/lmax^n``; tangent ``k_t = k0 + n a |l|^(n-1)``.
@@ -40,7 +40,7 @@ G = 9.80665  # m/s^2, standard gravity
 E_Z = np.array([0.0, 0.0, 1.0])
 AXES = ("x", "y", "z")
 
-STEP_TOL_M = 1e-12  # Newton step tolerance (DESIGN.md 2: "Newton ... to 1e-12 m")
+STEP_TOL_M = 1e-12  # Newton step tolerance (docs/physics.md, 2: "to 1e-12 m")
 RESIDUAL_TOL_N = 1e-9  # equilibrium residual that counts as converged
 
 
@@ -131,7 +131,7 @@ class Mount:
             w = unit(spec["axes"]["w"])
             if abs(float(u @ w)) > 1e-6:
                 raise ValueError(f"mount {self.name}: u and w are not perpendicular")
-            v = np.cross(w, u)  # DESIGN.md: v = w x u
+            v = np.cross(w, u)  # docs/physics.md, 1: v = w x u
             self.R = np.column_stack([u, v, w])
             self.R_report = self.R
             count = 3
@@ -362,7 +362,7 @@ def _db(magnitude: float) -> float:
 
 
 def reference_evaluate(system: dict, tra_frequency_hz: float = 10.5, sweep_rpm=(600.0, 1200.0, 61)) -> dict:
-    """Evaluate one system dict (json.load of a ``mountopt.system/1`` file) per DESIGN.md 1-7.
+    """Evaluate one system dict (json.load of a ``mountopt.system/1`` file) per docs/physics.md 1-7.
 
     Returns nested dicts shaped like ``mountopt evaluate --json``:
     ``modes.{frequencies_hz (6,) Hz, energy_fraction (6x6) rows x,y,z,rx,ry,rz cols modes,
@@ -372,7 +372,7 @@ def reference_evaluate(system: dict, tra_frequency_hz: float = 10.5, sweep_rpm=(
     ``max_mount_deflection_m`` m and ``max_rotation_deg`` deg.
     """
     if system.get("effects"):
-        raise NotImplementedError("the reference implements DESIGN.md 1-7 only, without effects[]")
+        raise NotImplementedError("the reference implements docs/physics.md 1-7 only, without effects[]")
     pt = system["powertrain"]
     ch = system["chassis"]
     cg_p = np.asarray(pt["cg"], dtype=float)

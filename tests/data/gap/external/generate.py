@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Outside-lab measurement generator for the mountopt model-gap workflow.
 
-Written independently of the mountopt implementation, from ../../../../../shared/DESIGN.md
-("Physics definitions" 1-6 and "Measured-data file") only. numpy only, deterministic.
+Written independently of the mountopt implementation, from the design spec
+(docs/physics.md 1-6 and docs/measurement-file.md) only. numpy only, deterministic.
 
 Run from /work/main:
     .venv/bin/python tests/data/gap/external/generate.py
@@ -12,7 +12,7 @@ examples/fwd-diesel-i4.json, ``B-*.json`` on b-segment-petrol-i4.json in this fo
 ``truth.json`` (the hidden effects, in this lab's terms and, where comparable, in the
 library's terms).
 
-Forward model (per DESIGN.md): rigid powertrain (q_p, 6 DOF at its nominal CG) and rigid
+Forward model (per docs/physics.md): rigid powertrain (q_p, 6 DOF at its nominal CG) and rigid
 chassis (q_c, 6 DOF), plus the extra degrees of freedom the hidden effects need (fluid mass,
 bracket node, body-mode coordinate, absorber masses, ...).  Working point by Newton on the
 nonlinear mount law with the chassis fixed (weight + idle mean torque), tangent stiffness,
@@ -128,7 +128,7 @@ class System:
 
 
 # ------------------------------------------------------------------------------------------
-# Working point (DESIGN.md 1-3)
+# Working point (docs/physics.md 1-3)
 # ------------------------------------------------------------------------------------------
 
 def working_point(sysm: System, Mp, torque, springs=()):
