@@ -344,10 +344,10 @@ class Powertrain(_Model):
     torque turns about it by the right-hand rule).
     """
 
-    mass: Positive
-    cg: Position
-    inertia: Inertia
-    crank_axis: Direction
+    mass: Positive = Field(description="Powertrain mass, kg (> 0).")
+    cg: Position = Field(description="Centre of gravity [x, y, z], m, global axes (ISO 8855); the body's coordinates are taken here.")
+    inertia: Inertia = Field(description="Inertia tensor about the CG, 3x3 kg*m^2, tensor off-diagonals (J_xy = -∫xy dm); symmetric, positive definite.")
+    crank_axis: Direction = Field(description="Direction of the crank torque (any non-zero length); a positive torque turns about it by the right-hand rule.")
 
     def unit_crank_axis(self) -> np.ndarray:
         """The crank axis as a unit vector, shape (3,)."""
@@ -358,9 +358,9 @@ class Powertrain(_Model):
 class Chassis(_Model):
     """The chassis (body) rigid body: ``mass`` in kg, ``cg`` in m, ``inertia`` in kg*m^2."""
 
-    mass: Positive
-    cg: Position
-    inertia: Inertia
+    mass: Positive = Field(description="Chassis mass, kg (> 0).")
+    cg: Position = Field(description="Centre of gravity [x, y, z], m, global axes; the body's coordinates are taken here.")
+    inertia: Inertia = Field(description="Inertia tensor about the CG, 3x3 kg*m^2, tensor off-diagonals; symmetric, positive definite.")
 
 
 # --------------------------------------------------------------------------------------------
@@ -374,8 +374,8 @@ class LocalAxes(_Model):
     Lengths do not matter; the two must be perpendicular (|u_hat . w_hat| < 1e-6).
     """
 
-    u: Direction
-    w: Direction
+    u: Direction = Field(description="Local u axis in global coordinates (any non-zero length).")
+    w: Direction = Field(description="Local w axis in global coordinates, perpendicular to u; v = w x u.")
 
     @model_validator(mode="after")
     def _perpendicular(self) -> LocalAxes:
@@ -405,16 +405,16 @@ class RubberMount(_Model):
     in degrees (hysteretic damping, ``eta = tan(loss angle)``).
     """
 
-    name: Name
-    kind: Literal["rubber"]
-    position: Position
-    axes: LocalAxes
-    k0: PositiveVec3
-    lmax: PositiveVec3
-    fmax: PositiveVec3
-    n: ExponentVec3
-    beta: Positive
-    loss_angle_deg: LossAngle
+    name: Name = Field(description="The mount's name, unique among the mounts (used in paths such as mounts.LHM.k0[2]).")
+    kind: Literal["rubber"] = Field(description="Mount kind: rubber (three local axes).")
+    position: Position = Field(description="Elastic centre [x, y, z], m, shared by both bodies (unloaded system).")
+    axes: LocalAxes = Field(description="The local axes u and w in global coordinates; v = w x u.")
+    k0: PositiveVec3 = Field(description="Initial stiffness per local axis (u, v, w), N/m (> 0).")
+    lmax: PositiveVec3 = Field(description="Deflection per local axis at which the force is fmax, m (> 0).")
+    fmax: PositiveVec3 = Field(description="Force at lmax per local axis, N (>= k0*lmax unless softening).")
+    n: ExponentVec3 = Field(description="Exponent of the nonlinear term (>= 1); one number applies to all three axes.")
+    beta: Positive = Field(description="Dynamic-to-static stiffness ratio: the dynamic stiffness is beta*k_t (> 0).")
+    loss_angle_deg: LossAngle = Field(description="Loss angle of the hysteretic damping, degrees (0 <= phi < 90); eta = tan(phi).")
     softening: SofteningMeant = False
 
     @model_validator(mode="after")
@@ -452,15 +452,15 @@ class FittedCurve(_Model):
     ``power_law`` ``b1·ω^b2``, ``logarithmic`` ``s1·ln ω + s2``, or ``sigmoid_net``
     ``Σ d1_i/(1 + exp(d2_i ω + d3_i)) + d4`` (at most 6 units)."""
 
-    form: Literal["power_law", "logarithmic", "sigmoid_net"]
-    b1: Num | None = None
-    b2: Num | None = None
-    s1: Num | None = None
-    s2: Num | None = None
-    d1: Annotated[list[Num], Field(max_length=MAX_NET_UNITS)] | None = None
-    d2: Annotated[list[Num], Field(max_length=MAX_NET_UNITS)] | None = None
-    d3: Annotated[list[Num], Field(max_length=MAX_NET_UNITS)] | None = None
-    d4: Num | None = None
+    form: Literal["power_law", "logarithmic", "sigmoid_net"] = Field(description="Curve form: power_law b1*ω^b2, logarithmic s1*ln(ω) + s2, or sigmoid_net Σ d1/(1 + exp(d2 ω + d3)) + d4 (ω in rad/s).")
+    b1: Num | None = Field(None, description="power_law: coefficient b1.")
+    b2: Num | None = Field(None, description="power_law: exponent b2.")
+    s1: Num | None = Field(None, description="logarithmic: slope s1.")
+    s2: Num | None = Field(None, description="logarithmic: offset s2.")
+    d1: Annotated[list[Num], Field(max_length=MAX_NET_UNITS)] | None = Field(None, description="sigmoid_net: output weights (1-6 units).")
+    d2: Annotated[list[Num], Field(max_length=MAX_NET_UNITS)] | None = Field(None, description="sigmoid_net: input weights, s/rad (as many as d1).")
+    d3: Annotated[list[Num], Field(max_length=MAX_NET_UNITS)] | None = Field(None, description="sigmoid_net: biases (as many as d1).")
+    d4: Num | None = Field(None, description="sigmoid_net: output offset.")
 
     @model_validator(mode="after")
     def _parameters(self) -> "FittedCurve":
@@ -478,9 +478,9 @@ class FittedCurve(_Model):
 class FittedAxis(_Model):
     """Measured dynamic stiffness ``K(ω) + iωC(ω)`` of one local axis (K in N/m, C in N·s/m)."""
 
-    axis: Literal["u", "v", "w"]
-    stiffness: FittedCurve
-    damping: FittedCurve
+    axis: Literal["u", "v", "w"] = Field(description="The local axis whose dynamic stiffness is fitted: u, v or w.")
+    stiffness: FittedCurve = Field(description="Fitted dynamic stiffness K(ω), N/m.")
+    damping: FittedCurve = Field(description="Fitted damping C(ω), N*s/m.")
 
 
 #: A rubber mount's local axes, in the order of their index in the mount arrays.
@@ -494,8 +494,8 @@ class FittedMount(RubberMount):
     ``K(ω) + iωC(ω)`` (seed 000), replacing ``β k_t (1 + i tan φ)`` there; the static law
     (k0, lmax, fmax, n) still gives the working points, and the other axes behave as rubber."""
 
-    kind: Literal["fitted"]  # type: ignore[assignment]
-    fits: Annotated[list[FittedAxis], Field(min_length=1, max_length=3)]
+    kind: Literal["fitted"] = Field(description="Mount kind: fitted (a rubber mount with lab-fitted axes).")  # type: ignore[assignment]
+    fits: Annotated[list[FittedAxis], Field(min_length=1, max_length=3)] = Field(description="Lab-fitted curves K(ω) + iωC(ω), one per fitted local axis (1-3, each axis once).")
 
     @model_validator(mode="after")
     def _distinct_axes(self) -> "FittedMount":
@@ -512,16 +512,16 @@ class RodMount(_Model):
     force law as :class:`RubberMount`; ``beta`` and ``loss_angle_deg`` likewise.
     """
 
-    name: Name
-    kind: Literal["rod"]
-    position: Position
-    axis: Direction
-    k0: Positive
-    lmax: Positive
-    fmax: Positive
-    n: Exponent
-    beta: Positive
-    loss_angle_deg: LossAngle
+    name: Name = Field(description="The mount's name, unique among the mounts.")
+    kind: Literal["rod"] = Field(description="Mount kind: rod (a torque rod, stiff only along its axis).")
+    position: Position = Field(description="Elastic centre [x, y, z], m, shared by both bodies (unloaded system).")
+    axis: Direction = Field(description="The rod's axis in global coordinates (any non-zero length).")
+    k0: Positive = Field(description="Initial axial stiffness, N/m (> 0).")
+    lmax: Positive = Field(description="Axial deflection at which the force is fmax, m (> 0).")
+    fmax: Positive = Field(description="Axial force at lmax, N (>= k0*lmax unless softening).")
+    n: Exponent = Field(description="Exponent of the nonlinear term (>= 1).")
+    beta: Positive = Field(description="Dynamic-to-static stiffness ratio (> 0).")
+    loss_angle_deg: LossAngle = Field(description="Loss angle of the hysteretic damping, degrees (0 <= phi < 90).")
     softening: SofteningMeant = False
 
     @model_validator(mode="after")
@@ -553,8 +553,8 @@ class _MountTarget(_Model):
     """An effect on one ``mount``, or on a group of ``mounts`` that share it (one rubber
     compound from one supplier: the same law and the same parameters on every member)."""
 
-    mount: Name | None = None
-    mounts: Annotated[list[Name], Field(min_length=2, max_length=MAX_MOUNTS)] | None = None
+    mount: Name | None = Field(None, description="The one mount the effect acts on (give mount or mounts).")
+    mounts: Annotated[list[Name], Field(min_length=2, max_length=MAX_MOUNTS)] | None = Field(None, description="A group of 2-64 mounts that share the effect: one compound, the same parameters (give mount or mounts).")
 
     @model_validator(mode="after")
     def _one_target(self) -> "_MountTarget":
@@ -585,14 +585,14 @@ class FrequencyStiffening(_MountTarget):
     the mount's (1: the model is right there); the power law adds no loss, the relaxation
     adds its phase to the mount's loss angle."""
 
-    type: Literal["frequency_stiffening"]
-    model: Literal["power_law", "fractional_zener"] = "power_law"
-    exponent: Annotated[Num, Field(ge=0, le=1)] = 0.0
-    reference_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.0
-    scale: Annotated[Num, Field(gt=0, le=100)] = 1.0
-    strength: Annotated[Num, Field(ge=1, le=100)] = 1.0
-    relaxation_hz: Annotated[Num, Field(gt=0, le=1e5)] = 100.0
-    order: Annotated[Num, Field(gt=0, le=1)] = 1.0
+    type: Literal["frequency_stiffening"] = Field(description="Effect type: frequency_stiffening.")
+    model: Literal["power_law", "fractional_zener"] = Field("power_law", description="Frequency law: power_law (magnitude only) or fractional_zener (stiffness and loss angle rise through a relaxation).")
+    exponent: Annotated[Num, Field(ge=0, le=1)] = Field(0.0, description="power_law: k(f) = scale*k*(f/reference_hz)^exponent (0-1).")
+    reference_hz: Annotated[Num, Field(gt=0, le=1000)] = Field(10.0, description="Where the stiffness magnitude is scale times the mount's, Hz.")
+    scale: Annotated[Num, Field(gt=0, le=100)] = Field(1.0, description="Stiffness magnitude at reference_hz over the mount's (1: the model is right there).")
+    strength: Annotated[Num, Field(ge=1, le=100)] = Field(1.0, description="fractional_zener: ratio of the high- to the low-frequency modulus (1-100).")
+    relaxation_hz: Annotated[Num, Field(gt=0, le=1e5)] = Field(100.0, description="fractional_zener: relaxation frequency, Hz.")
+    order: Annotated[Num, Field(gt=0, le=1)] = Field(1.0, description="fractional_zener: order of the fractional derivative (0-1; 1 is the standard linear solid).")
 
 
 class MountStiffnessScale(_MountTarget):
@@ -600,9 +600,9 @@ class MountStiffnessScale(_MountTarget):
     temperature): the dynamic stiffness of ``mount`` (or of each of ``mounts``) on ``axis``
     is multiplied by ``scale``."""
 
-    type: Literal["mount_stiffness_scale"]
-    axis: AxisName = "all"
-    scale: Annotated[Num, Field(gt=0, le=100)]
+    type: Literal["mount_stiffness_scale"] = Field(description="Effect type: mount_stiffness_scale.")
+    axis: AxisName = Field("all", description="Local axis scaled: u, v, w, axial (rods) or all.")
+    scale: Annotated[Num, Field(gt=0, le=100)] = Field(description="Factor on the dynamic stiffness on that axis (> 0, <= 100).")
 
 
 class Damping(_MountTarget):
@@ -611,10 +611,10 @@ class Damping(_MountTarget):
     instead of hysteretic damping (``model: viscous``: the loss grows as f/reference_hz and
     equals the hysteretic one at reference_hz)."""
 
-    type: Literal["damping"]
-    loss_angle_delta_deg: Annotated[Num, Field(gt=-90, lt=90)] = 0.0
-    model: Literal["hysteretic", "viscous"] = "hysteretic"
-    reference_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.0
+    type: Literal["damping"] = Field(description="Effect type: damping.")
+    loss_angle_delta_deg: Annotated[Num, Field(gt=-90, lt=90)] = Field(0.0, description="Added to the mount's loss angle, degrees (-90 to 90).")
+    model: Literal["hysteretic", "viscous"] = Field("hysteretic", description="hysteretic (a loss-angle error) or viscous (the loss grows as f/reference_hz).")
+    reference_hz: Annotated[Num, Field(gt=0, le=1000)] = Field(10.0, description="viscous: where the loss equals the hysteretic one, Hz.")
 
 
 class HydraulicMount(_Model):
@@ -626,14 +626,14 @@ class HydraulicMount(_Model):
     seed paper (its eqs. 1–3, decoupler closed). The fluid resonance is
     ``sqrt((k_c + k_2)/m)/2π``."""
 
-    type: Literal["hydraulic_mount"]
-    mount: Name
-    axis: Literal["u", "v", "w", "axial"] = "w"
-    fluid_mass: Annotated[Num, Field(gt=0, le=1e4)]
-    track_damping: Annotated[Num, Field(ge=0, le=1e7)]
-    chamber_stiffness: Annotated[Num, Field(gt=0, le=1e9)]
-    lower_chamber_stiffness: Annotated[Num, Field(ge=0, le=1e9)] = 0.0
-    chamber_loss_angle_deg: LossAngle = 0.0
+    type: Literal["hydraulic_mount"] = Field(description="Effect type: hydraulic_mount.")
+    mount: Name = Field(description="The mount with the fluid path.")
+    axis: Literal["u", "v", "w", "axial"] = Field("w", description="Local axis of the fluid path: u, v, w or axial.")
+    fluid_mass: Annotated[Num, Field(gt=0, le=1e4)] = Field(description="Effective fluid mass m of the inertia track, kg.")
+    track_damping: Annotated[Num, Field(ge=0, le=1e7)] = Field(description="Inertia-track damping c, N*s/m.")
+    chamber_stiffness: Annotated[Num, Field(gt=0, le=1e9)] = Field(description="Bulge stiffness k_c of the (upper) chamber, N/m.")
+    lower_chamber_stiffness: Annotated[Num, Field(ge=0, le=1e9)] = Field(0.0, description="Stiffness k_2 of the lower chamber, N/m (0: a free bellows).")
+    chamber_loss_angle_deg: LossAngle = Field(0.0, description="Hysteretic loss angle of the chamber stiffness, degrees.")
 
 
 class BracketCompliance(_Model):
@@ -645,12 +645,12 @@ class BracketCompliance(_Model):
     mount's chassis-side point, as without a bracket) or on the ``bracket`` beside the rubber,
     where they also see the bracket's deflection."""
 
-    type: Literal["bracket_compliance"]
-    mount: Name
-    stiffness: Annotated[PositiveVec3, BeforeValidator(_broadcast3)]
-    loss_angle_deg: LossAngle = 0.0
-    mass: Annotated[Num, Field(ge=0, le=1000)] = 0.0
-    body_side_sensors: Literal["body", "bracket"] = "body"
+    type: Literal["bracket_compliance"] = Field(description="Effect type: bracket_compliance.")
+    mount: Name = Field(description="The mount the bracket is in series with.")
+    stiffness: Annotated[PositiveVec3, BeforeValidator(_broadcast3)] = Field(description="Bracket stiffness per local axis, N/m (one number: all three).")
+    loss_angle_deg: LossAngle = Field(0.0, description="Hysteretic loss angle of the bracket, degrees.")
+    mass: Annotated[Num, Field(ge=0, le=1000)] = Field(0.0, description="Mass of the node between rubber and bracket, kg.")
+    body_side_sensors: Literal["body", "bracket"] = Field("body", description="Where the mount's chassis-side accelerometers sit: body (the bracket's foot) or bracket (beside the rubber).")
 
 
 class BodyMode(_Model):
@@ -661,10 +661,10 @@ class BodyMode(_Model):
     0). At a corner the mode moves the spring and damper to ground, so they act on the mode
     and couple it to the rigid chassis."""
 
-    type: Literal["body_mode"]
-    frequency_hz: Annotated[Num, Field(gt=0, le=1000)]
-    damping_ratio: Annotated[Num, Field(gt=0, le=1)]
-    participation: Annotated[dict[Name, Vec3], Field(max_length=MAX_POINTS + MAX_MOUNTS)]
+    type: Literal["body_mode"] = Field(description="Effect type: body_mode.")
+    frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = Field(description="Natural frequency of the chassis mode, Hz.")
+    damping_ratio: Annotated[Num, Field(gt=0, le=1)] = Field(description="Viscous damping ratio of the mode (0-1].")
+    participation: Annotated[dict[Name, Vec3], Field(max_length=MAX_POINTS + MAX_MOUNTS)] = Field(description="Mode shape per unit modal coordinate [x, y, z], m, at named chassis points, mounts (chassis side) and suspension corners; others 0.")
 
 
 class PowertrainInertia(_Model):
@@ -677,13 +677,15 @@ class PowertrainInertia(_Model):
     ``S_i = ∫ x_i² dm = (λ_j + λ_k − λ_i)/2``, from which ``λ_i = S_j + S_k``: any positive
     factors keep a physical rigid body (positive definite, triangle inequality)."""
 
-    type: Literal["powertrain_inertia"]
-    mass_scale: Annotated[Num, Field(gt=0, le=10)] = 1.0
-    inertia_scale: Annotated[Num, Field(gt=0, le=10)] = 1.0
+    type: Literal["powertrain_inertia"] = Field(description="Effect type: powertrain_inertia.")
+    mass_scale: Annotated[Num, Field(gt=0, le=10)] = Field(1.0, description="Factor on the powertrain mass.")
+    inertia_scale: Annotated[Num, Field(gt=0, le=10)] = Field(1.0, description="Factor on the whole inertia tensor.")
     second_moment_scales: Annotated[tuple[Annotated[Num, Field(gt=0, le=10)], Annotated[Num, Field(gt=0, le=10)],
                                           Annotated[Num, Field(gt=0, le=10)]],
-                                    _fixed_length(3, "a list of 3 numbers")] = (1.0, 1.0, 1.0)
-    cg_offset: Vec3 = (0.0, 0.0, 0.0)
+                                    _fixed_length(3, "a list of 3 numbers")] = Field(
+        (1.0, 1.0, 1.0), description="Factors on the principal second moments of the mass, along the nominal principal axes "
+                                     "in ascending order of the principal moments.")
+    cg_offset: Vec3 = Field((0.0, 0.0, 0.0), description="Offset of the true CG from the nominal one [x, y, z], m (the coordinates stay at the nominal CG).")
 
 
 class Excitation(_Model):
@@ -691,10 +693,10 @@ class Excitation(_Model):
     force component: ``extra_force_ratio`` times the vertical shaking force amplitude
     along global x, y, z at the engine centre."""
 
-    type: Literal["excitation"]
-    gas_torque_scale: Annotated[Num, Field(ge=0, le=100)] = 1.0
-    gas_phase_delta_deg: Annotated[Num, Field(ge=-360, le=360)] = 0.0
-    extra_force_ratio: Vec3 = (0.0, 0.0, 0.0)
+    type: Literal["excitation"] = Field(description="Effect type: excitation.")
+    gas_torque_scale: Annotated[Num, Field(ge=0, le=100)] = Field(1.0, description="Factor on the order-2 gas torque amplitude.")
+    gas_phase_delta_deg: Annotated[Num, Field(ge=-360, le=360)] = Field(0.0, description="Added to the gas torque's phase, degrees.")
+    extra_force_ratio: Vec3 = Field((0.0, 0.0, 0.0), description="Extra order-2 force at the engine centre along global x, y, z, as a fraction of the vertical shaking force amplitude.")
 
 
 class ExtraPath(_Model):
@@ -703,11 +705,11 @@ class ExtraPath(_Model):
     acts in the dynamics only: it is connected to the powertrain after the powertrain has
     settled on its mounts, so it carries no static load."""
 
-    type: Literal["extra_path"]
-    name: Name
-    position: Position
-    k: NonNegativeVec3
-    loss_angle_deg: LossAngle = 0.0
+    type: Literal["extra_path"] = Field(description="Effect type: extra_path.")
+    name: Name = Field(description="The path's name (not a mount's).")
+    position: Position = Field(description="Where the spring connects both bodies [x, y, z], m.")
+    k: NonNegativeVec3 = Field(description="Stiffness along global x, y, z, N/m (>= 0).")
+    loss_angle_deg: LossAngle = Field(0.0, description="Hysteretic loss angle, degrees.")
 
 
 Effect = Annotated[
@@ -727,10 +729,10 @@ class SuspensionCorner(_Model):
     """A corner from the chassis to ground at ``position`` (m), with diagonal stiffness
     ``k`` (N/m) and damping ``c`` (N*s/m) in global x, y, z."""
 
-    name: Name
-    position: Position
-    k: NonNegativeVec3
-    c: NonNegativeVec3
+    name: Name = Field(description="The corner's name, unique among the corners.")
+    position: Position = Field(description="Where the corner acts on the chassis [x, y, z], m.")
+    k: NonNegativeVec3 = Field(description="Stiffness to ground along global x, y, z, N/m (>= 0).")
+    c: NonNegativeVec3 = Field(description="Viscous damping to ground along global x, y, z, N*s/m (>= 0).")
 
 
 class Engine(_Model):
@@ -742,16 +744,16 @@ class Engine(_Model):
     ``idle_rpm`` in rev/min and ``idle_mean_torque`` in N*m about the crank axis.
     """
 
-    cylinders: Integer = 4
-    reciprocating_mass: NonNegative
-    crank_radius: NonNegative
-    rod_ratio: Annotated[Num, Field(gt=0, lt=1)]
-    centre: Position
-    cylinder_axis: Direction
-    gas_torque_order2: Num
-    gas_torque_phase_deg: Num = 0.0
-    idle_rpm: Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)]
-    idle_mean_torque: Num
+    cylinders: Integer = Field(4, description="Number of cylinders: 4 (in-line four, order 2).")
+    reciprocating_mass: NonNegative = Field(description="Reciprocating mass per cylinder, kg.")
+    crank_radius: NonNegative = Field(description="Crank radius r, m.")
+    rod_ratio: Annotated[Num, Field(gt=0, lt=1)] = Field(description="lambda = r/l, crank radius over connecting-rod length (0-1).")
+    centre: Position = Field(description="Where the free shaking force acts [x, y, z], m.")
+    cylinder_axis: Direction = Field(description="Direction of the shaking force (any non-zero length).")
+    gas_torque_order2: Num = Field(description="Amplitude of the order-2 gas torque about the crank axis, N*m.")
+    gas_torque_phase_deg: Num = Field(0.0, description="Phase of the gas torque against the shaking force, degrees.")
+    idle_rpm: Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)] = Field(description="Idle speed, rev/min: where point_accel_db is taken.")
+    idle_mean_torque: Num = Field(description="Mean crank torque at idle, N*m: it sets the idle working point of all dynamics.")
 
     @field_validator("cylinders")
     @classmethod
@@ -766,34 +768,34 @@ class Engine(_Model):
 class Point(_Model):
     """A named response point on a body, ``position`` in m (global axes)."""
 
-    name: Name
-    body: Literal["powertrain", "chassis"]
-    position: Position
+    name: Name = Field(description="The point's name, unique among the points.")
+    body: Literal["powertrain", "chassis"] = Field(description="The body the point moves with: powertrain or chassis.")
+    position: Position = Field(description="The point's position [x, y, z], m.")
 
 
 class LoadCase(_Model):
     """A static load case: ``torque`` about the crank axis in N*m (right-hand rule) and
     ``accel_g``, the vehicle acceleration in g (x, y, z) on top of gravity."""
 
-    name: Name
-    torque: Num
-    accel_g: Vec3
+    name: Name = Field(description="The load case's name, unique among the load cases.")
+    torque: Num = Field(description="Torque about the crank axis, N*m (right-hand rule).")
+    accel_g: Vec3 = Field(description="Vehicle acceleration along x, y, z in g, on top of gravity.")
 
 
 class SystemSpec(_Model):
     """A whole ``mountopt.system/1`` file. SI units, ISO 8855 axes (see the module doc)."""
 
-    format: Literal["mountopt.system/1"]
-    name: Label
-    notes: str | None = None
-    powertrain: Powertrain
-    chassis: Chassis
-    mounts: Annotated[list[Mount], _bounded_list("mounts", MAX_MOUNTS, required=True)]
-    suspension: Annotated[list[SuspensionCorner], _bounded_list("suspension corners", MAX_SUSPENSION)]
-    engine: Engine
-    points: Annotated[list[Point], _bounded_list("points", MAX_POINTS)]
-    load_cases: Annotated[list[LoadCase], _bounded_list("load cases", MAX_LOAD_CASES)]
-    effects: Annotated[list[Effect], _bounded_list("effects", MAX_EFFECTS)] = Field(default_factory=list)
+    format: Literal["mountopt.system/1"] = Field(description="The format and its version: mountopt.system/1.")
+    name: Label = Field(description="The system's name.")
+    notes: str | None = Field(None, description="Free text.")
+    powertrain: Powertrain = Field(description="The powertrain rigid body.")
+    chassis: Chassis = Field(description="The chassis rigid body.")
+    mounts: Annotated[list[Mount], _bounded_list("mounts", MAX_MOUNTS, required=True)] = Field(description="The mounts between powertrain and chassis (1-64).")
+    suspension: Annotated[list[SuspensionCorner], _bounded_list("suspension corners", MAX_SUSPENSION)] = Field(description="Corners from the chassis to ground (at most 64).")
+    engine: Engine = Field(description="Excitation data of the engine.")
+    points: Annotated[list[Point], _bounded_list("points", MAX_POINTS)] = Field(description="Named response points (at most 256).")
+    load_cases: Annotated[list[LoadCase], _bounded_list("load cases", MAX_LOAD_CASES)] = Field(description="Static load cases (at most 64).")
+    effects: Annotated[list[Effect], _bounded_list("effects", MAX_EFFECTS)] = Field(default_factory=list, description="Added physical effects (at most 32), written by the model-gap workflow.")
 
     @model_validator(mode="after")
     def _effect_references(self) -> "SystemSpec":

@@ -95,26 +95,27 @@ class _Model(BaseModel):
 class Sweep(_Model):
     """``order`` (2: the modelled order) and the engine speeds ``rpm[]`` (rev/min, > 0)."""
 
-    order: Literal[2]
+    order: Literal[2] = Field(description="The engine order of the phasors: 2.")
     rpm: Annotated[list[Annotated[Num, Field(gt=0, le=20000)]], BeforeValidator(_number_list),
-                   Field(min_length=2)]
+                   Field(min_length=2)] = Field(
+        description="Engine speeds, rev/min (> 0, strictly increasing, 2-2000 values).")
 
 
 class ChannelData(_Model):
     """One measured channel (see the module doc). Units m/s² or N."""
 
-    name: Name
-    quantity: Literal["acceleration", "mount_force"]
-    body: Literal["powertrain", "chassis"] | None = None
-    point: PointRef | None = None
-    direction: Literal["x", "y", "z"] | None = None
-    mount: Name | None = None
-    axis: Literal["u", "v", "w", "axial"] | None = None
-    re: Numbers | None = None
-    im: Numbers | None = None
-    magnitude: Numbers | None = None
-    noise_std: Annotated[float | list[Num], BeforeValidator(_noise)]
-    unit: str | None = None
+    name: Name = Field(description="The channel's name, unique in the file.")
+    quantity: Literal["acceleration", "mount_force"] = Field(description="acceleration (m/s²) or mount_force (N).")
+    body: Literal["powertrain", "chassis"] | None = Field(None, description="acceleration: the body the sensor sits on, powertrain or chassis.")
+    point: PointRef | None = Field(None, description="acceleration: a system point, a mount name (its elastic centre on that body), or coordinates [x, y, z] in m.")
+    direction: Literal["x", "y", "z"] | None = Field(None, description="acceleration: the global axis, x, y or z.")
+    mount: Name | None = Field(None, description="mount_force: the mount.")
+    axis: Literal["u", "v", "w", "axial"] | None = Field(None, description="mount_force: the local axis, u, v, w (rubber) or axial (rod).")
+    re: Numbers | None = Field(None, description="Real parts of the order phasors, one per rpm (with im).")
+    im: Numbers | None = Field(None, description="Imaginary parts of the order phasors, one per rpm (with re).")
+    magnitude: Numbers | None = Field(None, description="Magnitudes only, one per rpm (>= 0), when the phase was not measured.")
+    noise_std: Annotated[float | list[Num], BeforeValidator(_noise)] = Field(description="Standard deviation of each of the real and imaginary parts (> 0): a number, or one per rpm.")
+    unit: str | None = Field(None, description="Informative unit, not checked.")
 
 
 def _channels(v: object) -> object:
@@ -138,13 +139,13 @@ def _system(v: object) -> object:
 class MeasurementFile(_Model):
     """The whole file (structure only; cross-references are checked by parse_measurement)."""
 
-    format: Literal["mountopt.measurement/1"]
-    name: Name | None = None
-    notes: str | None = None
-    system: Annotated[dict[str, Any] | str, BeforeValidator(_system)]
-    sweep: Sweep
-    phase_reference: Literal["excitation", "unknown"] = "excitation"
-    channels: Annotated[list[ChannelData], BeforeValidator(_channels)]
+    format: Literal["mountopt.measurement/1"] = Field(description="The format and its version: mountopt.measurement/1.")
+    name: Name | None = Field(None, description="The measurement's name (default: the system's).")
+    notes: str | None = Field(None, description="Free text.")
+    system: Annotated[dict[str, Any] | str, BeforeValidator(_system)] = Field(description="The tested system: a mountopt.system/1 object, or a file name (beside the file, then examples/).")
+    sweep: Sweep = Field(description="The engine-speed sweep.")
+    phase_reference: Literal["excitation", "unknown"] = Field("excitation", description="excitation (phases against the model's excitation, force phase 0) or unknown (one common phase is fitted).")
+    channels: Annotated[list[ChannelData], BeforeValidator(_channels)] = Field(description="The measured channels (1-512).")
 
 
 @dataclass
