@@ -213,7 +213,7 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
     for all frequencies of an item at once: real and imaginary parts in separate
     (n, n, W) arrays with the frequency innermost, so the compiler vectorises the complex
     arithmetic (3–4.5× faster than one frequency at a time for a batch, 2.5× for one item;
-    docs/benchmarks.md). A pivot smaller than 1e-10 of the largest diagonal entry (possible
+    docs/history.md, "Physics"). A pivot smaller than 1e-10 of the largest diagonal entry (possible
     without damping near a sub-system resonance), or one whose |d|² would under- or
     overflow, falls back to LU with partial pivoting for that frequency; an exactly
     singular Z gives NaN there. No

@@ -20,7 +20,7 @@ fitted on the designs without one (failing that, on those with finite statistics
 the failed-sample share (G's last column) is predicted by the k-nearest-neighbour rule of
 :mod:`solver.prescreen`. On the paper's study, held-out Spearman rank correlations of the
 quadratic predictions with the 20-sample estimates are 0.55–0.99 per objective (k-NN:
-0.57–0.88; the STDV objectives are the noisy, low ones); docs/benchmarks.md has these and
+0.57–0.88; the STDV objectives are the noisy, low ones); docs/history.md has these and
 the effect on the front.
 
 The inner search's SBX, polynomial mutation, Pareto ranks and crowding distances are
@@ -46,7 +46,7 @@ RIDGE = 1e-4
 SBX_ETA, SBX_PROB, SBX_PROB_VAR, PM_ETA = 15.0, 0.9, 0.5, 20.0
 MAX_TRAINING_DESIGNS = 20_000  # the most recent evaluations kept for the fit (in the checkpoint)
 # The inner search's population, in outer populations: rank and crowding on the predictions
-# then pick the outer population from it (1 or 3 gave lower fronts: docs/benchmarks.md)
+# then pick the outer population from it (1 or 3 gave lower fronts: docs/history.md, "Front quality")
 INNER_POPULATION_FACTOR = 2
 
 
