@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Set-up-free entry point: ``python3 tasks.py serve`` or ``python3 tasks.py test``.
+"""Set-up-free entry point: ``python3 tasks.py serve``, ``test`` or ``lint``.
 
 Creates ``.venv`` beside this file on first use, installs mountopt with its test extras
 into it, then runs the command inside it. Only Python 3.11+ and a package index are needed.
 """
+
 from __future__ import annotations
 
 import os
@@ -30,17 +31,24 @@ def ensure_env() -> None:
         # numba compiles the physics kernels on their first call and caches them: do it here,
         # said, rather than in a first study that seems to hang
         print("tasks: compiling the numerical kernels once (about a minute; cached afterwards)", flush=True)
-        subprocess.call([str(BIN / "mountopt"), "evaluate", str(ROOT / "examples" / "fwd-diesel-i4.json")],
-                        cwd=ROOT, stdout=subprocess.DEVNULL)
+        subprocess.call(
+            [str(BIN / "mountopt"), "evaluate", str(ROOT / "examples" / "fwd-diesel-i4.json")],
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+        )
         STAMP.touch()
 
 
 def main() -> int:
-    if len(sys.argv) < 2 or sys.argv[1] not in ("serve", "test", "mountopt"):
-        print("usage: python3 tasks.py serve [ARGS] | test [PYTEST ARGS] | mountopt ARGS", file=sys.stderr)
+    if len(sys.argv) < 2 or sys.argv[1] not in ("serve", "test", "lint", "mountopt"):
+        print("usage: python3 tasks.py serve [ARGS] | test [PYTEST ARGS] | lint | mountopt ARGS", file=sys.stderr)
         return 2
     ensure_env()
     command, rest = sys.argv[1], sys.argv[2:]
+    if command == "lint":
+        # ruff and mypy as configured in pyproject.toml; every step runs, the worst code returns
+        steps = [["ruff", "check", "."], ["ruff", "format", "--check", "."], ["mypy"]]
+        return max(subprocess.call([str(BIN / step[0]), *step[1:]], cwd=ROOT) for step in steps)
     if command == "test":
         argv = [str(BIN / "python"), "-m", "pytest", *rest]
     elif command == "serve":

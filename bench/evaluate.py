@@ -4,6 +4,7 @@ One full evaluation = every load case (static Newton), the idle working point, t
 on-ground modes with the energy table, the TRA index, the 61-point order-2 sweep and the
 idle point. Usage: ``python bench/evaluate.py [--repeat 5]``. Prints a Markdown table row set.
 """
+
 from __future__ import annotations
 
 import argparse

@@ -23,6 +23,7 @@ endpoint; targets: zero errors and p99 < 100 ms (exit status 1 when missed).
     .venv/bin/python bench/load.py      # plain `mountopt serve` (its worker is a child process, nice 10, 1 kernel thread)
     .venv/bin/python bench/load.py --rate 50 --duration 10 --json out.json
 """
+
 from __future__ import annotations
 
 import argparse
@@ -63,8 +64,14 @@ def study(name: str, *, population: int, generations: int, samples: int, seed: i
 
 def start_serve(args: list[str], env: dict[str, str], workdir: Path) -> tuple[subprocess.Popen, str]:
     log = open(workdir / "serve.log", "w")  # noqa: SIM115
-    proc = subprocess.Popen(mountopt() + ["serve", "--port", "0", "--no-example", *args], cwd=workdir, env=env,
-                            stdout=subprocess.PIPE, stderr=log, text=True)
+    proc = subprocess.Popen(
+        mountopt() + ["serve", "--port", "0", "--no-example", *args],
+        cwd=workdir,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=log,
+        text=True,
+    )
     deadline = time.time() + 60
     for line in proc.stdout:
         m = re.search(r"mountopt serving on (http://[\w.\-]+:\d+)", line)
@@ -143,8 +150,15 @@ class Connections:
             writer.close()
 
 
-async def run_load(url: str, paths: list[tuple[str, str]], rate: float, duration: float, timeout: float,
-                   warmup: float, concurrency: int = 32) -> tuple[list[dict], float]:
+async def run_load(
+    url: str,
+    paths: list[tuple[str, str]],
+    rate: float,
+    duration: float,
+    timeout: float,
+    warmup: float,
+    concurrency: int = 32,
+) -> tuple[list[dict], float]:
     n = int(rate * duration)
     results: list[dict] = []
     # At most `concurrency` requests in flight, one per connection of the pool. A request
@@ -166,8 +180,18 @@ async def run_load(url: str, paths: list[tuple[str, str]], rate: float, duration
             error = type(exc).__name__
         end = loop.time()
         if record:
-            results.append({"kind": kind, "status": status, "error": error, "latency": end - at,
-                            "service": end - sent, "lag": sent - at, "app_ms": app_ms, "at": at - t0})
+            results.append(
+                {
+                    "kind": kind,
+                    "status": status,
+                    "error": error,
+                    "latency": end - at,
+                    "service": end - sent,
+                    "lag": sent - at,
+                    "app_ms": app_ms,
+                    "at": at - t0,
+                }
+            )
 
     async def schedule(count: int, record: bool) -> float:
         nonlocal t0
@@ -200,14 +224,20 @@ def _app_ms(header: str) -> float | None:
 def summarise(rows: list[dict]) -> dict:
     lat = [r["latency"] * 1000 for r in rows]
     app = [r["app_ms"] for r in rows if r.get("app_ms") is not None]
-    return {"requests": len(rows), "errors": sum(1 for r in rows if r["error"]),
-            "p50_ms": round(percentile(lat, 50), 2), "p90_ms": round(percentile(lat, 90), 2),
-            "p99_ms": round(percentile(lat, 99), 2), "max_ms": round(max(lat), 2) if lat else None,
-            "mean_ms": round(statistics.fmean(lat), 2) if lat else None,
-            "max_client_lag_ms": round(max(r["lag"] for r in rows) * 1000, 2) if rows else None,
-            # the app's own share (Server-Timing): the rest is queueing before the app and the client
-            "app_p50_ms": round(percentile(app, 50), 2), "app_p99_ms": round(percentile(app, 99), 2),
-            "app_max_ms": round(max(app), 2) if app else None}
+    return {
+        "requests": len(rows),
+        "errors": sum(1 for r in rows if r["error"]),
+        "p50_ms": round(percentile(lat, 50), 2),
+        "p90_ms": round(percentile(lat, 90), 2),
+        "p99_ms": round(percentile(lat, 99), 2),
+        "max_ms": round(max(lat), 2) if lat else None,
+        "mean_ms": round(statistics.fmean(lat), 2) if lat else None,
+        "max_client_lag_ms": round(max(r["lag"] for r in rows) * 1000, 2) if rows else None,
+        # the app's own share (Server-Timing): the rest is queueing before the app and the client
+        "app_p50_ms": round(percentile(app, 50), 2),
+        "app_p99_ms": round(percentile(app, 99), 2),
+        "app_max_ms": round(max(app), 2) if app else None,
+    }
 
 
 def _buckets(rows: list[dict]) -> dict[int, list[dict]]:
@@ -250,8 +280,10 @@ def main(argv: list[str] | None = None) -> int:
         with httpx.Client(base_url=url, timeout=30) as http:
             done = []
             for seed in (1, 2, 3):
-                r = http.post("/api/studies", json=study(f"load: finished {seed}", population=24, generations=4,
-                                                          samples=4, seed=seed))
+                r = http.post(
+                    "/api/studies",
+                    json=study(f"load: finished {seed}", population=24, generations=4, samples=4, seed=seed),
+                )
                 r.raise_for_status()
                 done.append(r.json()["id"])
             for sid in done:
@@ -259,8 +291,9 @@ def main(argv: list[str] | None = None) -> int:
                 if d["status"] != "succeeded":
                     raise SystemExit(f"load: seed study {sid} failed: {d['error']}")
             # the study that runs during the test: long enough to outlast it
-            big = http.post("/api/studies", json=study("load: running", population=64, generations=1500, samples=16,
-                                                       seed=7))
+            big = http.post(
+                "/api/studies", json=study("load: running", population=64, generations=1500, samples=16, seed=7)
+            )
             big.raise_for_status()
             running = big.json()["id"]
             before = wait_status(http, running, {"running"}, 60)
@@ -272,12 +305,16 @@ def main(argv: list[str] | None = None) -> int:
         paths = []
         for i in range(len(ids) * 3):
             sid = ids[i % len(ids)]
-            paths += [("list", "/api/studies?limit=20"), ("study", f"/api/studies/{sid}"),
-                      ("pareto", f"/api/studies/{sid}/pareto")]
+            paths += [
+                ("list", "/api/studies?limit=20"),
+                ("study", f"/api/studies/{sid}"),
+                ("pareto", f"/api/studies/{sid}/pareto"),
+            ]
         started = dt.datetime.now(dt.timezone.utc)
         load_before = os.getloadavg()
-        rows, elapsed = asyncio.run(run_load(url, paths, args.rate, args.duration, args.timeout, args.warmup,
-                                             args.concurrency))
+        rows, elapsed = asyncio.run(
+            run_load(url, paths, args.rate, args.duration, args.timeout, args.warmup, args.concurrency)
+        )
 
         load_after = os.getloadavg()
         with httpx.Client(base_url=url, timeout=30) as http:
@@ -300,34 +337,57 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
         "worker": "embedded child process (nice 10, 1 kernel thread)",
         "loadavg_1min_before_after": [round(load_before[0], 2), round(load_after[0], 2)],
-        "rate_per_s": args.rate, "duration_s": args.duration,
+        "rate_per_s": args.rate,
+        "duration_s": args.duration,
         "achieved_rate_per_s": round(len(rows) / elapsed, 1) if elapsed else None,
         "overall": overall,
         "by_endpoint": {k: summarise([r for r in rows if r["kind"] == k]) for k in ("list", "study", "pareto")},
         "error_kinds": sorted({r["error"] for r in rows if r["error"]}),
-        "background_study": {"id": running, "generations_before": before["generations_done"],
-                             "generations_after": after["generations_done"], "status_after": after["status"]},
+        "background_study": {
+            "id": running,
+            "generations_before": before["generations_done"],
+            "generations_after": after["generations_done"],
+            "status_after": after["status"],
+        },
         "targets": {"errors": 0, "p99_ms": TARGET_P99_MS},
-        "per_second": [{"s": sec, **{k: v for k, v in summarise(b).items() if k in ("requests", "errors", "p50_ms", "p99_ms",
-                                                                                 "max_client_lag_ms", "app_p99_ms")}}
-                       for sec, b in _buckets(rows).items()],
-        "slowest": [{k: (round(v * 1000, 2) if k in ("latency", "service", "lag") else v) for k, v in r.items()}
-                    for r in sorted(rows, key=lambda r: -r["latency"])[:20]],
+        "per_second": [
+            {
+                "s": sec,
+                **{
+                    k: v
+                    for k, v in summarise(b).items()
+                    if k in ("requests", "errors", "p50_ms", "p99_ms", "max_client_lag_ms", "app_p99_ms")
+                },
+            }
+            for sec, b in _buckets(rows).items()
+        ],
+        "slowest": [
+            {k: (round(v * 1000, 2) if k in ("latency", "service", "lag") else v) for k, v in r.items()}
+            for r in sorted(rows, key=lambda r: -r["latency"])[:20]
+        ],
     }
     result["met"] = overall["errors"] == 0 and overall["p99_ms"] < TARGET_P99_MS
     o = overall
-    print(f"load: {o['requests']} requests at {result['achieved_rate_per_s']}/s (target {args.rate:g}/s) for "
-          f"{args.duration:g} s, worker {result['worker']}: p50 {o['p50_ms']} ms, p90 {o['p90_ms']} ms, "
-          f"p99 {o['p99_ms']} ms, max {o['max_ms']} ms, errors {o['errors']}; of it in the app "
-          f"(Server-Timing): p50 {o['app_p50_ms']} ms, p99 {o['app_p99_ms']} ms, max {o['app_max_ms']} ms")
+    print(
+        f"load: {o['requests']} requests at {result['achieved_rate_per_s']}/s (target {args.rate:g}/s) for "
+        f"{args.duration:g} s, worker {result['worker']}: p50 {o['p50_ms']} ms, p90 {o['p90_ms']} ms, "
+        f"p99 {o['p99_ms']} ms, max {o['max_ms']} ms, errors {o['errors']}; of it in the app "
+        f"(Server-Timing): p50 {o['app_p50_ms']} ms, p99 {o['app_p99_ms']} ms, max {o['app_max_ms']} ms"
+    )
     for kind, s in result["by_endpoint"].items():
-        print(f"  {kind:6s}: {s['requests']} requests, p50 {s['p50_ms']} ms, p99 {s['p99_ms']} ms, "
-              f"max {s['max_ms']} ms, errors {s['errors']}; in the app p99 {s['app_p99_ms']} ms")
+        print(
+            f"  {kind:6s}: {s['requests']} requests, p50 {s['p50_ms']} ms, p99 {s['p99_ms']} ms, "
+            f"max {s['max_ms']} ms, errors {s['errors']}; in the app p99 {s['app_p99_ms']} ms"
+        )
     bs = result["background_study"]
-    print(f"  background study {bs['id']}: generations {bs['generations_before']} -> {bs['generations_after']} "
-          f"during the test ({bs['status_after']})")
-    print(f"  machine: {result['machine']}; 1-min load average {result['loadavg_1min_before_after'][0]} before, "
-          f"{result['loadavg_1min_before_after'][1]} after")
+    print(
+        f"  background study {bs['id']}: generations {bs['generations_before']} -> {bs['generations_after']} "
+        f"during the test ({bs['status_after']})"
+    )
+    print(
+        f"  machine: {result['machine']}; 1-min load average {result['loadavg_1min_before_after'][0]} before, "
+        f"{result['loadavg_1min_before_after'][1]} after"
+    )
     print(f"  targets (0 errors, p99 < {TARGET_P99_MS:g} ms): {'met' if result['met'] else 'MISSED'}")
     if args.json:
         args.json.write_text(json.dumps(result, indent=1) + "\n")

@@ -15,6 +15,7 @@ Reports (see docs/benchmarks.md):
 
 Usage: ``python bench/paper_study.py [--repeat N] [--skip-reference] [--only LABEL ...] [--seeds N]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,7 +39,9 @@ def front(result, reevaluated: bool = False) -> np.ndarray:
     """Objectives of the feasible Pareto designs: the optimisation's estimates, or the
     200-sample re-estimates (free of the selection bias towards lucky draws)."""
     names = result.objective_names
-    pick = (lambda p: [p.reevaluated[n] for n in names]) if reevaluated else (lambda p: [p.objectives[n] for n in names])
+    pick = (
+        (lambda p: [p.reevaluated[n] for n in names]) if reevaluated else (lambda p: [p.objectives[n] for n in names])
+    )
     return np.array([pick(p) for p in result.pareto if p.feasible])
 
 
@@ -93,13 +96,18 @@ def compare(split: str, runs: list, ref, ref_label: str) -> None:
         ref_front = front(ref, reevaluated)
         everything = np.vstack(fronts + [ref_front])
         label = "200-sample re-estimates" if reevaluated else "optimisation estimates"
-        for bounds_label, (lower, upper) in (("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
-                                             ("bounds of the initial population", start)):
+        for bounds_label, (lower, upper) in (
+            ("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
+            ("bounds of the initial population", start),
+        ):
             ref_hv = normalised_hypervolume(ref_front, lower, upper)
             ratios = [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
-            print(f"## front quality, {split} vs {ref_label} ({label}, {bounds_label}): "
-                  f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in ratios)}; "
-                  f"median {statistics.median(ratios):.3f}", flush=True)
+            print(
+                f"## front quality, {split} vs {ref_label} ({label}, {bounds_label}): "
+                f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in ratios)}; "
+                f"median {statistics.median(ratios):.3f}",
+                flush=True,
+            )
 
 
 def estimate_gaps(result) -> dict[str, float]:
@@ -117,12 +125,22 @@ def positive_int(text: str) -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--repeat", type=positive_int, default=5, metavar="N",
-                        help="runs of the shipped study for its wall time (at least 1)")
+    parser.add_argument(
+        "--repeat",
+        type=positive_int,
+        default=5,
+        metavar="N",
+        help="runs of the shipped study for its wall time (at least 1)",
+    )
     parser.add_argument("--reference-factor", type=int, default=10)
     parser.add_argument("--skip-reference", action="store_true")
-    parser.add_argument("--only", nargs="+", choices=list(CONFIGURATIONS), default=list(CONFIGURATIONS),
-                        help="the budget splits to compare with the reference (default: all)")
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        choices=list(CONFIGURATIONS),
+        default=list(CONFIGURATIONS),
+        help="the budget splits to compare with the reference (default: all)",
+    )
     args = parser.parse_args()
 
     # 1. The shipped study, as it is (kernels already compiled by a warm-up run), run
@@ -135,11 +153,14 @@ def main() -> None:
         result = run_study(study)
         walls.append(time.perf_counter() - t)
     last = result.history[-1]
-    print(f"## paper study: {last.n_evals:,} robust evaluations ({last.n_systems:,} systems) in "
-          f"{statistics.median(walls):.2f} s wall (median of {len(walls)}; {min(walls):.2f}-{max(walls):.2f} s) "
-          f"incl. re-evaluation of {len(result.pareto)} designs × 200 samples; "
-          f"optimisation loop {last.elapsed_s:.2f} s = {last.n_systems / last.elapsed_s:,.0f} systems/s (last run); "
-          f"final normalised HV {last.hypervolume:.4f}", flush=True)
+    print(
+        f"## paper study: {last.n_evals:,} robust evaluations ({last.n_systems:,} systems) in "
+        f"{statistics.median(walls):.2f} s wall (median of {len(walls)}; {min(walls):.2f}-{max(walls):.2f} s) "
+        f"incl. re-evaluation of {len(result.pareto)} designs × 200 samples; "
+        f"optimisation loop {last.elapsed_s:.2f} s = {last.n_systems / last.elapsed_s:,.0f} systems/s (last run); "
+        f"final normalised HV {last.hypervolume:.4f}",
+        flush=True,
+    )
 
     # 2. Front quality at the paper's budget vs ten times the budget, fixed bounds.
     if not args.skip_reference:
@@ -151,8 +172,13 @@ def main() -> None:
             settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
             runs, walls = [], []
             for seed in range(1, args.seeds + 1):
-                r, w = timed(variant(algorithm__seed=seed, algorithm__generations=BUDGET // settings["algorithm__population"],
-                                     **settings))
+                r, w = timed(
+                    variant(
+                        algorithm__seed=seed,
+                        algorithm__generations=BUDGET // settings["algorithm__population"],
+                        **settings,
+                    )
+                )
                 runs.append(r)
                 walls.append(w)
                 print(f"{split}, seed {seed}: {len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
@@ -162,18 +188,25 @@ def main() -> None:
                 # the stricter yardstick: the same algorithm at ten times the budget
                 key = tuple(sorted(settings.items()))
                 if key not in same_algorithm_refs:
-                    same_algorithm_refs[key], w = timed(variant(algorithm__generations=generations, algorithm__seed=1000,
-                                                                **settings))
-                    print(f"reference: {split.split(', ')[1]}, {generations} generations, "
-                          f"{len(front(same_algorithm_refs[key]))} designs, {w:.1f} s", flush=True)
+                    same_algorithm_refs[key], w = timed(
+                        variant(algorithm__generations=generations, algorithm__seed=1000, **settings)
+                    )
+                    print(
+                        f"reference: {split.split(', ')[1]}, {generations} generations, "
+                        f"{len(front(same_algorithm_refs[key]))} designs, {w:.1f} s",
+                        flush=True,
+                    )
                 compare(split, runs, same_algorithm_refs[key], "the same algorithm × 10")
 
     # 3. Robustness of the 20-sample estimates: MC against LHS.
     for method in ("mc", "lhs"):
         r, _ = timed(variant(uncertainty__sampling=method))
         gaps = estimate_gaps(r)
-        print(f"## {method}: mean |20-sample − 200-sample| over {len(r.pareto)} designs: "
-              + "; ".join(f"{k} {v:.4g}" for k, v in gaps.items()), flush=True)
+        print(
+            f"## {method}: mean |20-sample − 200-sample| over {len(r.pareto)} designs: "
+            + "; ".join(f"{k} {v:.4g}" for k, v in gaps.items()),
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ worker --processes 2``); and a dask.distributed LocalCluster of 2 single-threade
 Studies: the paper-sized ``examples/robust-study.json`` and a 10× larger one (population
 3600). Usage: ``python bench/scaling.py [--large]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -60,21 +61,32 @@ def main() -> None:
         print(f"| {label} | numba 1 thread | {wall:.1f} | {rate:,.0f} |", flush=True)
         numba.set_num_threads(cores)
         wall, rate = timed(pop, map_chunks=one_after_another)
-        print(f"| {label} | one process, chunks one after another, numba {cores} threads | {wall:.1f} "
-              f"| {rate:,.0f} |", flush=True)
+        print(
+            f"| {label} | one process, chunks one after another, numba {cores} threads | {wall:.1f} | {rate:,.0f} |",
+            flush=True,
+        )
         wall, rate = timed(pop)
-        print(f"| {label} | one process, {cores} threads × 1 numba thread (the default) | {wall:.1f} "
-              f"| {rate:,.0f} |", flush=True)
+        print(
+            f"| {label} | one process, {cores} threads × 1 numba thread (the default) | {wall:.1f} | {rate:,.0f} |",
+            flush=True,
+        )
         t = time.perf_counter()
         with ProcessChunkMapper(2) as pool:  # `mountopt study run --processes 2`
             wall, rate = timed(pop, map_chunks=pool)
         cold = time.perf_counter() - t
-        print(f"| {label} | 2 local processes × 1 thread (--processes 2) | {wall:.1f} (incl. pool start: {cold:.1f}) "
-              f"| {rate:,.0f} |", flush=True)
+        print(
+            f"| {label} | 2 local processes × 1 thread (--processes 2) | {wall:.1f} (incl. pool start: {cold:.1f}) "
+            f"| {rate:,.0f} |",
+            flush=True,
+        )
         from distributed import Client, LocalCluster
 
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                          silence_logs=40) as cluster, Client(cluster) as client:
+        with (
+            LocalCluster(
+                n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+            ) as cluster,
+            Client(cluster) as client,
+        ):
             client.run(numba.set_num_threads, 1)
             timed(8, map_chunks=dask_chunk_mapper(client))
             wall, rate = timed(pop, map_chunks=dask_chunk_mapper(client))

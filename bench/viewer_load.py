@@ -18,6 +18,7 @@ target: interactive in under 2 s with 10,000 designs (docs/viewer.md, docs/bench
     .venv/bin/python bench/viewer_load.py
     .venv/bin/python bench/viewer_load.py --loads 10 --json docs/screenshots/perf-10k.json
 """
+
 from __future__ import annotations
 
 import argparse
@@ -87,14 +88,18 @@ def main() -> int:
         finally:
             proc.terminate()
             proc.wait(timeout=30)
-    print(f"# {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.node()}, {os.cpu_count()} cores, "
-          f"{args.designs} designs, {args.loads} loads (ms from the page's script start)")
+    print(
+        f"# {dt.datetime.now(dt.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.node()}, {os.cpu_count()} cores, "
+        f"{args.designs} designs, {args.loads} loads (ms from the page's script start)"
+    )
     for stage in results[0]:
         values = [r[stage] for r in results if stage in r]
         print(f"{stage:>18}: median {statistics.median(values):6.0f}   min {min(values):6d}   max {max(values):6d}")
     best = min(r["interactive"] for r in results)
     median = statistics.median(r["interactive"] for r in results)
-    print(f"interactive under {TARGET_MS} ms: {'yes' if median < TARGET_MS else 'no'} (median {median:.0f}, best {best})")
+    print(
+        f"interactive under {TARGET_MS} ms: {'yes' if median < TARGET_MS else 'no'} (median {median:.0f}, best {best})"
+    )
     if args.json:
         args.json.write_text(json.dumps(results, indent=1) + "\n")
     return 0

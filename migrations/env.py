@@ -3,6 +3,7 @@
 The URL comes from ``-x url=...``, the config's ``sqlalchemy.url``, or the mountopt settings
 (``DATABASE_URL`` / ``MOUNTOPT_DB``), in that order.
 """
+
 from __future__ import annotations
 
 from alembic import context
@@ -34,8 +35,9 @@ def _run(connection) -> None:  # noqa: ANN001
 
 
 def run_migrations_offline() -> None:
-    context.configure(url=_url(), target_metadata=target_metadata, literal_binds=True,
-                      dialect_opts={"paramstyle": "named"})
+    context.configure(
+        url=_url(), target_metadata=target_metadata, literal_binds=True, dialect_opts={"paramstyle": "named"}
+    )
     with context.begin_transaction():
         context.run_migrations()
 

@@ -68,6 +68,7 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
     out = np.empty((batch.size, len(channels), len(rpm)), dtype=complex)
     for c, ch in enumerate(channels):  # loop over channels, vectorised over N and W
         if ch.quantity == "acceleration":
+            assert ch.location is not None and ch.direction is not None  # ChannelSpec's contract
             on_chassis = ch.body == "chassis"
             if ch.location in points:
                 pos = batch.point_pos[:, points.index(ch.location)]
@@ -85,6 +86,7 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
             out[:, c] = -(omega**2) * disp[..., DIRECTIONS[ch.direction]]
         else:
             t = mount_terms()
+            assert ch.mount is not None and ch.axis is not None  # ChannelSpec's contract
             j, a = mounts.index(ch.mount), MOUNT_AXES[ch.axis]
             g = t["gains"]
             out[:, c] = g.series[:, :, j, a] * np.einsum("ni,nwi->nw", t["maps"][:, j, a], x)

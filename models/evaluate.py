@@ -100,7 +100,8 @@ def mount_kinds(batch: SystemBatch) -> dict[str, str]:
 def deflection_axes(kind: str) -> list[str | None]:
     """What the three components of a ``mount_deflection_m`` entry are; None: not a deflection
     of the mount (a rod's two transverse components, along arbitrary completion axes)."""
-    return {"rod": ["axial", None, None], "path": ["x", "y", "z"]}.get(kind, ["u", "v", "w"])
+    axes: dict[str, list[str | None]] = {"rod": ["axial", None, None], "path": ["x", "y", "z"]}
+    return axes.get(kind, ["u", "v", "w"])
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ with amplitude ``4·m_rec·r·λ·Ω²`` and phase 0. The roll torque about the 
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from .batch import SystemBatch
 from .rigid import point_map
@@ -18,7 +19,7 @@ from .rigid import point_map
 ORDER = 2
 
 
-def engine_speed_rad(rpm: np.ndarray) -> np.ndarray:
+def engine_speed_rad(rpm: npt.ArrayLike) -> np.ndarray:
     """Crank speed Ω, rad/s, from rpm (any shape)."""
     return 2 * np.pi * np.asarray(rpm, dtype=float) / 60.0
 

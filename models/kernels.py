@@ -8,10 +8,12 @@ together). See docs/benchmarks.md.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numba as nb
 import numpy as np
 
-_OPTIONS = dict(parallel=True, cache=True, nogil=True)
+_OPTIONS: dict[str, Any] = dict(parallel=True, cache=True, nogil=True)
 
 
 @nb.njit(inline="always")

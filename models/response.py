@@ -91,6 +91,7 @@ def term_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np
     if g.powertrain_node is None:
         return through
     node = batch.bracket_mass_axes
+    assert g.body_node is not None  # both nodes or neither
     return np.concatenate([through, g.powertrain_node[:, :, node], g.body_node[:, :, node]], axis=-1)
 
 

@@ -10,10 +10,12 @@ one result in twenty), so the SBX and polynomial-mutation kernels work around nu
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numba as nb
 import numpy as np
 
-_OPTIONS = dict(cache=True, nogil=True, error_model="numpy")  # x/0 is ±inf or NaN, as in numpy
+_OPTIONS: dict[str, Any] = dict(cache=True, nogil=True, error_model="numpy")  # x/0 is ±inf or NaN, as in numpy
 
 
 @nb.njit(**_OPTIONS)

@@ -114,7 +114,7 @@ def design_detail(study: Study, x: list[float] | np.ndarray, *, samples: int = C
     x = np.asarray(x, dtype=float)
     batch = study.layout.assemble(design_values(study, x))
     s = study.spec.settings
-    ev = evaluate(batch, EvaluationSettings(s.tra_frequency_hz, tuple(s.sweep_rpm)))
+    ev = evaluate(batch, EvaluationSettings(s.tra_frequency_hz, s.sweep_rpm))
     return finite({
         "x": dict(zip(study.variable_paths, x.tolist())),
         "evaluation": evaluation_dict(batch, ev),

@@ -23,6 +23,7 @@ FAILED_OBJECTIVE = 1e30  # F of a design with no valid sample; finite so sorting
 def metric_values(study: Study, ev: Evaluation, metric: Metric) -> np.ndarray:
     """Metric per system: (N,) from an evaluation."""
     if metric.metric == "point_accel_db":
+        assert metric.point is not None and metric.direction is not None  # Metric requires them
         p = [pt.name for pt in study.system.points].index(metric.point)
         return ev.point_accel_db[:, p, "xyz".index(metric.direction)]
     if metric.metric == "bounce_hz":
@@ -52,7 +53,7 @@ class RobustEvaluator:
         self.chunk = chunk
         self.map_chunks = map_chunks  # optional parallel map over design chunks (solver/parallel.py)
         s = study.spec.settings
-        self.settings = EvaluationSettings(tra_frequency_hz=s.tra_frequency_hz, sweep_rpm=tuple(s.sweep_rpm))
+        self.settings = EvaluationSettings(tra_frequency_hz=s.tra_frequency_hz, sweep_rpm=s.sweep_rpm)
         # One list of distinct metrics; objectives and constraints point into it.
         metrics: list[Metric] = []
         for m in list(study.spec.objectives) + list(study.spec.constraints):

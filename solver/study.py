@@ -399,8 +399,8 @@ def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
                           f"(got [{lo:g}, {hi:g}])")
     for body in ("powertrain", "chassis"):
         # (the variable's number, its bounds, the entry's row and column)
-        entries = [(i, lo, hi, _INERTIA.match(layout.paths[col])) for i, col, lo, hi in zip(numbers, cols, lower, upper)]
-        entries = [(i, lo, hi, int(m[2]), int(m[3])) for i, lo, hi, m in entries if m and m[1] == body]
+        matched = [(i, lo, hi, _INERTIA.match(layout.paths[col])) for i, col, lo, hi in zip(numbers, cols, lower, upper)]
+        entries = [(i, lo, hi, int(m[2]), int(m[3])) for i, lo, hi, m in matched if m and m[1] == body]
         if not entries:
             continue
         inertia = np.zeros((3, 3))

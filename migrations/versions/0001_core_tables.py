@@ -4,6 +4,7 @@ Revision ID: 0001
 Revises:
 Create Date: 2026-05-01
 """
+
 from __future__ import annotations
 
 import sqlalchemy as sa
@@ -39,8 +40,9 @@ def upgrade() -> None:
         sa.Column("updated_at", UTCDateTime(), nullable=False),
         sa.Column("started_at", UTCDateTime(), nullable=True),
         sa.Column("finished_at", UTCDateTime(), nullable=True),
-        sa.CheckConstraint("status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')",
-                           name=op.f("ck_studies_status")),
+        sa.CheckConstraint(
+            "status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')", name=op.f("ck_studies_status")
+        ),
         sa.PrimaryKeyConstraint("id", name=op.f("pk_studies")),
     )
     op.create_index("ix_studies_status_created", "studies", ["status", "created_at"])
@@ -55,8 +57,9 @@ def upgrade() -> None:
         sa.Column("feasible", sa.Integer(), nullable=False),
         sa.Column("record", sa.JSON(), nullable=False),
         sa.Column("created_at", UTCDateTime(), nullable=False),
-        sa.ForeignKeyConstraint(["study_id"], ["studies.id"], name=op.f("fk_generations_study_id_studies"),
-                                ondelete="CASCADE"),
+        sa.ForeignKeyConstraint(
+            ["study_id"], ["studies.id"], name=op.f("fk_generations_study_id_studies"), ondelete="CASCADE"
+        ),
         sa.PrimaryKeyConstraint("id", name=op.f("pk_generations")),
         sa.UniqueConstraint("study_id", "generation", name=op.f("uq_generations_study_id_generation")),
     )
@@ -67,8 +70,9 @@ def upgrade() -> None:
         sa.Column("k", sa.Integer(), nullable=False),
         sa.Column("feasible", sa.Boolean(), nullable=False),
         sa.Column("design", sa.JSON(), nullable=False),
-        sa.ForeignKeyConstraint(["study_id"], ["studies.id"], name=op.f("fk_pareto_designs_study_id_studies"),
-                                ondelete="CASCADE"),
+        sa.ForeignKeyConstraint(
+            ["study_id"], ["studies.id"], name=op.f("fk_pareto_designs_study_id_studies"), ondelete="CASCADE"
+        ),
         sa.PrimaryKeyConstraint("id", name=op.f("pk_pareto_designs")),
         sa.UniqueConstraint("study_id", "k", name=op.f("uq_pareto_designs_study_id_k")),
     )
@@ -78,8 +82,9 @@ def upgrade() -> None:
         sa.Column("generation", sa.Integer(), nullable=False),
         sa.Column("data", sa.LargeBinary(), nullable=False),
         sa.Column("created_at", UTCDateTime(), nullable=False),
-        sa.ForeignKeyConstraint(["study_id"], ["studies.id"], name=op.f("fk_checkpoints_study_id_studies"),
-                                ondelete="CASCADE"),
+        sa.ForeignKeyConstraint(
+            ["study_id"], ["studies.id"], name=op.f("fk_checkpoints_study_id_studies"), ondelete="CASCADE"
+        ),
         sa.PrimaryKeyConstraint("study_id", name=op.f("pk_checkpoints")),
     )
     op.create_table(
@@ -88,8 +93,9 @@ def upgrade() -> None:
         sa.Column("k", sa.Integer(), nullable=False),
         sa.Column("detail", sa.JSON(), nullable=False),
         sa.Column("created_at", UTCDateTime(), nullable=False),
-        sa.ForeignKeyConstraint(["study_id"], ["studies.id"], name=op.f("fk_design_details_study_id_studies"),
-                                ondelete="CASCADE"),
+        sa.ForeignKeyConstraint(
+            ["study_id"], ["studies.id"], name=op.f("fk_design_details_study_id_studies"), ondelete="CASCADE"
+        ),
         sa.PrimaryKeyConstraint("study_id", "k", name=op.f("pk_design_details")),
     )
 

@@ -4,6 +4,7 @@ Revision ID: 0003
 Revises: 0002
 Create Date: 2026-12-17
 """
+
 from __future__ import annotations
 
 import sqlalchemy as sa

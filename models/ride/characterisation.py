@@ -11,7 +11,10 @@ Each fit returns its parameters and the coefficient of determination R^2.  Input
 arrays of equal length.  A fitted mount's dynamic stiffness is ``K(omega) + i omega C(omega)``
 (:func:`dynamic_stiffness`).
 """
+
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -28,7 +31,7 @@ def fit_power_law(omega, k) -> dict:
     w, k = np.asarray(omega, float), np.asarray(k, float)
     b2, lnb1 = np.polyfit(np.log(w), np.log(k), 1)
     b1 = float(np.exp(lnb1))
-    return {"b1": b1, "b2": float(b2), "r2": r_squared(k, b1 * w ** b2)}
+    return {"b1": b1, "b2": float(b2), "r2": r_squared(k, b1 * w**b2)}
 
 
 def fit_logarithmic(omega, c) -> dict:
@@ -60,21 +63,23 @@ def fit_sigmoid_net(omega, y, n_units: int = 5, seed: int = 0, restarts: int = 3
         p0 = np.concatenate([rng.normal(0, 1, n_units), slopes, -slopes * centres, [0.0]])
 
         def res(p):
-            return sigmoid_net(x, (p[:n_units], p[n_units:2 * n_units], p[2 * n_units:3 * n_units], p[-1])) - yy
+            return sigmoid_net(x, (p[:n_units], p[n_units : 2 * n_units], p[2 * n_units : 3 * n_units], p[-1])) - yy
 
         def jac(p):
             d1 = p[:n_units]
-            z = np.clip(p[n_units:2 * n_units][None] * x[:, None] + p[2 * n_units:3 * n_units][None], -700, 700)
+            z = np.clip(p[n_units : 2 * n_units][None] * x[:, None] + p[2 * n_units : 3 * n_units][None], -700, 700)
             s = 1 / (1 + np.exp(z))
             ds = -d1[None] * s * (1 - s)
             return np.hstack([s, ds * x[:, None], ds, np.ones((x.size, 1))])
+
         sol = least_squares(res, p0, jac=jac, method="lm", max_nfev=300 * p0.size)
         if best is None or sol.cost < best.cost:
             best = sol
+    assert best is not None  # at least one start ran
     p = best.x
     d1 = p[:n_units] * ys
-    d2 = p[n_units:2 * n_units] / ws
-    d3 = p[2 * n_units:3 * n_units]
+    d2 = p[n_units : 2 * n_units] / ws
+    d3 = p[2 * n_units : 3 * n_units]
     d4 = p[-1] * ys + y.mean()
     fit = sigmoid_net(w, (d1, d2, d3, d4))
     return {"d1": d1.tolist(), "d2": d2.tolist(), "d3": d3.tolist(), "d4": float(d4), "r2": r_squared(y, fit)}
@@ -84,8 +89,12 @@ def canonical_net(params) -> tuple[list, list, list, float]:
     """The same network with every unit's slope ``d2 >= 0`` and units sorted by their step
     position ``-d3/d2``: ``d1/(1+e^z) = d1 - d1/(1+e^-z)`` makes (d1, d2, d3, d4) and
     (-d1, -d2, -d3, d4 + d1) the same curve, so fitted parameters are compared in this form."""
-    d1, d2, d3, d4 = (np.array(params[0], float), np.array(params[1], float),
-                      np.array(params[2], float), float(params[3]))
+    d1, d2, d3, d4 = (
+        np.array(params[0], float),
+        np.array(params[1], float),
+        np.array(params[2], float),
+        float(params[3]),
+    )
     neg = d2 < 0
     d4 += float(np.sum(d1[neg]))
     d1[neg], d2[neg], d3[neg] = -d1[neg], -d2[neg], -d3[neg]
@@ -139,17 +148,19 @@ def parse_mount_csv(text: str, source: str = "<csv>") -> dict:
             header = cells
             missing = [c for c in CSV_COLUMNS if c not in header]
             for c in missing:
-                errors.append(f"line {ln}, column {c}: missing from the header "
-                              f"(expected columns {', '.join(CSV_COLUMNS)})")
+                errors.append(
+                    f"line {ln}, column {c}: missing from the header (expected columns {', '.join(CSV_COLUMNS)})"
+                )
             if missing:
                 break
             continue
         if len(cells) != len(header):
             errors.append(f"line {ln}, column -: expected {len(header)} values (got {len(cells)})")
             continue
-        vals = []
+        vals: list[float | None] = []
         for name in CSV_COLUMNS:
             s = cells[header.index(name)]
+            v: float | None
             try:
                 v = float(s)
             except ValueError:
@@ -159,13 +170,13 @@ def parse_mount_csv(text: str, source: str = "<csv>") -> dict:
             if not np.isfinite(v):
                 errors.append(f"line {ln}, column {name}: must be a finite number (got {s!r})")
                 v = None
-            elif name == "C_ns_per_m" and v < 0:
+            elif name == "C_ns_per_m" and v is not None and v < 0:
                 errors.append(f"line {ln}, column {name}: must be >= 0 (got {v:g})")
-            elif name != "C_ns_per_m" and v <= 0:
+            elif name != "C_ns_per_m" and v is not None and v <= 0:
                 errors.append(f"line {ln}, column {name}: must be > 0 (got {v:g})")
             vals.append(v)
         if None not in vals:
-            rows.append(tuple(vals))
+            rows.append(tuple(v for v in vals if v is not None))
     if header is None:
         errors.append("line 1, column -: no header line (file is empty or all comments)")
     elif not errors and len(rows) < 3:
@@ -179,6 +190,7 @@ def parse_mount_csv(text: str, source: str = "<csv>") -> dict:
 def load_mount_csv(path) -> dict:
     """:func:`parse_mount_csv` of a file; errors are prefixed with the path."""
     from pathlib import Path
+
     p = Path(path)
     return parse_mount_csv(p.read_text(encoding="utf-8"), source=str(p))
 
@@ -215,8 +227,7 @@ def fit_mount(data: dict, kind: str = "elastomer", amplitude_m=None, n_units: in
         fc = {"form": "sigmoid_net", **fit_sigmoid_net(w, c, n_units=n_units, seed=seed + 1)}
     else:
         raise ValueError(f"kind must be 'elastomer' or 'hydraulic' (got {kind!r})")
-    return {"kind": kind, "amplitude_m": amp, "omega_range": [float(w.min()), float(w.max())],
-            "K": fk, "C": fc}
+    return {"kind": kind, "amplitude_m": amp, "omega_range": [float(w.min()), float(w.max())], "K": fk, "C": fc}
 
 
 def evaluate_form(part: dict, omega) -> np.ndarray:
@@ -259,25 +270,43 @@ def fitted_dynamic_stiffness(fit: dict, f_hz) -> np.ndarray:
 # unsigned terms are read as '+', the only reading that gives a positive stiffness.
 # Eq. 3: C = -3899.2 ln(w) + 128820 (the seed describes a "logarithmic decrement").
 
-SEED000_CURVES = {
-    "case1": {"K": {"form": "power_law", "b1": 2648.5, "b2": 0.807},
-              "C": {"form": "logarithmic", "s1": -3899.2, "s2": 128820.0}},
-    "case2": {"K": {"form": "sigmoid_net",
-                    "d1": [627544.0, -4656.6, 6176.2, 34128.0, -139422.0],
-                    "d2": [0.096, -0.037, 0.1179, 0.1137, 0.19854],
-                    "d3": [-9.253, 6.572, -16.193, -4.6879, -12.87], "d4": 203533.0},
-              "C": {"form": "sigmoid_net",
-                    "d1": [6159.5, -76497.0, -22645.0, -306233.0, 198922.0],
-                    "d2": [0.0345, -0.1704, -0.2855, 0.099, 0.0957],
-                    "d3": [-3.779, 12.405, 18.624, -6.886, -7.2034], "d4": 103299.0}},
-    "case3": {"K": {"form": "sigmoid_net",
-                    "d1": [78.804, 111811.0, 31434.0, 7670.6, 2553.7],
-                    "d2": [3.4588, 0.1135, -0.10577, -0.03409, -0.11511],
-                    "d3": [-791.37, -8.1273, 5.0149, 6.4162, 15.396], "d4": 2424.0},
-              "C": {"form": "sigmoid_net",
-                    "d1": [11851.0, 201199.0, -132577.0, 53025.0, 1112.5],
-                    "d2": [0.0358, -0.081635, -0.0808, 0.12459, 0.05769],
-                    "d3": [-4.1636, 5.971, 6.4803, -9.2458, -12.387], "d4": -63925.0}},
+SEED000_CURVES: dict[str, dict[str, Any]] = {
+    "case1": {
+        "K": {"form": "power_law", "b1": 2648.5, "b2": 0.807},
+        "C": {"form": "logarithmic", "s1": -3899.2, "s2": 128820.0},
+    },
+    "case2": {
+        "K": {
+            "form": "sigmoid_net",
+            "d1": [627544.0, -4656.6, 6176.2, 34128.0, -139422.0],
+            "d2": [0.096, -0.037, 0.1179, 0.1137, 0.19854],
+            "d3": [-9.253, 6.572, -16.193, -4.6879, -12.87],
+            "d4": 203533.0,
+        },
+        "C": {
+            "form": "sigmoid_net",
+            "d1": [6159.5, -76497.0, -22645.0, -306233.0, 198922.0],
+            "d2": [0.0345, -0.1704, -0.2855, 0.099, 0.0957],
+            "d3": [-3.779, 12.405, 18.624, -6.886, -7.2034],
+            "d4": 103299.0,
+        },
+    },
+    "case3": {
+        "K": {
+            "form": "sigmoid_net",
+            "d1": [78.804, 111811.0, 31434.0, 7670.6, 2553.7],
+            "d2": [3.4588, 0.1135, -0.10577, -0.03409, -0.11511],
+            "d3": [-791.37, -8.1273, 5.0149, 6.4162, 15.396],
+            "d4": 2424.0,
+        },
+        "C": {
+            "form": "sigmoid_net",
+            "d1": [11851.0, 201199.0, -132577.0, 53025.0, 1112.5],
+            "d2": [0.0358, -0.081635, -0.0808, 0.12459, 0.05769],
+            "d3": [-4.1636, 5.971, 6.4803, -9.2458, -12.387],
+            "d4": -63925.0,
+        },
+    },
 }
 for _c in SEED000_CURVES.values():
     _c["omega_range"] = [2 * np.pi * 1.0, 2 * np.pi * 40.0]  # seed 000: tests from 1 to 40 Hz

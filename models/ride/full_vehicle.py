@@ -30,6 +30,7 @@ in-line four).  Seed 001 also writes the same terms as ``cos(2 pi f t)`` with
 
 Speed from engine speed and gear (seed 001 eq. 17): ``v = 0.377 r_w rpm / (i_0 i_g)`` km/h.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,15 +44,14 @@ from . import iso2631, road
 from .mounts import choose_hydraulic_mode
 
 N_BASE = 10
-DOF_NAMES = ["z_e", "pitch_e", "roll_e", "z_b", "pitch_b", "roll_b",
-             "z_FL", "z_FR", "z_RL", "z_RR"]
-INPUT_NAMES = ["q_FL", "q_FR", "q_RL", "q_RR", "dq_FL", "dq_FR", "dq_RL", "dq_RR",
-               "F_z", "M_x", "M_y"]
+DOF_NAMES = ["z_e", "pitch_e", "roll_e", "z_b", "pitch_b", "roll_b", "z_FL", "z_FR", "z_RL", "z_RR"]
+INPUT_NAMES = ["q_FL", "q_FR", "q_RL", "q_RR", "dq_FL", "dq_FR", "dq_RL", "dq_RR", "F_z", "M_x", "M_y"]
 
 
 @dataclass
 class LinearModel:
     """Second-order model ``M q'' + C q' + K q = Bu u``; shapes (n, n) and (n, 11)."""
+
     M: np.ndarray
     C: np.ndarray
     K: np.ndarray
@@ -112,8 +112,14 @@ def build_model(sc: dict, hydraulic_mode: str) -> LinearModel:
     n = N_BASE + n_h
     mass = np.zeros(n)
     body, eng, ax = veh["body"], veh["engine"], veh["axles"]
-    mass[:6] = [eng["mass"], eng["pitch_inertia"], eng["roll_inertia"],
-                body["mass"], body["pitch_inertia"], body["roll_inertia"]]
+    mass[:6] = [
+        eng["mass"],
+        eng["pitch_inertia"],
+        eng["roll_inertia"],
+        body["mass"],
+        body["pitch_inertia"],
+        body["roll_inertia"],
+    ]
     mass[6:10] = veh["unsprung_mass"]
     kmat = np.zeros((n, n))
     cmat = np.zeros((n, n))
@@ -123,8 +129,12 @@ def build_model(sc: dict, hydraulic_mode: str) -> LinearModel:
         kmat[:] += k * np.outer(r, r)
         cmat[:] += c * np.outer(r, r)
 
-    wheels = [(ax["a"], ax["front_half_track"]), (ax["a"], -ax["front_half_track"]),
-              (-ax["b"], ax["rear_half_track"]), (-ax["b"], -ax["rear_half_track"])]
+    wheels = [
+        (ax["a"], ax["front_half_track"]),
+        (ax["a"], -ax["front_half_track"]),
+        (-ax["b"], ax["rear_half_track"]),
+        (-ax["b"], -ax["rear_half_track"]),
+    ]
     for i, (xw, yw) in enumerate(wheels):
         r = _row(n, 3, 4, 5, xw, yw)
         r[6 + i] -= 1.0
@@ -152,8 +162,8 @@ def build_model(sc: dict, hydraulic_mode: str) -> LinearModel:
         spring(rh - rb, m["k_h2"], path["c"])
         mass[ih] = path["m"]
         ih += 1
-    bu[0, 8] = 1.0   # F_z on engine bounce
-    bu[2, 9] = 1.0   # M_x on engine roll
+    bu[0, 8] = 1.0  # F_z on engine bounce
+    bu[2, 9] = 1.0  # M_x on engine roll
     bu[1, 10] = 1.0  # M_y on engine pitch
     names = DOF_NAMES + [f"z_h_{m['name']}" for m in mounts if m["kind"] == "hydraulic"]
     return LinearModel(np.diag(mass), cmat, kmat, bu, names)
@@ -167,10 +177,10 @@ def discretise_foh(a: np.ndarray, b: np.ndarray, dt: float):
     ns, nu = b.shape
     big = np.zeros((ns + 2 * nu, ns + 2 * nu))
     big[:ns, :ns] = a * dt
-    big[:ns, ns:ns + nu] = b * dt
-    big[ns:ns + nu, ns + nu:] = np.eye(nu)
+    big[:ns, ns : ns + nu] = b * dt
+    big[ns : ns + nu, ns + nu :] = np.eye(nu)
     e = expm(big)
-    return e[:ns, :ns], e[:ns, ns:ns + nu], e[:ns, ns + nu:]
+    return e[:ns, :ns], e[:ns, ns : ns + nu], e[:ns, ns + nu :]
 
 
 def engine_phasors(rpm: float, exc: dict) -> tuple[float, np.ndarray, np.ndarray]:
@@ -223,6 +233,7 @@ def simulate(model: LinearModel, u: np.ndarray, dt: float, harmonic=None) -> tup
 def modal_frequencies(model: LinearModel) -> np.ndarray:
     """Undamped natural frequencies (Hz), ascending, of ``eig(K, M)``."""
     from scipy.linalg import eigh
+
     w2 = eigh(model.K, model.M, eigvals_only=True)
     return np.sqrt(np.clip(w2, 0, None)) / (2 * math.pi)
 
@@ -260,8 +271,7 @@ def run_case(sc: dict) -> dict:
             kw["band"] = tuple(rd["band"])
         gd0 = rd["gd0"] if rd.get("gd0") is not None else road.class_gd0(rd["class"])
         xg, zg = road.generate(rd["method"], length, rd["dx"], gd0, rng, **kw)
-        q, qd = road.wheel_inputs(xg, zg, t, v, wheel_x, np.array([0, 1, 0, 1]),
-                                  s0=ax["b"] + 10.0 + v * warm)
+        q, qd = road.wheel_inputs(xg, zg, t, v, wheel_x, np.array([0, 1, 0, 1]), s0=ax["b"] + 10.0 + v * warm)
         u[0:4], u[4:8] = q, qd
     harmonic = None
     if exc.get("enabled", True):
@@ -278,17 +288,19 @@ def run_case(sc: dict) -> dict:
     disc = float(sim["discard"]) + warm
     out = {
         "name": sc.get("name", ""),
-        "rpm": rpm, "speed_kmh": v_kmh, "engine_order2_hz": f2, "hydraulic_mode": mode
-        if any(m["kind"] == "hydraulic" for m in sc["mounts"]) else None,
+        "rpm": rpm,
+        "speed_kmh": v_kmh,
+        "engine_order2_hz": f2,
+        "hydraulic_mode": mode if any(m["kind"] == "hydraulic" for m in sc["mounts"]) else None,
         "mean_torque_Nm": mean_torque(rpm, exc["torque_coefficients"]),
         "natural_frequencies_hz": modal_frequencies(model)[:12].round(3).tolist(),
         "rms": {
             "awb": float(iso2631.weighted_rms("Wk", body["z"], fs, disc)),
             "awphi": float(iso2631.weighted_rms("We", body["pitch"], fs, disc)),
             "awteta": float(iso2631.weighted_rms("We", body["roll"], fs, disc)),
-            "ab": float(iso2631.rms(body["z"][int(disc * fs):])),
-            "aphi": float(iso2631.rms(body["pitch"][int(disc * fs):])),
-            "ateta": float(iso2631.rms(body["roll"][int(disc * fs):])),
+            "ab": float(iso2631.rms(body["z"][int(disc * fs) :])),
+            "aphi": float(iso2631.rms(body["pitch"][int(disc * fs) :])),
+            "ateta": float(iso2631.rms(body["roll"][int(disc * fs) :])),
         },
         "units": {"awb": "m/s^2", "awphi": "rad/s^2", "awteta": "rad/s^2"},
         "weightings": {"awb": "Wk", "awphi": "We", "awteta": "We"},
@@ -296,19 +308,23 @@ def run_case(sc: dict) -> dict:
     outs = sc.get("outputs", {})
     i0 = int(round(disc * fs))
     if outs.get("psd", False):
-        f, p = iso2631.psd_welch(np.vstack([body["z"], body["pitch"], body["roll"]])[:, i0:], fs,
-                                 nperseg=min(t.size - i0, int(4 * fs)))
+        f, p = iso2631.psd_welch(
+            np.vstack([body["z"], body["pitch"], body["roll"]])[:, i0:], fs, nperseg=min(t.size - i0, int(4 * fs))
+        )
         m = f <= outs.get("psd_fmax_hz", 100.0)
-        out["psd"] = {"f_hz": f[m].tolist(), "z": p[0, m].tolist(), "pitch": p[1, m].tolist(),
-                      "roll": p[2, m].tolist()}
+        out["psd"] = {"f_hz": f[m].tolist(), "z": p[0, m].tolist(), "pitch": p[1, m].tolist(), "roll": p[2, m].tolist()}
     if outs.get("time_histories", False):
         step = max(1, int(outs.get("decimate", 1)))
         sl = slice(None, None, step)
         sl = slice(i_w, None, step)
-        out["time"] = {"t": t[sl].tolist(), "body_z_acc": body["z"][sl].tolist(),
-                       "body_pitch_acc": body["pitch"][sl].tolist(),
-                       "body_roll_acc": body["roll"][sl].tolist(),
-                       "engine_z": x[0, sl].tolist(), "road_FL": u[0, sl].tolist()}
+        out["time"] = {
+            "t": t[sl].tolist(),
+            "body_z_acc": body["z"][sl].tolist(),
+            "body_pitch_acc": body["pitch"][sl].tolist(),
+            "body_roll_acc": body["roll"][sl].tolist(),
+            "engine_z": x[0, sl].tolist(),
+            "road_FL": u[0, sl].tolist(),
+        }
     out["elapsed_s"] = time.perf_counter() - t_start
     return out
 
@@ -326,6 +342,7 @@ def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progr
     listing every ``"path: reason"``.
     """
     from .scenario import expand_cases
+
     return run_cases(expand_cases(scenario), scenario.get("name", ""), progress)
 
 

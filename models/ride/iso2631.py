@@ -19,6 +19,7 @@ edition; the weighting factors it yields are tabulated in Tables 3 and 4).
 Units: input accelerations in m/s^2 (or rad/s^2 for We), frequencies in Hz, sample rates
 in Hz.  Signals are 1-D arrays or arrays whose *last* axis is time.
 """
+
 from __future__ import annotations
 
 import math
@@ -68,8 +69,7 @@ def analog_tf(name: str) -> tuple[np.ndarray, np.ndarray]:
     factors.append((num_t, den_t))
     # upward step
     if not math.isinf(p["f5"]):
-        factors.append(([1.0, w["f5"] / p["Q5"], w["f5"] ** 2],
-                        [1.0, w["f6"] / p["Q6"], w["f6"] ** 2]))
+        factors.append(([1.0, w["f5"] / p["Q5"], w["f5"] ** 2], [1.0, w["f6"] / p["Q6"], w["f6"] ** 2]))
     b = np.array([1.0])
     a = np.array([1.0])
     for nb, na in factors:
@@ -111,15 +111,15 @@ def digital_sos(name: str, fs: float) -> np.ndarray:
         sections.append(np.concatenate([bz, az]) / az[0])
 
     w1, w2 = 2 * math.pi * p["f1"], 2 * math.pi * min(p["f2"], 0.45 * fs)
-    add([1.0, 0.0, 0.0], [1.0, w1 / SQRT1_2, w1 ** 2], p["f1"])
-    add([w2 ** 2], [1.0, w2 / SQRT1_2, w2 ** 2], min(p["f2"], 0.45 * fs))
+    add([1.0, 0.0, 0.0], [1.0, w1 / SQRT1_2, w1**2], p["f1"])
+    add([w2**2], [1.0, w2 / SQRT1_2, w2**2], min(p["f2"], 0.45 * fs))
     if not math.isinf(p["f4"]):
         w3, w4 = 2 * math.pi * p["f3"], 2 * math.pi * p["f4"]
         num_t = [1.0] if math.isinf(p["f3"]) else [1.0 / w3, 1.0]
-        add(num_t, [1.0 / w4 ** 2, 1.0 / (p["Q4"] * w4), 1.0], p["f4"])
+        add(num_t, [1.0 / w4**2, 1.0 / (p["Q4"] * w4), 1.0], p["f4"])
     if not math.isinf(p["f5"]):
         w5, w6 = 2 * math.pi * p["f5"], 2 * math.pi * p["f6"]
-        add([1.0, w5 / p["Q5"], w5 ** 2], [1.0, w6 / p["Q6"], w6 ** 2], math.sqrt(p["f5"] * p["f6"]))
+        add([1.0, w5 / p["Q5"], w5**2], [1.0, w6 / p["Q6"], w6**2], math.sqrt(p["f5"] * p["f6"]))
     return np.array(sections)
 
 
@@ -138,8 +138,8 @@ def _bilinear_warp(num, den, fs, f_warp):
     num = np.concatenate([np.zeros(n - len(num)), num])
     den = np.concatenate([np.zeros(n - len(den)), den])
     powers = np.arange(n - 1, -1, -1)
-    num = num / k ** powers
-    den = den / k ** powers
+    num = num / k**powers
+    den = den / k**powers
     return signal.bilinear(num, den, fs=fs)
 
 

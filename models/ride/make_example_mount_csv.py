@@ -17,6 +17,7 @@ seed 000 test plan (MTS 831.50 elastomer tester, harmonic excitation y = A sin(w
 The seed's own eq. 3 (C about 1.1e5 N s/m) is not used: with K about 1e5 N/m it would mean
 a loss factor of 5-100, not a rubber mount (see docs/seeds.md).
 """
+
 from __future__ import annotations
 
 import sys
@@ -37,7 +38,7 @@ def rows():
     for a in AMPLITUDES_M:
         for f in FREQS_HZ:
             w = 2 * np.pi * f
-            k = SOFTENING[a] * B1 * w ** B2 * (1 + 0.01 * rng.standard_normal())
+            k = SOFTENING[a] * B1 * w**B2 * (1 + 0.01 * rng.standard_normal())
             c = (S1 * np.log(w) + S2) * (1 + 0.01 * rng.standard_normal())
             out.append((f, a, k, c))
     return out

@@ -3,6 +3,7 @@
 Functions take scenario dicts (no I/O); ``python -m models.ride.make_seed_tables [EXAMPLES_DIR]``
 reads ``examples/ride-seed00*.json`` and prints the Markdown tables.
 """
+
 from __future__ import annotations
 
 import copy
@@ -41,8 +42,10 @@ def _pct(rem, hem):
 
 def seed001_rem_vs_hem(sc: dict) -> str:
     res = {c["name"].split()[0]: c for c in run_scenario(sc)["cases"]}
-    lines = ["| measure | paper REM | paper HEM | paper % | mountopt REM | mountopt HEM | mountopt % |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| measure | paper REM | paper HEM | paper % | mountopt REM | mountopt HEM | mountopt % |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for j, k in enumerate(KEYS):
         pr, ph = SEED001_1400["REM"][j], SEED001_1400["HEM"][j]
         mr, mh = res["REM"]["rms"][k], res["HEM"]["rms"][k]
@@ -52,11 +55,12 @@ def seed001_rem_vs_hem(sc: dict) -> str:
 
 def seed001_speed_table(sc: dict) -> str:
     cases = run_scenario(sc)["cases"]
-    by = {}
+    by: dict[int, dict[str, dict]] = {}
     for c in cases:
         by.setdefault(int(c["rpm"]), {})[c["name"].split()[0]] = c
     head = "| rpm / km/h | HEM mode |" + "".join(
-        f" {k} paper REM | {k} paper HEM | paper % | {k} REM | {k} HEM | % |" for k in KEYS)
+        f" {k} paper REM | {k} paper HEM | paper % | {k} REM | {k} HEM | % |" for k in KEYS
+    )
     lines = [head, "|" + "---|" * (2 + 6 * len(KEYS))]
     for rpm, (paper) in SEED001_TABLE3.items():
         r, h = by[rpm]["REM"], by[rpm]["HEM"]
@@ -73,12 +77,14 @@ def seed002_damping(sc: dict, order: int = 2) -> str:
     sc = copy.deepcopy(sc)
     sc["engine_excitation"]["order"] = order
     cases = run_scenario(sc)["cases"]
-    groups = {}
+    groups: dict[str, list] = {}
     for c in cases:
         case, fac = c["name"].split()
         groups.setdefault(case, []).append((fac.split("=")[1], c))
-    lines = ["| case | c_h | awb (m/s^2) | awphi (rad/s^2) | awteta (rad/s^2) | awb % | awphi % | awteta % | paper % (1x - 2.5x) awz / awphi / awtheta |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| case | c_h | awb (m/s^2) | awphi (rad/s^2) | awteta (rad/s^2) | awb % | awphi % | awteta % | paper % (1x - 2.5x) awz / awphi / awtheta |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for case, rows in groups.items():
         ref = rows[0][1]["rms"]
         for fac, c in rows:
@@ -89,24 +95,31 @@ def seed002_damping(sc: dict, order: int = 2) -> str:
                 paper = " / ".join(f"{a}" for a, _ in SEED002_PERCENT[case])
             if fac.startswith("2.5"):
                 paper = " / ".join(f"{b}" for _, b in SEED002_PERCENT[case])
-            lines.append(f"| {case} | {fac} | {m['awb']:.4g} | {m['awphi']:.4g} | {m['awteta']:.4g} | "
-                         f"{pct[0]:.1f} | {pct[1]:.1f} | {pct[2]:.1f} | {paper} |")
+            lines.append(
+                f"| {case} | {fac} | {m['awb']:.4g} | {m['awphi']:.4g} | {m['awteta']:.4g} | "
+                f"{pct[0]:.1f} | {pct[1]:.1f} | {pct[2]:.1f} | {paper} |"
+            )
     return "\n".join(lines)
 
 
 def seed000_quarter_car(sc: dict) -> str:
     """Seed 000 quarter car: first-mode peaks and reductions against the paper's."""
     from .quarter_car import PAPER_FIRST_MODE_REDUCTION_PCT, run_scenario as run_qc
+
     res = run_qc(sc)
-    lines = ["| alpha (m) | case | first-mode w (rad/s) | max x_s (mm) | mountopt reduction % | paper reduction % |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| alpha (m) | case | first-mode w (rad/s) | max x_s (mm) | mountopt reduction % | paper reduction % |",
+        "|---|---|---|---|---|---|",
+    ]
     for i, c in enumerate(res["cases"]):
         for r in c["by_amplitude"]:
             fm = r["first_mode"]
             paper = PAPER_FIRST_MODE_REDUCTION_PCT.get(r["amplitude_m"])
             pp = "" if i == 0 or paper is None else f"{paper[i - 1]:.2f}"
-            lines.append(f"| {r['amplitude_m']:g} | {c['name']} | {fm['omega_rad_s']:.1f} | "
-                         f"{1e3 * fm['x_s_max_m']:.4f} | {r['first_mode_reduction_pct']:.1f} | {pp} |")
+            lines.append(
+                f"| {r['amplitude_m']:g} | {c['name']} | {fm['omega_rad_s']:.1f} | "
+                f"{1e3 * fm['x_s_max_m']:.4f} | {r['first_mode_reduction_pct']:.1f} | {pp} |"
+            )
     return "\n".join(lines)
 
 

@@ -26,6 +26,7 @@ Each element joins an engine point (vertical displacement ``z_e``) and a body po
   ``switch_hz`` (default 50 Hz: seed 001 credits the inertia track for 1-50 Hz,
   n_e < 1500 rpm) and the decoupler otherwise.
 """
+
 from __future__ import annotations
 
 import numpy as np

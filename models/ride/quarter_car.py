@@ -26,11 +26,13 @@ decoupler (eqs. 5-6), ``case3`` hydraulic with modified decoupler (eqs. 7-8), se
 :data:`models.ride.characterisation.SEED000_CURVES` for the reading of the garbled signs;
 or any fit of :func:`models.ride.characterisation.fit_mount`, or constant ``k``, ``c``.
 """
+
 from __future__ import annotations
 
 import copy
 import math
 import time
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -39,20 +41,30 @@ from . import characterisation as ch
 from .scenario import MAX_MAGNITUDE, FieldChecker
 
 #: Seed 000 Table 1.
-TABLE1 = {"m_s": 375.0, "m_u": 59.0, "b_sl": 700.0, "b_snl": 200.0, "b_sy": 400.0,
-          "k_sl": 235e2, "k_snl": 235e4, "k_t": 190e3}
+TABLE1 = {
+    "m_s": 375.0,
+    "m_u": 59.0,
+    "b_sl": 700.0,
+    "b_snl": 200.0,
+    "b_sy": 400.0,
+    "k_sl": 235e2,
+    "k_snl": 235e4,
+    "k_t": 190e3,
+}
 #: Seed 000 Table 1 / Figure 8: engine displacement amplitudes (m).
 AMPLITUDES_M = (1e-4, 2e-4, 2e-3)
 #: Seed 000 Section 4 text: first-mode reductions (%) of the maximum chassis displacement
 #: against the elastomeric mount, per Figure 8 amplitude, for case 2 and case 3.
 PAPER_FIRST_MODE_REDUCTION_PCT = {1e-4: (48.94, 48.58), 2e-4: (48.74, 48.60), 2e-3: (65.91, 66.47)}
 
-DEFAULTS = {"excitation": {"amplitudes_m": list(AMPLITUDES_M),
-                           "omega_rad_s": {"start": 2.5, "stop": 250.0, "step": 2.5}},
-            "simulation": {"settle_s": 3.0, "rtol": 1e-4, "method": "RK45", "points_per_period": 40}}
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "excitation": {"amplitudes_m": list(AMPLITUDES_M), "omega_rad_s": {"start": 2.5, "stop": 250.0, "step": 2.5}},
+    "simulation": {"settle_s": 3.0, "rtol": 1e-4, "method": "RK45", "points_per_period": 40},
+}
 
 
 # ----------------------------------------------------------------------------- mounts
+
 
 def mount_coefficients(mount: dict, omega) -> tuple[np.ndarray, np.ndarray]:
     """``(k_m, b_m)`` (N/m, N s/m) of a mount-case description at ``omega`` (rad/s)."""
@@ -70,6 +82,7 @@ def mount_coefficients(mount: dict, omega) -> tuple[np.ndarray, np.ndarray]:
 
 # ----------------------------------------------------------------------------- model
 
+
 def linear_response(p: dict, omega, k_m, b_m) -> np.ndarray:
     """Complex chassis and wheel displacement per unit engine displacement of the linear
     part (``b_sy = b_snl = k_snl = 0``); shape (2, n)."""
@@ -82,15 +95,24 @@ def linear_response(p: dict, omega, k_m, b_m) -> np.ndarray:
     return np.vstack([zm * a22 / det, zm * zs / det])
 
 
-def max_chassis_displacement(p: dict, omega, k_m, b_m, alpha: float, settle_s: float = 3.0,
-                             rtol: float = 1e-4, method: str = "RK45", points_per_period: int = 40) -> dict:
+def max_chassis_displacement(
+    p: dict,
+    omega,
+    k_m,
+    b_m,
+    alpha: float,
+    settle_s: float = 3.0,
+    rtol: float = 1e-4,
+    method: str = "RK45",
+    points_per_period: int = 40,
+) -> dict:
     """Integrate the nonlinear quarter car at every ``omega`` (rad/s, > 0) at once.
 
     Returns ``{"x_s_max": array (m), "x_s_max_linear": array (m), "nfev": int}``."""
     w = np.asarray(omega, float)
     km, bm = np.asarray(k_m, float), np.asarray(b_m, float)
     n = w.size
-    h = linear_response(p, w, km, bm) * alpha          # x = Im(h e^{iwt}) for x_e = alpha sin
+    h = linear_response(p, w, km, bm) * alpha  # x = Im(h e^{iwt}) for x_e = alpha sin
     y0 = np.concatenate([h[0].imag, (1j * w * h[0]).imag, h[1].imag, (1j * w * h[1]).imag])
     period = 2 * math.pi / w
     t_end = settle_s + period.max()
@@ -100,22 +122,29 @@ def max_chassis_displacement(p: dict, omega, k_m, b_m, alpha: float, settle_s: f
     ms, mu = p["m_s"], p["m_u"]
 
     def rhs(t, y):
-        xs, vs, xu, vu = y[:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:]
+        xs, vs, xu, vu = y[:n], y[n : 2 * n], y[2 * n : 3 * n], y[3 * n :]
         d, dv = xs - xu, vs - vu
-        fs = (p["b_sl"] * dv - p["b_sy"] * np.abs(dv) + p["b_snl"] * np.sqrt(np.abs(dv)) * np.sign(dv)
-              + p["k_sl"] * d + p["k_snl"] * d ** 3)
+        fs = (
+            p["b_sl"] * dv
+            - p["b_sy"] * np.abs(dv)
+            + p["b_snl"] * np.sqrt(np.abs(dv)) * np.sign(dv)
+            + p["k_sl"] * d
+            + p["k_snl"] * d**3
+        )
         xe, ve = alpha * np.sin(w * t), alpha * w * np.cos(w * t)
         fm = km * (xe - xs) + bm * (ve - vs)
         return np.concatenate([vs, (fm - fs) / ms, vu, (fs - p["k_t"] * xu) / mu])
 
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method=method, t_eval=t_eval, rtol=rtol,
-                    atol=1e-9 * alpha)
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method=method, t_eval=t_eval, rtol=rtol, atol=1e-9 * alpha)
     if not sol.success:
         raise RuntimeError(f"quarter-car integration failed: {sol.message}")
     xs = sol.y[:n]
     last = sol.t[None, :] >= (t_end - period)[:, None]
-    return {"x_s_max": np.max(np.where(last, np.abs(xs), 0.0), axis=1),
-            "x_s_max_linear": np.abs(h[0]), "nfev": int(sol.nfev)}
+    return {
+        "x_s_max": np.max(np.where(last, np.abs(xs), 0.0), axis=1),
+        "x_s_max_linear": np.abs(h[0]),
+        "nfev": int(sol.nfev),
+    }
 
 
 def mode_peaks(omega, x) -> list[dict]:
@@ -126,6 +155,7 @@ def mode_peaks(omega, x) -> list[dict]:
 
 
 # ----------------------------------------------------------------------------- scenario
+
 
 def _err(errors, path, reason):
     errors.append(f"{path}: {reason}")
@@ -151,6 +181,7 @@ def validate(sc) -> dict:
     Raises :class:`models.ride.scenario.ScenarioError` listing every ``"path: reason"``.
     """
     from .scenario import FORMAT, ScenarioError
+
     errors: list[str] = []
     if not isinstance(sc, dict):
         raise ScenarioError(["(root): must be an object"])
@@ -182,8 +213,11 @@ def validate(sc) -> dict:
                 for part in ("K", "C"):
                     fp = f.get(part) if isinstance(f, dict) else None
                     if not isinstance(fp, dict) or fp.get("form") not in ("power_law", "logarithmic", "sigmoid_net"):
-                        _err(errors, f"{p}.fit.{part}", "must be a fitted curve with form "
-                             "'power_law', 'logarithmic' or 'sigmoid_net'")
+                        _err(
+                            errors,
+                            f"{p}.fit.{part}",
+                            "must be a fitted curve with form 'power_law', 'logarithmic' or 'sigmoid_net'",
+                        )
                         continue
                     try:
                         val = ch.evaluate_form(fp, np.array([10.0]))
@@ -229,31 +263,43 @@ def validate(sc) -> dict:
 #: An output step's cost against RK45's (the seed 000 car, 100 frequencies, rtol 1e-4,
 #: measured: RK45 2.1 s, DOP853 14.7 s an integration).
 METHOD_COST = {"RK45": 1.0, "DOP853": 7.0}
-MAX_CASES = 16            #: mounts × amplitudes (each one integration of every frequency at once)
+MAX_CASES = 16  #: mounts × amplitudes (each one integration of every frequency at once)
 MIN_RTOL = 1e-10
-MAX_STATE_SAMPLES = 20_000_000   #: states × output times of one integration (160 MB)
+MAX_STATE_SAMPLES = 20_000_000  #: states × output times of one integration (160 MB)
 
 
 def _check_sizes(errors: list[str], sc: dict) -> None:
     sim = sc["simulation"]
     cases = len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"])
     if cases > MAX_CASES:
-        _err(errors, "mounts", f"{len(sc['mounts'])} mounts × {len(sc['excitation']['amplitudes_m'])} amplitudes "
-             f"= {cases} integrations, more than {MAX_CASES}")
+        _err(
+            errors,
+            "mounts",
+            f"{len(sc['mounts'])} mounts × {len(sc['excitation']['amplitudes_m'])} amplitudes "
+            f"= {cases} integrations, more than {MAX_CASES}",
+        )
     if sim["rtol"] < MIN_RTOL:
         _err(errors, "simulation.rtol", f"must be >= {MIN_RTOL:g} (got {sim['rtol']:g})")
     samples = 4 * omega_grid(sc["excitation"]).size * _output_times(sc)
     if samples > MAX_STATE_SAMPLES:
-        _err(errors, "excitation.omega_rad_s", f"{samples:.3g} state samples per integration (4 states × frequencies "
-             f"× output times of settle_s + the longest period at points_per_period of the shortest), more than "
-             f"{MAX_STATE_SAMPLES:.3g}: narrow the range, coarsen the step or lower points_per_period")
+        _err(
+            errors,
+            "excitation.omega_rad_s",
+            f"{samples:.3g} state samples per integration (4 states × frequencies "
+            f"× output times of settle_s + the longest period at points_per_period of the shortest), more than "
+            f"{MAX_STATE_SAMPLES:.3g}: narrow the range, coarsen the step or lower points_per_period",
+        )
     w = omega_grid(sc["excitation"])
     for i, mount in enumerate(sc["mounts"]):
         with np.errstate(all="ignore"):
             km, bm = mount_coefficients(mount, w)
         if not (np.all((km > 0) & (km <= MAX_MAGNITUDE)) and np.all((bm >= 0) & (bm <= MAX_MAGNITUDE))):
-            _err(errors, f"mounts[{i}]", f"K(w) must be in (0, {MAX_MAGNITUDE:g}] N/m and C(w) in [0, "
-                 f"{MAX_MAGNITUDE:g}] N s/m at every frequency of excitation.omega_rad_s")
+            _err(
+                errors,
+                f"mounts[{i}]",
+                f"K(w) must be in (0, {MAX_MAGNITUDE:g}] N/m and C(w) in [0, "
+                f"{MAX_MAGNITUDE:g}] N s/m at every frequency of excitation.omega_rad_s",
+            )
 
 
 def _output_times(sc: dict) -> int:
@@ -348,20 +394,48 @@ def run_validated(sc: dict, progress=None) -> dict:  # noqa: ANN001 - progress: 
             started += 1
             if progress is not None:
                 progress(f"integration {started}/{total}: {m['name']}, amplitude {float(a):g} m")
-            r = max_chassis_displacement(p, w, km, bm, float(a), settle_s=sim["settle_s"], rtol=sim["rtol"],
-                                         method=sim["method"], points_per_period=int(sim["points_per_period"]))
+            r = max_chassis_displacement(
+                p,
+                w,
+                km,
+                bm,
+                float(a),
+                settle_s=sim["settle_s"],
+                rtol=sim["rtol"],
+                method=sim["method"],
+                points_per_period=int(sim["points_per_period"]),
+            )
             peaks = mode_peaks(w, r["x_s_max"])
-            rows.append({"amplitude_m": float(a), "x_s_max_m": r["x_s_max"].tolist(),
-                         "x_s_max_linear_m": r["x_s_max_linear"].tolist(), "peaks": peaks,
-                         "first_mode": peaks[0] if peaks else None})
-        cases.append({"name": m["name"], "mount": {k: v for k, v in m.items() if k != "fit"},
-                      "k_m_n_per_m": km.tolist(), "b_m_ns_per_m": bm.tolist(), "by_amplitude": rows})
+            rows.append(
+                {
+                    "amplitude_m": float(a),
+                    "x_s_max_m": r["x_s_max"].tolist(),
+                    "x_s_max_linear_m": r["x_s_max_linear"].tolist(),
+                    "peaks": peaks,
+                    "first_mode": peaks[0] if peaks else None,
+                }
+            )
+        cases.append(
+            {
+                "name": m["name"],
+                "mount": {k: v for k, v in m.items() if k != "fit"},
+                "k_m_n_per_m": km.tolist(),
+                "b_m_ns_per_m": bm.tolist(),
+                "by_amplitude": rows,
+            }
+        )
     for c in cases:
         for r, ref in zip(c["by_amplitude"], cases[0]["by_amplitude"]):
             x, x0 = r["first_mode"], ref["first_mode"]
-            r["first_mode_reduction_pct"] = (100.0 * (x0["x_s_max_m"] - x["x_s_max_m"]) / x0["x_s_max_m"]
-                                             if x and x0 else None)
-    return {"format": "mountopt.ride-quarter-car-result/1", "name": sc.get("name", ""),
-            "model": "quarter_car", "omega_rad_s": w.tolist(),
-            "amplitudes_m": [float(a) for a in sc["excitation"]["amplitudes_m"]],
-            "cases": cases, "elapsed_s": time.perf_counter() - t0}
+            r["first_mode_reduction_pct"] = (
+                100.0 * (x0["x_s_max_m"] - x["x_s_max_m"]) / x0["x_s_max_m"] if x and x0 else None
+            )
+    return {
+        "format": "mountopt.ride-quarter-car-result/1",
+        "name": sc.get("name", ""),
+        "model": "quarter_car",
+        "omega_rad_s": w.tolist(),
+        "amplitudes_m": [float(a) for a in sc["excitation"]["amplitudes_m"]],
+        "cases": cases,
+        "elapsed_s": time.perf_counter() - t0,
+    }

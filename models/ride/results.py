@@ -1,4 +1,5 @@
 """Presentation helpers for ride results (CLI and API): tables, decimation, JSON safety."""
+
 from __future__ import annotations
 
 import math
@@ -33,11 +34,20 @@ def for_display(result: dict, psd_points: int = 500, time_points: int = 2000) ->
     row per case (full vehicle: weighted r.m.s.; quarter car: first-mode peak per amplitude)."""
     out = dict(result)
     if result.get("model") == "quarter_car":
-        out["table"] = [{"case": c["name"], **{f"alpha={r['amplitude_m']:g} m": {
-            "first_mode_omega_rad_s": (r["first_mode"] or {}).get("omega_rad_s"),
-            "first_mode_x_s_max_m": (r["first_mode"] or {}).get("x_s_max_m"),
-            "reduction_pct": r["first_mode_reduction_pct"]} for r in c["by_amplitude"]}}
-            for c in result["cases"]]
+        out["table"] = [
+            {
+                "case": c["name"],
+                **{
+                    f"alpha={r['amplitude_m']:g} m": {
+                        "first_mode_omega_rad_s": (r["first_mode"] or {}).get("omega_rad_s"),
+                        "first_mode_x_s_max_m": (r["first_mode"] or {}).get("x_s_max_m"),
+                        "reduction_pct": r["first_mode_reduction_pct"],
+                    }
+                    for r in c["by_amplitude"]
+                },
+            }
+            for c in result["cases"]
+        ]
         return json_safe(out)
     cases = []
     for c in result["cases"]:
@@ -69,8 +79,10 @@ def table_text(result: dict) -> str:
                 if v["first_mode_x_s_max_m"] is None:
                     cells.append("-")
                 else:
-                    cells.append(f"{v['first_mode_omega_rad_s']:.1f} / {1e3 * v['first_mode_x_s_max_m']:.4f} / "
-                                 f"{v['reduction_pct']:.1f}")
+                    cells.append(
+                        f"{v['first_mode_omega_rad_s']:.1f} / {1e3 * v['first_mode_x_s_max_m']:.4f} / "
+                        f"{v['reduction_pct']:.1f}"
+                    )
             body.append([k] + cells)
     else:
         lines = ["weighted r.m.s. (awb m/s^2 Wk; awphi, awteta rad/s^2 We; a* unweighted)"]

@@ -19,6 +19,7 @@ Two generators are provided, both returning a profile sampled on a uniform dista
 Everything random comes from a ``numpy.random.Generator`` passed in, so a seed reproduces a
 road exactly.  Units: m, cycles/m, m/s, s.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,7 +29,7 @@ import numpy as np
 N0 = 0.1  #: reference spatial frequency, cycles/m (ISO 8608)
 ISO_BAND = (0.011, 2.83)  #: spatial band of ISO 8608 classification, cycles/m
 #: Gd(n0) in m^3 (geometric mean of each ISO 8608 class)
-CLASSES = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
+CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
 
 
 def class_gd0(road_class: str) -> float:
@@ -50,9 +51,16 @@ def _grid(length: float, dx: float) -> int:
     return int(math.ceil(length / dx / 2.0)) * 2
 
 
-def harmonic_profile(length: float, dx: float, gd0: float, rng: np.random.Generator,
-                     band=ISO_BAND, waviness: float = 2.0, n_tracks: int = 1,
-                     coherence: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def harmonic_profile(
+    length: float,
+    dx: float,
+    gd0: float,
+    rng: np.random.Generator,
+    band=ISO_BAND,
+    waviness: float = 2.0,
+    n_tracks: int = 1,
+    coherence: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Road tracks by harmonic superposition.
 
     Parameters: ``length`` (m, rounded up to an even number of samples), ``dx`` (m),
@@ -80,9 +88,15 @@ def harmonic_profile(length: float, dx: float, gd0: float, rng: np.random.Genera
     return np.arange(n_pts) * dx, np.array(tracks)
 
 
-def white_noise_profile(length: float, dx: float, gd0: float, rng: np.random.Generator,
-                        n_cut: float = 0.0011, n_tracks: int = 1,
-                        coherence: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def white_noise_profile(
+    length: float,
+    dx: float,
+    gd0: float,
+    rng: np.random.Generator,
+    n_cut: float = 0.0011,
+    n_tracks: int = 1,
+    coherence: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Road tracks by filtered white noise (see module docstring).
 
     ``n_cut`` (cycles/m) is the filter corner n_c; the default sits a decade below the ISO
@@ -92,11 +106,12 @@ def white_noise_profile(length: float, dx: float, gd0: float, rng: np.random.Gen
     """
     n_pts = _grid(length, dx)
     phi = math.exp(-2 * math.pi * n_cut * dx)
-    var = gd0 * N0 ** 2 * math.pi / (2.0 * n_cut)  # integral of Gd0 n0^2/(n^2+nc^2) over n > 0
+    var = gd0 * N0**2 * math.pi / (2.0 * n_cut)  # integral of Gd0 n0^2/(n^2+nc^2) over n > 0
     e = rng.standard_normal((2, n_pts))
     e[:, 1:] *= math.sqrt(var * (1 - phi * phi))
     e[:, 0] *= math.sqrt(var)
     from scipy.signal import lfilter
+
     base = lfilter([1.0], [1.0, -phi], e, axis=-1)  # exact AR(1) of the OU process
     rho = math.sqrt(_check_coh(coherence))
     tracks = [base[0]]
@@ -111,8 +126,9 @@ def _check_coh(c: float) -> float:
     return float(c)
 
 
-def generate(method: str, length: float, dx: float, gd0: float, rng: np.random.Generator,
-             **kw) -> tuple[np.ndarray, np.ndarray]:
+def generate(
+    method: str, length: float, dx: float, gd0: float, rng: np.random.Generator, **kw
+) -> tuple[np.ndarray, np.ndarray]:
     """Dispatch to :func:`harmonic_profile` (``"harmonic"``) or
     :func:`white_noise_profile` (``"white_noise"``)."""
     if method == "harmonic":
@@ -122,8 +138,15 @@ def generate(method: str, length: float, dx: float, gd0: float, rng: np.random.G
     raise ValueError(f"unknown road method {method!r}; expected 'harmonic' or 'white_noise'")
 
 
-def wheel_inputs(x: np.ndarray, z: np.ndarray, t: np.ndarray, speed: float,
-                 wheel_x: np.ndarray, wheel_track: np.ndarray, s0: float = 0.0):
+def wheel_inputs(
+    x: np.ndarray,
+    z: np.ndarray,
+    t: np.ndarray,
+    speed: float,
+    wheel_x: np.ndarray,
+    wheel_track: np.ndarray,
+    s0: float = 0.0,
+):
     """Road displacement and velocity under each wheel.
 
     ``x`` (N,) profile grid (m), ``z`` (n_tracks, N) profile (m), ``t`` (nt,) times (s),

@@ -44,13 +44,14 @@ path into the scenario, e.g. ``"operating.rpm"``, ``"mounts"`` with a set name, 
 ``"mounts.0.c_added"``).  Errors are collected and raised together as
 :class:`ScenarioError` with ``errors``, a list of ``"path: reason"`` strings.
 """
+
 from __future__ import annotations
 
 import copy
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 FORMAT = "mountopt.ride/1"
 
@@ -65,14 +66,19 @@ MAX_SPEED_KMH = 500.0
 MAX_FS = 50_000.0
 MAX_DURATION_S = 3600.0
 MAX_WARMUP_S = 600.0
-MAX_STEPS_PER_CASE = 5_000_000   #: (warmup + duration) * fs
-MAX_ROAD_SAMPLES = 20_000_000    #: road length / dx, per track
+MAX_STEPS_PER_CASE = 5_000_000  #: (warmup + duration) * fs
+MAX_ROAD_SAMPLES = 20_000_000  #: road length / dx, per track
 
-DEFAULTS = {
-    "simulation": {"duration": 20.0, "fs": 1000.0, "discard": 0.0, "warmup": 5.0, "hydraulic_mode": "auto",
-                   "switch_hz": 50.0},
-    "road": {"method": "white_noise", "seed": 0, "coherence": 0.0, "dx": 0.02, "n_cut": 0.0011,
-             "band": [0.011, 2.83]},
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "simulation": {
+        "duration": 20.0,
+        "fs": 1000.0,
+        "discard": 0.0,
+        "warmup": 5.0,
+        "hydraulic_mode": "auto",
+        "switch_hz": 50.0,
+    },
+    "road": {"method": "white_noise", "seed": 0, "coherence": 0.0, "dx": 0.02, "n_cut": 0.0011, "band": [0.011, 2.83]},
     "outputs": {"psd": False, "time_histories": False},
 }
 
@@ -289,13 +295,19 @@ def _check_sizes(v: FieldChecker, sc: dict) -> None:
     sim, op = sc["simulation"], sc["operating"]
     steps = (sim["warmup"] + sim["duration"]) * sim["fs"]
     if steps > MAX_STEPS_PER_CASE:
-        v.err("simulation.duration", f"(warmup + duration) * fs = {steps:.3g} time steps, more than "
-              f"{MAX_STEPS_PER_CASE:.3g}: shorten the run or lower fs")
+        v.err(
+            "simulation.duration",
+            f"(warmup + duration) * fs = {steps:.3g} time steps, more than "
+            f"{MAX_STEPS_PER_CASE:.3g}: shorten the run or lower fs",
+        )
     order = sc["engine_excitation"].get("order", 2)
     f_engine = order * op["rpm"] / 60.0
     if sc["engine_excitation"].get("enabled", True) and f_engine >= sim["fs"] / 2:
-        v.err("simulation.fs", f"the engine's order-{order} frequency {f_engine:.4g} Hz at operating.rpm = "
-              f"{op['rpm']:g} is not below fs/2 = {sim['fs'] / 2:g} Hz: raise fs")
+        v.err(
+            "simulation.fs",
+            f"the engine's order-{order} frequency {f_engine:.4g} Hz at operating.rpm = "
+            f"{op['rpm']:g} is not below fs/2 = {sim['fs'] / 2:g} Hz: raise fs",
+        )
     road = sc.get("road")
     if road is None:
         return
@@ -311,8 +323,11 @@ def _check_sizes(v: FieldChecker, sc: dict) -> None:
     length = max(v_kmh / 3.6 * (sim["duration"] + sim["warmup"]) + axles["a"] + axles["b"] + 20.0, 4.0 / ISO_BAND[0])
     samples = length / road["dx"]
     if samples > MAX_ROAD_SAMPLES:
-        v.err("road.dx", f"a road of {length:.4g} m at dx = {road['dx']:g} m is {samples:.3g} samples per track, "
-              f"more than {MAX_ROAD_SAMPLES:.3g}: raise dx or shorten the run")
+        v.err(
+            "road.dx",
+            f"a road of {length:.4g} m at dx = {road['dx']:g} m is {samples:.3g} samples per track, "
+            f"more than {MAX_ROAD_SAMPLES:.3g}: raise dx or shorten the run",
+        )
 
 
 def _refuse_other_formats(scenario) -> None:
@@ -349,14 +364,17 @@ def prepare(scenario) -> PreparedScenario:  # noqa: ANN001
     model = scenario.get("model", "full_vehicle")
     if model == "quarter_car":
         from . import quarter_car
+
         sc = quarter_car.validate(scenario)
         return PreparedScenario(quarter_car.time_steps(sc), lambda progress: quarter_car.run_validated(sc, progress))
     if model != "full_vehicle":
         raise ScenarioError([f"model: must be 'full_vehicle' or 'quarter_car' (got {model!r})"])
     from .full_vehicle import run_cases
+
     cases = expand_cases({k: v for k, v in scenario.items() if k != "model"})
-    steps = int(sum(round((c["simulation"]["warmup"] + c["simulation"]["duration"]) * c["simulation"]["fs"])
-                    for c in cases))
+    steps = int(
+        sum(round((c["simulation"]["warmup"] + c["simulation"]["duration"]) * c["simulation"]["fs"]) for c in cases)
+    )
     return PreparedScenario(steps, lambda progress: run_cases(cases, scenario.get("name", ""), progress))
 
 
@@ -415,8 +433,11 @@ def expand_cases(sc) -> list[dict]:
         try:
             if "mounts" in sets:
                 _set_path(c, "mounts", sets["mounts"], where)
-            if isinstance(c.get("mounts"), str) and isinstance(c.get("mount_sets"), dict) \
-                    and c["mounts"] in c["mount_sets"]:
+            if (
+                isinstance(c.get("mounts"), str)
+                and isinstance(c.get("mount_sets"), dict)
+                and c["mounts"] in c["mount_sets"]
+            ):
                 c["mounts"] = copy.deepcopy(c["mount_sets"][c["mounts"]])
             for path, value in sets.items():
                 if path != "mounts":

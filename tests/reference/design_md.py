@@ -318,9 +318,7 @@ def impedance(omega, mounts, tangents, cg_p, cg_c, M_p, M_c, corners) -> np.ndar
         Z += B.T @ mount.R @ D @ mount.R.T @ B
     for corner in corners:
         T = point_map(np.asarray(corner["position"], dtype=float) - cg_c)
-        KC = np.diag(np.asarray(corner["k"], dtype=float)) + 1j * omega * np.diag(
-            np.asarray(corner["c"], dtype=float)
-        )
+        KC = np.diag(np.asarray(corner["k"], dtype=float)) + 1j * omega * np.diag(np.asarray(corner["c"], dtype=float))
         Z[6:, 6:] += T.T @ KC @ T
     Z[:6, :6] -= omega**2 * M_p
     Z[6:, 6:] -= omega**2 * M_c
@@ -405,9 +403,7 @@ def reference_evaluate(system: dict, tra_frequency_hz: float = 10.5, sweep_rpm=(
         }
 
     # Idle working point (definition 3)
-    idle = static_working_point(
-        mounts, cg_p, M_p, crank_unit, float(engine["idle_mean_torque"]), [0.0, 0.0, 0.0]
-    )
+    idle = static_working_point(mounts, cg_p, M_p, crank_unit, float(engine["idle_mean_torque"]), [0.0, 0.0, 0.0])
     K_pp = dynamic_stiffness_pp(mounts, cg_p, idle.tangents)
 
     # Modes (definition 4) and TRA (definition 5)
