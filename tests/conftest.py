@@ -1,4 +1,4 @@
-"""Shared fixtures of the service tests: throwaway databases on SQLite and PostgreSQL.
+"""Shared fixtures: throwaway databases on SQLite and PostgreSQL, the API client, a small study.
 
 ``db_url`` is parametrised over a SQLite file and the real PostgreSQL server; each test
 gets its own fresh database (``CREATE DATABASE mt_<random>``), dropped afterwards.
@@ -6,6 +6,7 @@ PostgreSQL is found at ``DATABASE_URL_TEST`` or ``postgresql+psycopg://postgres@
 Without it the PostgreSQL cases skip, unless ``MOUNTOPT_REQUIRE_POSTGRES=1`` (CI), where
 they fail.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -16,10 +17,14 @@ import pytest
 
 PG_ADMIN_URL = os.environ.get("DATABASE_URL_TEST", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
 
-# Tests that need the solver (solver/runner.py, solver/details.py) are marked with this;
-# they run as soon as those modules exist (and fail, not skip, if they exist but break).
-HAVE_SOLVER = all(importlib.util.find_spec(m) is not None for m in ("solver.study", "solver.runner", "solver.details"))
-requires_solver = pytest.mark.skipif(not HAVE_SOLVER, reason="needs solver/runner.py and solver/details.py (not there yet)")
+# The service tests run the solver. A missing or renamed solver module is an error of the
+# whole run (collection fails), never a silent skip of every test that needs it.
+_SOLVER = ("solver.study", "solver.runner", "solver.details")
+_missing = [m for m in _SOLVER if importlib.util.find_spec(m) is None]
+if _missing:
+    raise ImportError(f"the service tests need {', '.join(_missing)}, which cannot be found")
+#: Marks a test that runs the solver (select or deselect them with ``-m solver``).
+requires_solver = pytest.mark.solver
 
 
 def _require_postgres() -> bool:
@@ -42,8 +47,9 @@ def postgres_available() -> bool:
             return True
     except Exception as exc:  # noqa: BLE001
         if _require_postgres():
-            pytest.fail(f"PostgreSQL is required (MOUNTOPT_REQUIRE_POSTGRES=1) but unreachable at "
-                        f"{PG_ADMIN_URL}: {exc}")
+            pytest.fail(
+                f"PostgreSQL is required (MOUNTOPT_REQUIRE_POSTGRES=1) but unreachable at {PG_ADMIN_URL}: {exc}"
+            )
         return False
 
 
@@ -90,6 +96,24 @@ def storage(db_url):
     store = Storage(engine)
     yield store
     engine.dispose()
+
+
+@pytest.fixture
+def client(tmp_path):
+    """The API on a fresh SQLite file: auth off, no embedded worker. A module that needs
+    other settings defines its own ``client`` with :func:`tests.service_helpers.make_client`."""
+    from .service_helpers import make_client
+
+    with make_client(tmp_path) as c:
+        yield c
+
+
+@pytest.fixture
+def small_study() -> dict:
+    """The shipped study at an API-test budget (:func:`tests.service_helpers.api_study`)."""
+    from .service_helpers import api_study
+
+    return api_study()
 
 
 def at_once(db_url: str, n: int, work) -> list:

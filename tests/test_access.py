@@ -18,19 +18,16 @@ from sqlalchemy import text
 
 from app.db import make_engine, upgrade
 from app.gap_storage import GapRunStore
-from app.main import create_app
-from app.settings import Settings
 from app.storage import Storage
 
 from .conftest import requires_solver
-from .test_api import small_study
+from .service_helpers import make_client
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _client(db_url: str, **settings) -> TestClient:
-    s = Settings(database_url=db_url, **{"auth": True, **settings})
-    return TestClient(create_app(s, reaper=False, upgrade=True), raise_server_exceptions=False)
+    return make_client(db_url, upgrade=True, **{"auth": True, **settings})
 
 
 def bearer(token: str) -> dict[str, str]:
@@ -60,7 +57,7 @@ STUDY_READS = ["", "/spec", "/generations", "/generations?summary=true", "/paret
                "/designs/0"]
 
 
-def test_401_without_or_with_a_bad_token(client, tokens):
+def test_401_without_or_with_a_bad_token(client, tokens, small_study):
     sid = _study_of(client, "ann")
     for headers in ({}, {"authorization": "Bearer"}, {"authorization": "Basic YW5uOnB3"},
                     bearer("mt_not-a-token"), bearer(tokens["ann"] + "x")):
@@ -69,7 +66,7 @@ def test_401_without_or_with_a_bad_token(client, tokens):
         assert r.headers["www-authenticate"] == "Bearer"
         for suffix in STUDY_READS:
             assert client.get(f"/api/studies/{sid}{suffix}", headers=headers).status_code == 401
-        assert client.post("/api/studies", json=small_study(), headers=headers).status_code == 401
+        assert client.post("/api/studies", json=small_study, headers=headers).status_code == 401
         assert client.post(f"/api/studies/{sid}/cancel", headers=headers).status_code == 401
         assert client.delete(f"/api/studies/{sid}", headers=headers).status_code == 401
         assert client.post("/api/evaluate", json={"system": "fwd-diesel-i4.json"}, headers=headers).status_code == 401
@@ -84,16 +81,16 @@ def test_a_revoked_token_is_refused_at_once(client, tokens):
 
 
 @requires_solver
-def test_403_for_writes_with_a_read_only_token(client, tokens):
+def test_403_for_writes_with_a_read_only_token(client, tokens, small_study):
     ro = bearer(tokens["reader"])
-    assert client.post("/api/studies", json=small_study(), headers=ro).status_code == 403
+    assert client.post("/api/studies", json=small_study, headers=ro).status_code == 403
     own = _study_of(client, "reader")  # even its own studies (made by an admin) are read-only to it
     assert client.get(f"/api/studies/{own}", headers=ro).status_code == 200
     assert client.post(f"/api/studies/{own}/cancel", headers=ro).status_code == 403
     assert client.delete(f"/api/studies/{own}", headers=ro).status_code == 403
     assert client.get(f"/api/studies/{own}", headers=ro).json()["status"] == "queued"  # nothing happened
     assert client.get("/api/studies", headers=ro).status_code == 200
-    assert client.post("/api/studies", json=small_study(), headers=bearer(tokens["ann"])).status_code == 201
+    assert client.post("/api/studies", json=small_study, headers=bearer(tokens["ann"])).status_code == 201
 
 
 def test_404_for_another_owners_study(client, tokens):
@@ -144,8 +141,8 @@ def test_model_gap_runs_and_ride_need_a_token_and_belong_to_it(client, tokens):
 
 
 @requires_solver
-def test_studies_belong_to_the_token_that_submitted_them(client, tokens):
-    r = client.post("/api/studies", json=small_study(), headers=bearer(tokens["ann"]))
+def test_studies_belong_to_the_token_that_submitted_them(client, tokens, small_study):
+    r = client.post("/api/studies", json=small_study, headers=bearer(tokens["ann"]))
     assert r.status_code == 201, r.text
     sid = r.json()["id"]
     assert client.app.state.storage.get_study(sid).owner == "ann"
@@ -197,24 +194,24 @@ def test_token_cli_prints_the_token_once_and_stores_its_hash(db_url, tmp_path):
 
 
 @requires_solver
-def test_queued_quota_is_per_token(client, tokens):
+def test_queued_quota_is_per_token(client, tokens, small_study):
     for name in ("ann", "bob"):
         for _ in range(2):
-            assert client.post("/api/studies", json=small_study(), headers=bearer(tokens[name])).status_code == 201
-    r = client.post("/api/studies", json=small_study(), headers=bearer(tokens["ann"]))
+            assert client.post("/api/studies", json=small_study, headers=bearer(tokens[name])).status_code == 201
+    r = client.post("/api/studies", json=small_study, headers=bearer(tokens["ann"]))
     assert r.status_code == 422 and "max_queued_per_owner" in r.text
 
 
 @requires_solver
-def test_submission_rate_limit_is_per_token_with_retry_after(client, tokens):
+def test_submission_rate_limit_is_per_token_with_retry_after(client, tokens, small_study):
     ann = bearer(tokens["ann"])
     codes = [client.post("/api/studies", json={"bad": 1}, headers=ann).status_code for _ in range(4)]
     assert codes == [422] * 4  # invalid submissions count too: validating costs
-    r = client.post("/api/studies", json=small_study(), headers=ann)
+    r = client.post("/api/studies", json=small_study, headers=ann)
     assert r.status_code == 429, r.text
     assert 1 <= int(r.headers["retry-after"]) <= 60
     assert "submit_rate_limit = 4" in r.text and "MOUNTOPT_SUBMIT_RATE_LIMIT" in r.text
-    assert client.post("/api/studies", json=small_study(), headers=bearer(tokens["bob"])).status_code == 201
+    assert client.post("/api/studies", json=small_study, headers=bearer(tokens["bob"])).status_code == 201
     assert client.get("/api/studies", headers=ann).status_code == 200  # reads are not limited
 
 
@@ -238,9 +235,9 @@ def test_rate_limiter_window_slides():
 
 
 @requires_solver
-def test_auth_off_is_the_single_user_default(tmp_path):
-    with TestClient(create_app(Settings(db=tmp_path / "off.sqlite", database_url=None), reaper=False)) as c:
-        r = c.post("/api/studies", json=small_study())
+def test_auth_off_is_the_single_user_default(tmp_path, small_study):
+    with make_client(tmp_path, raise_server_exceptions=True) as c:
+        r = c.post("/api/studies", json=small_study)
         assert r.status_code == 201
         sid = r.json()["id"]
         assert c.app.state.storage.get_study(sid).owner == "local"

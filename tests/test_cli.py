@@ -9,14 +9,10 @@ import time
 from pathlib import Path
 
 
+from .service_helpers import mountopt
 from .study_helpers import ROOT, small_study
 
 EXAMPLE = ROOT / "examples" / "fwd-diesel-i4.json"
-
-
-def mountopt(*args, **kwargs):
-    return subprocess.run([sys.executable, "-m", "app.cli", *map(str, args)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=600, **kwargs)
 
 
 def test_evaluate_prints_the_report():

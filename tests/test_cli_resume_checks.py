@@ -9,8 +9,8 @@ import shutil
 
 import pytest
 
+from .service_helpers import mountopt
 from .study_helpers import small_study
-from .test_cli import mountopt
 
 BUDGET = dict(population=16, samples=6)
 

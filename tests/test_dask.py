@@ -2,6 +2,7 @@
 (solver/parallel.py). The local process pool and the in-process threads: test_local_parallel.py."""
 from __future__ import annotations
 
+import distributed  # a dependency (dask[distributed]): a broken install fails here, never skips
 import numpy as np
 import pytest
 
@@ -9,8 +10,6 @@ from solver.parallel import DaskChunkMapper, dask_chunk_mapper
 from solver.runner import run_study
 
 from .study_helpers import front_rows_with_reestimates, parallel_study
-
-distributed = pytest.importorskip("distributed")
 
 
 @pytest.fixture(scope="module")

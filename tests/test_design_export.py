@@ -17,7 +17,7 @@ import pytest
 
 from .conftest import requires_solver
 from .study_helpers import ROOT
-from .test_api import make_client, small_study
+from .service_helpers import api_study, make_client
 
 pytestmark = requires_solver
 
@@ -33,7 +33,7 @@ def finished(tmp_path_factory):
     from app.worker import Worker
 
     with make_client(tmp_path_factory.mktemp("export")) as client:
-        r = client.post("/api/studies", json=small_study())
+        r = client.post("/api/studies", json=api_study())
         assert r.status_code == 201, r.text
         sid = r.json()["id"]
         Worker(client.app.state.storage, client.app.state.settings).serve(exit_when_idle=True)

@@ -17,7 +17,7 @@ from models.evaluate import evaluate
 from models.layout import ParameterLayout
 from models.system import parse_system
 
-from .test_physics import _rubber, symmetric_system
+from .study_helpers import rubber_mount, symmetric_system
 
 BETA, LOSS, KZ = 1.3, 6.0, 2.0e5
 
@@ -238,7 +238,7 @@ def test_extra_path_is_a_linear_mount_in_the_dynamics_and_carries_no_static_load
     with_path = copy.deepcopy(base)
     with_path["effects"] = [path]
     explicit = copy.deepcopy(base)
-    explicit["mounts"].append(_rubber("EXH", path["position"], path["k"], lmax=1.0, n=1, beta=1.0, loss=8.0))
+    explicit["mounts"].append(rubber_mount("EXH", path["position"], path["k"], lmax=1.0, n=1, beta=1.0, loss=8.0))
     _, a = run(with_path)
     _, b = run(explicit)
     _, plain = run(base)

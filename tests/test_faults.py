@@ -24,7 +24,7 @@ from app.db import make_engine, upgrade
 from app.storage import Storage
 
 from .conftest import requires_solver
-from .test_api import SERVICE, _check_front, _start_serve, small_study
+from .service_helpers import SERVICE, api_study, check_front, start_serve
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = requires_solver
@@ -39,7 +39,7 @@ def fault_env(**extra: str) -> dict[str, str]:
 
 def slow_study(name: str, seed: int = 1) -> dict:
     """About 0.5 s per generation on this machine: long enough to be hit mid-generation."""
-    data = small_study(population=32, generations=6, seed=seed)
+    data = api_study(population=32, generations=6, seed=seed)
     data["name"] = name
     data["uncertainty"]["samples"] = 12
     return data
@@ -202,7 +202,7 @@ def test_restart_postgres_in_the_middle_of_a_study(pg_url, tmp_path):
     ids = [_submit(storage, f"pg-restart-{i}", seed=i + 1) for i in range(3)]
     procs = _workers(2, pg_url, tmp_path, "pg")
     env = fault_env(DATABASE_URL=pg_url)
-    api, url = _start_serve(["--no-worker", "--no-upgrade", "--no-example"], env, tmp_path)
+    api, url = start_serve(["--no-worker", "--no-upgrade", "--no-example"], env, tmp_path)
     procs.append(api)
     try:
         _wait(lambda: any(storage.get_study(i).status == "running" and storage.get_study(i).generations_done >= 1
@@ -221,7 +221,7 @@ def test_restart_postgres_in_the_middle_of_a_study(pg_url, tmp_path):
             assert _wait(lambda: http.get("/healthz").status_code == 200, 60, "the API to be healthy again")
             for sid in ids:
                 assert http.get(f"/api/studies/{sid}").json()["status"] == "succeeded"
-                _check_front(http, sid)
+                check_front(http, sid)
     finally:
         _stop(procs)
         if not _pg_ready(5):  # whatever happened: leave PostgreSQL running
@@ -240,7 +240,7 @@ def test_kill_9_the_api_during_submissions(db_url, tmp_path):
     sqlite = engine.dialect.name == "sqlite"
     env = fault_env(**({} if sqlite else {"DATABASE_URL": db_url}))
     args = ["--no-example", "--workers", "1"] + (["--db", db_url.removeprefix("sqlite:///")] if sqlite else [])
-    api, url = _start_serve(args, env, tmp_path)
+    api, url = start_serve(args, env, tmp_path)
     procs = [api]
     accepted: dict[str, int] = {}
     unknown: list[str] = []  # sent, but no answer (the API died): may or may not exist
@@ -276,7 +276,7 @@ def test_kill_9_the_api_during_submissions(db_url, tmp_path):
         for t in threads:
             t.join(40)
         assert unknown, "no submission was in flight when the API was killed"
-        api2, url2 = _start_serve(args, env, tmp_path)  # restart on the same database
+        api2, url2 = start_serve(args, env, tmp_path)  # restart on the same database
         procs.append(api2)
         rows, _ = storage.list_studies(limit=1000)
         ids = [r.id for r in rows]

@@ -8,13 +8,12 @@ import time
 from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
 
 from app import cli_gap
 from app.cli import main as cli_main
 from app.gap_storage import GapRunStore
-from app.main import create_app
-from app.settings import Settings
+
+from .service_helpers import make_client
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "measurement-compact-inertia.json"
@@ -101,9 +100,8 @@ def test_register_adds_both_commands():
 @pytest.fixture()
 def client(tmp_path):
     """The real app on its own SQLite file, with one embedded worker thread that runs the jobs."""
-    settings = Settings(db=tmp_path / "gap.sqlite", database_url=None, worker_poll_s=0.1,
-                        max_gap_runs_per_owner=2, submit_rate_limit=0)
-    with TestClient(create_app(settings, upgrade=True, workers=1, reaper=False)) as c:
+    with make_client(tmp_path, workers=1, upgrade=True, raise_server_exceptions=True, worker_poll_s=0.1,
+                     max_gap_runs_per_owner=2, submit_rate_limit=0) as c:
         yield c
 
 

@@ -158,7 +158,7 @@ def test_speed_twelve_channels():
     TIMING.parent.mkdir(parents=True, exist_ok=True)
     TIMING.write_text(json.dumps({"channels": 12, "rpm": 61, "elapsed_s": round(elapsed, 2), "verdict": rep["verdict"]}))
     assert rep["verdict"] == "effect" and rep["effect"]["type"] == "frequency_stiffening"
-    assert elapsed < 60.0
+    # the time itself (target < 60 s) is bench/gap.py's speed case
 
 
 def _rigid_basis(positions):

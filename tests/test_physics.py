@@ -20,26 +20,7 @@ from models.system import parse_system
 from models.rigid import point_map, skew
 from models.tra import decoupling_index, tra_motion
 
-from .study_helpers import example_system
-
-
-def _rubber(name, pos, k, lmax=0.01, n=3, beta=1.0, loss=0.0, linear=True, fmax=None):
-    k = list(map(float, k))
-    return {"name": name, "kind": "rubber", "position": list(map(float, pos)),
-            "axes": {"u": [1, 0, 0], "w": [0, 0, 1]}, "k0": k, "lmax": [lmax] * 3,
-            "fmax": [ki * lmax for ki in k] if linear else fmax, "n": n, "beta": beta, "loss_angle_deg": loss}
-
-
-def symmetric_system(m=150.0, J=(4.0, 6.0, 8.0), k=(1.0e5, 1.4e5, 2.0e5), a=0.3, b=0.2, beta=1.3, loss=0.0):
-    """Four identical linear mounts at (±a, ±b, 0) around the powertrain CG at the origin,
-    axes aligned with the principal axes: every coordinate is its own mode."""
-    data = example_system()
-    data["powertrain"].update(mass=m, cg=[0.0, 0.0, 0.0], inertia=[[J[0], 0, 0], [0, J[1], 0], [0, 0, J[2]]])
-    data["mounts"] = [_rubber(f"M{i}", (sx * a, sy * b, 0.0), k, beta=beta, loss=loss)
-                      for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])]
-    data["engine"]["centre"] = [0.0, 0.0, 0.0]
-    data["points"] = [{"name": "P", "body": "chassis", "position": [0.0, 0.0, 0.0]}]
-    return data
+from .study_helpers import example_system, rubber_mount, symmetric_system
 
 
 def run(data):
@@ -54,7 +35,7 @@ def test_point_mass_on_one_linear_mount():
     # Vibrations, eq. 2.15); the dynamic stiffness is β·k0 (docs/physics.md, 3).
     m, k, beta = 120.0, np.array([9.0e4, 1.6e5, 2.5e5]), 1.2
     data = symmetric_system(m=m)
-    data["mounts"] = [_rubber("ONE", (0.0, 0.0, 0.0), k, beta=beta)]
+    data["mounts"] = [rubber_mount("ONE", (0.0, 0.0, 0.0), k, beta=beta)]
     layout = ParameterLayout.from_spec(parse_system(data))
     batch = layout.assemble(layout.matrix(1))
     d_p, _ = batch.mount_maps()
@@ -173,7 +154,7 @@ def test_cubic_law_against_a_hand_solved_static_point():
     a = (fmax - k0 * lmax) / lmax**3
     m = 4 * (k0 * l_star + a * l_star**3) / GRAVITY
     data = symmetric_system(m=m)
-    data["mounts"] = [_rubber(f"M{i}", (sx * 0.3, sy * 0.2, 0.0), (k0, k0, k0), lmax=lmax, linear=False,
+    data["mounts"] = [rubber_mount(f"M{i}", (sx * 0.3, sy * 0.2, 0.0), (k0, k0, k0), lmax=lmax, linear=False,
                               fmax=[fmax] * 3) for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])]
     data["load_cases"] = [{"name": "static", "torque": 0.0, "accel_g": [0, 0, 0]}]
     _, ev = run(data)

@@ -2,7 +2,6 @@
 import copy
 import json
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -109,14 +108,12 @@ def test_same_scenario_same_numbers():
     assert [c["rms"] for c in a["cases"]] == [c["rms"] for c in b["cases"]]
 
 
-def test_20s_scenario_runs_under_5s():
+def test_20s_scenario_runs():
+    # its wall time (target < 5 s) is bench/ride.py's
     sc = _case(i=1)  # HEM, 20 s at 2 kHz after a 5 s warm-up
     assert sc["simulation"]["duration"] == 20.0
-    t0 = time.perf_counter()
-    fv.run_case(sc)
-    elapsed = time.perf_counter() - t0
-    print(f"20 s HEM scenario: {elapsed:.3f} s")
-    assert elapsed < 5.0
+    rms = fv.run_case(sc)["rms"]
+    assert all(math.isfinite(v) and v > 0 for v in rms.values()), rms
 
 
 def test_hem_below_rem_in_awb_at_every_table3_speed():

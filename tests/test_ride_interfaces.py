@@ -5,11 +5,10 @@ import math
 from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
 
 from app import cli_ride
-from app.main import create_app
-from app.settings import Settings
+
+from .service_helpers import make_client
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -88,8 +87,7 @@ def test_cli_missing_file_and_bad_json(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
     """The real app (auth off) on its own SQLite file: POST /api/ride asks who calls."""
-    settings = Settings(db=tmp_path_factory.mktemp("ride-api") / "ride.sqlite", database_url=None)
-    with TestClient(create_app(settings, upgrade=True, reaper=False)) as c:
+    with make_client(tmp_path_factory.mktemp("ride-api"), upgrade=True, raise_server_exceptions=True) as c:
         yield c
 
 
@@ -152,8 +150,8 @@ def test_api_refuses_a_stiff_quarter_car_by_its_cost(client):
 
 
 def test_api_refuses_nan_and_costly_scenarios_naming_the_field(tmp_path):
-    settings = Settings(db=tmp_path / "ride.sqlite", database_url=None, max_ride_steps=60_000, submit_rate_limit=3)
-    with TestClient(create_app(settings, upgrade=True, reaper=False)) as c:
+    with make_client(tmp_path, upgrade=True, raise_server_exceptions=True, max_ride_steps=60_000,
+                     submit_rate_limit=3) as c:
         sc = _small_scenario()
         raw = json.dumps(sc).replace('"duration": 2.0', '"duration": NaN')
         r = c.post("/api/ride", content=raw, headers={"content-type": "application/json"})
@@ -177,8 +175,7 @@ def test_examples_dir_setting_serves_ride_and_gap_examples(tmp_path):
     measurement = json.loads((EXAMPLES / "measurement-nominal.json").read_text())
     measurement["system"] = json.loads((EXAMPLES / measurement["system"]).read_text())
     (folder / "measurement-only.json").write_text(json.dumps(measurement))
-    settings = Settings(db=tmp_path / "x.sqlite", database_url=None, examples_dir=folder)
-    with TestClient(create_app(settings, upgrade=True, reaper=False)) as c:
+    with make_client(tmp_path, upgrade=True, raise_server_exceptions=True, examples_dir=folder) as c:
         assert [e["file"] for e in c.get("/api/ride/examples").json()["examples"]] == ["ride-only.json"]
         assert c.get("/api/gap/examples").json() == {"examples": ["only"]}
         r = c.post("/api/ride", json={"example": "ride-only.json"})

@@ -15,16 +15,11 @@ import os
 import pytest
 from hypothesis import HealthCheck, settings
 
-schemathesis = pytest.importorskip("schemathesis")
-
-from schemathesis.checks import not_a_server_error  # noqa: E402
-from schemathesis.core.failures import FailureGroup  # noqa: E402
-from schemathesis.specs.openapi.checks import (content_type_conformance, response_schema_conformance,  # noqa: E402
+import schemathesis  # in the test extras: a broken install fails here instead of skipping
+from schemathesis.checks import not_a_server_error
+from schemathesis.core.failures import FailureGroup
+from schemathesis.specs.openapi.checks import (content_type_conformance, response_schema_conformance,
                                                status_code_conformance)
-
-from .conftest import HAVE_SOLVER  # noqa: E402
-
-pytestmark = pytest.mark.skipif(not HAVE_SOLVER, reason="needs the solver")
 
 EXAMPLES = int(os.environ.get("MOUNTOPT_FUZZ_EXAMPLES", "25"))
 CONFORMANCE = [status_code_conformance, content_type_conformance, response_schema_conformance]
@@ -61,10 +56,10 @@ def seeded():
 
     from app.worker import Worker
 
-    from .test_api import small_study
+    from .service_helpers import api_study
 
     storage, s = APP.state.storage, APP.state.settings
-    spec = load_study(small_study(population=8, generations=2), base_dir=s.examples_path()).to_json()
+    spec = load_study(api_study(population=8, generations=2), base_dir=s.examples_path()).to_json()
     spec["uncertainty"]["samples"] = 2
     spec["settings"]["reevaluation_samples"] = 4
     done = storage.create_study(spec, name="fuzz: succeeded", owner="local", generations_total=2).id
