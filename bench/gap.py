@@ -2,7 +2,7 @@
 
 Runs ``run_gap`` on the example measurements (``examples/measurement-*.json``, 38 or 12
 channels × 61 rpm) and on a synthetic 12-channel × 61-rpm one with a hidden bracket (the
-speed case: under 60 s), ``--repeat`` times each, on one thread as the workflow runs. Prints a
+issue's speed case), ``--repeat`` times each, on one thread as the workflow runs. Prints a
 Markdown table: verdict, searches, median/min/max seconds, and the median share of the time
 spent screening and refining candidates. Usage: ``python bench/gap.py [--repeat 3]``.
 """

@@ -211,8 +211,8 @@ def test_submit_list_get_cancel_delete(client):
 
 
 def test_a_study_stored_before_the_submission_rules_still_shows(client):
-    """A spec the store holds under older, looser submission rules (bounds past a file
-    rule) keeps its objective names on GET (the stored spec loads as it was accepted)."""
+    """A spec the store holds from before the 2026-12-17 submission rules (bounds past a
+    file rule) lost its objective names on GET (the stored spec no longer loaded)."""
     from solver.study import load_study
 
     spec = load_study(small_study(), base_dir=ROOT / "examples").to_json()
@@ -511,7 +511,7 @@ def test_validate_checks_like_a_submission_and_creates_nothing(client):
 def test_a_system_by_name_is_a_plain_example_name(client, tmp_path):
     """The API reads no file but the shipped examples: a path (absolute, relative or with
     ..) is refused before any file is touched, so a submission can neither read another file
-    nor learn whether it exists (/etc/passwd must not get "could not read passwd")."""
+    nor learn whether it exists (before 2026-12-17 /etc/passwd got "could not read passwd")."""
     examples = Path(__file__).resolve().parents[1] / "examples"
     outside = tmp_path / "copy.json"
     outside.write_text((examples / "fwd-diesel-i4.json").read_text())
