@@ -8,6 +8,7 @@ seconds) and the overall maximum. Usage:
 
     python bench/gap_cli.py [--per-family 2] [--split dev]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,8 +42,10 @@ def main() -> None:
         for case in manifest:
             if case["split"] == args.split and len(picked[case["family"]]) < args.per_family:
                 picked[case["family"]].append(case)
-        print(f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-              f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} -->")
+        print(
+            f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
+            f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} -->"
+        )
         print("| family | cases | channels | median s | max s |")
         print("|---|---:|---:|---:|---:|")
         worst = 0.0
@@ -50,12 +53,17 @@ def main() -> None:
             times = []
             for case in cases:
                 t0 = time.perf_counter()
-                subprocess.run([str(mountopt), "gap", str(data / case["file"]), "--out", str(Path(tmp) / case["id"]), "--quiet"],
-                               check=True, cwd=ROOT)
+                subprocess.run(
+                    [str(mountopt), "gap", str(data / case["file"]), "--out", str(Path(tmp) / case["id"]), "--quiet"],
+                    check=True,
+                    cwd=ROOT,
+                )
                 times.append(time.perf_counter() - t0)
             worst = max(worst, *times)
-            print(f"| {family} | {len(cases)} | {cases[0]['n_channels']} | {statistics.median(times):.1f} | {max(times):.1f} |",
-                  flush=True)
+            print(
+                f"| {family} | {len(cases)} | {cases[0]['n_channels']} | {statistics.median(times):.1f} | {max(times):.1f} |",
+                flush=True,
+            )
         print(f"\nmax {worst:.1f} s per measurement")
 
 

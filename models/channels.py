@@ -90,9 +90,11 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
 
     for c, ch in enumerate(channels):  # loop over channels, vectorised over N and W
         if ch.quantity == "acceleration":
+            assert ch.body is not None and ch.location is not None and ch.direction is not None  # ChannelSpec's contract
             out[:, c] = -(omega**2) * displacement(ch.body, ch.location)[..., DIRECTIONS[ch.direction]]
         else:
             t = mount_terms()
+            assert ch.mount is not None and ch.axis is not None  # ChannelSpec's contract
             j, a = mounts.index(ch.mount), MOUNT_AXES[ch.axis]
             g = t["gains"]
             out[:, c] = g.series[:, :, j, a] * np.matmul(x, t["maps"][:, j, a, :, None])[..., 0]

@@ -2,7 +2,7 @@
 
 Notes
 -----
-DESIGN.md, physics 6. At engine speed rpm, ``Ω = 2π·rpm/60`` and the order-2 circular
+docs/physics.md, 6. At engine speed rpm, ``Ω = 2π·rpm/60`` and the order-2 circular
 frequency is ``ω = 2Ω``. The shaking force acts along ``cylinder_axis`` at ``engine.centre``
 with amplitude ``4·m_rec·r·λ·Ω²`` and phase 0. The roll torque about the crank axis is
 ``T_gas·e^{iφ} − 2·m_rec·r²·Ω²`` (the inertia torque opposes the gas torque). Phasors follow
@@ -11,6 +11,7 @@ with amplitude ``4·m_rec·r·λ·Ω²`` and phase 0. The roll torque about the 
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from .batch import SystemBatch
 from .rigid import point_map
@@ -18,7 +19,7 @@ from .rigid import point_map
 ORDER = 2
 
 
-def engine_speed_rad(rpm: np.ndarray) -> np.ndarray:
+def engine_speed_rad(rpm: npt.ArrayLike) -> np.ndarray:
     """Crank speed Ω, rad/s, from rpm (any shape)."""
     return 2 * np.pi * np.asarray(rpm, dtype=float) / 60.0
 
@@ -41,10 +42,3 @@ def force_coefficients(batch: SystemBatch) -> tuple[np.ndarray, np.ndarray]:
     constant = np.zeros((batch.size, 6), dtype=complex)
     constant[:, 3:] = gas[:, None] * batch.crank_axis
     return per_crank_speed2 / ORDER**2 + 0j, constant
-
-
-def powertrain_forces(batch: SystemBatch, rpm: np.ndarray) -> np.ndarray:
-    """Generalised order-2 force phasors on the powertrain: rpm (N, W) -> (N, W, 6) complex."""
-    f_q, f_c = force_coefficients(batch)
-    omega = ORDER * engine_speed_rad(rpm)
-    return omega[..., None] ** 2 * f_q[:, None, :] + f_c[:, None, :]

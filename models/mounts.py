@@ -2,7 +2,7 @@
 
 Notes
 -----
-Per local axis (DESIGN.md, physics 1)::
+Per local axis (docs/physics.md, 1)::
 
     f(l)  = k0·l + a·sign(l)·|l|ⁿ,   a = (fmax − k0·lmax) / lmaxⁿ
     k_t(l) = k0 + n·a·|l|ⁿ⁻¹
@@ -31,14 +31,6 @@ def force_law(l: np.ndarray, k0, lmax, fmax, n_exp) -> tuple[np.ndarray, np.ndar
     force = k0 * l + a * np.sign(l) * al**n_exp
     tangent = k0 + n_exp * a * al ** (n_exp - 1.0)
     return force, tangent
-
-
-def axis_stiffness_matrices(rot: np.ndarray, k_local: np.ndarray) -> np.ndarray:
-    """Global 3×3 stiffness of each mount, ``R diag(k) Rᵀ``.
-
-    rot: (N, m, 3, 3); k_local: (N, m, 3) real or complex -> (N, m, 3, 3)
-    """
-    return np.einsum("nmik,nmk,nmjk->nmij", rot, k_local, rot)
 
 
 def powertrain_stiffness(d_p: np.ndarray, k_local: np.ndarray) -> np.ndarray:
@@ -122,7 +114,7 @@ def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray)
     Zener law multiplies the rubber term by ``Z(f)/|Z(f_ref)|`` (or ``Z(f)/Z(f_ref)``) instead
     of the power law.
     :func:`mount_gains` puts a bracket in series. Without effects or fits this is ``β k_t (1 + iη)``
-    (DESIGN.md physics 3).
+    (docs/physics.md, 3).
     """
     f = (omega / (2 * np.pi))[:, :, None, None]
     w = omega[:, :, None, None]

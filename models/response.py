@@ -2,7 +2,7 @@
 
 Notes
 -----
-DESIGN.md, physics 6–7::
+docs/physics.md, 6–7::
 
     Z(ω) = Σ_mounts Bᵀ R diag(β k_t (1 + iη)) Rᵀ B + Σ_corners Tᵀ (K + iωC) T
            − ω² blkdiag(M_p, M_c),        B = [T_p | −T_c]
@@ -91,6 +91,7 @@ def term_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np
     if g.powertrain_node is None:
         return through
     node = batch.bracket_mass_axes
+    assert g.body_node is not None  # both nodes or neither
     return np.concatenate([through, g.powertrain_node[:, :, node], g.body_node[:, :, node]], axis=-1)
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from .conftest import requires_solver
 from .study_helpers import ROOT
-from .test_api import make_client, small_study
+from .service_helpers import api_study, make_client
 
 pytestmark = requires_solver
 
@@ -33,7 +33,7 @@ def finished(tmp_path_factory):
     from app.worker import Worker
 
     with make_client(tmp_path_factory.mktemp("export")) as client:
-        r = client.post("/api/studies", json=small_study())
+        r = client.post("/api/studies", json=api_study())
         assert r.status_code == 201, r.text
         sid = r.json()["id"]
         Worker(client.app.state.storage, client.app.state.settings).serve(exit_when_idle=True)
@@ -130,7 +130,7 @@ def test_mountopt_evaluate_reads_the_downloaded_file(finished, tmp_path):
 
 def test_a_softening_design_is_written_with_its_law_marked_as_meant(finished):
     """A study may search fmax < k0·lmax (a softening law); the file says it is meant
-    (``"softening": true``, DESIGN.md: refused only "when a softening curve was not meant")."""
+    (``"softening": true``, docs/design.md: refused only "when a softening curve was not meant")."""
     client, sid = finished
     record = client.get(f"/api/studies/{sid}/generations?offset=0&limit=1").json()[0]["record"]
     paths = client.get(f"/api/studies/{sid}").json()["variable_paths"]

@@ -17,7 +17,7 @@ from models.evaluate import evaluate
 from models.layout import ParameterLayout
 from models.system import parse_system
 
-from .test_physics import _rubber, symmetric_system
+from .study_helpers import rubber_mount, symmetric_system
 
 BETA, LOSS, KZ = 1.3, 6.0, 2.0e5
 
@@ -40,7 +40,7 @@ def run(data):
 
 def masses_and_shaking_force(data, ev):
     """Powertrain and chassis mass (kg), ω = 2Ω (rad/s) and the order-2 shaking force
-    ``4 m_rec r λ Ω²`` (N) over the sweep (DESIGN.md physics 6)."""
+    ``4 m_rec r λ Ω²`` (N) over the sweep (docs/physics.md, 6)."""
     e = data["engine"]
     crank = 2 * np.pi * ev.sweep_rpm / 60
     force = 4 * e["reciprocating_mass"] * e["crank_radius"] * e["rod_ratio"] * crank**2
@@ -281,7 +281,7 @@ def test_extra_path_is_a_linear_mount_in_the_dynamics_and_carries_no_static_load
     with_path = copy.deepcopy(base)
     with_path["effects"] = [path]
     explicit = copy.deepcopy(base)
-    explicit["mounts"].append(_rubber("EXH", path["position"], path["k"], lmax=1.0, n=1, beta=1.0, loss=8.0))
+    explicit["mounts"].append(rubber_mount("EXH", path["position"], path["k"], lmax=1.0, n=1, beta=1.0, loss=8.0))
     _, a = run(with_path)
     _, b = run(explicit)
     _, plain = run(base)

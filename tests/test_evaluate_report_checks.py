@@ -45,7 +45,7 @@ def huge_torque() -> dict:
 
 def axial_deflection(data: dict, q: np.ndarray, mount: dict) -> float:
     """The rod's axial deflection from the powertrain displacement q = [u, θ] at the CG, the
-    chassis fixed: axis · (u + θ × (p − cg)) (DESIGN.md point map and force law)."""
+    chassis fixed: axis · (u + θ × (p − cg)) (docs/physics.md, Conventions and 1)."""
     axis = np.asarray(mount["axis"], dtype=float)
     r = np.asarray(mount["position"], dtype=float) - np.asarray(data["powertrain"]["cg"], dtype=float)
     return float(axis @ (q[:3] + np.cross(q[3:], r)) / np.linalg.norm(axis))
@@ -84,7 +84,7 @@ def test_rod_rows_show_the_axial_deflection_alone():
                 defl = summary["load_cases"][case["name"]]["mount_deflection_m"][mount["name"]]
                 assert rows[(case["name"], mount["name"])] == [f"{1e3 * v:+.2f}" for v in defl] + [""]
     # The case of the report: LTR in full load reverse is -8.06 mm axially; its transverse
-    # completion components (-12.65, +0.82 mm) are no longer printed.
+    # completion components (-12.65, +0.82 mm) are not printed.
     reverse = data["load_cases"][3]
     assert reverse["name"] == "full load reverse"
     ltr = axial_deflection(data, ev.load_cases.q[0, 3], data["mounts"][2])

@@ -1,7 +1,7 @@
 """Robust solver: reproducibility, resume, common random numbers, sampling, fronts.
 
-References: the MORDO method of Courteille et al. (seed paper 003, DESIGN.md "Robust
-evaluation"); Kolmogorov-Smirnov marginals of Latin hypercube samples (McKay, Beckman and
+References: the MORDO method of Courteille et al. (docs/physics.md, "Robust
+evaluation (studies)"); Kolmogorov-Smirnov marginals of Latin hypercube samples (McKay, Beckman and
 Conover 1979: each LHS marginal is exactly stratified, hence uniform).
 """
 from __future__ import annotations
@@ -280,7 +280,7 @@ def test_bounds_and_scatter_outside_the_physical_domain_are_refused():
 
 def test_bounds_that_make_a_design_no_valid_system_are_refused():
     """A mount or engine parameter searched beyond its file rule (k0 > 0, loss angle < 90°,
-    idle_rpm > 0: DESIGN.md, system file) ran, and such designs came out as feasible Pareto
+    idle_rpm > 0: docs/system-file.md) ran, and such designs came out as feasible Pareto
     designs whose system file export then failed; each bound is read as a system file."""
     data = small_study()
     n = len(data["design_variables"])
@@ -318,7 +318,7 @@ def test_study_numbers_are_read_as_strictly_as_a_system_files():
 
 
 def test_a_stored_study_loads_under_the_rules_it_was_accepted_by():
-    # a spec accepted before the submission rules of 2026-12-17 (bounds past a file rule, a
+    # a spec accepted under older, looser submission rules (bounds past a file rule, a
     # constraint nobody meets) must still load from the store: its page, its designs, a resume
     data = small_study()
     data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120})
@@ -331,7 +331,7 @@ def test_a_stored_study_loads_under_the_rules_it_was_accepted_by():
 
 
 def test_bound_errors_name_the_variable_by_its_own_number():
-    # an unknown path earlier in the list shifted every later number by one
+    # an unknown path earlier in the list must not shift every later number by one
     data = small_study()
     data["design_variables"][0]["path"] = "mounts.LHM.positon[0]"
     data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120})

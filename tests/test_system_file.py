@@ -88,7 +88,7 @@ def test_rubber_n_as_list(example):
     assert spec.mounts[0].n == (1.0, 2.5, 3.0)
 
 
-# ---------------------------------------------------------------- DESIGN.md cases
+# ---------------------------------------------------------------- docs/design.md cases
 
 
 def test_negative_mass(example):
@@ -98,7 +98,7 @@ def test_negative_mass(example):
 
 def test_implausible_coordinates(example):
     """Coordinates beyond ±1000 m are refused at the field: from about 1e155 m the squares in
-    the stiffness matrix overflow and the eigen-solver fails (a 500 before 2026-12-17)."""
+    the stiffness matrix overflow and the eigen-solver would fail with a 500."""
     def edit(d):
         d["powertrain"]["cg"] = [1e300, 0.0, 0.5]
         d["mounts"][1]["position"][2] = -1000.5
@@ -156,9 +156,9 @@ def test_softening_rubber(example):
 
 
 def test_a_meant_softening_law_is_accepted_and_evaluated(example):
-    # DESIGN.md refuses fmax < k0*lmax "when a softening curve was not meant": the flag says it is.
+    # docs/design.md refuses fmax < k0*lmax "when a softening curve was not meant": the flag says it is.
     # The tangent of f(l) = k0 l + a sign(l)|l|^n, a = (fmax - k0 lmax)/lmax^n < 0, is
-    # k_t = k0 + n a |l|^(n-1), which the static solution must show (DESIGN.md physics 1).
+    # k_t = k0 + n a |l|^(n-1), which the static solution must show (docs/physics.md, 1).
     data = edited(example, lambda d: d["mounts"][0].update(softening=True) or d["mounts"][0]["fmax"].__setitem__(2, 1000.0))
     spec = parse_system(data)
     assert spec.mounts[0].softening is True

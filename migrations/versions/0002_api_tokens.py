@@ -1,9 +1,10 @@
-"""API tokens (hashed) for issue 8, and an index on studies(owner, status).
+"""API tokens (hashed) for bearer authentication, and an index on studies(owner, status).
 
 Revision ID: 0002
 Revises: 0001
 Create Date: 2026-05-02
 """
+
 from __future__ import annotations
 
 import sqlalchemy as sa

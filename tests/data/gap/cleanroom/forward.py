@@ -1,4 +1,4 @@
-"""Clean-room forward model: the 12-DOF powertrain + chassis system of DESIGN.md (physics 1-6)
+"""Clean-room forward model: the 12-DOF powertrain + chassis system of docs/physics.md (physics 1-6)
 plus hidden physical effects, each with its own extra degrees of freedom where needed.
 
 Degrees of freedom: powertrain [ux, uy, uz, rx, ry, rz] at its nominal CG (0-5), chassis at its
@@ -148,7 +148,7 @@ def powertrain_mass_matrix(pt, eff):
       inertia    {principal_factors (3,), rotation_axis (3,), rotation_deg}: the tensor about
                  the CG is rebuilt from scaled principal moments on slightly rotated axes;
       point_mass {mass (kg, may be < 0), offset (3,) m from the nominal CG}: an unmodelled
-                 (or over-modelled) lump, added as dm T(r)^T T(r) (DESIGN.md point masses), which
+                 (or over-modelled) lump, added as dm T(r)^T T(r) (docs/physics.md point masses), which
                  changes mass, CG and inertia consistently.
     Returns (M, J_cg_true, m_true, cg_offset_true (3,)).
     """
@@ -269,7 +269,7 @@ class Forward:
         n += len(self.flex_list)
         self.n = n
 
-    # ---- idle working point (DESIGN.md 2-3), brackets in series with their rubber
+    # ---- idle working point (docs/physics.md 2-3), brackets in series with their rubber
     def _idle_tangents(self):
         """Rubber tangent stiffness per mount (list of (n_local,) N/m) at the idle working point.
 

@@ -279,7 +279,7 @@ def draw_powertrain_inertia(rng, V):
     """Powertrain mass properties differ.  'inertia': principal moments x exp(U(-a, a)),
     a log-uniform 0.01..0.4, axes rotated by 0..8 deg (same mass and CG).  'point_mass': an
     unmodelled (or double-counted) lump of ±0.5..20 % of the mass, anywhere in a 0.4 m cube
-    around the CG (changes mass, CG and inertia consistently; DESIGN.md point-mass form).
+    around the CG (changes mass, CG and inertia consistently; docs/physics.md point-mass form).
     The true body is checked physical: positive definite, triangle inequality."""
     for _ in range(100):
         if rng.random() < 0.6:
