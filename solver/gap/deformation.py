@@ -31,6 +31,11 @@ from models.system import SystemSpec
 DEFORMATION_ALPHA = 1e-3
 
 
+#: A participation variance at least this large (internal units²) marks a component that no
+#: channel measures (solver/gap/naming.py gives such parameters BLIND_VARIANCE).
+UNSEEN_VARIANCE = 1e5
+
+
 def rigid_motion_basis(positions: np.ndarray) -> np.ndarray:
     """Rigid-motion basis ``[I | −skew(r − r̄)]`` stacked over P points: (3P, 6)."""
     r = np.asarray(positions, dtype=float)
@@ -79,8 +84,14 @@ def deformation_test(spec: SystemSpec, names: list[str], values: np.ndarray, cov
     fitted = rows.ravel() >= 0
     idx = rows.ravel()[fitted]
     sigma[np.ix_(fitted, fitted)] = cov[np.ix_(idx, idx)]
-    q, _ = np.linalg.qr(rigid_motion_basis(positions), mode="complete")
-    complement = q[:, 6:]
+    # components no channel sees (unbounded variance from the fit) may be anything: the test
+    # is of the non-rigid part of the components the data fix
+    free = np.diag(sigma) >= UNSEEN_VARIANCE
+    sigma[free, :] = 0.0
+    sigma[:, free] = 0.0
+    allowed = np.concatenate([rigid_motion_basis(positions), np.eye(3 * len(loc))[:, free]], axis=1)
+    q, _ = np.linalg.qr(allowed, mode="complete")
+    complement = q[:, np.linalg.matrix_rank(allowed):]
     part = complement.T @ shape.ravel()
     s = complement.T @ sigma @ complement
     dof = int(np.linalg.matrix_rank(s, tol=1e-12 * max(np.abs(s).max(), 1e-300)))

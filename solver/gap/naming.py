@@ -216,8 +216,7 @@ class FitProblem:
         # A parameter the data do not see at all (a body mode's motion along an axis no
         # channel measures) has no information: its variance is unbounded, not the zero that
         # the pseudo-inverse gives it.
-        info = np.diag(jtj)
-        blind = info <= 1e-12 * max(float(info.max()), 1e-300)
+        blind = np.diag(jtj) == 0.0  # no residual moved at all when it did
         cov[blind, :] = 0.0
         cov[:, blind] = 0.0
         cov[blind, blind] = BLIND_VARIANCE
