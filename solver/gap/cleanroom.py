@@ -191,11 +191,30 @@ def markdown(rows: list[dict], fig: dict) -> str:
             f"- main quantity within max(10 %, 3σ): **{fig['main_ok']}/{fig['main_checked']}** ({100 * fig['main_ok_share']:.1f} %)",
             f"- χ²ᵣ after the fix inside the noise band, `effect` verdicts: **{fig['effect_chi2_in_band']}/{fig['effect_verdicts']}**",
             f"- time per case (`run_gap`): median {fig['median_elapsed_s']:.1f} s, max {fig['max_elapsed_s']:.1f} s", ""]
+    lib = [r for r in rows if r["class"] == "library"]
+    for label, keep in (("unknown phase reference", lambda r: r["phase_reference"] == "unknown"),
+                        ("sensor points by coordinates", lambda r: r["coordinate_points"]),
+                        ("two effects", lambda r: len(r["expected"]) > 1)):
+        mine = [r for r in lib if keep(r)]
+        out.append(f"- {label}: {sum(r['named_right'] for r in mine)}/{len(mine)} named right")
+    effect = [r["after_reduced_chi2"] for r in rows if r["verdict"] == "effect"]
+    if effect:
+        out.append(f"- χ²ᵣ after the fix, `effect` verdicts: {min(effect):.3f}–{max(effect):.3f}")
+    out.append("")
     out += ["| main quantity | cases | within max(10 %, 3σ) | median abs. relative error |", "|---|---:|---:|---:|"]
     for name in sorted({r["main"]["name"] for r in rows if r["main_ok"] is not None}):
         mine = [r for r in rows if r["main_ok"] is not None and r["main"]["name"] == name]
         err = [abs(r["main_fitted"] - _comparable_truth(r)) / abs(_comparable_truth(r)) for r in mine]
         out.append(f"| {name} | {len(mine)} | {sum(r['main_ok'] for r in mine)} | {100 * float(np.median(err)):.1f} % |")
+    misses = [r for r in rows if (r["class"] == "library" and not r["named_right"]) or
+              (r["class"] != "library" and r["verdict"] not in ("none", "unexplained"))]
+    if misses:
+        out += ["", "Cases not named right (library), and nulls or out-of-library truths given a name:", "",
+                "| case | family | signal χ² | verdict | first named | expected |", "|---|---|---:|---|---|---|"]
+        for r in misses:
+            first = r["named"][0]["label"] if r["named"] else "–"
+            exp = ", ".join(f"{e['type']} {e.get('target') or ''}".strip() for e in r["expected"]) or "–"
+            out.append(f"| {r['id']} | {r['family']} | {_signal(r):.3g} | {r['verdict']} | {first} | {exp} |")
     return "\n".join(out) + "\n"
 
 
@@ -224,7 +243,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, help="write the rows (JSON)")
     ap.add_argument("--markdown", type=Path, help="write the report (Markdown)")
+    ap.add_argument("--from-json", type=Path, help="do not run: report the rows of an earlier --out file")
+    ap.add_argument("--write-docs", action="store_true", help="replace the clean-room section of docs/gap-validation.md")
     args = ap.parse_args(argv)
+    if args.from_json:
+        rows = json.loads(args.from_json.read_text())["rows"]
+    else:
+        rows = _run(args)
+    fig = figures(rows)
+    if args.out and not args.from_json:
+        args.out.write_text(_json({"figures": fig, "rows": rows}))
+    text = markdown(rows, fig)
+    if args.markdown:
+        args.markdown.write_text(text)
+    if args.write_docs:
+        doc = ROOT / "docs" / "gap-validation.md"
+        body = doc.read_text()
+        a, b = "<!-- cleanroom:begin -->", "<!-- cleanroom:end -->"
+        i, j = body.index(a) + len(a), body.index(b)
+        doc.write_text(body[:i] + "\n" + text + body[j:])
+    print(text)
+    return 0
+
+
+def _run(args: argparse.Namespace) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         data = args.data or Path(tmp)
         manifest = json.loads((data / "manifest.json").read_text()) if args.data else generate(data)
@@ -232,15 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.ids:
             entries = [e for e in entries if e["id"] in set(args.ids)]
         entries = entries[: args.limit] if args.limit else entries
-        rows = run_all(entries, data, args.workers, args.out.with_suffix(".jsonl") if args.out else None)
-    fig = figures(rows)
-    if args.out:
-        args.out.write_text(_json({"figures": fig, "rows": rows}))
-    text = markdown(rows, fig)
-    if args.markdown:
-        args.markdown.write_text(text)
-    print(text)
-    return 0
+        return run_all(entries, data, args.workers, args.out.with_suffix(".jsonl") if args.out else None)
 
 
 if __name__ == "__main__":
