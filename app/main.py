@@ -27,6 +27,7 @@ from . import db
 from .api import api_router
 from .api.limits import RateLimiter
 from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_api_fallback, install_handlers
+from .api.guard import CrossSiteGuard
 from .api.head import HeadAsGetMiddleware
 from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
@@ -128,6 +129,7 @@ def _document_errors(schema: dict[str, Any]) -> None:
                                         "content": {"application/json": {"schema": {"anyOf": [ref, old]}}}}
             if "requestBody" in op:
                 responses.setdefault("413", {"description": "request body too large", "content": error})
+                responses.setdefault("415", {"description": "the body is not application/json", "content": error})
             responses.setdefault("503", {"description": "the database is unavailable; try again", "content": message})
 
 
@@ -183,6 +185,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     install_handlers(app)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes)
     app.add_middleware(HeadAsGetMiddleware)
+    app.add_middleware(CrossSiteGuard, allowed_hosts=settings.allowed_hosts, allowed_origins=settings.allowed_origins)
     app.add_middleware(ServerTimingMiddleware)  # outermost: times everything inside
     app.include_router(api_router)
     for router in _feature_routers():

@@ -26,6 +26,11 @@ Access: ``auth`` (``MOUNTOPT_AUTH=1`` or ``mountopt serve --auth``) requires a b
 token on every ``/api`` request; off (the embedded single-user default), every caller is
 ``default_owner`` and sees and may change every study.
 
+Cross-site guard: ``allowed_hosts`` (``MOUNTOPT_ALLOWED_HOSTS=a.example,b.example``) are the
+``Host`` names answered besides the bound address and the loopback names; ``allowed_origins``
+the origins besides the server's own that may send state-changing requests
+(app/api/guard.py).
+
 Workers: ``heartbeat_interval_s`` is how often a running study's heartbeat is written;
 a running study whose heartbeat is older than ``stale_timeout_s`` is requeued (its
 checkpoints kept) and resumes from its last checkpoint on the next worker.
@@ -35,8 +40,10 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from pydantic import AliasChoices, DirectoryPath, Field, model_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from typing import Annotated
+
+from pydantic import AliasChoices, DirectoryPath, Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 DEFAULT_DB = Path("var") / "mountopt.sqlite"
 
@@ -72,7 +79,22 @@ class Settings(BaseSettings):
     auth: bool = Field(default=False, description="require bearer API tokens")
     default_owner: str = "local"
 
+    # Cross-site guard (app/api/guard.py): comma-separated in the environment.
+    allowed_hosts: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="Host names answered besides the bound address, localhost, 127.0.0.1 "
+                                          "and [::1] (`*.example.org` matches subdomains, `*` any host)")
+    allowed_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="origins (scheme://host[:port]) besides the server's own that may send "
+                                          "state-changing requests")
+
     examples_dir: DirectoryPath | None = Field(default=None, description="shipped examples (default: the package's)")
+
+    @field_validator("allowed_hosts", "allowed_origins", mode="before")
+    @classmethod
+    def _comma_list(cls, value):  # noqa: ANN001, ANN206
+        if isinstance(value, str):
+            return [part.strip() for part in value.split(",") if part.strip()]
+        return value
 
     @model_validator(mode="after")
     def _timeouts(self) -> "Settings":

@@ -442,7 +442,7 @@ def test_serve_process_runs_the_example_and_a_submitted_study(tmp_path):
             r = http.post("/api/studies", json=small_study())
             assert r.status_code == 201, r.text
             sid = r.json()["id"]
-            assert http.post("/api/studies", content=b"{nope").status_code == 422
+            assert http.post("/api/studies", content=b"{nope", headers={"content-type": "application/json"}).status_code == 422
             detail = _wait_succeeded(http, sid)
             assert detail["status"] == "succeeded", detail["error"]
             _check_front(http, sid)
