@@ -80,7 +80,6 @@ import datetime as dt
 import hashlib
 import math
 import secrets
-import unicodedata
 import zlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -90,6 +89,8 @@ from typing import Any
 from sqlalchemy import Engine, delete, func, select, update
 from sqlalchemy.exc import IntegrityError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
+
+from models.text import name_problem
 
 from .orm import TERMINAL, ApiToken, Checkpoint, DeletedStudy, DesignDetail, Generation, ParetoDesign, Study, utcnow
 
@@ -150,9 +151,7 @@ def token_name_error(name: str) -> str | None:
     the logs)."""
     if not name or len(name) > 200:
         return "a token name must be 1 to 200 characters"
-    if any(unicodedata.category(c).startswith("C") for c in name):
-        return "must not contain control characters"
-    return None
+    return name_problem(name)
 
 
 class TokenNameTaken(StorageError):

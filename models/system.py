@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 import numbers
-import unicodedata
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -41,6 +40,8 @@ from pydantic import (
     model_validator,
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from .text import name_problem
 
 __all__ = [
     "FORMAT",
@@ -203,8 +204,8 @@ def _text(value: object, *, path_safe: bool) -> str:
     if len(value) > MAX_NAME_LENGTH:
         raise _fail(f"too long: {len(value)} characters (at most {MAX_NAME_LENGTH})")
     # Control characters would break the one-line-per-error reports and the viewer.
-    if any(unicodedata.category(c).startswith("C") for c in value):
-        raise _fail("must not contain control characters")
+    if (problem := name_problem(value)) is not None:
+        raise _fail(problem)
     if path_safe:
         bad = sorted(set(value) & set(_PATH_CHARS))
         if bad:

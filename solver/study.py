@@ -22,6 +22,7 @@ from models.layout import ParameterLayout
 from models.system import (MAX_COORDINATE_M, MAX_ENGINE_RPM, Integer, Num, SystemFileError, SystemReference,
                            SystemSpec, error_in_file, format_validation_errors, other_format_error, parse_system,
                            read_json_file)
+from models.text import Name, Text, document_text_errors
 
 from .system_document import set_path
 
@@ -170,8 +171,8 @@ class Algorithm(_Model):
 
 class StudySpec(_Model):
     format: Literal["mountopt.study/1"]
-    name: Annotated[str, Field(min_length=1, max_length=200)]
-    notes: str | None = None
+    name: Annotated[Name, Field(min_length=1, max_length=200)]
+    notes: Text | None = None
     system: SystemReference
     design_variables: Annotated[list[DesignVariable], Field(min_length=1, max_length=1000)]
     uncertainty: Uncertainty = Uncertainty()
@@ -488,8 +489,10 @@ def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = T
         raise StudyFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
     if (wrong := other_format_error(data, "mountopt.study/1")) is not None:
         raise StudyFileError([wrong])
+    if not stored and (bad_text := document_text_errors(data)):
+        raise StudyFileError(bad_text)  # the inline system's strings too
     try:
-        spec = StudySpec.model_validate(data)
+        spec = StudySpec.model_validate(data, context={"stored": stored})
     except ValidationError as exc:
         raise StudyFileError(_pydantic_errors(exc)) from None
     system = _resolve_system(spec, base_dir, allow_paths)

@@ -190,7 +190,7 @@ def test_invalid_settings_name_the_environment_variable(sqlite_env, tmp_path, ca
 def test_token_name_with_control_characters(sqlite_env, tmp_path, capsys):
     db = tmp_path / "x.sqlite"
     assert_refused(run(["token", "create", "--name", "a\nb", "--db", db], capsys),
-                   "--name: must not contain control characters")
+                   "--name: must not contain control characters (U+000A at character 1)")
     assert not db.exists()
 
 

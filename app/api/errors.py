@@ -4,9 +4,12 @@ Every bad request gets a 4xx with field paths, never a 500:
 
 - 413 when the body is larger than ``max_body_bytes`` (Content-Length or streamed);
 - 422 ``{"detail": [{"path", "msg"}], "errors": ["path: msg"]}`` for broken JSON, NaN and
-  ±Infinity (rejected with their path), unknown keys, impossible physics, limits, bad
+  ±Infinity (rejected with their path), text that breaks the text rule (a lone surrogate or
+  NUL anywhere, models/text.py), unknown keys, impossible physics, limits, bad
   query parameters;
 - 401 without a valid bearer token (auth on), 403 for a write with a read-only token;
+- 421 for a foreign ``Host``, 403 for a write from a foreign ``Origin``, 415 for a body that
+  is not JSON (app/api/guard.py);
 - 404 for unknown studies (and for other owners' studies) and unknown ``/api`` paths, 405
   with ``Allow`` for a known path with another method, 409 for a transition the study's
   state forbids;
@@ -30,6 +33,8 @@ from starlette.routing import Match
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from sqlalchemy.exc import OperationalError
 
+from models.text import document_text_errors, utf8
+
 from ..storage import IllegalTransition, NotFound, QuotaExceeded, json_safe
 from .limits import RateLimited
 
@@ -40,15 +45,21 @@ class SafeJSONResponse(JSONResponse):
     """JSON with non-finite floats as null (strict JSON, as browsers' JSON.parse needs)."""
 
     def render(self, content: Any) -> bytes:
-        return json.dumps(json_safe(content), ensure_ascii=False, allow_nan=False, separators=(",", ":")).encode()
+        return dumps(content)
+
+
+def dumps(content: Any) -> bytes:
+    """Compact strict JSON as UTF-8; text stored before the text rule (lone surrogates) is
+    sent with U+FFFD in their place, not turned into a 500."""
+    return utf8(json.dumps(json_safe(content), ensure_ascii=False, allow_nan=False, separators=(",", ":")))
 
 
 class ApiError(Exception):
     """A client error with ``"path: reason"`` lines."""
 
-    def __init__(self, status: int, lines: list[str]):
+    def __init__(self, status: int, lines: list[str], headers: dict[str, str] | None = None):
         super().__init__("; ".join(lines))
-        self.status, self.lines = status, list(lines)
+        self.status, self.lines, self.headers = status, list(lines), dict(headers or {})
 
 
 class BodyTooLarge(Exception):
@@ -126,6 +137,8 @@ def parse_json(raw: bytes, *, prefix: str = "") -> Any:
         raise ApiError(422, ["(top level): invalid JSON: nested too deeply"]) from None
     if found:
         raise ApiError(422, found)
+    if bad_text := document_text_errors(data, [prefix] if prefix else []):
+        raise ApiError(422, bad_text)  # the one text rule (models/text.py), for every route's body
     return data
 
 
@@ -193,7 +206,9 @@ def _loc_path(loc: tuple) -> str:
 def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def _api_error(_request: Request, exc: ApiError):
-        return error_response(exc.status, exc.lines)
+        response = error_response(exc.status, exc.lines)
+        response.headers.update(exc.headers)
+        return response
 
     @app.exception_handler(BodyTooLarge)
     async def _too_big(_request: Request, exc: BodyTooLarge):

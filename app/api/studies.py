@@ -22,7 +22,9 @@ from fastapi.responses import StreamingResponse
 
 from ..storage import NotFound, Storage, json_safe
 from .deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
-from .errors import ApiError, SafeJSONResponse, read_json
+from models.text import utf8
+
+from .errors import ApiError, SafeJSONResponse, dumps, read_json
 from .schemas import (StudyValidated, CancelPublic, ErrorResponse, GenerationPublic, GenerationSummary, MessageResponse,
                       ParetoDesignPublic, ParetoExport, ParetoPublic, Status, StudyCreated, StudyListItem, StudyListPage,
                       StudyPublic, StudySummary)
@@ -116,8 +118,7 @@ _responses = _ResponseCache()
 
 
 def _render(model) -> bytes:  # noqa: ANN001
-    return json.dumps(json_safe(model.model_dump(mode="json")), ensure_ascii=False, allow_nan=False,
-                      separators=(",", ":")).encode()
+    return dumps(model.model_dump(mode="json"))
 
 
 def _cached(view: str, row, build) -> Response:  # noqa: ANN001
@@ -261,8 +262,7 @@ def _json_array(items: Iterator[Any]) -> Iterator[bytes]:
     yield b"["
     first = True
     for item in items:
-        yield (b"" if first else b",") + json.dumps(json_safe(item), ensure_ascii=False, allow_nan=False,
-                                                     separators=(",", ":")).encode()
+        yield (b"" if first else b",") + dumps(item)
         first = False
     yield b"]"
 
@@ -478,18 +478,18 @@ def get_population_design_system(study_id: StudyId, g: GenerationN, i: DesignI, 
     return _system_file(study, record["X"][i], row, *_population_file(study_id, g, i)[::2])
 
 
-def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterator[str]:
+def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterator[bytes]:
     """The Pareto table of ``mountopt study run``'s pareto.csv (solver.outputs), streamed."""
     from solver.outputs import pareto_header, pareto_row
 
     buf = io.StringIO()
     writer = csv.writer(buf)
 
-    def flush() -> str:
+    def flush() -> bytes:
         text = buf.getvalue()
         buf.seek(0)
         buf.truncate()
-        return text
+        return utf8(text)
 
     first = storage.pareto(study_id, limit=1)
     d0 = first[0].design if first else {}
@@ -528,7 +528,7 @@ def _export_json(storage: Storage, row, names: dict[str, Any]) -> Iterator[bytes
     head = {"study_id": row.id, "name": row.name, "status": row.status, **{k: names[k] for k in (
         "objective_names", "constraint_names", "variable_paths")}}
     text = json.dumps(json_safe(head), ensure_ascii=False, allow_nan=False, separators=(",", ":"))
-    yield text[:-1].encode() + b',"designs":'
+    yield utf8(text[:-1]) + b',"designs":'
     yield from _json_array(_public_design(d).model_dump(mode="json") for d in storage.iter_pareto(row.id))
     yield b"}"
 
