@@ -31,6 +31,7 @@ from .api.guard import CrossSiteGuard
 from .api.head import HeadAsGetMiddleware
 from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
+from .compute import ComputePool
 from .settings import Settings, get_settings
 from .gap_storage import GapRunStore
 from .storage import Storage
@@ -171,6 +172,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
                     t.stop_event.set()
             for t in threads:
                 t.join(timeout=30)
+            app.state.compute.shutdown()
             if own_storage:
                 store.dispose()
 
@@ -182,6 +184,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     app.state.settings = settings
     app.state.storage = store
     app.state.submit_limiter = RateLimiter(settings.submit_rate_limit, settings.submit_rate_window_s)
+    app.state.compute = ComputePool(settings.ride_workers, settings.max_pending_rides)
     install_handlers(app)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes)
     app.add_middleware(HeadAsGetMiddleware)

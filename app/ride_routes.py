@@ -6,8 +6,10 @@ a file of the examples folder (``MOUNTOPT_EXAMPLES_DIR``).  The response is the 
 with a ``table`` (weighted r.m.s. per case, or quarter-car first-mode peaks), PSDs decimated
 to at most 500 points and time histories to at most 2000 points per series; NaN never
 appears (null instead).  The body is read strictly (NaN and Infinity refused with their
-path); invalid scenarios give the app-wide 422 ``{"detail": [{"path", "msg"}], "errors":
-["path: reason"]}``.  A ride runs inside the request, so a scenario costlier than
+path); invalid scenarios (unknown fields included, models/ride/fields.py) give the app-wide
+422 ``{"detail": [{"path", "msg"}], "errors": ["path: reason"]}``.  A ride runs in a pool of
+processes of its own (app/compute.py: ``ride_workers``, at most ``max_pending_rides`` at
+once, else 429), never on the threads that serve the API; a scenario costlier than
 ``max_ride_steps`` time steps is refused, and each request counts towards the token's
 submission rate (``submit_rate_limit``).
 """
@@ -18,11 +20,13 @@ import re
 from pathlib import Path
 
 from fastapi import APIRouter, Request
-from fastapi.concurrency import run_in_threadpool
 
 from .api.deps import PrincipalDep, SettingsDep
 from .api.errors import ApiError, SafeJSONResponse, read_json
 from .api.schemas import ErrorResponse
+from models.ride.fields import json_schema as ride_request_schema
+
+from .compute import PoolBusy, run_ride
 from .api.studies import AUTH
 
 _EXAMPLE_RE = re.compile(r"^ride-[A-Za-z0-9._-]+\.json$")
@@ -49,45 +53,18 @@ def get_examples(settings: SettingsDep) -> dict:
     return {"examples": list_examples(settings.examples_path())}
 
 
-def _prepared(body, max_steps: int):  # noqa: ANN001
-    """The validated scenario, or ApiError(422) naming the field and the reason."""
-    from models.ride.scenario import ScenarioError, prepare
-
-    try:
-        prepared = prepare(body)
-    except ScenarioError as exc:
-        raise ApiError(422, exc.errors) from None
-    if prepared.steps > max_steps:
-        raise ApiError(422, [f"simulation.duration: the scenario needs {prepared.steps:.3g} time steps over its cases, "
-                             f"more than max_ride_steps = {max_steps:.3g} (MOUNTOPT_MAX_RIDE_STEPS): shorten it, lower "
-                             "simulation.fs or run it with `mountopt ride`"])
-    return prepared
-
-
-def _run(prepared):  # noqa: ANN001
-    from models.ride.results import for_display
-    from models.ride.scenario import ScenarioError
-
-    try:
-        return for_display(prepared.run())
-    except ScenarioError as exc:
-        raise ApiError(422, exc.errors) from None
-    except (RuntimeError, ValueError) as exc:  # an integration the scenario's numbers make fail
-        raise ApiError(422, [f"simulation: the run failed: {exc}"]) from None
-
-
 _ERROR = {"model": ErrorResponse}
 RIDE_RESPONSES = {**AUTH, 200: {"description": "the run's results"},
                   413: {**_ERROR, "description": "request body too large"},
                   422: {**_ERROR, "description": "invalid or too costly scenario, with field paths"},
-                  429: {**_ERROR, "description": "too many submissions (Retry-After)"}}
+                  429: {**_ERROR, "description": "too many submissions, or too many rides running (Retry-After)"}}
 
 
 @router.post("", response_class=SafeJSONResponse, responses=RIDE_RESPONSES, summary="Run a ride scenario",
-             openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {
-                 "type": "object", "description": "a mountopt.ride/1 scenario, or {\"example\": \"ride-....json\"}"}}}}})
+             openapi_extra={"requestBody": {"required": True, "content": {"application/json": {
+                 "schema": ride_request_schema()}}}})
 async def post_ride(request: Request, settings: SettingsDep, principal: PrincipalDep):
-    """Run a ride scenario inside the request and return its results.
+    """Run a ride scenario and return its results (it runs in a process pool of its own).
 
     The body is a ``mountopt.ride/1`` scenario (the 10-DOF full vehicle of seeds 001/002, or
     ``"model": "quarter_car"``, seed 000; examples: ``GET /api/ride/examples``) or
@@ -104,5 +81,12 @@ async def post_ride(request: Request, settings: SettingsDep, principal: Principa
         if not isinstance(name, str) or not _EXAMPLE_RE.match(name) or not (folder / name).is_file():
             raise ApiError(422, [f"example: no ride example named {name!r} (see GET /api/ride/examples)"])
         body = json.loads((folder / name).read_text(encoding="utf-8"))
-    prepared = await run_in_threadpool(_prepared, body, settings.max_ride_steps)
-    return SafeJSONResponse(await run_in_threadpool(_run, prepared))
+    try:
+        outcome, value = await request.app.state.compute.run(run_ride, body, settings.max_ride_steps)
+    except PoolBusy as exc:
+        raise ApiError(429, [f"(rides): {exc.limit} rides are running or waiting already, the limit "
+                             "max_pending_rides (MOUNTOPT_MAX_PENDING_RIDES); retry when one has finished"],
+                       headers={"Retry-After": "10"}) from None
+    if outcome == "errors":
+        raise ApiError(422, value)
+    return SafeJSONResponse(value)

@@ -19,8 +19,11 @@ Limits (requests past them get 413 or 422 naming the limit):
   one token (one owner) may make in a sliding window, counted in each API process (429 with
   ``Retry-After`` past it; 0 turns the limit off);
 - ``max_ride_steps``: integration time steps of one ``POST /api/ride`` scenario, summed
-  over its cases (``models.ride.scenario.time_steps``; 422 past it). A ride runs inside the
-  request, so this bounds how long one request can hold an API thread.
+  over its cases (``models.ride.scenario.time_steps``; 422 past it): how long one ride may
+  take.
+- ``ride_workers``, ``max_pending_rides``: rides run in a pool of processes of their own
+  (app/compute.py), never on the threads that serve the API; at most ``max_pending_rides``
+  run or wait at once per API process (429 past it).
 
 Access: ``auth`` (``MOUNTOPT_AUTH=1`` or ``mountopt serve --auth``) requires a bearer API
 token on every ``/api`` request; off (the embedded single-user default), every caller is
@@ -74,6 +77,10 @@ class Settings(BaseSettings):
     worker_poll_s: float = Field(default=1.0, gt=0, description="idle worker's wait between claims")
     api_threads: int = Field(default=16, ge=1, le=1000,
                              description="threads serving the API's blocking handlers (database reads)")
+    ride_workers: int = Field(default=1, ge=1, le=64,
+                              description="processes that run POST /api/ride scenarios (app/compute.py)")
+    max_pending_rides: int = Field(default=4, ge=1, le=1000,
+                                   description="rides running or waiting at once per API process (429 past it)")
 
     # API tokens: off in the single-user embedded default.
     auth: bool = Field(default=False, description="require bearer API tokens")

@@ -346,6 +346,10 @@ def prepare(scenario) -> PreparedScenario:  # noqa: ANN001
     _refuse_other_formats(scenario)
     if not isinstance(scenario, dict):
         raise ScenarioError(["(root): must be an object"])
+    from .fields import unknown_fields
+
+    if unknown := unknown_fields(scenario):
+        raise ScenarioError(unknown)
     model = scenario.get("model", "full_vehicle")
     if model == "quarter_car":
         from . import quarter_car
