@@ -30,6 +30,7 @@ from fastapi import APIRouter, Path as PathParam, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import HTMLResponse
 from pydantic import BaseModel
+from starlette.convertors import Convertor, register_url_convertor
 
 from .api.deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
 from .api.errors import ApiError, SafeJSONResponse, read_json
@@ -41,8 +42,24 @@ from .storage import QuotaExceeded
 
 router = APIRouter(prefix="/api/gap", tags=["gap"])
 
+
+class _RunIdConvertor(Convertor):
+    """A run id is 24 hex digits (app/gap_storage.py): ``/api/gap/examples`` is no run, so
+    its ``OPTIONS`` and 405 answers do not advertise the runs' DELETE."""
+
+    regex = "[0-9a-f]{24}"
+
+    def convert(self, value: str) -> str:
+        return value
+
+    def to_string(self, value: str) -> str:
+        return value
+
+
+register_url_convertor("gaprun", _RunIdConvertor())
+
 GapStatus = Literal[GAP_STATUSES]  # type: ignore[valid-type]
-RunId = Annotated[str, PathParam(max_length=64, description="the run's id (24 hex digits)")]
+RunId = Annotated[str, PathParam(pattern="^[0-9a-f]{24}$", description="the run's id (24 hex digits)")]
 
 
 class GapRunCreated(BaseModel):
@@ -157,7 +174,7 @@ def list_runs(storage: StorageDep, settings: SettingsDep, principal: PrincipalDe
                       total=total, limit=limit, offset=offset)
 
 
-@router.get("/{run_id}", response_model=GapRunPublic, responses=RUN_RESPONSES,
+@router.get("/{run_id:gaprun}", response_model=GapRunPublic, responses=RUN_RESPONSES,
             summary="Status of a model-gap run, and its report when done")
 def get_run(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> GapRunPublic:
     run = GapRunStore(storage).get(run_id, owner=principal.owner)
@@ -173,7 +190,7 @@ def _finished(storage, run_id: str, owner: str | None):  # noqa: ANN001
     return run
 
 
-@router.get("/{run_id}/report.html", response_class=HTMLResponse, responses=DONE_RESPONSES,
+@router.get("/{run_id:gaprun}/report.html", response_class=HTMLResponse, responses=DONE_RESPONSES,
             summary="The self-contained HTML report of a finished run")
 def get_run_html(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> HTMLResponse:
     from solver.gap.report import render_html
@@ -181,7 +198,7 @@ def get_run_html(run_id: RunId, storage: StorageDep, principal: PrincipalDep) ->
     return HTMLResponse(render_html(_finished(storage, run_id, principal.owner).report))
 
 
-@router.get("/{run_id}/system.json", responses=DONE_RESPONSES,
+@router.get("/{run_id:gaprun}/system.json", responses=DONE_RESPONSES,
             summary="The updated system of a finished run: the nominal one plus effects[]")
 def get_run_system(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> SafeJSONResponse:
     run = _finished(storage, run_id, principal.owner)
@@ -189,7 +206,7 @@ def get_run_system(run_id: RunId, storage: StorageDep, principal: PrincipalDep) 
                             headers={"Content-Disposition": f'attachment; filename="system-updated-{run_id}.json"'})
 
 
-@router.delete("/{run_id}", status_code=204, responses={**WRITE, **RUN_RESPONSES}, summary="Delete a model-gap run")
+@router.delete("/{run_id:gaprun}", status_code=204, responses={**WRITE, **RUN_RESPONSES}, summary="Delete a model-gap run")
 def delete_run(run_id: RunId, storage: StorageDep, principal: WriterDep) -> Response:
     GapRunStore(storage).delete(run_id, owner=principal.owner)
     return Response(status_code=204)

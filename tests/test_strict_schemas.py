@@ -1,0 +1,55 @@
+"""Strict request schemas: unknown fields refused on every route with a body, and OPTIONS
+advertising only the methods a path really has."""
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.main import create_app
+from app.settings import Settings
+
+from .test_api import small_study
+from .viewer_server import EXAMPLES
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    s = Settings(db=tmp_path_factory.mktemp("strict") / "s.sqlite", database_url=None, submit_rate_limit=0)
+    with TestClient(create_app(s, reaper=False), raise_server_exceptions=False) as c:
+        yield c
+
+
+def _bodies() -> dict[str, dict]:
+    from solver.study import load_study
+
+    system = load_study(small_study()).to_json()["system"]
+    return {"/api/studies": small_study(), "/api/studies/validate": small_study(),
+            "/api/evaluate": {"system": system},
+            "/api/gap": json.loads((EXAMPLES / "measurement-nominal.json").read_text()),
+            "/api/ride": json.loads((EXAMPLES / "ride-seed001-speed-table.json").read_text())}
+
+
+@pytest.mark.parametrize("path", list(_bodies()))
+def test_unknown_fields_are_refused_on_every_route(client, path):
+    body = {**_bodies()[path], "zzz": 1}
+    r = client.post(path, content=json.dumps(body), headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    assert "zzz" in [d["path"] for d in r.json()["detail"]], r.text
+
+
+def test_options_advertises_only_real_methods(client):
+    paths = client.get("/openapi.json").json()["paths"]
+    for template, item in paths.items():
+        methods = [m.upper() for m in item if m in ("get", "post", "put", "patch", "delete")]
+        url = re.sub(r"\{[^}]+\}", "1", template)
+        if "{run_id}" in template:
+            url = template.replace("{run_id}", "0" * 24)
+        r = client.options(url)
+        assert r.status_code == 405, (url, r.status_code)
+        allowed = [m.strip() for m in r.headers["allow"].split(",")]
+        expected = set(methods) | ({"HEAD"} if "GET" in methods else set())
+        assert set(allowed) == expected, (url, allowed, methods)
+        assert "OPTIONS" not in allowed
