@@ -19,9 +19,11 @@ from solver.gap.report import render_html, write_outputs
 from solver.gap.synth import _spec_of, default_channels, simulate_hidden, synthesize
 from solver.gap.workflow import run_gap
 
+from .artifacts import artifact_dir
+
 ROOT = Path(__file__).resolve().parents[1]
 SYSTEM = json.loads((ROOT / "examples" / "fwd-diesel-i4.json").read_text())
-TIMING = ROOT / "tests" / "data" / "gap" / "timing.json"
+TIMING = artifact_dir("tests/data/gap") / "timing.json"  # tracked copy: MOUNTOPT_REGENERATE=1
 
 
 def measure(effect, **kw):

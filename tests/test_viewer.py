@@ -2,7 +2,8 @@
 server (uvicorn on a free port, temporary SQLite) holding a finished small study.
 
 Without /usr/bin/chromium (or the playwright package) these tests skip, unless
-MOUNTOPT_REQUIRE_BROWSER=1 (CI), when they fail. Screenshots go to docs/screenshots/.
+MOUNTOPT_REQUIRE_BROWSER=1 (CI), when they fail. Screenshots go to docs/screenshots/ with MOUNTOPT_REGENERATE=1
+(tests/artifacts.py), else to a temporary folder.
 """
 from __future__ import annotations
 
@@ -14,11 +15,12 @@ from pathlib import Path
 
 import pytest
 
+from .artifacts import artifact_dir
 from .browser_support import VIEWPORT, Console, browser, page, pytestmark  # noqa: F401 (fixtures)
 from .viewer_server import FakeStudy, run_small_study, serve_for_module, small_study, store_fake_study
 
 ROOT = Path(__file__).resolve().parent.parent
-SHOTS = ROOT / "docs" / "screenshots"
+SHOTS = artifact_dir("docs/screenshots")  # tracked copies: MOUNTOPT_REGENERATE=1 (tests/artifacts.py)
 
 
 # ------------------------------------------------------------------------ fixtures

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from .artifacts import artifact_dir
 from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
 from .viewer_server import serve_for_module
 
@@ -153,7 +154,7 @@ def test_a_stored_run_comes_back_from_the_list_and_by_its_address(page, server):
     effects = page.inner_text("#effects")
     assert effects.startswith(f"{job['report']['effects'][0]['label']}: ΔBIC")
     assert page.console.unexpected() == []
-    page.screenshot(path=str(ROOT / "docs" / "screenshots" / "gap.png"), full_page=True)
+    page.screenshot(path=str(artifact_dir("docs/screenshots") / "gap.png"), full_page=True)
 
 
 def test_the_updated_system_starts_a_study(page, server):

@@ -2,7 +2,8 @@
 against a real server (tests/viewer_server.py: uvicorn on a free port, temporary SQLite).
 
 Without /usr/bin/chromium (or the playwright package) these tests skip, unless
-MOUNTOPT_REQUIRE_BROWSER=1 (CI), when they fail. The screenshot goes to docs/screenshots/ride.png.
+MOUNTOPT_REQUIRE_BROWSER=1 (CI), when they fail. The screenshot goes to docs/screenshots/ride.png with
+MOUNTOPT_REGENERATE=1 (tests/artifacts.py), else to a temporary folder.
 """
 from __future__ import annotations
 
@@ -13,11 +14,12 @@ from pathlib import Path
 
 import pytest
 
+from .artifacts import artifact_dir
 from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
 from .viewer_server import serve_for_module
 
 ROOT = Path(__file__).resolve().parent.parent
-SHOTS = ROOT / "docs" / "screenshots"
+SHOTS = artifact_dir("docs/screenshots")  # tracked copies: MOUNTOPT_REGENERATE=1 (tests/artifacts.py)
 EXAMPLES = ROOT / "examples"
 REM_HEM = "ride-seed001-rem-vs-hem.json"
 
