@@ -86,8 +86,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Engine, delete, func, select, update
-from sqlalchemy.exc import IntegrityError, OperationalError
+from sqlalchemy import Engine, delete, func, select, text, update
+from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
 from models.text import name_problem
@@ -602,6 +602,38 @@ class Storage:
     def ping(self) -> None:
         with self.session(write=False) as s:
             s.execute(select(1))
+
+    def write_problem(self) -> str | None:
+        """Why the store cannot be written (read-only file, read-only server), or None: a
+        write of nothing, rolled back. Another error (the database is down) is raised."""
+        try:
+            with self._write() as session:
+                transaction = session.begin()
+                try:
+                    session.execute(text("UPDATE alembic_version SET version_num = version_num"))
+                finally:
+                    transaction.rollback()
+        except DBAPIError as exc:
+            if (reason := read_only_reason(exc)) is not None:
+                return reason
+            raise
+        return None
+
+
+#: What the drivers say when the database can be read but never written.
+_READ_ONLY = ("readonly database", "read-only transaction", "read-only file system", "read only file system")
+
+
+def read_only_reason(exc: BaseException) -> str | None:
+    """The driver's reason when ``exc`` says the database cannot be written at all (a
+    read-only or immutable file, a read-only server or transaction); None for other errors
+    (the database is down, a lock timed out), which a retry may cure."""
+    text_ = str(getattr(exc, "orig", None) or exc).strip().splitlines()
+    first = text_[0] if text_ else ""
+    low = first.lower()
+    if any(marker in low for marker in _READ_ONLY):
+        return first[:300]
+    return None
 
 
 def terminal(status: str) -> bool:

@@ -14,7 +14,8 @@ Every bad request gets a 4xx with field paths, never a 500:
   with ``Allow`` for a known path with another method, 409 for a transition the study's
   state forbids;
 - 429 with ``Retry-After`` past the submission rate limit (naming the limit);
-- 503 while the database is unreachable.
+- 503 while the database is unreachable ("try again"), or when it cannot be written at all
+  (a read-only file or server: the answer says that retrying will not help).
 """
 from __future__ import annotations
 
@@ -31,11 +32,11 @@ from starlette.requests import ClientDisconnect
 from starlette.responses import Response
 from starlette.routing import Match
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import DBAPIError, OperationalError
 
 from models.text import document_text_errors, utf8
 
-from ..storage import IllegalTransition, NotFound, QuotaExceeded, json_safe
+from ..storage import IllegalTransition, NotFound, QuotaExceeded, json_safe, read_only_reason
 from .limits import RateLimited
 
 log = logging.getLogger("mountopt.api")
@@ -52,6 +53,10 @@ def dumps(content: Any) -> bytes:
     """Compact strict JSON as UTF-8; text stored before the text rule (lone surrogates) is
     sent with U+FFFD in their place, not turned into a 500."""
     return utf8(json.dumps(json_safe(content), ensure_ascii=False, allow_nan=False, separators=(",", ":")))
+
+
+READ_ONLY_ADVICE = ("the database cannot be written ({reason}): retrying will not help; the store must be made "
+                    "writable (file permissions or attributes, a read-only server or mount)")
 
 
 class ApiError(Exception):
@@ -250,8 +255,14 @@ def install_handlers(app: FastAPI) -> None:
     async def _conflict(_request: Request, exc: IllegalTransition):
         return SafeJSONResponse({"detail": str(exc)}, status_code=409)
 
-    @app.exception_handler(OperationalError)
-    async def _db_down(request: Request, exc: OperationalError):
+    @app.exception_handler(DBAPIError)
+    async def _db_down(request: Request, exc: DBAPIError):
+        if (reason := read_only_reason(exc)) is not None:
+            log.error("database cannot be written, on %s %s: %s", request.method, request.url.path, reason)
+            return SafeJSONResponse({"detail": READ_ONLY_ADVICE.format(reason=reason)}, status_code=503)
+        if not isinstance(exc, OperationalError):  # a bug, as the generic handler says
+            log.exception("unhandled database error on %s %s", request.method, request.url.path)
+            return SafeJSONResponse({"detail": f"internal error: {type(exc).__name__}"}, status_code=500)
         log.error("database error on %s %s: %s", request.method, request.url.path, exc)
         return SafeJSONResponse({"detail": "the database is unavailable; try again"}, status_code=503)
 

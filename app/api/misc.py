@@ -14,8 +14,8 @@ from ..db import current_revision
 from ..orm import Study
 from ..storage import json_safe
 from .deps import PrincipalDep, SessionDep, SettingsDep, StorageDep
-from .errors import ApiError, read_json
-from .schemas import ErrorResponse, EvaluatePublic, EvaluateRequest, EvaluateSettings, ExamplePublic, HealthPublic
+from .errors import READ_ONLY_ADVICE, ApiError, SafeJSONResponse, read_json
+from .schemas import ErrorResponse, MessageResponse, EvaluatePublic, EvaluateRequest, EvaluateSettings, ExamplePublic, HealthPublic
 
 evaluate_router = APIRouter(prefix="/api", tags=["evaluate"])
 examples_router = APIRouter(prefix="/api/examples", tags=["examples"])
@@ -105,8 +105,11 @@ async def evaluate_system(request: Request, settings: SettingsDep, _principal: P
 
 
 @health_router.get("/healthz", response_model=HealthPublic, summary="Liveness and database health",
-                   responses={503: {"description": "the database is unreachable"}})
-def healthz(storage: StorageDep, session: SessionDep) -> HealthPublic:
+                   responses={503: {"model": MessageResponse,
+                                    "description": "the database is unreachable, or cannot be written (the reason)"}})
+def healthz(storage: StorageDep, session: SessionDep) -> HealthPublic | SafeJSONResponse:
+    if (reason := storage.write_problem()) is not None:
+        return SafeJSONResponse({"detail": READ_ONLY_ADVICE.format(reason=reason)}, status_code=503)
     counts = dict(session.execute(select(Study.status, func.count()).group_by(Study.status)).all())
     return HealthPublic(status="ok", database=storage.engine.dialect.name, revision=current_revision(storage.engine),
                         queued=int(counts.get("queued", 0)), running=int(counts.get("running", 0)))
