@@ -9,7 +9,9 @@ A :class:`Worker` loops (:meth:`Worker.serve`):
    and picks up a cancel request;
 4. load the study and run it with the solver, resuming from the study's last checkpoint;
    every generation is stored together with its checkpoint in one transaction;
-5. between generations the solver asks ``should_stop``: true after a cancel request (the
+5. between generations, and inside one between waves of physics chunks and between the
+   surrogate's inner generations (solver/stopping.py), the solver asks ``should_stop``
+   (which looks the cancel request up at most every ``CANCEL_POLL_S``): true after a cancel request (the
    study ends cancelled), when the claim was lost (requeued as stale, deleted: the worker
    drops the study without writing), or when the worker is stopped (the study is released
    back to the queue and resumes from its checkpoint elsewhere);
@@ -68,6 +70,7 @@ log = logging.getLogger("mountopt.worker")
 DB_RETRY_S = 90.0  # how long a running study's store calls are retried while the database is away
 MAX_IDLE_BACKOFF_S = 15.0
 PROGRESS_WRITE_S = 0.5  # a model-gap run's progress message is written at most this often
+CANCEL_POLL_S = 1.0  # a running study looks up its cancel request at most this often
 
 
 def _transient(exc: BaseException) -> bool:
@@ -263,8 +266,21 @@ class Worker:
         log.info("worker %s: running study %s (attempt %s)", wid, sid, claimed.attempts)
         stage = ["loading the study"]
 
+        polled = [time.monotonic()]
+
         def should_stop() -> bool:
-            return beat.cancel.is_set() or beat.lost.is_set() or self.stop_event.is_set()
+            # asked between generations and inside them (solver/stopping.py); a cancel is
+            # looked up here at most every CANCEL_POLL_S, not only at the heartbeat
+            if beat.cancel.is_set() or beat.lost.is_set() or self.stop_event.is_set():
+                return True
+            if time.monotonic() - polled[0] >= CANCEL_POLL_S:
+                polled[0] = time.monotonic()
+                try:
+                    if self.storage.cancel_requested(sid):
+                        beat.cancel.set()
+                except Exception:  # noqa: BLE001 - a database hiccup: the heartbeat tries again
+                    log.warning("study %s: reading its cancel request failed", sid, exc_info=True)
+            return beat.cancel.is_set()
 
         def on_generation(record, checkpoint: bytes) -> None:  # noqa: ANN001
             data = record.to_dict() if hasattr(record, "to_dict") else dict(record)

@@ -12,6 +12,7 @@ import numpy as np
 
 from models.evaluate import Evaluation, EvaluationSettings, evaluate
 
+from . import stopping
 from .parallel import in_process_mapper
 from .study import Metric, Study
 from .uncertainty import SampleSet, Scatter
@@ -90,10 +91,15 @@ class RobustEvaluator:
         n_chunks = min(-(-n_chunks // workers) * workers, designs.shape[0])
         per_chunk = -(-designs.shape[0] // n_chunks)
         chunks = [designs[i:i + per_chunk] for i in range(0, designs.shape[0], per_chunk)]
-        if map_chunks is not None:
-            parts = map_chunks(self.design_metrics, chunks, samples)
-        else:
-            parts = [self.design_metrics(c, samples) for c in chunks]
+        parts = []
+        # one wave of chunks per worker at a time, and a stop check between waves (solver/stopping.py)
+        for start in range(0, len(chunks), workers):
+            stopping.check()
+            wave = chunks[start:start + workers]
+            if map_chunks is not None:
+                parts += list(map_chunks(self.design_metrics, wave, samples))
+            else:
+                parts += [self.design_metrics(c, samples) for c in wave]
         return np.concatenate(parts, axis=0)
 
     def design_metrics(self, designs: np.ndarray, samples: SampleSet) -> np.ndarray:

@@ -17,6 +17,7 @@ from pymoo.operators.sampling.lhs import LHS
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from threadpoolctl import threadpool_limits
 
+from .stopping import StopRequested, stop_checks
 from .problem import RobustMountProblem
 from .recorder import GenerationRecord, GenerationRecorder, ranks
 from .robust import RobustEvaluator
@@ -166,7 +167,9 @@ def run_study(
     map_chunks=None,
     chunk_size: int | None = None,
 ) -> StudyResult | None:
-    """Run (or resume) a study; None if ``should_stop()`` turned true between generations.
+    """Run (or resume) a study; None if ``should_stop()`` turned true: it is asked between
+    generations and, inside one, between waves of physics chunks and between the surrogate's
+    inner generations (solver/stopping.py; a generation cut short leaves nothing behind).
 
     checkpoint: the bytes of one (CheckpointError if they do not load) or what
     :func:`load_checkpoint` made of them; the run goes on to ``study.generations`` if that
@@ -201,12 +204,15 @@ def run_study(
         evaluator.chunk = int(chunk_size)
     # One BLAS thread: the run's parallelism is its chunk threads (solver/parallel.py); BLAS
     # threads on the same cores only slowed the surrogate's fits and inner search (1 s of 8)
-    with threadpool_limits(limits=1, user_api="blas"):
-        while algorithm.has_next():
-            if should_stop():
-                return None
-            algorithm.next()
-        return reevaluate_front(study, evaluator, algorithm.pop, history)
+    with threadpool_limits(limits=1, user_api="blas"), stop_checks(should_stop):
+        try:
+            while algorithm.has_next():
+                if should_stop():
+                    return None
+                algorithm.next()
+            return reevaluate_front(study, evaluator, algorithm.pop, history)
+        except StopRequested:  # inside a generation: its work is dropped, the last checkpoint stands
+            return None
 
 
 def reevaluate_front(study: Study, evaluator: RobustEvaluator, pop, history) -> StudyResult:

@@ -442,6 +442,23 @@ def _unmeetable_constraints(spec: StudySpec) -> list[str]:
             if c.max is not None and c.max < 0 and (c.stat == "std" or c.metric in NON_NEGATIVE_METRICS)]
 
 
+def evaluation_count(spec: StudySpec) -> dict[str, int]:
+    """Every evaluation a run makes: ``"physics"``, population × samples × generations
+    robust evaluations, and ``"surrogate"``, the designs its surrogate predicts (the inner
+    search of ``algorithm.surrogate_generations``: generations × inner generations × its
+    population of INNER_POPULATION_FACTOR × population; ``algorithm.prescreen``:
+    generations × population × prescreen candidates). An inner search of hundreds of
+    generations on a large population costs hours that the physics count alone hides."""
+    from .surrogate import INNER_POPULATION_FACTOR
+
+    a = spec.algorithm
+    physics = a.population * spec.uncertainty.samples * a.generations
+    surrogate = a.generations * a.surrogate_generations * INNER_POPULATION_FACTOR * a.population
+    if a.prescreen > 1:
+        surrogate += a.generations * a.population * a.prescreen
+    return {"physics": physics, "surrogate": surrogate}
+
+
 def _size_errors(spec: StudySpec) -> list[str]:
     pop, samples = spec.algorithm.population, spec.uncertainty.samples
     freqs = spec.settings.sweep_rpm[2] + 1

@@ -37,6 +37,7 @@ from pymoo.core.population import Population
 from scipy.linalg import cho_factor, cho_solve
 
 from . import _inner_kernels as kernels
+from . import stopping
 from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in
 
 RIDGE = 1e-4
@@ -253,6 +254,7 @@ def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, x
     X, F, cv = X[order], F[order], cv[order]
     n_mating = (n + 1) // 2
     for _ in range(generations):
+        stopping.check()  # a cancel need not wait for hundreds of inner generations
         a, b = rng.integers(len(X), size=(2, 2 * n_mating))
         a_wins = (rank[a] < rank[b]) | ((rank[a] == rank[b]) & (crowd[a] >= crowd[b]))
         parents = np.where(a_wins, a, b).reshape(2, n_mating)

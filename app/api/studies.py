@@ -146,12 +146,18 @@ def _names(row) -> dict[str, Any]:  # noqa: ANN001
 
 
 def _eta(row, history: list[dict[str, Any]]) -> float | None:
+    """Seconds left: the generations to go × the mean time of the last five. With a
+    surrogate (inner search or pre-screening) generation 0 is no measure: it is the initial
+    population alone, without the surrogate's work that every later generation does, so the
+    estimate waits for a generation after it."""
     if row.status != "running" or not history:
         return None
     remaining = max(0, row.generations_total - row.generations_done)
+    algorithm = (row.spec or {}).get("algorithm", {}) if isinstance(row.spec, dict) else {}
+    assisted = bool(algorithm.get("surrogate_generations")) or (algorithm.get("prescreen") or 1) > 1
     times = [h["created_at"] for h in history[-6:]]
     gaps = [(b - a).total_seconds() for a, b in zip(times, times[1:])]
-    if not gaps and row.started_at is not None:
+    if not gaps and row.started_at is not None and not assisted:
         gaps = [(times[0] - row.started_at).total_seconds()]
     if not gaps:
         return None
@@ -160,12 +166,22 @@ def _eta(row, history: list[dict[str, Any]]) -> float | None:
 
 
 def _submission_limits(study, settings) -> list[str]:
-    total = study.population * study.samples * study.generations
-    if total > settings.max_study_evaluations:
-        return [f"algorithm.population: population × samples × generations = {study.population} × {study.samples} × "
-                f"{study.generations} = {total:,} system evaluations exceeds the limit max_study_evaluations = "
-                f"{settings.max_study_evaluations:,} (MOUNTOPT_MAX_STUDY_EVALUATIONS)"]
-    return []
+    from solver.study import evaluation_count
+
+    count = evaluation_count(study.spec)
+    total = count["physics"] + count["surrogate"]
+    if total <= settings.max_study_evaluations:
+        return []
+    limit = (f"exceeds the limit max_study_evaluations = {settings.max_study_evaluations:,} "
+             "(MOUNTOPT_MAX_STUDY_EVALUATIONS)")
+    physics = (f"population × samples × generations = {study.population} × {study.samples} × "
+               f"{study.generations} = {count['physics']:,} system evaluations")
+    if not count["surrogate"]:
+        return [f"algorithm.population: {physics} {limit}"]
+    field = ("algorithm.surrogate_generations" if study.spec.algorithm.surrogate_generations
+             else "algorithm.prescreen")
+    return [f"{field}: {physics}, plus {count['surrogate']:,} designs the surrogate predicts "
+            f"(its inner search or pre-screening), = {total:,} evaluations {limit}"]
 
 
 def load_submission(data: Any, settings) -> Any:
