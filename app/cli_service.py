@@ -205,7 +205,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 host = "127.0.0.1" if args.host in ("0.0.0.0", "") else args.host
                 print(f"mountopt serving on http://{host}:{port}", flush=True)
 
-    server = Server(uvicorn.Config(app, host=args.host, port=args.port, log_level="info" if args.verbose else "warning"))
+    server = Server(uvicorn.Config(app, host=args.host, port=args.port, log_level="info" if args.verbose else "warning",
+                                   timeout_keep_alive=settings.keep_alive_s, backlog=settings.backlog,
+                                   limit_concurrency=settings.max_connections))
     children = [_spawn_worker(settings, args.verbose) for _ in range(workers)]
     freeze_heap()
     try:

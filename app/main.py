@@ -186,7 +186,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     app.state.submit_limiter = RateLimiter(settings.submit_rate_limit, settings.submit_rate_window_s)
     app.state.compute = ComputePool(settings.ride_workers, settings.max_pending_rides)
     install_handlers(app)
-    app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes)
+    app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes, timeout_s=settings.body_timeout_s)
     app.add_middleware(HeadAsGetMiddleware)
     app.add_middleware(CrossSiteGuard, allowed_hosts=settings.allowed_hosts, allowed_origins=settings.allowed_origins)
     app.add_middleware(ServerTimingMiddleware)  # outermost: times everything inside

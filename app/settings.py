@@ -77,6 +77,15 @@ class Settings(BaseSettings):
     worker_poll_s: float = Field(default=1.0, gt=0, description="idle worker's wait between claims")
     api_threads: int = Field(default=16, ge=1, le=1000,
                              description="threads serving the API's blocking handlers (database reads)")
+    # The HTTP server (`mountopt serve`, uvicorn): docs/operations.md, "Server settings".
+    keep_alive_s: float = Field(default=5.0, gt=0, le=3600,
+                                description="an idle keep-alive connection is closed after this many seconds")
+    backlog: int = Field(default=2048, ge=1, le=65535, description="connections the kernel queues before accept")
+    max_connections: int | None = Field(default=None, ge=1,
+                                        description="connections and requests at once past which new ones get 503 "
+                                                    "(unset: no limit)")
+    body_timeout_s: float = Field(default=30.0, gt=0, le=3600,
+                                  description="the longest wait for the next part of a request body (408 past it)")
     ride_workers: int = Field(default=1, ge=1, le=64,
                               description="processes that run POST /api/ride scenarios (app/compute.py)")
     max_pending_rides: int = Field(default=4, ge=1, le=1000,

@@ -88,7 +88,7 @@ from typing import Any
 
 from sqlalchemy import Engine, delete, func, select, text, update
 from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm import Session, defer, sessionmaker
 
 from models.text import name_problem
 
@@ -242,8 +242,9 @@ class Storage:
             return study
 
     def list_studies(self, *, owner: str | None = None, status: str | None = None,
-                     limit: int = 50, offset: int = 0) -> tuple[list[Study], int]:
-        """A page of studies, newest first, and the total count."""
+                     limit: int = 50, offset: int = 0, with_spec: bool = True) -> tuple[list[Study], int]:
+        """A page of studies, newest first, and the total count. ``with_spec=False`` leaves
+        the spec out (the API's list: reading a row's ``spec`` then raises)."""
         with self.session(write=False) as s:
             where = []
             if owner is not None:
@@ -251,8 +252,19 @@ class Storage:
             if status is not None:
                 where.append(Study.status == status)
             total = s.scalar(select(func.count()).select_from(Study).where(*where))
-            rows = s.scalars(select(Study).where(*where).order_by(Study.id.desc()).limit(limit).offset(offset)).all()
+            # the spec is the study with its system inline, tens of kB of JSON a row: decoding
+            # it was most of the API list's time (which reads a running row's algorithm alone)
+            query = select(Study).options(defer(Study.spec)) if not with_spec else select(Study)
+            rows = s.scalars(query.where(*where).order_by(Study.id.desc()).limit(limit).offset(offset)).all()
             return list(rows), int(total or 0)
+
+    def algorithms(self, study_ids: Sequence[int]) -> dict[int, dict[str, Any]]:
+        """The ``algorithm`` object of each study's spec."""
+        if not study_ids:
+            return {}
+        with self.session(write=False) as s:
+            rows = s.execute(select(Study.id, Study.spec["algorithm"]).where(Study.id.in_(list(study_ids))))
+            return {int(i): (a if isinstance(a, dict) else {}) for i, a in rows}
 
     def count_studies(self) -> int:
         with self.session(write=False) as s:

@@ -20,8 +20,16 @@ transport failure, a timeout (``--timeout``, 5 s) or any status other than 200.
 Reports p50, p90, p99 and max latency, the errors, and the achieved rate, overall and per
 endpoint; targets: zero errors and p99 < 100 ms (exit status 1 when missed).
 
+``--burst N --connections C`` runs the closed-loop case instead: C keep-alive connections
+(100 by default) each send ``GET /api/studies?limit=20`` back to back until N requests
+(2000) are answered, as many clients arriving at once would. Latency is then queueing:
+with C requests always in flight and a throughput of X requests/s, each waits C / X on
+average (Little's law), whatever the server does per request; the report gives both, and
+the time the app itself spent (``Server-Timing``).
+
     .venv/bin/python bench/load.py      # plain `mountopt serve` (its worker is a child process, nice 10, 1 kernel thread)
     .venv/bin/python bench/load.py --rate 50 --duration 10 --json out.json
+    .venv/bin/python bench/load.py --burst 2000 --connections 100
 """
 from __future__ import annotations
 
@@ -191,6 +199,39 @@ async def run_load(url: str, paths: list[tuple[str, str]], rate: float, duration
     return results, elapsed
 
 
+async def run_burst(url: str, path: str, total: int, connections: int, timeout: float) -> tuple[list[dict], float]:
+    """``connections`` clients, each sending ``path`` back to back on its own keep-alive
+    connection, until ``total`` requests are answered (closed loop)."""
+    pool = Connections(url, connections)
+    await pool.open()
+    loop = asyncio.get_running_loop()
+    results: list[dict] = []
+    left = [total]
+    t0 = loop.time()
+
+    async def client() -> None:
+        while left[0] > 0:
+            left[0] -= 1
+            status, error, app_ms = None, None, None
+            sent = loop.time()
+            try:
+                status, headers, _ = await pool.get(path, timeout)
+                if status != 200:
+                    error = f"HTTP {status}"
+                app_ms = _app_ms(headers.get("server-timing", ""))
+            except Exception as exc:  # noqa: BLE001
+                error = type(exc).__name__
+            end = loop.time()
+            results.append({"kind": "list", "status": status, "error": error, "latency": end - sent,
+                            "service": end - sent, "lag": 0.0, "app_ms": app_ms, "at": sent - t0})
+
+    try:
+        await asyncio.gather(*(client() for _ in range(connections)))
+    finally:
+        await pool.close()
+    return results, loop.time() - t0
+
+
 def _app_ms(header: str) -> float | None:
     """The app's own time from ``Server-Timing: app;dur=<ms>`` (app/api/timing.py)."""
     m = re.search(r"app;dur=([0-9.]+)", header)
@@ -237,13 +278,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, default=5.0, help="per-request timeout in seconds (5)")
     ap.add_argument("--concurrency", type=int, default=32, help="requests in flight at most (32)")
     ap.add_argument("--json", type=Path, help="also write the result as JSON here")
+    ap.add_argument("--burst", type=int, help="closed loop instead: this many list reads over --connections")
+    ap.add_argument("--connections", type=int, default=100, help="connections of --burst (100)")
+    ap.add_argument("--serve-arg", action="append", default=[], help="one more argument of `mountopt serve`")
     args = ap.parse_args(argv)
 
     workdir = Path(tempfile.mkdtemp(prefix="mountopt-load-"))
     db = workdir / "load.sqlite"
     env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL", "MOUNTOPT_AUTH")}
     env.update(PYTHONUNBUFFERED="1", MOUNTOPT_WORKER_POLL_S="0.2")
-    serve_args = ["--db", str(db), "--workers", "1"]
+    serve_args = ["--db", str(db), "--workers", "1", *args.serve_arg]
     proc, url = start_serve(serve_args, env, workdir)
     procs = [proc]
     try:
@@ -276,8 +320,13 @@ def main(argv: list[str] | None = None) -> int:
                       ("pareto", f"/api/studies/{sid}/pareto")]
         started = dt.datetime.now(dt.timezone.utc)
         load_before = os.getloadavg()
-        rows, elapsed = asyncio.run(run_load(url, paths, args.rate, args.duration, args.timeout, args.warmup,
-                                             args.concurrency))
+        if args.burst:
+            asyncio.run(run_burst(url, "/api/studies?limit=20", min(args.burst, 200), args.connections, args.timeout))
+            rows, elapsed = asyncio.run(run_burst(url, "/api/studies?limit=20", args.burst, args.connections,
+                                                  args.timeout))
+        else:
+            rows, elapsed = asyncio.run(run_load(url, paths, args.rate, args.duration, args.timeout, args.warmup,
+                                                 args.concurrency))
 
         load_after = os.getloadavg()
         with httpx.Client(base_url=url, timeout=30) as http:
@@ -314,7 +363,22 @@ def main(argv: list[str] | None = None) -> int:
         "slowest": [{k: (round(v * 1000, 2) if k in ("latency", "service", "lag") else v) for k, v in r.items()}
                     for r in sorted(rows, key=lambda r: -r["latency"])[:20]],
     }
+    if args.burst:
+        rate = len(rows) / elapsed if elapsed else 0.0
+        result.update(mode=f"burst: {args.burst} list reads over {args.connections} connections (closed loop)",
+                      connections=args.connections,
+                      littles_law_mean_ms=round(1000 * args.connections / rate, 1) if rate else None)
+        o = overall
+        print(f"load: burst of {o['requests']} list reads over {args.connections} "
+              f"connections: {rate:.0f} requests/s; latency p50 {o['p50_ms']} ms, p99 {o['p99_ms']} ms, max "
+              f"{o['max_ms']} ms, errors {o['errors']}; in the app p50 {o['app_p50_ms']} ms, p99 "
+              f"{o['app_p99_ms']} ms; queueing alone gives a mean of {result['littles_law_mean_ms']} ms "
+              f"({args.connections} in flight / {rate:.0f} per s)")
     result["met"] = overall["errors"] == 0 and overall["p99_ms"] < TARGET_P99_MS
+    if args.burst:
+        if args.json:
+            args.json.write_text(json.dumps(result, indent=1) + "\n")
+        return 0 if result["met"] else 1
     o = overall
     print(f"load: {o['requests']} requests at {result['achieved_rate_per_s']}/s (target {args.rate:g}/s) for "
           f"{args.duration:g} s, worker {result['worker']}: p50 {o['p50_ms']} ms, p90 {o['p90_ms']} ms, "

@@ -120,3 +120,18 @@ def test_cancel_takes_effect_within_5_s_inside_a_long_generation(tmp_path):
         t.join(60)
     finally:
         storage.dispose()
+
+
+def test_the_list_reads_a_running_studys_algorithm_without_its_spec(tmp_path, db_url):
+    from app.main import open_storage
+
+    settings = Settings(db=tmp_path / "unused.sqlite", database_url=db_url)
+    storage = open_storage(settings, upgrade=True)
+    try:
+        spec = {"name": "x", "algorithm": {"population": 8, "surrogate_generations": 20}}
+        sid = storage.create_study(spec, name="x", owner="local", generations_total=3).id
+        assert storage.algorithms([sid]) == {sid: spec["algorithm"]}
+        (row,), total = storage.list_studies(with_spec=False)
+        assert total == 1 and row.id == sid
+    finally:
+        storage.dispose()

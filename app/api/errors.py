@@ -2,7 +2,8 @@
 
 Every bad request gets a 4xx with field paths, never a 500:
 
-- 413 when the body is larger than ``max_body_bytes`` (Content-Length or streamed);
+- 413 when the body is larger than ``max_body_bytes`` (Content-Length or streamed), 408
+  when its next part takes longer than ``body_timeout_s`` to arrive;
 - 422 ``{"detail": [{"path", "msg"}], "errors": ["path: msg"]}`` for broken JSON, NaN and
   ±Infinity (rejected with their path), text that breaks the text rule (a lone surrogate or
   NUL anywhere, models/text.py), unknown keys, impossible physics, limits, bad
@@ -19,6 +20,7 @@ Every bad request gets a 4xx with field paths, never a 500:
 """
 from __future__ import annotations
 
+import asyncio
 import json
 import logging
 import math
@@ -161,11 +163,19 @@ async def read_json(request: Request, limit: int) -> Any:
     return parse_json(b"".join(chunks))
 
 
-class BodyLimitMiddleware:
-    """Pure ASGI: refuse bodies over ``limit`` bytes with 413 (declared or streamed)."""
+class BodyTimeout(Exception):
+    def __init__(self, seconds: float):
+        super().__init__(seconds)
+        self.seconds = seconds
 
-    def __init__(self, app, limit: int):  # noqa: ANN001
-        self.app, self.limit = app, limit
+
+class BodyLimitMiddleware:
+    """Pure ASGI: refuse bodies over ``limit`` bytes with 413 (declared or streamed), and a
+    body whose next piece takes longer than ``timeout_s`` to arrive with 408 (a slow client
+    would otherwise hold its connection and its handler for ever)."""
+
+    def __init__(self, app, limit: int, timeout_s: float | None = None):  # noqa: ANN001
+        self.app, self.limit, self.timeout_s = app, limit, timeout_s
 
     async def __call__(self, scope, receive, send):  # noqa: ANN001
         if scope["type"] != "http":
@@ -179,13 +189,20 @@ class BodyLimitMiddleware:
                 if too_big:
                     response = _too_large(self.limit)
                     return await response(scope, receive, send)
-        seen = 0
+        seen, complete = 0, False
 
         async def limited_receive():
-            nonlocal seen
-            message = await receive()
+            nonlocal seen, complete
+            if complete or self.timeout_s is None:
+                message = await receive()  # after the body: a disconnect, whenever it comes
+            else:
+                try:
+                    message = await asyncio.wait_for(receive(), self.timeout_s)
+                except asyncio.TimeoutError:
+                    raise BodyTimeout(self.timeout_s) from None
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
+                complete = not message.get("more_body", False)
                 if seen > self.limit:
                     raise BodyTooLarge(self.limit)
             return message
@@ -218,6 +235,12 @@ def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(BodyTooLarge)
     async def _too_big(_request: Request, exc: BodyTooLarge):
         return _too_large(exc.limit)
+
+    @app.exception_handler(BodyTimeout)
+    async def _slow_body(request: Request, exc: BodyTimeout):
+        log.info("a body was not sent in time on %s %s", request.method, request.url.path)
+        return error_response(408, [f"(body): no part of the request body for {exc.seconds:g} s, the limit "
+                                    "body_timeout_s (MOUNTOPT_BODY_TIMEOUT_S)"])
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_request: Request, exc: RequestValidationError):

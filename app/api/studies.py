@@ -145,7 +145,7 @@ def _names(row) -> dict[str, Any]:  # noqa: ANN001
             "algorithm": study.spec.algorithm.label}
 
 
-def _eta(row, history: list[dict[str, Any]]) -> float | None:
+def _eta(row, history: list[dict[str, Any]], algorithm: dict[str, Any] | None = None) -> float | None:
     """Seconds left: the generations to go × the mean time of the last five. With a
     surrogate (inner search or pre-screening) generation 0 is no measure: it is the initial
     population alone, without the surrogate's work that every later generation does, so the
@@ -153,7 +153,8 @@ def _eta(row, history: list[dict[str, Any]]) -> float | None:
     if row.status != "running" or not history:
         return None
     remaining = max(0, row.generations_total - row.generations_done)
-    algorithm = (row.spec or {}).get("algorithm", {}) if isinstance(row.spec, dict) else {}
+    if algorithm is None:
+        algorithm = (row.spec or {}).get("algorithm", {}) if isinstance(row.spec, dict) else {}
     assisted = bool(algorithm.get("surrogate_generations")) or (algorithm.get("prescreen") or 1) > 1
     times = [h["created_at"] for h in history[-6:]]
     gaps = [(b - a).total_seconds() for a, b in zip(times, times[1:])]
@@ -238,9 +239,10 @@ async def validate_study(request: Request, settings: SettingsDep, principal: Pri
                           generations=study.generations, samples=study.samples)
 
 
-def _list_item(storage: Storage, row) -> StudyListItem:  # noqa: ANN001
-    # Only a running study has an ETA, so only its generation times are read.
-    eta = _eta(row, storage.generation_summaries(row.id)) if row.status == "running" else None
+def _list_item(storage: Storage, row, algorithms: dict[int, dict[str, Any]]) -> StudyListItem:  # noqa: ANN001
+    # Only a running study has an ETA, so only its generation times (and algorithm) are read.
+    eta = (_eta(row, storage.generation_summaries(row.id), algorithms.get(row.id, {}))
+           if row.status == "running" else None)
     return StudyListItem(**StudySummary.model_validate(row).model_dump(), eta_s=eta)
 
 
@@ -250,8 +252,11 @@ def list_studies(storage: StorageDep, settings: SettingsDep, principal: Principa
                  offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
                  status: Status | None = None) -> StudyListPage:
     limit = min(limit, settings.max_page_size)
-    rows, total = storage.list_studies(owner=principal.owner, status=status, limit=limit, offset=offset)
-    return StudyListPage(items=[_list_item(storage, r) for r in rows], total=total, limit=limit, offset=offset)
+    rows, total = storage.list_studies(owner=principal.owner, status=status, limit=limit, offset=offset,
+                                       with_spec=False)
+    algorithms = storage.algorithms([r.id for r in rows if r.status == "running"])
+    return StudyListPage(items=[_list_item(storage, r, algorithms) for r in rows], total=total, limit=limit,
+                         offset=offset)
 
 
 @router.get("/{study_id:int}", response_model=StudyPublic, responses=NOT_FOUND,
