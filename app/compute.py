@@ -56,6 +56,10 @@ def run_ride(body: dict[str, Any], max_steps: int) -> tuple[str, Any]:
         prepared = prepare(body)
     except ScenarioError as exc:
         return "errors", list(exc.errors)
+    except (TypeError, KeyError, AttributeError, IndexError) as exc:  # a shape the validators missed
+        log.warning("a ride scenario broke its validation", exc_info=True)
+        return "errors", [f"(top level): the scenario is not a valid mountopt.ride/1 document "
+                          f"({type(exc).__name__}: {exc})"]
     if prepared.steps > max_steps:
         return "errors", [f"simulation.duration: the scenario needs {prepared.steps:.3g} time steps over its cases, "
                           f"more than max_ride_steps = {max_steps:.3g} (MOUNTOPT_MAX_RIDE_STEPS): shorten it, lower "

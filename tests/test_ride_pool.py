@@ -104,16 +104,32 @@ def test_unknown_ride_fields_are_refused(tmp_path):
             cases.append((base, mutate, path))
         cases.append((quarter, lambda d: d["mounts"][0].update(kk=1), "mounts[0].kk"))
         cases.append((quarter, lambda d: d["excitation"].update(amplitude=1), "excitation.amplitude"))
+        for section in ("simulation", "excitation"):  # were a 500 (TypeError merging the defaults)
+            cases.append((quarter, lambda d, k=section: d.update({k: []}), section))
+        cases.append((base, lambda d: d.update(outputs="psd"), "outputs"))
         for original, mutate, path in cases:
             doc = copy.deepcopy(original)
             mutate(doc)
             r = client.post("/api/ride", content=json.dumps(doc), headers=JSON)
             assert r.status_code == 422, (path, r.text)
             assert [d["path"] for d in r.json()["detail"]] == [path]
-            assert r.json()["detail"][0]["msg"].startswith("unknown field")
+            assert r.json()["detail"][0]["msg"].startswith(("unknown field", "must be an object"))
         r = client.post("/api/ride", json={"example": "ride-seed000-quarter-car.json", "zzz": 1})
         assert r.status_code == 422 and "zzz" in [d["path"] for d in r.json()["detail"]]
         schema = client.get("/openapi.json").json()["paths"]["/api/ride"]["post"]["requestBody"]
         variants = schema["content"]["application/json"]["schema"]["anyOf"]
         assert all(v["additionalProperties"] is False for v in variants)
         assert variants[0]["properties"]["simulation"]["additionalProperties"] is False
+
+
+def test_shapes_the_validators_missed_are_422_not_500():
+    from app.compute import run_ride
+
+    quarter = json.loads((EXAMPLES / "ride-seed000-quarter-car.json").read_text())
+    for mutate, path in [(lambda d: d["simulation"].update(method={}), "simulation.method"),
+                         (lambda d: d["mounts"][0].update(seed000=[1]), "mounts[0].seed000")]:
+        doc = copy.deepcopy(quarter)
+        doc.setdefault("simulation", {})
+        mutate(doc)
+        outcome, errors = run_ride(doc, 10**9)
+        assert outcome == "errors" and errors[0].startswith(path), errors

@@ -4,7 +4,8 @@
 and gives one ``"path: unknown field"`` line for every key the validators would otherwise
 ignore, at the top level, nested, inside ``mount_sets`` and in the dotted paths (and values)
 of a case's ``set``. A misspelt ``"durration"`` would have run the default duration without
-a word.
+a word. A section that must be an object and is something else (``"simulation": []``) is
+refused here too: the validators merged it with their defaults and failed with a TypeError.
 """
 from __future__ import annotations
 
@@ -64,7 +65,9 @@ def _walk(value: Any, known: Any, parts: list[str | int], root: dict[str, Any], 
                 _set_entry(dotted, item, parts, root, found)
         return
     if not isinstance(value, dict):
-        return  # the validators say what it must be
+        if value is not None and parts:  # null: the default; the top level: the validators say it
+            found.append(f"{_path(parts)}: must be an object (got {type(value).__name__})")
+        return
     for key, item in value.items():
         sub = known.get(key, known.get("*", KeyError)) if isinstance(key, str) else KeyError
         if sub is KeyError:

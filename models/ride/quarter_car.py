@@ -175,7 +175,7 @@ def validate(sc) -> dict:
             if not isinstance(m.get("name"), str):
                 _err(errors, f"{p}.name", "field required (a string)")
             if "seed000" in m:
-                if m["seed000"] not in ch.SEED000_CURVES:
+                if not isinstance(m["seed000"], str) or m["seed000"] not in ch.SEED000_CURVES:
                     _err(errors, f"{p}.seed000", f"must be one of {sorted(ch.SEED000_CURVES)} (got {m['seed000']!r})")
             elif "fit" in m:
                 f = m["fit"]
@@ -214,7 +214,7 @@ def validate(sc) -> dict:
     _num(errors, sim, "settle_s", "simulation", 0)
     _num(errors, sim, "rtol", "simulation", 0, strict=True)
     _num(errors, sim, "points_per_period", "simulation", 4)
-    if sim.get("method") not in METHOD_COST:
+    if not isinstance(sim.get("method"), str) or sim.get("method") not in METHOD_COST:
         # The implicit methods (Radau, BDF, LSODA) difference a dense Jacobian of all 4 x n
         # states side by side: 100 frequencies took 66-92 s an integration against RK45's 2 s.
         _err(errors, "simulation.method", f"must be RK45 or DOP853, the explicit methods (got {sim.get('method')!r})")
