@@ -34,6 +34,11 @@ Cross-site guard: ``allowed_hosts`` (``MOUNTOPT_ALLOWED_HOSTS=a.example,b.exampl
 the origins besides the server's own that may send state-changing requests
 (app/api/guard.py).
 
+Server (``mountopt serve``): ``keep_alive_s``, ``backlog`` and ``max_connections`` are
+uvicorn's keep-alive timeout, listen backlog and concurrency limit (503 past it);
+``body_timeout_s`` the longest wait for the next part of a request body (408 past it).
+docs/operations.md, "Server settings and load", says when each matters.
+
 Workers: ``heartbeat_interval_s`` is how often a running study's heartbeat is written;
 a running study whose heartbeat is older than ``stale_timeout_s`` is requeued (its
 checkpoints kept) and resumes from its last checkpoint on the next worker.
