@@ -27,9 +27,11 @@ from . import db
 from .api import api_router
 from .api.limits import RateLimiter
 from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_api_fallback, install_handlers
+from .api.guard import CrossSiteGuard
 from .api.head import HeadAsGetMiddleware
 from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
+from .compute import ComputePool
 from .settings import Settings, get_settings
 from .gap_storage import GapRunStore
 from .storage import Storage
@@ -128,6 +130,7 @@ def _document_errors(schema: dict[str, Any]) -> None:
                                         "content": {"application/json": {"schema": {"anyOf": [ref, old]}}}}
             if "requestBody" in op:
                 responses.setdefault("413", {"description": "request body too large", "content": error})
+                responses.setdefault("415", {"description": "the body is not application/json", "content": error})
             responses.setdefault("503", {"description": "the database is unavailable; try again", "content": message})
 
 
@@ -169,6 +172,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
                     t.stop_event.set()
             for t in threads:
                 t.join(timeout=30)
+            app.state.compute.shutdown()
             if own_storage:
                 store.dispose()
 
@@ -180,9 +184,11 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     app.state.settings = settings
     app.state.storage = store
     app.state.submit_limiter = RateLimiter(settings.submit_rate_limit, settings.submit_rate_window_s)
+    app.state.compute = ComputePool(settings.ride_workers, settings.max_pending_rides)
     install_handlers(app)
-    app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes)
+    app.add_middleware(BodyLimitMiddleware, limit=settings.max_body_bytes, timeout_s=settings.body_timeout_s)
     app.add_middleware(HeadAsGetMiddleware)
+    app.add_middleware(CrossSiteGuard, allowed_hosts=settings.allowed_hosts, allowed_origins=settings.allowed_origins)
     app.add_middleware(ServerTimingMiddleware)  # outermost: times everything inside
     app.include_router(api_router)
     for router in _feature_routers():

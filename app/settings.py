@@ -19,12 +19,25 @@ Limits (requests past them get 413 or 422 naming the limit):
   one token (one owner) may make in a sliding window, counted in each API process (429 with
   ``Retry-After`` past it; 0 turns the limit off);
 - ``max_ride_steps``: integration time steps of one ``POST /api/ride`` scenario, summed
-  over its cases (``models.ride.scenario.time_steps``; 422 past it). A ride runs inside the
-  request, so this bounds how long one request can hold an API thread.
+  over its cases (``models.ride.scenario.time_steps``; 422 past it): how long one ride may
+  take.
+- ``ride_workers``, ``max_pending_rides``: rides run in a pool of processes of their own
+  (app/compute.py), never on the threads that serve the API; at most ``max_pending_rides``
+  run or wait at once per API process (429 past it).
 
 Access: ``auth`` (``MOUNTOPT_AUTH=1`` or ``mountopt serve --auth``) requires a bearer API
 token on every ``/api`` request; off (the embedded single-user default), every caller is
 ``default_owner`` and sees and may change every study.
+
+Cross-site guard: ``allowed_hosts`` (``MOUNTOPT_ALLOWED_HOSTS=a.example,b.example``) are the
+``Host`` names answered besides the bound address and the loopback names; ``allowed_origins``
+the origins besides the server's own that may send state-changing requests
+(app/api/guard.py).
+
+Server (``mountopt serve``): ``keep_alive_s``, ``backlog`` and ``max_connections`` are
+uvicorn's keep-alive timeout, listen backlog and concurrency limit (503 past it);
+``body_timeout_s`` the longest wait for the next part of a request body (408 past it).
+docs/operations.md, "Server settings and load", says when each matters.
 
 Workers: ``heartbeat_interval_s`` is how often a running study's heartbeat is written;
 a running study whose heartbeat is older than ``stale_timeout_s`` is requeued (its
@@ -35,8 +48,10 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from pydantic import AliasChoices, DirectoryPath, Field, model_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from typing import Annotated
+
+from pydantic import AliasChoices, DirectoryPath, Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 DEFAULT_DB = Path("var") / "mountopt.sqlite"
 
@@ -67,12 +82,40 @@ class Settings(BaseSettings):
     worker_poll_s: float = Field(default=1.0, gt=0, description="idle worker's wait between claims")
     api_threads: int = Field(default=16, ge=1, le=1000,
                              description="threads serving the API's blocking handlers (database reads)")
+    # The HTTP server (`mountopt serve`, uvicorn): docs/operations.md, "Server settings".
+    keep_alive_s: float = Field(default=5.0, gt=0, le=3600,
+                                description="an idle keep-alive connection is closed after this many seconds")
+    backlog: int = Field(default=2048, ge=1, le=65535, description="connections the kernel queues before accept")
+    max_connections: int | None = Field(default=None, ge=1,
+                                        description="connections and requests at once past which new ones get 503 "
+                                                    "(unset: no limit)")
+    body_timeout_s: float = Field(default=30.0, gt=0, le=3600,
+                                  description="the longest wait for the next part of a request body (408 past it)")
+    ride_workers: int = Field(default=1, ge=1, le=64,
+                              description="processes that run POST /api/ride scenarios (app/compute.py)")
+    max_pending_rides: int = Field(default=4, ge=1, le=1000,
+                                   description="rides running or waiting at once per API process (429 past it)")
 
     # API tokens: off in the single-user embedded default.
     auth: bool = Field(default=False, description="require bearer API tokens")
     default_owner: str = "local"
 
+    # Cross-site guard (app/api/guard.py): comma-separated in the environment.
+    allowed_hosts: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="Host names answered besides the bound address, localhost, 127.0.0.1 "
+                                          "and [::1] (`*.example.org` matches subdomains, `*` any host)")
+    allowed_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="origins (scheme://host[:port]) besides the server's own that may send "
+                                          "state-changing requests")
+
     examples_dir: DirectoryPath | None = Field(default=None, description="shipped examples (default: the package's)")
+
+    @field_validator("allowed_hosts", "allowed_origins", mode="before")
+    @classmethod
+    def _comma_list(cls, value):  # noqa: ANN001, ANN206
+        if isinstance(value, str):
+            return [part.strip() for part in value.split(",") if part.strip()]
+        return value
 
     @model_validator(mode="after")
     def _timeouts(self) -> "Settings":

@@ -80,16 +80,17 @@ import datetime as dt
 import hashlib
 import math
 import secrets
-import unicodedata
 import zlib
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Engine, delete, func, select, update
-from sqlalchemy.exc import IntegrityError, OperationalError
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy import Engine, delete, func, select, text, update
+from sqlalchemy.exc import DBAPIError, IntegrityError, OperationalError
+from sqlalchemy.orm import Session, defer, sessionmaker
+
+from models.text import name_problem
 
 from .orm import TERMINAL, ApiToken, Checkpoint, DeletedStudy, DesignDetail, Generation, ParetoDesign, Study, utcnow
 
@@ -150,9 +151,7 @@ def token_name_error(name: str) -> str | None:
     the logs)."""
     if not name or len(name) > 200:
         return "a token name must be 1 to 200 characters"
-    if any(unicodedata.category(c).startswith("C") for c in name):
-        return "must not contain control characters"
-    return None
+    return name_problem(name)
 
 
 class TokenNameTaken(StorageError):
@@ -243,8 +242,9 @@ class Storage:
             return study
 
     def list_studies(self, *, owner: str | None = None, status: str | None = None,
-                     limit: int = 50, offset: int = 0) -> tuple[list[Study], int]:
-        """A page of studies, newest first, and the total count."""
+                     limit: int = 50, offset: int = 0, with_spec: bool = True) -> tuple[list[Study], int]:
+        """A page of studies, newest first, and the total count. ``with_spec=False`` leaves
+        the spec out (the API's list: reading a row's ``spec`` then raises)."""
         with self.session(write=False) as s:
             where = []
             if owner is not None:
@@ -252,8 +252,19 @@ class Storage:
             if status is not None:
                 where.append(Study.status == status)
             total = s.scalar(select(func.count()).select_from(Study).where(*where))
-            rows = s.scalars(select(Study).where(*where).order_by(Study.id.desc()).limit(limit).offset(offset)).all()
+            # the spec is the study with its system inline, tens of kB of JSON a row: decoding
+            # it was most of the API list's time (which reads a running row's algorithm alone)
+            query = select(Study).options(defer(Study.spec)) if not with_spec else select(Study)
+            rows = s.scalars(query.where(*where).order_by(Study.id.desc()).limit(limit).offset(offset)).all()
             return list(rows), int(total or 0)
+
+    def algorithms(self, study_ids: Sequence[int]) -> dict[int, dict[str, Any]]:
+        """The ``algorithm`` object of each study's spec."""
+        if not study_ids:
+            return {}
+        with self.session(write=False) as s:
+            rows = s.execute(select(Study.id, Study.spec["algorithm"]).where(Study.id.in_(list(study_ids))))
+            return {int(i): (a if isinstance(a, dict) else {}) for i, a in rows}
 
     def count_studies(self) -> int:
         with self.session(write=False) as s:
@@ -603,6 +614,38 @@ class Storage:
     def ping(self) -> None:
         with self.session(write=False) as s:
             s.execute(select(1))
+
+    def write_problem(self) -> str | None:
+        """Why the store cannot be written (read-only file, read-only server), or None: a
+        write of nothing, rolled back. Another error (the database is down) is raised."""
+        try:
+            with self._write() as session:
+                transaction = session.begin()
+                try:
+                    session.execute(text("UPDATE alembic_version SET version_num = version_num"))
+                finally:
+                    transaction.rollback()
+        except DBAPIError as exc:
+            if (reason := read_only_reason(exc)) is not None:
+                return reason
+            raise
+        return None
+
+
+#: What the drivers say when the database can be read but never written.
+_READ_ONLY = ("readonly database", "read-only transaction", "read-only file system", "read only file system")
+
+
+def read_only_reason(exc: BaseException) -> str | None:
+    """The driver's reason when ``exc`` says the database cannot be written at all (a
+    read-only or immutable file, a read-only server or transaction); None for other errors
+    (the database is down, a lock timed out), which a retry may cure."""
+    text_ = str(getattr(exc, "orig", None) or exc).strip().splitlines()
+    first = text_[0] if text_ else ""
+    low = first.lower()
+    if any(marker in low for marker in _READ_ONLY):
+        return first[:300]
+    return None
 
 
 def terminal(status: str) -> bool:

@@ -22,6 +22,7 @@ from models.layout import ParameterLayout
 from models.system import (MAX_COORDINATE_M, MAX_ENGINE_RPM, Integer, Num, SystemFileError, SystemReference,
                            SystemSpec, error_in_file, format_validation_errors, other_format_error, parse_system,
                            read_json_file)
+from models.text import Name, Text, document_text_errors
 
 from .system_document import set_path
 
@@ -224,8 +225,8 @@ class StudySpec(_Model):
     """A study file, ``"format": "mountopt.study/1"`` (docs/study-file.md)."""
 
     format: Literal["mountopt.study/1"] = Field(description="The file format and its version.")
-    name: Annotated[str, Field(min_length=1, max_length=200)] = Field(description="The study's name, as listed.")
-    notes: str | None = Field(None, description="Free text, kept with the study.")
+    name: Annotated[Name, Field(min_length=1, max_length=200)] = Field(description="The study's name, as listed.")
+    notes: Text | None = Field(None, description="Free text, kept with the study.")
     system: SystemReference = Field(
         description="The system: a mountopt.system/1 document inline, or the file name of one (beside the study "
                     "file, or a shipped example).")
@@ -500,6 +501,23 @@ def _unmeetable_constraints(spec: StudySpec) -> list[str]:
             if c.max is not None and c.max < 0 and (c.stat == "std" or c.metric in NON_NEGATIVE_METRICS)]
 
 
+def evaluation_count(spec: StudySpec) -> dict[str, int]:
+    """Every evaluation a run makes: ``"physics"``, population × samples × generations
+    robust evaluations, and ``"surrogate"``, the designs its surrogate predicts (the inner
+    search of ``algorithm.surrogate_generations``: generations × inner generations × its
+    population of INNER_POPULATION_FACTOR × population; ``algorithm.prescreen``:
+    generations × population × prescreen candidates). An inner search of hundreds of
+    generations on a large population costs hours that the physics count alone hides."""
+    from .surrogate import INNER_POPULATION_FACTOR
+
+    a = spec.algorithm
+    physics = a.population * spec.uncertainty.samples * a.generations
+    surrogate = a.generations * a.surrogate_generations * INNER_POPULATION_FACTOR * a.population
+    if a.prescreen > 1:
+        surrogate += a.generations * a.population * a.prescreen
+    return {"physics": physics, "surrogate": surrogate}
+
+
 def _size_errors(spec: StudySpec) -> list[str]:
     pop, samples = spec.algorithm.population, spec.uncertainty.samples
     freqs = spec.settings.sweep_rpm[2] + 1
@@ -547,8 +565,10 @@ def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = T
         raise StudyFileError([f"(top level): must be a JSON object (got {type(data).__name__})"])
     if (wrong := other_format_error(data, "mountopt.study/1")) is not None:
         raise StudyFileError([wrong])
+    if not stored and (bad_text := document_text_errors(data)):
+        raise StudyFileError(bad_text)  # the inline system's strings too
     try:
-        spec = StudySpec.model_validate(data)
+        spec = StudySpec.model_validate(data, context={"stored": stored})
     except ValidationError as exc:
         raise StudyFileError(_pydantic_errors(exc)) from None
     system = _resolve_system(spec, base_dir, allow_paths)

@@ -2,19 +2,25 @@
 
 Every bad request gets a 4xx with field paths, never a 500:
 
-- 413 when the body is larger than ``max_body_bytes`` (Content-Length or streamed);
+- 413 when the body is larger than ``max_body_bytes`` (Content-Length or streamed), 408
+  when its next part takes longer than ``body_timeout_s`` to arrive;
 - 422 ``{"detail": [{"path", "msg"}], "errors": ["path: msg"]}`` for broken JSON, NaN and
-  ±Infinity (rejected with their path), unknown keys, impossible physics, limits, bad
+  ±Infinity (rejected with their path), text that breaks the text rule (a lone surrogate or
+  NUL anywhere, models/text.py), unknown keys, impossible physics, limits, bad
   query parameters;
 - 401 without a valid bearer token (auth on), 403 for a write with a read-only token;
+- 421 for a foreign ``Host``, 403 for a write from a foreign ``Origin``, 415 for a body that
+  is not JSON (app/api/guard.py);
 - 404 for unknown studies (and for other owners' studies) and unknown ``/api`` paths, 405
   with ``Allow`` for a known path with another method, 409 for a transition the study's
   state forbids;
 - 429 with ``Retry-After`` past the submission rate limit (naming the limit);
-- 503 while the database is unreachable.
+- 503 while the database is unreachable ("try again"), or when it cannot be written at all
+  (a read-only file or server: the answer says that retrying will not help).
 """
 from __future__ import annotations
 
+import asyncio
 import json
 import logging
 import math
@@ -28,9 +34,11 @@ from starlette.requests import ClientDisconnect
 from starlette.responses import Response
 from starlette.routing import Match
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import DBAPIError, OperationalError
 
-from ..storage import IllegalTransition, NotFound, QuotaExceeded, json_safe
+from models.text import document_text_errors, utf8
+
+from ..storage import IllegalTransition, NotFound, QuotaExceeded, json_safe, read_only_reason
 from .limits import RateLimited
 
 log = logging.getLogger("mountopt.api")
@@ -40,15 +48,25 @@ class SafeJSONResponse(JSONResponse):
     """JSON with non-finite floats as null (strict JSON, as browsers' JSON.parse needs)."""
 
     def render(self, content: Any) -> bytes:
-        return json.dumps(json_safe(content), ensure_ascii=False, allow_nan=False, separators=(",", ":")).encode()
+        return dumps(content)
+
+
+def dumps(content: Any) -> bytes:
+    """Compact strict JSON as UTF-8; text stored before the text rule (lone surrogates) is
+    sent with U+FFFD in their place, not turned into a 500."""
+    return utf8(json.dumps(json_safe(content), ensure_ascii=False, allow_nan=False, separators=(",", ":")))
+
+
+READ_ONLY_ADVICE = ("the database cannot be written ({reason}): retrying will not help; the store must be made "
+                    "writable (file permissions or attributes, a read-only server or mount)")
 
 
 class ApiError(Exception):
     """A client error with ``"path: reason"`` lines."""
 
-    def __init__(self, status: int, lines: list[str]):
+    def __init__(self, status: int, lines: list[str], headers: dict[str, str] | None = None):
         super().__init__("; ".join(lines))
-        self.status, self.lines = status, list(lines)
+        self.status, self.lines, self.headers = status, list(lines), dict(headers or {})
 
 
 class BodyTooLarge(Exception):
@@ -126,6 +144,8 @@ def parse_json(raw: bytes, *, prefix: str = "") -> Any:
         raise ApiError(422, ["(top level): invalid JSON: nested too deeply"]) from None
     if found:
         raise ApiError(422, found)
+    if bad_text := document_text_errors(data, [prefix] if prefix else []):
+        raise ApiError(422, bad_text)  # the one text rule (models/text.py), for every route's body
     return data
 
 
@@ -143,11 +163,19 @@ async def read_json(request: Request, limit: int) -> Any:
     return parse_json(b"".join(chunks))
 
 
-class BodyLimitMiddleware:
-    """Pure ASGI: refuse bodies over ``limit`` bytes with 413 (declared or streamed)."""
+class BodyTimeout(Exception):
+    def __init__(self, seconds: float):
+        super().__init__(seconds)
+        self.seconds = seconds
 
-    def __init__(self, app, limit: int):  # noqa: ANN001
-        self.app, self.limit = app, limit
+
+class BodyLimitMiddleware:
+    """Pure ASGI: refuse bodies over ``limit`` bytes with 413 (declared or streamed), and a
+    body whose next piece takes longer than ``timeout_s`` to arrive with 408 (a slow client
+    would otherwise hold its connection and its handler for ever)."""
+
+    def __init__(self, app, limit: int, timeout_s: float | None = None):  # noqa: ANN001
+        self.app, self.limit, self.timeout_s = app, limit, timeout_s
 
     async def __call__(self, scope, receive, send):  # noqa: ANN001
         if scope["type"] != "http":
@@ -161,13 +189,20 @@ class BodyLimitMiddleware:
                 if too_big:
                     response = _too_large(self.limit)
                     return await response(scope, receive, send)
-        seen = 0
+        seen, complete = 0, False
 
         async def limited_receive():
-            nonlocal seen
-            message = await receive()
+            nonlocal seen, complete
+            if complete or self.timeout_s is None:
+                message = await receive()  # after the body: a disconnect, whenever it comes
+            else:
+                try:
+                    message = await asyncio.wait_for(receive(), self.timeout_s)
+                except asyncio.TimeoutError:
+                    raise BodyTimeout(self.timeout_s) from None
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
+                complete = not message.get("more_body", False)
                 if seen > self.limit:
                     raise BodyTooLarge(self.limit)
             return message
@@ -193,11 +228,19 @@ def _loc_path(loc: tuple) -> str:
 def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def _api_error(_request: Request, exc: ApiError):
-        return error_response(exc.status, exc.lines)
+        response = error_response(exc.status, exc.lines)
+        response.headers.update(exc.headers)
+        return response
 
     @app.exception_handler(BodyTooLarge)
     async def _too_big(_request: Request, exc: BodyTooLarge):
         return _too_large(exc.limit)
+
+    @app.exception_handler(BodyTimeout)
+    async def _slow_body(request: Request, exc: BodyTimeout):
+        log.info("a body was not sent in time on %s %s", request.method, request.url.path)
+        return error_response(408, [f"(body): no part of the request body for {exc.seconds:g} s, the limit "
+                                    "body_timeout_s (MOUNTOPT_BODY_TIMEOUT_S)"])
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_request: Request, exc: RequestValidationError):
@@ -235,8 +278,14 @@ def install_handlers(app: FastAPI) -> None:
     async def _conflict(_request: Request, exc: IllegalTransition):
         return SafeJSONResponse({"detail": str(exc)}, status_code=409)
 
-    @app.exception_handler(OperationalError)
-    async def _db_down(request: Request, exc: OperationalError):
+    @app.exception_handler(DBAPIError)
+    async def _db_down(request: Request, exc: DBAPIError):
+        if (reason := read_only_reason(exc)) is not None:
+            log.error("database cannot be written, on %s %s: %s", request.method, request.url.path, reason)
+            return SafeJSONResponse({"detail": READ_ONLY_ADVICE.format(reason=reason)}, status_code=503)
+        if not isinstance(exc, OperationalError):  # a bug, as the generic handler says
+            log.exception("unhandled database error on %s %s", request.method, request.url.path)
+            return SafeJSONResponse({"detail": f"internal error: {type(exc).__name__}"}, status_code=500)
         log.error("database error on %s %s: %s", request.method, request.url.path, exc)
         return SafeJSONResponse({"detail": "the database is unavailable; try again"}, status_code=503)
 

@@ -22,7 +22,9 @@ from fastapi.responses import StreamingResponse
 
 from ..storage import NotFound, Storage, json_safe
 from .deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
-from .errors import ApiError, SafeJSONResponse, read_json
+from models.text import utf8
+
+from .errors import ApiError, SafeJSONResponse, dumps, read_json
 from .schemas import (StudyValidated, CancelPublic, ErrorResponse, GenerationPublic, GenerationSummary, MessageResponse,
                       ParetoDesignPublic, ParetoExport, ParetoPublic, Status, StudyCreated, StudyListItem, StudyListPage,
                       StudyPublic, StudySummary)
@@ -116,8 +118,7 @@ _responses = _ResponseCache()
 
 
 def _render(model) -> bytes:  # noqa: ANN001
-    return json.dumps(json_safe(model.model_dump(mode="json")), ensure_ascii=False, allow_nan=False,
-                      separators=(",", ":")).encode()
+    return dumps(model.model_dump(mode="json"))
 
 
 def _cached(view: str, row, build) -> Response:  # noqa: ANN001
@@ -144,13 +145,20 @@ def _names(row) -> dict[str, Any]:  # noqa: ANN001
             "algorithm": study.spec.algorithm.label}
 
 
-def _eta(row, history: list[dict[str, Any]]) -> float | None:
+def _eta(row, history: list[dict[str, Any]], algorithm: dict[str, Any] | None = None) -> float | None:
+    """Seconds left: the generations to go × the mean time of the last five. With a
+    surrogate (inner search or pre-screening) generation 0 is no measure: it is the initial
+    population alone, without the surrogate's work that every later generation does, so the
+    estimate waits for a generation after it."""
     if row.status != "running" or not history:
         return None
     remaining = max(0, row.generations_total - row.generations_done)
+    if algorithm is None:
+        algorithm = (row.spec or {}).get("algorithm", {}) if isinstance(row.spec, dict) else {}
+    assisted = bool(algorithm.get("surrogate_generations")) or (algorithm.get("prescreen") or 1) > 1
     times = [h["created_at"] for h in history[-6:]]
     gaps = [(b - a).total_seconds() for a, b in zip(times, times[1:])]
-    if not gaps and row.started_at is not None:
+    if not gaps and row.started_at is not None and not assisted:
         gaps = [(times[0] - row.started_at).total_seconds()]
     if not gaps:
         return None
@@ -159,12 +167,22 @@ def _eta(row, history: list[dict[str, Any]]) -> float | None:
 
 
 def _submission_limits(study, settings) -> list[str]:
-    total = study.population * study.samples * study.generations
-    if total > settings.max_study_evaluations:
-        return [f"algorithm.population: population × samples × generations = {study.population} × {study.samples} × "
-                f"{study.generations} = {total:,} system evaluations exceeds the limit max_study_evaluations = "
-                f"{settings.max_study_evaluations:,} (MOUNTOPT_MAX_STUDY_EVALUATIONS)"]
-    return []
+    from solver.study import evaluation_count
+
+    count = evaluation_count(study.spec)
+    total = count["physics"] + count["surrogate"]
+    if total <= settings.max_study_evaluations:
+        return []
+    limit = (f"exceeds the limit max_study_evaluations = {settings.max_study_evaluations:,} "
+             "(MOUNTOPT_MAX_STUDY_EVALUATIONS)")
+    physics = (f"population × samples × generations = {study.population} × {study.samples} × "
+               f"{study.generations} = {count['physics']:,} system evaluations")
+    if not count["surrogate"]:
+        return [f"algorithm.population: {physics} {limit}"]
+    field = ("algorithm.surrogate_generations" if study.spec.algorithm.surrogate_generations
+             else "algorithm.prescreen")
+    return [f"{field}: {physics}, plus {count['surrogate']:,} designs the surrogate predicts "
+            f"(its inner search or pre-screening), = {total:,} evaluations {limit}"]
 
 
 def load_submission(data: Any, settings) -> Any:
@@ -221,9 +239,10 @@ async def validate_study(request: Request, settings: SettingsDep, principal: Pri
                           generations=study.generations, samples=study.samples)
 
 
-def _list_item(storage: Storage, row) -> StudyListItem:  # noqa: ANN001
-    # Only a running study has an ETA, so only its generation times are read.
-    eta = _eta(row, storage.generation_summaries(row.id)) if row.status == "running" else None
+def _list_item(storage: Storage, row, algorithms: dict[int, dict[str, Any]]) -> StudyListItem:  # noqa: ANN001
+    # Only a running study has an ETA, so only its generation times (and algorithm) are read.
+    eta = (_eta(row, storage.generation_summaries(row.id), algorithms.get(row.id, {}))
+           if row.status == "running" else None)
     return StudyListItem(**StudySummary.model_validate(row).model_dump(), eta_s=eta)
 
 
@@ -233,8 +252,11 @@ def list_studies(storage: StorageDep, settings: SettingsDep, principal: Principa
                  offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
                  status: Status | None = None) -> StudyListPage:
     limit = min(limit, settings.max_page_size)
-    rows, total = storage.list_studies(owner=principal.owner, status=status, limit=limit, offset=offset)
-    return StudyListPage(items=[_list_item(storage, r) for r in rows], total=total, limit=limit, offset=offset)
+    rows, total = storage.list_studies(owner=principal.owner, status=status, limit=limit, offset=offset,
+                                       with_spec=False)
+    algorithms = storage.algorithms([r.id for r in rows if r.status == "running"])
+    return StudyListPage(items=[_list_item(storage, r, algorithms) for r in rows], total=total, limit=limit,
+                         offset=offset)
 
 
 @router.get("/{study_id:int}", response_model=StudyPublic, responses=NOT_FOUND,
@@ -261,8 +283,7 @@ def _json_array(items: Iterator[Any]) -> Iterator[bytes]:
     yield b"["
     first = True
     for item in items:
-        yield (b"" if first else b",") + json.dumps(json_safe(item), ensure_ascii=False, allow_nan=False,
-                                                     separators=(",", ":")).encode()
+        yield (b"" if first else b",") + dumps(item)
         first = False
     yield b"]"
 
@@ -478,18 +499,18 @@ def get_population_design_system(study_id: StudyId, g: GenerationN, i: DesignI, 
     return _system_file(study, record["X"][i], row, *_population_file(study_id, g, i)[::2])
 
 
-def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterator[str]:
+def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterator[bytes]:
     """The Pareto table of ``mountopt study run``'s pareto.csv (solver.outputs), streamed."""
     from solver.outputs import pareto_header, pareto_row
 
     buf = io.StringIO()
     writer = csv.writer(buf)
 
-    def flush() -> str:
+    def flush() -> bytes:
         text = buf.getvalue()
         buf.seek(0)
         buf.truncate()
-        return text
+        return utf8(text)
 
     first = storage.pareto(study_id, limit=1)
     d0 = first[0].design if first else {}
@@ -528,7 +549,7 @@ def _export_json(storage: Storage, row, names: dict[str, Any]) -> Iterator[bytes
     head = {"study_id": row.id, "name": row.name, "status": row.status, **{k: names[k] for k in (
         "objective_names", "constraint_names", "variable_paths")}}
     text = json.dumps(json_safe(head), ensure_ascii=False, allow_nan=False, separators=(",", ":"))
-    yield text[:-1].encode() + b',"designs":'
+    yield utf8(text[:-1]) + b',"designs":'
     yield from _json_array(_public_design(d).model_dump(mode="json") for d in storage.iter_pareto(row.id))
     yield b"}"
 
