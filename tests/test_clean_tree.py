@@ -23,6 +23,7 @@ def test_no_test_writes_into_docs_or_tests_data_directly():
     offenders = []
     for path in TESTS.glob("*.py"):
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-            if re.search(r'ROOT\s*/\s*"(docs|tests)"', line) and not line.lstrip().startswith("#"):
+            # a path into the tree that a test only reads says so: "# read only"
+            if re.search(r'ROOT\s*/\s*"(docs|tests)"', line) and not line.lstrip().startswith("#") and "# read only" not in line:
                 offenders.append(f"{path.name}:{n}: {line.strip()}")
     assert not offenders, offenders

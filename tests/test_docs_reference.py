@@ -21,7 +21,7 @@ from solver.gap.measurement import MeasurementFile
 from solver.study import StudySpec
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ROOT / "docs"
+DOCS = ROOT / "docs"  # read only
 SCHEMAS = {"study": StudySpec, "system": SystemSpec, "measurement": MeasurementFile}
 
 

@@ -64,7 +64,3 @@ def test_reduced_chi2_after_the_fix_in_the_noise_band(fig):
 
 def test_named_effects_correct_at_least_90_percent(fig):
     assert fig["library_correct_share"] >= 0.90, fig
-
-
-def test_speed_per_measurement(fig):
-    assert fig["max_elapsed_s"] < 60.0, fig

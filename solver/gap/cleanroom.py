@@ -40,7 +40,8 @@ GENERATOR = ROOT / "tests" / "data" / "gap" / "cleanroom" / "generate.py"
 # true effect gains that χ² less p·ln n ≈ 8p, and it must also clear the ΔBIC threshold and
 # the ambiguity margin. Fixed before the held-out run; both shares are reported.
 DETECTABLE_CHI2 = 100.0
-OUTCOMES = ("right", "partial right", "wrong type", "wrong target", "ambiguous", "none", "unexplained", "partial wrong", "error")
+OUTCOMES = ("right", "partial right", "wrong type", "wrong target", "ambiguous", "none", "unexplained", "partial wrong",
+            "effect", "partial", "error")
 
 
 def generate(out_dir: Path, seed: int | None = None) -> list[dict]:
@@ -172,16 +173,17 @@ def figures(rows: list[dict]) -> dict:
 
 
 def markdown(rows: list[dict], fig: dict) -> str:
-    """The report: confusion matrix by family, main-quantity recovery, χ²ᵣ band, time."""
+    """The report: confusion matrix by family (for nulls and out-of-library truths the
+    columns are the verdicts: ``effect``, ``partial``, ``ambiguous``, ``none``,
+    ``unexplained``), main-quantity recovery, χ²ᵣ band, time."""
     lib_cols = list(OUTCOMES)
     fams = sorted({(r["class"], r["family"]) for r in rows})
     out = ["| class / family | cases | " + " | ".join(lib_cols) + " |", "|---|---:|" + "---:|" * len(lib_cols)]
     for cls, fam in fams:
         mine = [r for r in rows if (r["class"], r["family"]) == (cls, fam)]
         counts = [sum(r["outcome"] == c for r in mine) for c in lib_cols]
-        extra = sum(r["outcome"] not in lib_cols for r in mine)
         cells = " | ".join(str(c) if c else "·" for c in counts)
-        out.append(f"| {cls} / {fam} | {len(mine)} | {cells} |" + (f" (+{extra} effect)" if extra else ""))
+        out.append(f"| {cls} / {fam} | {len(mine)} | {cells} |")
     out += ["", f"- library truths named right (type and target; partial counts): **{fig['named_right']}/{fig['library']}** "
             f"({100 * fig['named_right_share']:.1f} %)",
             f"- of them with a signal χ² ≥ {DETECTABLE_CHI2:.0f} (detectable): **{fig['detectable_named_right']}/{fig['detectable']}** "

@@ -299,8 +299,8 @@ def confusion(rows: list[dict]) -> tuple[list[str], list[str], dict]:
     for r in rows:
         if r["kind"] == "confusable":
             continue
-        col = r["named"] if r["verdict"] == "effect" else r["verdict"]
-        if r["verdict"] == "effect" and r["truth_mount"] and r["named_mount"] != r["truth_mount"] and col == r["truth_type"]:
+        col = r["named"] if r["verdict"] in ("effect", "partial") else r["verdict"]
+        if r["verdict"] in ("effect", "partial") and r["truth_mount"] and r["named_mount"] != r["truth_mount"] and col == r["truth_type"]:
             col = r["named"]  # counted below as wrong mount
         m[r["truth"] if r["kind"] != "library" else r["truth"]][col] += 1
     return truths, cols, m
@@ -380,11 +380,11 @@ def main(argv=None) -> int:
         wall = time.time() - t0
     fig = figures(rows)
     fig["wall_s"] = wall
+    if args.json:
+        Path(args.json).write_text(json.dumps({"rows": rows, "figures": fig}, indent=1, default=float))
     text = markdown(rows, fig, DBIC_THRESHOLD)
     print(text)
     print(json.dumps(fig, indent=1))
-    if args.json:
-        Path(args.json).write_text(json.dumps({"rows": rows, "figures": fig}, indent=1, default=float))
     if args.write_docs:
         doc = ROOT / "docs" / "gap-validation.md"
         body = doc.read_text()
