@@ -3,36 +3,9 @@ parameters and sensible starts (docs/system-file.md ``effects[]``; models/system
 
 Each candidate is an ``effects[]`` entry template plus the parameters the fit varies (their
 layout keys inside the entry, bounds, log or linear scale) and one or more start vectors.
-
-=====================  ==========================================  =====================
-effect (variant)        fitted parameters (bounds)                  targets
-=====================  ==========================================  =====================
-frequency_stiffening    exponent [0, 1] (reference 10 Hz)           each mount
-  (fractional Zener)    strength [1, 10], relaxation_hz [1, 1e4]    each mount
-                        (log), order [0.05, 1]; 3 starts
-mount_stiffness_scale   scale [0.2, 5] (log)                        each mount × u, v, w, all / axial
-damping (hysteretic)    loss_angle_delta_deg [−φ+0.05, 40]          each mount
-damping (viscous)       reference_hz [1, 1000] (log)                each mount
-hydraulic_mount         fluid_mass, track_damping, chamber_stiffn.  each rubber mount × u, v, w
-                        (log), lower_chamber_stiffness [0, k],
-                        chamber_loss_angle_deg [0, 30]
-                        (4 starts: fluid resonance 15–60 Hz)
-bracket_compliance      stiffness (one value, log) [0.05, 1e4]×k,   each mount × body-side
-                        loss_angle_deg [0, 30], mass [0, 10] kg     sensors on the body or
-                                                                    on the bracket
-body_mode               frequency_hz [8, 120] (log), damping_ratio  one; x, y, z
-                        [0.003, 0.5] (log), participations ±0.3 m   participation at every
-                        (4 starts in the band, 1 above it)          mount's chassis side,
-                                                                    chassis point and
-                                                                    suspension corner
-powertrain_inertia      mass_scale, inertia_scale [0.5, 2] (log),   –
-                        cg_offset ±0.15 m
-excitation (gas)        gas_torque_scale [0, 5], phase ±180°        –
-excitation (force)      extra_force_ratio x, y, z [−2, 2]           –
-extra_path              position (box around the powertrain),       – (4 starting positions)
-                        k x, y, z [0, 3e6] N/m, loss_angle_deg
-                        [0, 30]
-=====================  ==========================================  =====================
+A *group* (type + target: a mount, a group of mounts, or none) is one physical explanation;
+the variants of a group are listed simplest first. The families, their parameters, bounds,
+targets and physical reasons are tabulated in docs/model-gap.md ("Effect families").
 """
 from __future__ import annotations
 
