@@ -255,11 +255,17 @@ def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude_groups
     for j, (res, prob) in enumerate(chosen):
         tell(f"refining {j + 1}/{len(chosen)}: {res.candidate.label}")
         _refine(target, res, prob, chi2_base, ln_n)
-    # the leading explanation's other variants, so that the simplest one the data allow is named
+    # the leading explanation's other variants, so that the simplest one the data allow is
+    # named; and in every refined group the variants as simple as the one refined (a screen
+    # of two steps can leave the right one behind a sibling)
     lead = max(chosen, key=lambda t: t[0].dbic)[0].candidate.group if chosen else None
+    simplest = {}
+    for res, _ in chosen:
+        simplest[res.candidate.group] = min(simplest.get(res.candidate.group, res.candidate.p), res.candidate.p)
     for res, prob in results:
-        if res.candidate.group == lead and not res.refined:
-            tell(f"refining variant: {res.candidate.label}")
+        g = res.candidate.group
+        if not res.refined and (g == lead or (g in simplest and res.candidate.p <= simplest[g])):
+            tell(f"variant {res.candidate.label}")
             _refine(target, res, prob, chi2_base, ln_n)
     out = [r for r, _ in results]
     for r in out:
