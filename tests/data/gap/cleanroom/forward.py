@@ -11,8 +11,8 @@ frequency law g(omega) times a real symmetric geometric matrix P = b^T b, so tha
 is assembled for all sweep frequencies at once.  Phasors x(t) = Re(X e^{i omega t}); an
 acceleration phasor is -omega^2 X.  Units SI.
 
-Only numpy, scipy and the plain reference implementation (reference_design_md.py, copied
-from the brief) are used.
+Only numpy, scipy and the plain per-design reference implementation
+(tests/reference/design_md.py) are used.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-import reference_design_md as ref
+from tests.reference import design_md as ref
 
 G = ref.G
 AXES = ("x", "y", "z")

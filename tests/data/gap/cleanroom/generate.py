@@ -28,9 +28,10 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(HERE, "..", "..", "..", ".."))  # the repository, for tests/reference
 
 import forward as fw  # noqa: E402
-import reference_design_md as ref  # noqa: E402
+from tests.reference import design_md as ref  # noqa: E402
 
 RPM = np.arange(600.0, 1200.0 + 1e-9, 10.0)  # 61 values, order 2 -> 20..40 Hz
 ORDER = 2
