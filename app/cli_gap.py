@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from .cli import CliError, in_file, non_negative_int, output_dir, output_file, read_json_input
+from .cli_common import CliError, in_file, non_negative_int, output_dir, output_file, read_json_input
 
 
 def cmd_gap(args: argparse.Namespace) -> int:

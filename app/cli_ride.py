@@ -13,7 +13,7 @@ import re
 import sys
 from pathlib import Path
 
-EXIT_BAD_INPUT = 2
+from .cli_common import EXIT_BAD_INPUT, CliError, Parser, output_dir, read_json_input, run_command
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -76,8 +76,6 @@ def cmd_ride(args: argparse.Namespace) -> int:
     from models.ride.results import table_text
     from models.ride.scenario import ScenarioError, run_scenario
 
-    from .cli import CliError, output_dir, read_json_input
-
     path = args.scenario
     try:
         sc = read_json_input(path)  # the size cap and the messages of every loader
@@ -111,8 +109,6 @@ def cmd_ride(args: argparse.Namespace) -> int:
 
 
 def main(argv=None) -> int:
-    from .cli import Parser, run_command
-
     parser = Parser(prog="mountopt")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)

@@ -23,120 +23,15 @@ import re
 import signal
 import sys
 import threading
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from .cli import CliError, Parser, port_number, positive_int, process_count, pydantic_lines, run_command, worker_count
+from .cli_common import CliError, Parser, port_number, positive_int, process_count, run_command, worker_count
+from .cli_database import check_sqlite_file, database_errors, open_checked_storage, service_settings
+from .cli_token import register as register_token
 
 EXAMPLE_STUDY = "robust-study.json"
 EXAMPLE_SIZE = {"population": 40, "generations": 6, "samples": 8, "reevaluation_samples": 50}
-
-
-def _settings(args: argparse.Namespace):
-    from pydantic import ValidationError
-
-    from .settings import Settings
-
-    overrides: dict[str, Any] = {}
-    if getattr(args, "db", None):
-        overrides["db"] = Path(args.db)
-    if getattr(args, "auth", False):
-        overrides["auth"] = True
-    try:
-        settings = Settings(**overrides)
-    except ValidationError as exc:  # a bad MOUNTOPT_* variable: one line each, naming the variable
-        def name_of(loc) -> str:  # noqa: ANN001
-            if not loc:
-                return "settings"
-            return "--db" if loc[0] == "db" and "db" in overrides else _env_name(str(loc[0]))
-
-        def reword(reason: str) -> str:
-            return re.sub(r"\b[a-z][a-z0-9_]*\b", lambda m: _env_name(m[0]) if m[0] in Settings.model_fields else m[0],
-                          reason)
-
-        raise CliError(pydantic_lines(exc, name_of, reword)) from None
-    if getattr(args, "db", None) and settings.database_url:
-        print("mountopt: --db is ignored because DATABASE_URL is set", file=sys.stderr)
-    return settings
-
-
-def _env_name(field: str) -> str:
-    """The environment variable of a Settings field (``max_page_size`` -> ``MOUNTOPT_MAX_PAGE_SIZE``)."""
-    from .settings import Settings
-
-    info = Settings.model_fields.get(field)
-    choices = getattr(getattr(info, "validation_alias", None), "choices", None)
-    return str(choices[0]) if choices else f"MOUNTOPT_{field.upper()}"
-
-
-def _db_label(args: argparse.Namespace, settings) -> str:  # noqa: ANN001
-    """What chose the database, for the error lines: DATABASE_URL, --db or MOUNTOPT_DB."""
-    if settings.database_url:
-        return "DATABASE_URL"
-    return "--db" if getattr(args, "db", None) else "MOUNTOPT_DB"
-
-
-SQLITE_HEADER = b"SQLite format 3\x00"
-
-
-def _check_sqlite_file(args: argparse.Namespace, settings, *, must_exist: bool = False) -> None:  # noqa: ANN001
-    """Refuse an embedded database path that is a directory or another kind of file
-    (SQLite would say only "unable to open database file" or "file is not a database")."""
-    if not settings.embedded:
-        return
-    label, path = _db_label(args, settings), Path(settings.db).expanduser()
-    if path.is_dir():
-        raise CliError([f"{label}: {path} is a directory, not a SQLite database file"])
-    if not path.parent.is_dir() and path.parent.exists():
-        raise CliError([f"{label}: {path.parent} is not a directory"])
-    if not path.exists():
-        if must_exist:
-            raise CliError([f"{label}: {path} does not exist (`mountopt db upgrade` creates it)"])
-        return
-    try:
-        with path.open("rb") as fh:
-            head = fh.read(len(SQLITE_HEADER))
-    except OSError as exc:
-        raise CliError([f"{label}: cannot read {path} ({exc.strerror or exc})"]) from None
-    if head and head != SQLITE_HEADER:  # an empty file is an empty database to SQLite
-        raise CliError([f"{label}: {path} is not a SQLite database"])
-
-
-@contextmanager
-def _database_errors(args: argparse.Namespace, settings):  # noqa: ANN001
-    """Failures to open the database (a bad --db or DATABASE_URL, an old schema) as one line naming its source."""
-    from sqlalchemy.exc import ArgumentError, DBAPIError
-
-    from .db import DatabaseNotAtHead
-
-    label = _db_label(args, settings)
-    scheme = settings.url.partition(":")[0]
-    try:
-        yield
-    except DatabaseNotAtHead as exc:
-        raise CliError([str(exc)]) from None
-    except ArgumentError:  # not a URL, or a dialect SQLAlchemy does not know
-        raise CliError([f"{label}: unsupported database {scheme!r} (use sqlite:///FILE or "
-                        "postgresql+psycopg://USER:PASSWORD@HOST/NAME)"]) from None
-    except ModuleNotFoundError as exc:
-        if not settings.database_url:
-            raise
-        raise CliError([f"{label}: the driver of {scheme!r} is not installed (no module {exc.name!r})"]) from None
-    except DBAPIError as exc:
-        reason = str(exc.orig).strip().splitlines()[0] if str(exc.orig).strip() else type(exc.orig).__name__
-        raise CliError([f"{label}: cannot open the database ({reason})"]) from None
-    except OSError as exc:  # e.g. the SQLite file's directory cannot be created (it is under a file)
-        raise CliError([f"{label}: cannot open {settings.db} ({exc.strerror or exc})"]) from None
-
-
-def open_checked_storage(args: argparse.Namespace, settings, *, upgrade: bool | None = None):  # noqa: ANN001
-    """``app.main.open_storage`` with bad-input failures as CliError (exit 2)."""
-    from .main import open_storage
-
-    _check_sqlite_file(args, settings)
-    with _database_errors(args, settings):
-        return open_storage(settings, upgrade=upgrade)
 
 
 def _logging(verbose: bool = False) -> None:
@@ -173,7 +68,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from .main import create_app, freeze_heap
 
     _logging(args.verbose)
-    settings = _settings(args)
+    settings = service_settings(args)
     storage = open_checked_storage(args, settings, upgrade=not args.no_upgrade)
     if not args.no_example:
         example = settings.examples_path() / EXAMPLE_STUDY
@@ -260,7 +155,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
     from .worker import StudyRunner, Worker
 
     _logging(args.verbose)
-    settings = _settings(args)
+    settings = service_settings(args)
     storage = open_checked_storage(args, settings)  # only the embedded SQLite default upgrades itself
     runner = StudyRunner(args.processes)
     worker = Worker(storage, settings, run=runner)
@@ -311,23 +206,23 @@ def _upgrade(engine, revision: str) -> None:  # noqa: ANN001
 def cmd_db(args: argparse.Namespace) -> int:
     from .db import current_revision, head_revision, make_engine
 
-    settings = _settings(args)
+    settings = service_settings(args)
     if args.db_command == "upgrade":
         _check_revision(args.revision)
-    _check_sqlite_file(args, settings, must_exist=args.db_command == "current")  # `current` must not create it
-    with _database_errors(args, settings):
+    check_sqlite_file(args, settings, must_exist=args.db_command == "current")  # `current` must not create it
+    with database_errors(args, settings):
         engine = make_engine(settings.url, busy_timeout_ms=settings.sqlite_busy_timeout_ms)
     try:
         where = engine.url.render_as_string(hide_password=True)
         if args.db_command == "upgrade":
-            with _database_errors(args, settings):
+            with database_errors(args, settings):
                 before = current_revision(engine)
             _upgrade(engine, args.revision)
             after = current_revision(engine)
             note = "" if before != after or args.revision in ("head", "heads") else " (nothing to do: mountopt does not downgrade)"
             print(f"mountopt: {where}: {before or 'empty'} -> {after}{note}")
         else:
-            with _database_errors(args, settings):
+            with database_errors(args, settings):
                 current = current_revision(engine)
             head = head_revision()
             state = "at head" if current == head else f"head is {head}: run `mountopt db upgrade`"
@@ -373,8 +268,6 @@ def register(subparsers) -> None:  # noqa: ANN001
     cur = dbsub.add_parser("current", help="show the database's revision")
     cur.add_argument("--db", help="SQLite file when DATABASE_URL is not set")
     cur.set_defaults(func=cmd_db)
-
-    from .cli_token import register as register_token
 
     register_token(subparsers)
 

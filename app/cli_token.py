@@ -15,13 +15,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli import CliError
+from .cli_common import CliError
+from .cli_database import open_checked_storage, service_settings
 
 
 def _storage(args: argparse.Namespace):
-    from .cli_service import _settings, open_checked_storage
-
-    return open_checked_storage(args, _settings(args))  # the embedded SQLite default upgrades itself
+    return open_checked_storage(args, service_settings(args))  # the embedded SQLite default upgrades itself
 
 
 def _check_name(name: str) -> None:

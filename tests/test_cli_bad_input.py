@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from app.cli import PROCESSES_PER_CPU, main, max_processes
+from app.cli import main
+from app.cli_common import PROCESSES_PER_CPU, max_processes
 
 from .study_helpers import ROOT, example_system, small_study
 
