@@ -2,8 +2,7 @@
 
 ``create_app(settings)`` opens the store, checks the schema revision (the embedded SQLite
 default upgrades itself; any other database must be at head, or the app refuses to start
-with the command to run), mounts the API routers, the ride, gap and viewer routers
-(``app.ride_routes``, ``app.gap_routes``, ``app.web_routes``), the OpenAPI docs at ``/docs``
+with the command to run), mounts the routers of ``app/api/routes/``, the OpenAPI docs at ``/docs``
 and the browser viewer from ``app/web/`` at ``/`` when that directory exists (the mount comes
 last, so every route above wins over a file of the same path). The lifespan starts
 ``workers`` embedded worker threads and a reaper thread that requeues stale studies.
@@ -24,7 +23,7 @@ from fastapi.openapi.utils import get_openapi
 from fastapi.responses import RedirectResponse
 
 from . import db
-from .api import api_router
+from .api.routes import api_router
 from .api.limits import RateLimiter
 from .api.errors import BodyLimitMiddleware, SafeJSONResponse, install_api_fallback, install_handlers
 from .api.guard import CrossSiteGuard
@@ -134,13 +133,6 @@ def _document_errors(schema: dict[str, Any]) -> None:
             responses.setdefault("503", {"description": "the database is unavailable; try again", "content": message})
 
 
-def _feature_routers() -> list[Any]:
-    """The routers of the ride, gap and viewer features (before the static mount at /)."""
-    from . import gap_routes, ride_routes, web_routes
-
-    return [ride_routes.router, gap_routes.router, web_routes.router]
-
-
 def create_app(settings: Settings | None = None, *, storage: Storage | None = None, workers: int = 0,
                upgrade: bool | None = None, reaper: bool = True, worker_kwargs: dict[str, Any] | None = None) -> FastAPI:
     """The API app. Raises app.db.DatabaseNotAtHead on a database that is not at head."""
@@ -191,8 +183,6 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
     app.add_middleware(CrossSiteGuard, allowed_hosts=settings.allowed_hosts, allowed_origins=settings.allowed_origins)
     app.add_middleware(ServerTimingMiddleware)  # outermost: times everything inside
     app.include_router(api_router)
-    for router in _feature_routers():
-        app.include_router(router)
     install_api_fallback(app)
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     _serve_api_docs(app)

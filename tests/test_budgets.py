@@ -43,7 +43,7 @@ def test_the_limit_counts_the_surrogates_inner_search(tmp_path):
 def test_the_eta_waits_for_a_generation_with_the_surrogates_work():
     start = dt.datetime(2026, 1, 1, 12, 0, 0)
     history = [{"created_at": start + dt.timedelta(seconds=10)}]
-    from app.api.studies import _eta
+    from app.api.routes.studies import _eta
 
     def row(**algorithm):
         return SimpleNamespace(status="running", generations_total=10, generations_done=1, started_at=start,

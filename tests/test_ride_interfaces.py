@@ -1,4 +1,4 @@
-"""`mountopt ride` (app/cli_ride.py) and `POST /api/ride` (app/ride_routes.py)."""
+"""`mountopt ride` (app/cli_ride.py) and `POST /api/ride` (app/api/routes/ride.py)."""
 import argparse
 import json
 import math

@@ -23,7 +23,7 @@ from schemathesis.specs.openapi.checks import (content_type_conformance, respons
 
 EXAMPLES = int(os.environ.get("MOUNTOPT_FUZZ_EXAMPLES", "25"))
 CONFORMANCE = [status_code_conformance, content_type_conformance, response_schema_conformance]
-# Routers written elsewhere (app/gap_routes.py, ...): a 5xx fails here as for every other
+# Routers written elsewhere (app/api/routes/gap.py, ...): a 5xx fails here as for every other
 # operation, but a documentation mismatch is reported as an expected failure (XFAIL, with
 # the finding) for their owners to fix, instead of failing the service's suite.
 FOREIGN_TAGS: set[str] = set()

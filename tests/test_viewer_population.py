@@ -1,5 +1,5 @@
 """The viewer's binary populations (``GET /viewer/studies/{id}/population``,
-app/web_routes.py) and the JSON reader of stored records (app/db.py ``read_json``).
+app/api/routes/viewer.py) and the JSON reader of stored records (app/db.py ``read_json``).
 
 References: the columns are checked against values written out by hand in the test, and the
 endpoint against the stored records themselves, read back through the storage layer, on
@@ -17,7 +17,7 @@ from fastapi.testclient import TestClient
 from app.db import read_json
 from app.main import create_app
 from app.settings import Settings
-from app.web_routes import population_columns
+from app.api.routes.viewer import population_columns
 
 from .viewer_server import store_fake_study
 

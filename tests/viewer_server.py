@@ -29,19 +29,6 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def _ensure_viewer_routes(app) -> None:  # noqa: ANN001
-    """Include app.web_routes.router unless create_app already did, ahead of the '/' mount."""
-    from app import web_routes
-
-    if any(getattr(r, "path", None) == "/vendor/plotly.min.js" for r in app.router.routes):
-        return
-    before = len(app.router.routes)
-    app.include_router(web_routes.router)
-    added = app.router.routes[before:]
-    del app.router.routes[before:]
-    app.router.routes[0:0] = added  # before the static mount at '/', which matches everything
-
-
 class ViewerServer:
     def __init__(self, db_path: Path, *, workers: int = 0, **settings: Any):
         from app.main import create_app, open_storage
@@ -50,7 +37,6 @@ class ViewerServer:
         self.settings = Settings(db=Path(db_path), database_url=None, **settings)
         self.storage = open_storage(self.settings, upgrade=True)
         self.app = create_app(self.settings, storage=self.storage, workers=workers, reaper=False)
-        _ensure_viewer_routes(self.app)
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self._server = None

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, HTTPException, Path, Request
 from fastapi.concurrency import run_in_threadpool
 from sqlalchemy.orm import Session
 
@@ -24,6 +24,12 @@ async def get_storage(request: Request) -> Storage:
 async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
+
+INT32_MAX = 2**31 - 1  # ids are 32-bit INTEGER columns on PostgreSQL
+StudyId = Annotated[int, Path(ge=1, le=INT32_MAX, description="the study's id")]
+DesignK = Annotated[int, Path(ge=0, le=INT32_MAX, description="the Pareto design's index k")]
+GenerationN = Annotated[int, Path(ge=1, le=INT32_MAX, description="the generation, from 1")]
+DesignI = Annotated[int, Path(ge=0, le=INT32_MAX, description="the design's index in that generation's population")]
 
 StorageDep = Annotated[Storage, Depends(get_storage)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]

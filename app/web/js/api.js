@@ -56,7 +56,7 @@ async function request(method, url, body) {
   return data;
 }
 
-// The viewer's binary form of the stored generations (app/web_routes.py): float64 columns.
+// The viewer's binary form of the stored generations (app/api/routes/viewer.py): float64 columns.
 async function population(id) {
   const response = await fetch(`/viewer/studies/${id}/population`);
   if (!response.ok) throw new ApiError(response.status, null);

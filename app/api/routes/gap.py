@@ -32,13 +32,13 @@ from fastapi.responses import HTMLResponse
 from pydantic import BaseModel
 from starlette.convertors import Convertor, register_url_convertor
 
-from .api.deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
-from .api.errors import ApiError, SafeJSONResponse, read_json
-from .api.schemas import ErrorResponse, MessageResponse
-from .api.studies import AUTH, WRITE
-from .gap_storage import GapRunStore
-from .orm import GAP_STATUSES
-from .storage import QuotaExceeded
+from ..deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
+from ..errors import ApiError, SafeJSONResponse, read_json
+from ..schemas import ErrorResponse, MessageResponse
+from ..responses import AUTH, WRITE
+from ...gap_storage import GapRunStore
+from ...orm import GAP_STATUSES
+from ...storage import QuotaExceeded
 
 router = APIRouter(prefix="/api/gap", tags=["gap"])
 

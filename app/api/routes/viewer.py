@@ -20,8 +20,8 @@ import numpy as np
 from fastapi import APIRouter, HTTPException, Response
 from fastapi.responses import FileResponse
 
-from .api.deps import PrincipalDep, StorageDep
-from .api.studies import StudyId
+from ..deps import PrincipalDep, StorageDep
+from ..deps import StudyId
 
 router = APIRouter(tags=["viewer"])
 

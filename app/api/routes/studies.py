@@ -16,34 +16,22 @@ from collections import OrderedDict
 from collections.abc import Iterator
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Path, Query, Request, Response
+from fastapi import APIRouter, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
-from ..storage import NotFound, Storage, json_safe
-from .deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
+from ...storage import NotFound, Storage, json_safe
+from ..deps import DesignI, DesignK, GenerationN, StudyId, PrincipalDep, SettingsDep, StorageDep, WriterDep
 from models.text import utf8
 
-from .errors import ApiError, SafeJSONResponse, dumps, read_json
-from .schemas import (StudyValidated, CancelPublic, ErrorResponse, GenerationPublic, GenerationSummary, MessageResponse,
+from ..errors import ApiError, SafeJSONResponse, dumps, read_json
+from ..responses import AUTH, ERRORS, NOT_FOUND, WRITE
+from ..schemas import (StudyValidated, CancelPublic, ErrorResponse, GenerationPublic, GenerationSummary, MessageResponse,
                       ParetoDesignPublic, ParetoExport, ParetoPublic, Status, StudyCreated, StudyListItem, StudyListPage,
                       StudyPublic, StudySummary)
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
 
-INT32_MAX = 2**31 - 1  # ids are 32-bit INTEGER columns on PostgreSQL
-StudyId = Annotated[int, Path(ge=1, le=INT32_MAX, description="the study's id")]
-DesignK = Annotated[int, Path(ge=0, le=INT32_MAX, description="the Pareto design's index k")]
-
-AUTH = {401: {"model": MessageResponse, "description": "a bearer API token is required (auth on)"}}
-WRITE = {**AUTH, 403: {"model": MessageResponse, "description": "this API token is read-only"}}
-ERRORS = {**WRITE,
-          422: {"model": ErrorResponse, "description": "invalid input, with field paths"},
-          413: {"model": ErrorResponse, "description": "request body too large"},
-          429: {"model": ErrorResponse, "description": "too many submissions (see the Retry-After header)",
-                "headers": {"Retry-After": {"description": "seconds until a submission is accepted again",
-                                            "schema": {"type": "integer"}}}}}
-NOT_FOUND = {**AUTH, 404: {"model": MessageResponse, "description": "no such study"}}
 
 
 # ------------------------------------------------------------------ loaded studies
@@ -393,8 +381,6 @@ def get_design(study_id: StudyId, k: DesignK, storage: StorageDep, principal: Pr
     return {**detail, **extra}
 
 
-GenerationN = Annotated[int, Path(ge=1, le=INT32_MAX, description="the generation, from 1")]
-DesignI = Annotated[int, Path(ge=0, le=INT32_MAX, description="the design's index in that generation's population")]
 
 
 def _population_design(storage: Storage, row, g: int, i: int) -> tuple[Any, dict[str, Any]]:  # noqa: ANN001

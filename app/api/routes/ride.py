@@ -21,13 +21,13 @@ from pathlib import Path
 
 from fastapi import APIRouter, Request
 
-from .api.deps import PrincipalDep, SettingsDep
-from .api.errors import ApiError, SafeJSONResponse, read_json
-from .api.schemas import ErrorResponse
+from ..deps import PrincipalDep, SettingsDep
+from ..errors import ApiError, SafeJSONResponse, read_json
+from ..schemas import ErrorResponse
 from models.ride.fields import json_schema as ride_request_schema
 
-from .compute import PoolBusy, run_ride
-from .api.studies import AUTH
+from ...compute import PoolBusy, run_ride
+from ..responses import AUTH
 
 _EXAMPLE_RE = re.compile(r"^ride-[A-Za-z0-9._-]+\.json$")
 
