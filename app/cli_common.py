@@ -7,6 +7,8 @@ import os
 import sys
 from pathlib import Path
 
+from .formats import name_readers
+
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 70  # sysexits EX_SOFTWARE
 
@@ -98,7 +100,7 @@ def in_file(path: str, lines: list[str]) -> list[str]:
 def pydantic_lines(exc, name_of, reword=lambda reason: reason) -> list[str]:  # noqa: ANN001 - a ValidationError
     """One ``name: reason (got value)`` line per error of ``exc``; ``name_of(loc)`` names the flag or variable
     and ``reword`` may rename the fields a model-wide reason mentions."""
-    from models.system import error_reason
+    from models.spec_errors import error_reason
 
     lines = []
     for err in exc.errors():
@@ -112,7 +114,7 @@ def pydantic_lines(exc, name_of, reword=lambda reason: reason) -> list[str]:  # 
 
 def read_json_input(path: str):
     """The JSON document in the file ``path`` (capped in size, like every loader); CliError otherwise."""
-    from models.system import read_json_file
+    from models.spec_errors import read_json_file
 
     try:
         return read_json_file(path)
@@ -155,7 +157,7 @@ def run_command(args: argparse.Namespace) -> int:
         return args.func(args)
     except CliError as exc:
         for line in exc.lines:
-            print(f"mountopt: {line}", file=sys.stderr)
+            print(f"mountopt: {name_readers(line)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # e.g. `mountopt evaluate ... | head`
         sys.stderr.close()

@@ -131,7 +131,8 @@ def _write(flag: str, path: Path, text: str) -> None:
 
 def cmd_synth(args: argparse.Namespace) -> int:
     from models.checks import physical_errors
-    from models.system import EFFECT_TYPES, SystemFileError, parse_system
+    from models.effect_specs import EFFECT_TYPES
+    from models.system import SystemFileError, parse_system
     from solver.gap.synth import OUT_OF_LIBRARY, RICHER, synthesize
 
     effect = _effect_arg(args.effect)

@@ -13,7 +13,7 @@ import re
 import sys
 from pathlib import Path
 
-from .cli_common import EXIT_BAD_INPUT, CliError, Parser, output_dir, read_json_input, run_command
+from .cli_common import CliError, Parser, output_dir, read_json_input, run_command
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -27,12 +27,6 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_ride)
     return p
-
-
-def _fail(lines) -> int:
-    for line in lines:
-        print(f"mountopt: {line}", file=sys.stderr)
-    return EXIT_BAD_INPUT
 
 
 def _say(message: str) -> None:
@@ -77,16 +71,8 @@ def cmd_ride(args: argparse.Namespace) -> int:
     from models.ride.scenario import ScenarioError, run_scenario
 
     path = args.scenario
-    try:
-        sc = read_json_input(path)  # the size cap and the messages of every loader
-    except CliError as exc:
-        return _fail(exc.lines)
-    out = None
-    if args.out is not None:
-        try:
-            out = output_dir("--out", args.out)  # before the simulation, not after it
-        except CliError as exc:
-            return _fail(exc.lines)
+    sc = read_json_input(path)  # the size cap and the messages of every loader
+    out = output_dir("--out", args.out) if args.out is not None else None  # before the simulation, not after it
     if args.out is not None and isinstance(sc, dict):
         # time histories and PSDs are only worth writing when asked for
         outs = sc.get("outputs") if isinstance(sc.get("outputs"), dict) else {}
@@ -94,16 +80,16 @@ def cmd_ride(args: argparse.Namespace) -> int:
     try:
         result = run_scenario(sc, progress=None if args.quiet else _say)
     except ScenarioError as exc:
-        return _fail([f"{path}: {e}" for e in exc.errors])
+        raise CliError([f"{path}: {e}" for e in exc.errors]) from None
     except (ValueError, KeyError, TypeError) as exc:
-        return _fail([f"{path}: {exc}"])
+        raise CliError([f"{path}: {exc}"]) from None
     sys.stdout.write(f"{result.get('name', '')}\n")
     sys.stdout.write(table_text(result))
     if out is not None:
         try:
             files = write_outputs(result, out)
         except OSError as exc:
-            return _fail([f"{args.out}: cannot write: {exc}"])
+            raise CliError([f"{args.out}: cannot write: {exc}"]) from None
         sys.stdout.write(f"wrote {len(files)} files to {args.out}\n")
     return 0
 

@@ -144,7 +144,7 @@ class Settings(BaseSettings):
         if self.examples_dir is not None:
             return self.examples_dir
         try:
-            from solver.study import EXAMPLES_DIR
+            from solver.system_reference import EXAMPLES_DIR
             return Path(EXAMPLES_DIR)
         except Exception:  # pragma: no cover - solver missing
             return Path(__file__).resolve().parent.parent / "examples"

@@ -16,7 +16,7 @@ from .mounts import mount_gains
 from .response import dynamic_matrices, forced_response, mount_maps_full
 from .rigid import point_map
 from .statics import idle_point
-from .system import LOCAL_AXES
+from .mount_specs import LOCAL_AXES
 
 DIRECTIONS = {"x": 0, "y": 1, "z": 2}
 MOUNT_AXES = {**{a: i for i, a in enumerate(LOCAL_AXES)}, "axial": 0}

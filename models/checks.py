@@ -1,6 +1,6 @@
 """Physical checks that need the model: can the mounts carry the powertrain at all?
 
-Field-level checks live in :mod:`models.system`; these run on a parsed system.
+Field-level checks live in :mod:`models.system` and the modules it builds on; these run on a parsed system.
 """
 from __future__ import annotations
 

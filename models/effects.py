@@ -26,8 +26,8 @@ import numpy as np
 
 from .batch import SystemBatch, mount_rotation
 from .rigid import point_map, skew
-from .system import (AXES_OF, LOCAL_AXES, BodyMode, _MountTarget, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening,
-                     HydraulicMount, MountStiffnessScale, PowertrainInertia)
+from .effect_specs import BodyMode, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening, HydraulicMount, MountStiffnessScale, MountTarget, PowertrainInertia
+from .mount_specs import AXES_OF, LOCAL_AXES
 
 
 def _axes(effect, is_rod: bool) -> list[int]:
@@ -57,7 +57,7 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
         if isinstance(effect, BodyMode):
             modes.append((i, effect))
             continue
-        for name in effect.targets if isinstance(effect, _MountTarget) else [effect.mount]:
+        for name in effect.targets if isinstance(effect, MountTarget) else [effect.mount]:
             _apply_to_mount(batch, arrays, effect, names.index(name), col)
     out = replace(batch, **arrays)
     if paths:

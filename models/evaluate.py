@@ -16,7 +16,7 @@ from .mounts import mount_gains, powertrain_stiffness
 from .response import dynamic_matrices, forced_response, point_accelerations, to_db
 from .statics import WorkingPoints, load_cases_and_idle
 from .tra import decoupling_index, tra_angle_deg, tra_motion
-from .system import MAX_ENGINE_RPM, Integer, Num
+from .spec_fields import Integer, MAX_ENGINE_RPM, Num
 
 
 class EvaluateSettings(BaseModel):

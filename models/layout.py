@@ -17,7 +17,8 @@ import numpy as np
 
 from .batch import CURVE_FORMS, CURVE_PARAMS, SystemBatch
 from .effects import apply_effects
-from .system import LOCAL_AXES, RodMount, SystemSpec
+from .mount_specs import LOCAL_AXES, RodMount
+from .system import SystemSpec
 
 _VEC = ("[0]", "[1]", "[2]")
 # Slots of a fitted curve's parameters in its fixed-length vector (see models.batch).

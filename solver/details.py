@@ -14,7 +14,7 @@ from models.checks import parse_and_check
 from models.evaluate import EvaluationSettings, evaluate
 from models.excitation import ORDER, engine_speed_rad
 from models.layout import ParameterLayout
-from models.system import softening_reason
+from models.mount_specs import softening_reason
 from models.rigid import point_map
 from models.summary import evaluation_dict
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import copy
 import itertools
-import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,15 +18,15 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
-from models.system import (MAX_COORDINATE_M, MAX_ENGINE_RPM, Integer, Num, SystemFileError, SystemReference,
-                           SystemSpec, error_in_file, format_validation_errors, other_format_error, parse_system,
-                           read_json_file)
+from models.spec_errors import format_validation_errors, other_format_error, read_json_file
+from models.spec_fields import Integer, MAX_COORDINATE_M, MAX_ENGINE_RPM, Num
+from models.system import SystemFileError, SystemReference, SystemSpec, parse_system
 from models.text import Name, Text, document_text_errors
 
 from .system_document import set_path
+from .system_reference import resolve_system_name
 
 FORMAT = "mountopt.study/1"
-EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "examples"
 
 # Hostile sizes: one generation of population × samples systems, each with W+1 frequencies
 # of 12 complex coordinates, is what the physics holds in memory if evaluated in one go.
@@ -298,52 +297,20 @@ def _pydantic_errors(exc: ValidationError, prefix: str = "") -> list[str]:
     return [prefix + line for line in format_validation_errors(exc)]
 
 
-MAX_SYSTEM_NAME = 255  # a file name, not a path (longer names make the OS raise)
 
 
 def _resolve_system(spec: StudySpec, base_dir: Path | None, allow_paths: bool = True) -> SystemSpec:
-    """The study's system: inline, or a file. With ``allow_paths`` (the CLI: a study file
-    may name a system beside it) a name is looked up under ``base_dir`` and then among the
-    shipped examples; without (the API) only a plain file name of ``base_dir`` or the
-    examples is accepted, so a submission cannot read (or probe for) other files."""
+    """The study's system: inline, or a file (solver/system_reference.py; the API passes
+    ``allow_paths=False``)."""
     if isinstance(spec.system, dict):
         try:
             return parse_system(spec.system)
         except SystemFileError as exc:
             raise StudyFileError([f"system.{e}" for e in exc.errors]) from None
-    name = spec.system
-    plain = Path(name).name == name and not name.startswith(".") and "\\" not in name
-    if len(name) > MAX_SYSTEM_NAME:
-        raise StudyFileError([f"system: a file name of at most {MAX_SYSTEM_NAME} characters (got {len(name)})"])
-    if not plain and (base_dir is None or not allow_paths):
-        raise StudyFileError([f"system: {name!r} must be a shipped example name or an inline system"])
-    candidates = [base_dir / name] if base_dir is not None else []
-    candidates.append(EXAMPLES_DIR / Path(name).name)
-    for path in candidates:
-        try:
-            found = path.is_file()
-        except OSError:  # e.g. a path component the OS refuses
-            continue
-        if found:
-            try:
-                return parse_system(read_json_file(path))
-            except SystemFileError as exc:
-                raise StudyFileError([error_in_file(e, "system", path.name) for e in exc.errors]) from None
-            except ValueError as exc:
-                raise StudyFileError([f"system: could not read {path.name}: {exc}"]) from None
-    raise StudyFileError([f"system: no system file {name!r} (shipped systems: {', '.join(_shipped_systems())})"])
-
-
-def _shipped_systems() -> list[str]:
-    """The examples that are system files (not the measurements, rides and studies beside them)."""
-    names = []
-    for path in sorted(EXAMPLES_DIR.glob("*.json")):
-        try:
-            if json.loads(path.read_text(encoding="utf-8")).get("format") == "mountopt.system/1":
-                names.append(path.name)
-        except (OSError, ValueError, AttributeError):
-            continue
-    return names
+    try:
+        return resolve_system_name(spec.system, base_dir=base_dir, allow_paths=allow_paths)[0]
+    except SystemFileError as exc:
+        raise StudyFileError(exc.errors) from None
 
 
 def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[str]):

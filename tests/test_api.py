@@ -282,7 +282,7 @@ def test_a_falling_sweep_is_named_with_its_values(client):
 
 
 def test_evaluate_request_errors_are_worded_as_the_system_files(client):
-    # one line per field, as for a system file (models.system.format_validation_errors), not
+    # one line per field, as for a system file (models.spec_errors.format_validation_errors), not
     # one per member of the str | object union or pydantic's "tuple should have ..." text
     for body, errors in [
         ({"system": 5}, ["system: must be a system object or the file name of one (got 5)"]),

@@ -303,7 +303,7 @@ def _address_space_limit():
 
 
 def test_ride_reads_at_most_the_file_size_cap():
-    from models.system import MAX_FILE_BYTES
+    from models.spec_fields import MAX_FILE_BYTES
 
     out = subprocess.run([sys.executable, "-m", "app.cli", "ride", "/dev/zero"], cwd=ROOT, capture_output=True,
                          text=True, timeout=120, preexec_fn=_address_space_limit)

@@ -84,7 +84,7 @@ def test_system_resolved_beside_the_file_first(tmp_path, good):
     (lambda d: d.update(channels=[d["channels"][0]] * (MAX_CHANNELS + 1)), f"channels: too many channels: {MAX_CHANNELS + 1}"),
     (lambda d: d["sweep"].update(rpm=[600.0] * 5000), "sweep.rpm: too many values: 5000"),
     (lambda d: d.update(system="no-such-system.json"), "system: no system file 'no-such-system.json'"),
-    (lambda d: d.update(system=42), "system: must be a system object or a file name"),
+    (lambda d: d.update(system=42), "system: must be a system object or the file name of one"),
     (lambda d: d.pop("sweep"), "sweep: field required"),
 ])
 def test_each_bad_field_has_its_line(good, mutate, expected):
@@ -124,7 +124,8 @@ def test_a_named_system_file_keeps_its_field_paths(good):
 def test_api_mode_refuses_paths(good):
     data = copy.deepcopy(good)
     data["system"] = "../examples/fwd-diesel-i4.json"
-    assert errors_of(data, allow_paths=False)[0].startswith("system: must be a plain file name in examples/")
+    assert errors_of(data, allow_paths=False) == [
+        "system: '../examples/fwd-diesel-i4.json' must be a shipped example name or an inline system"]
     data["system"] = "fwd-diesel-i4.json"
     assert parse_measurement(data, allow_paths=False).system.name
 

@@ -8,14 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from models.system import (
-    RodMount,
-    RubberMount,
-    SystemFileError,
-    SystemSpec,
-    load_system_file,
-    parse_system,
-)
+from models.mount_specs import RodMount, RubberMount
+from models.system import SystemFileError, SystemSpec, load_system_file, parse_system
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "fwd-diesel-i4.json"
 

@@ -38,6 +38,7 @@ from sqlalchemy.exc import DBAPIError, OperationalError
 
 from models.text import document_text_errors, utf8
 
+from ..formats import name_readers
 from ..storage import IllegalTransition, NotFound, QuotaExceeded, json_safe, read_only_reason
 from .limits import RateLimited
 
@@ -84,7 +85,7 @@ def split_line(line: str) -> tuple[str, str]:
 
 
 def error_body(lines: list[str]) -> dict[str, Any]:
-    items = [dict(zip(("path", "msg"), split_line(line))) for line in lines]
+    items = [dict(zip(("path", "msg"), split_line(name_readers(line)))) for line in lines]
     return {"detail": items, "errors": [f"{i['path']}: {i['msg']}" for i in items]}
 
 
@@ -244,7 +245,7 @@ def install_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_request: Request, exc: RequestValidationError):
-        from models.system import error_reason  # the files' wording: "must be <= 2147483647 (got ...)"
+        from models.spec_errors import error_reason
 
         lines = [f"{_loc_path(tuple(err.get('loc', ())))}: {error_reason(err)}" for err in exc.errors()]
         return error_response(422, lines or ["(top level): invalid request"])

@@ -331,7 +331,7 @@ def _check_sizes(v: FieldChecker, sc: dict) -> None:
 
 
 def _refuse_other_formats(scenario) -> None:
-    from models.system import other_format_error
+    from models.spec_errors import other_format_error
 
     if (wrong := other_format_error(scenario, FORMAT)) is not None:
         raise ScenarioError([wrong])

@@ -1,5 +1,5 @@
 """The candidate effects: every library effect type × plausible targets, with bounded
-parameters and sensible starts (docs/system-file.md ``effects[]``; models/system.py docstrings).
+parameters and sensible starts (docs/system-file.md ``effects[]``; models/effect_specs.py docstrings).
 
 Each candidate is an ``effects[]`` entry template plus the parameters the fit varies (their
 layout keys inside the entry, bounds, log or linear scale) and one or more start vectors.
@@ -18,14 +18,15 @@ import numpy as np
 
 from models.layout import batch_from_spec
 from models.statics import idle_point
-from models.system import AXES_OF, LOCAL_AXES, RodMount, RubberMount, SystemSpec
+from models.mount_specs import AXES_OF, LOCAL_AXES, RodMount, RubberMount
+from models.system import SystemSpec
 
 from .deformation import measured_chassis_locations
 
 _INDEX = re.compile(r"^(.*)\[(\d)\]$")
 
 
-#: Units of the library's fitted parameters (effects[] fields, models/system.py).
+#: Units of the library's fitted parameters (effects[] fields, models/effect_specs.py).
 PARAMETER_UNITS = {
     "exponent": "", "strength": "", "order": "", "scale": "", "damping_ratio": "", "mass_scale": "",
     "inertia_scale": "", "second_moment_scales": "", "gas_torque_scale": "", "extra_force_ratio": "",

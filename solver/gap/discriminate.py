@@ -21,7 +21,8 @@ import numpy as np
 
 from models.channels import ChannelSpec, simulate_channels
 from models.layout import batch_from_spec
-from models.system import RodMount, SystemSpec
+from models.mount_specs import RodMount
+from models.system import SystemSpec
 
 from .residuals import Target
 

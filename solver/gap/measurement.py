@@ -16,15 +16,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
 
 from models.channels import ChannelSpec
 from models.checks import physical_errors
-from models.system import (MAX_POINTS, Num, Point, RodMount, SystemFileError, SystemSpec, _finite_number, error_in_file, format_validation_errors,
-                           load_system_file, other_format_error, parse_system, read_json_file)
+from models.mount_specs import RodMount
+from models.spec_errors import format_validation_errors, other_format_error, read_json_file
+from models.spec_fields import MAX_POINTS, Num, finite_number
+from models.system import Point, SystemFileError, SystemReference, SystemSpec, parse_system
+
+from ..system_reference import EXAMPLES_DIR, resolve_system_name
 
 FORMAT = "mountopt.measurement/1"
 MAX_CHANNELS = 512
@@ -32,7 +36,6 @@ MAX_RPM = 2000
 MAX_FILE_BYTES = 32 * 1024 * 1024
 MAX_NAME = 200
 MAX_ERRORS = 100
-EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples"
 
 
 class MeasurementFileError(ValueError):
@@ -59,7 +62,7 @@ def _number_list(v: object) -> object:
 def _noise(v: object) -> object:
     if isinstance(v, (list, tuple)):
         return _number_list(v)
-    return _finite_number(v)
+    return finite_number(v)
 
 
 def _name(v: object) -> str:
@@ -78,7 +81,7 @@ def _point(v: object) -> object:
     if isinstance(v, (list, tuple)):
         if len(v) != 3:
             raise ValueError(f"must be a point name or coordinates [x, y, z] in m (got {len(v)} numbers)")
-        return tuple(_finite_number(x) for x in v)
+        return tuple(finite_number(x) for x in v)
     return _name(v)
 
 
@@ -128,21 +131,13 @@ def _channels(v: object) -> object:
     return v
 
 
-def _system(v: object) -> object:
-    if isinstance(v, str):
-        return _name(v)
-    if not isinstance(v, dict):
-        raise ValueError(f"must be a system object or a file name (got {_show(v)})")
-    return v
-
-
 class MeasurementFile(_Model):
     """The whole file (structure only; cross-references are checked by parse_measurement)."""
 
     format: Literal["mountopt.measurement/1"] = Field(description="The format and its version: mountopt.measurement/1.")
     name: Name | None = Field(None, description="The measurement's name (default: the system's).")
     notes: str | None = Field(None, description="Free text.")
-    system: Annotated[dict[str, Any] | str, BeforeValidator(_system)] = Field(description="The tested system: a mountopt.system/1 object, or a file name (beside the file, then examples/).")
+    system: SystemReference = Field(description="The tested system: a mountopt.system/1 object, or a file name (beside the file, then examples/).")
     sweep: Sweep = Field(description="The engine-speed sweep.")
     phase_reference: Literal["excitation", "unknown"] = Field("excitation", description="excitation (phases against the model's excitation, force phase 0) or unknown (one common phase is fitted).")
     channels: Annotated[list[ChannelData], BeforeValidator(_channels)] = Field(description="The measured channels (1-512).")
@@ -179,26 +174,6 @@ class Measurement:
     @property
     def frequency_hz(self) -> np.ndarray:
         return 2.0 * self.rpm / 60.0
-
-
-def _resolve_system(ref: str, base_dirs: list[Path], allow_paths: bool) -> tuple[SystemSpec, str]:
-    if not allow_paths and (Path(ref).name != ref or ref.startswith(".")):
-        raise MeasurementFileError([f"system: must be a plain file name in examples/ (got {_show(ref)})"])
-    names = [ref] if ref.endswith(".json") else [ref, ref + ".json"]
-    for d in base_dirs:
-        for n in names:
-            p = (d / n)
-            try:
-                found = p.is_file()
-            except OSError:  # a name the OS refuses
-                continue
-            if found:
-                try:
-                    return load_system_file(p), str(p)
-                except SystemFileError as exc:
-                    raise MeasurementFileError([error_in_file(e, "system", p.name) for e in exc.errors]) from None
-    where = ", ".join(str(d) for d in base_dirs)
-    raise MeasurementFileError([f"system: no system file {_show(ref)} (looked in {where})"])
 
 
 # Physical ranges of order phasors in m/s² or N and of their noise: beyond them the
@@ -244,8 +219,12 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
         raise MeasurementFileError(lines[:MAX_ERRORS]) from None
     # the system
     if isinstance(mf.system, str):
-        dirs = ([Path(base_dir)] if base_dir is not None and allow_paths else []) + [Path(examples_dir or EXAMPLES_DIR)]
-        spec, source = _resolve_system(mf.system, dirs, allow_paths)
+        try:
+            spec, path = resolve_system_name(mf.system, base_dir=None if base_dir is None else Path(base_dir),
+                                             allow_paths=allow_paths, examples_dir=Path(examples_dir or EXAMPLES_DIR))
+        except SystemFileError as exc:
+            raise MeasurementFileError(exc.errors) from None
+        source = str(path)
     else:
         try:
             spec = parse_system(mf.system)

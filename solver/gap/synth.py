@@ -36,7 +36,9 @@ from models.layout import batch_from_spec
 from models.response import dynamic_matrices, term_gains
 from models.rigid import point_map
 from models.statics import idle_point
-from models.system import EFFECT_TYPES, RodMount, parse_system
+from models.effect_specs import EFFECT_TYPES
+from models.mount_specs import RodMount
+from models.system import parse_system
 
 from .beam import beam_body_modes
 

@@ -24,7 +24,8 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
     from models.evaluate import EvaluationSettings, evaluate
     from models.layout import batch_from_spec
     from models.summary import evaluation_dict
-    from models.system import SystemFileError, format_validation_errors
+    from models.spec_errors import format_validation_errors
+    from models.system import SystemFileError
 
     if not isinstance(data, dict):
         raise ApiError(422, [f"(top level): must be a JSON object (got {type(data).__name__})"])
