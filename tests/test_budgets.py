@@ -98,7 +98,7 @@ def test_cancel_takes_effect_within_5_s_inside_a_long_generation(tmp_path):
     settings = Settings(db=tmp_path / "c.sqlite", database_url=None, heartbeat_interval_s=5.0, stale_timeout_s=60)
     storage: Storage = open_storage(settings, upgrade=True)
     try:
-        spec = load_study(small_study(population=1000, generations=3, samples=2, surrogate_generations=100)).to_json()
+        spec = load_study(small_study(population=3000, generations=3, samples=2, surrogate_generations=200)).to_json()
         sid = storage.create_study(spec, name="long inner search", owner="local", generations_total=3).id
         worker = Worker(storage, settings, worker_id="w-cancel")
         t = threading.Thread(target=worker.run_once)

@@ -16,8 +16,8 @@ from .viewer_server import EXAMPLES, ViewerServer
 JSON = {"content-type": "application/json"}
 
 
-def _long_ride(seconds_of_road: float = 10.0) -> dict:
-    """A full-vehicle ride of several seconds of integration."""
+def _long_ride(seconds_of_road: float = 120.0) -> dict:
+    """A full-vehicle ride; 120 s of road integrate for about 10 s on one core of the CI machine."""
     scenario = json.loads((EXAMPLES / "ride-seed001-rem-vs-hem.json").read_text())
     scenario["simulation"] = {**scenario.get("simulation", {}), "duration": seconds_of_road}
     return scenario
@@ -42,8 +42,10 @@ def test_reads_stay_fast_while_two_rides_run(tmp_path):
         t0 = time.monotonic()
         for t in rides:
             t.start()
-        time.sleep(3.0)  # both rides started, their processes up
-        assert rides[0].is_alive() and rides[1].is_alive(), results
+        deadline = time.monotonic() + 60
+        while server.app.state.compute.pending < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert server.app.state.compute.pending == 2, results  # both rides are in the pool
         latencies = []
         while any(t.is_alive() for t in rides) and len(latencies) < 200:
             start = time.perf_counter()
@@ -65,7 +67,7 @@ def test_rides_past_the_pending_limit_get_429(tmp_path):
     server = ViewerServer(tmp_path / "busy.sqlite", ride_workers=1, max_pending_rides=1, submit_rate_limit=0).start()
     try:
         first: list[tuple[int, dict]] = []
-        t = threading.Thread(target=lambda: first.append(_post(f"{server.url}/api/ride", _long_ride(5.0))))
+        t = threading.Thread(target=lambda: first.append(_post(f"{server.url}/api/ride", _long_ride())))
         t.start()
         deadline = time.monotonic() + 30
         while server.app.state.compute.pending == 0 and time.monotonic() < deadline:
