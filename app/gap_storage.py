@@ -37,6 +37,7 @@ from sqlalchemy import delete, func, select
 from sqlalchemy.orm import load_only
 
 from .orm import GapRun, utcnow
+from .states import GapRunStatus
 from .storage import NotFound, QuotaExceeded, Storage, json_safe
 
 PROGRESS_CHARS = 500
@@ -61,12 +62,12 @@ class GapRunStore:
             if max_pending is not None:
                 self.storage.lock_owner(s, owner)
                 pending = s.scalar(select(func.count()).select_from(GapRun)
-                                   .where(GapRun.owner == owner, GapRun.status.in_(("queued", "running"))))
+                                   .where(GapRun.owner == owner, GapRun.status.in_((GapRunStatus.QUEUED, GapRunStatus.RUNNING))))
                 if pending >= max_pending:
                     raise QuotaExceeded(f"owner {owner!r} already has {pending} model-gap runs queued or running "
                                         f"(limit max_gap_runs_per_owner = {max_pending})", max_pending)
             run = GapRun(id=secrets.token_hex(12), name=name[:200], owner=owner, measurement=json_safe(measurement),
-                         status="queued", progress="queued", attempts=0, created_at=utcnow())
+                         status=GapRunStatus.QUEUED, progress="queued", attempts=0, created_at=utcnow())
             s.add(run)
             s.flush()
             return run
@@ -117,21 +118,21 @@ class GapRunStore:
         now = utcnow()
         verdict = report.get("verdict")
         with self.storage.session() as s:
-            self.storage.guarded_update(s, GapRun, run_id, worker_id, status="done", progress="done",
+            self.storage.guarded_update(s, GapRun, run_id, worker_id, status=GapRunStatus.DONE, progress="done",
                                         report=json_safe(report), verdict=None if verdict is None else str(verdict)[:32],
                                         heartbeat_at=now, finished_at=now, error=None)
 
     def fail(self, run_id: str, worker_id: str, error: str) -> None:
         """running -> failed with the error message."""
         with self.storage.session() as s:
-            self.storage.guarded_update(s, GapRun, run_id, worker_id, status="failed", progress="failed",
+            self.storage.guarded_update(s, GapRun, run_id, worker_id, status=GapRunStatus.FAILED, progress="failed",
                                         error=error[:10_000], finished_at=utcnow())
 
     def requeue_stale(self, timeout_s: float, *, now: dt.datetime | None = None) -> list[str]:
         """running -> queued for every run whose heartbeat is older than ``timeout_s``; those
         that have had ``MAX_ATTEMPTS`` already -> failed. Returns the requeued ids."""
         now = now or utcnow()
-        given_up = dict(status="failed", progress="failed", finished_at=now,
+        given_up = dict(status=GapRunStatus.FAILED, progress="failed", finished_at=now,
                         error=f"its worker stopped answering in each of {MAX_ATTEMPTS} attempts (killed, or "
                               "out of memory?); not run again")
         return self.storage.requeue_stale_rows(GapRun, timeout_s, now, max_attempts=MAX_ATTEMPTS, given_up=given_up,

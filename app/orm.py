@@ -25,7 +25,7 @@ from sqlalchemy import (JSON, Boolean, CheckConstraint, DateTime, Float, Foreign
                         LargeBinary, MetaData, String, Text, TypeDecorator, UniqueConstraint)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-TERMINAL = ("succeeded", "failed", "cancelled")
+from .states import GapRunStatus, StudyStatus
 
 NAMING = {
     "ix": "ix_%(table_name)s_%(column_0_N_name)s",
@@ -68,7 +68,7 @@ class Base(DeclarativeBase):
 class Study(Base):
     __tablename__ = "studies"
     __table_args__ = (
-        CheckConstraint("status IN ('queued', 'running', 'succeeded', 'failed', 'cancelled')", name="status"),
+        CheckConstraint(f"status IN ({', '.join(repr(str(v)) for v in StudyStatus)})", name="status"),
         Index("ix_studies_status_created", "status", "created_at"),
         Index("ix_studies_owner_status", "owner", "status"),
     )
@@ -77,7 +77,7 @@ class Study(Base):
     name: Mapped[str] = mapped_column(String(200))
     owner: Mapped[str] = mapped_column(String(200), default="local")
     spec: Mapped[dict[str, Any]]
-    status: Mapped[str] = mapped_column(String(16), default="queued")
+    status: Mapped[str] = mapped_column(String(16), default=StudyStatus.QUEUED)
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     generations_total: Mapped[int] = mapped_column(Integer, default=0)
     generations_done: Mapped[int] = mapped_column(Integer, default=0)
@@ -170,15 +170,12 @@ class ApiToken(Base):
     last_used_at: Mapped[dt.datetime | None]
 
 
-GAP_STATUSES = ("queued", "running", "done", "failed")
-
-
 class GapRun(Base):
     """One model-gap run; a worker claims it like a study (app/gap_storage.py)."""
 
     __tablename__ = "gap_runs"
     __table_args__ = (
-        CheckConstraint(f"status IN ({', '.join(repr(v) for v in GAP_STATUSES)})", name="status"),
+        CheckConstraint(f"status IN ({', '.join(repr(str(v)) for v in GapRunStatus)})", name="status"),
         Index("ix_gap_runs_status_created", "status", "created_at"),
         Index("ix_gap_runs_owner_created", "owner", "created_at"),
     )
@@ -187,7 +184,7 @@ class GapRun(Base):
     name: Mapped[str] = mapped_column(String(200))
     owner: Mapped[str] = mapped_column(String(200), default="local")
     measurement: Mapped[dict[str, Any]]
-    status: Mapped[str] = mapped_column(String(16), default="queued")
+    status: Mapped[str] = mapped_column(String(16), default=GapRunStatus.QUEUED)
     progress: Mapped[str] = mapped_column(String(500), default="queued")
     verdict: Mapped[str | None] = mapped_column(String(32))
     report: Mapped[dict[str, Any] | None] = mapped_column(JSON)

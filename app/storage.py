@@ -92,7 +92,8 @@ from sqlalchemy.orm import Session, defer, sessionmaker
 
 from models.text import name_problem
 
-from .orm import TERMINAL, ApiToken, Checkpoint, DeletedStudy, DesignDetail, Generation, ParetoDesign, Study, utcnow
+from .states import TERMINAL, StudyStatus
+from .orm import ApiToken, Checkpoint, DeletedStudy, DesignDetail, Generation, ParetoDesign, Study, utcnow
 
 
 class StorageError(RuntimeError):
@@ -219,11 +220,11 @@ class Storage:
             if max_queued is not None:
                 self.lock_owner(s, owner)
                 queued = s.scalar(select(func.count()).select_from(Study)
-                                  .where(Study.owner == owner, Study.status == "queued"))
+                                  .where(Study.owner == owner, Study.status == StudyStatus.QUEUED))
                 if queued >= max_queued:
                     raise QuotaExceeded(f"owner {owner!r} already has {queued} queued studies "
                                         f"(limit max_queued_per_owner = {max_queued})", max_queued)
-            study = Study(name=name[:200], owner=owner, spec=json_safe(spec), status="queued",
+            study = Study(name=name[:200], owner=owner, spec=json_safe(spec), status=StudyStatus.QUEUED,
                           generations_total=int(generations_total), progress=0.0, generations_done=0,
                           n_evals=0, cancel_requested=False, attempts=0)
             if self.sqlite:  # past every id ever given (BEGIN IMMEDIATE: no writer in between)
@@ -292,13 +293,13 @@ class Storage:
             study = s.get(Study, study_id)
             if study is None or (owner is not None and study.owner != owner):
                 raise _not_found(s, study_id, owner)
-            if study.status == "queued":
+            if study.status == StudyStatus.QUEUED:
                 now = utcnow()
-                study.status, study.finished_at, study.cancel_requested = "cancelled", now, True
-                return "cancelled"
-            if study.status == "running":
+                study.status, study.finished_at, study.cancel_requested = StudyStatus.CANCELLED, now, True
+                return StudyStatus.CANCELLED
+            if study.status == StudyStatus.RUNNING:
                 study.cancel_requested = True
-                return "running"
+                return StudyStatus.RUNNING
             raise IllegalTransition(f"study {study_id} is already {study.status}")
 
     def lock_owner(self, s: Session, owner: str) -> None:
@@ -321,9 +322,9 @@ class Storage:
         """queued -> running for the oldest queued row of ``model`` (studies, gap runs); the
         returned columns of that row, or None when nothing is queued."""
         now = utcnow()
-        values = dict(status="running", worker_id=worker_id, heartbeat_at=now,
+        values = dict(status=StudyStatus.RUNNING, worker_id=worker_id, heartbeat_at=now,
                       started_at=func.coalesce(model.started_at, now), attempts=model.attempts + 1, **extra)
-        oldest = select(model.id).where(model.status == "queued").order_by(model.created_at, model.id).limit(1)
+        oldest = select(model.id).where(model.status == StudyStatus.QUEUED).order_by(model.created_at, model.id).limit(1)
         if not self._any(oldest):
             return None
         with self.session() as s:
@@ -334,7 +335,7 @@ class Storage:
                 target = s.scalar(oldest.with_for_update(skip_locked=True))
                 if target is None:
                     return None
-            return s.execute(update(model).where(model.id == target, model.status == "queued").values(**values)
+            return s.execute(update(model).where(model.id == target, model.status == StudyStatus.QUEUED).values(**values)
                              .returning(*returning).execution_options(synchronize_session=False)).first()
 
     def _guarded(self, s: Session, study_id: int, worker_id: str, /, **values: Any) -> None:
@@ -346,7 +347,7 @@ class Storage:
     def guarded_update(s: Session, model: Any, row_id: Any, worker_id: str, /, **values: Any) -> None:
         """UPDATE the running row of ``model`` that worker_id holds, or raise LostClaim."""
         result = s.execute(update(model)
-                           .where(model.id == row_id, model.status == "running", model.worker_id == worker_id)
+                           .where(model.id == row_id, model.status == StudyStatus.RUNNING, model.worker_id == worker_id)
                            .values(**values).execution_options(synchronize_session=False))
         if result.rowcount != 1:
             raise LostClaim(f"{model.__tablename__} {row_id} is not running on worker {worker_id}")
@@ -406,7 +407,7 @@ class Storage:
         """running -> succeeded with the final front (ParetoDesign.to_dict() items)."""
         with self.session() as s:
             now = utcnow()
-            self._guarded(s, study_id, worker_id, status="succeeded", progress=1.0, finished_at=now,
+            self._guarded(s, study_id, worker_id, status=StudyStatus.SUCCEEDED, progress=1.0, finished_at=now,
                           heartbeat_at=now, error=None)
             s.execute(delete(ParetoDesign).where(ParetoDesign.study_id == study_id))
             for k, design in enumerate(pareto):
@@ -417,17 +418,17 @@ class Storage:
     def fail(self, study_id: int, worker_id: str, error: str) -> None:
         """running -> failed with the error message."""
         with self.session() as s:
-            self._guarded(s, study_id, worker_id, status="failed", error=error[:10_000], finished_at=utcnow())
+            self._guarded(s, study_id, worker_id, status=StudyStatus.FAILED, error=error[:10_000], finished_at=utcnow())
 
     def finish_cancelled(self, study_id: int, worker_id: str) -> None:
         """running -> cancelled (the worker honoured cancel_requested)."""
         with self.session() as s:
-            self._guarded(s, study_id, worker_id, status="cancelled", finished_at=utcnow())
+            self._guarded(s, study_id, worker_id, status=StudyStatus.CANCELLED, finished_at=utcnow())
 
     def release(self, study_id: int, worker_id: str) -> None:
         """running -> queued by the owning worker (graceful shutdown); checkpoints kept."""
         with self.session() as s:
-            self._guarded(s, study_id, worker_id, status="queued", worker_id=None)
+            self._guarded(s, study_id, worker_id, status=StudyStatus.QUEUED, worker_id=None)
 
     def requeue_stale(self, timeout_s: float, *, now: dt.datetime | None = None) -> list[int]:
         """running -> queued for every study whose heartbeat is older than ``timeout_s``."""
@@ -441,20 +442,20 @@ class Storage:
         values ``given_up`` instead (in the same transaction). Returns the requeued ids."""
         now = now or utcnow()
         cutoff = now - dt.timedelta(seconds=timeout_s)
-        if not self._any(select(model.id).where(model.status == "running", model.heartbeat_at < cutoff).limit(1)):
+        if not self._any(select(model.id).where(model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff).limit(1)):
             return []
         with self.session() as s:
             if max_attempts is not None:
-                s.execute(update(model).where(model.status == "running", model.heartbeat_at < cutoff,
+                s.execute(update(model).where(model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff,
                                               model.attempts >= max_attempts)
                           .values(worker_id=None, **(given_up or {})).execution_options(synchronize_session=False))
-            stale = select(model.id).where(model.status == "running", model.heartbeat_at < cutoff)
+            stale = select(model.id).where(model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff)
             if not self.sqlite:
                 stale = stale.with_for_update(skip_locked=True)
             ids = list(s.scalars(stale))
             if ids:
-                s.execute(update(model).where(model.id.in_(ids), model.status == "running")
-                          .values(status="queued", worker_id=None, **extra)
+                s.execute(update(model).where(model.id.in_(ids), model.status == StudyStatus.RUNNING)
+                          .values(status=StudyStatus.QUEUED, worker_id=None, **extra)
                           .execution_options(synchronize_session=False))
             return ids
 

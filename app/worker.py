@@ -61,6 +61,7 @@ from typing import Any
 
 from sqlalchemy.exc import DBAPIError, OperationalError
 
+from .states import RunOutcome
 from .settings import Settings
 from .gap_storage import ClaimedGapRun, GapRunStore
 from .storage import Claimed, LostClaim, Storage, StorageError
@@ -258,7 +259,7 @@ class Worker:
 
     # -------------------------------------------------------------------- one study
 
-    def run_claimed(self, claimed: Claimed) -> str:
+    def run_claimed(self, claimed: Claimed) -> RunOutcome:
         """Run a study this worker claimed; returns its outcome (succeeded, failed, ...)."""
         sid, wid = claimed.id, self.worker_id
         beat = _Heartbeat(f"study-{sid}", lambda: self.storage.heartbeat(sid, wid), self.settings.heartbeat_interval_s)
@@ -290,7 +291,7 @@ class Worker:
             if cancel:
                 beat.cancel.set()
 
-        def body() -> str:
+        def body() -> RunOutcome:
             study = self.load(claimed.spec)
             ck = retrying(self.storage.latest_checkpoint, sid, what=f"study {sid}: reading the checkpoint")
             stage[0] = f"evaluating generation {0 if ck is None else ck.generation + 1}"
@@ -301,22 +302,22 @@ class Worker:
             if result is None:
                 if beat.cancel.is_set() or retrying(self.storage.cancel_requested, sid):
                     retrying(self.storage.finish_cancelled, sid, wid, what=f"study {sid}: cancelling")
-                    return "cancelled"
+                    return RunOutcome.CANCELLED
                 if self.stop_event.is_set():  # shutting down: hand the study back at once
                     retrying(self.storage.release, sid, wid, what=f"study {sid}: releasing")
-                    return "released"
+                    return RunOutcome.RELEASED
                 raise RuntimeError("the solver stopped without a result and without a cancel request")
             stage[0] = "storing the Pareto front"
             pareto = [d.to_dict() if hasattr(d, "to_dict") else dict(d) for d in result.pareto]
             retrying(self.storage.finish, sid, wid, pareto, what=f"study {sid}: storing the front")
-            return "succeeded"
+            return RunOutcome.SUCCEEDED
 
         return self._settle(f"study {sid}", beat, body, lambda: stage[0],
                             lambda message: self.storage.fail(sid, wid, message))
 
     # ----------------------------------------------------------------- one model-gap run
 
-    def run_gap_claimed(self, claimed: ClaimedGapRun) -> str:
+    def run_gap_claimed(self, claimed: ClaimedGapRun) -> RunOutcome:
         """Run a model-gap run this worker claimed; returns done, failed, lost or abandoned.
 
         The workflow stops only at its progress reports: a run deleted or taken away meanwhile
@@ -345,47 +346,47 @@ class Worker:
             except Exception:  # noqa: BLE001 - progress is best effort; the heartbeat goes on
                 log.warning("model-gap run %s: progress not stored", rid, exc_info=True)
 
-        def body() -> str:
+        def body() -> RunOutcome:
             report = self.gap(claimed.measurement, progress)
             if beat.lost.is_set():
                 raise LostClaim(f"model-gap run {rid} was taken away from {wid}")
             retrying(self.gap_runs.finish, rid, wid, report, what=f"model-gap run {rid}: storing the report")
-            return "done"
+            return RunOutcome.DONE
 
         return self._settle(f"model-gap run {rid}", beat, body, lambda: "the run failed",
                             lambda message: self.gap_runs.fail(rid, wid, message))
 
-    def _settle(self, what: str, beat: _Heartbeat, body: Callable[[], str], stage: Callable[[], str],
-                fail: Callable[[str], None]) -> str:
+    def _settle(self, what: str, beat: _Heartbeat, body: Callable[[], RunOutcome], stage: Callable[[], str],
+                fail: Callable[[str], None]) -> RunOutcome:
         """``body()``'s outcome; on a lost claim "lost" (nothing written); on any other
         exception the failure stored through ``fail("<stage>: <error>")``. Stops the heartbeat."""
         try:
             return body()
         except LostClaim:
             log.warning("worker %s: lost %s (requeued or deleted); dropping it", self.worker_id, what)
-            return "lost"
+            return RunOutcome.LOST
         except Exception as exc:  # noqa: BLE001 - the study or run fails, the worker keeps serving
             return self._failed(what, exc, stage(), fail)
         finally:
             beat.stop()
 
-    def _failed(self, what: str, exc: Exception, stage: str, fail: Callable[[str], None]) -> str:
+    def _failed(self, what: str, exc: Exception, stage: str, fail: Callable[[str], None]) -> RunOutcome:
         """Store the failure of ``what`` through ``fail(message)``; returns its outcome."""
         wid = self.worker_id
         if _transient(exc):
             # The database stayed away past the retry budget: leave it running; its heartbeat
             # stops, so it is requeued after the stale timeout and run again.
             log.error("worker %s: %s: database unavailable for %s s; leaving it to be requeued", wid, what, DB_RETRY_S)
-            return "abandoned"
+            return RunOutcome.ABANDONED
         message = f"{stage}: {_error_message(exc)}"
         log.error("worker %s: %s failed: %s\n%s", wid, what, message, traceback.format_exc())
         try:
             retrying(fail, message, what=f"{what}: storing the failure")
         except StorageError:
-            return "lost"
+            return RunOutcome.LOST
         except Exception:  # noqa: BLE001
-            return "abandoned"
-        return "failed"
+            return RunOutcome.ABANDONED
+        return RunOutcome.FAILED
 
 
 def _error_message(exc: BaseException) -> str:

@@ -9,7 +9,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from models.evaluate import EvaluateSettings  # noqa: F401 - the request schema's settings
 from models.system import SystemReference
 
-Status = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+from ..states import StudyStatus
+
 MaybeFloat = float | None
 
 
@@ -30,7 +31,7 @@ class MessageResponse(BaseModel):
 class StudyCreated(BaseModel):
     id: int
     name: str
-    status: Status
+    status: StudyStatus
     url: str
 
 
@@ -53,7 +54,7 @@ class StudySummary(BaseModel):
     id: int
     name: str
     owner: str
-    status: Status
+    status: StudyStatus
     progress: float = Field(description="completed fraction of the generations, 0..1")
     generations_done: int
     generations_total: int
@@ -118,7 +119,7 @@ class ParetoDesignPublic(BaseModel):
 
 class ParetoPublic(BaseModel):
     study_id: int
-    status: Status
+    status: StudyStatus
     source: Literal["final", "latest_generation", "none"] = Field(
         description="final: the re-evaluated front of a finished study; latest_generation: the rank-0 designs "
                     "of the newest stored generation of a study still running")
@@ -132,7 +133,7 @@ class ParetoPublic(BaseModel):
 class ParetoExport(BaseModel):
     study_id: int
     name: str
-    status: Status
+    status: StudyStatus
     objective_names: list[str]
     constraint_names: list[str]
     variable_paths: list[str]
@@ -141,7 +142,7 @@ class ParetoExport(BaseModel):
 
 class CancelPublic(BaseModel):
     id: int
-    status: Status
+    status: StudyStatus
     cancel_requested: bool
 
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Path as PathParam, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
@@ -37,7 +37,7 @@ from ..errors import ApiError, SafeJSONResponse, read_json
 from ..schemas import ErrorResponse, MessageResponse
 from ..responses import AUTH, WRITE
 from ...gap_storage import GapRunStore
-from ...orm import GAP_STATUSES
+from ...states import GapRunStatus
 from ...storage import QuotaExceeded
 
 router = APIRouter(prefix="/api/gap", tags=["gap"])
@@ -58,13 +58,12 @@ class _RunIdConvertor(Convertor):
 
 register_url_convertor("gaprun", _RunIdConvertor())
 
-GapStatus = Literal[GAP_STATUSES]  # type: ignore[valid-type]
 RunId = Annotated[str, PathParam(pattern="^[0-9a-f]{24}$", description="the run's id (24 hex digits)")]
 
 
 class GapRunCreated(BaseModel):
     id: str
-    status: GapStatus
+    status: GapRunStatus
     url: str
 
 
@@ -72,7 +71,7 @@ class GapRunSummary(BaseModel):
     id: str
     name: str
     owner: str
-    status: GapStatus
+    status: GapRunStatus
     progress: str
     verdict: str | None
     attempts: int
@@ -179,13 +178,13 @@ def list_runs(storage: StorageDep, settings: SettingsDep, principal: PrincipalDe
 def get_run(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> GapRunPublic:
     run = GapRunStore(storage).get(run_id, owner=principal.owner)
     public = GapRunPublic.model_validate(run, from_attributes=True)
-    public.errors = [f"(top level): {run.error}"] if run.status == "failed" and run.error else None
+    public.errors = [f"(top level): {run.error}"] if run.status == GapRunStatus.FAILED and run.error else None
     return public
 
 
 def _finished(storage, run_id: str, owner: str | None):  # noqa: ANN001
     run = GapRunStore(storage).get(run_id, owner=owner)
-    if run.status != "done":
+    if run.status != GapRunStatus.DONE:
         raise ApiError(409, [f"id: run {run_id} is {run.status}, not done"])
     return run
 

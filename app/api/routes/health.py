@@ -6,6 +6,7 @@ from sqlalchemy import func, select
 
 from ...db import current_revision
 from ...orm import Study
+from ...states import StudyStatus
 from ..deps import SessionDep, StorageDep
 from ..errors import READ_ONLY_ADVICE, SafeJSONResponse
 from ..schemas import HealthPublic, MessageResponse
@@ -21,4 +22,4 @@ def healthz(storage: StorageDep, session: SessionDep) -> HealthPublic | SafeJSON
         return SafeJSONResponse({"detail": READ_ONLY_ADVICE.format(reason=reason)}, status_code=503)
     counts = dict(session.execute(select(Study.status, func.count()).group_by(Study.status)).all())
     return HealthPublic(status="ok", database=storage.engine.dialect.name, revision=current_revision(storage.engine),
-                        queued=int(counts.get("queued", 0)), running=int(counts.get("running", 0)))
+                        queued=int(counts.get(StudyStatus.QUEUED, 0)), running=int(counts.get(StudyStatus.RUNNING, 0)))

@@ -20,6 +20,7 @@ from fastapi import APIRouter, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
+from ...states import StudyStatus
 from ...storage import NotFound, Storage, json_safe
 from ..deps import DesignI, DesignK, GenerationN, StudyId, PrincipalDep, SettingsDep, StorageDep, WriterDep
 from models.text import utf8
@@ -27,7 +28,7 @@ from models.text import utf8
 from ..errors import ApiError, SafeJSONResponse, dumps, read_json
 from ..responses import AUTH, ERRORS, NOT_FOUND, WRITE
 from ..schemas import (StudyValidated, CancelPublic, ErrorResponse, GenerationPublic, GenerationSummary, MessageResponse,
-                      ParetoDesignPublic, ParetoExport, ParetoPublic, Status, StudyCreated, StudyListItem, StudyListPage,
+                      ParetoDesignPublic, ParetoExport, ParetoPublic, StudyCreated, StudyListItem, StudyListPage,
                       StudyPublic, StudySummary)
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
@@ -138,7 +139,7 @@ def _eta(row, history: list[dict[str, Any]], algorithm: dict[str, Any] | None = 
     surrogate (inner search or pre-screening) generation 0 is no measure: it is the initial
     population alone, without the surrogate's work that every later generation does, so the
     estimate waits for a generation after it."""
-    if row.status != "running" or not history:
+    if row.status != StudyStatus.RUNNING or not history:
         return None
     remaining = max(0, row.generations_total - row.generations_done)
     if algorithm is None:
@@ -230,7 +231,7 @@ async def validate_study(request: Request, settings: SettingsDep, principal: Pri
 def _list_item(storage: Storage, row, algorithms: dict[int, dict[str, Any]]) -> StudyListItem:  # noqa: ANN001
     # Only a running study has an ETA, so only its generation times (and algorithm) are read.
     eta = (_eta(row, storage.generation_summaries(row.id), algorithms.get(row.id, {}))
-           if row.status == "running" else None)
+           if row.status == StudyStatus.RUNNING else None)
     return StudyListItem(**StudySummary.model_validate(row).model_dump(), eta_s=eta)
 
 
@@ -238,11 +239,11 @@ def _list_item(storage: Storage, row, algorithms: dict[int, dict[str, Any]]) -> 
 def list_studies(storage: StorageDep, settings: SettingsDep, principal: PrincipalDep,
                  limit: Annotated[int, Query(ge=1, le=1000)] = 50,
                  offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
-                 status: Status | None = None) -> StudyListPage:
+                 status: StudyStatus | None = None) -> StudyListPage:
     limit = min(limit, settings.max_page_size)
     rows, total = storage.list_studies(owner=principal.owner, status=status, limit=limit, offset=offset,
                                        with_spec=False)
-    algorithms = storage.algorithms([r.id for r in rows if r.status == "running"])
+    algorithms = storage.algorithms([r.id for r in rows if r.status == StudyStatus.RUNNING])
     return StudyListPage(items=[_list_item(storage, r, algorithms) for r in rows], total=total, limit=limit,
                          offset=offset)
 
