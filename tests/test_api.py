@@ -3,8 +3,12 @@ from __future__ import annotations
 
 import copy
 import json
+import os
+import subprocess
 import time
 from pathlib import Path
+
+import httpx
 
 import pytest
 from fastapi.testclient import TestClient
@@ -13,24 +17,10 @@ from app.main import create_app
 from app.settings import Settings
 
 from .conftest import requires_solver
+from .service_helpers import SERVICE, api_study, check_front, make_client, non_dominated, start_serve
 
 ROOT = Path(__file__).resolve().parent.parent
-STUDY = json.loads((ROOT / "examples" / "robust-study.json").read_text())
 SYSTEM = json.loads((ROOT / "examples" / "fwd-diesel-i4.json").read_text())
-
-
-def small_study(**algorithm) -> dict:
-    data = copy.deepcopy(STUDY)
-    data["name"] = "api test study"
-    data["algorithm"].update({"population": 12, "generations": 3, "seed": 5, **algorithm})
-    data["uncertainty"]["samples"] = 4
-    data.setdefault("settings", {})["reevaluation_samples"] = 8
-    return data
-
-
-def make_client(tmp_path, **settings) -> TestClient:
-    s = Settings(db=tmp_path / "api.sqlite", database_url=None, **settings)
-    return TestClient(create_app(s, reaper=False), raise_server_exceptions=False)
 
 
 @pytest.fixture
@@ -49,7 +39,7 @@ def _paths(response) -> list[str]:
 
 
 def _with(mutate) -> dict:
-    data = small_study()
+    data = api_study()
     mutate(data)
     return data
 
@@ -87,7 +77,7 @@ NON_FINITE = ["NaN", "Infinity", "-Infinity", "1e999"]
 @requires_solver
 @pytest.mark.parametrize("token", NON_FINITE)
 def test_nan_and_inf_are_422_with_their_path(client, token):
-    text = json.dumps(small_study()).replace('"lower": 0.02', f'"lower": {token}', 1)
+    text = json.dumps(api_study()).replace('"lower": 0.02', f'"lower": {token}', 1)
     assert token in text
     r = client.post("/api/studies", content=text.encode(), headers={"content-type": "application/json"})
     assert r.status_code == 422, r.text
@@ -125,7 +115,7 @@ def test_bad_studies_are_422_with_field_paths(client, case):
 
 @requires_solver
 def test_oversized_study_names_the_limit(client):
-    r = client.post("/api/studies", json=small_study(population=5000, generations=1000))
+    r = client.post("/api/studies", json=api_study(population=5000, generations=1000))
     assert r.status_code == 422 and "max_study_evaluations" in r.text
 
 
@@ -180,11 +170,11 @@ def test_unknown_api_paths_are_404_and_wrong_methods_405_with_allow(client):
 
 @requires_solver
 def test_submit_list_get_cancel_delete(client):
-    r = client.post("/api/studies", json=small_study())
+    r = client.post("/api/studies", json=api_study())
     assert r.status_code == 201, r.text
     sid = r.json()["id"]
     assert r.headers["location"] == f"/api/studies/{sid}"
-    named = client.post("/api/studies", json=small_study())  # system by shipped file name
+    named = client.post("/api/studies", json=api_study())  # system by shipped file name
     assert named.status_code == 201
     page = client.get("/api/studies", params={"limit": 1}).json()
     assert page["total"] == 2 and len(page["items"]) == 1 and page["items"][0]["id"] == named.json()["id"]
@@ -192,7 +182,7 @@ def test_submit_list_get_cancel_delete(client):
     assert detail["status"] == "queued" and detail["history"] == [] and detail["eta_s"] is None
     assert len(detail["objective_names"]) == 6 and len(detail["variable_paths"]) == 30
     assert detail["algorithm"] == "nsga2"
-    surrogate = client.post("/api/studies", json=small_study(surrogate_generations=5)).json()["id"]
+    surrogate = client.post("/api/studies", json=api_study(surrogate_generations=5)).json()["id"]
     assert client.get(f"/api/studies/{surrogate}").json()["algorithm"] == \
         "nsga2 with quadratic surrogates (5 inner generations)"
     spec = client.get(f"/api/studies/{sid}/spec").json()
@@ -206,7 +196,7 @@ def test_submit_list_get_cancel_delete(client):
     r = client.get(f"/api/studies/{sid}")
     assert r.status_code == 404 and r.json()["detail"].startswith(f"study {sid} was deleted on ")
     assert client.delete(f"/api/studies/{sid}").status_code == 404
-    newer = client.post("/api/studies", json=small_study()).json()["id"]
+    newer = client.post("/api/studies", json=api_study()).json()["id"]
     assert newer > sid  # the deleted study's id is not given again
 
 
@@ -215,7 +205,7 @@ def test_a_study_stored_before_the_submission_rules_still_shows(client):
     file rule) lost its objective names on GET (the stored spec no longer loaded)."""
     from solver.study import load_study
 
-    spec = load_study(small_study(), base_dir=ROOT / "examples").to_json()
+    spec = load_study(api_study(), base_dir=ROOT / "examples").to_json()
     spec["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2.0, "upper": 120.0})
     assert client.post("/api/studies/validate", json=spec).status_code == 422  # refused as a new submission
     sid = client.app.state.storage.create_study(spec, name="old", owner="local", generations_total=2).id
@@ -227,8 +217,8 @@ def test_a_study_stored_before_the_submission_rules_still_shows(client):
 @requires_solver
 def test_queued_studies_per_owner_are_limited(client):
     for _ in range(3):
-        assert client.post("/api/studies", json=small_study()).status_code == 201
-    r = client.post("/api/studies", json=small_study())
+        assert client.post("/api/studies", json=api_study()).status_code == 201
+    r = client.post("/api/studies", json=api_study())
     assert r.status_code == 422 and "max_queued_per_owner" in r.text
 
 
@@ -293,7 +283,7 @@ def test_evaluate_request_errors_are_worded_as_the_system_files(client):
     ]:
         r = client.post("/api/evaluate", json=body)
         assert (r.status_code, r.json()["errors"]) == (422, errors)
-    r = client.post("/api/studies/validate", json={**small_study(), "system": 5})
+    r = client.post("/api/studies/validate", json={**api_study(), "system": 5})
     assert (r.status_code, r.json()["errors"]) == (422, ["system: must be a system object or the file name of one (got 5)"])
 
 
@@ -328,19 +318,11 @@ def test_tokens_when_auth_is_on(tmp_path):
 # ------------------------------------------------------------- with a worker
 
 
-def _non_dominated(front: list[list[float]]) -> bool:
-    for i, a in enumerate(front):
-        for j, b in enumerate(front):
-            if i != j and all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b)):
-                return False
-    return True
-
-
 @requires_solver
 def test_end_to_end_with_the_embedded_worker(tmp_path):
     s = Settings(db=tmp_path / "e2e.sqlite", database_url=None, heartbeat_interval_s=0.2, stale_timeout_s=5, worker_poll_s=0.05)
     with TestClient(create_app(s, workers=1)) as c:
-        sid = c.post("/api/studies", json=small_study()).json()["id"]
+        sid = c.post("/api/studies", json=api_study()).json()["id"]
         deadline = time.time() + 120
         while (status := c.get(f"/api/studies/{sid}").json()["status"]) in ("queued", "running"):
             assert time.time() < deadline
@@ -354,7 +336,7 @@ def test_end_to_end_with_the_embedded_worker(tmp_path):
         assert pareto["source"] == "final" and pareto["designs"]
         feasible = [d for d in pareto["designs"] if d["feasible"]]
         names = pareto["objective_names"]
-        assert _non_dominated([[d["objectives"][n] for n in names] for d in feasible])
+        assert non_dominated([[d["objectives"][n] for n in names] for d in feasible])
         k = pareto["designs"][0]["k"]
         design = c.get(f"/api/studies/{sid}/designs/{k}")
         assert design.status_code == 200 and "evaluation" in design.json()
@@ -382,33 +364,6 @@ def test_end_to_end_with_the_embedded_worker(tmp_path):
 
 # ------------------------------------------------- real processes (CI smoke study)
 
-import os  # noqa: E402
-import re  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import threading  # noqa: E402
-
-import httpx  # noqa: E402
-
-SERVICE = [sys.executable, "-m", "app.cli_service"]
-
-
-def _start_serve(args: list[str], env: dict[str, str], cwd: Path) -> tuple[subprocess.Popen, str]:
-    # logs go to stderr (a file), the URL line to stdout
-    log = open(cwd / f"serve-{time.time_ns()}.log", "w")  # noqa: SIM115
-    proc = subprocess.Popen(SERVICE + ["serve", "--port", "0", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=log, text=True)
-    deadline = time.time() + 60
-    for line in proc.stdout:
-        match = re.search(r"mountopt serving on (http://[\w.\-]+:\d+)", line)
-        if match:
-            # keep draining the output so the server never blocks on a full pipe
-            threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-            return proc, match.group(1)
-        assert time.time() < deadline, "serve did not start"
-    raise AssertionError(f"serve exited with {proc.wait()}")
-
-
 def _wait_succeeded(http: httpx.Client, sid: int, timeout: float = 180) -> dict:
     deadline = time.time() + timeout
     while True:
@@ -419,13 +374,6 @@ def _wait_succeeded(http: httpx.Client, sid: int, timeout: float = 180) -> dict:
         time.sleep(0.2)
 
 
-def _check_front(http: httpx.Client, sid: int) -> None:
-    pareto = http.get(f"/api/studies/{sid}/pareto").json()
-    assert pareto["source"] == "final" and pareto["designs"]
-    names = pareto["objective_names"]
-    assert _non_dominated([[d["objectives"][n] for n in names] for d in pareto["designs"] if d["feasible"]])
-
-
 def _env(**extra: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL")}
     env.update(MOUNTOPT_HEARTBEAT_INTERVAL_S="0.5", MOUNTOPT_STALE_TIMEOUT_S="5", MOUNTOPT_WORKER_POLL_S="0.1", **extra)
@@ -434,18 +382,18 @@ def _env(**extra: str) -> dict[str, str]:
 
 @requires_solver
 def test_serve_process_runs_the_example_and_a_submitted_study(tmp_path):
-    proc, url = _start_serve(["--db", str(tmp_path / "serve.sqlite"), "--workers", "2"], _env(), tmp_path)
+    proc, url = start_serve(["--db", str(tmp_path / "serve.sqlite"), "--workers", "2"], _env(), tmp_path)
     try:
         with httpx.Client(base_url=url, timeout=30) as http:
             listed = http.get("/api/studies").json()
             assert listed["total"] == 1 and listed["items"][0]["name"].startswith("Example: the shipped robust study")
-            r = http.post("/api/studies", json=small_study())
+            r = http.post("/api/studies", json=api_study())
             assert r.status_code == 201, r.text
             sid = r.json()["id"]
             assert http.post("/api/studies", content=b"{nope", headers={"content-type": "application/json"}).status_code == 422
             detail = _wait_succeeded(http, sid)
             assert detail["status"] == "succeeded", detail["error"]
-            _check_front(http, sid)
+            check_front(http, sid)
             assert _wait_succeeded(http, listed["items"][0]["id"])["status"] == "succeeded"
             assert http.get("/healthz").json()["status"] == "ok"
     finally:
@@ -458,16 +406,16 @@ def test_serve_process_runs_the_example_and_a_submitted_study(tmp_path):
 def test_api_and_two_worker_processes_on_postgres(pg_url, tmp_path):
     env = _env(DATABASE_URL=pg_url)
     subprocess.run(SERVICE + ["db", "upgrade"], env=env, cwd=tmp_path, check=True, capture_output=True)
-    proc, url = _start_serve(["--no-worker", "--no-upgrade", "--no-example"], env, tmp_path)
+    proc, url = start_serve(["--no-worker", "--no-upgrade", "--no-example"], env, tmp_path)
     workers = [subprocess.Popen(SERVICE + ["worker"], env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL) for _ in range(2)]
     try:
         with httpx.Client(base_url=url, timeout=30) as http:
-            ids = [http.post("/api/studies", json=small_study(seed=s)).json()["id"] for s in (1, 2, 3)]
+            ids = [http.post("/api/studies", json=api_study(seed=s)).json()["id"] for s in (1, 2, 3)]
             for sid in ids:
                 detail = _wait_succeeded(http, sid)
                 assert detail["status"] == "succeeded" and detail["attempts"] == 1, detail
-                _check_front(http, sid)
+                check_front(http, sid)
             assert http.get("/healthz").json()["database"] == "postgresql"
     finally:
         for p in [*workers, proc]:
@@ -499,9 +447,9 @@ def test_without_a_viewer_the_root_points_to_the_docs(tmp_path, monkeypatch):
 
 
 def test_validate_checks_like_a_submission_and_creates_nothing(client):
-    ok = client.post("/api/studies/validate", json=small_study())
+    ok = client.post("/api/studies/validate", json=api_study())
     assert ok.status_code == 200 and ok.json()["valid"] and ok.json()["variables"] == 30
-    bad = small_study()
+    bad = api_study()
     bad["design_variables"][0]["path"] = "mounts.NOPE.k0[0]"
     r = client.post("/api/studies/validate", json=bad)
     assert r.status_code == 422 and r.json()["detail"][0]["path"] == "design_variables[0].path"
@@ -517,16 +465,16 @@ def test_a_system_by_name_is_a_plain_example_name(client, tmp_path):
     outside.write_text((examples / "fwd-diesel-i4.json").read_text())
     for name in (str(outside), str(examples / "fwd-diesel-i4.json"), "../examples/fwd-diesel-i4.json",
                  "/etc/passwd", "./fwd-diesel-i4.json"):
-        r = client.post("/api/studies/validate", json={**small_study(), "system": name})
+        r = client.post("/api/studies/validate", json={**api_study(), "system": name})
         assert r.status_code == 422 and r.json()["errors"] == [
             f"system: {name!r} must be a shipped example name or an inline system"], (name, r.text)
-    r = client.post("/api/studies/validate", json={**small_study(), "system": "a" * 256})
+    r = client.post("/api/studies/validate", json={**api_study(), "system": "a" * 256})
     assert r.status_code == 422 and r.json()["errors"] == ["system: a file name of at most 255 characters (got 256)"]
     # a shipped file of the wrong kind: its errors keep their field path (not "(top level)")
-    r = client.post("/api/studies/validate", json={**small_study(), "system": "robust-study.json"})
+    r = client.post("/api/studies/validate", json={**api_study(), "system": "robust-study.json"})
     assert r.status_code == 422 and r.json()["detail"][0]["path"] == "system.format"
     assert r.json()["detail"][0]["msg"].endswith("(in robust-study.json)")
-    assert client.post("/api/studies/validate", json={**small_study(), "system": "fwd-diesel-i4.json"}).status_code == 200
+    assert client.post("/api/studies/validate", json={**api_study(), "system": "fwd-diesel-i4.json"}).status_code == 200
 
 
 def test_every_response_says_its_time_in_the_app(client):

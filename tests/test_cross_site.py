@@ -13,7 +13,7 @@ from fastapi.testclient import TestClient
 from app.main import create_app
 from app.settings import Settings
 
-from .test_api import small_study
+from .service_helpers import api_study
 from .browser_support import browser, page, pytestmark as browser_mark  # noqa: F401 (fixtures)
 from .viewer_server import ViewerServer, free_port
 
@@ -30,7 +30,7 @@ def client(tmp_path):
 
 
 def _submit(client, **headers):
-    return client.post("/api/studies", content=json.dumps(small_study()),
+    return client.post("/api/studies", content=json.dumps(api_study()),
                        headers={"content-type": "application/json", **headers})
 
 
@@ -62,7 +62,7 @@ def test_the_servers_own_origin_and_configured_ones_may_write(tmp_path):
 
 
 def test_json_routes_refuse_other_content_types(client):
-    body = json.dumps(small_study())
+    body = json.dumps(api_study())
     for ctype in ("text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x", None):
         headers = {"content-type": ctype} if ctype else {}
         r = client.post("/api/studies", content=body, headers=headers)
@@ -153,7 +153,7 @@ def test_a_page_of_another_origin_cannot_submit_through_the_browser(tmp_path, pa
     server = ViewerServer(tmp_path / "browser.sqlite").start()
     try:
         page.goto(elsewhere)
-        study = json.dumps(small_study())
+        study = json.dumps(api_study())
         # a "simple" request (no preflight): text/plain body, no-cors, as a form would send it
         status = page.evaluate("([u, b]) => attempt(u, {method: 'POST', mode: 'no-cors', body: b, "
                                "headers: {'content-type': 'text/plain'}})", [f"{server.url}/api/studies", study])

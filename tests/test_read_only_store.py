@@ -13,7 +13,7 @@ from fastapi.testclient import TestClient
 from app.main import create_app
 from app.settings import Settings
 
-from .test_api import small_study
+from .service_helpers import api_study
 
 JSON = {"content-type": "application/json"}
 
@@ -23,7 +23,7 @@ def _check_refused_plainly(client: TestClient) -> None:
     assert health.status_code == 503, health.text
     detail = health.json()["detail"]
     assert "cannot be written" in detail and "retrying will not help" in detail, detail
-    r = client.post("/api/studies", content=json.dumps(small_study()), headers=JSON)
+    r = client.post("/api/studies", content=json.dumps(api_study()), headers=JSON)
     assert r.status_code == 503, r.text
     assert "retrying will not help" in r.json()["detail"] and "try again" not in r.json()["detail"]
     assert client.get("/api/studies").status_code == 200  # reads still work

@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from app.main import create_app
 from app.settings import Settings
 
-from .test_api import small_study
+from .service_helpers import api_study
 from .viewer_server import EXAMPLES
 
 
@@ -25,8 +25,8 @@ def client(tmp_path_factory):
 def _bodies() -> dict[str, dict]:
     from solver.study import load_study
 
-    system = load_study(small_study()).to_json()["system"]
-    return {"/api/studies": small_study(), "/api/studies/validate": small_study(),
+    system = load_study(api_study()).to_json()["system"]
+    return {"/api/studies": api_study(), "/api/studies/validate": api_study(),
             "/api/evaluate": {"system": system},
             "/api/gap": json.loads((EXAMPLES / "measurement-nominal.json").read_text()),
             "/api/ride": json.loads((EXAMPLES / "ride-seed001-speed-table.json").read_text())}

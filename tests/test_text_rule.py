@@ -16,7 +16,7 @@ from app.main import create_app
 from app.settings import Settings
 from models.text import document_text_errors, name_problem, text_problem
 
-from .test_api import small_study
+from .service_helpers import api_study
 
 JSON = {"content-type": "application/json"}
 
@@ -66,7 +66,7 @@ def test_the_rule_itself():
 ])
 def test_bad_text_in_a_study_is_a_422_naming_the_field(tmp_path, db_url, mutate, path):
     with _client(tmp_path, db_url) as client:
-        study = small_study()
+        study = api_study()
         study["system"] = _inline_system(study)["system"]
         mutate(study)
         for route in ("/api/studies", "/api/studies/validate"):
@@ -83,7 +83,7 @@ def test_bad_text_on_the_other_routes(tmp_path, sqlite_url):
         scenario = json.loads((S().examples_path() / ride).read_text())
         scenario["name"] = "ride\ud800"
         assert _paths(_post(client, "/api/ride", scenario)) == ["name"]
-        system = _inline_system(small_study())["system"]
+        system = _inline_system(api_study())["system"]
         assert _paths(_post(client, "/api/evaluate", {"system": {**system, "notes": "\x00"}})) == ["system.notes"]
         assert _paths(_post(client, "/api/gap", {"example": "\ud800"})) == ["example"]
 
@@ -91,7 +91,7 @@ def test_bad_text_on_the_other_routes(tmp_path, sqlite_url):
 def test_text_stored_before_the_rule_is_served(tmp_path, sqlite_url):
     """SQLite kept what PostgreSQL refused: those rows are still served, not a 500."""
     with _client(tmp_path, sqlite_url) as client:
-        created = _post(client, "/api/studies", small_study())
+        created = _post(client, "/api/studies", api_study())
         assert created.status_code == 201, created.text
         storage = client.app.state.storage
         spec = copy.deepcopy(client.get(f"/api/studies/{created.json()['id']}/spec").json())
