@@ -14,6 +14,7 @@ Prints one line per phase; exits 1 with a clear message on any failure. Bounded:
 phase has a deadline, the whole run well under 3 minutes. Run from the repository root:
 ``.venv/bin/python .ci/smoke.py``.
 """
+
 from __future__ import annotations
 
 import json
@@ -55,8 +56,12 @@ def small_study(name: str, seed: int) -> dict:
 
 def env_for(database_url: str | None) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL", "MOUNTOPT_AUTH")}
-    env.update(MOUNTOPT_HEARTBEAT_INTERVAL_S="0.5", MOUNTOPT_STALE_TIMEOUT_S="10", MOUNTOPT_WORKER_POLL_S="0.2",
-               PYTHONUNBUFFERED="1")
+    env.update(
+        MOUNTOPT_HEARTBEAT_INTERVAL_S="0.5",
+        MOUNTOPT_STALE_TIMEOUT_S="10",
+        MOUNTOPT_WORKER_POLL_S="0.2",
+        PYTHONUNBUFFERED="1",
+    )
     if database_url:
         env["DATABASE_URL"] = database_url
     return env
@@ -71,8 +76,9 @@ class Processes:
     def start(self, args: list[str], env: dict[str, str], tag: str) -> subprocess.Popen:
         log = self.workdir / f"{tag}.log"
         self.logs.append(log)
-        proc = subprocess.Popen(mountopt() + args, cwd=self.workdir, env=env, stdout=subprocess.PIPE,
-                                stderr=open(log, "w"), text=True)  # noqa: SIM115
+        proc = subprocess.Popen(
+            mountopt() + args, cwd=self.workdir, env=env, stdout=subprocess.PIPE, stderr=open(log, "w"), text=True
+        )  # noqa: SIM115
         self.procs.append((tag, proc))
         return proc
 
@@ -84,8 +90,10 @@ class Processes:
             line = proc.stdout.readline()
             if not line:
                 if proc.poll() is not None:
-                    raise SmokeFailure(f"{tag}: `mountopt serve` exited with {proc.returncode}: "
-                                       f"{''.join(lines)[-500:]} {self.tail(tag)}")
+                    raise SmokeFailure(
+                        f"{tag}: `mountopt serve` exited with {proc.returncode}: "
+                        f"{''.join(lines)[-500:]} {self.tail(tag)}"
+                    )
                 continue
             lines.append(line)
             match = re.search(r"mountopt serving on (http://[\w.\-]+:\d+)", line)
@@ -142,8 +150,10 @@ def run_studies(url: str, procs: Processes, names: list[str], deadline: float) -
                 if detail["status"] not in ("queued", "running"):
                     break
                 if time.time() > deadline:
-                    raise SmokeFailure(f"study {sid} still {detail['status']} at the deadline "
-                                       f"({detail['generations_done']}/{detail['generations_total']} generations)")
+                    raise SmokeFailure(
+                        f"study {sid} still {detail['status']} at the deadline "
+                        f"({detail['generations_done']}/{detail['generations_total']} generations)"
+                    )
                 procs.check_alive()
                 time.sleep(0.2)
             if detail["status"] != "succeeded":
@@ -177,8 +187,10 @@ def run_gap(url: str, procs: Processes, deadline: float) -> dict:
             time.sleep(0.2)
         effect = (run.get("report") or {}).get("effect") or {}
         if run["status"] != "done" or effect.get("type") != "powertrain_inertia":
-            raise SmokeFailure(f"model-gap run {run_id} ended {run['status']} with {effect.get('type')!r} "
-                               f"(expected powertrain_inertia): {run.get('errors')}")
+            raise SmokeFailure(
+                f"model-gap run {run_id} ended {run['status']} with {effect.get('type')!r} "
+                f"(expected powertrain_inertia): {run.get('errors')}"
+            )
         if http.get(f"/api/gap/{run_id}/report.html").status_code != 200:
             raise SmokeFailure(f"model-gap run {run_id}: no HTML report")
         return run
@@ -193,10 +205,12 @@ def phase_sqlite(workdir: Path) -> str:
         gap = run_gap(url, procs, t0 + PHASE_TIMEOUT_S)
     finally:
         procs.stop()
-    return (f"smoke sqlite: OK study {detail['id']} succeeded, {detail['generations_done']} generations, "
-            f"front {detail['front']} designs ({detail['feasible']} feasible, non-dominated); model-gap run "
-            f"{gap['verdict']} ({gap['report']['effect']['type']}); "
-            f"in {time.time() - t0:.1f} s")
+    return (
+        f"smoke sqlite: OK study {detail['id']} succeeded, {detail['generations_done']} generations, "
+        f"front {detail['front']} designs ({detail['feasible']} feasible, non-dominated); model-gap run "
+        f"{gap['verdict']} ({gap['report']['effect']['type']}); "
+        f"in {time.time() - t0:.1f} s"
+    )
 
 
 def _pg_admin():
@@ -218,13 +232,16 @@ def phase_postgres(workdir: Path) -> str:
         with psycopg.connect(conninfo, autocommit=True, connect_timeout=5) as conn:
             conn.execute(f'CREATE DATABASE "{name}"')
     except Exception as exc:  # noqa: BLE001
-        raise SmokeFailure(f"PostgreSQL is unreachable at {admin.render_as_string(hide_password=True)}: {exc}") from None
+        raise SmokeFailure(
+            f"PostgreSQL is unreachable at {admin.render_as_string(hide_password=True)}: {exc}"
+        ) from None
     url = admin.set(drivername="postgresql+psycopg", database=name).render_as_string(hide_password=False)
     procs = Processes(workdir)
     try:
         env = env_for(url)
-        up = subprocess.run(mountopt() + ["db", "upgrade"], cwd=workdir, env=env, capture_output=True, text=True,
-                            timeout=60)
+        up = subprocess.run(
+            mountopt() + ["db", "upgrade"], cwd=workdir, env=env, capture_output=True, text=True, timeout=60
+        )
         if up.returncode != 0:
             raise SmokeFailure(f"`mountopt db upgrade` failed ({up.returncode}): {up.stderr[-800:]}")
         api = procs.serve(["--no-worker", "--no-upgrade"], env, "serve-postgres")
@@ -247,9 +264,11 @@ def phase_postgres(workdir: Path) -> str:
         except Exception:  # noqa: BLE001
             pass
     fronts = ", ".join(f"study {d['id']}: {d['front']} designs" for d in details)
-    return (f"smoke postgres: OK {len(details)} studies succeeded once each on 2 worker processes "
-            f"(ran on pid {', '.join(workers)}); {fronts}; model-gap run {gap['verdict']} "
-            f"({gap['report']['effect']['type']}); in {time.time() - t0:.1f} s")
+    return (
+        f"smoke postgres: OK {len(details)} studies succeeded once each on 2 worker processes "
+        f"(ran on pid {', '.join(workers)}); {fronts}; model-gap run {gap['verdict']} "
+        f"({gap['report']['effect']['type']}); in {time.time() - t0:.1f} s"
+    )
 
 
 def main() -> int:
@@ -265,8 +284,11 @@ def main() -> int:
                 print(f"{phase.__name__.replace('phase_', 'smoke ')}: FAILED: {exc}", file=sys.stderr, flush=True)
                 return 1
             except Exception as exc:  # noqa: BLE001 - anything else is a failure too, with its message
-                print(f"{phase.__name__.replace('phase_', 'smoke ')}: FAILED: {type(exc).__name__}: {exc}",
-                      file=sys.stderr, flush=True)
+                print(
+                    f"{phase.__name__.replace('phase_', 'smoke ')}: FAILED: {type(exc).__name__}: {exc}",
+                    file=sys.stderr,
+                    flush=True,
+                )
                 return 1
         ok = True
         print(f"smoke: OK in {time.time() - t0:.1f} s", flush=True)

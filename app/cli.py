@@ -1,4 +1,5 @@
 """The ``mountopt`` command line. Bad input exits with code 2 and one line per error."""
+
 from __future__ import annotations
 
 import argparse
@@ -20,6 +21,7 @@ from .cli_common import (
     run_command,
 )
 
+
 def _load_system(path: str):
     from models.checks import physical_errors
     from models.system import SystemFileError, load_system_file
@@ -34,8 +36,12 @@ def _load_system(path: str):
     return spec
 
 
-_EVALUATE_FLAGS = {("tra_frequency_hz",): "--tra-frequency", ("sweep_rpm", 0): "--sweep-from",
-                   ("sweep_rpm", 1): "--sweep-to", ("sweep_rpm", 2): "--sweep-points"}
+_EVALUATE_FLAGS = {
+    ("tra_frequency_hz",): "--tra-frequency",
+    ("sweep_rpm", 0): "--sweep-from",
+    ("sweep_rpm", 1): "--sweep-to",
+    ("sweep_rpm", 2): "--sweep-points",
+}
 
 
 def evaluation_settings(args: argparse.Namespace):
@@ -46,10 +52,13 @@ def evaluation_settings(args: argparse.Namespace):
     from models.evaluate import EvaluateSettings, EvaluationSettings
 
     try:
-        checked = EvaluateSettings(tra_frequency_hz=args.tra_frequency,
-                                   sweep_rpm=(args.sweep_from, args.sweep_to, args.sweep_points))
+        checked = EvaluateSettings(
+            tra_frequency_hz=args.tra_frequency, sweep_rpm=(args.sweep_from, args.sweep_to, args.sweep_points)
+        )
     except ValidationError as exc:
-        raise CliError(pydantic_lines(exc, lambda loc: _EVALUATE_FLAGS.get(tuple(loc), "--sweep-from/--sweep-to"))) from None
+        raise CliError(
+            pydantic_lines(exc, lambda loc: _EVALUATE_FLAGS.get(tuple(loc), "--sweep-from/--sweep-to"))
+        ) from None
     return EvaluationSettings(tra_frequency_hz=checked.tra_frequency_hz, sweep_rpm=tuple(checked.sweep_rpm))
 
 
@@ -87,15 +96,23 @@ def _checkpoint_to_resume(run_dir, out: str, document: dict):  # noqa: ANN001 - 
     try:
         saved = run_dir.saved_study()
     except (OSError, ValueError) as exc:
-        raise CliError([f"--resume: {run_dir.study_path} is unreadable ({exc}): run without --resume into a new --out"]) from None
+        raise CliError(
+            [f"--resume: {run_dir.study_path} is unreadable ({exc}): run without --resume into a new --out"]
+        ) from None
     if saved is not None and (differences := study_differences(saved, document)):
         shown = ", ".join(differences[:6]) + (f", and {len(differences) - 6} more" if len(differences) > 6 else "")
-        raise CliError([f"--resume: the checkpoint in {out} is of a different study ({shown}): run it with its own "
-                        f"study file ({run_dir.study_path}) or choose another --out"])
+        raise CliError(
+            [
+                f"--resume: the checkpoint in {out} is of a different study ({shown}): run it with its own "
+                f"study file ({run_dir.study_path}) or choose another --out"
+            ]
+        )
     try:
         checkpoint = load_checkpoint(blob)
     except CheckpointError as exc:
-        raise CliError([f"--resume: {run_dir.checkpoint_path} is unreadable ({exc}): run without --resume into a new --out"]) from None
+        raise CliError(
+            [f"--resume: {run_dir.checkpoint_path} is unreadable ({exc}): run without --resume into a new --out"]
+        ) from None
     return checkpoint, saved is not None
 
 
@@ -117,7 +134,9 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     if args.resume:
         checkpoint, record_study = _checkpoint_to_resume(run_dir, args.out, document)
     elif run_dir.has_checkpoint():
-        raise CliError([f"--out: {args.out} holds a checkpoint of an earlier run; pass --resume or choose another directory"])
+        raise CliError(
+            [f"--out: {args.out} holds a checkpoint of an earlier run; pass --resume or choose another directory"]
+        )
     bar = ProgressBar(study, enabled=not args.quiet)
 
     def on_generation(record, blob):
@@ -129,8 +148,11 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     if args.dask:
         os.environ[SCHEDULER_ENV] = args.dask
     if os.environ.get(SCHEDULER_ENV) and not args.quiet:  # a refused address takes the 30 s timeout to say so
-        print(f"mountopt: connecting to the Dask scheduler {os.environ[SCHEDULER_ENV]} (gives up after 30 s)",
-              file=sys.stderr, flush=True)
+        print(
+            f"mountopt: connecting to the Dask scheduler {os.environ[SCHEDULER_ENV]} (gives up after 30 s)",
+            file=sys.stderr,
+            flush=True,
+        )
     try:
         map_chunks, client = mapper_from_environment()
     except (OSError, ValueError) as exc:  # unreachable, or not an address at all ("bogus")
@@ -140,8 +162,13 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     if record_study:  # last before the run: a raised algorithm.generations is recorded once it applies
         run_dir.save_study(document)
     try:
-        result = run_study(study, checkpoint=checkpoint, on_generation=on_generation, map_chunks=map_chunks or pool,
-                           chunk_size=args.chunk_size)
+        result = run_study(
+            study,
+            checkpoint=checkpoint,
+            on_generation=on_generation,
+            map_chunks=map_chunks or pool,
+            chunk_size=args.chunk_size,
+        )
     finally:
         if client is not None:
             client.close()
@@ -168,20 +195,35 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--sweep-points", type=int, default=61, help="number of sweep points (61)")
     ev.set_defaults(func=cmd_evaluate)
 
-    study = sub.add_parser("study", help="robust optimisation studies").add_subparsers(dest="study_command", required=True)
+    study = sub.add_parser("study", help="robust optimisation studies").add_subparsers(
+        dest="study_command", required=True
+    )
     run = study.add_parser("run", help="run a mountopt.study/1 file locally")
     run.add_argument("study", help="mountopt.study/1 JSON file")
-    run.add_argument("--out", required=True, help="output directory (pareto.csv, pareto.json, history.json, summary.txt)")
-    run.add_argument("--resume", action="store_true",
-                     help="continue from the checkpoint in --out, with the study of that run (its copy: "
-                          "--out/study-resolved.json); only algorithm.generations may differ, raised, to run "
-                          "on for more generations (also after the run finished)")
+    run.add_argument(
+        "--out", required=True, help="output directory (pareto.csv, pareto.json, history.json, summary.txt)"
+    )
+    run.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue from the checkpoint in --out, with the study of that run (its copy: "
+        "--out/study-resolved.json); only algorithm.generations may differ, raised, to run "
+        "on for more generations (also after the run finished)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
-    run.add_argument("--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)")
-    run.add_argument("--chunk-size", type=positive_int, default=None, help="systems per physics call / Dask task (4096)")
-    run.add_argument("--processes", type=process_count, default=None,
-                     help="local evaluation processes (default 1: this process, a thread per core; "
-                          f"N > 1: a pool of N processes; at most {PROCESSES_PER_CPU} × the CPU count)")
+    run.add_argument(
+        "--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)"
+    )
+    run.add_argument(
+        "--chunk-size", type=positive_int, default=None, help="systems per physics call / Dask task (4096)"
+    )
+    run.add_argument(
+        "--processes",
+        type=process_count,
+        default=None,
+        help="local evaluation processes (default 1: this process, a thread per core; "
+        f"N > 1: a pool of N processes; at most {PROCESSES_PER_CPU} × the CPU count)",
+    )
     run.set_defaults(func=cmd_study_run)
 
     cli_service.register(sub)

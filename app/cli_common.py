@@ -1,5 +1,6 @@
 """What every ``mountopt`` subcommand shares: the error form (one line per error, exit 2),
 argparse types, input and output paths, and the runner that turns exceptions into exit codes."""
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,9 @@ class Parser(argparse.ArgumentParser):
         for action in self._actions:  # a missing subcommand: name the choices, not the internal dest
             if isinstance(action, argparse._SubParsersAction) and message.endswith(f"required: {action.dest}"):
                 where = self.prog.partition(" ")[2]  # "study" for "mountopt study", "" at the top
-                message = (f"{where}: " if where else "") + (f"a command is required: {', '.join(action.choices)} "
-                                                            f"(see {self.prog} --help)")
+                message = (f"{where}: " if where else "") + (
+                    f"a command is required: {', '.join(action.choices)} (see {self.prog} --help)"
+                )
         self.exit(EXIT_BAD_INPUT, f"mountopt: {message.removeprefix('argument ')}\n")
 
 
@@ -77,8 +79,10 @@ def _process_count(text: str, minimum: int) -> int:
     if value < minimum:
         raise argparse.ArgumentTypeError(f"{value} must be at least {minimum}")
     if value > max_processes():
-        raise argparse.ArgumentTypeError(f"at most {max_processes()} ({PROCESSES_PER_CPU} × the {os.cpu_count() or 1} "
-                                         f"CPUs of this machine; got {value})")
+        raise argparse.ArgumentTypeError(
+            f"at most {max_processes()} ({PROCESSES_PER_CPU} × the {os.cpu_count() or 1} "
+            f"CPUs of this machine; got {value})"
+        )
     return value
 
 
@@ -145,7 +149,9 @@ def output_file(flag: str, path: str) -> Path:
     if out.is_dir():
         raise CliError([f"{flag}: {path} is a directory"])
     if not parent.is_dir():
-        raise CliError([f"{flag}: {parent} is not a directory" if parent.exists() else f"{flag}: no directory {parent}"])
+        raise CliError(
+            [f"{flag}: {parent} is not a directory" if parent.exists() else f"{flag}: no directory {parent}"]
+        )
     if not os.access(parent, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
         raise CliError([f"{flag}: {path} is not writable"])
     return out
@@ -168,6 +174,8 @@ def run_command(args: argparse.Namespace) -> int:
     except Exception as exc:  # a bug, not bad input: one line, the traceback on request
         if os.environ.get("MOUNTOPT_DEBUG"):
             raise
-        print(f"mountopt: internal error: {type(exc).__name__}: {exc} (set MOUNTOPT_DEBUG=1 for the traceback)",
-              file=sys.stderr)
+        print(
+            f"mountopt: internal error: {type(exc).__name__}: {exc} (set MOUNTOPT_DEBUG=1 for the traceback)",
+            file=sys.stderr,
+        )
         return EXIT_INTERNAL

@@ -1,5 +1,6 @@
 """The service commands' settings and database, opened with bad input said as one line
 (a bad MOUNTOPT_* variable, --db or DATABASE_URL) instead of a traceback."""
+
 from __future__ import annotations
 
 import argparse
@@ -25,14 +26,16 @@ def service_settings(args: argparse.Namespace):
     try:
         settings = Settings(**overrides)
     except ValidationError as exc:  # a bad MOUNTOPT_* variable: one line each, naming the variable
+
         def name_of(loc) -> str:  # noqa: ANN001
             if not loc:
                 return "settings"
             return "--db" if loc[0] == "db" and "db" in overrides else _env_name(str(loc[0]))
 
         def reword(reason: str) -> str:
-            return re.sub(r"\b[a-z][a-z0-9_]*\b", lambda m: _env_name(m[0]) if m[0] in Settings.model_fields else m[0],
-                          reason)
+            return re.sub(
+                r"\b[a-z][a-z0-9_]*\b", lambda m: _env_name(m[0]) if m[0] in Settings.model_fields else m[0], reason
+            )
 
         raise CliError(pydantic_lines(exc, name_of, reword)) from None
     if getattr(args, "db", None) and settings.database_url:
@@ -96,8 +99,12 @@ def database_errors(args: argparse.Namespace, settings):  # noqa: ANN001
     except DatabaseNotAtHead as exc:
         raise CliError([str(exc)]) from None
     except ArgumentError:  # not a URL, or a dialect SQLAlchemy does not know
-        raise CliError([f"{label}: unsupported database {scheme!r} (use sqlite:///FILE or "
-                        "postgresql+psycopg://USER:PASSWORD@HOST/NAME)"]) from None
+        raise CliError(
+            [
+                f"{label}: unsupported database {scheme!r} (use sqlite:///FILE or "
+                "postgresql+psycopg://USER:PASSWORD@HOST/NAME)"
+            ]
+        ) from None
     except ModuleNotFoundError as exc:
         if not settings.database_url:
             raise

@@ -4,6 +4,7 @@
 ``python -m app.cli_gap ...`` runs them alone. Bad input exits with code 2 and one line per
 error, ``mountopt: path: reason``; never a traceback.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,8 +36,10 @@ def cmd_gap(args: argparse.Namespace) -> int:
             print(f"\r\033[Kgap: {msg}" if tty else f"gap: {msg}", file=sys.stderr)
 
         if tty:
+
             def detail(msg: str) -> None:
                 print(f"\r\033[Kgap: {msg}"[:120], end="", file=sys.stderr, flush=True)
+
     report = run_gap(measurement, progress=say, detail=detail)
     if detail is not None:
         print("\r\033[K", end="", file=sys.stderr)
@@ -62,9 +65,13 @@ def cmd_gap(args: argparse.Namespace) -> int:
         print(line)
         for d in report["discriminating_measurements"] or []:
             best = d["in_sweep"][0]
-            print(f"to tell it from {d['rival']}: measure {best['channel']} ({best['separation_sigma']:.0f} σ apart over the sweep)")
-        print(f"reduced chi2: {report['before']['reduced_chi2']:.4g} -> {report['after']['reduced_chi2']:.4g} "
-              f"(noise band {report['after']['consistent_band'][0]:.3f}-{report['after']['consistent_band'][1]:.3f})")
+            print(
+                f"to tell it from {d['rival']}: measure {best['channel']} ({best['separation_sigma']:.0f} σ apart over the sweep)"
+            )
+        print(
+            f"reduced chi2: {report['before']['reduced_chi2']:.4g} -> {report['after']['reduced_chi2']:.4g} "
+            f"(noise band {report['after']['consistent_band'][0]:.3f}-{report['after']['consistent_band'][1]:.3f})"
+        )
         print(f"wrote {paths['report']}, {paths['system']}, {paths['html']} ({report['elapsed_s']:.1f} s)")
     return 0
 
@@ -150,25 +157,41 @@ def cmd_synth(args: argparse.Namespace) -> int:
     out = output_file("--out", args.out)  # both checked before anything is simulated or written
     truth = output_file("--truth", args.truth) if args.truth else None
     if effect is not None and effect["type"] not in (*EFFECT_TYPES, *OUT_OF_LIBRARY, *RICHER):
-        raise CliError([f"--effect.type: unknown effect type {effect['type']!r} (the library's: {', '.join(EFFECT_TYPES)}; "
-                        f"richer or outside it: {', '.join((*RICHER, *OUT_OF_LIBRARY))})"])
+        raise CliError(
+            [
+                f"--effect.type: unknown effect type {effect['type']!r} (the library's: {', '.join(EFFECT_TYPES)}; "
+                f"richer or outside it: {', '.join((*RICHER, *OUT_OF_LIBRARY))})"
+            ]
+        )
     if effect is not None and effect["type"] not in OUT_OF_LIBRARY and effect["type"] not in RICHER:
         try:
             parse_system(dict(system, effects=list(system.get("effects", [])) + [effect]))
         except SystemFileError as exc:
             n = len(system.get("effects", []))
             prefix = f"effects[{n}]"
-            raise CliError([("--effect" + line[len(prefix):]) if line.startswith(prefix) else line for line in exc.errors]) from None
+            raise CliError(
+                [("--effect" + line[len(prefix) :]) if line.startswith(prefix) else line for line in exc.errors]
+            ) from None
     try:
-        data = synthesize(system, effect, noise=args.noise, seed=args.seed, compact=args.compact,
-                          magnitude_only=tuple(args.magnitude_only or ()))
+        data = synthesize(
+            system,
+            effect,
+            noise=args.noise,
+            seed=args.seed,
+            compact=args.compact,
+            magnitude_only=tuple(args.magnitude_only or ()),
+        )
     except (KeyError, ValueError, TypeError) as exc:
         raise CliError([_effect_failure(exc, effect, args.system)]) from None
     try:
         text = json.dumps(data, indent=1, allow_nan=False)  # strict JSON: `mountopt gap` refuses NaN anyway
     except ValueError:
-        raise CliError([f"{args.system}: the simulated measurement is not finite (NaN or infinity); "
-                        "check the system's masses, stiffnesses and positions"]) from None
+        raise CliError(
+            [
+                f"{args.system}: the simulated measurement is not finite (NaN or infinity); "
+                "check the system's masses, stiffnesses and positions"
+            ]
+        ) from None
     _write("--out", out, text)
     if truth is not None:
         _write("--truth", truth, json.dumps({"effect": effect, "noise": args.noise, "seed": args.seed}, indent=1))
@@ -185,13 +208,17 @@ def register(subparsers) -> None:
     gap.set_defaults(func=cmd_gap)
     syn = subparsers.add_parser("synth-measurement", help="write a synthetic measurement with a hidden effect")
     syn.add_argument("system", help="mountopt.system/1 JSON file of the tested system")
-    syn.add_argument("--effect", help="hidden effect: JSON object, or @FILE (an effects[] entry, or flexible_body, "
-                                      "tuned_absorber, force_component; see solver/gap/synth.py)")
+    syn.add_argument(
+        "--effect",
+        help="hidden effect: JSON object, or @FILE (an effects[] entry, or flexible_body, "
+        "tuned_absorber, force_component; see solver/gap/synth.py)",
+    )
     syn.add_argument("--noise", type=float, default=0.02, help="relative noise: σ = REL × channel RMS (0.02)")
     syn.add_argument("--seed", type=non_negative_int, default=0, help="random seed, an integer >= 0 (0)")
-    syn.add_argument("--compact", action="store_true", help="12-channel set (z at both sides of each mount, one force each)")
+    syn.add_argument(
+        "--compact", action="store_true", help="12-channel set (z at both sides of each mount, one force each)"
+    )
     syn.add_argument("--magnitude-only", nargs="*", metavar="CHANNEL", help="channels written as magnitude[] only")
     syn.add_argument("--truth", help="also write the hidden effect to this file (not into the measurement)")
     syn.add_argument("--out", required=True, help="measurement file to write")
     syn.set_defaults(func=cmd_synth)
-

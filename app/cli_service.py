@@ -14,6 +14,7 @@ command sets ``func`` returning an exit code.
 - ``mountopt token create --name N [--read-only]``, ``token list``, ``token revoke --name N``:
   API tokens (app/cli_token.py).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,8 +36,9 @@ EXAMPLE_SIZE = {"population": 40, "generations": 6, "samples": 8, "reevaluation_
 
 
 def _logging(verbose: bool = False) -> None:
-    logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO,
-                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.DEBUG if verbose else logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+    )
     if not verbose:
         logging.getLogger("alembic").setLevel(logging.WARNING)
 
@@ -57,8 +59,9 @@ def submit_example_if_empty(storage, settings) -> int | None:  # noqa: ANN001
     if storage.count_studies():
         return None
     spec = example_study(settings)
-    row = storage.create_study(spec, name=spec["name"], owner=settings.default_owner,
-                               generations_total=spec["algorithm"]["generations"])
+    row = storage.create_study(
+        spec, name=spec["name"], owner=settings.default_owner, generations_total=spec["algorithm"]["generations"]
+    )
     return row.id
 
 
@@ -73,15 +76,21 @@ def cmd_serve(args: argparse.Namespace) -> int:
     if not args.no_example:
         example = settings.examples_path() / EXAMPLE_STUDY
         if not example.is_file():  # MOUNTOPT_EXAMPLES_DIR may hold other files: serve anyway
-            print(f"mountopt: no example study {example} to submit (MOUNTOPT_EXAMPLES_DIR); serving without it",
-                  file=sys.stderr, flush=True)
+            print(
+                f"mountopt: no example study {example} to submit (MOUNTOPT_EXAMPLES_DIR); serving without it",
+                file=sys.stderr,
+                flush=True,
+            )
         elif (sid := submit_example_if_empty(storage, settings)) is not None:
             print(f"mountopt: submitted the example study as study {sid}", flush=True)
     if settings.auth:
         print("mountopt: auth is on: every /api request needs 'Authorization: Bearer <token>'", flush=True)
         if not storage.list_tokens():
-            print("mountopt: there are no API tokens yet: create one with `mountopt token create --name NAME`",
-                  file=sys.stderr, flush=True)
+            print(
+                "mountopt: there are no API tokens yet: create one with `mountopt token create --name NAME`",
+                file=sys.stderr,
+                flush=True,
+            )
     workers = 0 if args.no_worker else args.workers
     # The embedded workers are child processes at a lower priority with one kernel thread
     # each, not threads: a study's numpy work would otherwise hold the API's interpreter lock
@@ -100,9 +109,17 @@ def cmd_serve(args: argparse.Namespace) -> int:
                 host = "127.0.0.1" if args.host in ("0.0.0.0", "") else args.host
                 print(f"mountopt serving on http://{host}:{port}", flush=True)
 
-    server = Server(uvicorn.Config(app, host=args.host, port=args.port, log_level="info" if args.verbose else "warning",
-                                   timeout_keep_alive=settings.keep_alive_s, backlog=settings.backlog,
-                                   limit_concurrency=settings.max_connections))
+    server = Server(
+        uvicorn.Config(
+            app,
+            host=args.host,
+            port=args.port,
+            log_level="info" if args.verbose else "warning",
+            timeout_keep_alive=settings.keep_alive_s,
+            backlog=settings.backlog,
+            limit_concurrency=settings.max_connections,
+        )
+    )
     children = [_spawn_worker(settings, args.verbose) for _ in range(workers)]
     freeze_heap()
     try:
@@ -167,7 +184,9 @@ def cmd_worker(args: argparse.Namespace) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _stop)
         signal.signal(signal.SIGINT, _stop)
-    print(f"mountopt worker {worker.worker_id} on {storage.engine.url.render_as_string(hide_password=True)}", flush=True)
+    print(
+        f"mountopt worker {worker.worker_id} on {storage.engine.url.render_as_string(hide_password=True)}", flush=True
+    )
     try:
         worker.serve(max_studies=args.max_studies, exit_when_idle=args.exit_when_idle)
     finally:
@@ -219,7 +238,11 @@ def cmd_db(args: argparse.Namespace) -> int:
                 before = current_revision(engine)
             _upgrade(engine, args.revision)
             after = current_revision(engine)
-            note = "" if before != after or args.revision in ("head", "heads") else " (nothing to do: mountopt does not downgrade)"
+            note = (
+                ""
+                if before != after or args.revision in ("head", "heads")
+                else " (nothing to do: mountopt does not downgrade)"
+            )
             print(f"mountopt: {where}: {before or 'empty'} -> {after}{note}")
         else:
             with database_errors(args, settings):
@@ -238,24 +261,37 @@ def register(subparsers) -> None:  # noqa: ANN001
     serve.add_argument("--host", default="127.0.0.1", help="interface to listen on (127.0.0.1)")
     serve.add_argument("--port", type=port_number, default=8000, help="port, 0..65535 (8000; 0 picks a free one)")
     serve.add_argument("--db", help="SQLite file of the embedded default (var/mountopt.sqlite)")
-    serve.add_argument("--workers", type=worker_count, default=1,
-                       help="embedded worker processes (1; 0 is --no-worker; at most 4 × the CPU count)")
+    serve.add_argument(
+        "--workers",
+        type=worker_count,
+        default=1,
+        help="embedded worker processes (1; 0 is --no-worker; at most 4 × the CPU count)",
+    )
     serve.add_argument("--no-worker", action="store_true", help="no embedded worker (run `mountopt worker`s)")
     serve.add_argument("--no-upgrade", action="store_true", help="do not apply migrations; refuse an old schema")
     serve.add_argument("--no-example", action="store_true", help="do not submit the example study to an empty database")
-    serve.add_argument("--auth", action="store_true",
-                       help="require bearer API tokens (also MOUNTOPT_AUTH=1; default off: single user)")
+    serve.add_argument(
+        "--auth", action="store_true", help="require bearer API tokens (also MOUNTOPT_AUTH=1; default off: single user)"
+    )
     serve.add_argument("-v", "--verbose", action="store_true")
     serve.set_defaults(func=cmd_serve)
 
     worker = subparsers.add_parser("worker", help="run a worker process (uses DATABASE_URL)")
     worker.add_argument("--db", help="SQLite file when DATABASE_URL is not set")
-    worker.add_argument("--max-studies", type=positive_int, default=None,
-                        help="exit after this many studies or model-gap runs (at least 1)")
+    worker.add_argument(
+        "--max-studies",
+        type=positive_int,
+        default=None,
+        help="exit after this many studies or model-gap runs (at least 1)",
+    )
     worker.add_argument("--exit-when-idle", action="store_true", help="exit when the queue is empty")
-    worker.add_argument("--processes", type=process_count, default=None,
-                        help="local evaluation processes (default 1: in the worker process, a thread per core; "
-                             "N > 1: a pool of N processes; at most 4 × the CPU count)")
+    worker.add_argument(
+        "--processes",
+        type=process_count,
+        default=None,
+        help="local evaluation processes (default 1: in the worker process, a thread per core; "
+        "N > 1: a pool of N processes; at most 4 × the CPU count)",
+    )
     worker.add_argument("-v", "--verbose", action="store_true")
     worker.set_defaults(func=cmd_worker)
 

@@ -10,6 +10,7 @@
 The database is DATABASE_URL or ``--db`` (the SQLite default), as for ``mountopt serve``.
 Tokens only matter when the API runs with auth on (``MOUNTOPT_AUTH=1`` or ``serve --auth``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,8 +47,11 @@ def cmd_token(args: argparse.Namespace) -> int:
                 return 2
             access = "read-only" if args.read_only else "read-write"
             print(token)
-            print(f"mountopt: created {access} token {args.name.strip()!r}; it is shown only this once "
-                  f"(send it as 'Authorization: Bearer <token>')", file=sys.stderr)
+            print(
+                f"mountopt: created {access} token {args.name.strip()!r}; it is shown only this once "
+                f"(send it as 'Authorization: Bearer <token>')",
+                file=sys.stderr,
+            )
             return 0
         if args.token_command == "list":
             rows = storage.list_tokens()
@@ -55,8 +59,10 @@ def cmd_token(args: argparse.Namespace) -> int:
                 print("no API tokens (create one with `mountopt token create --name NAME`)")
             for row in rows:
                 used = row.last_used_at.isoformat(timespec="seconds") if row.last_used_at else "never"
-                print(f"{row.name}\t{'read-only' if row.read_only else 'read-write'}\t"
-                      f"created {row.created_at.isoformat(timespec='seconds')}\tlast used {used}")
+                print(
+                    f"{row.name}\t{'read-only' if row.read_only else 'read-write'}\t"
+                    f"created {row.created_at.isoformat(timespec='seconds')}\tlast used {used}"
+                )
             return 0
         if storage.revoke_token(args.name):
             print(f"mountopt: revoked token {args.name!r}")

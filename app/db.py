@@ -9,6 +9,7 @@
 - :func:`alembic_config`, :func:`upgrade`, :func:`current_revision`, :func:`head_revision`
   and :func:`check_at_head` manage the Alembic migrations in ``migrations/``.
 """
+
 from __future__ import annotations
 
 import json
@@ -65,9 +66,13 @@ def make_engine(url: str, *, busy_timeout_ms: int = 30_000, echo: bool = False) 
         database = parsed.database
         if database and database != ":memory:" and not database.startswith("file:"):
             Path(database).expanduser().parent.mkdir(parents=True, exist_ok=True)
-        engine = create_engine(url, echo=echo, json_deserializer=read_json,
-                               connect_args={"check_same_thread": False, "timeout": busy_timeout_ms / 1000},
-                               **(POOL if database and database != ":memory:" else {}))
+        engine = create_engine(
+            url,
+            echo=echo,
+            json_deserializer=read_json,
+            connect_args={"check_same_thread": False, "timeout": busy_timeout_ms / 1000},
+            **(POOL if database and database != ":memory:" else {}),
+        )
         _sqlite_events(engine, busy_timeout_ms)
         return engine
     return create_engine(url, echo=echo, json_deserializer=read_json, pool_pre_ping=True, **POOL)
@@ -142,4 +147,5 @@ def check_at_head(engine: Engine) -> None:
         have = "no mountopt tables (an empty database)" if current is None else f"revision {current}"
         raise DatabaseNotAtHead(
             f"the database {where} has {have}, but this mountopt needs revision {head}: "
-            f"run `mountopt db upgrade` (with the same DATABASE_URL) first")
+            f"run `mountopt db upgrade` (with the same DATABASE_URL) first"
+        )

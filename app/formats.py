@@ -5,6 +5,7 @@ A loader that meets a document of another format says so in one line
 only it knows: ``format: this is a mountopt.study/1 document, not a mountopt.system/1 one:
 `mountopt study run` and POST /api/studies read it``.
 """
+
 from __future__ import annotations
 
 import re

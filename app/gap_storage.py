@@ -26,6 +26,7 @@ Owners and quotas
 
 Ids are 24 random hex digits, so a run's address cannot be guessed.
 """
+
 from __future__ import annotations
 
 import datetime as dt
@@ -61,13 +62,27 @@ class GapRunStore:
         with self.storage.session() as s:
             if max_pending is not None:
                 self.storage.lock_owner(s, owner)
-                pending = s.scalar(select(func.count()).select_from(GapRun)
-                                   .where(GapRun.owner == owner, GapRun.status.in_((GapRunStatus.QUEUED, GapRunStatus.RUNNING))))
+                pending = s.scalar(
+                    select(func.count())
+                    .select_from(GapRun)
+                    .where(GapRun.owner == owner, GapRun.status.in_((GapRunStatus.QUEUED, GapRunStatus.RUNNING)))
+                )
                 if pending >= max_pending:
-                    raise QuotaExceeded(f"owner {owner!r} already has {pending} model-gap runs queued or running "
-                                        f"(limit max_gap_runs_per_owner = {max_pending})", max_pending)
-            run = GapRun(id=secrets.token_hex(12), name=name[:200], owner=owner, measurement=json_safe(measurement),
-                         status=GapRunStatus.QUEUED, progress="queued", attempts=0, created_at=utcnow())
+                    raise QuotaExceeded(
+                        f"owner {owner!r} already has {pending} model-gap runs queued or running "
+                        f"(limit max_gap_runs_per_owner = {max_pending})",
+                        max_pending,
+                    )
+            run = GapRun(
+                id=secrets.token_hex(12),
+                name=name[:200],
+                owner=owner,
+                measurement=json_safe(measurement),
+                status=GapRunStatus.QUEUED,
+                progress="queued",
+                attempts=0,
+                created_at=utcnow(),
+            )
             s.add(run)
             s.flush()
             return run
@@ -85,10 +100,26 @@ class GapRunStore:
         where = [] if owner is None else [GapRun.owner == owner]
         with self.storage.session(write=False) as s:
             total = s.scalar(select(func.count()).select_from(GapRun).where(*where))
-            cols = (GapRun.id, GapRun.name, GapRun.owner, GapRun.status, GapRun.progress, GapRun.verdict,
-                    GapRun.attempts, GapRun.created_at, GapRun.started_at, GapRun.finished_at)
-            rows = s.scalars(select(GapRun).options(load_only(*cols)).where(*where)
-                             .order_by(GapRun.created_at.desc(), GapRun.id).limit(limit).offset(offset)).all()
+            cols = (
+                GapRun.id,
+                GapRun.name,
+                GapRun.owner,
+                GapRun.status,
+                GapRun.progress,
+                GapRun.verdict,
+                GapRun.attempts,
+                GapRun.created_at,
+                GapRun.started_at,
+                GapRun.finished_at,
+            )
+            rows = s.scalars(
+                select(GapRun)
+                .options(load_only(*cols))
+                .where(*where)
+                .order_by(GapRun.created_at.desc(), GapRun.id)
+                .limit(limit)
+                .offset(offset)
+            ).all()
             return list(rows), int(total or 0)
 
     def delete(self, run_id: str, *, owner: str | None = None) -> None:
@@ -101,8 +132,9 @@ class GapRunStore:
     # ------------------------------------------------------------------ the worker's side
 
     def claim(self, worker_id: str) -> ClaimedGapRun | None:
-        row = self.storage.claim_oldest(GapRun, worker_id, (GapRun.id, GapRun.measurement, GapRun.attempts),
-                                        progress="starting")
+        row = self.storage.claim_oldest(
+            GapRun, worker_id, (GapRun.id, GapRun.measurement, GapRun.attempts), progress="starting"
+        )
         return None if row is None else ClaimedGapRun(id=row.id, measurement=row.measurement, attempts=row.attempts)
 
     def beat(self, run_id: str, worker_id: str, progress: str | None = None) -> None:
@@ -118,22 +150,50 @@ class GapRunStore:
         now = utcnow()
         verdict = report.get("verdict")
         with self.storage.session() as s:
-            self.storage.guarded_update(s, GapRun, run_id, worker_id, status=GapRunStatus.DONE, progress="done",
-                                        report=json_safe(report), verdict=None if verdict is None else str(verdict)[:32],
-                                        heartbeat_at=now, finished_at=now, error=None)
+            self.storage.guarded_update(
+                s,
+                GapRun,
+                run_id,
+                worker_id,
+                status=GapRunStatus.DONE,
+                progress="done",
+                report=json_safe(report),
+                verdict=None if verdict is None else str(verdict)[:32],
+                heartbeat_at=now,
+                finished_at=now,
+                error=None,
+            )
 
     def fail(self, run_id: str, worker_id: str, error: str) -> None:
         """running -> failed with the error message."""
         with self.storage.session() as s:
-            self.storage.guarded_update(s, GapRun, run_id, worker_id, status=GapRunStatus.FAILED, progress="failed",
-                                        error=error[:10_000], finished_at=utcnow())
+            self.storage.guarded_update(
+                s,
+                GapRun,
+                run_id,
+                worker_id,
+                status=GapRunStatus.FAILED,
+                progress="failed",
+                error=error[:10_000],
+                finished_at=utcnow(),
+            )
 
     def requeue_stale(self, timeout_s: float, *, now: dt.datetime | None = None) -> list[str]:
         """running -> queued for every run whose heartbeat is older than ``timeout_s``; those
         that have had ``MAX_ATTEMPTS`` already -> failed. Returns the requeued ids."""
         now = now or utcnow()
-        given_up = dict(status=GapRunStatus.FAILED, progress="failed", finished_at=now,
-                        error=f"its worker stopped answering in each of {MAX_ATTEMPTS} attempts (killed, or "
-                              "out of memory?); not run again")
-        return self.storage.requeue_stale_rows(GapRun, timeout_s, now, max_attempts=MAX_ATTEMPTS, given_up=given_up,
-                                               progress="queued (its worker went silent)")
+        given_up = dict(
+            status=GapRunStatus.FAILED,
+            progress="failed",
+            finished_at=now,
+            error=f"its worker stopped answering in each of {MAX_ATTEMPTS} attempts (killed, or "
+            "out of memory?); not run again",
+        )
+        return self.storage.requeue_stale_rows(
+            GapRun,
+            timeout_s,
+            now,
+            max_attempts=MAX_ATTEMPTS,
+            given_up=given_up,
+            progress="queued (its worker went silent)",
+        )

@@ -9,6 +9,7 @@ last, so every route above wins over a file of the same path). The lifespan star
 
 For uvicorn: ``uvicorn --factory app.main:app_from_env`` (settings from the environment).
 """
+
 from __future__ import annotations
 
 import json
@@ -125,16 +126,25 @@ def _document_errors(schema: dict[str, Any]) -> None:
                 if ours or not old:
                     responses["422"] = {"description": "invalid input, with field paths", "content": error}
                 elif old != ref:
-                    responses["422"] = {"description": responses["422"].get("description", "invalid input"),
-                                        "content": {"application/json": {"schema": {"anyOf": [ref, old]}}}}
+                    responses["422"] = {
+                        "description": responses["422"].get("description", "invalid input"),
+                        "content": {"application/json": {"schema": {"anyOf": [ref, old]}}},
+                    }
             if "requestBody" in op:
                 responses.setdefault("413", {"description": "request body too large", "content": error})
                 responses.setdefault("415", {"description": "the body is not application/json", "content": error})
             responses.setdefault("503", {"description": "the database is unavailable; try again", "content": message})
 
 
-def create_app(settings: Settings | None = None, *, storage: Storage | None = None, workers: int = 0,
-               upgrade: bool | None = None, reaper: bool = True, worker_kwargs: dict[str, Any] | None = None) -> FastAPI:
+def create_app(
+    settings: Settings | None = None,
+    *,
+    storage: Storage | None = None,
+    workers: int = 0,
+    upgrade: bool | None = None,
+    reaper: bool = True,
+    worker_kwargs: dict[str, Any] | None = None,
+) -> FastAPI:
     """The API app. Raises app.db.DatabaseNotAtHead on a database that is not at head."""
     settings = settings or get_settings()
     own_storage = storage is None
@@ -169,10 +179,15 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
                 store.dispose()
 
     app = FastAPI(
-        title="mountopt", version="0.1.0", lifespan=lifespan, default_response_class=SafeJSONResponse,
-        docs_url=None, redoc_url=None,  # FastAPI's pages load their scripts from a CDN: served locally below
+        title="mountopt",
+        version="0.1.0",
+        lifespan=lifespan,
+        default_response_class=SafeJSONResponse,
+        docs_url=None,
+        redoc_url=None,  # FastAPI's pages load their scripts from a CDN: served locally below
         description="Robust engine-mount design: submit NSGA-II studies with Monte Carlo objectives, follow "
-                    "them, and read their Pareto fronts. Bad input gets 422 (or 413) with field paths.")
+        "them, and read their Pareto fronts. Bad input gets 422 (or 413) with field paths.",
+    )
     app.state.settings = settings
     app.state.storage = store
     app.state.submit_limiter = RateLimiter(settings.submit_rate_limit, settings.submit_rate_window_s)
@@ -192,6 +207,7 @@ def create_app(settings: Settings | None = None, *, storage: Storage | None = No
 
         app.mount("/", StaticFiles(directory=WEB_DIR, html=True), name="web")
     else:
+
         @app.get("/", include_in_schema=False)
         def _root() -> RedirectResponse:
             return RedirectResponse("/docs")
@@ -214,10 +230,13 @@ def _serve_api_docs(app: FastAPI) -> None:
 
     @app.get("/docs", include_in_schema=False)
     def _docs():  # noqa: ANN202
-        return get_swagger_ui_html(openapi_url=app.openapi_url, title="mountopt API",
-                                   swagger_js_url="/docs-assets/swagger-ui-bundle.js",
-                                   swagger_css_url="/docs-assets/swagger-ui.css",
-                                   swagger_favicon_url="/docs-assets/favicon.png")
+        return get_swagger_ui_html(
+            openapi_url=app.openapi_url,
+            title="mountopt API",
+            swagger_js_url="/docs-assets/swagger-ui-bundle.js",
+            swagger_css_url="/docs-assets/swagger-ui.css",
+            swagger_favicon_url="/docs-assets/favicon.png",
+        )
 
     @app.get("/redoc", include_in_schema=False)
     def _redoc() -> RedirectResponse:  # ReDoc fetches its logo from cdn.redoc.ly: one page is enough

@@ -16,13 +16,28 @@
 
 Datetimes are timezone-aware UTC in Python on every backend.
 """
+
 from __future__ import annotations
 
 import datetime as dt
 from typing import Any
 
-from sqlalchemy import (JSON, Boolean, CheckConstraint, DateTime, Float, ForeignKey, Index, Integer,
-                        LargeBinary, MetaData, String, Text, TypeDecorator, UniqueConstraint)
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    CheckConstraint,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    LargeBinary,
+    MetaData,
+    String,
+    Text,
+    TypeDecorator,
+    UniqueConstraint,
+)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 from .states import GapRunStatus, StudyStatus
@@ -94,9 +109,11 @@ class Study(Base):
     finished_at: Mapped[dt.datetime | None]
 
     generations: Mapped[list["Generation"]] = relationship(
-        back_populates="study", cascade="all, delete-orphan", passive_deletes=True, order_by="Generation.generation")
+        back_populates="study", cascade="all, delete-orphan", passive_deletes=True, order_by="Generation.generation"
+    )
     pareto: Mapped[list["ParetoDesign"]] = relationship(
-        cascade="all, delete-orphan", passive_deletes=True, order_by="ParetoDesign.k")
+        cascade="all, delete-orphan", passive_deletes=True, order_by="ParetoDesign.k"
+    )
     checkpoint: Mapped["Checkpoint | None"] = relationship(cascade="all, delete-orphan", passive_deletes=True)
 
 

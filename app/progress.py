@@ -1,4 +1,5 @@
 """Terminal progress of a local study run, and its run directory (checkpoint, history, study)."""
+
 from __future__ import annotations
 
 import json
@@ -116,7 +117,7 @@ def study_differences(saved: dict, current: dict) -> list[str]:
             continue
         for sub in [*old, *(k for k in new if k not in old)]:
             a, b = old.get(sub, _MISSING), new.get(sub, _MISSING)
-            raised = ((key, sub) == EXTENSIBLE and isinstance(a, int) and isinstance(b, int) and b > a)
+            raised = (key, sub) == EXTENSIBLE and isinstance(a, int) and isinstance(b, int) and b > a
             if a != b and not raised:
                 out.append(_difference(f"{key}.{sub}", a, b))
     return out
@@ -139,9 +140,11 @@ class ProgressBar:
         done = int(self.WIDTH * r.generation / total)
         rate = r.n_systems / r.elapsed_s if r.elapsed_s > 0 else float("nan")
         eta = r.elapsed_s / r.generation * (total - r.generation)
-        line = (f"gen {r.generation:>3}/{total} [{'#' * done}{'.' * (self.WIDTH - done)}] "
-                f"{rate:9,.0f} eval/s  feasible {100 * r.feasible / r.population:5.1f}%  "
-                f"HV {r.hypervolume:.4f}  ETA {eta:5.1f} s")
+        line = (
+            f"gen {r.generation:>3}/{total} [{'#' * done}{'.' * (self.WIDTH - done)}] "
+            f"{rate:9,.0f} eval/s  feasible {100 * r.feasible / r.population:5.1f}%  "
+            f"HV {r.hypervolume:.4f}  ETA {eta:5.1f} s"
+        )
         sys.stderr.write(("\r" + line) if self.tty else line + "\n")
         sys.stderr.flush()
 

@@ -43,6 +43,7 @@ Workers: ``heartbeat_interval_s`` is how often a running study's heartbeat is wr
 a running study whose heartbeat is older than ``stale_timeout_s`` is requeued (its
 checkpoints kept) and resumes from its last checkpoint on the next worker.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -60,41 +61,51 @@ class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="MOUNTOPT_", extra="ignore")
 
     database_url: str | None = Field(
-        default=None, validation_alias=AliasChoices("DATABASE_URL", "MOUNTOPT_DATABASE_URL"),
-        description="SQLAlchemy URL; postgresql+psycopg://... selects PostgreSQL. Unset: SQLite at `db`.")
+        default=None,
+        validation_alias=AliasChoices("DATABASE_URL", "MOUNTOPT_DATABASE_URL"),
+        description="SQLAlchemy URL; postgresql+psycopg://... selects PostgreSQL. Unset: SQLite at `db`.",
+    )
     db: Path = Field(default=DEFAULT_DB, description="SQLite file of the embedded default")
     sqlite_busy_timeout_ms: int = Field(default=30_000, ge=0)
 
     max_body_bytes: int = Field(default=4 * 1024 * 1024, ge=1024)
-    max_study_evaluations: int = Field(default=2_000_000, ge=1,
-                                       description="limit of population × samples × generations")
+    max_study_evaluations: int = Field(
+        default=2_000_000, ge=1, description="limit of population × samples × generations"
+    )
     max_queued_per_owner: int = Field(default=20, ge=1)
     max_gap_runs_per_owner: int = Field(default=4, ge=1, description="model-gap runs queued or running per owner")
     max_page_size: int = Field(default=200, ge=1)
-    max_ride_steps: int = Field(default=10_000_000, ge=1000,
-                                description="integration time steps of one POST /api/ride scenario (all cases)")
-    submit_rate_limit: int = Field(default=30, ge=0,
-                                   description="submissions per token per submit_rate_window_s (0: unlimited)")
+    max_ride_steps: int = Field(
+        default=10_000_000, ge=1000, description="integration time steps of one POST /api/ride scenario (all cases)"
+    )
+    submit_rate_limit: int = Field(
+        default=30, ge=0, description="submissions per token per submit_rate_window_s (0: unlimited)"
+    )
     submit_rate_window_s: float = Field(default=60.0, gt=0)
 
     heartbeat_interval_s: float = Field(default=5.0, gt=0)
     stale_timeout_s: float = Field(default=60.0, gt=0)
     worker_poll_s: float = Field(default=1.0, gt=0, description="idle worker's wait between claims")
-    api_threads: int = Field(default=16, ge=1, le=1000,
-                             description="threads serving the API's blocking handlers (database reads)")
+    api_threads: int = Field(
+        default=16, ge=1, le=1000, description="threads serving the API's blocking handlers (database reads)"
+    )
     # The HTTP server (`mountopt serve`, uvicorn): docs/operations.md, "Server settings".
-    keep_alive_s: float = Field(default=5.0, gt=0, le=3600,
-                                description="an idle keep-alive connection is closed after this many seconds")
+    keep_alive_s: float = Field(
+        default=5.0, gt=0, le=3600, description="an idle keep-alive connection is closed after this many seconds"
+    )
     backlog: int = Field(default=2048, ge=1, le=65535, description="connections the kernel queues before accept")
-    max_connections: int | None = Field(default=None, ge=1,
-                                        description="connections and requests at once past which new ones get 503 "
-                                                    "(unset: no limit)")
-    body_timeout_s: float = Field(default=30.0, gt=0, le=3600,
-                                  description="the longest wait for the next part of a request body (408 past it)")
-    ride_workers: int = Field(default=1, ge=1, le=64,
-                              description="processes that run POST /api/ride scenarios (app/compute.py)")
-    max_pending_rides: int = Field(default=4, ge=1, le=1000,
-                                   description="rides running or waiting at once per API process (429 past it)")
+    max_connections: int | None = Field(
+        default=None, ge=1, description="connections and requests at once past which new ones get 503 (unset: no limit)"
+    )
+    body_timeout_s: float = Field(
+        default=30.0, gt=0, le=3600, description="the longest wait for the next part of a request body (408 past it)"
+    )
+    ride_workers: int = Field(
+        default=1, ge=1, le=64, description="processes that run POST /api/ride scenarios (app/compute.py)"
+    )
+    max_pending_rides: int = Field(
+        default=4, ge=1, le=1000, description="rides running or waiting at once per API process (429 past it)"
+    )
 
     # API tokens: off in the single-user embedded default.
     auth: bool = Field(default=False, description="require bearer API tokens")
@@ -102,11 +113,14 @@ class Settings(BaseSettings):
 
     # Cross-site guard (app/api/guard.py): comma-separated in the environment.
     allowed_hosts: Annotated[list[str], NoDecode] = Field(
-        default_factory=list, description="Host names answered besides the bound address, localhost, 127.0.0.1 "
-                                          "and [::1] (`*.example.org` matches subdomains, `*` any host)")
+        default_factory=list,
+        description="Host names answered besides the bound address, localhost, 127.0.0.1 "
+        "and [::1] (`*.example.org` matches subdomains, `*` any host)",
+    )
     allowed_origins: Annotated[list[str], NoDecode] = Field(
-        default_factory=list, description="origins (scheme://host[:port]) besides the server's own that may send "
-                                          "state-changing requests")
+        default_factory=list,
+        description="origins (scheme://host[:port]) besides the server's own that may send state-changing requests",
+    )
 
     examples_dir: DirectoryPath | None = Field(default=None, description="shipped examples (default: the package's)")
 
@@ -136,7 +150,7 @@ class Settings(BaseSettings):
             # Plain postgres URLs (as compose files write them) mean psycopg 3 here.
             for prefix in ("postgres://", "postgresql://"):
                 if url.startswith(prefix):
-                    return "postgresql+psycopg://" + url[len(prefix):]
+                    return "postgresql+psycopg://" + url[len(prefix) :]
             return url
         return f"sqlite:///{self.db}"
 
@@ -145,6 +159,7 @@ class Settings(BaseSettings):
             return self.examples_dir
         try:
             from solver.system_reference import EXAMPLES_DIR
+
             return Path(EXAMPLES_DIR)
         except Exception:  # pragma: no cover - solver missing
             return Path(__file__).resolve().parent.parent / "examples"

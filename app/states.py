@@ -7,6 +7,7 @@ Study: ``queued → running → succeeded | failed | cancelled``; a running stud
 stops sending heartbeats goes back to ``queued`` (the reaper), and a queued one may be
 cancelled at once. Model-gap run: ``queued → running → done | failed``, requeued the same way.
 """
+
 from __future__ import annotations
 
 from enum import StrEnum

@@ -74,6 +74,7 @@ JSON
     Non-finite floats (NaN, ±inf) are stored as null (:func:`json_safe`): PostgreSQL's JSON
     type has no NaN, and the API must send valid JSON.
 """
+
 from __future__ import annotations
 
 import datetime as dt
@@ -213,23 +214,40 @@ class Storage:
 
     # ------------------------------------------------------------------------- studies
 
-    def create_study(self, spec: dict[str, Any], *, name: str, owner: str, generations_total: int,
-                     max_queued: int | None = None) -> Study:
+    def create_study(
+        self, spec: dict[str, Any], *, name: str, owner: str, generations_total: int, max_queued: int | None = None
+    ) -> Study:
         """Insert a queued study; QuotaExceeded if ``owner`` already has ``max_queued`` queued."""
         with self.session() as s:
             if max_queued is not None:
                 self.lock_owner(s, owner)
-                queued = s.scalar(select(func.count()).select_from(Study)
-                                  .where(Study.owner == owner, Study.status == StudyStatus.QUEUED))
+                queued = s.scalar(
+                    select(func.count())
+                    .select_from(Study)
+                    .where(Study.owner == owner, Study.status == StudyStatus.QUEUED)
+                )
                 if queued >= max_queued:
-                    raise QuotaExceeded(f"owner {owner!r} already has {queued} queued studies "
-                                        f"(limit max_queued_per_owner = {max_queued})", max_queued)
-            study = Study(name=name[:200], owner=owner, spec=json_safe(spec), status=StudyStatus.QUEUED,
-                          generations_total=int(generations_total), progress=0.0, generations_done=0,
-                          n_evals=0, cancel_requested=False, attempts=0)
+                    raise QuotaExceeded(
+                        f"owner {owner!r} already has {queued} queued studies "
+                        f"(limit max_queued_per_owner = {max_queued})",
+                        max_queued,
+                    )
+            study = Study(
+                name=name[:200],
+                owner=owner,
+                spec=json_safe(spec),
+                status=StudyStatus.QUEUED,
+                generations_total=int(generations_total),
+                progress=0.0,
+                generations_done=0,
+                n_evals=0,
+                cancel_requested=False,
+                attempts=0,
+            )
             if self.sqlite:  # past every id ever given (BEGIN IMMEDIATE: no writer in between)
-                study.id = 1 + max(s.scalar(select(func.max(Study.id))) or 0,
-                                   s.scalar(select(func.max(DeletedStudy.id))) or 0)
+                study.id = 1 + max(
+                    s.scalar(select(func.max(Study.id))) or 0, s.scalar(select(func.max(DeletedStudy.id))) or 0
+                )
             s.add(study)
             s.flush()
             return study
@@ -242,8 +260,15 @@ class Storage:
                 raise _not_found(s, study_id, owner)
             return study
 
-    def list_studies(self, *, owner: str | None = None, status: str | None = None,
-                     limit: int = 50, offset: int = 0, with_spec: bool = True) -> tuple[list[Study], int]:
+    def list_studies(
+        self,
+        *,
+        owner: str | None = None,
+        status: str | None = None,
+        limit: int = 50,
+        offset: int = 0,
+        with_spec: bool = True,
+    ) -> tuple[list[Study], int]:
         """A page of studies, newest first, and the total count. ``with_spec=False`` leaves
         the spec out (the API's list: reading a row's ``spec`` then raises)."""
         with self.session(write=False) as s:
@@ -314,17 +339,26 @@ class Storage:
 
     def claim(self, worker_id: str) -> Claimed | None:
         """Atomically move the oldest queued study to running for ``worker_id`` (or None)."""
-        row = self.claim_oldest(Study, worker_id, (Study.id, Study.name, Study.spec, Study.attempts),
-                                 updated_at=utcnow())
+        row = self.claim_oldest(
+            Study, worker_id, (Study.id, Study.name, Study.spec, Study.attempts), updated_at=utcnow()
+        )
         return None if row is None else Claimed(id=row.id, name=row.name, spec=row.spec, attempts=row.attempts)
 
     def claim_oldest(self, model: Any, worker_id: str, returning: tuple[Any, ...], **extra: Any) -> Any:
         """queued -> running for the oldest queued row of ``model`` (studies, gap runs); the
         returned columns of that row, or None when nothing is queued."""
         now = utcnow()
-        values = dict(status=StudyStatus.RUNNING, worker_id=worker_id, heartbeat_at=now,
-                      started_at=func.coalesce(model.started_at, now), attempts=model.attempts + 1, **extra)
-        oldest = select(model.id).where(model.status == StudyStatus.QUEUED).order_by(model.created_at, model.id).limit(1)
+        values = dict(
+            status=StudyStatus.RUNNING,
+            worker_id=worker_id,
+            heartbeat_at=now,
+            started_at=func.coalesce(model.started_at, now),
+            attempts=model.attempts + 1,
+            **extra,
+        )
+        oldest = (
+            select(model.id).where(model.status == StudyStatus.QUEUED).order_by(model.created_at, model.id).limit(1)
+        )
         if not self._any(oldest):
             return None
         with self.session() as s:
@@ -335,8 +369,13 @@ class Storage:
                 target = s.scalar(oldest.with_for_update(skip_locked=True))
                 if target is None:
                     return None
-            return s.execute(update(model).where(model.id == target, model.status == StudyStatus.QUEUED).values(**values)
-                             .returning(*returning).execution_options(synchronize_session=False)).first()
+            return s.execute(
+                update(model)
+                .where(model.id == target, model.status == StudyStatus.QUEUED)
+                .values(**values)
+                .returning(*returning)
+                .execution_options(synchronize_session=False)
+            ).first()
 
     def _guarded(self, s: Session, study_id: int, worker_id: str, /, **values: Any) -> None:
         """UPDATE the running study owned by worker_id, or raise LostClaim."""
@@ -346,9 +385,12 @@ class Storage:
     @staticmethod
     def guarded_update(s: Session, model: Any, row_id: Any, worker_id: str, /, **values: Any) -> None:
         """UPDATE the running row of ``model`` that worker_id holds, or raise LostClaim."""
-        result = s.execute(update(model)
-                           .where(model.id == row_id, model.status == StudyStatus.RUNNING, model.worker_id == worker_id)
-                           .values(**values).execution_options(synchronize_session=False))
+        result = s.execute(
+            update(model)
+            .where(model.id == row_id, model.status == StudyStatus.RUNNING, model.worker_id == worker_id)
+            .values(**values)
+            .execution_options(synchronize_session=False)
+        )
         if result.rowcount != 1:
             raise LostClaim(f"{model.__tablename__} {row_id} is not running on worker {worker_id}")
 
@@ -362,8 +404,9 @@ class Storage:
         with self.session(write=False) as s:
             return bool(s.scalar(select(Study.cancel_requested).where(Study.id == study_id)))
 
-    def record_generation(self, study_id: int, worker_id: str, record: dict[str, Any],
-                          checkpoint: bytes | None) -> bool:
+    def record_generation(
+        self, study_id: int, worker_id: str, record: dict[str, Any], checkpoint: bytes | None
+    ) -> bool:
         """Store one generation, the progress and the checkpoint in one transaction.
 
         ``record`` is GenerationRecord.to_dict(). Returns cancel_requested. LostClaim if the
@@ -377,19 +420,34 @@ class Storage:
             study = s.scalar(select(Study).where(Study.id == study_id))
             s.execute(delete(Generation).where(Generation.study_id == study_id, Generation.generation >= gen))
             hv = record.get("hypervolume")
-            s.add(Generation(study_id=study_id, generation=gen, n_evals=int(record.get("n_evals") or 0),
-                             elapsed_s=float(record.get("elapsed_s") or 0.0),
-                             hypervolume=hv if isinstance(hv, (int, float)) and math.isfinite(hv) else None,
-                             feasible=int(record.get("feasible") or 0), record=json_safe(record), created_at=now))
+            s.add(
+                Generation(
+                    study_id=study_id,
+                    generation=gen,
+                    n_evals=int(record.get("n_evals") or 0),
+                    elapsed_s=float(record.get("elapsed_s") or 0.0),
+                    hypervolume=hv if isinstance(hv, (int, float)) and math.isfinite(hv) else None,
+                    feasible=int(record.get("feasible") or 0),
+                    record=json_safe(record),
+                    created_at=now,
+                )
+            )
             s.flush()
             done = int(s.scalar(select(func.count()).select_from(Generation).where(Generation.study_id == study_id)))
             total = max(1, study.generations_total)
             # A record's n_evals counts the run's evaluations so far (cumulative), and this
             # generation is now the newest one stored.
-            s.execute(update(Study).where(Study.id == study_id).values(
-                generations_done=done, progress=min(1.0, done / total), n_evals=int(record.get("n_evals") or 0),
-                hypervolume=hv if isinstance(hv, (int, float)) and math.isfinite(hv) else None)
-                .execution_options(synchronize_session=False))
+            s.execute(
+                update(Study)
+                .where(Study.id == study_id)
+                .values(
+                    generations_done=done,
+                    progress=min(1.0, done / total),
+                    n_evals=int(record.get("n_evals") or 0),
+                    hypervolume=hv if isinstance(hv, (int, float)) and math.isfinite(hv) else None,
+                )
+                .execution_options(synchronize_session=False)
+            )
             if checkpoint is not None:
                 existing = s.get(Checkpoint, study_id)
                 if existing is None:
@@ -407,13 +465,27 @@ class Storage:
         """running -> succeeded with the final front (ParetoDesign.to_dict() items)."""
         with self.session() as s:
             now = utcnow()
-            self._guarded(s, study_id, worker_id, status=StudyStatus.SUCCEEDED, progress=1.0, finished_at=now,
-                          heartbeat_at=now, error=None)
+            self._guarded(
+                s,
+                study_id,
+                worker_id,
+                status=StudyStatus.SUCCEEDED,
+                progress=1.0,
+                finished_at=now,
+                heartbeat_at=now,
+                error=None,
+            )
             s.execute(delete(ParetoDesign).where(ParetoDesign.study_id == study_id))
             for k, design in enumerate(pareto):
                 design = json_safe(dict(design))
-                s.add(ParetoDesign(study_id=study_id, k=int(design.get("index", k)),
-                                   feasible=bool(design.get("feasible", True)), design=design))
+                s.add(
+                    ParetoDesign(
+                        study_id=study_id,
+                        k=int(design.get("index", k)),
+                        feasible=bool(design.get("feasible", True)),
+                        design=design,
+                    )
+                )
 
     def fail(self, study_id: int, worker_id: str, error: str) -> None:
         """running -> failed with the error message."""
@@ -434,43 +506,62 @@ class Storage:
         """running -> queued for every study whose heartbeat is older than ``timeout_s``."""
         return self.requeue_stale_rows(Study, timeout_s, now, updated_at=utcnow())
 
-    def requeue_stale_rows(self, model: Any, timeout_s: float, now: dt.datetime | None, *,
-                           max_attempts: int | None = None, given_up: dict[str, Any] | None = None,
-                           **extra: Any) -> list[Any]:
+    def requeue_stale_rows(
+        self,
+        model: Any,
+        timeout_s: float,
+        now: dt.datetime | None,
+        *,
+        max_attempts: int | None = None,
+        given_up: dict[str, Any] | None = None,
+        **extra: Any,
+    ) -> list[Any]:
         """running -> queued (with ``extra``) for the rows of ``model`` whose heartbeat is older
         than ``timeout_s``; with ``max_attempts``, those that had that many attempts get the
         values ``given_up`` instead (in the same transaction). Returns the requeued ids."""
         now = now or utcnow()
         cutoff = now - dt.timedelta(seconds=timeout_s)
-        if not self._any(select(model.id).where(model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff).limit(1)):
+        if not self._any(
+            select(model.id).where(model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff).limit(1)
+        ):
             return []
         with self.session() as s:
             if max_attempts is not None:
-                s.execute(update(model).where(model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff,
-                                              model.attempts >= max_attempts)
-                          .values(worker_id=None, **(given_up or {})).execution_options(synchronize_session=False))
+                s.execute(
+                    update(model)
+                    .where(
+                        model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff, model.attempts >= max_attempts
+                    )
+                    .values(worker_id=None, **(given_up or {}))
+                    .execution_options(synchronize_session=False)
+                )
             stale = select(model.id).where(model.status == StudyStatus.RUNNING, model.heartbeat_at < cutoff)
             if not self.sqlite:
                 stale = stale.with_for_update(skip_locked=True)
             ids = list(s.scalars(stale))
             if ids:
-                s.execute(update(model).where(model.id.in_(ids), model.status == StudyStatus.RUNNING)
-                          .values(status=StudyStatus.QUEUED, worker_id=None, **extra)
-                          .execution_options(synchronize_session=False))
+                s.execute(
+                    update(model)
+                    .where(model.id.in_(ids), model.status == StudyStatus.RUNNING)
+                    .values(status=StudyStatus.QUEUED, worker_id=None, **extra)
+                    .execution_options(synchronize_session=False)
+                )
             return ids
 
     # ------------------------------------------------------------------------- results
 
     def generations(self, study_id: int) -> list[Generation]:
         with self.session(write=False) as s:
-            return list(s.scalars(select(Generation).where(Generation.study_id == study_id)
-                                  .order_by(Generation.generation)))
+            return list(
+                s.scalars(select(Generation).where(Generation.study_id == study_id).order_by(Generation.generation))
+            )
 
     def generation(self, study_id: int, generation: int) -> Generation:
         """One stored generation (with its record); NotFound if it is not stored."""
         with self.session(write=False) as s:
-            row = s.scalar(select(Generation).where(Generation.study_id == study_id,
-                                                    Generation.generation == generation))
+            row = s.scalar(
+                select(Generation).where(Generation.study_id == study_id, Generation.generation == generation)
+            )
             if row is None:
                 raise NotFound(f"study {study_id} has no stored generation {generation}")
             return row
@@ -478,11 +569,16 @@ class Storage:
     def latest_generation(self, study_id: int) -> Generation | None:
         """The newest stored generation (with its record), or None."""
         with self.session(write=False) as s:
-            return s.scalar(select(Generation).where(Generation.study_id == study_id)
-                            .order_by(Generation.generation.desc()).limit(1))
+            return s.scalar(
+                select(Generation)
+                .where(Generation.study_id == study_id)
+                .order_by(Generation.generation.desc())
+                .limit(1)
+            )
 
-    def iter_generations(self, study_id: int, *, offset: int = 0, limit: int | None = None,
-                         batch: int = 20) -> Iterator[Generation]:
+    def iter_generations(
+        self, study_id: int, *, offset: int = 0, limit: int | None = None, batch: int = 20
+    ) -> Iterator[Generation]:
         """The stored generations in order, read ``batch`` at a time, each batch in its own
         short transaction (for streaming: no session is held between batches)."""
         after, skipped, sent = None, 0, 0
@@ -526,9 +622,18 @@ class Storage:
     def generation_summaries(self, study_id: int) -> list[dict[str, Any]]:
         """generation, hypervolume, feasible, n_evals, elapsed_s, created_at (no populations)."""
         with self.session(write=False) as s:
-            rows = s.execute(select(Generation.generation, Generation.hypervolume, Generation.feasible,
-                                    Generation.n_evals, Generation.elapsed_s, Generation.created_at)
-                             .where(Generation.study_id == study_id).order_by(Generation.generation))
+            rows = s.execute(
+                select(
+                    Generation.generation,
+                    Generation.hypervolume,
+                    Generation.feasible,
+                    Generation.n_evals,
+                    Generation.elapsed_s,
+                    Generation.created_at,
+                )
+                .where(Generation.study_id == study_id)
+                .order_by(Generation.generation)
+            )
             return [dict(r._mapping) for r in rows]
 
     def pareto(self, study_id: int, *, limit: int | None = None, offset: int = 0) -> list[ParetoDesign]:
@@ -594,8 +699,12 @@ class Storage:
         if row.last_used_at is None or (now - row.last_used_at).total_seconds() > TOKEN_TOUCH_S:
             try:
                 with self.session() as s:
-                    s.execute(update(ApiToken).where(ApiToken.id == row.id).values(last_used_at=now)
-                              .execution_options(synchronize_session=False))
+                    s.execute(
+                        update(ApiToken)
+                        .where(ApiToken.id == row.id)
+                        .values(last_used_at=now)
+                        .execution_options(synchronize_session=False)
+                    )
                 row.last_used_at = now
             except OperationalError:  # a busy database must not refuse a valid token
                 pass

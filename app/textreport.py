@@ -1,4 +1,5 @@
 """The readable report of ``mountopt evaluate``: what a mount engineer looks at first."""
+
 from __future__ import annotations
 
 from typing import Any
@@ -36,14 +37,19 @@ def evaluation_text(name: str, summary: dict[str, Any], crank_axis: list[float])
     out.append("")
     tra = summary["tra"]
     d = tra["direction"]
-    out.append(f"Torque roll axis: direction [{d[0]:+.4f}, {d[1]:+.4f}, {d[2]:+.4f}], "
-               f"{tra['angle_to_crank_deg']:.1f}° from the crank axis {crank_axis}")
+    out.append(
+        f"Torque roll axis: direction [{d[0]:+.4f}, {d[1]:+.4f}, {d[2]:+.4f}], "
+        f"{tra['angle_to_crank_deg']:.1f}° from the crank axis {crank_axis}"
+    )
     out.append(f"  decoupling index {tra['index']:.4f} (0 = the TRA is a mode at f_TRA)")
     out.append("")
     out.append("Load cases (powertrain at its CG). Mount deflections in local axes u/v/w; a torque rod is")
     out.append("  stiff only along its axis: its row gives the axial deflection alone (– = no rod deflection)")
-    names = {m: f"{m} (rod)" if kinds.get(m) == "rod" else m for case in summary["load_cases"].values()
-             for m in case["mount_deflection_m"]}
+    names = {
+        m: f"{m} (rod)" if kinds.get(m) == "rod" else m
+        for case in summary["load_cases"].values()
+        for m in case["mount_deflection_m"]
+    }
     width = max([len("deflection [mm]"), *map(len, names.values())])
     for case, res in summary["load_cases"].items():
         t = 1e3 * np.array(res["translation_m"], dtype=float)
@@ -62,17 +68,23 @@ def evaluation_text(name: str, summary: dict[str, Any], crank_axis: list[float])
             else:
                 cols, tag = "  ".join(_mm(v) for v in defl), ("   global x/y/z" if kind == "path" else "")
             out.append(f"    {names[mount]:<{width}}  {cols}{tag}")
-    out.append(f"  max mount deflection {1e3 * summary['max_mount_deflection_m']:.2f} mm (rods: axial), "
-               f"max rotation {summary['max_rotation_deg']:.2f}°")
+    out.append(
+        f"  max mount deflection {1e3 * summary['max_mount_deflection_m']:.2f} mm (rods: axial), "
+        f"max rotation {summary['max_rotation_deg']:.2f}°"
+    )
     out.append("")
     idle = summary["idle"]
     resp = summary["response"]
     out.append(f"Idle response at {idle['rpm']:.0f} rpm (order 2, {2 * idle['rpm'] / 60:.1f} Hz)")
     for point, res in resp["points"].items():
         db = res["accel_db"]
-        out.append(f"  {point:<10} ({res['body']}) accel dB re 1 m/s²:  x {db['x']:6.1f}  y {db['y']:6.1f}  z {db['z']:6.1f}")
+        out.append(
+            f"  {point:<10} ({res['body']}) accel dB re 1 m/s²:  x {db['x']:6.1f}  y {db['y']:6.1f}  z {db['z']:6.1f}"
+        )
     sweep = resp["sweep"]
     peak = int(np.argmax(sweep["chassis_ke"]))
-    out.append(f"  chassis kinetic energy RMS over {sweep['rpm'][0]:.0f}-{sweep['rpm'][-1]:.0f} rpm: "
-               f"{resp['chassis_ke_rms']:.4g} J (peak {sweep['chassis_ke'][peak]:.4g} J at {sweep['rpm'][peak]:.0f} rpm)")
+    out.append(
+        f"  chassis kinetic energy RMS over {sweep['rpm'][0]:.0f}-{sweep['rpm'][-1]:.0f} rpm: "
+        f"{resp['chassis_ke_rms']:.4g} J (peak {sweep['chassis_ke'][peak]:.4g} J at {sweep['rpm'][peak]:.0f} rpm)"
+    )
     return "\n".join(out) + "\n"

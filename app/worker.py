@@ -47,6 +47,7 @@ kernel thread.
 The solver functions are looked up lazily (``solver.study.load_study`` and
 ``solver.runner.run_study``); tests may pass stand-ins with the same signatures.
 """
+
 from __future__ import annotations
 
 import logging
@@ -91,8 +92,12 @@ def retrying(fn: Callable[..., Any], *args: Any, budget_s: float = DB_RETRY_S, w
         except Exception as exc:  # noqa: BLE001
             if not _transient(exc) or time.monotonic() + delay > deadline:
                 raise
-            log.warning("%s: database unavailable (%s); retrying in %.2g s", what or getattr(fn, "__name__", "store"),
-                        type(exc).__name__, delay)
+            log.warning(
+                "%s: database unavailable (%s); retrying in %.2g s",
+                what or getattr(fn, "__name__", "store"),
+                type(exc).__name__,
+                delay,
+            )
             time.sleep(delay)
             delay = min(8.0, delay * 2)
 
@@ -194,9 +199,16 @@ def _default_gap(measurement: dict[str, Any], progress: Callable[[str], None]) -
 class Worker:
     """One worker; run several (threads or processes) on one store to scale."""
 
-    def __init__(self, storage: Storage, settings: Settings, *, worker_id: str | None = None,
-                 load: Callable[[dict[str, Any]], Any] | None = None, run: Callable[..., Any] | None = None,
-                 gap: Callable[[dict[str, Any], Callable[[str], None]], dict[str, Any]] | None = None):
+    def __init__(
+        self,
+        storage: Storage,
+        settings: Settings,
+        *,
+        worker_id: str | None = None,
+        load: Callable[[dict[str, Any]], Any] | None = None,
+        run: Callable[..., Any] | None = None,
+        gap: Callable[[dict[str, Any], Callable[[str], None]], dict[str, Any]] | None = None,
+    ):
         self.storage = storage
         self.gap_runs = GapRunStore(storage)
         self.gap = gap or _default_gap
@@ -219,8 +231,12 @@ class Worker:
                 ran = self.run_once()
             except Exception as exc:  # noqa: BLE001 - a database outage must not end the worker
                 if _transient(exc):
-                    log.warning("worker %s: database unavailable (%s); retrying in %.2g s", self.worker_id,
-                                type(exc).__name__, backoff)
+                    log.warning(
+                        "worker %s: database unavailable (%s); retrying in %.2g s",
+                        self.worker_id,
+                        type(exc).__name__,
+                        backoff,
+                    )
                 else:
                     log.exception("worker %s: store error; retrying in %.2g s", self.worker_id, backoff)
                 self.stop_event.wait(backoff)
@@ -285,8 +301,14 @@ class Worker:
 
         def on_generation(record, checkpoint: bytes) -> None:  # noqa: ANN001
             data = record.to_dict() if hasattr(record, "to_dict") else dict(record)
-            cancel = retrying(self.storage.record_generation, sid, wid, data, checkpoint,
-                              what=f"study {sid}: storing generation {data.get('generation')}")
+            cancel = retrying(
+                self.storage.record_generation,
+                sid,
+                wid,
+                data,
+                checkpoint,
+                what=f"study {sid}: storing generation {data.get('generation')}",
+            )
             stage[0] = f"evaluating generation {int(data.get('generation', -1)) + 1}"
             if cancel:
                 beat.cancel.set()
@@ -295,8 +317,9 @@ class Worker:
             study = self.load(claimed.spec)
             ck = retrying(self.storage.latest_checkpoint, sid, what=f"study {sid}: reading the checkpoint")
             stage[0] = f"evaluating generation {0 if ck is None else ck.generation + 1}"
-            result = self.run(study, checkpoint=None if ck is None else ck.data,
-                              on_generation=on_generation, should_stop=should_stop)
+            result = self.run(
+                study, checkpoint=None if ck is None else ck.data, on_generation=on_generation, should_stop=should_stop
+            )
             if beat.lost.is_set():
                 raise LostClaim(f"study {sid} was taken away from {wid}")
             if result is None:
@@ -312,8 +335,9 @@ class Worker:
             retrying(self.storage.finish, sid, wid, pareto, what=f"study {sid}: storing the front")
             return RunOutcome.SUCCEEDED
 
-        return self._settle(f"study {sid}", beat, body, lambda: stage[0],
-                            lambda message: self.storage.fail(sid, wid, message))
+        return self._settle(
+            f"study {sid}", beat, body, lambda: stage[0], lambda message: self.storage.fail(sid, wid, message)
+        )
 
     # ----------------------------------------------------------------- one model-gap run
 
@@ -353,11 +377,22 @@ class Worker:
             retrying(self.gap_runs.finish, rid, wid, report, what=f"model-gap run {rid}: storing the report")
             return RunOutcome.DONE
 
-        return self._settle(f"model-gap run {rid}", beat, body, lambda: "the run failed",
-                            lambda message: self.gap_runs.fail(rid, wid, message))
+        return self._settle(
+            f"model-gap run {rid}",
+            beat,
+            body,
+            lambda: "the run failed",
+            lambda message: self.gap_runs.fail(rid, wid, message),
+        )
 
-    def _settle(self, what: str, beat: _Heartbeat, body: Callable[[], RunOutcome], stage: Callable[[], str],
-                fail: Callable[[str], None]) -> RunOutcome:
+    def _settle(
+        self,
+        what: str,
+        beat: _Heartbeat,
+        body: Callable[[], RunOutcome],
+        stage: Callable[[], str],
+        fail: Callable[[str], None],
+    ) -> RunOutcome:
         """``body()``'s outcome; on a lost claim "lost" (nothing written); on any other
         exception the failure stored through ``fail("<stage>: <error>")``. Stops the heartbeat."""
         try:

@@ -6,6 +6,7 @@ issue's speed case), ``--repeat`` times each, on one thread as the workflow runs
 Markdown table: verdict, searches, median/min/max seconds, and the median share of the time
 spent screening and refining candidates. Usage: ``python bench/gap.py [--repeat 3]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -39,6 +40,7 @@ class StageClock:
                 return method(problem, *args, **kwargs)
             finally:
                 self.seconds[stage] += time.perf_counter() - t0
+
         return wrapper
 
     def reset(self):
@@ -49,8 +51,14 @@ class StageClock:
 def measurements() -> list[tuple[str, object]]:
     out = [(p.name, load_measurement_file(p)) for p in sorted((ROOT / "examples").glob("measurement-*.json"))]
     system = json.loads((ROOT / "examples" / "fwd-diesel-i4.json").read_text())
-    twelve = synthesize(system, {"type": "bracket_compliance", "mount": "LHM", "stiffness": 8.0e5}, noise=0.02, seed=7,
-                        compact=True, name="12 channels, hidden bracket")
+    twelve = synthesize(
+        system,
+        {"type": "bracket_compliance", "mount": "LHM", "stiffness": 8.0e5},
+        noise=0.02,
+        seed=7,
+        compact=True,
+        name="12 channels, hidden bracket",
+    )
     out.append(("synthetic 12 ch, bracket LHM", parse_measurement(twelve, base_dir=ROOT / "examples")))
     return out
 
@@ -60,8 +68,10 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     clock = StageClock()
-    print(f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-          f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} -->")
+    print(
+        f"<!-- {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
+        f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} -->"
+    )
     print("| measurement | channels × rpm | verdict | searches | median s | min–max s | screening | refining |")
     print("|---|---|---|---|---|---|---|---|")
     for name, measurement in measurements():
@@ -72,10 +82,12 @@ def main() -> None:
             report = run_gap(measurement)
             times.append(time.perf_counter() - t0)
             shares.append({k: v / times[-1] for k, v in clock.seconds.items()})
-        print(f"| {name} | {report['n_channels']} × {report['n_rpm']} | {report['verdict']} | {len(report['steps'])} | "
-              f"{statistics.median(times):.2f} | {min(times):.2f}–{max(times):.2f} | "
-              f"{statistics.median(s['screen'] for s in shares):.0%} | {statistics.median(s['refine'] for s in shares):.0%} |",
-              flush=True)
+        print(
+            f"| {name} | {report['n_channels']} × {report['n_rpm']} | {report['verdict']} | {len(report['steps'])} | "
+            f"{statistics.median(times):.2f} | {min(times):.2f}–{max(times):.2f} | "
+            f"{statistics.median(s['screen'] for s in shares):.0%} | {statistics.median(s['refine'] for s in shares):.0%} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ Analysis*, 1988, sec. 7.3); then, for each
 refine from the true parameters, with k_x's error. Usage:
 ``python bench/gap_extra_path.py [--seeds 2000-2011] [--magnitude small] [--noise 0.03]``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -68,8 +69,11 @@ def main(argv=None) -> int:
     ap.add_argument("--noise", type=float, choices=(0.01, 0.03), default=0.03)
     ap.add_argument("--seeds", default="2000-2011", help="a range a-b, or none")
     args = ap.parse_args(argv)
-    case = next(c for c in cases(range(0)) if c["truth"] == "extra_path" and c["magnitude"] == args.magnitude
-                and c["noise"] == args.noise)
+    case = next(
+        c
+        for c in cases(range(0))
+        if c["truth"] == "extra_path" and c["magnitude"] == args.magnitude and c["noise"] == args.noise
+    )
     prob, truth = problem(case)
     names = [q.name for q in prob.cands[0].params]
     _, jac = prob.value_and_jacobian(truth[None])
@@ -78,8 +82,10 @@ def main(argv=None) -> int:
     kx = truth[3]
     print(f"extra_path {args.magnitude}, noise {args.noise:g}, seed {case['seed']} (the matrix case)")
     print("1-sigma at the truth:", ", ".join(f"{n} {s:.3g}" for n, s in zip(names, full)))
-    print(f"k_x: {full[3] / kx:.1%} with the position fitted, {known[0] / kx:.1%} with it known; "
-          "its correlations:", ", ".join(f"{n} {c:+.2f}" for n, c in zip(names, corr[3])))
+    print(
+        f"k_x: {full[3] / kx:.1%} with the position fitted, {known[0] / kx:.1%} with it known; its correlations:",
+        ", ".join(f"{n} {c:+.2f}" for n, c in zip(names, corr[3])),
+    )
     # off the loss angle's bound (0) so that the central differences stay inside it
     inside = truth + np.array([0, 0, 0, 0, 0, 0, 0.5]) * (truth[6] < 0.5)
     bias = box_bias(prob, inside, np.maximum(np.abs(inside), [0.1, 0.1, 0.1, 1e3, 1e3, 1e3, 1.0]))
@@ -95,10 +101,15 @@ def main(argv=None) -> int:
         from_truth = prob.refine(truth)
         r = prob.residuals(truth[None])[0]
         errors.append(fit[0][3] / kx - 1)
-        print(f"seed {seed}: k_x {fit[0][3]:.0f} ({errors[-1]:+.1%}, reported 1-sigma {np.sqrt(fit[2][3, 3]) / kx:.1%}); "
-              f"chi2 {fit[1]:.2f}, from the truth {from_truth[1]:.2f}, at the truth {r @ r:.2f}", flush=True)
-    print(f"{len(errors)} seeds: mean {statistics.mean(errors):+.1%}, standard deviation "
-          f"{statistics.stdev(errors):.1%}, outside 10 %: {sum(abs(e) > 0.10 for e in errors)}")
+        print(
+            f"seed {seed}: k_x {fit[0][3]:.0f} ({errors[-1]:+.1%}, reported 1-sigma {np.sqrt(fit[2][3, 3]) / kx:.1%}); "
+            f"chi2 {fit[1]:.2f}, from the truth {from_truth[1]:.2f}, at the truth {r @ r:.2f}",
+            flush=True,
+        )
+    print(
+        f"{len(errors)} seeds: mean {statistics.mean(errors):+.1%}, standard deviation "
+        f"{statistics.stdev(errors):.1%}, outside 10 %: {sum(abs(e) > 0.10 for e in errors)}"
+    )
     return 0
 
 

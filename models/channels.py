@@ -4,6 +4,7 @@ The model-gap workflow compares these with measured channels. A channel is an
 acceleration at a named point, or at a mount's elastic centre on one body, along a global
 direction; or the force of one mount along one local axis.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -50,8 +51,9 @@ def simulate_channels(batch: SystemBatch, channels: list[ChannelSpec], rpm: np.n
     return channels_from_response(batch, channels, rpm, x, tangent)
 
 
-def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm: np.ndarray,
-                           x: np.ndarray, tangent: np.ndarray) -> np.ndarray:
+def channels_from_response(
+    batch: SystemBatch, channels: list[ChannelSpec], rpm: np.ndarray, x: np.ndarray, tangent: np.ndarray
+) -> np.ndarray:
     """Channel phasors (N, C, W) from displacement phasors x (N, W, n'), of which the first
     12 + B coordinates are the model's (any further ones, of a richer model, are ignored)."""
     omega = ORDER * engine_speed_rad(np.asarray(rpm, dtype=float))  # (W,)
@@ -90,7 +92,9 @@ def channels_from_response(batch: SystemBatch, channels: list[ChannelSpec], rpm:
 
     for c, ch in enumerate(channels):  # loop over channels, vectorised over N and W
         if ch.quantity == "acceleration":
-            assert ch.body is not None and ch.location is not None and ch.direction is not None  # ChannelSpec's contract
+            assert (
+                ch.body is not None and ch.location is not None and ch.direction is not None
+            )  # ChannelSpec's contract
             out[:, c] = -(omega**2) * displacement(ch.body, ch.location)[..., DIRECTIONS[ch.direction]]
         else:
             t = mount_terms()

@@ -2,6 +2,7 @@
 
 Field-level checks live in :mod:`models.system` and the modules it builds on; these run on a parsed system.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -25,16 +26,23 @@ def physical_errors(spec: SystemSpec) -> list[str]:
     try:
         modes = generalized_modes(linear_carrying_stiffness(batch), batch.mp)
     except np.linalg.LinAlgError as exc:  # numbers the field checks let through but no solver can use
-        return [f"mounts: the system's stiffness and mass matrices cannot be solved ({exc}): check the "
-                "positions, stiffnesses and inertias for extreme values"]
+        return [
+            f"mounts: the system's stiffness and mass matrices cannot be solved ({exc}): check the "
+            "positions, stiffnesses and inertias for extreme values"
+        ]
     eig = (2 * np.pi * modes.frequencies_hz[0]) ** 2
     if eig[0] <= SINGULAR_RATIO * eig[-1]:
         free = DOF_NAMES[int(np.argmax(np.abs(modes.energy_fraction[0, :, 0])))]
-        return [f"mounts: the mounts cannot carry the powertrain: their stiffness matrix is "
-                f"singular (no stiffness against motion in {free})"]
+        return [
+            f"mounts: the mounts cannot carry the powertrain: their stiffness matrix is "
+            f"singular (no stiffness against motion in {free})"
+        ]
     cases = load_case_points(batch)
-    return [f"load_cases[{i}]: static working point of {name!r} did not converge"
-            for i, name in enumerate(batch.names.load_cases) if not cases.converged[0, i]]
+    return [
+        f"load_cases[{i}]: static working point of {name!r} did not converge"
+        for i, name in enumerate(batch.names.load_cases)
+        if not cases.converged[0, i]
+    ]
 
 
 def parse_and_check(data: Any) -> SystemSpec:

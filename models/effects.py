@@ -17,6 +17,7 @@ Notes
   working point), or with ``static`` the force law's k0 and fmax, so that the working point
   is solved anew; ``damping`` adds to the loss angle or makes the loss viscous.
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -26,7 +27,18 @@ import numpy as np
 
 from .batch import SystemBatch, mount_rotation
 from .rigid import point_map, skew
-from .effect_specs import BodyMode, BracketCompliance, Damping, Excitation, ExtraPath, FrequencyStiffening, HydraulicMount, MountStiffnessScale, MountTarget, PowertrainInertia
+from .effect_specs import (
+    BodyMode,
+    BracketCompliance,
+    Damping,
+    Excitation,
+    ExtraPath,
+    FrequencyStiffening,
+    HydraulicMount,
+    MountStiffnessScale,
+    MountTarget,
+    PowertrainInertia,
+)
 from .mount_specs import AXES_OF, LOCAL_AXES
 
 
@@ -41,9 +53,35 @@ def apply_effects(batch: SystemBatch, effects, column: Callable[[str], np.ndarra
     """Return ``batch`` with ``effects`` applied; ``column(key)`` gives the effect parameters
     as (N,) or (N, 3) arrays (keys ``effect{i}.{field}``)."""
     names = list(batch.names.mounts)
-    arrays = {k: getattr(batch, k).copy() for k in (
-        "k0", "fmax", "beta", "eta", "stiff_exponent", "stiff_ref_hz", "zener_strength", "zener_hz", "zener_order", "zener_complex", "viscous_ref_hz", "hyd_mass", "hyd_damping",
-        "hyd_chamber", "hyd_lower", "bracket_k", "bracket_mass", "bracket_mass_axes", "sensors_on_bracket", "freq_axes", "gas_torque", "gas_phase", "extra_force", "mp")}
+    arrays = {
+        k: getattr(batch, k).copy()
+        for k in (
+            "k0",
+            "fmax",
+            "beta",
+            "eta",
+            "stiff_exponent",
+            "stiff_ref_hz",
+            "zener_strength",
+            "zener_hz",
+            "zener_order",
+            "zener_complex",
+            "viscous_ref_hz",
+            "hyd_mass",
+            "hyd_damping",
+            "hyd_chamber",
+            "hyd_lower",
+            "bracket_k",
+            "bracket_mass",
+            "bracket_mass_axes",
+            "sensors_on_bracket",
+            "freq_axes",
+            "gas_torque",
+            "gas_phase",
+            "extra_force",
+            "mp",
+        )
+    }
     modes: list[tuple] = []
     paths: list[tuple[int, ExtraPath]] = []
     for i, effect in enumerate(effects):
@@ -94,8 +132,9 @@ def _apply_to_mount(batch: SystemBatch, arrays: dict, effect, j: int, col) -> No
     elif isinstance(effect, HydraulicMount):
         arrays["hyd_mass"][:, j, ax] = col("fluid_mass")[:, None]
         arrays["hyd_damping"][:, j, ax] = col("track_damping")[:, None]
-        arrays["hyd_chamber"][:, j, ax] = (col("chamber_stiffness")
-                                           * (1 + 1j * np.tan(np.radians(col("chamber_loss_angle_deg")))))[:, None]
+        arrays["hyd_chamber"][:, j, ax] = (
+            col("chamber_stiffness") * (1 + 1j * np.tan(np.radians(col("chamber_loss_angle_deg"))))
+        )[:, None]
         arrays["hyd_lower"][:, j, ax] = col("lower_chamber_stiffness")[:, None]
         arrays["freq_axes"][j, ax] = True
     elif isinstance(effect, BracketCompliance):
@@ -111,8 +150,9 @@ def _apply_to_mount(batch: SystemBatch, arrays: dict, effect, j: int, col) -> No
 def _apply_body_or_excitation(batch, arrays, effect, col) -> None:
     if isinstance(effect, PowertrainInertia):
         mass = batch.mp[:, 0, 0] * col("mass_scale")
-        inertia = corrected_inertia(batch.mp[:, 3:, 3:], col("second_moment_scales"), col("principal_axes_rotation_deg"),
-                                    col("inertia_scale"))
+        inertia = corrected_inertia(
+            batch.mp[:, 3:, 3:], col("second_moment_scales"), col("principal_axes_rotation_deg"), col("inertia_scale")
+        )
         t = point_map(col("cg_offset"))
         mp = mass[:, None, None] * np.einsum("nki,nkj->nij", t, t)
         mp[:, 3:, 3:] += inertia
@@ -123,7 +163,9 @@ def _apply_body_or_excitation(batch, arrays, effect, col) -> None:
         arrays["extra_force"] = arrays["extra_force"] + col("extra_force_ratio")
 
 
-def corrected_inertia(inertia: np.ndarray, scales: np.ndarray, rotation_deg: np.ndarray, factor: np.ndarray) -> np.ndarray:
+def corrected_inertia(
+    inertia: np.ndarray, scales: np.ndarray, rotation_deg: np.ndarray, factor: np.ndarray
+) -> np.ndarray:
     """The powertrain_inertia correction of tensors (N, 3, 3): principal second moments
     scaled (``scales`` (N, 3)), then turned by the rotation vector ``rotation_deg`` (N, 3),
     then scaled as a whole by ``factor`` (N,)."""
@@ -165,26 +207,46 @@ def _append_paths(batch: SystemBatch, paths, column) -> SystemBatch:
     loss = np.stack([column(f"effect{i}.loss_angle_deg") for i, _ in paths], axis=1)
     e = len(paths)
     ones = np.ones((n, e, 3))
-    rot = mount_rotation(np.broadcast_to([1.0, 0.0, 0.0], (n, e, 3)), np.broadcast_to([0.0, 0.0, 1.0], (n, e, 3)),
-                         np.zeros(e, dtype=bool))
+    rot = mount_rotation(
+        np.broadcast_to([1.0, 0.0, 0.0], (n, e, 3)),
+        np.broadcast_to([0.0, 0.0, 1.0], (n, e, 3)),
+        np.zeros(e, dtype=bool),
+    )
     cat = lambda a, b: np.concatenate([a, b], axis=1)
     zeros = np.zeros((n, e, 3))
     names = replace(batch.names, mounts=batch.names.mounts + tuple(f"path:{p.name}" for _, p in paths))
     return replace(
-        batch, names=names, mount_pos=cat(batch.mount_pos, pos), mount_rot=cat(batch.mount_rot, rot),
+        batch,
+        names=names,
+        mount_pos=cat(batch.mount_pos, pos),
+        mount_rot=cat(batch.mount_rot, rot),
         is_rod=np.concatenate([batch.is_rod, np.zeros(e, dtype=bool)]),
-        k0=cat(batch.k0, k), lmax=cat(batch.lmax, ones), fmax=cat(batch.fmax, k), n_exp=cat(batch.n_exp, ones),
-        beta=cat(batch.beta, ones), eta=cat(batch.eta, np.repeat(np.tan(np.radians(loss))[..., None], 3, axis=-1)),
-        stiff_exponent=cat(batch.stiff_exponent, zeros), stiff_ref_hz=cat(batch.stiff_ref_hz, ones),
-        zener_strength=cat(batch.zener_strength, zeros), zener_hz=cat(batch.zener_hz, ones),
-        zener_order=cat(batch.zener_order, ones), zener_complex=np.concatenate([batch.zener_complex, np.zeros((e, 3), bool)]),
-        viscous_ref_hz=cat(batch.viscous_ref_hz, zeros), hyd_mass=cat(batch.hyd_mass, zeros),
-        hyd_damping=cat(batch.hyd_damping, zeros), hyd_chamber=cat(batch.hyd_chamber, zeros + 0j), hyd_lower=cat(batch.hyd_lower, zeros),
-        bracket_k=cat(batch.bracket_k, zeros + 0j), bracket_mass=cat(batch.bracket_mass, zeros),
+        k0=cat(batch.k0, k),
+        lmax=cat(batch.lmax, ones),
+        fmax=cat(batch.fmax, k),
+        n_exp=cat(batch.n_exp, ones),
+        beta=cat(batch.beta, ones),
+        eta=cat(batch.eta, np.repeat(np.tan(np.radians(loss))[..., None], 3, axis=-1)),
+        stiff_exponent=cat(batch.stiff_exponent, zeros),
+        stiff_ref_hz=cat(batch.stiff_ref_hz, ones),
+        zener_strength=cat(batch.zener_strength, zeros),
+        zener_hz=cat(batch.zener_hz, ones),
+        zener_order=cat(batch.zener_order, ones),
+        zener_complex=np.concatenate([batch.zener_complex, np.zeros((e, 3), bool)]),
+        viscous_ref_hz=cat(batch.viscous_ref_hz, zeros),
+        hyd_mass=cat(batch.hyd_mass, zeros),
+        hyd_damping=cat(batch.hyd_damping, zeros),
+        hyd_chamber=cat(batch.hyd_chamber, zeros + 0j),
+        hyd_lower=cat(batch.hyd_lower, zeros),
+        bracket_k=cat(batch.bracket_k, zeros + 0j),
+        bracket_mass=cat(batch.bracket_mass, zeros),
         bracket_mass_axes=np.concatenate([batch.bracket_mass_axes, np.zeros((e, 3), bool)]),
-        sensors_on_bracket=np.concatenate([batch.sensors_on_bracket, np.zeros(e, dtype=bool)]), freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),
+        sensors_on_bracket=np.concatenate([batch.sensors_on_bracket, np.zeros(e, dtype=bool)]),
+        freq_axes=np.concatenate([batch.freq_axes, np.zeros((e, 3), bool)]),
         is_mount=np.concatenate([batch.is_mount, np.zeros(e, dtype=bool)]),
-        mode_mount_phi=np.concatenate([batch.mode_mount_phi, np.zeros(batch.mode_mount_phi.shape[:2] + (e, 3))], axis=2),
+        mode_mount_phi=np.concatenate(
+            [batch.mode_mount_phi, np.zeros(batch.mode_mount_phi.shape[:2] + (e, 3))], axis=2
+        ),
         curve_form_k=np.concatenate([batch.curve_form_k, np.zeros((e, 3), int)]),
         curve_form_c=np.concatenate([batch.curve_form_c, np.zeros((e, 3), int)]),
         curve_k=cat(batch.curve_k, np.zeros((n, e, 3, batch.curve_k.shape[-1]))),
@@ -210,5 +272,12 @@ def _add_body_modes(batch: SystemBatch, modes, column) -> SystemBatch:
             if name in corners:
                 corner_phi[:, b, corners.index(name)] = shape
     names = replace(batch.names, body_modes=tuple(f"body_mode[{i}]" for i, _ in modes))
-    return replace(batch, names=names, mode_freq=freq, mode_zeta=zeta, mode_mount_phi=mount_phi, mode_point_phi=point_phi,
-                   mode_corner_phi=corner_phi)
+    return replace(
+        batch,
+        names=names,
+        mode_freq=freq,
+        mode_zeta=zeta,
+        mode_mount_phi=mount_phi,
+        mode_point_phi=point_phi,
+        mode_corner_phi=corner_phi,
+    )

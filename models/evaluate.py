@@ -2,6 +2,7 @@
 
 This is the single entry point the solver and the CLI use; everything is batched over N.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -26,8 +27,11 @@ class EvaluateSettings(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     tra_frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = 10.5
-    sweep_rpm: tuple[Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)], Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
-                     Annotated[Integer, Field(ge=2, le=2000)]] = (600.0, 1200.0, 61)
+    sweep_rpm: tuple[
+        Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
+        Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
+        Annotated[Integer, Field(ge=2, le=2000)],
+    ] = (600.0, 1200.0, 61)
 
     @field_validator("sweep_rpm")
     @classmethod
@@ -78,23 +82,33 @@ def rotation_warning(case: str, rotation_rad) -> str | None:
     if not angle > ROTATION_LIMIT_DEG:  # NaN (a failed solve) gives no warning here
         return None
     k = int(np.argmax(np.abs(rot)))
-    return (f"{case}: powertrain rotation {angle:.1f}° ({('rx', 'ry', 'rz')[k]} {rot[k]:+.1f}°) exceeds "
-            f"the {ROTATION_LIMIT_DEG:g}° limit of the small-rotation kinematics; "
-            "this working point is outside the model")
+    return (
+        f"{case}: powertrain rotation {angle:.1f}° ({('rx', 'ry', 'rz')[k]} {rot[k]:+.1f}°) exceeds "
+        f"the {ROTATION_LIMIT_DEG:g}° limit of the small-rotation kinematics; "
+        "this working point is outside the model"
+    )
 
 
 def deflection_warning(case: str, mount: str, axis: str, deflection_m: float, lmax_m: float, others: int = 0) -> str:
     """The warning for a mount deflection beyond DEFLECTION_LIMIT_LMAX·lmax (SI in, mm out)."""
-    more = f"; {others} more mount {'axis' if others == 1 else 'axes'} beyond {DEFLECTION_LIMIT_LMAX:g}·lmax" if others else ""
-    return (f"{case}: {mount} {axis} deflection {1e3 * deflection_m:+.1f} mm is "
-            f"{abs(deflection_m) / lmax_m:.3g}× its lmax {1e3 * lmax_m:.1f} mm (plausible up to "
-            f"{DEFLECTION_LIMIT_LMAX:g}·lmax: the force law is extrapolated far beyond its knee){more}")
+    more = (
+        f"; {others} more mount {'axis' if others == 1 else 'axes'} beyond {DEFLECTION_LIMIT_LMAX:g}·lmax"
+        if others
+        else ""
+    )
+    return (
+        f"{case}: {mount} {axis} deflection {1e3 * deflection_m:+.1f} mm is "
+        f"{abs(deflection_m) / lmax_m:.3g}× its lmax {1e3 * lmax_m:.1f} mm (plausible up to "
+        f"{DEFLECTION_LIMIT_LMAX:g}·lmax: the force law is extrapolated far beyond its knee){more}"
+    )
 
 
 def mount_kinds(batch: SystemBatch) -> dict[str, str]:
     """'rod', 'rubber' or 'path' (an added path, no mount) per name of ``batch.names.mounts``."""
-    return {name: ("path" if not batch.is_mount[j] else "rod" if batch.is_rod[j] else "rubber")
-            for j, name in enumerate(batch.names.mounts)}
+    return {
+        name: ("path" if not batch.is_mount[j] else "rod" if batch.is_rod[j] else "rubber")
+        for j, name in enumerate(batch.names.mounts)
+    }
 
 
 def deflection_axes(kind: str) -> list[str | None]:
@@ -168,8 +182,11 @@ def plausibility_warnings(batch: SystemBatch, ev: Evaluation, item: int = 0) -> 
         if over.any():
             j, k = np.unravel_index(int(np.argmax(ratio[c])), over.shape)
             axis = "axial" if batch.is_rod[j] else "uvw"[k]
-            out.append(deflection_warning(case, batch.names.mounts[j], axis, float(defl[c, j, k]),
-                                          float(lmax[j, k]), int(over.sum()) - 1))
+            out.append(
+                deflection_warning(
+                    case, batch.names.mounts[j], axis, float(defl[c, j, k]), float(lmax[j, k]), int(over.sum()) - 1
+                )
+            )
     return out
 
 
@@ -202,9 +219,19 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     max_defl = np.max(np.abs(cases.deflection) * counted_axes(batch), axis=(1, 2, 3), initial=0.0)
     max_rot = np.degrees(np.max(np.abs(cases.q[..., 3:]), axis=(1, 2), initial=0.0))
     return Evaluation(
-        load_cases=cases, idle=idle, modes=modes,
-        tra_direction=direction, tra_angle_deg=tra_angle_deg(direction, batch.crank_axis), tra_index=index,
-        sweep_rpm=sweep, sweep_x=x[:, :-1], chassis_ke=ke, chassis_ke_rms=np.sqrt(np.mean(ke**2, axis=1)),
-        idle_x=x[:, -1], point_accel=accel, point_accel_db=to_db(accel),
-        max_mount_deflection=max_defl, max_rotation_deg=max_rot,
+        load_cases=cases,
+        idle=idle,
+        modes=modes,
+        tra_direction=direction,
+        tra_angle_deg=tra_angle_deg(direction, batch.crank_axis),
+        tra_index=index,
+        sweep_rpm=sweep,
+        sweep_x=x[:, :-1],
+        chassis_ke=ke,
+        chassis_ke_rms=np.sqrt(np.mean(ke**2, axis=1)),
+        idle_x=x[:, -1],
+        point_accel=accel,
+        point_accel_db=to_db(accel),
+        max_mount_deflection=max_defl,
+        max_rotation_deg=max_rot,
     )

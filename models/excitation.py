@@ -8,6 +8,7 @@ with amplitude ``4·m_rec·r·λ·Ω²`` and phase 0. The roll torque about the 
 ``T_gas·e^{iφ} − 2·m_rec·r²·Ω²`` (the inertia torque opposes the gas torque). Phasors follow
 ``x(t) = Re(X e^{iωt})``.
 """
+
 from __future__ import annotations
 
 import numpy as np

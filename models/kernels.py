@@ -6,6 +6,7 @@ batched ``numpy.linalg.solve`` of 12×12 complex systems costs about 2.2 µs eac
 sweep kernel about 0.44 µs per solve per core (all frequencies of an item factored
 together). See docs/benchmarks.md.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -273,7 +274,7 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
                 if abs(dr) + abs(di) <= 1e-10 * scale[k] or not (1e-290 < den < 1e290):
                     pivot_ok[k] = False
                     dr, di, den = 1.0, 0.0, 1.0
-                zr[p, p, k] = dr / den   # store 1/d on the diagonal
+                zr[p, p, k] = dr / den  # store 1/d on the diagonal
                 zi[p, p, k] = -di / den
             for r in range(p + 1, n):
                 for k in range(n_freq):

@@ -8,6 +8,7 @@ Paths use names for list items: ``mounts.LHM.k0[2]``, ``mounts.LTR.k0``,
 ``powertrain.inertia[0][1]`` (one path for both symmetric entries),
 ``suspension.FL.k[2]``, ``points.LHSF.position[0]``, ``load_cases.idle.torque``.
 """
+
 from __future__ import annotations
 
 import re
@@ -115,26 +116,41 @@ class ParameterLayout:
                     for key, slot in _CURVE_SLOTS.items():
                         value = getattr(curve, key)
                         if isinstance(value, list):
-                            cols[slot:slot + len(value)] = [add(f"{p}fits[{i}].{part}.{key}[{u}]", x) for u, x in enumerate(value)]
+                            cols[slot : slot + len(value)] = [
+                                add(f"{p}fits[{i}].{part}.{key}[{u}]", x) for u, x in enumerate(value)
+                            ]
                         elif value is not None:
                             cols[slot] = add(f"{p}fits[{i}].{part}.{key}", value)
                     layout.curves.append((len(mg["beta"]) - 1, axis, part, CURVE_FORMS.index(curve.form) + 1, cols))
         for key, rows in mg.items():
             g["mount_" + key] = np.array(rows, dtype=int)
 
-        g["susp_pos"] = np.array([vec(f"suspension.{c.name}.position", c.position) for c in spec.suspension], dtype=int).reshape(-1, 3)
+        g["susp_pos"] = np.array(
+            [vec(f"suspension.{c.name}.position", c.position) for c in spec.suspension], dtype=int
+        ).reshape(-1, 3)
         g["susp_k"] = np.array([vec(f"suspension.{c.name}.k", c.k) for c in spec.suspension], dtype=int).reshape(-1, 3)
         g["susp_c"] = np.array([vec(f"suspension.{c.name}.c", c.c) for c in spec.suspension], dtype=int).reshape(-1, 3)
 
-        for key in ("reciprocating_mass", "crank_radius", "rod_ratio", "gas_torque_order2",
-                    "gas_torque_phase_deg", "idle_rpm", "idle_mean_torque"):
+        for key in (
+            "reciprocating_mass",
+            "crank_radius",
+            "rod_ratio",
+            "gas_torque_order2",
+            "gas_torque_phase_deg",
+            "idle_rpm",
+            "idle_mean_torque",
+        ):
             g["engine_" + key] = np.array(add("engine." + key, getattr(en, key)))
         g["engine_centre"] = np.array(vec("engine.centre", en.centre))
         g["engine_cylinder_axis"] = np.array(vec("engine.cylinder_axis", en.cylinder_axis))
 
-        g["point_pos"] = np.array([vec(f"points.{p.name}.position", p.position) for p in spec.points], dtype=int).reshape(-1, 3)
+        g["point_pos"] = np.array(
+            [vec(f"points.{p.name}.position", p.position) for p in spec.points], dtype=int
+        ).reshape(-1, 3)
         g["lc_torque"] = np.array([add(f"load_cases.{c.name}.torque", c.torque) for c in spec.load_cases], dtype=int)
-        g["lc_accel"] = np.array([vec(f"load_cases.{c.name}.accel_g", c.accel_g) for c in spec.load_cases], dtype=int).reshape(-1, 3)
+        g["lc_accel"] = np.array(
+            [vec(f"load_cases.{c.name}.accel_g", c.accel_g) for c in spec.load_cases], dtype=int
+        ).reshape(-1, 3)
         for i, effect in enumerate(spec.effects):
             for key, value in effect:
                 path = f"effects[{i}].{key}"
@@ -193,21 +209,39 @@ class ParameterLayout:
         lmax[:, is_rod, 1:] = 1.0
         n_exp[:, is_rod, 1:] = 1.0
         batch = SystemBatch.build(
-            pt_mass=take("pt_mass"), pt_cg=take("pt_cg"), pt_inertia=take("pt_inertia"),
+            pt_mass=take("pt_mass"),
+            pt_cg=take("pt_cg"),
+            pt_inertia=take("pt_inertia"),
             crank_axis=take("crank_axis"),
-            ch_mass=take("ch_mass"), ch_cg=take("ch_cg"), ch_inertia=take("ch_inertia"),
-            mount_pos=take("mount_position"), mount_u=take("mount_axis_u"), mount_w=take("mount_axis_w"),
-            is_rod=is_rod, k0=k0, lmax=lmax, fmax=fmax, n_exp=n_exp,
-            beta=take("mount_beta"), loss_angle_deg=take("mount_loss"),
-            susp_pos=take("susp_pos"), susp_k=take("susp_k"), susp_c=take("susp_c"),
-            rec_mass=take("engine_reciprocating_mass"), crank_radius=take("engine_crank_radius"),
-            rod_ratio=take("engine_rod_ratio"), engine_centre=take("engine_centre"),
-            cylinder_axis=take("engine_cylinder_axis"), gas_torque=take("engine_gas_torque_order2"),
-            gas_phase_deg=take("engine_gas_torque_phase_deg"), idle_rpm=take("engine_idle_rpm"),
+            ch_mass=take("ch_mass"),
+            ch_cg=take("ch_cg"),
+            ch_inertia=take("ch_inertia"),
+            mount_pos=take("mount_position"),
+            mount_u=take("mount_axis_u"),
+            mount_w=take("mount_axis_w"),
+            is_rod=is_rod,
+            k0=k0,
+            lmax=lmax,
+            fmax=fmax,
+            n_exp=n_exp,
+            beta=take("mount_beta"),
+            loss_angle_deg=take("mount_loss"),
+            susp_pos=take("susp_pos"),
+            susp_k=take("susp_k"),
+            susp_c=take("susp_c"),
+            rec_mass=take("engine_reciprocating_mass"),
+            crank_radius=take("engine_crank_radius"),
+            rod_ratio=take("engine_rod_ratio"),
+            engine_centre=take("engine_centre"),
+            cylinder_axis=take("engine_cylinder_axis"),
+            gas_torque=take("engine_gas_torque_order2"),
+            gas_phase_deg=take("engine_gas_torque_phase_deg"),
+            idle_rpm=take("engine_idle_rpm"),
             idle_torque=take("engine_idle_mean_torque"),
             point_pos=take("point_pos"),
             point_on_chassis=np.array([p.body == "chassis" for p in self.spec.points], dtype=bool),
-            lc_torque=take("lc_torque"), lc_accel_g=take("lc_accel"),
+            lc_torque=take("lc_torque"),
+            lc_accel_g=take("lc_accel"),
             names=BatchNames.from_spec(self.spec),
         )
         if self.curves:
@@ -215,7 +249,6 @@ class ParameterLayout:
         if not self.spec.effects:
             return batch
         return apply_effects(batch, self.spec.effects, lambda key: take(key) if key in g else None)
-
 
     def _with_curves(self, batch: SystemBatch, padded: np.ndarray) -> SystemBatch:
         """Fitted-mount curves (kind 'fitted') into the per-axis curve arrays of the batch."""
@@ -226,8 +259,14 @@ class ParameterLayout:
             forms[part][j, axis] = form
             params[part][:, j, axis] = padded[:, cols]
             freq_axes[j, axis] = True
-        return replace(batch, curve_form_k=forms["stiffness"], curve_form_c=forms["damping"],
-                       curve_k=params["stiffness"], curve_c=params["damping"], freq_axes=freq_axes)
+        return replace(
+            batch,
+            curve_form_k=forms["stiffness"],
+            curve_form_c=forms["damping"],
+            curve_k=params["stiffness"],
+            curve_c=params["damping"],
+            freq_axes=freq_axes,
+        )
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ working point. With ``M = L Lᵀ`` (Cholesky), ``A = L⁻¹ K L⁻ᵀ`` is symme
 fraction of coordinate k in mode r is ``φ_kr (M φ_r)_k / (φ_rᵀ M φ_r)``; each column sums
 to 1, and with a coupled M single entries can be slightly negative.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -10,6 +10,7 @@ Per local axis (docs/physics.md, 1)::
 so that f(lmax) = fmax. The local deflection is ``l = Rᵀ(T_p q_p − T_c q_c)`` and f is the
 force the mount applies to the chassis, positive when the powertrain side moves along +axis.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -129,8 +130,12 @@ def rubber_stiffness(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray)
         k = k * np.where(zener, _zener(f, batch) / np.where(batch.zener_complex, at_ref, np.abs(at_ref)), 1.0)
     fitted = batch.curve_form_k > 0
     if fitted.any():
-        k = np.where(fitted, fitted_curve(batch.curve_form_k, b(batch.curve_k), w)
-                     + 1j * w * fitted_curve(batch.curve_form_c, b(batch.curve_c), w), k)
+        k = np.where(
+            fitted,
+            fitted_curve(batch.curve_form_k, b(batch.curve_k), w)
+            + 1j * w * fitted_curve(batch.curve_form_c, b(batch.curve_c), w),
+            k,
+        )
     fluid = b(batch.hyd_mass) > 0
     if fluid.any():
         track = b(batch.hyd_lower) + 1j * w * b(batch.hyd_damping) - w**2 * b(batch.hyd_mass)

@@ -10,6 +10,7 @@ docs/physics.md, 6–7::
 Coordinates: powertrain 0–5, chassis 6–11, then one per body mode (effects). ``chassis_ke(ω) = ½ ω² Re(X_cᴴ M_c X_c)``; a
 point's acceleration phasor is ``−ω² T X`` (its magnitude ``ω²|T X|``).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -47,8 +48,9 @@ def mount_maps_full(batch: SystemBatch, maps: tuple[np.ndarray, np.ndarray] | No
     return np.concatenate([d_p, -d_c, -modal], axis=-1)
 
 
-def dynamic_matrices(batch: SystemBatch, tangent: np.ndarray,
-                     body_maps: tuple[np.ndarray, np.ndarray] | None = None) -> DynamicMatrices:
+def dynamic_matrices(
+    batch: SystemBatch, tangent: np.ndarray, body_maps: tuple[np.ndarray, np.ndarray] | None = None
+) -> DynamicMatrices:
     """Assemble A, C, M and the frequency-dependent terms from the idle tangent (N, m, 3),
     N/m; body_maps the batch's ``mount_maps()`` if the caller has them."""
     maps = mount_maps_full(batch, body_maps)
@@ -95,8 +97,9 @@ def term_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np
     return np.concatenate([through, g.powertrain_node[:, :, node], g.body_node[:, :, node]], axis=-1)
 
 
-def forced_response(batch: SystemBatch, matrices: DynamicMatrices, tangent: np.ndarray,
-                    rpm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def forced_response(
+    batch: SystemBatch, matrices: DynamicMatrices, tangent: np.ndarray, rpm: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Displacement phasors X (N, W, n) at engine speeds rpm (N, W), and the chassis
     kinetic energy ``½ω² Re(X_cᴴ M_c X_c)`` (N, W), J, of its rigid-body motion."""
     n_dof = matrices.mass.shape[-1]
@@ -107,9 +110,15 @@ def forced_response(batch: SystemBatch, matrices: DynamicMatrices, tangent: np.n
     chassis_mass = np.zeros_like(matrices.mass)
     chassis_mass[:, 6:12, 6:12] = batch.mc
     return sweep_solve(
-        np.ascontiguousarray(matrices.stiffness), np.ascontiguousarray(matrices.damping),
-        np.ascontiguousarray(matrices.mass), np.ascontiguousarray(omega), f_q, f_c, chassis_mass,
-        matrices.term_vectors, np.ascontiguousarray(gains),
+        np.ascontiguousarray(matrices.stiffness),
+        np.ascontiguousarray(matrices.damping),
+        np.ascontiguousarray(matrices.mass),
+        np.ascontiguousarray(omega),
+        f_q,
+        f_c,
+        chassis_mass,
+        matrices.term_vectors,
+        np.ascontiguousarray(gains),
     )
 
 

@@ -3,6 +3,7 @@
 Each body has the coordinates ``q = [ux, uy, uz, rx, ry, rz]`` at its nominal CG, in
 global axes, with small rotations. All functions broadcast over leading batch axes.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -7,6 +7,7 @@ docs/physics.md, 2. The load on the powertrain for a load case is
 rotations; M_p is the (perturbed) mass matrix, so added point masses load the mounts too.
 Newton's method runs to 1e-12 m on the largest change of a deflection.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -43,8 +44,9 @@ class WorkingPoints:
 
     def cases(self, index: slice) -> "WorkingPoints":
         """The working points of some load cases (a slice of the L axis)."""
-        return WorkingPoints(self.q[:, index], self.deflection[:, index], self.tangent[:, index],
-                             self.iterations[:, index])
+        return WorkingPoints(
+            self.q[:, index], self.deflection[:, index], self.tangent[:, index], self.iterations[:, index]
+        )
 
 
 def static_loads(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray) -> np.ndarray:
@@ -55,8 +57,9 @@ def static_loads(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray) ->
     return load
 
 
-def solve_working_points(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray,
-                         d_p: np.ndarray | None = None) -> WorkingPoints:
+def solve_working_points(
+    batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray, d_p: np.ndarray | None = None
+) -> WorkingPoints:
     """Batched Newton solve of every load case. accel_g (N, L, 3), torque (N, L); d_p the
     batch's powertrain maps (N, m, 3, 6) if the caller has them."""
     d_p = batch.mount_maps()[0] if d_p is None else d_p
@@ -66,11 +69,18 @@ def solve_working_points(batch: SystemBatch, accel_g: np.ndarray, torque: np.nda
     a = law_coefficient(batch.k0, batch.lmax, batch.fmax, batch.n_exp) * batch.is_mount[:, None]
     load = static_loads(batch, accel_g, torque)
     q, iterations = newton_statics(
-        np.ascontiguousarray(d_p), np.ascontiguousarray(k0_static), np.ascontiguousarray(a),
-        np.ascontiguousarray(batch.n_exp), np.ascontiguousarray(load), NEWTON_TOL_M, NEWTON_MAX_ITER,
+        np.ascontiguousarray(d_p),
+        np.ascontiguousarray(k0_static),
+        np.ascontiguousarray(a),
+        np.ascontiguousarray(batch.n_exp),
+        np.ascontiguousarray(load),
+        NEWTON_TOL_M,
+        NEWTON_MAX_ITER,
     )
     deflection = np.einsum("nmak,nlk->nlma", d_p, q)
-    _, tangent = force_law(deflection, batch.k0[:, None], batch.lmax[:, None], batch.fmax[:, None], batch.n_exp[:, None])
+    _, tangent = force_law(
+        deflection, batch.k0[:, None], batch.lmax[:, None], batch.fmax[:, None], batch.n_exp[:, None]
+    )
     return WorkingPoints(q=q, deflection=deflection, tangent=tangent, iterations=iterations)
 
 

@@ -1,4 +1,5 @@
 """Plain-data summary of one evaluated system: the ``mountopt evaluate --json`` document."""
+
 from __future__ import annotations
 
 from typing import Any
@@ -23,7 +24,9 @@ def evaluation_dict(batch: SystemBatch, ev: Evaluation, item: int = 0) -> dict[s
         cases[case] = {
             "translation_m": ev.load_cases.q[item, c, :3].tolist(),
             "rotation_rad": ev.load_cases.q[item, c, 3:].tolist(),
-            "mount_deflection_m": {m: ev.load_cases.deflection[item, c, j].tolist() for j, m in enumerate(names.mounts)},
+            "mount_deflection_m": {
+                m: ev.load_cases.deflection[item, c, j].tolist() for j, m in enumerate(names.mounts)
+            },
             "newton_iterations": int(ev.load_cases.iterations[item, c]),
             "converged": bool(ev.load_cases.converged[item, c]),
         }
@@ -56,7 +59,9 @@ def evaluation_dict(batch: SystemBatch, ev: Evaluation, item: int = 0) -> dict[s
             "rotation_rad": ev.idle.q[item, 0, 3:].tolist(),
             "mount_deflection_m": {m: ev.idle.deflection[item, 0, j].tolist() for j, m in enumerate(names.mounts)},
             "dynamic_stiffness_n_per_m": {
-                m: (batch.beta[item, j] * ev.idle.tangent[item, 0, j] * np.where(batch.is_rod[j], [1.0, 0.0, 0.0], 1.0)).tolist()
+                m: (
+                    batch.beta[item, j] * ev.idle.tangent[item, 0, j] * np.where(batch.is_rod[j], [1.0, 0.0, 0.0], 1.0)
+                ).tolist()
                 for j, m in enumerate(names.mounts)
             },
         },

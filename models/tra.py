@@ -19,6 +19,7 @@ With ``c = 0`` both are the nominal formulas. Taken about the nominal CG instead
 point mass in a 0.5 m cube gave the example an index of 4.62 ± 0.74 against 5.39 ± 1.53 at
 the actual CG, correlated 0.007: the MEAN and STDV objectives measured the reference point.
 """
+
 from __future__ import annotations
 
 import numpy as np

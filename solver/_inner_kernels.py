@@ -8,6 +8,7 @@ the order and precision of the numpy code it replaces, and ``x ** y`` is left to
 one result in twenty), so the SBX and polynomial-mutation kernels work around numpy's
 ``power`` calls, on the same arguments.
 """
+
 from __future__ import annotations
 
 from typing import Any

@@ -4,6 +4,7 @@ system file.
 Used by the API's ``GET /api/studies/{id}/designs/{k}`` (and ``.../system.json``) and the
 viewer's detail page.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -48,7 +49,7 @@ def seat_contributions(batch, x_idle: np.ndarray, rpm: float, item: int = 0) -> 
         parts = {"bounce": xc[2], "roll": r[1] * xc[3], "pitch": -r[0] * xc[4]}
         total = (point_map(r) @ xc)[2]
         parts["total"] = total
-        out[name] = {k: [float((-omega**2 * v).real), float((-omega**2 * v).imag)] for k, v in parts.items()}
+        out[name] = {k: [float((-(omega**2) * v).real), float((-(omega**2) * v).imag)] for k, v in parts.items()}
     return out
 
 
@@ -56,24 +57,33 @@ def mount_geometry(batch, item: int = 0) -> dict[str, Any]:
     """Positions and axes for drawing the layout in 3D (m, unit vectors)."""
     mounts = []
     for j, name in enumerate(batch.names.mounts):
-        mounts.append({
-            "name": name,
-            "kind": "rod" if batch.is_rod[j] else "rubber",
-            "position": batch.mount_pos[item, j].tolist(),
-            "axes": batch.mount_rot[item, j].T.tolist(),  # rows u, v, w
-            "k0": batch.k0[item, j].tolist(),
-            "lmax": batch.lmax[item, j].tolist() if not batch.is_rod[j] else [float(batch.lmax[item, j, 0])],
-        })
+        mounts.append(
+            {
+                "name": name,
+                "kind": "rod" if batch.is_rod[j] else "rubber",
+                "position": batch.mount_pos[item, j].tolist(),
+                "axes": batch.mount_rot[item, j].T.tolist(),  # rows u, v, w
+                "k0": batch.k0[item, j].tolist(),
+                "lmax": batch.lmax[item, j].tolist() if not batch.is_rod[j] else [float(batch.lmax[item, j, 0])],
+            }
+        )
     return {
         "powertrain_cg": batch.cg_p[item].tolist(),
         "chassis_cg": batch.cg_c[item].tolist(),
         "crank_axis": batch.crank_axis[item].tolist(),
         "engine_centre": batch.engine_centre[item].tolist(),
         "mounts": mounts,
-        "points": [{"name": n, "position": batch.point_pos[item, p].tolist(),
-                    "body": "chassis" if batch.point_on_chassis[p] else "powertrain"}
-                   for p, n in enumerate(batch.names.points)],
-        "corners": [{"name": n, "position": batch.susp_pos[item, s].tolist()} for s, n in enumerate(batch.names.corners)],
+        "points": [
+            {
+                "name": n,
+                "position": batch.point_pos[item, p].tolist(),
+                "body": "chassis" if batch.point_on_chassis[p] else "powertrain",
+            }
+            for p, n in enumerate(batch.names.points)
+        ],
+        "corners": [
+            {"name": n, "position": batch.susp_pos[item, s].tolist()} for s, n in enumerate(batch.names.corners)
+        ],
     }
 
 
@@ -104,8 +114,10 @@ def design_values(study: Study, x: np.ndarray) -> np.ndarray:
 def nominal_statics(ev) -> dict[str, Any]:  # noqa: ANN001 - an Evaluation of one system
     """Whether the nominal working points converged: a load case that did not has no
     deflections to show, and without the idle point the modes and responses mean nothing."""
-    return {"idle_converged": bool(ev.idle.converged[0, 0]),
-            "load_cases_converged": bool(ev.load_cases.converged[0].all())}
+    return {
+        "idle_converged": bool(ev.idle.converged[0, 0]),
+        "load_cases_converged": bool(ev.load_cases.converged[0].all()),
+    }
 
 
 def design_detail(study: Study, x: list[float] | np.ndarray, *, samples: int = CLOUD_SAMPLES) -> dict[str, Any]:
@@ -115,18 +127,21 @@ def design_detail(study: Study, x: list[float] | np.ndarray, *, samples: int = C
     batch = study.layout.assemble(design_values(study, x))
     s = study.spec.settings
     ev = evaluate(batch, EvaluationSettings(s.tra_frequency_hz, s.sweep_rpm))
-    return finite({
-        "x": dict(zip(study.variable_paths, x.tolist())),
-        "evaluation": evaluation_dict(batch, ev),
-        "statics": nominal_statics(ev),
-        "geometry": mount_geometry(batch),
-        "seat_contributions": seat_contributions(batch, ev.idle_x, float(batch.idle_rpm[0])),
-        "cloud": monte_carlo_cloud(study, x, samples),
-    })
+    return finite(
+        {
+            "x": dict(zip(study.variable_paths, x.tolist())),
+            "evaluation": evaluation_dict(batch, ev),
+            "statics": nominal_statics(ev),
+            "geometry": mount_geometry(batch),
+            "seat_contributions": seat_contributions(batch, ev.idle_x, float(batch.idle_rpm[0])),
+            "cloud": monte_carlo_cloud(study, x, samples),
+        }
+    )
 
 
-def design_system(study: Study, x: list[float] | np.ndarray, *, name: str | None = None,
-                  notes: str | None = None) -> dict[str, Any]:
+def design_system(
+    study: Study, x: list[float] | np.ndarray, *, name: str | None = None, notes: str | None = None
+) -> dict[str, Any]:
     """The study's system with design x applied: a ``mountopt.system/1`` document (SI).
 
     Checked as ``mountopt evaluate`` checks a file (``models.checks.parse_and_check``):

@@ -17,6 +17,7 @@ error below 0.3 % of the box. A study's record picks one of the two for the whol
 (by its population size, which bounds the front), so its history does not switch method.
 Both are deterministic, so a resumed run reports the same numbers as an uninterrupted one.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -41,7 +42,7 @@ def estimated_share(f: np.ndarray) -> float:
     probes = _probe_points(f.shape[1])
     dominated = np.zeros(probes.shape[0], dtype=bool)
     for start in range(0, f.shape[0], 64):  # bounded memory: 64 front points at a time
-        block = f[start:start + 64]
+        block = f[start : start + 64]
         dominated |= np.any(np.all(block[None, :, :] <= probes[:, None, :], axis=2), axis=1)
     return float(dominated.mean())
 
@@ -57,8 +58,7 @@ def exact_is_cheap(n_points: int, n_objectives: int) -> bool:
     return n_objectives <= EXACT_MAX_OBJECTIVES and n_points <= EXACT_MAX_POINTS
 
 
-def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                           exact: bool | None = None) -> float:
+def normalised_hypervolume(front: np.ndarray, lower: np.ndarray, upper: np.ndarray, exact: bool | None = None) -> float:
     """Share of ``[0, 1.1]^d`` dominated by ``front`` (n, d) after normalisation (0 if empty).
 
     exact: True or False to force the method; None picks it by the front's size."""

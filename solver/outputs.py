@@ -1,4 +1,5 @@
 """Files of a finished run: pareto.csv, pareto.json, history.json and summary.txt."""
+
 from __future__ import annotations
 
 import csv
@@ -39,18 +40,37 @@ def pareto_header(paths: list[str], objectives: list[str], reevaluated: list[str
     ``k``, ``feasible`` (1 or 0), the variables, the objectives, their 200-sample re-estimates
     and the constrained statistics (named after their constraint, holding the statistic's
     value) with the failed-sample share."""
-    return ["k", "feasible", *paths, *objectives, *[f"reevaluated:{n}" for n in reevaluated],
-            *[f"constraint:{n}" for n in constraints]]
+    return [
+        "k",
+        "feasible",
+        *paths,
+        *objectives,
+        *[f"reevaluated:{n}" for n in reevaluated],
+        *[f"constraint:{n}" for n in constraints],
+    ]
 
 
-def pareto_row(k: int, feasible: bool, design: dict[str, Any], paths: list[str], objectives: list[str],
-               reevaluated: list[str], constraints: list[str]) -> list[Any]:
+def pareto_row(
+    k: int,
+    feasible: bool,
+    design: dict[str, Any],
+    paths: list[str],
+    objectives: list[str],
+    reevaluated: list[str],
+    constraints: list[str],
+) -> list[Any]:
     """One design's row of :func:`pareto_header` (``design``: its ``x``, ``objectives``,
     ``reevaluated`` and ``constraints`` by name); a missing or non-finite value is empty."""
     x, o, r, c = (design.get(key) or {} for key in ("x", "objectives", "reevaluated", "constraints"))
     cell = lambda v: "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else v  # noqa: E731
-    return [k, int(feasible), *[cell(x.get(n)) for n in paths], *[cell(o.get(n)) for n in objectives],
-            *[cell(r.get(n)) for n in reevaluated], *[cell(c.get(n)) for n in constraints]]
+    return [
+        k,
+        int(feasible),
+        *[cell(x.get(n)) for n in paths],
+        *[cell(o.get(n)) for n in objectives],
+        *[cell(r.get(n)) for n in reevaluated],
+        *[cell(c.get(n)) for n in constraints],
+    ]
 
 
 def pareto_rows(result: StudyResult) -> tuple[list[str], list[list[Any]]]:
@@ -73,17 +93,23 @@ def pareto_csv(result: StudyResult) -> str:
 def summary_text(study: Study, result: StudyResult) -> str:
     hist = result.history
     last = hist[-1] if hist else None
-    lines = [f"Study: {study.name}",
-             f"{len(study.variable_paths)} variables, {len(study.objective_names)} objectives, "
-             f"{len(study.constraint_names)} constraint bounds; {study.spec.algorithm.label}, population "
-             f"{study.population}, {study.generations} generations, {study.samples} samples "
-             f"({study.spec.uncertainty.sampling})"]
+    lines = [
+        f"Study: {study.name}",
+        f"{len(study.variable_paths)} variables, {len(study.objective_names)} objectives, "
+        f"{len(study.constraint_names)} constraint bounds; {study.spec.algorithm.label}, population "
+        f"{study.population}, {study.generations} generations, {study.samples} samples "
+        f"({study.spec.uncertainty.sampling})",
+    ]
     if last:
-        lines.append(f"{last.n_evals:,} robust evaluations ({last.n_systems:,} systems) in {last.elapsed_s:.1f} s; "
-                     f"final hypervolume {last.hypervolume:.4f} (generation 1: {hist[0].hypervolume:.4f})")
+        lines.append(
+            f"{last.n_evals:,} robust evaluations ({last.n_systems:,} systems) in {last.elapsed_s:.1f} s; "
+            f"final hypervolume {last.hypervolume:.4f} (generation 1: {hist[0].hypervolume:.4f})"
+        )
     feasible = sum(p.feasible for p in result.pareto)
-    lines.append(f"Pareto front: {len(result.pareto)} designs ({feasible} feasible), re-evaluated on "
-                 f"{result.reevaluation_samples} fresh samples")
+    lines.append(
+        f"Pareto front: {len(result.pareto)} designs ({feasible} feasible), re-evaluated on "
+        f"{result.reevaluation_samples} fresh samples"
+    )
     if result.pareto:
         lines.append("Mean |optimisation estimate - re-evaluated| over the front:")
         for name in study.objective_names:

@@ -17,6 +17,7 @@ another, and than two single-threaded processes (docs/benchmarks.md, "Scaling").
 local processes (``--processes N``) isolates a crash of the physics; Dask spreads the
 chunks over machines.
 """
+
 from __future__ import annotations
 
 import multiprocessing
@@ -98,8 +99,9 @@ class ProcessChunkMapper:
         self.pool = self._start()
 
     def _start(self) -> ProcessPoolExecutor:
-        pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_start_process)
+        pool = ProcessPoolExecutor(
+            self.workers, mp_context=multiprocessing.get_context("spawn"), initializer=_start_process
+        )
         for _ in range(self.workers):  # start the processes now, not at the first generation
             pool.submit(int)
         return pool
@@ -136,8 +138,9 @@ class ThreadChunkMapper:
         import numba
 
         self.workers = int(threads)
-        self.pool = ThreadPoolExecutor(self.workers, thread_name_prefix="mountopt-chunk",
-                                       initializer=numba.set_num_threads, initargs=(1,))
+        self.pool = ThreadPoolExecutor(
+            self.workers, thread_name_prefix="mountopt-chunk", initializer=numba.set_num_threads, initargs=(1,)
+        )
 
     def __call__(self, func, chunks, samples):
         return list(self.pool.map(func, chunks, [samples] * len(chunks)))

@@ -16,6 +16,7 @@ which keeps the pre-screening conservative in 30 dimensions with a few thousand 
 The archive keeps the ``ARCHIVE_GENERATIONS`` × population most recent evaluations (the
 checkpoint carries it). Measured effect on the paper's study: docs/history.md, "Front quality".
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -86,14 +87,17 @@ class InverseDistanceKNN:
         out = np.empty((X.shape[0], self.Y.shape[1]))
         step = max(1, self.CHUNK_ELEMENTS // max(self.X.shape[0], self.k * self.X.shape[1]))
         for lo in range(0, X.shape[0], step):  # chunks bound the memory, not a per-design loop
-            q = X[lo:lo + step]
+            q = X[lo : lo + step]
             d2 = squared_distances(q, self.X, self.norms)
-            idx = np.argpartition(d2, self.k - 1, axis=1)[:, :self.k] if self.k < self.X.shape[0] else \
-                np.broadcast_to(np.arange(self.k), (len(q), self.k))
+            idx = (
+                np.argpartition(d2, self.k - 1, axis=1)[:, : self.k]
+                if self.k < self.X.shape[0]
+                else np.broadcast_to(np.arange(self.k), (len(q), self.k))
+            )
             dist = np.linalg.norm(q[:, None, :] - self.X[idx], axis=2)  # exact, for the k only
             w = 1.0 / (dist + 1e-12)
             w /= w.sum(axis=1, keepdims=True)
-            out[lo:lo + step] = np.einsum("nk,nko->no", w, self.Y[idx])
+            out[lo : lo + step] = np.einsum("nk,nko->no", w, self.Y[idx])
         return out
 
 
@@ -105,7 +109,7 @@ def knn_predict(X_train: np.ndarray, Y_train: np.ndarray, X: np.ndarray, k: int 
 def rows_in(X: np.ndarray, seen: np.ndarray) -> np.ndarray:
     """Boolean (len(X),): rows of X equal to a row of ``seen`` (exact)."""
     _, inverse = _row_groups(np.vstack([seen, X]))
-    return np.isin(inverse[len(seen):], inverse[:len(seen)])
+    return np.isin(inverse[len(seen) :], inverse[: len(seen)])
 
 
 class ExactDuplicateElimination(DuplicateElimination):
@@ -165,8 +169,9 @@ class PrescreenedNSGA2(RemembersEvaluations, NSGA2):
         return (X - xl) / np.where(xu > xl, xu - xl, 1.0)
 
     def _infill(self):
-        candidates = self.mating.do(self.problem, self.pop, self.n_offsprings * self.factor, algorithm=self,
-                                    random_state=self.random_state)
+        candidates = self.mating.do(
+            self.problem, self.pop, self.n_offsprings * self.factor, algorithm=self, random_state=self.random_state
+        )
         if len(candidates) == 0:  # duplicate elimination left nothing new: the search is over
             self.termination.force_termination = True
             return None

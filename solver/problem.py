@@ -1,4 +1,5 @@
 """The pymoo Problem: it only evaluates (pymoo style); persistence lives in the callback."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,9 +24,12 @@ class RobustMountProblem(Problem):
         self._samples: tuple[int, SampleSet] | None = None
         self.last: RobustResult | None = None
         super().__init__(
-            n_var=len(study.variable_columns), n_obj=len(study.objective_names),
+            n_var=len(study.variable_columns),
+            n_obj=len(study.objective_names),
             n_ieq_constr=len(evaluator.constraint_terms) + 1,
-            xl=study.lower, xu=study.upper, requires_kwargs=True,
+            xl=study.lower,
+            xu=study.upper,
+            requires_kwargs=True,
         )
 
     def samples_for(self, generation: int, designs: np.ndarray) -> SampleSet:

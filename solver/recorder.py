@@ -1,4 +1,5 @@
 """Per-generation callback: record the population and persist a checkpoint (pymoo Callback)."""
+
 from __future__ import annotations
 
 import cloudpickle
@@ -94,12 +95,16 @@ class GenerationRecorder(Callback):
             n_systems=int(algorithm.evaluator.n_eval) * self.samples_per_design,
             elapsed_s=self.elapsed_before + time.perf_counter() - self.started,
             # one method for the whole run, by the population size: the front never outgrows it
-            hypervolume=normalised_hypervolume(front, *self.bounds,
-                                               exact=exact_is_cheap(algorithm.pop_size, F.shape[1])),
+            hypervolume=normalised_hypervolume(
+                front, *self.bounds, exact=exact_is_cheap(algorithm.pop_size, F.shape[1])
+            ),
             feasible=int(feasible.sum()),
             population=int(len(pop)),
             redraws=int(problem.last.redraws) if problem.last is not None else 0,
-            X=X.tolist(), F=F.tolist(), G=G.tolist(), rank=rank.tolist(),
+            X=X.tolist(),
+            F=F.tolist(),
+            G=G.tolist(),
+            rank=rank.tolist(),
         )
         self.last = record
         self.elapsed_before, self.started = record.elapsed_s, time.perf_counter()

@@ -4,6 +4,7 @@ This is the vectorised core of the optimisation: designs (P, n_var) become P·S 
 batched physics calls of at most ``chunk`` systems, then metric arrays (P, S, n_metric), then
 the objective matrix F and constraint matrix G.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -91,12 +92,12 @@ class RobustEvaluator:
         n_chunks = max(-(-designs.shape[0] * samples.size // self.chunk), 1)
         n_chunks = min(-(-n_chunks // workers) * workers, designs.shape[0])
         per_chunk = -(-designs.shape[0] // n_chunks)
-        chunks = [designs[i:i + per_chunk] for i in range(0, designs.shape[0], per_chunk)]
+        chunks = [designs[i : i + per_chunk] for i in range(0, designs.shape[0], per_chunk)]
         parts = []
         # one wave of chunks per worker at a time, and a stop check between waves (solver/stopping.py)
         for start in range(0, len(chunks), workers):
             stopping.check()
-            wave = chunks[start:start + workers]
+            wave = chunks[start : start + workers]
             if map_chunks is not None:
                 parts += list(map_chunks(self.design_metrics, wave, samples))
             else:
@@ -130,8 +131,9 @@ class RobustEvaluator:
         stats = np.stack([mean, std], axis=-1)
         F = np.stack([stats[:, m, k] for m, k in self.objective_index], axis=1)
         failed = 1.0 - valid.all(axis=2).mean(axis=1)  # share of samples with any failed metric
-        g_terms = [sign * (stats[:, m, k] - bound) / max(abs(bound), 1e-12)
-                   for m, k, sign, bound in self.constraint_terms]
+        g_terms = [
+            sign * (stats[:, m, k] - bound) / max(abs(bound), 1e-12) for m, k, sign, bound in self.constraint_terms
+        ]
         G = np.stack(g_terms + [failed], axis=1)
         F = np.where(np.isfinite(F), F, FAILED_OBJECTIVE)
         G = np.where(np.isfinite(G), G, FAILED_OBJECTIVE)

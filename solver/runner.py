@@ -5,6 +5,7 @@ its seed, also when resumed from any checkpoint: the algorithm's random state, t
 and the recorder are all in the pickled checkpoint, and each generation's sample set comes
 from ``SeedSequence([seed, 0, generation])``.
 """
+
 from __future__ import annotations
 
 import pickle
@@ -107,8 +108,10 @@ class StudyResult:
 
 
 def _constraint_stats(evaluator: RobustEvaluator, stats: np.ndarray, names: list[str]) -> list[dict[str, float]]:
-    return [{name: float(stats[p, m, k]) for name, (m, k, _, _) in zip(names, evaluator.constraint_terms)}
-            for p in range(stats.shape[0])]
+    return [
+        {name: float(stats[p, m, k]) for name, (m, k, _, _) in zip(names, evaluator.constraint_terms)}
+        for p in range(stats.shape[0])
+    ]
 
 
 def final_front(X: np.ndarray, F: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -130,8 +133,17 @@ class CheckpointError(ValueError):
 
 # What pickle.loads raises on bytes that are not an intact pickle of this code's classes
 # (a bug in the unpickled objects' own code is not among them: it stays an internal error).
-_UNPICKLING_ERRORS = (pickle.UnpicklingError, EOFError, ValueError, IndexError, KeyError, TypeError, OverflowError,
-                      AttributeError, ImportError)
+_UNPICKLING_ERRORS = (
+    pickle.UnpicklingError,
+    EOFError,
+    ValueError,
+    IndexError,
+    KeyError,
+    TypeError,
+    OverflowError,
+    AttributeError,
+    ImportError,
+)
 
 
 def load_checkpoint(blob: bytes) -> Algorithm:
@@ -195,8 +207,14 @@ def run_study(
         recorder = GenerationRecorder(study.samples)
         problem = RobustMountProblem(study, RobustEvaluator(study))
         algorithm = make_algorithm(study)
-        algorithm.setup(problem, termination=("n_gen", study.generations), seed=study.spec.algorithm.seed,
-                        callback=recorder, verbose=False, save_history=False)
+        algorithm.setup(
+            problem,
+            termination=("n_gen", study.generations),
+            seed=study.spec.algorithm.seed,
+            callback=recorder,
+            verbose=False,
+            save_history=False,
+        )
     recorder.sink = sink
     evaluator: RobustEvaluator = algorithm.problem.evaluator
     evaluator.map_chunks = map_chunks
@@ -226,15 +244,17 @@ def reevaluate_front(study: Study, evaluator: RobustEvaluator, pop, history) -> 
     designs = []
     for k, i in enumerate(idx):
         re = {name: float(v) for name, v in zip(names_o, again.F[k])}
-        re.update(_constraint_stats(evaluator, again.stats[k:k + 1], names_c)[0])
-        designs.append(ParetoDesign(
-            index=k,
-            x={path: float(v) for path, v in zip(study.variable_paths, X[i])},
-            objectives={name: float(v) for name, v in zip(names_o, F[i])},
-            constraints=_constraint_g_to_stats(evaluator, G[i], names_c),
-            reevaluated=re,
-            feasible=bool(np.all(G[i] <= 0.0)),
-        ))
+        re.update(_constraint_stats(evaluator, again.stats[k : k + 1], names_c)[0])
+        designs.append(
+            ParetoDesign(
+                index=k,
+                x={path: float(v) for path, v in zip(study.variable_paths, X[i])},
+                objectives={name: float(v) for name, v in zip(names_o, F[i])},
+                constraints=_constraint_g_to_stats(evaluator, G[i], names_c),
+                reevaluated=re,
+                feasible=bool(np.all(G[i] <= 0.0)),
+            )
+        )
     return StudyResult(designs, history, n, samples.redraws, names_o, names_c)
 
 

@@ -9,6 +9,7 @@ waves of physics chunks and the surrogate between its inner generations, and
 kept: the run resumes from the checkpoint of the last finished one, exactly as it would
 have run on.
 """
+
 from __future__ import annotations
 
 import threading

@@ -4,6 +4,7 @@
 returns a :class:`Study` that knows the parameter columns of every design variable and
 uncertain parameter. Every problem is reported as one ``"path: reason"`` line.
 """
+
 from __future__ import annotations
 
 import copy
@@ -64,26 +65,37 @@ class _Model(BaseModel):
 class DesignVariable(_Model):
     """A system parameter the optimiser varies between two bounds (docs/study-file.md)."""
 
-    path: str = Field(min_length=1, max_length=300,
-                      description="A scalar parameter of the system, e.g. 'mounts.LHM.k0[2]' (list items by name, "
-                                  "vector components by index). Its unit is the system field's.")
-    lower: Num = Field(description="Lower bound, in the unit of the parameter; below upper and at most the "
-                                   "system's own value.")
-    upper: Num = Field(description="Upper bound, in the unit of the parameter; above lower and at least the "
-                                   "system's own value.")
+    path: str = Field(
+        min_length=1,
+        max_length=300,
+        description="A scalar parameter of the system, e.g. 'mounts.LHM.k0[2]' (list items by name, "
+        "vector components by index). Its unit is the system field's.",
+    )
+    lower: Num = Field(
+        description="Lower bound, in the unit of the parameter; below upper and at most the system's own value."
+    )
+    upper: Num = Field(
+        description="Upper bound, in the unit of the parameter; above lower and at least the system's own value."
+    )
 
 
 class UncertainParameter(_Model):
     """Normal scatter of every system parameter a glob matches; exactly one of std, relative_std."""
 
-    match: str = Field(min_length=1, max_length=300,
-                       description="Glob over parameter paths: '*' one path segment, '**' any run of them, '?' one "
-                                   "character; a trailing [i] may be left out (e.g. 'mounts.*.k0' matches every "
-                                   "component of every mount's k0). A later entry overrides an earlier one.")
+    match: str = Field(
+        min_length=1,
+        max_length=300,
+        description="Glob over parameter paths: '*' one path segment, '**' any run of them, '?' one "
+        "character; a trailing [i] may be left out (e.g. 'mounts.*.k0' matches every "
+        "component of every mount's k0). A later entry overrides an earlier one.",
+    )
     std: Annotated[Num, Field(ge=0)] | None = Field(
-        None, description="Absolute standard deviation, in the unit of the matched parameters (m for positions).")
+        None, description="Absolute standard deviation, in the unit of the matched parameters (m for positions)."
+    )
     relative_std: Annotated[Num, Field(ge=0, le=1)] | None = Field(
-        None, description="Standard deviation as a fraction of each matched parameter's value in the design (0.05 = 5 %).")
+        None,
+        description="Standard deviation as a fraction of each matched parameter's value in the design (0.05 = 5 %).",
+    )
 
     @model_validator(mode="after")
     def _one_spread(self) -> "UncertainParameter":
@@ -98,24 +110,31 @@ class PointMass(_Model):
     body: Literal["powertrain", "chassis"] = Field(description="The body that carries the extra point mass.")
     cube_side: Annotated[Num, Field(ge=0, le=100)] = Field(
         description="Side of the cube (m), centred on the body's nominal CG, in which the point mass is placed "
-                    "uniformly.")
+        "uniformly."
+    )
     relative_mass_std: Annotated[Num, Field(ge=0, le=10)] = Field(
         description="Standard deviation of the point mass as a fraction of the body's mass m (the mass may be "
-                    "negative).")
+        "negative)."
+    )
 
 
 class Uncertainty(_Model):
     """The manufacturing scatter each design is evaluated under."""
 
     samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = Field(
-        20, description="Perturbed copies of each design per generation (Monte Carlo samples).")
+        20, description="Perturbed copies of each design per generation (Monte Carlo samples)."
+    )
     sampling: Literal["mc", "lhs", "sobol"] = Field(
-        "lhs", description="How the standardised sample set is drawn: 'mc' plain pseudo-random, 'lhs' Latin "
-                           "hypercube, 'sobol' scrambled Sobol points.")
+        "lhs",
+        description="How the standardised sample set is drawn: 'mc' plain pseudo-random, 'lhs' Latin "
+        "hypercube, 'sobol' scrambled Sobol points.",
+    )
     parameters: Annotated[list[UncertainParameter], Field(max_length=1000)] = Field(
-        [], description="Normal scatter of system parameters, by glob.")
+        [], description="Normal scatter of system parameters, by glob."
+    )
     point_masses: Annotated[list[PointMass], Field(max_length=2)] = Field(
-        [], description="Extra point masses, at most one per body.")
+        [], description="Extra point masses, at most one per body."
+    )
 
 
 class Metric(_Model):
@@ -123,11 +142,14 @@ class Metric(_Model):
 
     metric: Literal[METRICS] = Field(  # type: ignore[valid-type]
         description="tra_index (-), chassis_ke_rms (J), point_accel_db (dB re 1 m/s²), bounce_hz (Hz), "
-                    "max_mount_deflection (m), max_rotation_deg (°).")
-    point: str | None = Field(None, description="For point_accel_db only: the name of a response point of the "
-                                                "system's points[].")
+        "max_mount_deflection (m), max_rotation_deg (°)."
+    )
+    point: str | None = Field(
+        None, description="For point_accel_db only: the name of a response point of the system's points[]."
+    )
     direction: Literal["x", "y", "z"] | None = Field(
-        None, description="For point_accel_db only: the global axis of the acceleration.")
+        None, description="For point_accel_db only: the global axis of the acceleration."
+    )
 
     @model_validator(mode="after")
     def _point_metric(self) -> "Metric":
@@ -147,8 +169,10 @@ class Objective(Metric):
     """A metric whose statistics over the samples are minimised."""
 
     stats: Annotated[list[Stat], Field(min_length=1, max_length=2)] = Field(
-        ["mean", "std"], description="Which statistics become objectives: 'mean' (MEAN, the sample mean) and/or "
-                                     "'std' (STDV, the sample standard deviation, ddof = 1).")
+        ["mean", "std"],
+        description="Which statistics become objectives: 'mean' (MEAN, the sample mean) and/or "
+        "'std' (STDV, the sample standard deviation, ddof = 1).",
+    )
 
 
 class Constraint(Metric):
@@ -171,33 +195,44 @@ class Settings(_Model):
     """Evaluation settings shared by every design of the study."""
 
     tra_frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = Field(
-        10.5, description="f_TRA (Hz): the frequency at which the TRA decoupling index is taken.")
-    sweep_rpm: tuple[Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)], Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
-                     Annotated[Integer, Field(ge=2, le=MAX_SWEEP_POINTS)]] = Field(
-        (600.0, 1200.0, 61), description="[first rpm, last rpm, points]: the engine-speed sweep of chassis_ke_rms.")
+        10.5, description="f_TRA (Hz): the frequency at which the TRA decoupling index is taken."
+    )
+    sweep_rpm: tuple[
+        Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
+        Annotated[Num, Field(gt=0, le=MAX_ENGINE_RPM)],
+        Annotated[Integer, Field(ge=2, le=MAX_SWEEP_POINTS)],
+    ] = Field(
+        (600.0, 1200.0, 61), description="[first rpm, last rpm, points]: the engine-speed sweep of chassis_ke_rms."
+    )
     order: Literal[2] = Field(2, description="Engine order of the excitation; only 2 (an in-line four).")
     reevaluation_samples: Annotated[Integer, Field(ge=2, le=MAX_SAMPLES)] = Field(
-        200, description="Fresh samples on which the final Pareto designs are re-evaluated.")
+        200, description="Fresh samples on which the final Pareto designs are re-evaluated."
+    )
 
 
 class Algorithm(_Model):
     """The optimiser and its budget."""
 
     name: Literal["nsga2", "nsga3", "agemoea", "smsemoa"] = Field("nsga2", description="The pymoo algorithm.")
-    population: Annotated[Integer, Field(ge=4, le=MAX_POPULATION)] = Field(
-        100, description="Designs per generation.")
+    population: Annotated[Integer, Field(ge=4, le=MAX_POPULATION)] = Field(100, description="Designs per generation.")
     generations: Annotated[Integer, Field(ge=1, le=MAX_GENERATIONS)] = Field(
-        10, description="Generations, the initial one included.")
+        10, description="Generations, the initial one included."
+    )
     seed: Annotated[Integer, Field(ge=0, le=2**32 - 1)] = Field(
-        1, description="Seed of the run: the same seed gives the same front, also after a resume.")
+        1, description="Seed of the run: the same seed gives the same front, also after a resume."
+    )
     # > 1: mate this many times the offspring and evaluate the best by a surrogate (solver/prescreen.py)
     prescreen: Annotated[Integer, Field(ge=1, le=50)] = Field(
-        1, description="NSGA-II only: mate this many times the offspring and evaluate those a k-NN surrogate "
-                       "prefers; 1 = off.")
+        1,
+        description="NSGA-II only: mate this many times the offspring and evaluate those a k-NN surrogate "
+        "prefers; 1 = off.",
+    )
     # > 0: offspring from this many generations of NSGA-II on quadratic surrogates (solver/surrogate.py)
     surrogate_generations: Annotated[Integer, Field(ge=0, le=200)] = Field(
-        0, description="NSGA-II only, not with prescreen: take the offspring from this many generations of "
-                       "NSGA-II on quadratic response surfaces; 0 = off.")
+        0,
+        description="NSGA-II only, not with prescreen: take the offspring from this many generations of "
+        "NSGA-II on quadratic response surfaces; 0 = off.",
+    )
 
     @property
     def label(self) -> str:
@@ -214,7 +249,9 @@ class Algorithm(_Model):
         if self.prescreen > 1 and self.name != "nsga2":
             raise ValueError(f"prescreen {self.prescreen} needs name 'nsga2' (got {self.name!r})")
         if self.surrogate_generations and self.name != "nsga2":
-            raise ValueError(f"surrogate_generations {self.surrogate_generations} needs name 'nsga2' (got {self.name!r})")
+            raise ValueError(
+                f"surrogate_generations {self.surrogate_generations} needs name 'nsga2' (got {self.name!r})"
+            )
         if self.surrogate_generations and self.prescreen > 1:
             raise ValueError("give either prescreen or surrogate_generations, not both")
         return self
@@ -228,14 +265,18 @@ class StudySpec(_Model):
     notes: Text | None = Field(None, description="Free text, kept with the study.")
     system: SystemReference = Field(
         description="The system: a mountopt.system/1 document inline, or the file name of one (beside the study "
-                    "file, or a shipped example).")
+        "file, or a shipped example)."
+    )
     design_variables: Annotated[list[DesignVariable], Field(min_length=1, max_length=1000)] = Field(
-        description="The parameters the optimiser varies, each once.")
+        description="The parameters the optimiser varies, each once."
+    )
     uncertainty: Uncertainty = Field(Uncertainty(), description="The scatter each design is evaluated under.")
     objectives: Annotated[list[Objective], Field(min_length=1, max_length=32)] = Field(
-        description="The metrics whose statistics are minimised.")
+        description="The metrics whose statistics are minimised."
+    )
     constraints: Annotated[list[Constraint], Field(max_length=64)] = Field(
-        [], description="Bounds on statistics of metrics.")
+        [], description="Bounds on statistics of metrics."
+    )
     settings: Settings = Field(Settings(), description="Evaluation settings.")
     algorithm: Algorithm = Field(Algorithm(), description="The optimiser and its budget.")
 
@@ -297,8 +338,6 @@ def _pydantic_errors(exc: ValidationError, prefix: str = "") -> list[str]:
     return [prefix + line for line in format_validation_errors(exc)]
 
 
-
-
 def _resolve_system(spec: StudySpec, base_dir: Path | None, allow_paths: bool = True) -> SystemSpec:
     """The study's system: inline, or a file (solver/system_reference.py; the API passes
     ``allow_paths=False``)."""
@@ -321,7 +360,9 @@ def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[s
     for i, var in enumerate(spec.design_variables):
         where = f"design_variables[{i}].path"
         if var.path not in layout._index:
-            errors.append(f"{where}: unknown path {var.path!r}; valid paths near it: {', '.join(layout.near(var.path))}")
+            errors.append(
+                f"{where}: unknown path {var.path!r}; valid paths near it: {', '.join(layout.near(var.path))}"
+            )
             continue
         col = layout.index(var.path)
         if col in seen:
@@ -332,8 +373,10 @@ def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[s
         if not var.lower < var.upper:
             errors.append(f"design_variables[{i}]: lower ({var.lower:g}) must be < upper ({var.upper:g})")
         elif not var.lower <= nominal <= var.upper:
-            errors.append(f"design_variables[{i}]: the system's value {nominal:g} of {var.path} is outside "
-                          f"[{var.lower:g}, {var.upper:g}]")
+            errors.append(
+                f"design_variables[{i}]: the system's value {nominal:g} of {var.path} is outside "
+                f"[{var.lower:g}, {var.upper:g}]"
+            )
         cols.append(col)
         lower.append(var.lower)
         upper.append(var.upper)
@@ -347,12 +390,13 @@ def _columns_and_bounds(spec: StudySpec, layout: ParameterLayout, errors: list[s
 _COORDINATE = re.compile(r"\.(cg|position|centre)\[\d\]$")
 _BODY_MASS = re.compile(r"^(powertrain|chassis)\.mass$")
 _INERTIA = re.compile(r"^(powertrain|chassis)\.inertia\[(\d)\]\[(\d)\]$")
-MAX_COORDINATE_STD_M = 1.0      # scatter, not a different car
-MAX_MASS_RELATIVE_STD = 1 / 3   # a mass 3 σ below nominal is still positive
+MAX_COORDINATE_STD_M = 1.0  # scatter, not a different car
+MAX_MASS_RELATIVE_STD = 1 / 3  # a mass 3 σ below nominal is still positive
 
 
-def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                   numbers: list[int]) -> list[str]:
+def _domain_errors(
+    layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray, upper: np.ndarray, numbers: list[int]
+) -> list[str]:
     """Design-variable bounds that let a design leave the physical domain: a body mass not
     above 0, a coordinate beyond ±MAX_COORDINATE_M, an inertia that is not positive definite
     somewhere in the box (checked at its vertices: positive-definite matrices form a convex
@@ -363,11 +407,14 @@ def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
         if _BODY_MASS.match(path) and lo <= 0:
             errors.append(f"design_variables[{i}].lower: {path} must stay > 0 over the bounds (got {lo:g})")
         if _COORDINATE.search(path) and max(abs(lo), abs(hi)) > MAX_COORDINATE_M:
-            errors.append(f"design_variables[{i}]: {path} must stay within ±{MAX_COORDINATE_M:g} m "
-                          f"(got [{lo:g}, {hi:g}])")
+            errors.append(
+                f"design_variables[{i}]: {path} must stay within ±{MAX_COORDINATE_M:g} m (got [{lo:g}, {hi:g}])"
+            )
     for body in ("powertrain", "chassis"):
         # (the variable's number, its bounds, the entry's row and column)
-        matched = [(i, lo, hi, _INERTIA.match(layout.paths[col])) for i, col, lo, hi in zip(numbers, cols, lower, upper)]
+        matched = [
+            (i, lo, hi, _INERTIA.match(layout.paths[col])) for i, col, lo, hi in zip(numbers, cols, lower, upper)
+        ]
         entries = [(i, lo, hi, int(m[2]), int(m[3])) for i, lo, hi, m in matched if m and m[1] == body]
         if not entries:
             continue
@@ -379,14 +426,22 @@ def _domain_errors(layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
                 inertia[r, c] = inertia[c, r] = value
             if np.linalg.eigvalsh(inertia)[0] <= 0:
                 which = ", ".join(f"design_variables[{i}]" for i, *_ in entries)
-                errors.append(f"design_variables[{entries[0][0]}]: {body}.inertia is not positive definite at a "
-                              f"corner of the bounds of {which} ({np.round(inertia, 6).tolist()} kg·m²)")
+                errors.append(
+                    f"design_variables[{entries[0][0]}]: {body}.inertia is not positive definite at a "
+                    f"corner of the bounds of {which} ({np.round(inertia, 6).tolist()} kg·m²)"
+                )
                 break
     return errors
 
 
-def _field_rule_errors(system: SystemSpec, layout: ParameterLayout, cols: np.ndarray, lower: np.ndarray,
-                       upper: np.ndarray, numbers: list[int]) -> list[str]:
+def _field_rule_errors(
+    system: SystemSpec,
+    layout: ParameterLayout,
+    cols: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    numbers: list[int],
+) -> list[str]:
     """Bounds at which a design would be no valid system file: each variable at each of its
     bounds, the others nominal, read as a system file (k0 > 0, 0 <= loss angle < 90°,
     idle_rpm > 0 ...). Those rules each bound one field from one side, so the two bounds
@@ -410,8 +465,10 @@ def _field_rule_errors(system: SystemSpec, layout: ParameterLayout, cols: np.nda
             except SystemFileError as exc:
                 # an axis component moves its axis off the others (u ⟂ w is a file rule)
                 hint = "; a mount's axes cannot be varied one component at a time" if ".axes." in path else ""
-                errors.append(f"design_variables[{i}].{side}: a design with {path} = {value:g} would not be a "
-                              f"valid system ({exc.errors[0]}){hint}")
+                errors.append(
+                    f"design_variables[{i}].{side}: a design with {path} = {value:g} would not be a "
+                    f"valid system ({exc.errors[0]}){hint}"
+                )
                 break
     return errors
 
@@ -424,9 +481,13 @@ def _scatter_error(where: str, layout: ParameterLayout, col: int, std: float, re
     if _COORDINATE.search(path) and sigma > MAX_COORDINATE_STD_M:
         return f"{where}: a scatter of {sigma:g} m on {path} is more than {MAX_COORDINATE_STD_M:g} m"
     inertia = _INERTIA.match(path)
-    if (_BODY_MASS.match(path) or (inertia and inertia[2] == inertia[3])) and sigma > MAX_MASS_RELATIVE_STD * abs(nominal):
-        return (f"{where}: a scatter of {sigma:g} on {path} is more than a third of its value {nominal:g} "
-                "(the samples would have negative masses)")
+    if (_BODY_MASS.match(path) or (inertia and inertia[2] == inertia[3])) and sigma > MAX_MASS_RELATIVE_STD * abs(
+        nominal
+    ):
+        return (
+            f"{where}: a scatter of {sigma:g} on {path} is more than a third of its value {nominal:g} "
+            "(the samples would have negative masses)"
+        )
     return None
 
 
@@ -435,8 +496,10 @@ def _uncertain(spec: StudySpec, layout: ParameterLayout, errors: list[str]):
     for i, par in enumerate(spec.uncertainty.parameters):
         matched = layout.match(par.match)
         if not matched:
-            errors.append(f"uncertainty.parameters[{i}].match: {par.match!r} matches no parameter; "
-                          f"valid paths near it: {', '.join(layout.near(par.match))}")
+            errors.append(
+                f"uncertainty.parameters[{i}].match: {par.match!r} matches no parameter; "
+                f"valid paths near it: {', '.join(layout.near(par.match))}"
+            )
         field_name = "std" if par.std else "relative_std"
         for col in matched:  # a later entry overrides an earlier one for the same column
             std[col] = (par.std or 0.0, par.relative_std or 0.0)
@@ -453,7 +516,9 @@ def _metric_errors(spec: StudySpec, system: SystemSpec) -> list[str]:
     for kind, items in (("objectives", spec.objectives), ("constraints", spec.constraints)):
         for i, item in enumerate(items):
             if item.point is not None and item.point not in points:
-                errors.append(f"{kind}[{i}].point: no point {item.point!r} in the system (points: {', '.join(sorted(points)) or 'none'})")
+                errors.append(
+                    f"{kind}[{i}].point: no point {item.point!r} in the system (points: {', '.join(sorted(points)) or 'none'})"
+                )
     labels = [f"{o.label}.{s}" for o in spec.objectives for s in o.stats]
     if len(set(labels)) != len(labels):
         errors.append("objectives: the same metric statistic is listed twice")
@@ -462,10 +527,12 @@ def _metric_errors(spec: StudySpec, system: SystemSpec) -> list[str]:
 
 def _unmeetable_constraints(spec: StudySpec) -> list[str]:
     """Constraints no design can meet: a negative max of a metric or STDV that is never negative."""
-    return [f"constraints[{i}].max: {c.label} {STAT_LABELS[c.stat]} is never negative, so a max of {c.max:g} "
-            "leaves no design feasible"
-            for i, c in enumerate(spec.constraints)
-            if c.max is not None and c.max < 0 and (c.stat == "std" or c.metric in NON_NEGATIVE_METRICS)]
+    return [
+        f"constraints[{i}].max: {c.label} {STAT_LABELS[c.stat]} is never negative, so a max of {c.max:g} "
+        "leaves no design feasible"
+        for i, c in enumerate(spec.constraints)
+        if c.max is not None and c.max < 0 and (c.stat == "std" or c.metric in NON_NEGATIVE_METRICS)
+    ]
 
 
 def evaluation_count(spec: StudySpec) -> dict[str, int]:
@@ -490,30 +557,44 @@ def _size_errors(spec: StudySpec) -> list[str]:
     freqs = spec.settings.sweep_rpm[2] + 1
     # the Pareto front's re-estimate runs population × reevaluation_samples systems at once
     if spec.settings.reevaluation_samples > samples:
-        field, factor, samples = "settings.reevaluation_samples", "reevaluation_samples", spec.settings.reevaluation_samples
+        field, factor, samples = (
+            "settings.reevaluation_samples",
+            "reevaluation_samples",
+            spec.settings.reevaluation_samples,
+        )
     else:
         field, factor = "algorithm.population", "samples"
     systems = pop * samples
     need = systems * freqs * 12 * 16
     errors = []
     if systems > MAX_SYSTEMS_PER_GENERATION:
-        errors.append(f"{field}: population × {factor} = {pop:,} × {samples:,} = {systems:,} systems "
-                      f"per generation exceeds the limit of {MAX_SYSTEMS_PER_GENERATION:,}")
+        errors.append(
+            f"{field}: population × {factor} = {pop:,} × {samples:,} = {systems:,} systems "
+            f"per generation exceeds the limit of {MAX_SYSTEMS_PER_GENERATION:,}"
+        )
     elif need > MAX_GENERATION_BYTES:
-        errors.append(f"settings.sweep_rpm: population × {factor} × sweep needs {need / 1024**3:.1f} GiB of "
-                      f"response phasors per generation; the limit is {MAX_GENERATION_BYTES / 1024**3:.0f} GiB")
+        errors.append(
+            f"settings.sweep_rpm: population × {factor} × sweep needs {need / 1024**3:.1f} GiB of "
+            f"response phasors per generation; the limit is {MAX_GENERATION_BYTES / 1024**3:.0f} GiB"
+        )
     candidates = pop * spec.algorithm.prescreen
     if spec.algorithm.prescreen > 1 and candidates > MAX_PRESCREEN_CANDIDATES:
-        errors.append(f"algorithm.prescreen: population × prescreen = {candidates:,} candidate offspring per "
-                      f"generation exceeds the limit of {MAX_PRESCREEN_CANDIDATES:,}")
+        errors.append(
+            f"algorithm.prescreen: population × prescreen = {candidates:,} candidate offspring per "
+            f"generation exceeds the limit of {MAX_PRESCREEN_CANDIDATES:,}"
+        )
     if spec.algorithm.surrogate_generations:
         n_var = len(spec.design_variables)
         if n_var > MAX_SURROGATE_VARIABLES:
-            errors.append(f"algorithm.surrogate_generations: {n_var} design variables exceed the quadratic "
-                          f"surrogate's limit of {MAX_SURROGATE_VARIABLES}")
+            errors.append(
+                f"algorithm.surrogate_generations: {n_var} design variables exceed the quadratic "
+                f"surrogate's limit of {MAX_SURROGATE_VARIABLES}"
+            )
         if pop > MAX_SURROGATE_POPULATION:
-            errors.append(f"algorithm.surrogate_generations: population {pop:,} exceeds the surrogate-assisted "
-                          f"search's limit of {MAX_SURROGATE_POPULATION:,}")
+            errors.append(
+                f"algorithm.surrogate_generations: population {pop:,} exceeds the surrogate-assisted "
+                f"search's limit of {MAX_SURROGATE_POPULATION:,}"
+            )
     lo, hi, _ = spec.settings.sweep_rpm
     if not lo < hi:
         errors.append(f"settings.sweep_rpm: first speed ({lo:g}) must be below the last ({hi:g})")

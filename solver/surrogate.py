@@ -29,6 +29,7 @@ compiled loops (:mod:`solver._inner_kernels`) that give pymoo's ``cross_sbx`` an
 ``calc_crowding_distance`` bit for bit, in a fraction of their time at the inner
 population's size.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -133,10 +134,15 @@ class FailedShareKNN:
             hi = (self.n_failed if lo == 0 else lo) + size
             step = max(1, InverseDistanceKNN.CHUNK_ELEMENTS // (hi - lo))
             for start in range(0, len(undecided), step):  # blocks bound the memory, not a per-design loop
-                rows = undecided[start:start + step]
-                more, nearest[rows] = kernels.count_closer(self.points[lo:hi] @ q32[rows].T, q_norms[rows],
-                                                           self.norms[lo:hi], self.n_failed if lo == 0 else 0,
-                                                           nearest[rows], self.margin)
+                rows = undecided[start : start + step]
+                more, nearest[rows] = kernels.count_closer(
+                    self.points[lo:hi] @ q32[rows].T,
+                    q_norms[rows],
+                    self.norms[lo:hi],
+                    self.n_failed if lo == 0 else 0,
+                    nearest[rows],
+                    self.margin,
+                )
                 closer[rows] += more
             undecided = undecided[closer[undecided] < k]
             lo, size = hi, 2 * size
@@ -165,7 +171,7 @@ class RobustSurrogate:
     def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         z = self.scaled(X)
         Y = self.surface.predict(z)
-        return Y[:, :self.n_obj], np.hstack([Y[:, self.n_obj:], self.failed.predict(z)])
+        return Y[:, : self.n_obj], np.hstack([Y[:, self.n_obj :], self.failed.predict(z)])
 
 
 def _pareto_rank_and_crowding(F: np.ndarray, needed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -224,8 +230,7 @@ def _pm(X: np.ndarray, xl: np.ndarray, xu: np.ndarray, rng: np.random.Generator)
     rand = rng.random(base.shape[1])
     with np.errstate(invalid="ignore"):  # as pymoo
         power = np.power(base, np.full(base.shape, PM_ETA + 1.0))
-        val = np.stack([2.0 * rand + (1.0 - 2.0 * rand) * power[0],
-                        2.0 * (1.0 - rand) + 2.0 * (rand - 0.5) * power[1]])
+        val = np.stack([2.0 * rand + (1.0 - 2.0 * rand) * power[0], 2.0 * (1.0 - rand) + 2.0 * (rand - 0.5) * power[1]])
         root = np.power(val, np.full(val.shape, 1.0 / (PM_ETA + 1.0)))
     return kernels.pm_apply(X, xl, xu, mutate, rand, root)
 
@@ -238,8 +243,15 @@ def _survivors(F: np.ndarray, cv: np.ndarray, n: int) -> tuple[np.ndarray, np.nd
     return order, rank[order], crowd[order]
 
 
-def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, xu: np.ndarray,
-                     generations: int, rng: np.random.Generator, size: int) -> np.ndarray:
+def surrogate_search(
+    model: "RobustSurrogate",
+    X0: np.ndarray,
+    xl: np.ndarray,
+    xu: np.ndarray,
+    generations: int,
+    rng: np.random.Generator,
+    size: int,
+) -> np.ndarray:
     """NSGA-II of population ``size`` on the surrogate, started from X0 (n, n_var): its
     final population (size, n_var).
 
@@ -263,7 +275,7 @@ def surrogate_search(model: "RobustSurrogate", X0: np.ndarray, xl: np.ndarray, x
         children[:, unmated] = X[parents][:, unmated]
         children = _pm(children.reshape(-1, n_var)[:n], xl, xu, rng)
         merged = distinct_rows(np.vstack([X, children]))  # X itself first, then the new children
-        F_children, G_children = model.predict(merged[len(X):])
+        F_children, G_children = model.predict(merged[len(X) :])
         F_all = np.vstack([F, F_children])
         cv_all = np.concatenate([cv, np.maximum(G_children, 0.0).sum(axis=1)])
         order, rank, crowd = _survivors(F_all, cv_all, n)
@@ -284,19 +296,28 @@ class SurrogateNSGA2(RemembersEvaluations, NSGA2):
     def _infill(self):
         X_seen, F_seen, G_seen = self.evaluated
         model = RobustSurrogate(self.problem.xl, self.problem.xu, X_seen, F_seen, G_seen)
-        X = surrogate_search(model, self.pop.get("X"), self.problem.xl, self.problem.xu,
-                             self.inner_generations, self.random_state, INNER_POPULATION_FACTOR * self.pop_size)
+        X = surrogate_search(
+            model,
+            self.pop.get("X"),
+            self.problem.xl,
+            self.problem.xu,
+            self.inner_generations,
+            self.random_state,
+            INNER_POPULATION_FACTOR * self.pop_size,
+        )
         # new designs only: not in the archive, nor in the population (an elite may outlive the archive)
         seen = np.vstack([X_seen, self.pop.get("X")])
         X = X[~rows_in(X, seen)]
         if len(X) > self.n_offsprings:
             F, G = model.predict(X)
-            chosen = RankAndCrowding().do(self.problem, Population.new(X=X, F=F, G=G),
-                                          n_survive=self.n_offsprings, random_state=self.random_state)
+            chosen = RankAndCrowding().do(
+                self.problem, Population.new(X=X, F=F, G=G), n_survive=self.n_offsprings, random_state=self.random_state
+            )
             X = chosen.get("X")
         if len(X) < self.n_offsprings:  # the surfaces' optimum is already evaluated: mate the rest
-            mated = self.mating.do(self.problem, self.pop, self.n_offsprings - len(X), algorithm=self,
-                                   random_state=self.random_state).get("X")
+            mated = self.mating.do(
+                self.problem, self.pop, self.n_offsprings - len(X), algorithm=self, random_state=self.random_state
+            ).get("X")
             mated = mated[~rows_in(mated, np.vstack([seen, X]))] if len(mated) else mated
             X = np.vstack([X, mated]) if len(mated) else X
         if len(X) == 0:  # nothing new left to evaluate: the search is over

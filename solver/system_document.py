@@ -3,6 +3,7 @@
 The paths are models.layout's (``mounts.LHM.k0[2]``, ``powertrain.inertia[0][1]``,
 ``effects[0].scale``); a study's design variables and the design system-file export use them.
 """
+
 from __future__ import annotations
 
 import re

@@ -6,6 +6,7 @@ among the shipped examples. The API reads none but the examples: it accepts only
 file name (no directory part, no leading ``.``, no ``\\``), so a submission can neither read
 another file nor learn whether one exists. ``.json`` may be left out of a name.
 """
+
 from __future__ import annotations
 
 import json
@@ -30,8 +31,9 @@ def shipped_systems(examples_dir: Path = EXAMPLES_DIR) -> list[str]:
     return names
 
 
-def resolve_system_name(name: str, *, base_dir: Path | None, allow_paths: bool,
-                        examples_dir: Path = EXAMPLES_DIR) -> tuple[SystemSpec, Path]:
+def resolve_system_name(
+    name: str, *, base_dir: Path | None, allow_paths: bool, examples_dir: Path = EXAMPLES_DIR
+) -> tuple[SystemSpec, Path]:
     """The system file ``name`` refers to, parsed, and its path.
 
     ``allow_paths`` (the command line): ``name`` may be a path, looked up under ``base_dir``
@@ -58,5 +60,6 @@ def resolve_system_name(name: str, *, base_dir: Path | None, allow_paths: bool,
                 raise SystemFileError([error_in_file(e, "system", path.name) for e in exc.errors]) from None
             except ValueError as exc:
                 raise SystemFileError([f"system: could not read {path.name}: {exc}"]) from None
-    raise SystemFileError([f"system: no system file {name!r} "
-                           f"(shipped systems: {', '.join(shipped_systems(examples_dir))})"])
+    raise SystemFileError(
+        [f"system: no system file {name!r} (shipped systems: {', '.join(shipped_systems(examples_dir))})"]
+    )

@@ -12,6 +12,7 @@ plain generator (``mc``). Normal dimensions use ``z = Φ⁻¹(U)``: a parameter 
 dimensions: its position uniform in a cube of side ``a`` about the nominal CG, and its mass
 ``δm = relative_mass_std · m · z``.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -70,9 +71,10 @@ class Scatter:
         self.method = study.spec.uncertainty.sampling
         self.n_unc = len(study.uncertain_columns)
         # Only designs that change a body's mass or inertia need their own mass check.
-        self.designs_change_mass = any(p.split(".")[0] in ("powertrain", "chassis") and
-                                       p.split(".")[1].startswith(("mass", "inertia"))
-                                       for p in study.variable_paths)
+        self.designs_change_mass = any(
+            p.split(".")[0] in ("powertrain", "chassis") and p.split(".")[1].startswith(("mass", "inertia"))
+            for p in study.variable_paths
+        )
 
     @property
     def dimension(self) -> int:
@@ -100,8 +102,10 @@ class Scatter:
             # Fresh plain-MC rows: stratification of the few redrawn rows cannot be kept.
             z2, pos2, mz2 = self._from_uniform(rng.random((int(bad.sum()), self.dimension)))
             z[bad], pos[bad], mz[bad] = z2, pos2, mz2
-        raise ValueError("uncertainty.point_masses: could not draw positive-definite mass matrices "
-                         f"after {MAX_REDRAW_ROUNDS} rounds; the point-mass scatter is too large")
+        raise ValueError(
+            "uncertainty.point_masses: could not draw positive-definite mass matrices "
+            f"after {MAX_REDRAW_ROUNDS} rounds; the point-mass scatter is too large"
+        )
 
     # -- applying a sample set ------------------------------------------------------------
     def parameters(self, designs: np.ndarray, samples: SampleSet) -> np.ndarray:

@@ -4,6 +4,7 @@ Without /usr/bin/chromium (or the playwright package) the browser tests skip, un
 MOUNTOPT_REQUIRE_BROWSER=1 (CI), when they fail. Test modules import ``pytestmark`` and the
 ``browser`` and ``page`` fixtures from here.
 """
+
 from __future__ import annotations
 
 import os
@@ -14,8 +15,14 @@ import pytest
 CHROMIUM = Path("/usr/bin/chromium")
 REQUIRE = os.environ.get("MOUNTOPT_REQUIRE_BROWSER") == "1"
 # The flags this machine needs: no sandbox as root, no GPU, no background network traffic.
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", "--no-first-run"]
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 VIEWPORT = {"width": 1280, "height": 800}
 
 
@@ -57,7 +64,9 @@ class Console:
 
     def unexpected(self, allowed_statuses: tuple[int, ...] = ()) -> list[str]:
         allowed = [f"status of {s} " for s in allowed_statuses]
-        return [e for e in self.errors if not (e.startswith("Failed to load resource") and any(a in e for a in allowed))]
+        return [
+            e for e in self.errors if not (e.startswith("Failed to load resource") and any(a in e for a in allowed))
+        ]
 
 
 @pytest.fixture

@@ -1,4 +1,5 @@
 """Shared builders for tests: small systems and small variants of the shipped robust study."""
+
 from __future__ import annotations
 
 import copy
@@ -17,9 +18,18 @@ def rubber_mount(name, pos, k, lmax=0.01, n=3, beta=1.0, loss=0.0, linear=True, 
     """A rubber mount dict at ``pos`` (m) with axes along global x and z and stiffness ``k``
     (N/m per local axis); linear (fmax = k·lmax) unless ``linear=False`` with ``fmax``."""
     k = list(map(float, k))
-    return {"name": name, "kind": "rubber", "position": list(map(float, pos)),
-            "axes": {"u": [1, 0, 0], "w": [0, 0, 1]}, "k0": k, "lmax": [lmax] * 3,
-            "fmax": [ki * lmax for ki in k] if linear else fmax, "n": n, "beta": beta, "loss_angle_deg": loss}
+    return {
+        "name": name,
+        "kind": "rubber",
+        "position": list(map(float, pos)),
+        "axes": {"u": [1, 0, 0], "w": [0, 0, 1]},
+        "k0": k,
+        "lmax": [lmax] * 3,
+        "fmax": [ki * lmax for ki in k] if linear else fmax,
+        "n": n,
+        "beta": beta,
+        "loss_angle_deg": loss,
+    }
 
 
 def symmetric_system(m=150.0, J=(4.0, 6.0, 8.0), k=(1.0e5, 1.4e5, 2.0e5), a=0.3, b=0.2, beta=1.3, loss=0.0):
@@ -27,8 +37,10 @@ def symmetric_system(m=150.0, J=(4.0, 6.0, 8.0), k=(1.0e5, 1.4e5, 2.0e5), a=0.3,
     axes aligned with the principal axes: every coordinate is its own mode."""
     data = example_system()
     data["powertrain"].update(mass=m, cg=[0.0, 0.0, 0.0], inertia=[[J[0], 0, 0], [0, J[1], 0], [0, 0, J[2]]])
-    data["mounts"] = [rubber_mount(f"M{i}", (sx * a, sy * b, 0.0), k, beta=beta, loss=loss)
-                      for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])]
+    data["mounts"] = [
+        rubber_mount(f"M{i}", (sx * a, sy * b, 0.0), k, beta=beta, loss=loss)
+        for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])
+    ]
     data["engine"]["centre"] = [0.0, 0.0, 0.0]
     data["points"] = [{"name": "P", "body": "chassis", "position": [0.0, 0.0, 0.0]}]
     return data
@@ -71,8 +83,9 @@ def front_rows_with_reestimates(result):
     """:func:`front_rows` plus the re-estimates of the front (the end of a run)."""
     import numpy as np
 
-    return np.array([list(p.x.values()) + list(p.objectives.values()) + list(p.reevaluated.values())
-                     for p in result.pareto])
+    return np.array(
+        [list(p.x.values()) + list(p.objectives.values()) + list(p.reevaluated.values()) for p in result.pareto]
+    )
 
 
 def assert_reproducible_and_resumable(make_study, result, checkpoints, resume_after=(1, 3)):

@@ -4,6 +4,7 @@
 owner's study, tokens hashed at rest (checked on the database row), the queued quota and
 the submission rate limit per token, and auth off (the single-user default).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -43,24 +44,41 @@ def client(db_url):
 @pytest.fixture
 def tokens(client):
     storage: Storage = client.app.state.storage
-    return {"ann": storage.create_token("ann"), "bob": storage.create_token("bob"),
-            "reader": storage.create_token("reader", read_only=True)}
+    return {
+        "ann": storage.create_token("ann"),
+        "bob": storage.create_token("bob"),
+        "reader": storage.create_token("reader", read_only=True),
+    }
 
 
 def _study_of(client, owner: str) -> int:
     storage: Storage = client.app.state.storage
-    return storage.create_study({"name": f"{owner}'s", "design_variables": []}, name=f"{owner}'s", owner=owner,
-                                generations_total=2).id
+    return storage.create_study(
+        {"name": f"{owner}'s", "design_variables": []}, name=f"{owner}'s", owner=owner, generations_total=2
+    ).id
 
 
-STUDY_READS = ["", "/spec", "/generations", "/generations?summary=true", "/pareto", "/export.csv", "/export.json",
-               "/designs/0"]
+STUDY_READS = [
+    "",
+    "/spec",
+    "/generations",
+    "/generations?summary=true",
+    "/pareto",
+    "/export.csv",
+    "/export.json",
+    "/designs/0",
+]
 
 
 def test_401_without_or_with_a_bad_token(client, tokens, small_study):
     sid = _study_of(client, "ann")
-    for headers in ({}, {"authorization": "Bearer"}, {"authorization": "Basic YW5uOnB3"},
-                    bearer("mt_not-a-token"), bearer(tokens["ann"] + "x")):
+    for headers in (
+        {},
+        {"authorization": "Bearer"},
+        {"authorization": "Basic YW5uOnB3"},
+        bearer("mt_not-a-token"),
+        bearer(tokens["ann"] + "x"),
+    ):
         r = client.get("/api/studies", headers=headers)
         assert r.status_code == 401, (headers, r.text)
         assert r.headers["www-authenticate"] == "Bearer"
@@ -122,7 +140,10 @@ def test_model_gap_runs_and_ride_need_a_token_and_belong_to_it(client, tokens):
     for headers in ({}, bearer("mt_not-a-token")):
         assert client.post("/api/gap", json=GAP_EXAMPLE, headers=headers).status_code == 401
         assert client.get("/api/gap", headers=headers).status_code == 401
-        assert client.post("/api/ride", json={"example": "ride-seed000-quarter-car.json"}, headers=headers).status_code == 401
+        assert (
+            client.post("/api/ride", json={"example": "ride-seed000-quarter-car.json"}, headers=headers).status_code
+            == 401
+        )
     assert client.post("/api/gap", json=GAP_EXAMPLE, headers=ro).status_code == 403
     assert client.get("/api/gap/examples").status_code == 200  # shipped files: public
     r = client.post("/api/gap", json=GAP_EXAMPLE, headers=ann)
@@ -172,13 +193,20 @@ def test_token_cli_prints_the_token_once_and_stores_its_hash(db_url, tmp_path):
     engine = make_engine(db_url)
     upgrade(engine)
     cmd = [sys.executable, "-m", "app.cli_service", "token"]
-    out = subprocess.run(cmd + ["create", "--name", "ci", "--read-only"], env=env, cwd=tmp_path, capture_output=True,
-                         text=True, timeout=60)
+    out = subprocess.run(
+        cmd + ["create", "--name", "ci", "--read-only"],
+        env=env,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     token = out.stdout.strip()
     assert token.startswith("mt_") and len(token) > 40 and "shown only this once" in out.stderr
-    again = subprocess.run(cmd + ["create", "--name", "ci"], env=env, cwd=tmp_path, capture_output=True, text=True,
-                           timeout=60)
+    again = subprocess.run(
+        cmd + ["create", "--name", "ci"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60
+    )
     assert again.returncode == 2 and "exists" in again.stderr
     listed = subprocess.run(cmd + ["list"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert "ci\tread-only" in listed.stdout and token not in listed.stdout
@@ -187,8 +215,9 @@ def test_token_cli_prints_the_token_once_and_stores_its_hash(db_url, tmp_path):
     assert row.token_hash == hashlib.sha256(token.encode()).hexdigest() and row.read_only
     found = Storage(engine).find_token(token)
     assert found is not None and found.name == "ci" and found.last_used_at is not None
-    gone = subprocess.run(cmd + ["revoke", "--name", "ci"], env=env, cwd=tmp_path, capture_output=True, text=True,
-                          timeout=60)
+    gone = subprocess.run(
+        cmd + ["revoke", "--name", "ci"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60
+    )
     assert gone.returncode == 0 and Storage(engine).find_token(token) is None
     engine.dispose()
 

@@ -1,4 +1,5 @@
 """The HTTP API on a temporary SQLite store: every bad input is a 4xx with field paths."""
+
 from __future__ import annotations
 
 import copy
@@ -90,14 +91,22 @@ BAD_STUDIES = {
     "unknown nested key": (lambda d: d["algorithm"].update(populaton=5), "algorithm.populaton"),
     "inverted bounds": (lambda d: d["design_variables"][3].update(lower=5e5, upper=1e5), "design_variables[3]"),
     "negative mass": (lambda d: _inline_system(d, mass=-172.0), "system.powertrain.mass"),
-    "singular mounts": (lambda d: d.update(system={**copy.deepcopy(SYSTEM), "mounts": SYSTEM["mounts"][:1]}), "system.mounts"),
+    "singular mounts": (
+        lambda d: d.update(system={**copy.deepcopy(SYSTEM), "mounts": SYSTEM["mounts"][:1]}),
+        "system.mounts",
+    ),
     "unknown system file": (lambda d: d.update(system="no-such-car.json"), "system"),
     "wrong type": (lambda d: d["algorithm"].update(population="many"), "algorithm.population"),
     "missing field": (lambda d: d.pop("objectives"), "objectives"),
     "oversized study": (lambda d: d["algorithm"].update(population=5000, generations=1000), "algorithm.population"),
-    "surrogate with another algorithm": (lambda d: d["algorithm"].update(name="nsga3", surrogate_generations=5), "algorithm"),
-    "surrogate for too large a population": (lambda d: d["algorithm"].update(population=6000, surrogate_generations=5),
-                                             "algorithm.surrogate_generations"),
+    "surrogate with another algorithm": (
+        lambda d: d["algorithm"].update(name="nsga3", surrogate_generations=5),
+        "algorithm",
+    ),
+    "surrogate for too large a population": (
+        lambda d: d["algorithm"].update(population=6000, surrogate_generations=5),
+        "algorithm.surrogate_generations",
+    ),
 }
 
 
@@ -150,9 +159,13 @@ def test_unknown_api_paths_are_404_and_wrong_methods_405_with_allow(client):
     assert r.status_code == 404 and r.json() == {"detail": "no API path /api/studies/abc (see /docs)"}
     assert client.get("/api/nothing").status_code == 404
     # RFC 9110 §15.5.6: 405 names the methods the path has in Allow
-    for method, path, allow in [("GET", "/api/studies/validate", "POST"), ("PUT", "/api/studies", "GET, HEAD, POST"),
-                                ("GET", "/api/ride", "POST"), ("GET", "/api/studies/7/cancel", "POST"),
-                                ("POST", "/api/studies/7/pareto", "GET, HEAD")]:
+    for method, path, allow in [
+        ("GET", "/api/studies/validate", "POST"),
+        ("PUT", "/api/studies", "GET, HEAD, POST"),
+        ("GET", "/api/ride", "POST"),
+        ("GET", "/api/studies/7/cancel", "POST"),
+        ("POST", "/api/studies/7/pareto", "GET, HEAD"),
+    ]:
         r = client.request(method, path)
         assert (r.status_code, r.headers.get("allow")) == (405, allow), (method, path, r.text)
         assert r.json() == {"detail": f"{method} is not allowed on {path} (allowed: {allow})"}
@@ -183,8 +196,10 @@ def test_submit_list_get_cancel_delete(client):
     assert len(detail["objective_names"]) == 6 and len(detail["variable_paths"]) == 30
     assert detail["algorithm"] == "nsga2"
     surrogate = client.post("/api/studies", json=api_study(surrogate_generations=5)).json()["id"]
-    assert client.get(f"/api/studies/{surrogate}").json()["algorithm"] == \
-        "nsga2 with quadratic surrogates (5 inner generations)"
+    assert (
+        client.get(f"/api/studies/{surrogate}").json()["algorithm"]
+        == "nsga2 with quadratic surrogates (5 inner generations)"
+    )
     spec = client.get(f"/api/studies/{sid}/spec").json()
     assert isinstance(spec["system"], dict)  # stored with the system inlined
     assert client.get(f"/api/studies/{sid}/pareto").json()["source"] == "none"
@@ -226,8 +241,12 @@ def test_non_finite_results_are_sent_as_null(client):
     storage = client.app.state.storage
     sid = storage.create_study({"name": "x", "design_variables": []}, name="x", owner="local", generations_total=2).id
     storage.claim("w")
-    storage.record_generation(sid, "w", {"generation": 0, "hypervolume": float("nan"), "F": [[float("inf")]],
-                                         "X": [[1.0]], "G": [[0.0]], "rank": [0]}, b"c")
+    storage.record_generation(
+        sid,
+        "w",
+        {"generation": 0, "hypervolume": float("nan"), "F": [[float("inf")]], "X": [[1.0]], "G": [[0.0]], "rank": [0]},
+        b"c",
+    )
     r = client.get(f"/api/studies/{sid}/generations")
     assert r.status_code == 200
     body = json.loads(r.text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
@@ -250,13 +269,16 @@ def test_evaluate_a_shipped_system_and_a_bare_document(client):
     assert r3.json()["evaluation"]["response"]["sweep"]["rpm"] == [700.0, 750.0, 800.0, 850.0, 900.0]
 
 
-@pytest.mark.parametrize("body, path", [
-    ({"system": {**SYSTEM, "powertrain": {**SYSTEM["powertrain"], "mass": -1}}}, "system.powertrain.mass"),
-    ({**SYSTEM, "chassis": {**SYSTEM["chassis"], "extra": 1}}, "chassis.extra"),
-    ({"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [900, 700, 5]}}, "settings.sweep_rpm"),
-    ({"system": "fwd-diesel-i4.json", "setings": {}}, "setings"),
-    ({"system": "robust-study.json"}, "system"),
-])
+@pytest.mark.parametrize(
+    "body, path",
+    [
+        ({"system": {**SYSTEM, "powertrain": {**SYSTEM["powertrain"], "mass": -1}}}, "system.powertrain.mass"),
+        ({**SYSTEM, "chassis": {**SYSTEM["chassis"], "extra": 1}}, "chassis.extra"),
+        ({"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [900, 700, 5]}}, "settings.sweep_rpm"),
+        ({"system": "fwd-diesel-i4.json", "setings": {}}, "setings"),
+        ({"system": "robust-study.json"}, "system"),
+    ],
+)
 def test_evaluate_bad_input_is_422(client, body, path):
     r = client.post("/api/evaluate", json=body)
     assert r.status_code == 422, r.text
@@ -267,8 +289,9 @@ def test_a_falling_sweep_is_named_with_its_values(client):
     # one check for the API and the CLI: models.evaluate.EvaluateSettings
     r = client.post("/api/evaluate", json={"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [900, 700, 5]}})
     assert r.status_code == 422
-    assert r.json()["detail"] == [{"path": "settings.sweep_rpm",
-                                   "msg": "the first speed must be below the last (got 900 and 700)"}], r.json()
+    assert r.json()["detail"] == [
+        {"path": "settings.sweep_rpm", "msg": "the first speed must be below the last (got 900 and 700)"}
+    ], r.json()
 
 
 def test_evaluate_request_errors_are_worded_as_the_system_files(client):
@@ -276,15 +299,22 @@ def test_evaluate_request_errors_are_worded_as_the_system_files(client):
     # one per member of the str | object union or pydantic's "tuple should have ..." text
     for body, errors in [
         ({"system": 5}, ["system: must be a system object or the file name of one (got 5)"]),
-        ({"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [600] * 600}},
-         ["settings.sweep_rpm: must have at most 3 entries (got 600)"]),
-        ({"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [600, 1200, 5000]}},
-         ["settings.sweep_rpm[2]: must be <= 2000 (got 5000)"]),
+        (
+            {"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [600] * 600}},
+            ["settings.sweep_rpm: must have at most 3 entries (got 600)"],
+        ),
+        (
+            {"system": "fwd-diesel-i4.json", "settings": {"sweep_rpm": [600, 1200, 5000]}},
+            ["settings.sweep_rpm[2]: must be <= 2000 (got 5000)"],
+        ),
     ]:
         r = client.post("/api/evaluate", json=body)
         assert (r.status_code, r.json()["errors"]) == (422, errors)
     r = client.post("/api/studies/validate", json={**api_study(), "system": 5})
-    assert (r.status_code, r.json()["errors"]) == (422, ["system: must be a system object or the file name of one (got 5)"])
+    assert (r.status_code, r.json()["errors"]) == (
+        422,
+        ["system: must be a system object or the file name of one (got 5)"],
+    )
 
 
 def test_examples_health_and_docs(client):
@@ -320,7 +350,9 @@ def test_tokens_when_auth_is_on(tmp_path):
 
 @requires_solver
 def test_end_to_end_with_the_embedded_worker(tmp_path):
-    s = Settings(db=tmp_path / "e2e.sqlite", database_url=None, heartbeat_interval_s=0.2, stale_timeout_s=5, worker_poll_s=0.05)
+    s = Settings(
+        db=tmp_path / "e2e.sqlite", database_url=None, heartbeat_interval_s=0.2, stale_timeout_s=5, worker_poll_s=0.05
+    )
     with TestClient(create_app(s, workers=1)) as c:
         sid = c.post("/api/studies", json=api_study()).json()["id"]
         deadline = time.time() + 120
@@ -348,6 +380,7 @@ def test_end_to_end_with_the_embedded_worker(tmp_path):
         study_file = tmp_path / "stored-study.json"
         study_file.write_text(json.dumps(c.get(f"/api/studies/{sid}/spec").json()))
         from app.cli import main as cli_main
+
         assert cli_main(["study", "run", str(study_file), "--out", str(tmp_path / "run"), "--quiet"]) == 0
         assert (tmp_path / "run" / "pareto.csv").read_text() == exported.replace("\r\n", "\n")
         gens = c.get(f"/api/studies/{sid}/generations").json()
@@ -363,6 +396,7 @@ def test_end_to_end_with_the_embedded_worker(tmp_path):
 
 
 # ------------------------------------------------- real processes (CI smoke study)
+
 
 def _wait_succeeded(http: httpx.Client, sid: int, timeout: float = 180) -> dict:
     deadline = time.time() + timeout
@@ -390,7 +424,10 @@ def test_serve_process_runs_the_example_and_a_submitted_study(tmp_path):
             r = http.post("/api/studies", json=api_study())
             assert r.status_code == 201, r.text
             sid = r.json()["id"]
-            assert http.post("/api/studies", content=b"{nope", headers={"content-type": "application/json"}).status_code == 422
+            assert (
+                http.post("/api/studies", content=b"{nope", headers={"content-type": "application/json"}).status_code
+                == 422
+            )
             detail = _wait_succeeded(http, sid)
             assert detail["status"] == "succeeded", detail["error"]
             check_front(http, sid)
@@ -407,8 +444,12 @@ def test_api_and_two_worker_processes_on_postgres(pg_url, tmp_path):
     env = _env(DATABASE_URL=pg_url)
     subprocess.run(SERVICE + ["db", "upgrade"], env=env, cwd=tmp_path, check=True, capture_output=True)
     proc, url = start_serve(["--no-worker", "--no-upgrade", "--no-example"], env, tmp_path)
-    workers = [subprocess.Popen(SERVICE + ["worker"], env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL) for _ in range(2)]
+    workers = [
+        subprocess.Popen(
+            SERVICE + ["worker"], env=env, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
+        for _ in range(2)
+    ]
     try:
         with httpx.Client(base_url=url, timeout=30) as http:
             ids = [http.post("/api/studies", json=api_study(seed=s)).json()["id"] for s in (1, 2, 3)]
@@ -463,11 +504,17 @@ def test_a_system_by_name_is_a_plain_example_name(client, tmp_path):
     examples = Path(__file__).resolve().parents[1] / "examples"
     outside = tmp_path / "copy.json"
     outside.write_text((examples / "fwd-diesel-i4.json").read_text())
-    for name in (str(outside), str(examples / "fwd-diesel-i4.json"), "../examples/fwd-diesel-i4.json",
-                 "/etc/passwd", "./fwd-diesel-i4.json"):
+    for name in (
+        str(outside),
+        str(examples / "fwd-diesel-i4.json"),
+        "../examples/fwd-diesel-i4.json",
+        "/etc/passwd",
+        "./fwd-diesel-i4.json",
+    ):
         r = client.post("/api/studies/validate", json={**api_study(), "system": name})
         assert r.status_code == 422 and r.json()["errors"] == [
-            f"system: {name!r} must be a shipped example name or an inline system"], (name, r.text)
+            f"system: {name!r} must be a shipped example name or an inline system"
+        ], (name, r.text)
     r = client.post("/api/studies/validate", json={**api_study(), "system": "a" * 256})
     assert r.status_code == 422 and r.json()["errors"] == ["system: a file name of at most 255 characters (got 256)"]
     # a shipped file of the wrong kind: its errors keep their field path (not "(top level)")

@@ -4,6 +4,7 @@ stayed blank ("SwaggerUIBundle is not defined"); app/main.py serves the fastapi-
 package's copy instead. Without /usr/bin/chromium this skips, unless
 MOUNTOPT_REQUIRE_BROWSER=1 (CI).
 """
+
 from __future__ import annotations
 
 from urllib.parse import urlsplit

@@ -1,6 +1,7 @@
 """Budgets that hold: the evaluation limit and the ETA count the surrogate's inner search,
 a cancel takes effect inside a generation, and a study stopped inside one resumes exactly
 as it would have run on."""
+
 from __future__ import annotations
 
 import datetime as dt
@@ -29,8 +30,9 @@ def test_the_limit_counts_the_surrogates_inner_search(tmp_path):
     study = small_study(population=5000, generations=200, samples=2, surrogate_generations=200)
     count = evaluation_count(load_study(study).spec)
     assert count == {"physics": 2_000_000, "surrogate": 200 * 200 * 2 * 5000}
-    with TestClient(create_app(Settings(db=tmp_path / "b.sqlite", database_url=None), reaper=False),
-                    raise_server_exceptions=False) as client:
+    with TestClient(
+        create_app(Settings(db=tmp_path / "b.sqlite", database_url=None), reaper=False), raise_server_exceptions=False
+    ) as client:
         r = client.post("/api/studies/validate", content=json.dumps(study), headers=JSON)
         assert r.status_code == 422, r.text
         item = r.json()["detail"][0]
@@ -46,8 +48,9 @@ def test_the_eta_waits_for_a_generation_with_the_surrogates_work():
     from app.api.routes.studies import _eta
 
     def row(**algorithm):
-        return SimpleNamespace(status="running", generations_total=10, generations_done=1, started_at=start,
-                               spec={"algorithm": algorithm})
+        return SimpleNamespace(
+            status="running", generations_total=10, generations_done=1, started_at=start, spec={"algorithm": algorithm}
+        )
 
     assert _eta(row(), history) == 90.0  # plain NSGA-II: generation 0 is a fair measure
     assert _eta(row(surrogate_generations=200), history) is None  # it had no inner search
@@ -57,8 +60,10 @@ def test_the_eta_waits_for_a_generation_with_the_surrogates_work():
 
 
 def _front(result):
-    return (np.array([list(p.x.values()) for p in result.pareto]),
-            np.array([list(p.objectives.values()) for p in result.pareto]))
+    return (
+        np.array([list(p.x.values()) for p in result.pareto]),
+        np.array([list(p.objectives.values()) for p in result.pareto]),
+    )
 
 
 @requires_solver
@@ -79,8 +84,9 @@ def test_a_stop_inside_a_generation_resumes_identically(algorithm, stop_at):
         return calls[0] >= stop_at
 
     stored: list[bytes] = []
-    out = run_study(study, on_generation=lambda r, blob: (seen.append(r.generation), stored.append(blob)),
-                    should_stop=should_stop)
+    out = run_study(
+        study, on_generation=lambda r, blob: (seen.append(r.generation), stored.append(blob)), should_stop=should_stop
+    )
     assert out is None and seen == [1, 2] and calls[0] == stop_at  # stopped inside generation 3
     resumed = run_study(study, checkpoint=stored[-1])
     for a, b in zip(_front(baseline), _front(resumed)):

@@ -1,4 +1,5 @@
 """The mountopt command line, run as a user runs it: real processes, real files."""
+
 from __future__ import annotations
 
 import json
@@ -104,8 +105,12 @@ def test_kill_9_mid_run_then_resume_gives_the_uninterrupted_front(tmp_path):
     reference = mountopt("study", "run", study, "--out", tmp_path / "ref", "--quiet")
     assert reference.returncode == 0, reference.stderr
     run = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "study", "run", str(study), "--out", str(run), "--quiet"],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "study", "run", str(study), "--out", str(run), "--quiet"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 300
     while time.time() < deadline:
         history = run / "history.jsonl"
@@ -132,9 +137,20 @@ def test_run_directory_appends_and_survives_a_torn_line(tmp_path):
     from solver.recorder import GenerationRecord
 
     def record(gen: int, hv: float) -> GenerationRecord:
-        return GenerationRecord(generation=gen, n_evals=4 * gen, n_systems=8 * gen, elapsed_s=0.1 * gen,
-                                hypervolume=hv, feasible=1, population=4, redraws=0, X=[[0.5]], F=[[1.0]],
-                                G=[[0.0]], rank=[0])
+        return GenerationRecord(
+            generation=gen,
+            n_evals=4 * gen,
+            n_systems=8 * gen,
+            elapsed_s=0.1 * gen,
+            hypervolume=hv,
+            feasible=1,
+            population=4,
+            redraws=0,
+            X=[[0.5]],
+            F=[[1.0]],
+            G=[[0.0]],
+            rank=[0],
+        )
 
     run = RunDirectory(tmp_path / "out")
     run.save_generation(record(1, 0.1), b"ck1")

@@ -2,6 +2,7 @@
 study, or one that does not unpickle, with exit 2 and one line (not exit 70).
 
 Resuming a killed run with its own study is test_cli.py's kill -9 test."""
+
 from __future__ import annotations
 
 import json
@@ -49,9 +50,11 @@ def test_resume_with_another_study_exits_2_naming_the_fields(run, tmp_path):
     before = (run / "pareto.csv").read_text()
     out = mountopt("study", "run", other, "--out", run, "--resume", "--quiet")
     assert out.returncode == 2, out.stderr
-    assert out.stderr == (f"mountopt: --resume: the checkpoint in {run} is of a different study (uncertainty.samples "
-                          f"6 ≠ 4, objectives 3 ≠ 2 entries, algorithm.generations 2 ≠ 1): run it with its own study "
-                          f"file ({run / 'study-resolved.json'}) or choose another --out\n")
+    assert out.stderr == (
+        f"mountopt: --resume: the checkpoint in {run} is of a different study (uncertainty.samples "
+        f"6 ≠ 4, objectives 3 ≠ 2 entries, algorithm.generations 2 ≠ 1): run it with its own study "
+        f"file ({run / 'study-resolved.json'}) or choose another --out\n"
+    )
     assert (run / "pareto.csv").read_text() == before  # nothing written
 
 
@@ -91,16 +94,21 @@ def test_a_run_directory_without_a_study_record_resumes_unchecked(run, tmp_path)
     assert not (run / "study-resolved.json").exists()
 
 
-@pytest.mark.parametrize("damage, reason", [
-    (lambda blob: b"garbage\n", "ValueError: invalid literal for int() with base 10: 'arbage\\n'"),
-    (lambda blob: blob[:len(blob) // 2], "UnpicklingError: pickle data was truncated"),
-    (lambda blob: b"", "empty file"),
-    (lambda blob: b"\x80\x04K\x07.", "a pickled int, not a study's checkpoint"),  # pickle.dumps(7)
-], ids=["garbage", "truncated", "empty", "not-a-checkpoint"])
+@pytest.mark.parametrize(
+    "damage, reason",
+    [
+        (lambda blob: b"garbage\n", "ValueError: invalid literal for int() with base 10: 'arbage\\n'"),
+        (lambda blob: blob[: len(blob) // 2], "UnpicklingError: pickle data was truncated"),
+        (lambda blob: b"", "empty file"),
+        (lambda blob: b"\x80\x04K\x07.", "a pickled int, not a study's checkpoint"),  # pickle.dumps(7)
+    ],
+    ids=["garbage", "truncated", "empty", "not-a-checkpoint"],
+)
 def test_an_unreadable_checkpoint_exits_2(run, tmp_path, damage, reason):
     checkpoint = run / "checkpoint.pkl"
     checkpoint.write_bytes(damage(checkpoint.read_bytes()))
     out = mountopt("study", "run", _study(tmp_path, "study.json", generations=2), "--out", run, "--resume", "--quiet")
     assert out.returncode == 2, out.stderr
-    assert out.stderr == (f"mountopt: --resume: {checkpoint} is unreadable ({reason}): "
-                          "run without --resume into a new --out\n")
+    assert out.stderr == (
+        f"mountopt: --resume: {checkpoint} is unreadable ({reason}): run without --resume into a new --out\n"
+    )

@@ -1,4 +1,5 @@
 """Cross-site requests and DNS rebinding: foreign Host 421, foreign Origin 403, non-JSON body 415."""
+
 from __future__ import annotations
 
 import json
@@ -30,8 +31,9 @@ def client(tmp_path):
 
 
 def _submit(client, **headers):
-    return client.post("/api/studies", content=json.dumps(api_study()),
-                       headers={"content-type": "application/json", **headers})
+    return client.post(
+        "/api/studies", content=json.dumps(api_study()), headers={"content-type": "application/json", **headers}
+    )
 
 
 def test_a_foreign_origin_may_not_submit_cancel_or_delete(client):
@@ -155,20 +157,28 @@ def test_a_page_of_another_origin_cannot_submit_through_the_browser(tmp_path, pa
         page.goto(elsewhere)
         study = json.dumps(api_study())
         # a "simple" request (no preflight): text/plain body, no-cors, as a form would send it
-        status = page.evaluate("([u, b]) => attempt(u, {method: 'POST', mode: 'no-cors', body: b, "
-                               "headers: {'content-type': 'text/plain'}})", [f"{server.url}/api/studies", study])
+        status = page.evaluate(
+            "([u, b]) => attempt(u, {method: 'POST', mode: 'no-cors', body: b, "
+            "headers: {'content-type': 'text/plain'}})",
+            [f"{server.url}/api/studies", study],
+        )
         assert status == 0  # an opaque answer: the page learns nothing
         page.evaluate("(u) => attempt(u, {method: 'POST', mode: 'no-cors'})", f"{server.url}/api/studies/1/cancel")
         assert server.storage.count_studies() == 0
         # with JSON the browser asks first (preflight) and gets no CORS permission
-        status = page.evaluate("([u, b]) => attempt(u, {method: 'POST', body: b, headers: "
-                               "{'content-type': 'application/json'}})", [f"{server.url}/api/studies", study])
+        status = page.evaluate(
+            "([u, b]) => attempt(u, {method: 'POST', body: b, headers: {'content-type': 'application/json'}})",
+            [f"{server.url}/api/studies", study],
+        )
         assert str(status).startswith("blocked")
         assert server.storage.count_studies() == 0
         # the viewer itself, same origin, still submits
         page.goto(server.url + "/")
-        status = page.evaluate("(b) => fetch('/api/studies', {method: 'POST', body: b, headers: "
-                               "{'content-type': 'application/json'}}).then(r => r.status)", study)
+        status = page.evaluate(
+            "(b) => fetch('/api/studies', {method: 'POST', body: b, headers: "
+            "{'content-type': 'application/json'}}).then(r => r.status)",
+            study,
+        )
         assert status == 201
         assert server.storage.count_studies() == 1
     finally:

@@ -1,5 +1,6 @@
 """Distributed evaluation: a real dask.distributed LocalCluster with 2 worker processes
 (solver/parallel.py). The local process pool and the in-process threads: test_local_parallel.py."""
+
 from __future__ import annotations
 
 import distributed  # a dependency (dask[distributed]): a broken install fails here, never skips
@@ -14,13 +15,12 @@ from .study_helpers import front_rows_with_reestimates, parallel_study
 
 @pytest.fixture(scope="module")
 def client():
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=40)
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+    )
     with distributed.Client(cluster) as c:
         yield c
     cluster.close()
-
-
 
 
 async def _die():
@@ -29,15 +29,17 @@ async def _die():
     os._exit(1)  # a hard crash of the worker process (its nanny starts a new one)
 
 
-
-
 def test_localcluster_gives_the_same_front_as_local(client):
     local = run_study(parallel_study())
     seen = []
     with distributed.get_task_stream(client) as stream:
         # 24 systems per chunk: 4 chunks per generation, so both workers get work.
-        remote = run_study(parallel_study(), map_chunks=dask_chunk_mapper(client), chunk_size=24,
-                           on_generation=lambda record, blob: seen.append(record.generation))
+        remote = run_study(
+            parallel_study(),
+            map_chunks=dask_chunk_mapper(client),
+            chunk_size=24,
+            on_generation=lambda record, blob: seen.append(record.generation),
+        )
     np.testing.assert_array_equal(front_rows_with_reestimates(local), front_rows_with_reestimates(remote))
     assert seen == [1, 2, 3]
     assert len({task["worker"] for task in stream.data}) == 2

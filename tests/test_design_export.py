@@ -5,6 +5,7 @@ The file must be a mountopt.system/1 document that parse_system accepts, hold th
 variables at their paths, and evaluate (library and `mountopt evaluate`) to exactly the
 nominal results the design page shows.
 """
+
 from __future__ import annotations
 
 import json
@@ -22,9 +23,16 @@ from .service_helpers import api_study, make_client
 pytestmark = requires_solver
 
 # The nominal figures the design page shows, as paths into the evaluation document.
-NOMINAL = [("tra", "index"), ("tra", "angle_to_crank_deg"), ("modes", "bounce_hz"), ("response", "chassis_ke_rms"),
-           ("response", "points", "LHSF", "accel_db", "z"), ("response", "points", "RHSF", "accel_db", "z"),
-           ("max_mount_deflection_m",), ("max_rotation_deg",)]
+NOMINAL = [
+    ("tra", "index"),
+    ("tra", "angle_to_crank_deg"),
+    ("modes", "bounce_hz"),
+    ("response", "chassis_ke_rms"),
+    ("response", "points", "LHSF", "accel_db", "z"),
+    ("response", "points", "RHSF", "accel_db", "z"),
+    ("max_mount_deflection_m",),
+    ("max_rotation_deg",),
+]
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +68,11 @@ def pick(doc: dict, keys: tuple) -> float:
 
 def softening_axes(x: dict, mount: str) -> list[int]:
     """Local axes of a rubber mount where the design's fmax < k0·lmax."""
-    return [a for a in range(3) if x[f"mounts.{mount}.fmax[{a}]"] < x[f"mounts.{mount}.k0[{a}]"] * x[f"mounts.{mount}.lmax[{a}]"]]
+    return [
+        a
+        for a in range(3)
+        if x[f"mounts.{mount}.fmax[{a}]"] < x[f"mounts.{mount}.k0[{a}]"] * x[f"mounts.{mount}.lmax[{a}]"]
+    ]
 
 
 def exportable(client, sid):
@@ -108,10 +120,14 @@ def test_the_file_holds_the_design_and_evaluates_to_its_nominal_results(finished
         system = parse_system(document)
         batch = batch_from_spec(system)
         s = spec["settings"]
-        again = evaluation_dict(batch, evaluate(batch, EvaluationSettings(s["tra_frequency_hz"], tuple(s["sweep_rpm"]))))
+        again = evaluation_dict(
+            batch, evaluate(batch, EvaluationSettings(s["tra_frequency_hz"], tuple(s["sweep_rpm"])))
+        )
         for keys in NOMINAL:
             assert pick(again, keys) == pytest.approx(pick(detail["evaluation"], keys), rel=1e-9, abs=1e-12), keys
-        np.testing.assert_allclose(again["modes"]["frequencies_hz"], detail["evaluation"]["modes"]["frequencies_hz"], rtol=1e-9)
+        np.testing.assert_allclose(
+            again["modes"]["frequencies_hz"], detail["evaluation"]["modes"]["frequencies_hz"], rtol=1e-9
+        )
 
 
 def test_mountopt_evaluate_reads_the_downloaded_file(finished, tmp_path):
@@ -119,8 +135,13 @@ def test_mountopt_evaluate_reads_the_downloaded_file(finished, tmp_path):
     design, r = next((d, r) for d, r in exportable(client, sid) if r.status_code == 200)
     path = tmp_path / "design.json"
     path.write_bytes(r.content)
-    out = subprocess.run([sys.executable, "-m", "app.cli", "evaluate", str(path), "--json"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [sys.executable, "-m", "app.cli", "evaluate", str(path), "--json"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, out.stderr
     shown = client.get(f"/api/studies/{sid}/designs/{design['k']}").json()["evaluation"]
     printed = json.loads(out.stdout)
@@ -140,7 +161,9 @@ def test_a_softening_design_is_written_with_its_law_marked_as_meant(finished):
         soft = {m: bool(softening_axes(x, m)) for m in ("LHM", "RHM")}
         r = client.get(f"/api/studies/{sid}/generations/1/designs/{i}/system.json")
         if r.status_code == 200:
-            assert r.headers["content-disposition"] == f'attachment; filename="study-{sid}-gen-1-design-{i}-system.json"'
+            assert (
+                r.headers["content-disposition"] == f'attachment; filename="study-{sid}-gen-1-design-{i}-system.json"'
+            )
             document = r.json()
             assert all(value_at(document, p) == x[p] for p in paths)
             mounts = {m["name"]: m for m in document["mounts"]}

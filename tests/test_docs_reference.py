@@ -7,6 +7,7 @@ their nested models, unions and lists) has a ``Field(description=...)``, which t
 document that used to live outside the repository, and every relative link between the
 docs resolves.
 """
+
 from __future__ import annotations
 
 import re
@@ -61,8 +62,13 @@ def test_every_schema_field_has_a_description(schema):
 @pytest.mark.parametrize("schema", sorted(SCHEMAS))
 def test_every_schema_field_is_named_in_docs(schema):
     code = _docs_code()
-    missing = sorted({f"{model}.{name}" for model, name, _ in _fields(SCHEMAS[schema])
-                      if not re.search(rf"(?<![\w]){re.escape(name)}(?![\w])", code)})
+    missing = sorted(
+        {
+            f"{model}.{name}"
+            for model, name, _ in _fields(SCHEMAS[schema])
+            if not re.search(rf"(?<![\w]){re.escape(name)}(?![\w])", code)
+        }
+    )
     assert not missing, f"fields named nowhere in docs/*.md (as `code`): {missing}"
 
 
@@ -76,15 +82,21 @@ def test_the_descriptions_reach_the_openapi_schema():
 def _repository_text_files():
     skip = {".git", ".venv", "node_modules", "__pycache__"}
     for path in ROOT.rglob("*"):
-        if path.is_file() and not skip & set(path.relative_to(ROOT).parts) and path.suffix in (
-                ".py", ".md", ".toml", ".json", ".yml", ".yaml", ".ini", ".html", ".js", ".sh", ""):
+        if (
+            path.is_file()
+            and not skip & set(path.relative_to(ROOT).parts)
+            and path.suffix in (".py", ".md", ".toml", ".json", ".yml", ".yaml", ".ini", ".html", ".js", ".sh", "")
+        ):
             yield path
 
 
 def test_nothing_cites_the_design_document_outside_the_repository():
     here = Path(__file__).name
-    bad = [str(p.relative_to(ROOT)) for p in _repository_text_files()
-           if p.name != here and re.search(r"DESIGN\.md|\.\./shared/", p.read_text(encoding="utf-8", errors="replace"))]
+    bad = [
+        str(p.relative_to(ROOT))
+        for p in _repository_text_files()
+        if p.name != here and re.search(r"DESIGN\.md|\.\./shared/", p.read_text(encoding="utf-8", errors="replace"))
+    ]
     assert not bad, f"cite a file outside the repository: {bad}"
 
 

@@ -5,6 +5,7 @@ origin, symmetric mounts and corners, force along z): the mount stiffness K1 bec
 effect's frequency-dependent stiffness; the body-mode case adds the modal coordinate to a
 3-DOF closed form written out here.
 """
+
 from __future__ import annotations
 
 import copy
@@ -25,8 +26,15 @@ BETA, LOSS, KZ = 1.3, 6.0, 2.0e5
 def vertical_system(effects=()):
     data = symmetric_system(beta=BETA, loss=LOSS)
     data["chassis"].update(cg=[0.0, 0.0, 0.0], inertia=[[400.0, 0, 0], [0, 1500.0, 0], [0, 0, 1700.0]])
-    data["suspension"] = [{"name": f"S{i}", "position": [sx * 1.3, sy * 0.75, 0.0], "k": [2e5, 2e5, 25000.0],
-                           "c": [2000.0, 2000.0, 1500.0]} for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])]
+    data["suspension"] = [
+        {
+            "name": f"S{i}",
+            "position": [sx * 1.3, sy * 0.75, 0.0],
+            "k": [2e5, 2e5, 25000.0],
+            "c": [2000.0, 2000.0, 1500.0],
+        }
+        for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])
+    ]
     data["engine"].update(cylinder_axis=[0.0, 0.0, 1.0], centre=[0.0, 0.0, 0.0])
     data["effects"] = list(effects)
     return data
@@ -80,8 +88,10 @@ def test_no_effect_reduces_to_the_plain_model():
 def test_frequency_stiffening_power_law():
     # k(f) = k (f/f_ref)^α on the rubber (models.mounts.dynamic_stiffness docstring).
     alpha, ref = 0.12, 10.0
-    check_vertical(each_mount({"type": "frequency_stiffening", "exponent": alpha, "reference_hz": ref}),
-                   lambda w: hysteretic(w) * (w / (2 * np.pi) / ref) ** alpha)
+    check_vertical(
+        each_mount({"type": "frequency_stiffening", "exponent": alpha, "reference_hz": ref}),
+        lambda w: hysteretic(w) * (w / (2 * np.pi) / ref) ** alpha,
+    )
 
 
 def test_fractional_zener_stiffening_keeps_the_mount_magnitude_at_the_reference():
@@ -90,9 +100,19 @@ def test_fractional_zener_stiffening_keeps_the_mount_magnitude_at_the_reference(
     # mount's stiffness magnitude at 10 Hz (its phase adds to the loss) and computed directly.
     delta, fr, order, ref = 1.8, 80.0, 0.4, 10.0
     z = lambda f: (1 + delta * (1j * f / fr) ** order) / (1 + (1j * f / fr) ** order)
-    check_vertical(each_mount({"type": "frequency_stiffening", "model": "fractional_zener", "strength": delta,
-                               "relaxation_hz": fr, "order": order, "reference_hz": ref}),
-                   lambda w: hysteretic(w) * z(w / (2 * np.pi)) / abs(z(ref)))
+    check_vertical(
+        each_mount(
+            {
+                "type": "frequency_stiffening",
+                "model": "fractional_zener",
+                "strength": delta,
+                "relaxation_hz": fr,
+                "order": order,
+                "reference_hz": ref,
+            }
+        ),
+        lambda w: hysteretic(w) * z(w / (2 * np.pi)) / abs(z(ref)),
+    )
 
 
 def test_fractional_zener_with_a_complex_anchor_keeps_stiffness_and_loss_at_the_reference():
@@ -100,14 +120,26 @@ def test_fractional_zener_with_a_complex_anchor_keeps_stiffness_and_loss_at_the_
     # lab's, as after a lab test at that frequency (Pritz 1996 law, as above).
     delta, fr, order, ref = 2.2, 35.0, 0.6, 30.0
     z = lambda f: (1 + delta * (1j * f / fr) ** order) / (1 + (1j * f / fr) ** order)
-    check_vertical(each_mount({"type": "frequency_stiffening", "model": "fractional_zener", "strength": delta,
-                               "relaxation_hz": fr, "order": order, "reference_hz": ref, "anchor": "complex"}),
-                   lambda w: hysteretic(w) * z(w / (2 * np.pi)) / z(ref))
+    check_vertical(
+        each_mount(
+            {
+                "type": "frequency_stiffening",
+                "model": "fractional_zener",
+                "strength": delta,
+                "relaxation_hz": fr,
+                "order": order,
+                "reference_hz": ref,
+                "anchor": "complex",
+            }
+        ),
+        lambda w: hysteretic(w) * z(w / (2 * np.pi)) / z(ref),
+    )
 
 
 def test_mount_stiffness_scale_on_one_axis():
-    check_vertical(each_mount({"type": "mount_stiffness_scale", "axis": "w", "scale": 1.25}),
-                   lambda w: 1.25 * hysteretic(w))
+    check_vertical(
+        each_mount({"type": "mount_stiffness_scale", "axis": "w", "scale": 1.25}), lambda w: 1.25 * hysteretic(w)
+    )
 
 
 def test_static_stiffness_scale_of_linear_mounts_moves_the_working_point_only():
@@ -115,7 +147,9 @@ def test_static_stiffness_scale_of_linear_mounts_moves_the_working_point_only():
     # those of the dynamic scale, and the static deflection under the same load is 1/s of
     # the nominal (Hooke: K' = sK, l' = K'⁻¹F = l/s).
     s = 1.6
-    check_vertical(each_mount({"type": "mount_stiffness_scale", "scale": s, "static": True}), lambda w: s * hysteretic(w))
+    check_vertical(
+        each_mount({"type": "mount_stiffness_scale", "scale": s, "static": True}), lambda w: s * hysteretic(w)
+    )
     _, nominal = run(vertical_system())
     _, scaled = run(vertical_system(each_mount({"type": "mount_stiffness_scale", "scale": s, "static": True})))
     np.testing.assert_allclose(scaled.load_cases.deflection, nominal.load_cases.deflection / s, rtol=1e-9, atol=1e-15)
@@ -145,19 +179,27 @@ def test_static_stiffness_scale_of_a_progressive_law_follows_the_law():
 
 def test_loss_angle_error_and_viscous_damping():
     delta = 4.0
-    check_vertical(each_mount({"type": "damping", "loss_angle_delta_deg": delta}),
-                   lambda w: 4 * BETA * KZ * (1 + 1j * math.tan(math.radians(LOSS + delta))) * np.ones_like(w))
+    check_vertical(
+        each_mount({"type": "damping", "loss_angle_delta_deg": delta}),
+        lambda w: 4 * BETA * KZ * (1 + 1j * math.tan(math.radians(LOSS + delta))) * np.ones_like(w),
+    )
     ref = 30.0  # viscous: η·(f/f_ref), equal to the hysteretic loss at f_ref
-    check_vertical(each_mount({"type": "damping", "model": "viscous", "reference_hz": ref}),
-                   lambda w: 4 * BETA * KZ * (1 + 1j * math.tan(math.radians(LOSS)) * w / (2 * np.pi * ref)))
+    check_vertical(
+        each_mount({"type": "damping", "model": "viscous", "reference_hz": ref}),
+        lambda w: 4 * BETA * KZ * (1 + 1j * math.tan(math.radians(LOSS)) * w / (2 * np.pi * ref)),
+    )
 
 
 def test_hydraulic_mount_lumped_fluid_path():
     # Lumped inertia-track model: k_f = k_c (iωc − ω²m)/(k_c + iωc − ω²m) in parallel.
     m, c, kc = 25.0, 600.0, 1.5e5
     fluid = lambda w: kc * (1j * w * c - w**2 * m) / (kc + 1j * w * c - w**2 * m)
-    check_vertical(each_mount({"type": "hydraulic_mount", "axis": "w", "fluid_mass": m, "track_damping": c,
-                               "chamber_stiffness": kc}), lambda w: hysteretic(w) + 4 * fluid(w))
+    check_vertical(
+        each_mount(
+            {"type": "hydraulic_mount", "axis": "w", "fluid_mass": m, "track_damping": c, "chamber_stiffness": kc}
+        ),
+        lambda w: hysteretic(w) + 4 * fluid(w),
+    )
 
 
 def test_hydraulic_mount_two_chambers_from_the_fluid_equations():
@@ -176,17 +218,26 @@ def test_hydraulic_mount_two_chambers_from_the_fluid_equations():
             p1, v = np.linalg.solve(a, np.array([s1 * area, 0.0], dtype=complex))  # x = 1 m
             out.append(area * p1)
         return np.array(out)
-    effect = {"type": "hydraulic_mount", "axis": "w", "fluid_mass": area**2 * inertance,
-              "track_damping": area**2 * resistance, "chamber_stiffness": area**2 / c1,
-              "lower_chamber_stiffness": area**2 / c2, "chamber_loss_angle_deg": math.degrees(math.atan(eta1))}
+
+    effect = {
+        "type": "hydraulic_mount",
+        "axis": "w",
+        "fluid_mass": area**2 * inertance,
+        "track_damping": area**2 * resistance,
+        "chamber_stiffness": area**2 / c1,
+        "lower_chamber_stiffness": area**2 / c2,
+        "chamber_loss_angle_deg": math.degrees(math.atan(eta1)),
+    }
     check_vertical(each_mount(effect), lambda w: hysteretic(w) + 4 * fluid(w))
 
 
 def test_bracket_compliance_in_series():
     kb = 6.0e5
+
     def series(w):
         k = hysteretic(w) / 4
         return 4 * k * kb / (k + kb)
+
     check_vertical(each_mount({"type": "bracket_compliance", "stiffness": kb}), series)
 
 
@@ -198,15 +249,21 @@ def test_body_mode_three_dof_closed_form():
     # and the seat's vertical motion is z2 + qη.
     p, q, fb, zeta = 0.02, 0.05, 31.0, 0.04
     participation = {f"M{i}": [0.0, 0.0, p] for i in range(4)} | {"P": [0.0, 0.0, q]}
-    data = vertical_system([{"type": "body_mode", "frequency_hz": fb, "damping_ratio": zeta, "participation": participation}])
+    data = vertical_system(
+        [{"type": "body_mode", "frequency_hz": fb, "damping_ratio": zeta, "participation": participation}]
+    )
     _, ev = run(data)
     m1, m2, w, force = masses_and_shaking_force(data, ev)
     k1 = hysteretic(w)
     wb = 2 * np.pi * fb
     for k, wk in enumerate(w):
-        z = np.array([[k1[k] - wk**2 * m1, -k1[k], -p * k1[k]],
-                      [-k1[k], k1[k] + 1e5 + 6000j * wk - wk**2 * m2, p * k1[k]],
-                      [-p * k1[k], p * k1[k], p**2 * k1[k] + wb**2 + 2j * zeta * wb * wk - wk**2]])
+        z = np.array(
+            [
+                [k1[k] - wk**2 * m1, -k1[k], -p * k1[k]],
+                [-k1[k], k1[k] + 1e5 + 6000j * wk - wk**2 * m2, p * k1[k]],
+                [-p * k1[k], p * k1[k], p**2 * k1[k] + wb**2 + 2j * zeta * wb * wk - wk**2],
+            ]
+        )
         x = np.linalg.solve(z, [force[k], 0, 0])
         np.testing.assert_allclose(ev.sweep_x[0, k, [2, 8, 12]], x, rtol=1e-9)
     batch, _ = run(data)
@@ -214,8 +271,13 @@ def test_body_mode_three_dof_closed_form():
     wi = 2 * 2 * np.pi * data["engine"]["idle_rpm"] / 60
     fi = force[0] * (wi / w[0]) ** 2  # the shaking force grows as ω²
     ki = hysteretic(np.array([wi]))[0]
-    z = np.array([[ki - wi**2 * m1, -ki, -p * ki], [-ki, ki + 1e5 + 6000j * wi - wi**2 * m2, p * ki],
-                  [-p * ki, p * ki, p**2 * ki + wb**2 + 2j * zeta * wb * wi - wi**2]])
+    z = np.array(
+        [
+            [ki - wi**2 * m1, -ki, -p * ki],
+            [-ki, ki + 1e5 + 6000j * wi - wi**2 * m2, p * ki],
+            [-p * ki, p * ki, p**2 * ki + wb**2 + 2j * zeta * wb * wi - wi**2],
+        ]
+    )
     x = np.linalg.solve(z, [fi, 0, 0])
     assert ev.point_accel_db[0, 0, 2] == pytest.approx(20 * math.log10(wi**2 * abs(x[1] + q * x[2])), abs=1e-9)
 
@@ -227,16 +289,22 @@ def test_body_mode_at_the_suspension_corners_closed_form():
     # (coordinates z1, z2, η), and the corner springs and dampers act on the mode.
     p, s, fb, zeta = 0.02, -0.03, 31.0, 0.04
     participation = {f"M{i}": [0.0, 0.0, p] for i in range(4)} | {f"S{i}": [0.0, 0.0, s] for i in range(4)}
-    data = vertical_system([{"type": "body_mode", "frequency_hz": fb, "damping_ratio": zeta, "participation": participation}])
+    data = vertical_system(
+        [{"type": "body_mode", "frequency_hz": fb, "damping_ratio": zeta, "participation": participation}]
+    )
     _, ev = run(data)
     m1, m2, w, force = masses_and_shaking_force(data, ev)
     k1 = hysteretic(w)
     kc = 4 * (25000.0 + 1500j * w)
     wb = 2 * np.pi * fb
     for k, wk in enumerate(w):
-        z = np.array([[k1[k] - wk**2 * m1, -k1[k], -p * k1[k]],
-                      [-k1[k], k1[k] + kc[k] - wk**2 * m2, p * k1[k] + s * kc[k]],
-                      [-p * k1[k], p * k1[k] + s * kc[k], p**2 * k1[k] + s**2 * kc[k] + wb**2 + 2j * zeta * wb * wk - wk**2]])
+        z = np.array(
+            [
+                [k1[k] - wk**2 * m1, -k1[k], -p * k1[k]],
+                [-k1[k], k1[k] + kc[k] - wk**2 * m2, p * k1[k] + s * kc[k]],
+                [-p * k1[k], p * k1[k] + s * kc[k], p**2 * k1[k] + s**2 * kc[k] + wb**2 + 2j * zeta * wb * wk - wk**2],
+            ]
+        )
         x = np.linalg.solve(z, [force[k], 0, 0])
         np.testing.assert_allclose(ev.sweep_x[0, k, [2, 8, 12]], x, rtol=1e-9)
 
@@ -277,7 +345,13 @@ def test_excitation_errors_scale_the_force():
 
 def test_extra_path_is_a_linear_mount_in_the_dynamics_and_carries_no_static_load():
     base = symmetric_system()
-    path = {"type": "extra_path", "name": "EXH", "position": [-0.5, 0.1, -0.1], "k": [3e4, 2e4, 1e4], "loss_angle_deg": 8.0}
+    path = {
+        "type": "extra_path",
+        "name": "EXH",
+        "position": [-0.5, 0.1, -0.1],
+        "k": [3e4, 2e4, 1e4],
+        "loss_angle_deg": 8.0,
+    }
     with_path = copy.deepcopy(base)
     with_path["effects"] = [path]
     explicit = copy.deepcopy(base)
@@ -306,7 +380,9 @@ def test_extra_path_leaves_the_tangents_of_nonlinear_mounts_as_they_were():
     _, plain = run(base)
     np.testing.assert_array_equal(a.load_cases.tangent[..., :4, :], plain.load_cases.tangent)
     # and the path's own tangent is its stiffness, on global axes
-    np.testing.assert_array_equal(a.load_cases.tangent[0, :, 4, :], np.broadcast_to([3e4, 2e4, 5e5], (a.load_cases.tangent.shape[1], 3)))
+    np.testing.assert_array_equal(
+        a.load_cases.tangent[0, :, 4, :], np.broadcast_to([3e4, 2e4, 5e5], (a.load_cases.tangent.shape[1], 3))
+    )
 
 
 def test_bracket_with_a_node_mass_equals_an_explicit_node():
@@ -316,35 +392,41 @@ def test_bracket_with_a_node_mass_equals_an_explicit_node():
     from models.channels import ChannelSpec, simulate_channels
 
     kb, loss_b, mb = 8.0e5, 2.0, 1.5
-    data = vertical_system(each_mount({"type": "bracket_compliance", "stiffness": kb, "loss_angle_deg": loss_b,
-                                       "mass": mb}))
+    data = vertical_system(
+        each_mount({"type": "bracket_compliance", "stiffness": kb, "loss_angle_deg": loss_b, "mass": mb})
+    )
     batch, ev = run(data)
     m1, m2, w, force = masses_and_shaking_force(data, ev)
     k_r = hysteretic(w)
     k_b = 4 * kb * (1 + 1j * math.tan(math.radians(loss_b)))
     x = np.empty((len(w), 3), dtype=complex)
     for i in range(len(w)):
-        z = np.array([[k_r[i] - w[i] ** 2 * m1, -k_r[i], 0.0],
-                      [-k_r[i], k_r[i] + k_b - w[i] ** 2 * 4 * mb, -k_b],
-                      [0.0, -k_b, k_b + 4 * 25000.0 + 1j * w[i] * 4 * 1500.0 - w[i] ** 2 * m2]])
+        z = np.array(
+            [
+                [k_r[i] - w[i] ** 2 * m1, -k_r[i], 0.0],
+                [-k_r[i], k_r[i] + k_b - w[i] ** 2 * 4 * mb, -k_b],
+                [0.0, -k_b, k_b + 4 * 25000.0 + 1j * w[i] * 4 * 1500.0 - w[i] ** 2 * m2],
+            ]
+        )
         x[i] = np.linalg.solve(z, np.array([force[i], 0.0, 0.0]))
     np.testing.assert_allclose(ev.sweep_x[0, :, 2], x[:, 0], rtol=1e-9)
     np.testing.assert_allclose(ev.sweep_x[0, :, 8], x[:, 2], rtol=1e-9)
     # the forces between the rubbers and the brackets; summed over the four mounts, the roll
     # the crank torque causes cancels and the heave chain's rubber force remains
-    forces = simulate_channels(batch, [ChannelSpec("mount_force", mount=f"M{i}", axis="w") for i in range(4)],
-                               ev.sweep_rpm)[0]
+    forces = simulate_channels(
+        batch, [ChannelSpec("mount_force", mount=f"M{i}", axis="w") for i in range(4)], ev.sweep_rpm
+    )[0]
     np.testing.assert_allclose(forces.sum(axis=0), k_r * (x[:, 0] - x[:, 1]), rtol=1e-9)
     # vertical accelerometers at the mounts' chassis side: on the body, the chassis heave;
     # on the brackets (body_side_sensors), the node's
     at = [ChannelSpec("acceleration", body="chassis", location=f"M{i}", direction="z") for i in range(4)]
     on_body = simulate_channels(batch, at, ev.sweep_rpm)[0]
-    np.testing.assert_allclose(on_body.sum(axis=0) / 4, -w**2 * x[:, 2], rtol=1e-9)
+    np.testing.assert_allclose(on_body.sum(axis=0) / 4, -(w**2) * x[:, 2], rtol=1e-9)
     for effect in data["effects"]:
         effect["body_side_sensors"] = "bracket"
     batch, _ = run(data)
     on_bracket = simulate_channels(batch, at, ev.sweep_rpm)[0]
-    np.testing.assert_allclose(on_bracket.sum(axis=0) / 4, -w**2 * x[:, 1], rtol=1e-9)
+    np.testing.assert_allclose(on_bracket.sum(axis=0) / 4, -(w**2) * x[:, 1], rtol=1e-9)
 
 
 def test_bracket_node_mass_in_the_on_ground_modes():
@@ -382,8 +464,9 @@ def _fitted(data, stiffness, damping):
 def test_fitted_mount_power_law_and_logarithmic_curves():
     # Seed 000 eqs. 2-3: K = b1 ω^b2, C = s1 ln ω + s2; the axis stiffness is K + iωC.
     b1, b2, s1, s2 = 9.0e4, 0.1, 40.0, 60.0
-    data = _fitted(vertical_system(), {"form": "power_law", "b1": b1, "b2": b2},
-                   {"form": "logarithmic", "s1": s1, "s2": s2})
+    data = _fitted(
+        vertical_system(), {"form": "power_law", "b1": b1, "b2": b2}, {"form": "logarithmic", "s1": s1, "s2": s2}
+    )
     _, ev = run(data)
     x1, x2 = two_dof(data, ev, lambda w: 4 * (b1 * w**b2 + 1j * w * (s1 * np.log(w) + s2)))
     np.testing.assert_allclose(ev.sweep_x[0, :, 2], x1, rtol=1e-9)
@@ -402,8 +485,11 @@ def test_fitted_mount_sigmoid_network_curve():
 
 
 def test_fitted_curve_parameters_are_design_variable_paths():
-    data = _fitted(vertical_system(), {"form": "power_law", "b1": 9.0e4, "b2": 0.1},
-                   {"form": "logarithmic", "s1": 40.0, "s2": 60.0})
+    data = _fitted(
+        vertical_system(),
+        {"form": "power_law", "b1": 9.0e4, "b2": 0.1},
+        {"form": "logarithmic", "s1": 40.0, "s2": 60.0},
+    )
     layout = ParameterLayout.from_spec(parse_system(data))
     assert "mounts.M0.fits[0].stiffness.b1" in layout.paths
 
@@ -411,7 +497,9 @@ def test_fitted_curve_parameters_are_design_variable_paths():
 def test_fitted_mount_validation_names_the_field():
     from models.system import SystemFileError
 
-    data = _fitted(vertical_system(), {"form": "power_law", "b1": 9.0e4}, {"form": "logarithmic", "s1": 1.0, "s2": 2.0, "b1": 3.0})
+    data = _fitted(
+        vertical_system(), {"form": "power_law", "b1": 9.0e4}, {"form": "logarithmic", "s1": 1.0, "s2": 2.0, "b1": 3.0}
+    )
     with pytest.raises(SystemFileError) as exc:
         parse_system(data)
     assert "mounts[0].fits[0].stiffness.b2: field required for form 'power_law'" in exc.value.errors
@@ -461,7 +549,9 @@ def test_principal_axes_rotation_turns_the_tensor():
     # a quarter turn about z swaps the x and y principal moments: R diag(4, 6, 8) Rᵀ = diag(6, 4, 8)
     from models.effects import corrected_inertia
 
-    out = corrected_inertia(np.diag([4.0, 6.0, 8.0])[None], np.ones((1, 3)), np.array([[0.0, 0.0, 90.0]]), np.ones(1))[0]
+    out = corrected_inertia(np.diag([4.0, 6.0, 8.0])[None], np.ones((1, 3)), np.array([[0.0, 0.0, 90.0]]), np.ones(1))[
+        0
+    ]
     np.testing.assert_allclose(out, np.diag([6.0, 4.0, 8.0]), atol=1e-12)
     data = vertical_system([{"type": "powertrain_inertia", "principal_axes_rotation_deg": [0.0, 0.0, 90.0]}])
     batch, _ = run(data)

@@ -2,6 +2,7 @@
 outside the small-rotation model (or the force law's range) carries a warning naming the load
 case and the value. Reference values are computed here from the result's own q and the system
 file, not taken from the report."""
+
 from __future__ import annotations
 
 import json
@@ -14,8 +15,14 @@ import numpy as np
 import pytest
 
 from app.textreport import evaluation_text
-from models.evaluate import (DEFLECTION_LIMIT_LMAX, ROTATION_LIMIT_DEG, evaluate, mount_kinds, plausibility_warnings,
-                             rotation_warning)
+from models.evaluate import (
+    DEFLECTION_LIMIT_LMAX,
+    ROTATION_LIMIT_DEG,
+    evaluate,
+    mount_kinds,
+    plausibility_warnings,
+    rotation_warning,
+)
 from models.layout import batch_from_spec
 from models.summary import evaluation_dict
 from models.system import parse_system
@@ -76,7 +83,9 @@ def test_rod_rows_show_the_axial_deflection_alone():
         for mount in rods:
             want = axial_deflection(data, q, mount)
             # The result's axial component is the deflection along the rod's axis ...
-            assert summary["load_cases"][case["name"]]["mount_deflection_m"][mount["name"]][0] == pytest.approx(want, rel=1e-9, abs=1e-13)
+            assert summary["load_cases"][case["name"]]["mount_deflection_m"][mount["name"]][0] == pytest.approx(
+                want, rel=1e-9, abs=1e-13
+            )
             # ... and the report shows that value alone.
             assert rows[(case["name"], mount["name"])] == [f"{1e3 * want:+.2f}", "–", "–", "axial"]
         for mount in data["mounts"]:
@@ -97,8 +106,15 @@ def test_rod_rows_show_the_axial_deflection_alone():
 
 def test_the_summary_says_which_mounts_are_rods():
     data = example()
-    data["effects"] = [{"type": "extra_path", "name": "EXH", "position": [-0.4, 0.1, 0.3],
-                        "k": [20000.0, 0.0, 0.0], "loss_angle_deg": 8.0}]
+    data["effects"] = [
+        {
+            "type": "extra_path",
+            "name": "EXH",
+            "position": [-0.4, 0.1, 0.3],
+            "k": [20000.0, 0.0, 0.0],
+            "loss_angle_deg": 8.0,
+        }
+    ]
     _, batch, ev, summary = run(data)
     want = {"LHM": "rubber", "RHM": "rubber", "LTR": "rod", "UTR": "rod", "path:EXH": "path"}
     assert mount_kinds(batch) == want and summary["mount_kind"] == want
@@ -126,22 +142,25 @@ def test_a_huge_torque_warns_with_the_load_case_and_the_values():
             ratios.append((abs(l) / mount["lmax"], mount["name"], "axial", l, mount["lmax"]))
         else:
             l = summary["load_cases"][case]["mount_deflection_m"][mount["name"]]
-            ratios += [(abs(l[k]) / mount["lmax"][k], mount["name"], "uvw"[k], l[k], mount["lmax"][k]) for k in range(3)]
+            ratios += [
+                (abs(l[k]) / mount["lmax"][k], mount["name"], "uvw"[k], l[k], mount["lmax"][k]) for k in range(3)
+            ]
     over = sorted(r for r in ratios if r[0] > DEFLECTION_LIMIT_LMAX)
     ratio, name, axis, value, lmax = over[-1]
     assert (name, axis) == ("LHM", "u") and value > 0.9
     warnings = plausibility_warnings(batch, ev)
     assert len(warnings) == 2, warnings
     assert warnings[0].startswith(f"{case}: powertrain rotation {angle:.1f}° (ry {rot[1]:+.1f}°) exceeds the 10° limit")
-    assert warnings[1].startswith(f"{case}: {name} {axis} deflection {1e3 * value:+.1f} mm is {ratio:.3g}× "
-                                  f"its lmax {1e3 * lmax:.1f} mm")
+    assert warnings[1].startswith(
+        f"{case}: {name} {axis} deflection {1e3 * value:+.1f} mm is {ratio:.3g}× its lmax {1e3 * lmax:.1f} mm"
+    )
     assert warnings[1].endswith(f"; {len(over) - 1} more mount axes beyond 3·lmax")
     # The rods' transverse components (above 1 m here) are no deflections and are not counted.
     assert max(abs(v) for v in summary["load_cases"][case]["mount_deflection_m"]["LTR"][1:]) > 1.0
     # The summary carries them, and the report prints them and flags the case.
     assert summary["warnings"] == warnings
     text = evaluation_text("x", summary, [0.0, 1.0, 0.0])
-    assert [l[len("warning: "):] for l in text.splitlines() if l.startswith("warning: ")] == warnings
+    assert [l[len("warning: ") :] for l in text.splitlines() if l.startswith("warning: ")] == warnings
     assert f"  {case}  IMPLAUSIBLE (see the warnings)\n" in text
 
 
@@ -155,7 +174,9 @@ def test_the_shipped_example_has_no_warning():
     for c in range(len(data["load_cases"])):
         for mount in data["mounts"]:
             if mount["kind"] == "rod":
-                worst_ratio = max(worst_ratio, abs(axial_deflection(data, ev.load_cases.q[0, c], mount)) / mount["lmax"])
+                worst_ratio = max(
+                    worst_ratio, abs(axial_deflection(data, ev.load_cases.q[0, c], mount)) / mount["lmax"]
+                )
             else:
                 l = ev.load_cases.deflection[0, c, [m["name"] for m in data["mounts"]].index(mount["name"])]
                 worst_ratio = max(worst_ratio, float(np.max(np.abs(l) / np.asarray(mount["lmax"]))))
@@ -172,9 +193,11 @@ def test_a_large_acceleration_warns_on_the_deflection_alone():
     lhm_w = summary["load_cases"]["bump"]["mount_deflection_m"]["LHM"][2]
     lmax = data["mounts"][0]["lmax"][2]
     assert abs(lhm_w) / lmax > DEFLECTION_LIMIT_LMAX
-    assert plausibility_warnings(batch, ev) == [f"bump: LHM w deflection {1e3 * lhm_w:+.1f} mm is {abs(lhm_w) / lmax:.3g}× its lmax "
-                             f"{1e3 * lmax:.1f} mm (plausible up to 3·lmax: the force law is extrapolated far "
-                             f"beyond its knee); 1 more mount axis beyond 3·lmax"]
+    assert plausibility_warnings(batch, ev) == [
+        f"bump: LHM w deflection {1e3 * lhm_w:+.1f} mm is {abs(lhm_w) / lmax:.3g}× its lmax "
+        f"{1e3 * lmax:.1f} mm (plausible up to 3·lmax: the force law is extrapolated far "
+        f"beyond its knee); 1 more mount axis beyond 3·lmax"
+    ]
 
 
 def test_the_rotation_limit_is_the_angle_of_the_rotation_vector():
@@ -187,8 +210,9 @@ def test_the_rotation_limit_is_the_angle_of_the_rotation_vector():
 def test_the_cli_prints_the_axial_rod_row_and_the_warning(tmp_path):
     path = tmp_path / "torque.json"
     path.write_text(json.dumps(huge_torque()))
-    out = subprocess.run([sys.executable, "-m", "app.cli", "evaluate", str(path)], cwd=ROOT,
-                         capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [sys.executable, "-m", "app.cli", "evaluate", str(path)], cwd=ROOT, capture_output=True, text=True, timeout=600
+    )
     assert out.returncode == 0, out.stderr
     _, batch, ev, _ = run(huge_torque())
     assert f"warning: {plausibility_warnings(batch, ev)[0]}" in out.stdout

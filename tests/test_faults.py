@@ -6,6 +6,7 @@ two rows for one submission, each generation stored once), and every study ends
 succeeded. The PostgreSQL test always leaves the server running (``finally`` +
 ``pg_isready``), also when it fails.
 """
+
 from __future__ import annotations
 
 import os
@@ -32,8 +33,15 @@ pytestmark = requires_solver
 
 def fault_env(**extra: str) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL")}
-    env.update(MOUNTOPT_HEARTBEAT_INTERVAL_S="0.3", MOUNTOPT_STALE_TIMEOUT_S="2.5", MOUNTOPT_WORKER_POLL_S="0.1",
-               MOUNTOPT_SUBMIT_RATE_LIMIT="0", MOUNTOPT_MAX_QUEUED_PER_OWNER="1000", PYTHONUNBUFFERED="1", **extra)
+    env.update(
+        MOUNTOPT_HEARTBEAT_INTERVAL_S="0.3",
+        MOUNTOPT_STALE_TIMEOUT_S="2.5",
+        MOUNTOPT_WORKER_POLL_S="0.1",
+        MOUNTOPT_SUBMIT_RATE_LIMIT="0",
+        MOUNTOPT_MAX_QUEUED_PER_OWNER="1000",
+        PYTHONUNBUFFERED="1",
+        **extra,
+    )
     return env
 
 
@@ -93,8 +101,9 @@ def _workers(n: int, db_url: str, tmp_path: Path, tag: str) -> list[subprocess.P
     procs = []
     for i in range(n):
         log = open(tmp_path / f"worker-{tag}-{i}.log", "w")  # noqa: SIM115
-        procs.append(subprocess.Popen(SERVICE + ["worker", "-v"], env=env, cwd=tmp_path, stdout=log,
-                                      stderr=subprocess.STDOUT))
+        procs.append(
+            subprocess.Popen(SERVICE + ["worker", "-v"], env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT)
+        )
     return procs
 
 
@@ -118,9 +127,19 @@ def test_kill_9_a_worker_during_a_generation(storage, db_url, tmp_path):
     procs = _workers(2, db_url, tmp_path, "a")
     try:
         # a study in the middle of its run: at least one generation stored, more to come
-        victim_study = _wait(lambda: next((storage.get_study(i) for i in ids if storage.get_study(i).status == "running"
-                                           and 1 <= storage.get_study(i).generations_done < 5), None),
-                             120, "a study in the middle of its run", poll=0.01)
+        victim_study = _wait(
+            lambda: next(
+                (
+                    storage.get_study(i)
+                    for i in ids
+                    if storage.get_study(i).status == "running" and 1 <= storage.get_study(i).generations_done < 5
+                ),
+                None,
+            ),
+            120,
+            "a study in the middle of its run",
+            poll=0.01,
+        )
         pid = int(victim_study.worker_id.split(":")[1])
         victim = next(p for p in procs if p.pid == pid)
         os.kill(pid, signal.SIGKILL)
@@ -148,14 +167,21 @@ def test_kill_9_a_worker_during_a_model_gap_run(storage, db_url, tmp_path):
     procs = _workers(1, db_url, tmp_path, "gap-a")
     try:
         # the workflow under way: past the claim, with a progress message of its own
-        victim_run = _wait(lambda: (lambda r: r if r.status == "running" and r.progress != "starting" else None)(
-            runs.get(run_id)), 120, "the model-gap run under way", poll=0.01)
+        victim_run = _wait(
+            lambda: (lambda r: r if r.status == "running" and r.progress != "starting" else None)(runs.get(run_id)),
+            120,
+            "the model-gap run under way",
+            poll=0.01,
+        )
         os.kill(int(victim_run.worker_id.split(":")[1]), signal.SIGKILL)
         procs[0].wait(10)
         assert runs.get(run_id).status == "running"  # left behind by the dead worker
         procs += _workers(1, db_url, tmp_path, "gap-b")
-        done = _wait(lambda: (lambda r: r if r.status in ("done", "failed") else None)(runs.get(run_id)),
-                     240, "the model-gap run to end")
+        done = _wait(
+            lambda: (lambda r: r if r.status in ("done", "failed") else None)(runs.get(run_id)),
+            240,
+            "the model-gap run to end",
+        )
         assert done.status == "done" and done.attempts == 2, (done.status, done.error)
         # examples/measurement-compact-inertia.json hides a powertrain inertia error (docs/model-gap.md, Examples)
         assert done.report["verdict"] == "effect" and done.report["effect"]["type"] == "powertrain_inertia"
@@ -188,8 +214,12 @@ def _pg_ready(timeout: float = 60) -> bool:
 
 def _pg_ctl(action: str) -> subprocess.CompletedProcess:
     version, name = _pg_cluster()
-    return subprocess.run(["pg_ctlcluster", "--skip-systemctl-redirect", version, name, action],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        ["pg_ctlcluster", "--skip-systemctl-redirect", version, name, action],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 @pytest.mark.postgres
@@ -205,8 +235,14 @@ def test_restart_postgres_in_the_middle_of_a_study(pg_url, tmp_path):
     api, url = start_serve(["--no-worker", "--no-upgrade", "--no-example"], env, tmp_path)
     procs.append(api)
     try:
-        _wait(lambda: any(storage.get_study(i).status == "running" and storage.get_study(i).generations_done >= 1
-                          for i in ids), 120, "a study in the middle of its run", poll=0.01)
+        _wait(
+            lambda: any(
+                storage.get_study(i).status == "running" and storage.get_study(i).generations_done >= 1 for i in ids
+            ),
+            120,
+            "a study in the middle of its run",
+            poll=0.01,
+        )
         try:
             restarted = _pg_ctl("restart")
             assert restarted.returncode == 0, restarted.stderr

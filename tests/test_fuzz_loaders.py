@@ -1,5 +1,6 @@
 """Hypothesis fuzz of the system and study loaders: any JSON value either loads or raises
 the loader's own validation error, never anything else (no crash, no stack trace)."""
+
 from __future__ import annotations
 
 import copy
@@ -17,8 +18,18 @@ from solver.study import StudyFileError, load_study
 
 from .study_helpers import example_system, small_study
 
-json_scalars = st.none() | st.booleans() | st.integers(-10**30, 10**30) | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=20)
-json_values = st.recursive(json_scalars, lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=10), inner, max_size=5), max_leaves=20)
+json_scalars = (
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**30), 10**30)
+    | st.floats(allow_nan=True, allow_infinity=True)
+    | st.text(max_size=20)
+)
+json_values = st.recursive(
+    json_scalars,
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=10), inner, max_size=5),
+    max_leaves=20,
+)
 
 SYSTEM = example_system()
 STUDY = small_study()

@@ -7,6 +7,7 @@ in docs/gap-validation.md, not here. These tests check that the set is what the 
 split) and that the scorer counts right, so that a later run of the test half means what
 the page says.
 """
+
 from __future__ import annotations
 
 import json
@@ -45,9 +46,17 @@ def test_the_prior_is_broad_and_the_split_fixed(manifest):
 
 def test_the_scorer_matches_type_and_target():
     named = {"type": "frequency_stiffening", "mount": None, "mounts": ["LHM", "RHM"], "target": "LHM+RHM"}
-    assert cleanroom.matches(named, {"type": "frequency_stiffening", "target": "compound", "mounts": ["RHM", "LHM"]}) == (True, True)
-    assert cleanroom.matches(named, {"type": "frequency_stiffening", "target": "LHM", "mounts": ["LHM"]}) == (True, False)
-    assert cleanroom.matches(named, {"type": "damping", "target": "compound", "mounts": ["LHM", "RHM"]}) == (False, False)
+    assert cleanroom.matches(
+        named, {"type": "frequency_stiffening", "target": "compound", "mounts": ["RHM", "LHM"]}
+    ) == (True, True)
+    assert cleanroom.matches(named, {"type": "frequency_stiffening", "target": "LHM", "mounts": ["LHM"]}) == (
+        True,
+        False,
+    )
+    assert cleanroom.matches(named, {"type": "damping", "target": "compound", "mounts": ["LHM", "RHM"]}) == (
+        False,
+        False,
+    )
     one = {"type": "bracket_compliance", "mount": "LHM", "mounts": None, "target": "LHM"}
     assert cleanroom.matches(one, {"type": "bracket_compliance", "target": "LHM", "mounts": ["LHM"]}) == (True, True)
     body = {"type": "powertrain_inertia", "mount": None, "mounts": None, "target": None}

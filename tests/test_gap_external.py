@@ -5,6 +5,7 @@ grids, channel subsets, per-rpm noise and magnitude-only forces. Its truth.json 
 expected verdicts; nothing in the workflow was tuned on these files (docs/gap-validation.md,
 "External set"). About 2 min on 2 cores.
 """
+
 from __future__ import annotations
 
 import os
@@ -42,19 +43,27 @@ def test_no_false_positive_on_null_files(fig):
 
 
 def test_out_of_library_files_never_misnamed(rows, fig):
-    assert fig["ool_misnamed"] == 0, [(_stem(r), r["verdict"], r["named_label"]) for r in rows if r["kind"] == "out_of_library"]
+    assert fig["ool_misnamed"] == 0, [
+        (_stem(r), r["verdict"], r["named_label"]) for r in rows if r["kind"] == "out_of_library"
+    ]
 
 
 def test_no_library_effect_is_misnamed_or_missed(rows):
     # Every library case is either named correctly or `unexplained`: never a wrong name, never `none`.
-    wrong = [(_stem(r), r["verdict"], r["named_label"]) for r in rows
-             if r["kind"] == "library" and not matrix.correct(r) and r["verdict"] != "unexplained"]
+    wrong = [
+        (_stem(r), r["verdict"], r["named_label"])
+        for r in rows
+        if r["kind"] == "library" and not matrix.correct(r) and r["verdict"] != "unexplained"
+    ]
     assert not wrong
 
 
 def test_named_main_parameters_within_10_percent(rows, fig):
-    off = [(_stem(r), r["main_true"], r["main_fitted"]) for r in rows if r.get("main_error") is not None
-           and matrix.correct(r) and r["main_error"] > 0.10]
+    off = [
+        (_stem(r), r["main_true"], r["main_fitted"])
+        for r in rows
+        if r.get("main_error") is not None and matrix.correct(r) and r["main_error"] > 0.10
+    ]
     assert fig["main_checked"] >= 10 and not off
 
 

@@ -1,5 +1,6 @@
 """The model-gap CLI (exit codes, one line per error) and the /api/gap job API (runs in the
 store, run by a real worker)."""
+
 from __future__ import annotations
 
 import copy
@@ -27,7 +28,7 @@ def run_cli(argv, capsys):
 
 
 def test_cli_gap_writes_the_report(tmp_path, capsys):
-    code, out, err = run_cli([ "gap", str(EXAMPLE), "--out", str(tmp_path / "out")], capsys)
+    code, out, err = run_cli(["gap", str(EXAMPLE), "--out", str(tmp_path / "out")], capsys)
     assert code == 0, err
     assert "verdict: effect — powertrain_inertia" in out
     for name in ("report.json", "system-updated.json", "report.html"):
@@ -45,8 +46,10 @@ def test_cli_gap_bad_input_exit_2_one_line_each(tmp_path, capsys):
     code, out, err = run_cli(["gap", str(bad), "--out", str(tmp_path / "o")], capsys)
     assert code == 2
     lines = err.strip().splitlines()
-    assert lines == [f"mountopt: {bad}: channels[0].point: no point or mount 'NOWHERE' (points: LHSF, RHSF; mounts: LHM, RHM, LTR, UTR)",
-                     f"mountopt: {bad}: channels[1].noise_std: must be > 0 (got -1.0)"]
+    assert lines == [
+        f"mountopt: {bad}: channels[0].point: no point or mount 'NOWHERE' (points: LHSF, RHSF; mounts: LHM, RHM, LTR, UTR)",
+        f"mountopt: {bad}: channels[1].noise_std: must be > 0 (got -1.0)",
+    ]
     assert "Traceback" not in err
     code, _, err = run_cli(["gap", str(tmp_path / "missing.json"), "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and err.startswith("mountopt: ") and "could not read" in err
@@ -58,29 +61,68 @@ def test_cli_gap_bad_input_exit_2_one_line_each(tmp_path, capsys):
 def test_cli_synth_measurement(tmp_path, capsys):
     out = tmp_path / "m.json"
     effect = '{"type": "bracket_compliance", "mount": "RHM", "stiffness": 8e5}'
-    code, text, err = run_cli(["synth-measurement", str(SYSTEM), "--effect", effect, "--noise", "0.02", "--seed", "3",
-                               "--out", str(out), "--truth", str(tmp_path / "truth.json")], capsys)
+    code, text, err = run_cli(
+        [
+            "synth-measurement",
+            str(SYSTEM),
+            "--effect",
+            effect,
+            "--noise",
+            "0.02",
+            "--seed",
+            "3",
+            "--out",
+            str(out),
+            "--truth",
+            str(tmp_path / "truth.json"),
+        ],
+        capsys,
+    )
     assert code == 0, err
     data = json.loads(out.read_text())
     assert data["format"] == "mountopt.measurement/1" and len(data["channels"]) == 38
     assert "bracket" not in out.read_text()
     assert json.loads((tmp_path / "truth.json").read_text())["effect"]["mount"] == "RHM"
-    (tmp_path / "eff.json").write_text('{"type": "tuned_absorber", "at": "LHSF", "mass": 10, "frequency_hz": 30, "damping_ratio": 0.05}')
-    code, _, err = run_cli(["synth-measurement", str(SYSTEM), "--effect", "@" + str(tmp_path / "eff.json"), "--compact",
-                            "--out", str(out)], capsys)
+    (tmp_path / "eff.json").write_text(
+        '{"type": "tuned_absorber", "at": "LHSF", "mass": 10, "frequency_hz": 30, "damping_ratio": 0.05}'
+    )
+    code, _, err = run_cli(
+        [
+            "synth-measurement",
+            str(SYSTEM),
+            "--effect",
+            "@" + str(tmp_path / "eff.json"),
+            "--compact",
+            "--out",
+            str(out),
+        ],
+        capsys,
+    )
     assert code == 0, err and len(json.loads(out.read_text())["channels"]) == 12
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--effect", '{"type": "mount_stiffness_scale", "mount": "NOPE", "scale": 2}'], "mountopt: --effect.mount: no mount 'NOPE'"),
-    (["--effect", '{"type": "mount_stiffness_scale", "mount": "LHM", "scale": -2}'], "mountopt: --effect.scale: must be > 0"),
-    (["--effect", "{not json"], "mountopt: --effect: invalid JSON"),
-    # the generator's own kinds are named too, not only the library's
-    (["--effect", '{"type": "warp_drive"}'], "mountopt: --effect.type: unknown effect type 'warp_drive' (the library's: "
-     "frequency_stiffening, mount_stiffness_scale, damping, hydraulic_mount, bracket_compliance, body_mode, "
-     "powertrain_inertia, excitation, extra_path; richer or outside it: flexible_body, tuned_absorber, force_component)\n"),
-    (["--noise", "-1"], "mountopt: --noise: must be > 0"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (
+            ["--effect", '{"type": "mount_stiffness_scale", "mount": "NOPE", "scale": 2}'],
+            "mountopt: --effect.mount: no mount 'NOPE'",
+        ),
+        (
+            ["--effect", '{"type": "mount_stiffness_scale", "mount": "LHM", "scale": -2}'],
+            "mountopt: --effect.scale: must be > 0",
+        ),
+        (["--effect", "{not json"], "mountopt: --effect: invalid JSON"),
+        # the generator's own kinds are named too, not only the library's
+        (
+            ["--effect", '{"type": "warp_drive"}'],
+            "mountopt: --effect.type: unknown effect type 'warp_drive' (the library's: "
+            "frequency_stiffening, mount_stiffness_scale, damping, hydraulic_mount, bracket_compliance, body_mode, "
+            "powertrain_inertia, excitation, extra_path; richer or outside it: flexible_body, tuned_absorber, force_component)\n",
+        ),
+        (["--noise", "-1"], "mountopt: --noise: must be > 0"),
+    ],
+)
 def test_cli_synth_bad_input(tmp_path, capsys, args, expected):
     code, _, err = run_cli(["synth-measurement", str(SYSTEM), *args, "--out", str(tmp_path / "m.json")], capsys)
     assert code == 2
@@ -100,8 +142,15 @@ def test_register_adds_both_commands():
 @pytest.fixture()
 def client(tmp_path):
     """The real app on its own SQLite file, with one embedded worker thread that runs the jobs."""
-    with make_client(tmp_path, workers=1, upgrade=True, raise_server_exceptions=True, worker_poll_s=0.1,
-                     max_gap_runs_per_owner=2, submit_rate_limit=0) as c:
+    with make_client(
+        tmp_path,
+        workers=1,
+        upgrade=True,
+        raise_server_exceptions=True,
+        worker_poll_s=0.1,
+        max_gap_runs_per_owner=2,
+        submit_rate_limit=0,
+    ) as c:
         yield c
 
 

@@ -5,6 +5,7 @@ The workflow is never told the hidden effect. The cases and the figures are thos
 and two noise levels, 60 null seeds, two out-of-library effects at two magnitudes and two
 noise levels, and a confusable pair. About 6.5 minutes on 2 cores.
 """
+
 from __future__ import annotations
 
 import os
@@ -31,7 +32,9 @@ def test_matrix_covers_what_the_issue_asks(rows):
     assert {r["truth"] for r in lib} == set(matrix.LIBRARY)
     for name in matrix.LIBRARY:
         mine = [r for r in lib if r["truth"] == name]
-        assert {(r["magnitude"], r["noise"]) for r in mine} == {(m, n) for m in ("small", "large") for n in matrix.NOISES}
+        assert {(r["magnitude"], r["noise"]) for r in mine} == {
+            (m, n) for m in ("small", "large") for n in matrix.NOISES
+        }
     assert sum(r["kind"] == "null" for r in rows) >= 50
     assert len({r["truth"] for r in rows if r["kind"] == "out_of_library"}) >= 2
     assert any(r["kind"] == "confusable" for r in rows)
@@ -45,12 +48,18 @@ def test_null_false_positives_at_most_5_percent(fig):
     assert fig["null_fp_share"] <= 0.05, fig
 
 
-@pytest.mark.xfail(strict=True, reason="unmet target (docs/gap-validation.md): force_component small at 3 % noise "
-                                        "is fitted within the noise by the per-principal-axis inertia correction")
+@pytest.mark.xfail(
+    strict=True,
+    reason="unmet target (docs/gap-validation.md): force_component small at 3 % noise "
+    "is fitted within the noise by the per-principal-axis inertia correction",
+)
 def test_out_of_library_never_given_a_plain_effect(rows):
     # a partial verdict (structure left) or ambiguous rivals are allowed; a plain effect is not
-    named = [(r["truth"], r["magnitude"], r["noise"], r["named_label"]) for r in rows
-             if r["kind"] == "out_of_library" and r["verdict"] == "effect"]
+    named = [
+        (r["truth"], r["magnitude"], r["noise"], r["named_label"])
+        for r in rows
+        if r["kind"] == "out_of_library" and r["verdict"] == "effect"
+    ]
     assert not named, named
 
 
@@ -75,8 +84,11 @@ def test_absorbers_are_never_a_plain_effect_and_body_modes_deform_the_chassis(ro
 def test_main_parameter_within_10_percent_or_3_sigma(rows, fig):
     # max(10 %, 3σ): where the Fisher information of the data cannot reach 10 %, the fit's
     # own 3σ is the bound any unbiased estimator meets (Cramér–Rao)
-    off = [(r["truth"], r["magnitude"], r["noise"], r["main_true"], r["main_fitted"], r["main_std"]) for r in rows
-           if r.get("main_error") is not None and matrix.correct(r) and not matrix.main_recovered(r)]
+    off = [
+        (r["truth"], r["magnitude"], r["noise"], r["main_true"], r["main_fitted"], r["main_std"])
+        for r in rows
+        if r.get("main_error") is not None and matrix.correct(r) and not matrix.main_recovered(r)
+    ]
     assert fig["main_recovered"] >= 0.9 * fig["main_checked"] and fig["main_checked"] >= 30, off
 
 

@@ -2,6 +2,7 @@
 PostgreSQL: atomic claims, guarded writes, stale requeue, owners and the pending quota; and a
 worker that runs a stored run (the workflow replaced by a stand-in, so this file is quick:
 tests/test_gap_interfaces.py and tests/test_faults.py run the real one)."""
+
 from __future__ import annotations
 
 import datetime as dt
@@ -64,8 +65,11 @@ class TestGapRunContract:
         assert claimed.id == first and claimed.measurement == MEASUREMENT and claimed.attempts == 1
         with pytest.raises(LostClaim):  # a queued run cannot be finished without a claim
             runs.finish(second, "w1", {"verdict": "none"})
-        for other in (lambda: runs.finish(first, "w2", {}), lambda: runs.fail(first, "w2", "x"),
-                      lambda: runs.beat(first, "w2", "fitting")):
+        for other in (
+            lambda: runs.finish(first, "w2", {}),
+            lambda: runs.fail(first, "w2", "x"),
+            lambda: runs.beat(first, "w2", "fitting"),
+        ):
             with pytest.raises(LostClaim):  # only the claiming worker writes a running run
                 other()
         runs.beat(first, "w1", "fitting " + "x" * 1000)
@@ -138,8 +142,9 @@ class TestGapRunContract:
         assert total == 1 and page[0].owner == "bob"
 
     def test_pending_quota_holds_under_simultaneous_submissions(self, runs, db_url):
-        results = at_once(db_url, 6, lambda store, i: GapRunStore(store).create(MEASUREMENT, name="m", owner="ann",
-                                                                                max_pending=2))
+        results = at_once(
+            db_url, 6, lambda store, i: GapRunStore(store).create(MEASUREMENT, name="m", owner="ann", max_pending=2)
+        )
         refused = [r for r in results if isinstance(r, QuotaExceeded)]
         assert (len(results) - len(refused), len(refused)) == (2, 4) and runs.page(owner="ann")[1] == 2
 
@@ -156,13 +161,22 @@ class TestGapRunContract:
             return {"verdict": "none", "updated_system": {}}
 
         settings = Settings(database_url="sqlite://", heartbeat_interval_s=0.05, stale_timeout_s=1.0)
-        worker = Worker(storage, settings, worker_id="w", gap=gap, load=lambda spec: None,
-                        run=lambda *a, **k: pytest.fail("a study ran before the queued gap runs"))
+        worker = Worker(
+            storage,
+            settings,
+            worker_id="w",
+            gap=gap,
+            load=lambda spec: None,
+            run=lambda *a, **k: pytest.fail("a study ran before the queued gap runs"),
+        )
         assert worker.run_once() and worker.run_once()
         assert seen == [MEASUREMENT, MEASUREMENT]
         assert runs.get(ok).status == "done" and runs.get(ok).report["verdict"] == "none"
         failed = runs.get(bad)
-        assert failed.status == "failed" and failed.error == "the run failed: ValueError: the stand-in refuses the second run"
+        assert (
+            failed.status == "failed"
+            and failed.error == "the run failed: ValueError: the stand-in refuses the second run"
+        )
         assert storage.list_studies()[0][0].status == "queued"
 
     def test_a_run_deleted_while_it_runs_stops_at_its_next_progress_report(self, storage, runs):

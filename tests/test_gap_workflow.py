@@ -1,5 +1,6 @@
 """The model-gap workflow on small synthetic cases: naming, in-situ stiffness, magnitude-only
 channels, the report files, the synthetic generator and the speed on 12 channels × 61 rpm."""
+
 from __future__ import annotations
 
 import json
@@ -39,9 +40,13 @@ def test_synth_solver_reproduces_the_library():
     # the richer flexible body is a beam's modes, added as library body modes (solver/gap/beam.py)
     beam = {"type": "flexible_body", "shape": "torsion", "frequency_hz": 31.0, "damping_ratio": 0.03, "modes": 2}
     modes = beam_body_modes(spec, beam)
-    lib = simulate_channels(batch_from_spec(parse_system(dict(SYSTEM, effects=modes))), [_spec_of(c) for c in chs], rpm)[0]
+    lib = simulate_channels(
+        batch_from_spec(parse_system(dict(SYSTEM, effects=modes))), [_spec_of(c) for c in chs], rpm
+    )[0]
     np.testing.assert_allclose(simulate_hidden(SYSTEM, beam, chs, rpm), lib, rtol=1e-9, atol=1e-12 * np.abs(lib).max())
-    one = simulate_channels(batch_from_spec(parse_system(dict(SYSTEM, effects=modes[:1]))), [_spec_of(c) for c in chs], rpm)[0]
+    one = simulate_channels(
+        batch_from_spec(parse_system(dict(SYSTEM, effects=modes[:1]))), [_spec_of(c) for c in chs], rpm
+    )[0]
     rel = np.max(np.abs(one - lib), axis=1) / np.max(np.abs(lib), axis=1)
     assert rel.max() > 1e-3  # the second mode matters: one fitted mode is a simpler model
 
@@ -86,8 +91,9 @@ def test_in_situ_stiffness_skips_the_speeds_a_channel_reads_zero():
     from solver.gap.localise import in_situ_stiffness
     from solver.gap.residuals import Target
 
-    data = synthesize(SYSTEM, {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3},
-                      noise=1e-4, seed=1)
+    data = synthesize(
+        SYSTEM, {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3}, noise=1e-4, seed=1
+    )
     (force,) = [c for c in data["channels"] if c.get("mount") == "LHM" and c.get("axis") == "w"]
     for f in ("re", "im"):
         force[f][:5] = [0.0] * 5
@@ -96,7 +102,9 @@ def test_in_situ_stiffness_skips_the_speeds_a_channel_reads_zero():
         warnings.simplefilter("error")  # no division warnings either
         ks = {(s["mount"], s["axis"]): s for s in in_situ_stiffness(Target(m), m.system)}
     lhm = ks[("LHM", "w")]
-    assert all(math.isnan(v) for v in lhm["k_measured_re"][:5]) and all(math.isfinite(v) for v in lhm["k_measured_re"][5:])
+    assert all(math.isnan(v) for v in lhm["k_measured_re"][:5]) and all(
+        math.isfinite(v) for v in lhm["k_measured_re"][5:]
+    )
     assert lhm["magnitude_ratio"] == pytest.approx(1.3, rel=2e-3) and lhm["reliable"]
 
 
@@ -108,19 +116,37 @@ def test_magnitude_only_channels_null_and_named():
     verdicts = []
     for seed in range(20, 30):
         null = run_gap(measure(None, noise=0.02, seed=seed, compact=True, magnitude_only=compact))
-        lo, hi = null["before"]["consistent_band"] if "consistent_band" in null["before"] else null["after"]["consistent_band"]
+        lo, hi = (
+            null["before"]["consistent_band"]
+            if "consistent_band" in null["before"]
+            else null["after"]["consistent_band"]
+        )
         assert lo <= null["before"]["reduced_chi2"] <= hi
         verdicts.append(null["verdict"])
     assert verdicts.count("none") >= 9, verdicts
-    named = run_gap(measure({"type": "bracket_compliance", "mount": "RHM", "stiffness": 8e5}, noise=0.02, seed=6,
-                            magnitude_only=forces))
+    named = run_gap(
+        measure(
+            {"type": "bracket_compliance", "mount": "RHM", "stiffness": 8e5}, noise=0.02, seed=6, magnitude_only=forces
+        )
+    )
     assert named["verdict"] == "effect" and named["effect"]["label"] == "bracket_compliance RHM"
     assert named["effect"]["main"]["value"] == pytest.approx(8e5, rel=0.1)
 
 
 def test_report_files_and_updated_system(tmp_path):
-    m = measure({"type": "hydraulic_mount", "mount": "RHM", "axis": "w", "fluid_mass": 8.0, "track_damping": 250.0,
-                 "chamber_stiffness": 3e5}, noise=0.02, seed=2, compact=True)
+    m = measure(
+        {
+            "type": "hydraulic_mount",
+            "mount": "RHM",
+            "axis": "w",
+            "fluid_mass": 8.0,
+            "track_damping": 250.0,
+            "chamber_stiffness": 3e5,
+        },
+        noise=0.02,
+        seed=2,
+        compact=True,
+    )
     stages, details = [], []
     rep = run_gap(m, progress=stages.append, detail=details.append)
     assert rep["verdict"] == "effect" and rep["effect"]["label"] == "hydraulic_mount RHM w"
@@ -130,20 +156,27 @@ def test_report_files_and_updated_system(tmp_path):
     n = len(screened)
     assert n > 20 and all(d.startswith(f"step 1: screening {i + 1}/{n}: ") for i, d in enumerate(screened))
     refined = [d.split(": ", 2)[2] for d in details if d.startswith("step 1: refining ")]
-    assert "hydraulic_mount RHM w" in refined and details.index(f"step 1: refining 1/{len(refined)}: {refined[0]}") > n - 1
+    assert (
+        "hydraulic_mount RHM w" in refined and details.index(f"step 1: refining 1/{len(refined)}: {refined[0]}") > n - 1
+    )
     paths = write_outputs(rep, tmp_path)
     report = json.loads(paths["report"].read_text())
     assert report["verdict"] == "effect" and report["after"]["reduced_chi2"] < report["before"]["reduced_chi2"]
     updated = parse_system(json.loads(paths["system"].read_text()))
     assert [e.type for e in updated.effects] == ["hydraulic_mount"]
     text = paths["html"].read_text()
-    assert text.count("<svg") == len(m.channels) and "<script src" not in text and "http://" not in text.replace("http://www.w3.org/2000/svg", "")
+    assert (
+        text.count("<svg") == len(m.channels)
+        and "<script src" not in text
+        and "http://" not in text.replace("http://www.w3.org/2000/svg", "")
+    )
     # the stored report (the API's) holds null for a non-finite figure: drawn as "–", marked bad
     report["after"]["table"]["channels"][0]["chi2_per_dof"] = None
     row = render_html(report).split(f"<tr><td>{report['after']['table']['channels'][0]['channel']}</td>", 1)[1]
     assert row.startswith("<td class='bad'>") and row.split("</td>", 1)[0].endswith(" → –")
     # re-running the updated system closes the gap
     from solver.gap.residuals import Target
+
     t = Target(m)
     after = t.chi2_map(t.simulate(batch_from_spec(updated)))[0].sum() / (t.n - rep["effect"]["n_parameters"])
     assert after == pytest.approx(rep["after"]["reduced_chi2"], rel=1e-9)
@@ -158,7 +191,9 @@ def test_speed_twelve_channels():
     rep = run_gap(m)
     elapsed = time.perf_counter() - t0
     TIMING.parent.mkdir(parents=True, exist_ok=True)
-    TIMING.write_text(json.dumps({"channels": 12, "rpm": 61, "elapsed_s": round(elapsed, 2), "verdict": rep["verdict"]}))
+    TIMING.write_text(
+        json.dumps({"channels": 12, "rpm": 61, "elapsed_s": round(elapsed, 2), "verdict": rep["verdict"]})
+    )
     assert rep["verdict"] == "effect" and rep["effect"]["type"] == "frequency_stiffening"
     # the time itself (target < 60 s) is bench/gap.py's speed case
 
@@ -168,7 +203,7 @@ def _rigid_basis(positions):
     r = r - r.mean(axis=0)
     basis = np.zeros((3 * len(r), 6))
     for k, (x, y, z) in enumerate(r):  # u + θ × r = [I | −skew(r)] [u; θ]
-        basis[3 * k:3 * k + 3] = [[1, 0, 0, 0, z, -y], [0, 1, 0, -z, 0, x], [0, 0, 1, y, -x, 0]]
+        basis[3 * k : 3 * k + 3] = [[1, 0, 0, 0, z, -y], [0, 1, 0, -z, 0, x], [0, 0, 1, y, -x, 0]]
     return basis
 
 
@@ -238,12 +273,25 @@ def test_a_parameter_whose_interval_takes_in_zero_is_not_identified():
     from solver.gap.candidates import Candidate, Param
     from solver.gap.naming import FitResult
 
-    cand = Candidate("hydraulic_mount", "hydraulic_mount RHM w", {}, [
-        Param("fluid_mass", ["fluid_mass"], 0.1, 100.0, log=True),
-        Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, 1e6)], np.array([[1.0, 0.0]]), "fluid_mass")
+    cand = Candidate(
+        "hydraulic_mount",
+        "hydraulic_mount RHM w",
+        {},
+        [
+            Param("fluid_mass", ["fluid_mass"], 0.1, 100.0, log=True),
+            Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, 1e6),
+        ],
+        np.array([[1.0, 0.0]]),
+        "fluid_mass",
+    )
     fit = FitResult(cand, np.array([math.log(8.0), 85.0]), chi2=1.0, dbic=-50.0, cov=np.diag([0.05**2, 390.0**2]))
     params = fit.parameters()
-    assert params["fluid_mass"] == {"value": pytest.approx(8.0), "std": pytest.approx(0.4), "unit": "kg", "identified": True}
+    assert params["fluid_mass"] == {
+        "value": pytest.approx(8.0),
+        "std": pytest.approx(0.4),
+        "unit": "kg",
+        "identified": True,
+    }
     assert params["lower_chamber_stiffness"] == {"value": 85.0, "std": 390.0, "unit": "N/m", "identified": False}
 
 
@@ -264,8 +312,13 @@ def test_unknown_phase_reference_is_fitted_in_closed_form():
     # best phase, and a file turned by 2.1 rad still names its effect.
     from solver.gap.residuals import Target
 
-    data = synthesize(SYSTEM, {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3},
-                      noise=0.02, seed=8, compact=True)
+    data = synthesize(
+        SYSTEM,
+        {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3},
+        noise=0.02,
+        seed=8,
+        compact=True,
+    )
     turned = parse_measurement(_turned(data, 2.1))
     target = Target(turned)
     model = target.simulate(batch_from_spec(turned.system))
@@ -280,8 +333,11 @@ def test_unknown_phase_reference_is_fitted_in_closed_form():
     assert rep["after"]["nu"] == target.n - 1 - rep["effect"]["n_parameters"]
     # the true model fits the turned file within the noise once ψ is fitted, and is far off
     # when the file is said to be referred to the excitation
-    true = batch_from_spec(parse_system(dict(SYSTEM, effects=[
-        {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3}])))
+    true = batch_from_spec(
+        parse_system(
+            dict(SYSTEM, effects=[{"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.3}])
+        )
+    )
     told = Target(parse_measurement(dict(_turned(data, 2.1), phase_reference="excitation")))
     fitted_chi2 = float(np.sum(target.residuals(target.simulate(true)) ** 2)) / (target.n - 1)
     told_chi2 = float(np.sum(told.residuals(told.simulate(true)) ** 2)) / told.n
@@ -303,4 +359,6 @@ def test_sensor_points_by_coordinates_equal_named_points():
     mb = simulate_channels(batch_from_spec(b.system), [c.spec for c in b.channels], b.rpm)
     np.testing.assert_allclose(mb, ma, rtol=1e-12, atol=1e-12 * np.abs(ma).max())
     added = [p.name for p in b.system.points if p.name.startswith("sensor")]
-    assert len(added) == len({(c["body"], tuple(c["point"])) for c in by_coords["channels"] if c["quantity"] == "acceleration"})
+    assert len(added) == len(
+        {(c["body"], tuple(c["point"])) for c in by_coords["channels"] if c["quantity"] == "acceleration"}
+    )

@@ -5,6 +5,7 @@ reference point; for several points, inclusion-exclusion over their boxes (Zitzl
 Thiele 1998, "Multiobjective optimization using evolutionary algorithms — a comparative
 case study", the "size of the space covered"). Both are derived in the tests below.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -12,8 +13,7 @@ import itertools
 import numpy as np
 import pytest
 
-from solver.hypervolume import (EXACT_MAX_POINTS, REFERENCE, estimated_share, exact_share,
-                                normalised_hypervolume)
+from solver.hypervolume import EXACT_MAX_POINTS, REFERENCE, estimated_share, exact_share, normalised_hypervolume
 
 
 def inclusion_exclusion_share(f: np.ndarray) -> float:
@@ -68,7 +68,8 @@ def test_share_is_of_the_box_so_at_most_one():
     # a point below the lower bounds dominates all of [0, 1.1]^d, as the estimate counts it
     f = np.array([[-0.5, 0.2], [0.3, -2.0]])
     assert normalised_hypervolume(f, np.zeros(2), np.ones(2)) == pytest.approx(
-        inclusion_exclusion_share(np.maximum(f, 0.0)), rel=1e-12)
+        inclusion_exclusion_share(np.maximum(f, 0.0)), rel=1e-12
+    )
     assert normalised_hypervolume(np.array([[-1.0, -1.0]]), np.zeros(2), np.ones(2)) == pytest.approx(1.0)
 
 
@@ -82,8 +83,10 @@ def test_a_study_records_one_method_for_its_whole_history(population, exact):
     from .study_helpers import small_study
 
     records = []
-    run_study(load_study(small_study(population=population, generations=3, samples=2)),
-              on_generation=lambda record, blob: records.append(record))
+    run_study(
+        load_study(small_study(population=population, generations=3, samples=2)),
+        on_generation=lambda record, blob: records.append(record),
+    )
     first_F, first_G = np.array(records[0].F), np.array(records[0].G)
     evaluated = first_F[first_G[:, -1] <= 0.0]
     lower, upper = evaluated.min(axis=0), evaluated.max(axis=0)

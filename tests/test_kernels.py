@@ -4,6 +4,7 @@ Reference: ``numpy.linalg.solve`` (LAPACK zgesv, LU with partial pivoting) of th
 ``Z(ω) = A + iωC − ω²M + Σ_t g_t(ω) b_t b_tᵀ`` at each frequency, and the kinetic energy
 ``½ω² Re(Xᴴ E X)`` written out in the test.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,6 +30,7 @@ def random_system(rng, n_batch=5, n=12, n_freq=31, n_terms=3):
     def spd(scale):
         a = rng.standard_normal((n_batch, n, n))
         return scale * (np.einsum("nij,nkj->nik", a, a) + n * np.eye(n))
+
     stiff = spd(1e5) * (1 + 0.1j)  # hysteretic: complex symmetric
     damp, mass = spd(10.0), spd(1.0)
     omega = np.sort(rng.uniform(20, 400, (n_batch, n_freq)), axis=1)
@@ -99,8 +101,17 @@ def test_an_exactly_singular_frequency_gives_nan_there_only():
     stiff = np.array([[[4.0e4 + 0.0j]]])
     mass = np.array([[[100.0]]])
     omega = np.array([[10.0, 20.0, 30.0]])
-    args = (stiff, np.zeros((1, 1, 1)), mass, omega, np.zeros((1, 1), dtype=complex), np.ones((1, 1), dtype=complex),
-            mass.copy(), np.zeros((1, 0, 1)), np.zeros((1, 3, 0), dtype=complex))
+    args = (
+        stiff,
+        np.zeros((1, 1, 1)),
+        mass,
+        omega,
+        np.zeros((1, 1), dtype=complex),
+        np.ones((1, 1), dtype=complex),
+        mass.copy(),
+        np.zeros((1, 0, 1)),
+        np.zeros((1, 3, 0), dtype=complex),
+    )
     X, energy = sweep_solve(*args)
     assert np.isnan(X[0, 1, 0]) and np.isnan(energy[0, 1])
     np.testing.assert_allclose(X[0, [0, 2], 0], [1 / (4e4 - 100 * 100.0), 1 / (4e4 - 900 * 100.0)], rtol=1e-14)

@@ -1,6 +1,7 @@
 """Local parallel evaluation without Dask (solver/parallel.py): the spawned process pool
 and the in-process chunk threads give the same front as one thread, and survive a killed
 process."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,8 +40,9 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     assert mapper is not None and mapper.workers == threads
     seen = []
     real_map = mapper.pool.map
-    monkeypatch.setattr(mapper.pool, "map", lambda func, chunks, samples: seen.append(len(chunks))
-                        or real_map(func, chunks, samples))
+    monkeypatch.setattr(
+        mapper.pool, "map", lambda func, chunks, samples: seen.append(len(chunks)) or real_map(func, chunks, samples)
+    )
     threaded = run_study(parallel_study(), chunk_size=24)
     numba.set_num_threads(1)
     try:

@@ -1,4 +1,5 @@
 """Alembic migrations: no drift from the ORM, upgrades from the first revision, refusal."""
+
 from __future__ import annotations
 
 import datetime as dt
@@ -48,10 +49,14 @@ def test_upgrade_from_the_first_revision_keeps_data(db_url):
         assert "api_tokens" not in inspect(engine).get_table_names()
         now = dt.datetime(2026, 1, 1, 12, 0, 0)
         with engine.begin() as conn:
-            conn.execute(text(
-                "INSERT INTO studies (name, owner, spec, status, progress, generations_total, generations_done, "
-                "n_evals, cancel_requested, attempts, created_at, updated_at) VALUES "
-                "('old', 'local', '{\"a\": 1}', 'queued', 0.0, 3, 0, 0, false, 0, :t, :t)"), {"t": now})
+            conn.execute(
+                text(
+                    "INSERT INTO studies (name, owner, spec, status, progress, generations_total, generations_done, "
+                    "n_evals, cancel_requested, attempts, created_at, updated_at) VALUES "
+                    "('old', 'local', '{\"a\": 1}', 'queued', 0.0, 3, 0, 0, false, 0, :t, :t)"
+                ),
+                {"t": now},
+            )
         with pytest.raises(DatabaseNotAtHead, match="mountopt db upgrade"):
             check_at_head(engine)
         upgrade(engine)
@@ -108,9 +113,11 @@ def test_db_upgrade_command(tmp_path):
     db = tmp_path / "cli.sqlite"
     run = [sys.executable, "-m", "app.cli_service", "db"]
     env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL")}
-    out = subprocess.run(run + ["upgrade", "--db", str(db)], cwd=tmp_path, capture_output=True, text=True, check=True,
-                         env=env)
+    out = subprocess.run(
+        run + ["upgrade", "--db", str(db)], cwd=tmp_path, capture_output=True, text=True, check=True, env=env
+    )
     assert "empty -> " + head_revision() in out.stdout
-    out = subprocess.run(run + ["current", "--db", str(db)], cwd=tmp_path, capture_output=True, text=True, check=True,
-                         env=env)
+    out = subprocess.run(
+        run + ["current", "--db", str(db)], cwd=tmp_path, capture_output=True, text=True, check=True, env=env
+    )
     assert "at head" in out.stdout

@@ -3,6 +3,7 @@
 All systems here are built in the test, so every reference is independent of the shipped
 example's numbers.
 """
+
 from __future__ import annotations
 
 import copy
@@ -71,11 +72,25 @@ def test_tra_of_diagonal_and_full_inertia_against_inverse_times_crank_axis():
     np.testing.assert_allclose(tra_motion(m, e[None])[0], [0, 0, 0, *(expected / np.linalg.norm(expected))], atol=1e-15)
 
     J = np.array([[6.1, 0.85, -0.62], [0.85, 3.05, 0.21], [-0.62, 0.21, 7.4]])
-    adj = np.array([
-        [J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1], J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2], J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]],
-        [J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2], J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0], J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]],
-        [J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0], J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1], J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]],
-    ])
+    adj = np.array(
+        [
+            [
+                J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1],
+                J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2],
+                J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1],
+            ],
+            [
+                J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2],
+                J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0],
+                J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2],
+            ],
+            [
+                J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0],
+                J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1],
+                J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0],
+            ],
+        ]
+    )
     theta = adj @ e  # det(J) > 0 only scales
     m[0, 3:, 3:] = J
     np.testing.assert_allclose(tra_motion(m, e[None])[0], [0, 0, 0, *(theta / np.linalg.norm(theta))], atol=1e-15)
@@ -137,8 +152,10 @@ def test_linear_law_static_deflection_is_mg_over_k():
     # load +0.8 m g along x, so 4 kx ux = 0.8 m g (docs/physics.md, 2).
     m, (kx, ky, kz) = 150.0, (1.0e5, 1.4e5, 2.0e5)
     data = symmetric_system(m=m, k=(kx, ky, kz))
-    data["load_cases"] = [{"name": "static", "torque": 0.0, "accel_g": [0, 0, 0]},
-                          {"name": "braking", "torque": 0.0, "accel_g": [-0.8, 0, 0]}]
+    data["load_cases"] = [
+        {"name": "static", "torque": 0.0, "accel_g": [0, 0, 0]},
+        {"name": "braking", "torque": 0.0, "accel_g": [-0.8, 0, 0]},
+    ]
     _, ev = run(data)
     q = ev.load_cases.q[0]
     assert q[0, 2] == pytest.approx(-m * GRAVITY / (4 * kz), rel=1e-12)
@@ -154,8 +171,10 @@ def test_cubic_law_against_a_hand_solved_static_point():
     a = (fmax - k0 * lmax) / lmax**3
     m = 4 * (k0 * l_star + a * l_star**3) / GRAVITY
     data = symmetric_system(m=m)
-    data["mounts"] = [rubber_mount(f"M{i}", (sx * 0.3, sy * 0.2, 0.0), (k0, k0, k0), lmax=lmax, linear=False,
-                              fmax=[fmax] * 3) for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])]
+    data["mounts"] = [
+        rubber_mount(f"M{i}", (sx * 0.3, sy * 0.2, 0.0), (k0, k0, k0), lmax=lmax, linear=False, fmax=[fmax] * 3)
+        for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])
+    ]
     data["load_cases"] = [{"name": "static", "torque": 0.0, "accel_g": [0, 0, 0]}]
     _, ev = run(data)
     assert ev.load_cases.q[0, 0, 2] == pytest.approx(-l_star, abs=1e-12)
@@ -172,8 +191,15 @@ def test_12dof_response_reduces_to_a_two_dof_closed_form():
     beta, loss, kz = 1.3, 6.0, 2.0e5
     data = symmetric_system(beta=beta, loss=loss)
     data["chassis"].update(cg=[0.0, 0.0, 0.0], inertia=[[400.0, 0, 0], [0, 1500.0, 0], [0, 0, 1700.0]])
-    data["suspension"] = [{"name": f"S{i}", "position": [sx * 1.3, sy * 0.75, 0.0], "k": [2e5, 2e5, 25000.0],
-                           "c": [2000.0, 2000.0, 1500.0]} for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])]
+    data["suspension"] = [
+        {
+            "name": f"S{i}",
+            "position": [sx * 1.3, sy * 0.75, 0.0],
+            "k": [2e5, 2e5, 25000.0],
+            "c": [2000.0, 2000.0, 1500.0],
+        }
+        for i, (sx, sy) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)])
+    ]
     data["engine"].update(cylinder_axis=[0.0, 0.0, 1.0], centre=[0.0, 0.0, 0.0])
     batch, ev = run(data)
     m1, m2 = data["powertrain"]["mass"], data["chassis"]["mass"]
@@ -200,8 +226,9 @@ def test_energy_columns_sum_to_one_also_with_coupled_mass():
     layout = ParameterLayout.from_spec(spec)
     batch = layout.assemble(layout.matrix(3))
     rng = np.random.default_rng(0)
-    batch = batch.with_point_masses(rng.normal(0, 8, 3), rng.uniform(-0.25, 0.25, (3, 3)),
-                                    rng.normal(0, 50, 3), rng.uniform(-0.25, 0.25, (3, 3)))
+    batch = batch.with_point_masses(
+        rng.normal(0, 8, 3), rng.uniform(-0.25, 0.25, (3, 3)), rng.normal(0, 50, 3), rng.uniform(-0.25, 0.25, (3, 3))
+    )
     ev = evaluate(batch)
     np.testing.assert_allclose(ev.modes.energy_fraction.sum(axis=1), 1.0, atol=1e-12)
     assert (ev.modes.energy_fraction < 0).any()  # the coupled M gives small negative entries
@@ -261,7 +288,7 @@ def test_a_batch_of_n_equals_n_single_evaluations():
     values[:, cols] *= 1 + 0.1 * rng.standard_normal((6, len(cols)))
     batched = evaluate(layout.assemble(values))
     for i in range(6):
-        single = evaluate(layout.assemble(values[i:i + 1]))
+        single = evaluate(layout.assemble(values[i : i + 1]))
         for name in ("tra_index", "chassis_ke_rms", "max_mount_deflection", "max_rotation_deg"):
             np.testing.assert_allclose(getattr(batched, name)[i], getattr(single, name)[0], rtol=1e-12)
         np.testing.assert_allclose(batched.modes.frequencies_hz[i], single.modes.frequencies_hz[0], rtol=1e-12)

@@ -5,6 +5,7 @@ two-dimensional interpolation function for irregularly-spaced data"; the weights
 1/d), checked against values written out by hand; reproducibility and resume as for plain
 NSGA-II (tests/test_solver.py).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,8 +17,12 @@ from solver.prescreen import ExactDuplicateElimination, PrescreenedNSGA2, distin
 from solver.runner import make_algorithm, run_study
 from solver.study import StudyFileError, load_study
 
-from .study_helpers import (assert_reproducible_and_resumable, assert_same_start_other_offspring, run_with_checkpoints,
-                            small_study)
+from .study_helpers import (
+    assert_reproducible_and_resumable,
+    assert_same_start_other_offspring,
+    run_with_checkpoints,
+    small_study,
+)
 
 
 def test_knn_prediction_by_hand():
@@ -63,7 +68,7 @@ def _numpy_reference(X: np.ndarray, seen: np.ndarray) -> tuple[np.ndarray, np.nd
     _, first = np.unique(X, axis=0, return_index=True)
     _, inverse = np.unique(np.vstack([seen, X]), axis=0, return_inverse=True)
     inverse = inverse.ravel()
-    return X[np.sort(first)], np.isin(inverse[len(seen):], inverse[:len(seen)])
+    return X[np.sort(first)], np.isin(inverse[len(seen) :], inverse[: len(seen)])
 
 
 @pytest.mark.parametrize("keys", ["hashed", "all colliding"])
@@ -75,7 +80,7 @@ def test_row_grouping_agrees_with_numpys_sort_of_rows(keys, monkeypatch):
     expected_distinct, expected_in = _numpy_reference(X, seen)
     np.testing.assert_array_equal(distinct_rows(X), expected_distinct)
     np.testing.assert_array_equal(rows_in(X, seen), expected_in)
-    assert len(expected_distinct) == 3 ** 4 and expected_in.sum() > 0
+    assert len(expected_distinct) == 3**4 and expected_in.sum() > 0
 
 
 def _study(**algorithm):

@@ -1,6 +1,7 @@
 """A database that can be read but not written: /healthz says so (503 with the reason), and
 writes say that retrying will not help, on SQLite (an immutable file) and PostgreSQL (a
 read-only database)."""
+
 from __future__ import annotations
 
 import json

@@ -198,8 +198,13 @@ def test_vertical_two_dof_forced_response():
     # a_z = w^2 |Xc|, accel_db = 20 log10(w^2 |Xc|).
     m_p, m_c, kz, beta, phi_deg, kc, cc = 100.0, 1000.0, 4.0e5, 1.3, 6.0, 5.0e4, 1.5e3
     system = _point_system(
-        m_p=m_p, m_c=m_c, k=(2e5, 3e5, kz), beta=beta, loss_angle_deg=phi_deg,
-        corner_k=(1e6, 1e6, kc), corner_c=(1e3, 1e3, cc),
+        m_p=m_p,
+        m_c=m_c,
+        k=(2e5, 3e5, kz),
+        beta=beta,
+        loss_angle_deg=phi_deg,
+        corner_k=(1e6, 1e6, kc),
+        corner_c=(1e3, 1e3, cc),
     )
     res = reference_evaluate(system)
     eng = system["engine"]

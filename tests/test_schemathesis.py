@@ -8,6 +8,7 @@ documented, the content type and the body conform to the documented response sch
 
 Generation is deterministic (``derandomize``), so a failure reproduces.
 """
+
 from __future__ import annotations
 
 import os
@@ -18,8 +19,11 @@ from hypothesis import HealthCheck, settings
 import schemathesis  # in the test extras: a broken install fails here instead of skipping
 from schemathesis.checks import not_a_server_error
 from schemathesis.core.failures import FailureGroup
-from schemathesis.specs.openapi.checks import (content_type_conformance, response_schema_conformance,
-                                               status_code_conformance)
+from schemathesis.specs.openapi.checks import (
+    content_type_conformance,
+    response_schema_conformance,
+    status_code_conformance,
+)
 
 EXAMPLES = int(os.environ.get("MOUNTOPT_FUZZ_EXAMPLES", "25"))
 CONFORMANCE = [status_code_conformance, content_type_conformance, response_schema_conformance]
@@ -38,9 +42,15 @@ def _make_app():
     from app.settings import Settings
 
     _TMP["dir"] = tempfile.TemporaryDirectory(prefix="mountopt-fuzz-")
-    s = Settings(db=Path(_TMP["dir"].name) / "fuzz.sqlite", database_url=None, submit_rate_limit=0,
-                 max_queued_per_owner=10_000, max_study_evaluations=20_000, heartbeat_interval_s=0.2,
-                 stale_timeout_s=5)
+    s = Settings(
+        db=Path(_TMP["dir"].name) / "fuzz.sqlite",
+        database_url=None,
+        submit_rate_limit=0,
+        max_queued_per_owner=10_000,
+        max_study_evaluations=20_000,
+        heartbeat_interval_s=0.2,
+        stale_timeout_s=5,
+    )
     return create_app(s, reaper=False)
 
 
@@ -74,8 +84,9 @@ def seeded():
 
 
 @schema.parametrize()
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
-          suppress_health_check=list(HealthCheck))
+@settings(
+    max_examples=EXAMPLES, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck)
+)
 def test_api_conforms_to_its_schema(case):
     response = case.call()
     case.validate_response(response, checks=[not_a_server_error])

@@ -4,6 +4,7 @@ References: the MORDO method of Courteille et al. (docs/physics.md, "Robust
 evaluation (studies)"); Kolmogorov-Smirnov marginals of Latin hypercube samples (McKay, Beckman and
 Conover 1979: each LHS marginal is exactly stratified, hence uniform).
 """
+
 from __future__ import annotations
 
 import json
@@ -21,7 +22,9 @@ from .study_helpers import EXAMPLES, small_study
 
 
 def _front(result):
-    return np.array([list(p.x.values()) for p in result.pareto]), np.array([list(p.objectives.values()) for p in result.pareto])
+    return np.array([list(p.x.values()) for p in result.pareto]), np.array(
+        [list(p.objectives.values()) for p in result.pareto]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -94,6 +97,7 @@ def test_a_statistic_its_valid_samples_cannot_give_is_the_penalty(study, monkeyp
             metrics = real(designs, sample_set)  # (P, S, metrics)
             metrics[:, n_valid:] = np.nan
             return metrics
+
         monkeypatch.setattr(evaluator, "sample_metrics", failing)
         return evaluator.evaluate(study.nominal_x[None], samples)
 
@@ -194,6 +198,7 @@ def test_other_algorithms_run_by_name(algorithm):
 
 # -- validation --------------------------------------------------------------------------
 
+
 def _errors(data) -> list[str]:
     with pytest.raises(StudyFileError) as exc:
         load_study(data)
@@ -234,11 +239,15 @@ def test_the_systems_limit_names_the_sample_count_that_breaks_it():
     # the Pareto re-estimate runs population × reevaluation_samples systems at once
     data = small_study(population=1000, samples=2)
     data["settings"]["reevaluation_samples"] = 100_000
-    assert _errors(data) == ["settings.reevaluation_samples: population × reevaluation_samples = 1,000 × 100,000 = "
-                             "100,000,000 systems per generation exceeds the limit of 5,000,000"]
+    assert _errors(data) == [
+        "settings.reevaluation_samples: population × reevaluation_samples = 1,000 × 100,000 = "
+        "100,000,000 systems per generation exceeds the limit of 5,000,000"
+    ]
     data = small_study(population=1000, samples=10_000)
-    assert _errors(data) == ["algorithm.population: population × samples = 1,000 × 10,000 = 10,000,000 systems per "
-                             "generation exceeds the limit of 5,000,000"]
+    assert _errors(data) == [
+        "algorithm.population: population × samples = 1,000 × 10,000 = 10,000,000 systems per "
+        "generation exceeds the limit of 5,000,000"
+    ]
 
 
 def test_study_errors_name_fields():
@@ -257,25 +266,31 @@ def test_bounds_and_scatter_outside_the_physical_domain_are_refused():
     (a negative mass or a non-positive-definite inertia leaves no mass matrix to draw
     samples for; 1e200 m positions overflow the eigen-solver), so they are refused at
     submission with the field (docs/operations.md, "When a study fails")."""
+
     def refused(edit) -> list[str]:
         data = small_study()
         edit(data)
         return _errors(data)
 
     n = len(small_study()["design_variables"])
-    assert refused(lambda d: d["design_variables"].append({"path": "powertrain.mass", "lower": -100, "upper": 300})) == [
-        f"design_variables[{n}].lower: powertrain.mass must stay > 0 over the bounds (got -100)"]
+    assert refused(
+        lambda d: d["design_variables"].append({"path": "powertrain.mass", "lower": -100, "upper": 300})
+    ) == [f"design_variables[{n}].lower: powertrain.mass must stay > 0 over the bounds (got -100)"]
     # the example's powertrain inertia has I_xx = 6.1, I_yy = 3.05 kg·m²: an off-diagonal entry
     # of ±5 makes the leading 2×2 minor 6.1·3.05 − 25 < 0 at a corner of the box ...
-    (line,) = refused(lambda d: d["design_variables"].append({"path": "powertrain.inertia[0][1]", "lower": -5, "upper": 5}))
+    (line,) = refused(
+        lambda d: d["design_variables"].append({"path": "powertrain.inertia[0][1]", "lower": -5, "upper": 5})
+    )
     assert line.startswith(f"design_variables[{n}]: powertrain.inertia is not positive definite at a corner")
     # ... while ±4 keeps it positive (18.6 − 16 > 0, and the 3×3 determinant stays positive)
     load_study(_with(small_study(), {"path": "powertrain.inertia[0][1]", "lower": -4, "upper": 4}))
     (line,) = refused(lambda d: d["design_variables"][0].update(lower=-1e200, upper=1e200))
     assert line == "design_variables[0]: mounts.LHM.position[0] must stay within ±1000 m (got [-1e+200, 1e+200])"
     lines = refused(lambda d: d["uncertainty"]["parameters"].append({"match": "powertrain.mass", "relative_std": 0.5}))
-    assert lines == [f"uncertainty.parameters[{len(small_study()['uncertainty']['parameters'])}].relative_std: a scatter "
-                     "of 86 on powertrain.mass is more than a third of its value 172 (the samples would have negative masses)"]
+    assert lines == [
+        f"uncertainty.parameters[{len(small_study()['uncertainty']['parameters'])}].relative_std: a scatter "
+        "of 86 on powertrain.mass is more than a third of its value 172 (the samples would have negative masses)"
+    ]
 
 
 def test_bounds_that_make_a_design_no_valid_system_are_refused():
@@ -286,15 +301,18 @@ def test_bounds_that_make_a_design_no_valid_system_are_refused():
     n = len(data["design_variables"])
     k0 = next(i for i, v in enumerate(data["design_variables"]) if v["path"] == "mounts.LHM.k0[0]")
     data["design_variables"][k0].update(lower=-1e5)
-    data["design_variables"] += [{"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120},
-                                 {"path": "engine.idle_rpm", "lower": -800, "upper": 900}]
+    data["design_variables"] += [
+        {"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120},
+        {"path": "engine.idle_rpm", "lower": -800, "upper": 900},
+    ]
     assert _errors(data) == [
         f"design_variables[{k0}].lower: a design with mounts.LHM.k0[0] = -100000 would not be a valid system "
         "(mounts[0].k0[0]: must be > 0 (got -100000.0))",
         f"design_variables[{n}].upper: a design with mounts.LHM.loss_angle_deg = 120 would not be a valid system "
         "(mounts[0].loss_angle_deg: must be < 90 (got 120.0))",
         f"design_variables[{n + 1}].lower: a design with engine.idle_rpm = -800 would not be a valid system "
-        "(engine.idle_rpm: must be > 0 (got -800.0))"]
+        "(engine.idle_rpm: must be > 0 (got -800.0))",
+    ]
     # the same parameters inside their rules, and a k0 range that makes the law soften
     # (fmax 2400 N < k0·lmax = 3e5 · 0.01 = 3000 N at the upper bound): a study may search it
     data = small_study()
@@ -309,9 +327,11 @@ def test_study_numbers_are_read_as_strictly_as_a_system_files():
     data["uncertainty"]["samples"] = "20"
     data["algorithm"]["population"] = True
     data["design_variables"][0]["lower"] = "0.05"
-    assert sorted(_errors(data)) == ["algorithm.population: must be an integer (got True)",
-                                     "design_variables[0].lower: must be a number (got '0.05')",
-                                     "uncertainty.samples: must be an integer (got '20')"]
+    assert sorted(_errors(data)) == [
+        "algorithm.population: must be an integer (got True)",
+        "design_variables[0].lower: must be a number (got '0.05')",
+        "uncertainty.samples: must be an integer (got '20')",
+    ]
     data = small_study()
     data["uncertainty"]["samples"] = 8.0
     assert load_study(data).samples == 8
@@ -324,10 +344,15 @@ def test_a_stored_study_loads_under_the_rules_it_was_accepted_by():
     data["design_variables"].append({"path": "mounts.LHM.loss_angle_deg", "lower": 2, "upper": 120})
     data["constraints"].append({"metric": "max_rotation_deg", "stat": "mean", "max": -1.0})
     errors = _errors(data)
-    assert [e.split(":")[0] for e in errors] == [f"design_variables[{len(data['design_variables']) - 1}].upper",
-                                                  f"constraints[{len(data['constraints']) - 1}].max"]
+    assert [e.split(":")[0] for e in errors] == [
+        f"design_variables[{len(data['design_variables']) - 1}].upper",
+        f"constraints[{len(data['constraints']) - 1}].max",
+    ]
     study = load_study(data, stored=True)
-    assert study.variable_paths[-1] == "mounts.LHM.loss_angle_deg" and study.constraint_names[-1] == "max_rotation_deg.mean<=-1"
+    assert (
+        study.variable_paths[-1] == "mounts.LHM.loss_angle_deg"
+        and study.constraint_names[-1] == "max_rotation_deg.mean<=-1"
+    )
 
 
 def test_bound_errors_name_the_variable_by_its_own_number():
@@ -344,20 +369,26 @@ def test_a_constraint_no_design_can_meet_is_refused():
     # negative max made every design infeasible; point_accel_db (dB) may well be negative
     data = small_study()
     k = len(data["constraints"])
-    data["constraints"] += [{"metric": "max_mount_deflection", "stat": "mean", "max": -0.001},
-                            {"metric": "point_accel_db", "point": "LHSF", "direction": "z", "stat": "std", "max": -1.0},
-                            {"metric": "point_accel_db", "point": "LHSF", "direction": "z", "stat": "mean", "max": -5.0}]
+    data["constraints"] += [
+        {"metric": "max_mount_deflection", "stat": "mean", "max": -0.001},
+        {"metric": "point_accel_db", "point": "LHSF", "direction": "z", "stat": "std", "max": -1.0},
+        {"metric": "point_accel_db", "point": "LHSF", "direction": "z", "stat": "mean", "max": -5.0},
+    ]
     assert _errors(data) == [
         f"constraints[{k}].max: max_mount_deflection MEAN is never negative, so a max of -0.001 leaves no design feasible",
-        f"constraints[{k + 1}].max: point_accel_db[LHSF.z] STDV is never negative, so a max of -1 leaves no design feasible"]
+        f"constraints[{k + 1}].max: point_accel_db[LHSF.z] STDV is never negative, so a max of -1 leaves no design feasible",
+    ]
 
 
 def test_a_missing_system_file_lists_the_shipped_systems_only():
     # the examples folder also holds studies, measurements and rides, which are no systems
-    systems = sorted(p.name for p in EXAMPLES.glob("*.json") if json.loads(p.read_text())["format"] == "mountopt.system/1")
+    systems = sorted(
+        p.name for p in EXAMPLES.glob("*.json") if json.loads(p.read_text())["format"] == "mountopt.system/1"
+    )
     assert "fwd-diesel-i4.json" in systems and "robust-study.json" not in systems
     assert _errors({**small_study(), "system": "nope.json"}) == [
-        f"system: no system file 'nope.json' (shipped systems: {', '.join(systems)})"]
+        f"system: no system file 'nope.json' (shipped systems: {', '.join(systems)})"
+    ]
 
 
 def _with(data: dict, variable: dict) -> dict:

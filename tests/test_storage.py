@@ -1,4 +1,5 @@
 """The storage contract (app/storage.py docstring), run on a SQLite file and on PostgreSQL."""
+
 from __future__ import annotations
 
 import datetime as dt
@@ -20,8 +21,19 @@ SPEC = {"format": "mountopt.study/1", "name": "s", "system": {"inline": True}}
 
 def _record(gen: int, hv: float = 1.0, **extra) -> dict:
     # n_evals is cumulative, as in solver.recorder.GenerationRecord: 10 designs per generation
-    return {"generation": gen, "n_evals": 10 * (gen + 1), "elapsed_s": 0.5, "hypervolume": hv, "feasible": 3,
-            "population": 4, "X": [[0.1]], "F": [[1.0]], "G": [[0.0]], "rank": [0], **extra}
+    return {
+        "generation": gen,
+        "n_evals": 10 * (gen + 1),
+        "elapsed_s": 0.5,
+        "hypervolume": hv,
+        "feasible": 3,
+        "population": 4,
+        "X": [[0.1]],
+        "F": [[1.0]],
+        "G": [[0.0]],
+        "rank": [0],
+        **extra,
+    }
 
 
 def _queue(storage: Storage, n: int, owner: str = "local", total: int = 3) -> list[int]:
@@ -63,9 +75,17 @@ class TestStorageContract:
             "import sys, json; from app.db import make_engine; from app.storage import Storage\n"
             "s = Storage(make_engine(sys.argv[1])); sys.stdin.readline(); got = []\n"
             "while (c := s.claim(sys.argv[2])) is not None: got.append(c.id)\n"
-            "print(json.dumps(got))\n")
-        procs = [subprocess.Popen([sys.executable, "-c", script, db_url, f"p{i}"], stdin=subprocess.PIPE,
-                                  stdout=subprocess.PIPE, text=True) for i in range(2)]
+            "print(json.dumps(got))\n"
+        )
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", script, db_url, f"p{i}"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            for i in range(2)
+        ]
         for p in procs:  # release both at once
             p.stdin.write("go\n")
             p.stdin.flush()
@@ -98,8 +118,11 @@ class TestStorageContract:
             assert storage.claim("w") is None and gap_runs.claim("w") is None
         finally:
             event.remove(storage.engine, "before_cursor_execute", listener)
-        writes = [st for st in statements if st.startswith(("UPDATE", "INSERT", "DELETE", "BEGIN IMMEDIATE"))
-                  or "FOR UPDATE" in st]
+        writes = [
+            st
+            for st in statements
+            if st.startswith(("UPDATE", "INSERT", "DELETE", "BEGIN IMMEDIATE")) or "FOR UPDATE" in st
+        ]
         assert statements and writes == [], writes
         # ... and with work queued the claim still writes, in one transaction
         (sid,) = _queue(storage, 1)
@@ -114,9 +137,13 @@ class TestStorageContract:
         with pytest.raises(IllegalTransition):
             storage.record_generation(sid, "w1", _record(0), b"ck")
         assert storage.claim("w1").id == sid
-        for other in (lambda: storage.finish(sid, "w2", []), lambda: storage.fail(sid, "w2", "x"),
-                      lambda: storage.finish_cancelled(sid, "w2"), lambda: storage.heartbeat(sid, "w2"),
-                      lambda: storage.record_generation(sid, "w2", _record(0), b"ck")):
+        for other in (
+            lambda: storage.finish(sid, "w2", []),
+            lambda: storage.fail(sid, "w2", "x"),
+            lambda: storage.finish_cancelled(sid, "w2"),
+            lambda: storage.heartbeat(sid, "w2"),
+            lambda: storage.record_generation(sid, "w2", _record(0), b"ck"),
+        ):
             with pytest.raises(LostClaim):  # only the owning worker may touch a running study
                 other()
         assert storage.get_study(sid).status == "running"
@@ -249,8 +276,11 @@ class TestStorageContract:
         storage.create_study(SPEC, name="x", owner="ann", generations_total=1, max_queued=2)
 
     def test_queued_quota_holds_under_simultaneous_submissions(self, storage, db_url):
-        results = at_once(db_url, 8, lambda store, i: store.create_study(SPEC, name="x", owner="ann",
-                                                                         generations_total=1, max_queued=3))
+        results = at_once(
+            db_url,
+            8,
+            lambda store, i: store.create_study(SPEC, name="x", owner="ann", generations_total=1, max_queued=3),
+        )
         refused = [r for r in results if isinstance(r, QuotaExceeded)]
         assert (len(results) - len(refused), len(refused)) == (3, 5)  # the count and the insert are serialised
         assert storage.list_studies(owner="ann")[1] == 3

@@ -1,5 +1,6 @@
 """Strict request schemas: unknown fields refused on every route with a body, and OPTIONS
 advertising only the methods a path really has."""
+
 from __future__ import annotations
 
 import json
@@ -26,10 +27,13 @@ def _bodies() -> dict[str, dict]:
     from solver.study import load_study
 
     system = load_study(api_study()).to_json()["system"]
-    return {"/api/studies": api_study(), "/api/studies/validate": api_study(),
-            "/api/evaluate": {"system": system},
-            "/api/gap": json.loads((EXAMPLES / "measurement-nominal.json").read_text()),
-            "/api/ride": json.loads((EXAMPLES / "ride-seed001-speed-table.json").read_text())}
+    return {
+        "/api/studies": api_study(),
+        "/api/studies/validate": api_study(),
+        "/api/evaluate": {"system": system},
+        "/api/gap": json.loads((EXAMPLES / "measurement-nominal.json").read_text()),
+        "/api/ride": json.loads((EXAMPLES / "ride-seed001-speed-table.json").read_text()),
+    }
 
 
 @pytest.mark.parametrize("path", list(_bodies()))

@@ -8,6 +8,7 @@ f₂ = 1 − √f₁ (Zitzler, Deb and Thiele 2000, "Comparison of multiobjectiv
 algorithms: empirical results", Evolutionary Computation 8(2)); reproducibility and resume
 as for plain NSGA-II (tests/test_solver.py).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,11 +27,26 @@ from pymoo.problems import get_problem
 from solver.runner import make_algorithm, run_study
 from solver.study import StudyFileError, load_study
 from solver.prescreen import knn_predict
-from solver.surrogate import (PM_ETA, SBX_ETA, SBX_PROB_VAR, FailedShareKNN, QuadraticSurface, RobustSurrogate,
-                              SurrogateNSGA2, _pareto_rank_and_crowding, _pm, _sbx, _survivors)
+from solver.surrogate import (
+    PM_ETA,
+    SBX_ETA,
+    SBX_PROB_VAR,
+    FailedShareKNN,
+    QuadraticSurface,
+    RobustSurrogate,
+    SurrogateNSGA2,
+    _pareto_rank_and_crowding,
+    _pm,
+    _sbx,
+    _survivors,
+)
 
-from .study_helpers import (assert_reproducible_and_resumable, assert_same_start_other_offspring, run_with_checkpoints,
-                            small_study)
+from .study_helpers import (
+    assert_reproducible_and_resumable,
+    assert_same_start_other_offspring,
+    run_with_checkpoints,
+    small_study,
+)
 
 
 def test_quadratic_surface_recovers_a_quadratic():
@@ -73,8 +89,9 @@ def test_failed_share_knn_is_exactly_the_full_knn():
     rng = np.random.default_rng(4)
     z = rng.uniform(-1, 1, size=(3000, 30))
     share = np.where(rng.uniform(size=3000) < 0.01, rng.choice([0.05, 0.5, 1.0], size=3000), 0.0)
-    queries = np.vstack([rng.uniform(-1, 1, size=(500, 30)),
-                         z[share > 0] + rng.normal(scale=0.05, size=(int((share > 0).sum()), 30))])
+    queries = np.vstack(
+        [rng.uniform(-1, 1, size=(500, 30)), z[share > 0] + rng.normal(scale=0.05, size=(int((share > 0).sum()), 30))]
+    )
     predicted = FailedShareKNN(z, share).predict(queries)
     np.testing.assert_array_equal(predicted, knn_predict(z, share[:, None], queries))
     assert (predicted > 0).sum() >= (share > 0).sum()  # the queries beside failed designs see them
@@ -93,6 +110,7 @@ def test_failed_share_pruning_in_float32_keeps_near_ties_exact():
         def at(r2):
             u = rng.normal(size=d)
             return q + np.sqrt(r2) * u / np.linalg.norm(u)
+
         filler = [at(4.0) for _ in range(990)]
         z = np.array([at(2.0)] + filler + [at(1.0) for _ in range(9)] + [at(2.0 + 1e-8)])
         share = np.zeros(len(z))
@@ -110,16 +128,21 @@ def test_survival_matches_pymoo_rank_and_crowding(n_feasible_share, n_survive):
     G = np.where(rng.uniform(size=(80, 1)) < 1 - n_feasible_share, rng.uniform(0.1, 1.0, size=(80, 1)), -1.0)
     cv = np.maximum(G, 0.0).sum(axis=1)
     pop = Population.new(X=np.arange(80)[:, None].astype(float), F=F, G=G)
-    reference = RankAndCrowding().do(Problem(n_var=1, n_obj=3, n_ieq_constr=1), pop, n_survive=n_survive,
-                                     random_state=np.random.default_rng(0))
+    reference = RankAndCrowding().do(
+        Problem(n_var=1, n_obj=3, n_ieq_constr=1), pop, n_survive=n_survive, random_state=np.random.default_rng(0)
+    )
     chosen, rank, crowding = _survivors(F, cv, n_survive)
     feasible = cv[chosen] <= 0
     reference_feasible = reference.get("CV")[:, 0] <= 0
     # equal (rank, crowding) pairs of the feasible survivors: which of several infinitely
     # crowded extremes of the cut front survives is a random tie-break in pymoo; the
     # infeasible survivors are the least violating, in both
-    np.testing.assert_array_equal(np.sort(rank[feasible]), np.sort(reference.get("rank")[reference_feasible].astype(float)))
-    np.testing.assert_allclose(np.sort(crowding[feasible]), np.sort(reference.get("crowding")[reference_feasible].astype(float)))
+    np.testing.assert_array_equal(
+        np.sort(rank[feasible]), np.sort(reference.get("rank")[reference_feasible].astype(float))
+    )
+    np.testing.assert_allclose(
+        np.sort(crowding[feasible]), np.sort(reference.get("crowding")[reference_feasible].astype(float))
+    )
     np.testing.assert_array_equal(np.sort(cv[chosen][~feasible]), np.sort(reference.get("CV")[~reference_feasible, 0]))
     assert len(set(chosen) & set(reference.get("X")[:, 0].astype(int))) >= n_survive - 2
 
@@ -199,8 +222,9 @@ def test_sbx_and_polynomial_mutation_are_pymoos_bit_for_bit(seed, n, d):
     assert rng.bit_generator.state == end
     X = np.vstack([expected.reshape(-1, d), xl, xu])
     state = rng.bit_generator.state
-    expected = mut_pm(X, xl, xu, np.full(len(X), PM_ETA), np.full(len(X), 1.0 / d), at_least_once=False,
-                      random_state=rng)
+    expected = mut_pm(
+        X, xl, xu, np.full(len(X), PM_ETA), np.full(len(X), 1.0 / d), at_least_once=False, random_state=rng
+    )
     end = rng.bit_generator.state
     rng.bit_generator.state = state
     np.testing.assert_array_equal(_pm(X, xl, xu, rng), expected)
@@ -228,8 +252,10 @@ def _distance_to_zdt1_front(F: np.ndarray) -> float:
 
 def test_surrogate_search_converges_faster_than_plain_nsga2_on_zdt1():
     distances = {}
-    for label, algorithm in (("plain", NSGA2(pop_size=20, sampling=LHS())),
-                             ("surrogate", SurrogateNSGA2(20, pop_size=20, sampling=LHS()))):
+    for label, algorithm in (
+        ("plain", NSGA2(pop_size=20, sampling=LHS())),
+        ("surrogate", SurrogateNSGA2(20, pop_size=20, sampling=LHS())),
+    ):
         result = minimize(_ZDT1WithFailureShare(), algorithm, ("n_gen", 8), seed=3, verbose=False)
         assert result.algorithm.evaluator.n_eval == 160  # the same budget of real evaluations
         distances[label] = _distance_to_zdt1_front(result.pop.get("F"))
@@ -252,8 +278,9 @@ def test_no_design_is_evaluated_twice_even_when_elites_outlive_the_archive():
         evaluate(X, out, *args, **kwargs)
 
     problem._evaluate = recording
-    minimize(problem, _ShortMemory(5, pop_size=10, n_offsprings=6, sampling=LHS()), ("n_gen", 12), seed=1,
-             verbose=False)
+    minimize(
+        problem, _ShortMemory(5, pop_size=10, n_offsprings=6, sampling=LHS()), ("n_gen", 12), seed=1, verbose=False
+    )
     X = np.vstack(evaluated)
     assert len(X) == 10 + 11 * 6  # n_offsprings per generation after the first
     assert len(np.unique(X, axis=0)) == len(X)
@@ -285,11 +312,14 @@ def test_surrogate_changes_the_search(baseline):
     assert_same_start_other_offspring(plain, baseline[0])
 
 
-@pytest.mark.parametrize("changes, expected", [
-    (dict(name="nsga3", surrogate_generations=5), "surrogate_generations 5 needs name 'nsga2'"),
-    (dict(prescreen=4, surrogate_generations=5), "either prescreen or surrogate_generations"),
-    (dict(surrogate_generations=201), "algorithm.surrogate_generations: must be <= 200 (got 201)"),
-])
+@pytest.mark.parametrize(
+    "changes, expected",
+    [
+        (dict(name="nsga3", surrogate_generations=5), "surrogate_generations 5 needs name 'nsga2'"),
+        (dict(prescreen=4, surrogate_generations=5), "either prescreen or surrogate_generations"),
+        (dict(surrogate_generations=201), "algorithm.surrogate_generations: must be <= 200 (got 201)"),
+    ],
+)
 def test_surrogate_validation_names_the_field(changes, expected):
     with pytest.raises(StudyFileError) as exc:
         load_study(small_study(**changes))
@@ -304,8 +334,7 @@ def test_surrogate_refuses_too_many_variables(monkeypatch):
     with pytest.raises(StudyFileError) as exc:
         load_study(small_study(surrogate_generations=5))
     (line,) = exc.value.errors
-    assert line == ("algorithm.surrogate_generations: 30 design variables exceed the quadratic surrogate's "
-                    "limit of 29")
+    assert line == ("algorithm.surrogate_generations: 30 design variables exceed the quadratic surrogate's limit of 29")
 
 
 def test_surrogate_refuses_hostile_sizes():

@@ -67,9 +67,7 @@ def test_mount_by_name(example):
 
 
 def test_rotation_and_unit_axis(example):
-    spec = parse_system(
-        edited(example, lambda d: d["mounts"][0]["axes"].update(u=[2, 0, 0], w=[0, 0, 3]))
-    )
+    spec = parse_system(edited(example, lambda d: d["mounts"][0]["axes"].update(u=[2, 0, 0], w=[0, 0, 3])))
     r = spec.mount_by_name("LHM").rotation()
     np.testing.assert_allclose(r, np.eye(3))  # v = w x u = +y
     a = spec.mount_by_name("LTR").unit_axis()
@@ -93,9 +91,11 @@ def test_negative_mass(example):
 def test_implausible_coordinates(example):
     """Coordinates beyond ±1000 m are refused at the field: from about 1e155 m the squares in
     the stiffness matrix overflow and the eigen-solver would fail with a 500."""
+
     def edit(d):
         d["powertrain"]["cg"] = [1e300, 0.0, 0.5]
         d["mounts"][1]["position"][2] = -1000.5
+
     errors = refused(edited(example, edit))
     assert_error(errors, "powertrain.cg[0]", "±1000")
     assert_error(errors, "mounts[1].position[2]", "got -1000.5")
@@ -145,7 +145,7 @@ def test_softening_rubber(example):
     errors = refused(edited(example, lambda d: d["mounts"][0]["fmax"].__setitem__(2, 1000.0)))
     assert errors == [
         "mounts[0].fmax[2]: fmax < k0*lmax gives a softening law (a < 0): fmax = 1000 N but "
-        "k0*lmax = 1480 N; raise fmax or lower k0 or lmax, or set \"softening\": true if it is meant"
+        'k0*lmax = 1480 N; raise fmax or lower k0 or lmax, or set "softening": true if it is meant'
     ]
 
 
@@ -153,7 +153,9 @@ def test_a_meant_softening_law_is_accepted_and_evaluated(example):
     # docs/design.md refuses fmax < k0*lmax "when a softening curve was not meant": the flag says it is.
     # The tangent of f(l) = k0 l + a sign(l)|l|^n, a = (fmax - k0 lmax)/lmax^n < 0, is
     # k_t = k0 + n a |l|^(n-1), which the static solution must show (docs/physics.md, 1).
-    data = edited(example, lambda d: d["mounts"][0].update(softening=True) or d["mounts"][0]["fmax"].__setitem__(2, 1000.0))
+    data = edited(
+        example, lambda d: d["mounts"][0].update(softening=True) or d["mounts"][0]["fmax"].__setitem__(2, 1000.0)
+    )
     spec = parse_system(data)
     assert spec.mounts[0].softening is True
     from models.evaluate import evaluate
@@ -406,21 +408,34 @@ def test_a_body_mode_cannot_move_a_powertrain_point(example):
     # chassis; a powertrain point in it gave 26.64 dB at idle against 25.87 dB as a channel.
     def edit(data):
         data["points"].append({"name": "PT", "body": "powertrain", "position": [0.1, 0.0, 0.6]})
-        data["effects"] = [{"type": "body_mode", "frequency_hz": 40.0, "damping_ratio": 0.02,
-                            "participation": {"PT": [0.0, 0.0, 0.1], "LHSF": [0.0, 0.0, 0.1]}}]
+        data["effects"] = [
+            {
+                "type": "body_mode",
+                "frequency_hz": 40.0,
+                "damping_ratio": 0.02,
+                "participation": {"PT": [0.0, 0.0, 0.1], "LHSF": [0.0, 0.0, 0.1]},
+            }
+        ]
+
     errors = refused(edited(example, edit))
-    assert errors == ["effects[0].participation.PT: is a powertrain point: a chassis mode moves chassis points only"], errors
+    assert errors == ["effects[0].participation.PT: is a powertrain point: a chassis mode moves chassis points only"], (
+        errors
+    )
 
 
 def test_rubber_law_effects_on_a_fitted_axis_are_refused():
     # On a fitted axis the lab curve K(w) + iwC(w) replaces beta k_t (1 + i tan phi): a scale of
     # 2.0 on LHM w changed the sweep by exactly 0.0. Refused where every axis it names is fitted.
     data = json.loads((EXAMPLE.parent / "fwd-diesel-i4-fitted.json").read_text())
-    data["effects"] = [{"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 2.0},
-                       {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "all", "scale": 2.0}]
+    data["effects"] = [
+        {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 2.0},
+        {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "all", "scale": 2.0},
+    ]
     errors = refused(data)
-    assert errors == ["effects[0].mount: mount LHM is fitted on axis w: its lab curve K(ω) + iωC(ω) replaces the "
-                      "rubber law there, so mount_stiffness_scale would do nothing"], errors
+    assert errors == [
+        "effects[0].mount: mount LHM is fitted on axis w: its lab curve K(ω) + iωC(ω) replaces the "
+        "rubber law there, so mount_stiffness_scale would do nothing"
+    ], errors
 
 
 def test_the_gap_library_offers_no_rubber_law_effect_on_a_fitted_axis():
@@ -430,5 +445,9 @@ def test_the_gap_library_offers_no_rubber_law_effect_on_a_fitted_axis():
     names = {c.label for c in build_candidates(spec, (20.0, 40.0))}
     assert "mount_stiffness_scale LHM w" not in names
     # u, v and "all" still act on the rubber axes u and v; the rubber RHM keeps its w
-    assert {"mount_stiffness_scale LHM u", "mount_stiffness_scale LHM all", "damping LHM loss angle",
-            "mount_stiffness_scale RHM w"} <= names
+    assert {
+        "mount_stiffness_scale LHM u",
+        "mount_stiffness_scale LHM all",
+        "damping LHM loss angle",
+        "mount_stiffness_scale RHM w",
+    } <= names

@@ -4,6 +4,7 @@ A lone UTF-16 surrogate or a NUL anywhere in a body is a 422 naming the field; a
 a control character too. Text stored before the rule is served (U+FFFD for a lone
 surrogate), not a 500.
 """
+
 from __future__ import annotations
 
 import copy
@@ -52,18 +53,22 @@ def test_the_rule_itself():
     assert "lone surrogate" in name_problem("\udfff")
     assert document_text_errors({"a": [1, {"b": "\ud800"}], "c\x00": 1, "ok": "ok"}) == [
         "a[1].b: must be valid Unicode text: a lone surrogate U+D800 at character 0 is not a character",
-        "(top level): the key 'c\\\\u0000' must not contain NUL (U+0000, at character 1)"]
+        "(top level): the key 'c\\\\u0000' must not contain NUL (U+0000, at character 1)",
+    ]
 
 
-@pytest.mark.parametrize("mutate, path", [
-    (lambda d: d.update(notes="\ud800"), "notes"),
-    (lambda d: d.update(name="a\x00b"), "name"),
-    (lambda d: d.update(name="two\nlines"), "name"),
-    (lambda d: d.update(name="\u202etxt.exe"), "name"),  # a format character: bidi override
-    (lambda d: d["system"].update(notes="x\udc00"), "system.notes"),
-    (lambda d: d["system"].update(name="a\x00"), "system.name"),
-    (lambda d: d["objectives"][0].update({"metric\ud800": 1}), "objectives[0]"),
-])
+@pytest.mark.parametrize(
+    "mutate, path",
+    [
+        (lambda d: d.update(notes="\ud800"), "notes"),
+        (lambda d: d.update(name="a\x00b"), "name"),
+        (lambda d: d.update(name="two\nlines"), "name"),
+        (lambda d: d.update(name="\u202etxt.exe"), "name"),  # a format character: bidi override
+        (lambda d: d["system"].update(notes="x\udc00"), "system.notes"),
+        (lambda d: d["system"].update(name="a\x00"), "system.name"),
+        (lambda d: d["objectives"][0].update({"metric\ud800": 1}), "objectives[0]"),
+    ],
+)
 def test_bad_text_in_a_study_is_a_422_naming_the_field(tmp_path, db_url, mutate, path):
     with _client(tmp_path, db_url) as client:
         study = api_study()
@@ -100,9 +105,15 @@ def test_text_stored_before_the_rule_is_served(tmp_path, sqlite_url):
         spec["system"]["notes"] = "\udfff"
         # the name column held the NUL; the JSON spec (escaped text) the surrogates too
         old = storage.create_study(spec, name="bad\x00name", owner="local", generations_total=3)
-        for url in ("/api/studies", f"/api/studies/{old.id}", f"/api/studies/{old.id}/spec",
-                    f"/api/studies/{old.id}/export.json", f"/api/studies/{old.id}/export.csv",
-                    f"/api/studies/{old.id}/pareto", f"/api/studies/{old.id}/generations"):
+        for url in (
+            "/api/studies",
+            f"/api/studies/{old.id}",
+            f"/api/studies/{old.id}/spec",
+            f"/api/studies/{old.id}/export.json",
+            f"/api/studies/{old.id}/export.csv",
+            f"/api/studies/{old.id}/pareto",
+            f"/api/studies/{old.id}/generations",
+        ):
             r = client.get(url)
             assert r.status_code == 200, (url, r.text)
             r.content.decode("utf-8")  # valid UTF-8

@@ -5,6 +5,7 @@ Without /usr/bin/chromium (or the playwright package) these tests skip, unless
 MOUNTOPT_REQUIRE_BROWSER=1 (CI), when they fail. Screenshots go to docs/screenshots/ with MOUNTOPT_REGENERATE=1
 (tests/artifacts.py), else to a temporary folder.
 """
+
 from __future__ import annotations
 
 import copy
@@ -40,10 +41,13 @@ def open_study(page, server, study_id=None, state="ready"):
 
 
 def trace(page, chart: str, name: str) -> dict:
-    return page.evaluate("""([id, name]) => {
+    return page.evaluate(
+        """([id, name]) => {
         const t = document.getElementById(id).data.find((d) => d.name === name);
         return t ? {type: t.type, x: Array.from(t.x || []), y: Array.from(t.y || []), text: t.text ? Array.from(t.text) : null} : null;
-    }""", [chart, name])
+    }""",
+        [chart, name],
+    )
 
 
 def flat(pairs) -> list[float]:
@@ -122,9 +126,12 @@ def test_axis_menus_redraw_with_the_chosen_objectives(page, server):
     open_study(page, server)
     page.select_option("#x-objective", x_name)
     page.select_option("#y-objective", y_name)
-    page.wait_for_function("([id, t]) => document.getElementById(id).layout.yaxis.title.text.includes(t)",
-                           arg=["scatter", "Acceleration"])
-    assert "Chassis kinetic energy" in axis_title(page, "scatter", "xaxis") and "[mJ]" in axis_title(page, "scatter", "xaxis")
+    page.wait_for_function(
+        "([id, t]) => document.getElementById(id).layout.yaxis.title.text.includes(t)", arg=["scatter", "Acceleration"]
+    )
+    assert "Chassis kinetic energy" in axis_title(page, "scatter", "xaxis") and "[mJ]" in axis_title(
+        page, "scatter", "xaxis"
+    )
     assert "dB re 1 m/s²" in axis_title(page, "scatter", "yaxis")
     t = trace(page, "scatter", "Pareto designs")
     want = [(1e3 * d["objectives"][x_name], d["objectives"][y_name]) for d in pareto["designs"]]
@@ -133,12 +140,15 @@ def test_axis_menus_redraw_with_the_chosen_objectives(page, server):
 
 
 def _click_pareto_point(page, index: int = 0) -> None:
-    xy = page.evaluate("""(i) => {
+    xy = page.evaluate(
+        """(i) => {
         const gd = document.getElementById('scatter');
         const n = gd.data.findIndex((d) => d.name === 'Pareto designs');
         const t = gd.data[n], L = gd._fullLayout, box = gd.getBoundingClientRect();
         return [box.left + L.xaxis._offset + L.xaxis.d2p(t.x[i]), box.top + L.yaxis._offset + L.yaxis.d2p(t.y[i])];
-    }""", index)
+    }""",
+        index,
+    )
     page.mouse.move(xy[0], xy[1])
     page.mouse.click(xy[0], xy[1])
 
@@ -150,7 +160,9 @@ def test_clicking_a_point_opens_its_detail_with_the_api_frequencies(page, server
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     k = int(page.evaluate("new URLSearchParams(location.search).get('k')"))
     detail = server.get_json(f"/api/studies/{server.study_id}/designs/{k}")
-    shown = page.eval_on_selector_all(".modal-table td.freq", "tds => tds.map((td) => [Number(td.dataset.value), td.textContent])")
+    shown = page.eval_on_selector_all(
+        ".modal-table td.freq", "tds => tds.map((td) => [Number(td.dataset.value), td.textContent])"
+    )
     api_freqs = detail["evaluation"]["modes"]["frequencies_hz"]
     assert [v for v, _ in shown] == pytest.approx(api_freqs, rel=1e-12)
     assert [text for _, text in shown] == [f"{f:.2f}" for f in api_freqs]
@@ -236,7 +248,9 @@ def test_a_running_study_says_when_it_cannot_update(page, server):
     page.route(f"**/api/studies/{fake.id}", lambda route: route.abort())  # the server is gone
     page.wait_for_selector("#stale:not([hidden])", timeout=15_000)
     note = page.inner_text("#stale")
-    assert note.startswith("Could not update the study (could not reach the server (") and "trying again every 3 s" in note
+    assert (
+        note.startswith("Could not update the study (could not reach the server (") and "trying again every 3 s" in note
+    )
     page.unroute(f"**/api/studies/{fake.id}")
     page.wait_for_selector("#stale[hidden]", state="attached", timeout=15_000)
     fake.end("cancelled")
@@ -251,8 +265,10 @@ def test_history_has_one_entry_per_generation(page, server):
     assert hv["y"] == pytest.approx([g["hypervolume"] for g in generations])
     share = trace(page, "history", "feasible share")
     assert len(share["x"]) == len(generations)
-    counts = page.evaluate("document.getElementById('history').data.filter((d) => d.name === 'best' || d.name === 'median')"
-                           ".map((d) => d.x.length)")
+    counts = page.evaluate(
+        "document.getElementById('history').data.filter((d) => d.name === 'best' || d.name === 'median')"
+        ".map((d) => d.x.length)"
+    )
     assert counts and set(counts) == {len(generations)}
     # panel titles carry their units (units.js: chassis_ke_rms is shown in mJ)
     titles = page.evaluate("document.getElementById('history').layout.annotations.map((a) => a.text)")
@@ -290,7 +306,9 @@ def test_table_sorts_from_the_keyboard(page, server):
 
 def test_brushing_the_parallel_coordinates_filters_the_other_charts(page, server):
     open_study(page, server)
-    before = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
+    before = len(trace(page, "scatter", "Feasible designs")["x"]) + len(
+        trace(page, "scatter", "Infeasible designs")["x"]
+    )
     overlay = page.locator("#parcoords canvas.pc-overlay")
     overlay.scroll_into_view_if_needed()
     box = overlay.bounding_box()
@@ -302,7 +320,9 @@ def test_brushing_the_parallel_coordinates_filters_the_other_charts(page, server
     page.mouse.move(x, box["y"] + brush_y(page, 0.5), steps=5)
     page.mouse.up()
     page.wait_for_function("document.getElementById('brush-status').textContent.startsWith('brushed')")
-    after = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
+    after = len(trace(page, "scatter", "Feasible designs")["x"]) + len(
+        trace(page, "scatter", "Infeasible designs")["x"]
+    )
     assert 0 < after < before
     page.click("#clear-brush")
     page.wait_for_function("document.getElementById('brush-status').textContent === ''")
@@ -343,6 +363,7 @@ def test_an_error_selects_its_own_field_not_a_same_named_one(page, server):
     it selects the field the path names (app/web/js/json-paths.js)."""
     page.goto(server.url + "/")
     page.wait_for_selector("body[data-ready]")
+
     def selected_after_validate(edit, path: str) -> tuple[str, list]:
         bad = copy.deepcopy(small_study())
         edit(bad)
@@ -351,14 +372,19 @@ def test_an_error_selects_its_own_field_not_a_same_named_one(page, server):
         page.click("#validate")
         page.wait_for_selector(f'#form-errors li[data-path="{path}"]', timeout=30_000)
         page.click(f'#form-errors li[data-path="{path}"] button')
-        return text, page.evaluate("(() => { const t = document.getElementById('study-json'); "
-                                   "return [t.selectionStart, t.value.slice(t.selectionStart, t.selectionEnd)]; })()")
+        return text, page.evaluate(
+            "(() => { const t = document.getElementById('study-json'); "
+            "return [t.selectionStart, t.value.slice(t.selectionStart, t.selectionEnd)]; })()"
+        )
 
     # where each field starts, found here from the text's own layout (indent 2)
-    text, got = selected_after_validate(lambda d: d["constraints"][0].update(metric="bounce_hzz"), "constraints[0].metric")
+    text, got = selected_after_validate(
+        lambda d: d["constraints"][0].update(metric="bounce_hzz"), "constraints[0].metric"
+    )
     assert got == [text.index('"metric"', text.index('\n  "constraints": [')), '"metric"']
-    text, got = selected_after_validate(lambda d: d["design_variables"][2].update(lower=1.0, upper=0.0),
-                                        "design_variables[2]")
+    text, got = selected_after_validate(
+        lambda d: d["design_variables"][2].update(lower=1.0, upper=0.0), "design_variables[2]"
+    )
     third = text.index('\n  "design_variables": [')
     for _ in range(3):
         third = text.index("\n    {", third + 1)
@@ -448,7 +474,9 @@ def test_a_running_study_updates_in_place_and_keeps_the_readers_choices(page, se
     fake = FakeStudy(server.storage, population=12, generations=3, seed=5)
     fake.record(1)
     open_study(page, server, fake.id)
-    assert "1/3 generations" in page.inner_text("#summary") and "latest generation, running" in page.inner_text("#summary")
+    assert "1/3 generations" in page.inner_text("#summary") and "latest generation, running" in page.inner_text(
+        "#summary"
+    )
     assert stored_count(page) == 12
     names = server.get_json(f"/api/studies/{fake.id}/pareto")["objective_names"]
     # the reader's choices: an axis, a sort, a compare tick and a brushed range
@@ -474,7 +502,12 @@ def test_a_running_study_updates_in_place_and_keeps_the_readers_choices(page, se
     assert "Chassis kinetic energy" in axis_title(page, "scatter", "xaxis")
     brushed = set(page.evaluate("window.__viewer.table.rows.map((r) => window.__viewer.data.pareto.designs[r].k)"))
     assert trace(page, "scatter", "Pareto designs")["x"] == pytest.approx(
-        [1e3 * d["objectives"][names[2]] for d in server.get_json(f"/api/studies/{fake.id}/pareto")["designs"] if d["k"] in brushed])
+        [
+            1e3 * d["objectives"][names[2]]
+            for d in server.get_json(f"/api/studies/{fake.id}/pareto")["designs"]
+            if d["k"] in brushed
+        ]
+    )
     assert page.locator(f'#pareto-table th[aria-sort="ascending"] button[data-key="f:{names[0]}"]').count() == 1
     shown = [int(k) for k in page.eval_on_selector_all("#pareto-table tbody tr", "trs => trs.map((t) => t.dataset.k)")]
     front = {d["k"]: d for d in server.get_json(f"/api/studies/{fake.id}/pareto")["designs"]}
@@ -484,11 +517,14 @@ def test_a_running_study_updates_in_place_and_keeps_the_readers_choices(page, se
         assert page.is_checked('#pareto-table tbody tr[data-k="0"] input[type=checkbox]')
     assert page.evaluate("window.__viewer.brush.active") and page.evaluate("window.__viewer.parcoords.ranges.size") == 1
     assert page.inner_text("#brush-status").startswith("brushed") and page.inner_text("#brush-status").endswith(
-        f"of 24 designs, {page.evaluate('window.__viewer.table.rows.length')} of {len(front)} Pareto designs")
+        f"of 24 designs, {page.evaluate('window.__viewer.table.rows.length')} of {len(front)} Pareto designs"
+    )
     # the end of the study: its final front, and no more updates
     fake.record(3)
     fake.finish()
-    page.wait_for_function("document.getElementById('summary').textContent.includes('final, re-evaluated')", timeout=30_000)
+    page.wait_for_function(
+        "document.getElementById('summary').textContent.includes('final, re-evaluated')", timeout=30_000
+    )
     assert page.evaluate("window.__marker") == "still the same page"
     assert page.input_value("#x-objective") == names[2]
     assert page.console.unexpected() == []
@@ -504,7 +540,9 @@ def test_a_queued_study_says_it_waits_and_follows_its_cancellation(page, server)
     assert page.inner_text("#waiting").startswith("Waiting for the first generation (the study is queued)")
     server.post_json(f"/api/studies/{body['id']}/cancel", {})
     assert server.get_json(f"/api/studies/{body['id']}")["status"] == "cancelled"
-    page.wait_for_function("document.getElementById('summary').textContent.includes('status cancelled')", timeout=30_000)
+    page.wait_for_function(
+        "document.getElementById('summary').textContent.includes('status cancelled')", timeout=30_000
+    )
     assert page.inner_text("#waiting").startswith("This study ended (cancelled) before its first generation")
     assert page.console.unexpected() == []
 
@@ -522,11 +560,14 @@ def test_a_cancelled_study_is_not_called_running(page, server):
     assert page.console.unexpected() == []
 
 
-@pytest.mark.parametrize("query, message", [
-    ("", "No study id in the address: open a study from the list."),
-    ("?id=doesnotexist", '"doesnotexist" is not a study id: open a study from the list.'),
-    ("?id=-1", '"-1" is not a study id: open a study from the list.'),
-])
+@pytest.mark.parametrize(
+    "query, message",
+    [
+        ("", "No study id in the address: open a study from the list."),
+        ("?id=doesnotexist", '"doesnotexist" is not a study id: open a study from the list.'),
+        ("?id=-1", '"-1" is not a study id: open a study from the list.'),
+    ],
+)
 def test_a_study_address_without_a_study_id_says_so(page, server, query, message):
     page.goto(f"{server.url}/study.html{query}")
     assert page_error(page) == f"{message} Back to the list of studies"
@@ -584,8 +625,10 @@ def test_error_status_lines_are_red(page, server):
     page.wait_for_selector("#form-status.errors")
     bad = page.evaluate("getComputedStyle(document.documentElement).getPropertyValue('--bad').trim()")
     assert bad == "#b3261e"
-    style = page.evaluate("(() => { const s = getComputedStyle(document.getElementById('form-status'));"
-                          " return [s.color, s.paddingLeft]; })()")
+    style = page.evaluate(
+        "(() => { const s = getComputedStyle(document.getElementById('form-status'));"
+        " return [s.color, s.paddingLeft]; })()"
+    )
     assert style == ["rgb(179, 38, 30)", "0px"]
 
 
@@ -598,16 +641,22 @@ def test_studies_list_fits_at_1280(page, server):
     page.goto(server.url + "/")
     page.wait_for_selector(f"#studies tbody tr[data-id='{body['id']}']")
     box = page.evaluate("document.querySelector('#studies').parentElement.getBoundingClientRect().right")
-    right = page.evaluate(f"document.querySelector(\"#studies tr[data-id='{body['id']}'] button\").getBoundingClientRect().right")
+    right = page.evaluate(
+        f"document.querySelector(\"#studies tr[data-id='{body['id']}'] button\").getBoundingClientRect().right"
+    )
     assert right <= box  # the Cancel button of the Actions column is on screen
-    assert page.evaluate("(() => { const s = document.querySelector('#studies').parentElement; return s.scrollWidth <= s.clientWidth; })()")
+    assert page.evaluate(
+        "(() => { const s = document.querySelector('#studies').parentElement; return s.scrollWidth <= s.clientWidth; })()"
+    )
     server.post_json(f"/api/studies/{body['id']}/cancel", {})
 
 
 def test_history_legend_is_clear_of_the_panel_titles(page, server):
     open_study(page, server)
     legend = page.evaluate("document.querySelector('#history .legend').getBoundingClientRect().bottom")
-    tops = page.evaluate("Array.from(document.querySelectorAll('#history .annotation')).map((a) => a.getBoundingClientRect().top)")
+    tops = page.evaluate(
+        "Array.from(document.querySelectorAll('#history .annotation')).map((a) => a.getBoundingClientRect().top)"
+    )
     assert tops and legend <= min(tops)
 
 
@@ -615,10 +664,19 @@ def test_no_page_scrolls_sideways_on_a_phone(browser, server):
     context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True)
     page = context.new_page()
     try:
-        for path in ("/", f"/study.html?id={server.study_id}", f"/design.html?study={server.study_id}&k=0", "/ride.html", "/gap.html"):
+        for path in (
+            "/",
+            f"/study.html?id={server.study_id}",
+            f"/design.html?study={server.study_id}&k=0",
+            "/ride.html",
+            "/gap.html",
+        ):
             page.goto(server.url + path)
-            page.wait_for_selector("body[data-ready], body[data-loaded]", timeout=60_000) if path != "/gap.html" else \
-                page.wait_for_function("document.querySelectorAll('#example option').length > 1", timeout=30_000)
+            page.wait_for_selector(
+                "body[data-ready], body[data-loaded]", timeout=60_000
+            ) if path != "/gap.html" else page.wait_for_function(
+                "document.querySelectorAll('#example option').length > 1", timeout=30_000
+            )
             if path == "/":
                 page.wait_for_selector("#example option[value='robust-study.json']", state="attached")
             width = page.evaluate("document.documentElement.scrollWidth")
@@ -633,7 +691,9 @@ def test_charts_on_a_phone_keep_their_plot_area(browser, server):
     grows by them) and subplot grids stack in one column (app/web/js/dom.js fitLegend, gridColumns)."""
     context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True)
     page = context.new_page()
-    size = "(id) => { const L = document.getElementById(id)._fullLayout; return [L._size.h, L._size.w, L.legend.yref]; }"
+    size = (
+        "(id) => { const L = document.getElementById(id)._fullLayout; return [L._size.h, L._size.w, L.legend.yref]; }"
+    )
     try:
         page.goto(f"{server.url}/design.html?study={server.study_id}&k=0")
         page.wait_for_selector("body[data-ready]", timeout=60_000)
@@ -657,10 +717,13 @@ def generation_record(server, study_id: int, generation: int = 1) -> dict:
 
 def figure(page, label: str) -> str:
     """The first design's cell of a key-figures row."""
-    return page.evaluate("""(label) => {
+    return page.evaluate(
+        """(label) => {
         const row = Array.from(document.querySelectorAll('.summary-table tbody tr')).find((r) => r.cells[0].textContent === label);
         return row ? row.cells[1].textContent : null;
-    }""", label)
+    }""",
+        label,
+    )
 
 
 def test_a_design_without_a_valid_sample_shows_failed_not_penalties(page, server):
@@ -674,18 +737,26 @@ def test_a_design_without_a_valid_sample_shows_failed_not_penalties(page, server
     page.goto(f"{server.url}/design.html?study={sid}&gen=1&i={i}")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.is_visible("#validity")
-    assert page.inner_text("#validity").startswith("No valid sample: the statics did not converge in any sample (0 of 6).")
+    assert page.inner_text("#validity").startswith(
+        "No valid sample: the statics did not converge in any sample (0 of 6)."
+    )
     assert "failed: no valid sample" in page.inner_text("#summary-line")
     text = page.inner_text("main")
     for penalty in ("e+30", "e+33", "1e30", "-0\t"):
         assert penalty not in text, penalty
     objectives = server.get_json(f"/api/studies/{sid}")["objective_names"]
-    cells = [c for c in page.eval_on_selector_all(".summary-table td", "tds => tds.map((t) => t.textContent)") if c == "— (no valid sample)"]
+    cells = [
+        c
+        for c in page.eval_on_selector_all(".summary-table td", "tds => tds.map((t) => t.textContent)")
+        if c == "— (no valid sample)"
+    ]
     assert len(cells) == len(objectives) == 6
     # load cases whose nominal statics did not converge: hatched grey, named, out of the maximum
     unconverged = [c for c, v in detail["evaluation"]["load_cases"].items() if not v["converged"]]
     assert unconverged and all(detail["evaluation"]["load_cases"][c]["newton_iterations"] == -1 for c in unconverged)
-    bars = page.evaluate("document.getElementById('loadcases').data.map((t) => [t.name, t.marker?.pattern?.shape || ''])")
+    bars = page.evaluate(
+        "document.getElementById('loadcases').data.map((t) => [t.name, t.marker?.pattern?.shape || ''])"
+    )
     for c in unconverged:
         assert [f"{c} (did not converge)", "/"] in bars and [c, ""] not in [b for b in bars]
     assert figure(page, "Max mount deflection") == f"— (did not converge: {', '.join(unconverged)})"
@@ -695,8 +766,10 @@ def test_a_design_without_a_valid_sample_shows_failed_not_penalties(page, server
     converged = sum(bool(c) for c in detail["cloud"]["values"]["converged"])
     assert name == f"Design {i} of generation 1: {converged} of 200 samples converged"
     assert trace(page, "cloud", name)["x"] == pytest.approx(x)
-    hidden = page.evaluate("(n) => document.getElementById('cloud').data.find((t) => t.name === n)?.visible",
-                           f"Design {i} of generation 1: {200 - converged} of 200 not converged (no result)")
+    hidden = page.evaluate(
+        "(n) => document.getElementById('cloud').data.find((t) => t.name === n)?.visible",
+        f"Design {i} of generation 1: {200 - converged} of 200 not converged (no result)",
+    )
     assert hidden == "legendonly"
     page.screenshot(path=str(SHOTS / "detail-failed.png"), full_page=True)
     assert page.console.unexpected() == []
@@ -733,9 +806,25 @@ def test_one_valid_sample_has_a_mean_but_no_stdv(page, server):
     X = fake.lo + (fake.hi - fake.lo) * fake.rng.random((4, fake.lo.size))
     F = [[4.2 if "mean" in name else 1e30 for name in study.objective_names]] * 4
     G = [[-0.5] * n_con + [5 / 6]] * 4  # 5 of the 6 samples failed
-    server.storage.record_generation(fake.id, fake.wid, {
-        "generation": 1, "n_evals": 4, "n_systems": 24, "elapsed_s": 1.0, "hypervolume": 0.0, "feasible": 0,
-        "population": 4, "redraws": 0, "X": X.tolist(), "F": F, "G": G, "rank": [0, 1, 2, 3]}, None)
+    server.storage.record_generation(
+        fake.id,
+        fake.wid,
+        {
+            "generation": 1,
+            "n_evals": 4,
+            "n_systems": 24,
+            "elapsed_s": 1.0,
+            "hypervolume": 0.0,
+            "feasible": 0,
+            "population": 4,
+            "redraws": 0,
+            "X": X.tolist(),
+            "F": F,
+            "G": G,
+            "rank": [0, 1, 2, 3],
+        },
+        None,
+    )
     assert server.get_json(f"/api/studies/{fake.id}/generations/1/designs/0")["samples"]["valid"] == 1
     page.goto(f"{server.url}/design.html?study={fake.id}&gen=1&i=0")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
@@ -751,7 +840,9 @@ def test_one_valid_sample_has_a_mean_but_no_stdv(page, server):
 def test_the_wheel_over_the_3d_layout_scrolls_the_page(page, server):
     page.goto(f"{server.url}/design.html?study={server.study_id}&k=0")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
-    names = page.evaluate("document.getElementById('layout3d').data.filter((t) => t.showlegend !== false).map((t) => t.name)")
+    names = page.evaluate(
+        "document.getElementById('layout3d').data.filter((t) => t.showlegend !== false).map((t) => t.name)"
+    )
     assert {"mount u axes", "mount v axes", "mount w axes"} <= set(names)
     box = page.locator("#layout3d").bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
@@ -760,7 +851,9 @@ def test_the_wheel_over_the_3d_layout_scrolls_the_page(page, server):
     page.mouse.wheel(0, 300)
     page.wait_for_function("(y) => window.scrollY > y", arg=before, timeout=5_000)
     assert page.evaluate("window.scrollY") >= before + 100
-    assert page.evaluate("JSON.stringify(document.getElementById('layout3d')._fullLayout.scene.camera.eye)") == eye  # no zoom
+    assert (
+        page.evaluate("JSON.stringify(document.getElementById('layout3d')._fullLayout.scene.camera.eye)") == eye
+    )  # no zoom
     assert page.console.unexpected() == []
 
 
@@ -797,7 +890,9 @@ def test_the_system_file_link_downloads_the_design(page, server):
     assert document["format"] == "mountopt.system/1"
     system = parse_system(document)
     mounts = {m.name: m for m in system.mounts}
-    assert mounts["LHM"].k0[2] == detail["x"]["mounts.LHM.k0[2]"] and mounts["LTR"].lmax == detail["x"]["mounts.LTR.lmax"]
+    assert (
+        mounts["LHM"].k0[2] == detail["x"]["mounts.LHM.k0[2]"] and mounts["LTR"].lmax == detail["x"]["mounts.LTR.lmax"]
+    )
     assert mounts["RHM"].position[1] == detail["x"]["mounts.RHM.position[1]"]
     # a design no system file may hold (a load case without equilibrium): the reason instead of the link
     query, detail = found[False]
@@ -815,10 +910,17 @@ def test_load_cases_show_lmax_as_the_knee_and_the_deflection_constraint(page, se
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     limit = trace(page, "loadcases", "constraint: max deflection MEAN ≤ 12.0 mm")  # the study's 0.012 m
     assert limit is not None and limit["y"] == [12.0, 12.0]
-    assert trace(page, "loadcases", "limit lmax") is None and trace(page, "loadcases", "lmax (force-law knee)") is not None
-    assert figure(page, "Worst deflection / lmax") is None and figure(page, "Worst deflection / lmax (force-law knee)").endswith(" %")
+    assert (
+        trace(page, "loadcases", "limit lmax") is None and trace(page, "loadcases", "lmax (force-law knee)") is not None
+    )
+    assert figure(page, "Worst deflection / lmax") is None and figure(
+        page, "Worst deflection / lmax (force-law knee)"
+    ).endswith(" %")
     detail = server.get_json(f"/api/studies/{server.study_id}/designs/0")
-    assert figure(page, "Max mount deflection / study constraint") == f"{100 * detail['evaluation']['max_mount_deflection_m'] / 0.012:.0f} %"
+    assert (
+        figure(page, "Max mount deflection / study constraint")
+        == f"{100 * detail['evaluation']['max_mount_deflection_m'] / 0.012:.0f} %"
+    )
     assert page.console.unexpected() == []
 
 
@@ -844,9 +946,13 @@ def test_parallel_coordinates_labels_fit_and_name_their_axis(page, server):
     overlay.scroll_into_view_if_needed()
     box = overlay.bounding_box()
     # 40 px along the fifth label from its start, 4 px into its glyphs (across the 45° baseline)
-    page.mouse.move(box["x"] + boxes[4]["left"] + 25.5, box["y"] + page.evaluate("window.__viewer.parcoords.top") - 22 - 31.1)
-    assert page.get_attribute("#parcoords canvas.pc-overlay", "title") == \
-        "Acceleration LHSF_Z MEAN [dB re 1 m/s²] (point_accel_db[LHSF.z].mean)"
+    page.mouse.move(
+        box["x"] + boxes[4]["left"] + 25.5, box["y"] + page.evaluate("window.__viewer.parcoords.top") - 22 - 31.1
+    )
+    assert (
+        page.get_attribute("#parcoords canvas.pc-overlay", "title")
+        == "Acceleration LHSF_Z MEAN [dB re 1 m/s²] (point_accel_db[LHSF.z].mean)"
+    )
     assert page.console.unexpected() == []
 
 
@@ -864,8 +970,11 @@ def test_the_list_keeps_the_keyboard_focus_and_its_live_region_quiet_across_poll
             {childList: true, characterData: true, subtree: true}); }""")
     first = page.inner_text("#list-time")
     page.wait_for_function("(t) => document.getElementById('list-time').textContent !== t", arg=first, timeout=10_000)
-    page.wait_for_function("(t) => document.getElementById('list-time').textContent !== t",
-                           arg=page.inner_text("#list-time"), timeout=10_000)  # two polls later
+    page.wait_for_function(
+        "(t) => document.getElementById('list-time').textContent !== t",
+        arg=page.inner_text("#list-time"),
+        timeout=10_000,
+    )  # two polls later
     assert page.evaluate("document.activeElement.getAttribute('aria-label')") == f"Cancel study {fake.id}"
     assert page.evaluate("window.__liveWrites") == 0
     fake.end("cancelled")

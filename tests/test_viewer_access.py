@@ -5,6 +5,7 @@ report, downloads); each token sees its own studies and model-gap runs only
 (docs/operations.md, Access). Without /usr/bin/chromium these tests skip, unless
 MOUNTOPT_REQUIRE_BROWSER=1 (CI).
 """
+
 from __future__ import annotations
 
 import json
@@ -59,8 +60,10 @@ def test_the_list_asks_for_a_token_and_then_shows_only_its_owners_studies(page, 
 def test_a_refused_token_is_said_so_and_can_be_forgotten(page, server, tokens):
     page.goto(server.url + "/")
     enter_token(page, "mt_not-a-token")
-    page.wait_for_function("(document.getElementById('token-reason') || {}).textContent === "
-                           "'The server refused this API token.'", timeout=30_000)
+    page.wait_for_function(
+        "(document.getElementById('token-reason') || {}).textContent === 'The server refused this API token.'",
+        timeout=30_000,
+    )
     with page.expect_navigation():
         page.click("#token-forget")
     page.wait_for_selector("#token-bar", timeout=30_000)

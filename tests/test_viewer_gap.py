@@ -6,6 +6,7 @@ report for the same example (a direct POST /api/gap and GET /api/gap/{id}); a st
 comes back from the list and by its address (docs/screenshots/gap.png). Without
 /usr/bin/chromium (or playwright) these tests skip, unless MOUNTOPT_REQUIRE_BROWSER=1 (CI).
 """
+
 from __future__ import annotations
 
 import json
@@ -75,7 +76,9 @@ def test_page_lists_the_examples_and_is_linked(page, server):
     page.wait_for_function("document.querySelectorAll('#example option').length > 1", timeout=30_000)
     options = page.eval_on_selector_all("#example option", "os => os.map((o) => o.value).filter(Boolean)")
     assert options == server.get_json("/api/gap/examples")["examples"]
-    assert sorted(options) == sorted(p.stem.removeprefix("measurement-") for p in (ROOT / "examples").glob("measurement-*.json"))
+    assert sorted(options) == sorted(
+        p.stem.removeprefix("measurement-") for p in (ROOT / "examples").glob("measurement-*.json")
+    )
     assert page.is_hidden("#result")
     assert page.console.unexpected() == []
 
@@ -96,10 +99,14 @@ def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlay
     shown = float(effects.split("p = ")[1].split(" ")[0])
     assert shown == pytest.approx(d["p_value"], rel=0.05)
     # the parameter table: the API's unit of each, and which the data leave unidentified
-    rows = page.eval_on_selector_all("#effects .scroll-x:first-of-type table tr", "rs => rs.slice(1).map((r) => "
-                                     "[...r.cells].map((c) => c.textContent))")
-    want = [[name, p["unit"], "" if p["identified"] else "not identified (1σ ≥ |value|)"]
-            for name, p in first["parameters"].items()]
+    rows = page.eval_on_selector_all(
+        "#effects .scroll-x:first-of-type table tr",
+        "rs => rs.slice(1).map((r) => [...r.cells].map((c) => c.textContent))",
+    )
+    want = [
+        [name, p["unit"], "" if p["identified"] else "not identified (1σ ≥ |value|)"]
+        for name, p in first["parameters"].items()
+    ]
     assert [[r[0], r[3], r[4]] for r in rows] == want
     assert {"Hz", "m", ""} <= {p["unit"] for p in first["parameters"].values()}
     # one overlay per channel, labelled with the channel's name
@@ -241,7 +248,9 @@ def test_a_failed_poll_says_so_and_tries_again(page, server, stored_runs):
     page.route(lambda url: url.endswith(f"/api/gap/{run_id}"), flaky)
     page.goto(f"{server.url}/gap.html?run={run_id}")
     page.wait_for_function("document.getElementById('status').textContent.includes('trying again')", timeout=30_000)
-    assert page.inner_text("#status") == f"run {run_id}: could not reach the server (Failed to fetch); trying again in 1 s"
+    assert (
+        page.inner_text("#status") == f"run {run_id}: could not reach the server (Failed to fetch); trying again in 1 s"
+    )
     assert "errors" in page.get_attribute("#status", "class")
     page.wait_for_function("document.getElementById('status').textContent.includes('HTTP 500')", timeout=30_000)
     assert page.inner_text("#status") == f"run {run_id}: could not reach the server (HTTP 500); trying again in 2 s"

@@ -5,6 +5,7 @@ References: the columns are checked against values written out by hand in the te
 endpoint against the stored records themselves, read back through the storage layer, on
 SQLite and PostgreSQL alike (``db_url``).
 """
+
 from __future__ import annotations
 
 import json
@@ -30,8 +31,10 @@ def columns(body: bytes, n: int) -> np.ndarray:
 
 def test_columns_by_hand_with_ragged_and_missing_values():
     generations = [
-        SimpleNamespace(generation=0, record={"F": [[1.0, None], [2.0, 3.0]], "X": [[0.5]], "G": [[0.0, -1.0], [1.0]],
-                                              "rank": [0, None]}),
+        SimpleNamespace(
+            generation=0,
+            record={"F": [[1.0, None], [2.0, 3.0]], "X": [[0.5]], "G": [[0.0, -1.0], [1.0]], "rank": [0, None]},
+        ),
         SimpleNamespace(generation=1, record={"F": [[4.0, 5.0, 6.0]], "rank": []}),
         SimpleNamespace(generation=2, record=None),
     ]
@@ -39,16 +42,20 @@ def test_columns_by_hand_with_ragged_and_missing_values():
     assert layout == {"n": 3, "objectives": 3, "variables": 1, "constraints": 2}
     # per design: generation, index, feasible (every g <= 0; a missing g is NaN: not feasible), rank
     # (null or missing → -1), F (3), X (1), G (2); missing values NaN
-    expected = np.array([
-        [0, 0, 1, 0, 1.0, NAN, NAN, 0.5, 0.0, -1.0],
-        [0, 1, 0, -1, 2.0, 3.0, NAN, NAN, 1.0, NAN],
-        [1, 0, 0, -1, 4.0, 5.0, 6.0, NAN, NAN, NAN],
-    ]).T
+    expected = np.array(
+        [
+            [0, 0, 1, 0, 1.0, NAN, NAN, 0.5, 0.0, -1.0],
+            [0, 1, 0, -1, 2.0, 3.0, NAN, NAN, 1.0, NAN],
+            [1, 0, 0, -1, 4.0, 5.0, 6.0, NAN, NAN, NAN],
+        ]
+    ).T
     np.testing.assert_array_equal(columns(body, 3), expected)
 
 
 def test_columns_without_constraints_are_all_feasible_and_empty_is_empty():
-    body, layout = population_columns([SimpleNamespace(generation=4, record={"F": [[1.0], [2.0]], "X": [[1, 2], [3, 4]]})])
+    body, layout = population_columns(
+        [SimpleNamespace(generation=4, record={"F": [[1.0], [2.0]], "X": [[1, 2], [3, 4]]})]
+    )
     assert layout == {"n": 2, "objectives": 1, "variables": 2, "constraints": 0}
     np.testing.assert_array_equal(columns(body, 2), np.array([[4, 0, 1, -1, 1.0, 1, 2], [4, 1, 1, -1, 2.0, 3, 4]]).T)
     assert population_columns([]) == (b"", {"n": 0, "objectives": 0, "variables": 0, "constraints": 0})
@@ -73,11 +80,11 @@ def test_endpoint_returns_the_stored_records(storage, tmp_path):
     assert n == 120 and [n_obj, n_var] == [len(records[0]["F"][0]), len(records[0]["X"][0])]
     np.testing.assert_array_equal(got[0], np.repeat([g.generation for g in stored], 30))
     np.testing.assert_array_equal(got[1], np.tile(np.arange(30), 4))
-    np.testing.assert_array_equal(got[4:4 + n_obj].T, np.vstack([r["F"] for r in records]))
-    np.testing.assert_array_equal(got[4 + n_obj:4 + n_obj + n_var].T, np.vstack([r["X"] for r in records]))
+    np.testing.assert_array_equal(got[4 : 4 + n_obj].T, np.vstack([r["F"] for r in records]))
+    np.testing.assert_array_equal(got[4 + n_obj : 4 + n_obj + n_var].T, np.vstack([r["X"] for r in records]))
 
 
-@pytest.mark.parametrize("text", ['{"F": [[1.5, -2e-300, 12345678901234567], [null, 0.1]]}', '[]', '"x"'])
+@pytest.mark.parametrize("text", ['{"F": [[1.5, -2e-300, 12345678901234567], [null, 0.1]]}', "[]", '"x"'])
 def test_read_json_equals_the_standard_library(text):
     assert read_json(text) == json.loads(text)
     assert read_json(text.encode()) == json.loads(text)

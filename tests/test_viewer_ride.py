@@ -5,6 +5,7 @@ Without /usr/bin/chromium (or the playwright package) these tests skip, unless
 MOUNTOPT_REQUIRE_BROWSER=1 (CI), when they fail. The screenshot goes to docs/screenshots/ride.png with
 MOUNTOPT_REGENERATE=1 (tests/artifacts.py), else to a temporary folder.
 """
+
 from __future__ import annotations
 
 import copy
@@ -52,8 +53,11 @@ def run_and_wait(page, timeout=60_000):
 
 
 def traces(page, chart: str) -> list[dict]:
-    return page.evaluate("""(id) => (document.getElementById(id).data || []).map((t) => ({
-        name: t.name, visible: t.visible, x: Array.from(t.x || []), y: Array.from(t.y || [])}))""", chart)
+    return page.evaluate(
+        """(id) => (document.getElementById(id).data || []).map((t) => ({
+        name: t.name, visible: t.visible, x: Array.from(t.x || []), y: Array.from(t.y || [])}))""",
+        chart,
+    )
 
 
 def drawn_lines(page, chart: str) -> int:
@@ -63,8 +67,11 @@ def drawn_lines(page, chart: str) -> int:
 
 
 def axis(page, chart: str, name: str) -> dict:
-    return page.evaluate("([id, a]) => { const ax = document.getElementById(id).layout[a];"
-                         " return {type: ax.type, title: ax.title.text, range: ax.range}; }", [chart, name])
+    return page.evaluate(
+        "([id, a]) => { const ax = document.getElementById(id).layout[a];"
+        " return {type: ax.type, title: ax.title.text, range: ax.range}; }",
+        [chart, name],
+    )
 
 
 # --------------------------------------------------------------------------- tests
@@ -96,15 +103,24 @@ def test_rem_vs_hem_shows_the_api_values_side_by_side(page, server, rem_hem_api)
     heads = page.eval_on_selector_all("#rms-table th.case", "ths => ths.map((th) => th.textContent.trim())")
     assert heads == names
     for key in ("awb", "awphi", "awteta", "ab", "aphi", "ateta"):
-        cells = page.eval_on_selector_all(f'#rms-table td.value[data-measure="{key}"]',
-                                          "tds => tds.map((td) => [Number(td.dataset.value), td.firstChild.textContent])")
+        cells = page.eval_on_selector_all(
+            f'#rms-table td.value[data-measure="{key}"]',
+            "tds => tds.map((td) => [Number(td.dataset.value), td.firstChild.textContent])",
+        )
         api = [row[key] for row in rem_hem_api["table"]]
         assert [v for v, _ in cells] == api, key  # the very floats of the API (JSON round trip)
         assert [float(text) for _, text in cells] == pytest.approx(api, rel=5e-4), key  # shown to 4 figures
-    units = page.eval_on_selector_all("#rms-table tbody tr[data-measure]",
-                                      "trs => trs.map((tr) => [tr.dataset.measure, tr.children[2].textContent])")
-    assert dict(units) == {"awb": "m/s²", "awphi": "rad/s²", "awteta": "rad/s²",
-                           "ab": "m/s²", "aphi": "rad/s²", "ateta": "rad/s²"}
+    units = page.eval_on_selector_all(
+        "#rms-table tbody tr[data-measure]", "trs => trs.map((tr) => [tr.dataset.measure, tr.children[2].textContent])"
+    )
+    assert dict(units) == {
+        "awb": "m/s²",
+        "awphi": "rad/s²",
+        "awteta": "rad/s²",
+        "ab": "m/s²",
+        "aphi": "rad/s²",
+        "ateta": "rad/s²",
+    }
     # Seed 001's claim, visible in the table: HEM is lower than REM in awb.
     assert cases[1]["rms"]["awb"] < cases[0]["rms"]["awb"]
     assert "−" in page.inner_text('#rms-table td.value[data-measure="awb"][data-case="1"] .delta')
@@ -167,8 +183,10 @@ def test_invalid_scenario_shows_the_field_error(page, server):
     # Enter on the error's button puts the caret on that field in the editor.
     page.focus('#run-errors li[data-path="cases[1].mounts[0].k_r"] button')
     page.keyboard.press("Enter")
-    selected = page.evaluate("(() => { const t = document.getElementById('scenario-json');"
-                             " return t.value.slice(t.selectionStart, t.selectionEnd); })()")
+    selected = page.evaluate(
+        "(() => { const t = document.getElementById('scenario-json');"
+        " return t.value.slice(t.selectionStart, t.selectionEnd); })()"
+    )
     assert selected == '"k_r"'
     # Broken JSON is refused in the page, without a request.
     page.fill("#scenario-json", "{ not json")
@@ -193,8 +211,9 @@ def test_quarter_car_shows_displacement_against_frequency(page, server):
     assert page.is_hidden("#full-vehicle") and page.is_visible("#quarter-car")
     names = [c["name"] for c in api["cases"]]
     for j, a in enumerate(api["amplitudes_m"]):
-        cells = page.eval_on_selector_all(f'#qc-table td.value[data-amplitude="{a}"]',
-                                          "tds => tds.map((td) => Number(td.dataset.value))")
+        cells = page.eval_on_selector_all(
+            f'#qc-table td.value[data-amplitude="{a}"]', "tds => tds.map((td) => Number(td.dataset.value))"
+        )
         assert cells == [c["by_amplitude"][j]["first_mode"]["x_s_max_m"] for c in api["cases"]]
     disp = traces(page, "qc-displacement")
     assert [t["name"] for t in disp] == names

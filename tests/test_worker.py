@@ -5,6 +5,7 @@ The first tests use a small stand-in solver with the real solver's signatures
 logic is tested on its own; the tests marked ``requires_solver`` run the real solver and
 skip until solver/runner.py and solver/details.py exist.
 """
+
 from __future__ import annotations
 
 import copy
@@ -37,9 +38,18 @@ class FakeRecord:
     hypervolume: float
 
     def to_dict(self) -> dict:
-        return {"generation": self.generation, "n_evals": 4, "elapsed_s": 0.01, "hypervolume": self.hypervolume,
-                "feasible": 2, "population": 2, "X": [[0.0]], "F": [[float(self.generation)]], "G": [[0.0]],
-                "rank": [0]}
+        return {
+            "generation": self.generation,
+            "n_evals": 4,
+            "elapsed_s": 0.01,
+            "hypervolume": self.hypervolume,
+            "feasible": 2,
+            "population": 2,
+            "X": [[0.0]],
+            "F": [[float(self.generation)]],
+            "G": [[0.0]],
+            "rank": [0],
+        }
 
 
 @dataclass
@@ -48,8 +58,15 @@ class FakeDesign:
     pid: int = field(default_factory=os.getpid)
 
     def to_dict(self) -> dict:
-        return {"index": self.index, "x": {"a": 0.5}, "objectives": {"f": 1.0}, "constraints": {},
-                "reevaluated": {"f": 1.1}, "feasible": True, "pid": self.pid}
+        return {
+            "index": self.index,
+            "x": {"a": 0.5},
+            "objectives": {"f": 1.0},
+            "constraints": {},
+            "reevaluated": {"f": 1.1},
+            "feasible": True,
+            "pid": self.pid,
+        }
 
 
 @dataclass
@@ -81,7 +98,9 @@ def fake_run(study: dict, *, checkpoint=None, on_generation=None, should_stop=la
 
 
 def _settings(tmp_path, **kw) -> Settings:
-    base = dict(db=tmp_path / "w.sqlite", database_url=None, heartbeat_interval_s=0.05, stale_timeout_s=0.5, worker_poll_s=0.02)
+    base = dict(
+        db=tmp_path / "w.sqlite", database_url=None, heartbeat_interval_s=0.05, stale_timeout_s=0.5, worker_poll_s=0.02
+    )
     return Settings(**{**base, **kw})
 
 
@@ -91,7 +110,9 @@ def _submit(storage: Storage, name: str, generations: int = 3, **extra) -> int:
 
 
 def _worker(storage, tmp_path, **kw) -> Worker:
-    return Worker(storage, _settings(tmp_path), worker_id=kw.pop("worker_id", "w-test"), load=fake_load, run=fake_run, **kw)
+    return Worker(
+        storage, _settings(tmp_path), worker_id=kw.pop("worker_id", "w-test"), load=fake_load, run=fake_run, **kw
+    )
 
 
 # -------------------------------------------------------------------------- tests
@@ -220,8 +241,16 @@ print(json.dumps(ran))
 
 def test_two_worker_processes_never_run_the_same_study(storage, db_url):
     ids = [_submit(storage, f"s{i}", 3, sleep=0.01) for i in range(6)]
-    procs = [subprocess.Popen([sys.executable, "-c", _PROC_WORKER, db_url, f"proc-{i}"], cwd=ROOT,
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for i in range(2)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _PROC_WORKER, db_url, f"proc-{i}"],
+            cwd=ROOT,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(2)
+    ]
     for p in procs:
         p.stdin.write("go\n")
         p.stdin.flush()
@@ -255,8 +284,7 @@ def test_real_study_runs_on_a_worker(storage, tmp_path):
     from solver.study import load_study
 
     study = load_study(_small_study())
-    sid = storage.create_study(study.to_json(), name=study.name, owner="local",
-                               generations_total=study.generations).id
+    sid = storage.create_study(study.to_json(), name=study.name, owner="local", generations_total=study.generations).id
     Worker(storage, _settings(tmp_path)).run_once()
     row = storage.get_study(sid)
     assert row.status == "succeeded", row.error

@@ -6,6 +6,7 @@ temporary SQLite store, the viewer routes included, and helpers that fill the st
 completion with an in-process worker. ``store_fake_study(storage, n_designs)`` writes a
 finished study with ``n_designs`` stored designs straight through the storage layer.
 """
+
 from __future__ import annotations
 
 import copy
@@ -74,8 +75,9 @@ class ViewerServer:
             return r.read().decode("utf-8")
 
     def post_json(self, path: str, data: Any) -> tuple[int, Any]:
-        req = urllib.request.Request(self.url + path, data=json.dumps(data).encode(), method="POST",
-                                     headers={"content-type": "application/json"})
+        req = urllib.request.Request(
+            self.url + path, data=json.dumps(data).encode(), method="POST", headers={"content-type": "application/json"}
+        )
         try:
             with urllib.request.urlopen(req, timeout=60) as r:
                 return r.status, json.loads(r.read())
@@ -156,10 +158,25 @@ class FakeStudy:
         G = rng.normal(-0.2 * gen, 0.5, (pop, n_con))
         feasible = np.all(G <= 0, axis=1)
         rank = ranks(F, feasible)
-        self.storage.record_generation(self.id, self.wid, {
-            "generation": gen, "n_evals": pop * gen, "n_systems": pop * gen * study.samples, "elapsed_s": gen * 1.0,
-            "hypervolume": 1 - 0.5 / gen, "feasible": int(feasible.sum()), "population": pop, "redraws": 0,
-            "X": X.tolist(), "F": F.tolist(), "G": G.tolist(), "rank": rank.tolist()}, None)
+        self.storage.record_generation(
+            self.id,
+            self.wid,
+            {
+                "generation": gen,
+                "n_evals": pop * gen,
+                "n_systems": pop * gen * study.samples,
+                "elapsed_s": gen * 1.0,
+                "hypervolume": 1 - 0.5 / gen,
+                "feasible": int(feasible.sum()),
+                "population": pop,
+                "redraws": 0,
+                "X": X.tolist(),
+                "F": F.tolist(),
+                "G": G.tolist(),
+                "rank": rank.tolist(),
+            },
+            None,
+        )
         self.X, self.F, self.G = X, F, G
 
     def finish(self) -> int:
@@ -168,10 +185,17 @@ class FakeStudy:
         study, X, F, G = self.study, self.X, self.F, self.G
         feasible = np.all(G <= 0, axis=1)
         front = np.flatnonzero(feasible & (ranks(F, feasible) == 0))
-        pareto = [{"index": int(i), "feasible": True, "x": dict(zip(study.variable_paths, X[i].tolist())),
-                   "objectives": dict(zip(study.objective_names, F[i].tolist())),
-                   "constraints": dict(zip(study.constraint_names, G[i].tolist())),
-                   "reevaluated": dict(zip(study.objective_names, (F[i] * 1.05).tolist()))} for i in front]
+        pareto = [
+            {
+                "index": int(i),
+                "feasible": True,
+                "x": dict(zip(study.variable_paths, X[i].tolist())),
+                "objectives": dict(zip(study.objective_names, F[i].tolist())),
+                "constraints": dict(zip(study.constraint_names, G[i].tolist())),
+                "reevaluated": dict(zip(study.objective_names, (F[i] * 1.05).tolist())),
+            }
+            for i in front
+        ]
         self.storage.finish(self.id, self.wid, pareto)
         return self.id
 
@@ -184,8 +208,13 @@ class FakeStudy:
             r.status, r.finished_at = status, utcnow()
 
 
-def store_fake_study(storage, n_designs: int = 10_000, generations: int = 10, seed: int = 0,  # noqa: ANN001
-                     owner: str = "local") -> int:
+def store_fake_study(
+    storage,
+    n_designs: int = 10_000,
+    generations: int = 10,
+    seed: int = 0,  # noqa: ANN001
+    owner: str = "local",
+) -> int:
     """A finished study of ``owner`` with ``n_designs`` stored designs (``generations`` ×
     population), written through the storage layer; objectives and variables are random but
     plausible."""

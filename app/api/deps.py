@@ -3,6 +3,7 @@
 The trivial ones are ``async def``: FastAPI runs a sync dependency in the threadpool, one
 hop per dependency per request, which under load costs more than the request itself.
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterator

@@ -18,6 +18,7 @@ Every bad request gets a 4xx with field paths, never a 500:
 - 503 while the database is unreachable ("try again"), or when it cannot be written at all
   (a read-only file or server: the answer says that retrying will not help).
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -58,8 +59,10 @@ def dumps(content: Any) -> bytes:
     return utf8(json.dumps(json_safe(content), ensure_ascii=False, allow_nan=False, separators=(",", ":")))
 
 
-READ_ONLY_ADVICE = ("the database cannot be written ({reason}): retrying will not help; the store must be made "
-                    "writable (file permissions or attributes, a read-only server or mount)")
+READ_ONLY_ADVICE = (
+    "the database cannot be written ({reason}): retrying will not help; the store must be made "
+    "writable (file permissions or attributes, a read-only server or mount)"
+)
 
 
 class ApiError(Exception):
@@ -212,8 +215,9 @@ class BodyLimitMiddleware:
 
 
 def _too_large(limit: int) -> SafeJSONResponse:
-    return error_response(413, [f"(body): request body larger than the limit max_body_bytes = {limit} bytes "
-                                f"(MOUNTOPT_MAX_BODY_BYTES)"])
+    return error_response(
+        413, [f"(body): request body larger than the limit max_body_bytes = {limit} bytes (MOUNTOPT_MAX_BODY_BYTES)"]
+    )
 
 
 # ------------------------------------------------------------------------ handlers
@@ -240,8 +244,13 @@ def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(BodyTimeout)
     async def _slow_body(request: Request, exc: BodyTimeout):
         log.info("a body was not sent in time on %s %s", request.method, request.url.path)
-        return error_response(408, [f"(body): no part of the request body for {exc.seconds:g} s, the limit "
-                                    "body_timeout_s (MOUNTOPT_BODY_TIMEOUT_S)"])
+        return error_response(
+            408,
+            [
+                f"(body): no part of the request body for {exc.seconds:g} s, the limit "
+                "body_timeout_s (MOUNTOPT_BODY_TIMEOUT_S)"
+            ],
+        )
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_request: Request, exc: RequestValidationError):
@@ -268,10 +277,14 @@ def install_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(RateLimited)
     async def _rate(_request: Request, exc: RateLimited):
-        response = error_response(429, [
-            f"(rate): too many submissions: the limit submit_rate_limit = {exc.limit} per "
-            f"submit_rate_window_s = {exc.window_s:g} s (MOUNTOPT_SUBMIT_RATE_LIMIT) is reached for "
-            f"{exc.key!r}; retry in {exc.retry_after} s"])
+        response = error_response(
+            429,
+            [
+                f"(rate): too many submissions: the limit submit_rate_limit = {exc.limit} per "
+                f"submit_rate_window_s = {exc.window_s:g} s (MOUNTOPT_SUBMIT_RATE_LIMIT) is reached for "
+                f"{exc.key!r}; retry in {exc.retry_after} s"
+            ],
+        )
         response.headers["Retry-After"] = str(exc.retry_after)
         return response
 
@@ -315,13 +328,17 @@ def install_api_fallback(app: FastAPI) -> None:
     async def _api_fallback(request: Request) -> JSONResponse:
         path = request.scope["path"]
         routes = app.router.routes
-        before = routes[:next(i for i, r in enumerate(routes) if getattr(r, "endpoint", None) is _api_fallback)]
-        allowed = [m for m in _ALL_METHODS if any(
-            r.matches({**request.scope, "method": m})[0] == Match.FULL for r in before)]
+        before = routes[: next(i for i, r in enumerate(routes) if getattr(r, "endpoint", None) is _api_fallback)]
+        allowed = [
+            m for m in _ALL_METHODS if any(r.matches({**request.scope, "method": m})[0] == Match.FULL for r in before)
+        ]
         if "GET" in allowed:  # app.api.head answers HEAD wherever GET is answered
             allowed.insert(allowed.index("GET") + 1, "HEAD")
         if allowed:
             allow = ", ".join(allowed)
-            return JSONResponse({"detail": f"{request.method} is not allowed on {path} (allowed: {allow})"},
-                                status_code=405, headers={"Allow": allow})
+            return JSONResponse(
+                {"detail": f"{request.method} is not allowed on {path} (allowed: {allow})"},
+                status_code=405,
+                headers={"Allow": allow},
+            )
         return JSONResponse({"detail": f"no API path {path} (see /docs)"}, status_code=404)

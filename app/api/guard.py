@@ -16,6 +16,7 @@ A pure ASGI middleware in front of every route:
   ``<form>`` or a ``text/plain`` fetch (neither needs a CORS preflight) could reach a JSON
   route.
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterable
@@ -85,16 +86,20 @@ class CrossSiteGuard:
             server = (scope.get("server") or (None, None))[0]
             bound = {normalise_host(server)} if server else set()
             if own is None or not (own[0] in bound or _host_matches(own[0], self.hosts)):
-                return 421, (f"(Host): this server does not answer for the host {raw_host[:200]!r} (allowed: the "
-                             "address it listens on, localhost, 127.0.0.1, [::1] and MOUNTOPT_ALLOWED_HOSTS)")
+                return 421, (
+                    f"(Host): this server does not answer for the host {raw_host[:200]!r} (allowed: the "
+                    "address it listens on, localhost, 127.0.0.1, [::1] and MOUNTOPT_ALLOWED_HOSTS)"
+                )
         if scope["method"] not in UNSAFE_METHODS:
             return None
         origin = headers.get(b"origin")
         if origin is not None:
             text = origin.decode("latin-1")
             if not self._origin_allowed(text, raw_host):
-                return 403, (f"(Origin): a {scope['method']} from the origin {text[:200]!r} is refused: only the "
-                             "server's own origin and MOUNTOPT_ALLOWED_ORIGINS may change anything")
+                return 403, (
+                    f"(Origin): a {scope['method']} from the origin {text[:200]!r} is refused: only the "
+                    "server's own origin and MOUNTOPT_ALLOWED_ORIGINS may change anything"
+                )
         elif headers.get(b"sec-fetch-site", b"").lower() == b"cross-site":
             return 403, "(Origin): a cross-site request may not change anything"
         if self._has_body(headers):

@@ -4,6 +4,7 @@ FastAPI's API routes answer only the methods they declare, so ``HEAD /api/studie
 uptime check, ``curl -I``) was a 405 or a 404. This middleware hands a HEAD request on as
 a GET and sends the GET's status and headers (Content-Length included) with an empty body.
 """
+
 from __future__ import annotations
 
 

@@ -7,6 +7,7 @@ authentication counts, valid or not: validating a study costs CPU too. The windo
 in memory, so each API process counts on its own (run one API process, or divide the limit
 by their number) and a restart forgets it.
 """
+
 from __future__ import annotations
 
 import math

@@ -1,4 +1,5 @@
 """Request and response schemas of the API (pydantic), kept apart from the ORM rows."""
+
 from __future__ import annotations
 
 import datetime as dt
@@ -96,7 +97,9 @@ class StudyPublic(StudySummary):
     heartbeat_at: dt.datetime | None
     population: int | None = None
     samples: int | None = None
-    algorithm: str | None = Field(default=None, description="the search, e.g. 'nsga2' or 'nsga2 with quadratic surrogates (20 inner generations)'")
+    algorithm: str | None = Field(
+        default=None, description="the search, e.g. 'nsga2' or 'nsga2 with quadratic surrogates (20 inner generations)'"
+    )
     objective_names: list[str] = []
     constraint_names: list[str] = []
     variable_paths: list[str] = []
@@ -105,7 +108,9 @@ class StudyPublic(StudySummary):
 
 
 class GenerationPublic(GenerationSummary):
-    record: dict[str, Any] | None = Field(default=None, description="the solver's generation record: X, F, G, rank, ...")
+    record: dict[str, Any] | None = Field(
+        default=None, description="the solver's generation record: X, F, G, rank, ..."
+    )
 
 
 class ParetoDesignPublic(BaseModel):
@@ -122,7 +127,8 @@ class ParetoPublic(BaseModel):
     status: StudyStatus
     source: Literal["final", "latest_generation", "none"] = Field(
         description="final: the re-evaluated front of a finished study; latest_generation: the rank-0 designs "
-                    "of the newest stored generation of a study still running")
+        "of the newest stored generation of a study still running"
+    )
     generation: int | None
     objective_names: list[str]
     constraint_names: list[str]

@@ -5,6 +5,7 @@ client can tell the time the app spent (database, rendering, waiting for a threa
 time lost before the app saw the request or after it answered (network, scheduling, the
 client itself). Browsers show it in their developer tools; bench/load.py records it.
 """
+
 from __future__ import annotations
 
 import time
@@ -22,7 +23,10 @@ class ServerTimingMiddleware:
         async def timed_send(message):  # noqa: ANN001
             if message["type"] == "http.response.start":
                 ms = (time.perf_counter() - started) * 1000.0
-                message = {**message, "headers": [*message.get("headers", ()), (b"server-timing", f"app;dur={ms:.2f}".encode())]}
+                message = {
+                    **message,
+                    "headers": [*message.get("headers", ()), (b"server-timing", f"app;dur={ms:.2f}".encode())],
+                }
             await send(message)
 
         return await self.app(scope, receive, timed_send)

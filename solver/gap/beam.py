@@ -22,6 +22,7 @@ rearmost chassis location, z_n the chassis CG height). All modes share ``damping
 The shapes are unit-modal-mass (Blevins, *Formulas for natural frequency and mode shape*,
 Table 8-1 for β_k and σ_k).
 """
+
 from __future__ import annotations
 
 import math
@@ -82,6 +83,12 @@ def beam_body_modes(spec: SystemSpec, effect: dict) -> list[dict]:
                 theta = math.sqrt(2.0) * math.cos(k * math.pi * xi) / math.sqrt(ixx)
                 part[name] = [0.0, float(-(z - z_n) * theta), float(y * theta)]
         freq = f1 * (BENDING_BETA[k - 1] / BENDING_BETA[0]) ** 2 if shape == "bending" else f1 * k
-        out.append({"type": "body_mode", "frequency_hz": freq, "damping_ratio": float(effect["damping_ratio"]),
-                    "participation": part})
+        out.append(
+            {
+                "type": "body_mode",
+                "frequency_hz": freq,
+                "damping_ratio": float(effect["damping_ratio"]),
+                "participation": part,
+            }
+        )
     return out

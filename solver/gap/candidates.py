@@ -7,6 +7,7 @@ A *group* (type + target: a mount, a group of mounts, or none) is one physical e
 the variants of a group are listed simplest first. The families, their parameters, bounds,
 targets and physical reasons are tabulated in docs/model-gap.md ("Effect families").
 """
+
 from __future__ import annotations
 
 import copy
@@ -28,13 +29,34 @@ _INDEX = re.compile(r"^(.*)\[(\d)\]$")
 
 #: Units of the library's fitted parameters (effects[] fields, models/effect_specs.py).
 PARAMETER_UNITS = {
-    "exponent": "", "strength": "", "order": "", "scale": "", "damping_ratio": "", "mass_scale": "",
-    "inertia_scale": "", "second_moment_scales": "", "gas_torque_scale": "", "extra_force_ratio": "",
-    "reference_hz": "Hz", "relaxation_hz": "Hz", "frequency_hz": "Hz",
-    "loss_angle_delta_deg": "°", "loss_angle_deg": "°", "chamber_loss_angle_deg": "°", "gas_phase_delta_deg": "°",
-    "stiffness": "N/m", "chamber_stiffness": "N/m", "lower_chamber_stiffness": "N/m", "k": "N/m",
-    "fluid_mass": "kg", "mass": "kg", "track_damping": "N·s/m",
-    "participation": "m", "cg_offset": "m", "position": "m", "principal_axes_rotation_deg": "°",
+    "exponent": "",
+    "strength": "",
+    "order": "",
+    "scale": "",
+    "damping_ratio": "",
+    "mass_scale": "",
+    "inertia_scale": "",
+    "second_moment_scales": "",
+    "gas_torque_scale": "",
+    "extra_force_ratio": "",
+    "reference_hz": "Hz",
+    "relaxation_hz": "Hz",
+    "frequency_hz": "Hz",
+    "loss_angle_delta_deg": "°",
+    "loss_angle_deg": "°",
+    "chamber_loss_angle_deg": "°",
+    "gas_phase_delta_deg": "°",
+    "stiffness": "N/m",
+    "chamber_stiffness": "N/m",
+    "lower_chamber_stiffness": "N/m",
+    "k": "N/m",
+    "fluid_mass": "kg",
+    "mass": "kg",
+    "track_damping": "N·s/m",
+    "participation": "m",
+    "cg_offset": "m",
+    "position": "m",
+    "principal_axes_rotation_deg": "°",
 }
 
 
@@ -132,7 +154,6 @@ class Candidate:
         s = float(np.sqrt(max(cov[i, i], 0.0))) if cov is not None else 0.0
         return q.name, v, (v * s if q.log else s)
 
-
     def _derived(self, theta: np.ndarray, cov: np.ndarray | None) -> tuple[float, float]:
         """A derived main quantity and its 1-σ by the delta method (central differences in
         the internal coordinates)."""
@@ -156,8 +177,10 @@ def _stiffening_ratio(values: dict[str, float], context: dict) -> float:
     f_lo, f_hi = context["band_hz"]
     if "exponent" in values:
         return float((f_hi / f_lo) ** values["exponent"])
-    z = lambda f: (1 + values["strength"] * (1j * f / values["relaxation_hz"]) ** values["order"]) / (
-        1 + (1j * f / values["relaxation_hz"]) ** values["order"])
+    z = lambda f: (
+        (1 + values["strength"] * (1j * f / values["relaxation_hz"]) ** values["order"])
+        / (1 + (1j * f / values["relaxation_hz"]) ** values["order"])
+    )
     return float(abs(z(f_hi)) / abs(z(f_lo)))
 
 
@@ -181,7 +204,11 @@ def _inertia_ratio(values: dict[str, float], context: dict) -> float:
 
 
 #: Main quantities derived from a candidate's parameters: comparable across variants.
-DERIVED_MAINS = {"stiffening_ratio": _stiffening_ratio, "min_stiffness": _min_stiffness, "inertia_ratio": _inertia_ratio}
+DERIVED_MAINS = {
+    "stiffening_ratio": _stiffening_ratio,
+    "min_stiffness": _min_stiffness,
+    "inertia_ratio": _inertia_ratio,
+}
 
 
 def _set(effect: dict, key: str, value: float) -> None:
@@ -220,33 +247,82 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
         axes = ["axial"] if rod else [a for a, on in AXES_OF.items() if not set(on) <= fitted]
         rubber_law = rod or fitted != set(LOCAL_AXES)
         if rubber_law:
-            out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name}",
-                                 {"type": "frequency_stiffening", "mount": m.name, "exponent": 0.0, "reference_hz": 10.0},
-                                 [Param("exponent", ["exponent"], 0.0, 1.0)], np.array([[0.0]]), "stiffening_ratio", m.name,
-                                 variant="power_law"))
-            out.append(Candidate("frequency_stiffening", f"frequency_stiffening {m.name} fractional zener",
-                                 {"type": "frequency_stiffening", "mount": m.name, "model": "fractional_zener",
-                                  "reference_hz": 10.0, "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0},
-                                 [Param("strength", ["strength"], 1.0, 10.0, log=True),
-                                  Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
-                                  Param("order", ["order"], 0.05, 1.0)],
-                                 np.array([[1.3, f_lo, 0.5], [1.3, f_hi * 2, 0.5], [1.3, f_mid, 1.0]]), "stiffening_ratio", m.name,
-                                 variant="fractional_zener"))
+            out.append(
+                Candidate(
+                    "frequency_stiffening",
+                    f"frequency_stiffening {m.name}",
+                    {"type": "frequency_stiffening", "mount": m.name, "exponent": 0.0, "reference_hz": 10.0},
+                    [Param("exponent", ["exponent"], 0.0, 1.0)],
+                    np.array([[0.0]]),
+                    "stiffening_ratio",
+                    m.name,
+                    variant="power_law",
+                )
+            )
+            out.append(
+                Candidate(
+                    "frequency_stiffening",
+                    f"frequency_stiffening {m.name} fractional zener",
+                    {
+                        "type": "frequency_stiffening",
+                        "mount": m.name,
+                        "model": "fractional_zener",
+                        "reference_hz": 10.0,
+                        "strength": 1.0,
+                        "relaxation_hz": 100.0,
+                        "order": 1.0,
+                    },
+                    [
+                        Param("strength", ["strength"], 1.0, 10.0, log=True),
+                        Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
+                        Param("order", ["order"], 0.05, 1.0),
+                    ],
+                    np.array([[1.3, f_lo, 0.5], [1.3, f_hi * 2, 0.5], [1.3, f_mid, 1.0]]),
+                    "stiffening_ratio",
+                    m.name,
+                    variant="fractional_zener",
+                )
+            )
         for ax in axes:
             for static in (False, True):  # the dynamic stiffness only, or the whole force law
-                out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {m.name} {ax}{' static' if static else ''}",
-                                     {"type": "mount_stiffness_scale", "mount": m.name, "axis": ax, "scale": 1.0, "static": static},
-                                     [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", m.name, ax,
-                                     variant="force law" if static else "dynamic"))
+                out.append(
+                    Candidate(
+                        "mount_stiffness_scale",
+                        f"mount_stiffness_scale {m.name} {ax}{' static' if static else ''}",
+                        {"type": "mount_stiffness_scale", "mount": m.name, "axis": ax, "scale": 1.0, "static": static},
+                        [Param("scale", ["scale"], 0.2, 5.0, log=True)],
+                        np.array([[1.0]]),
+                        "scale",
+                        m.name,
+                        ax,
+                        variant="force law" if static else "dynamic",
+                    )
+                )
         if rubber_law:
-            out.append(Candidate("damping", f"damping {m.name} loss angle",
-                                 {"type": "damping", "mount": m.name, "loss_angle_delta_deg": 0.0},
-                                 [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -m.loss_angle_deg + 0.05, 40.0)],
-                                 np.array([[0.0]]), "loss_angle_delta_deg", m.name, variant="hysteretic"))
-            out.append(Candidate("damping", f"damping {m.name} viscous",
-                                 {"type": "damping", "mount": m.name, "model": "viscous", "reference_hz": f_mid},
-                                 [Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
-                                 np.array([[f_mid], [f_lo], [f_hi]]), "reference_hz", m.name, variant="viscous"))
+            out.append(
+                Candidate(
+                    "damping",
+                    f"damping {m.name} loss angle",
+                    {"type": "damping", "mount": m.name, "loss_angle_delta_deg": 0.0},
+                    [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -m.loss_angle_deg + 0.05, 40.0)],
+                    np.array([[0.0]]),
+                    "loss_angle_delta_deg",
+                    m.name,
+                    variant="hysteretic",
+                )
+            )
+            out.append(
+                Candidate(
+                    "damping",
+                    f"damping {m.name} viscous",
+                    {"type": "damping", "mount": m.name, "model": "viscous", "reference_hz": f_mid},
+                    [Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
+                    np.array([[f_mid], [f_lo], [f_hi]]),
+                    "reference_hz",
+                    m.name,
+                    variant="viscous",
+                )
+            )
         if rubber_law:
             # the model's stiffness may be right at none of the band's frequencies: a
             # stiffening law with its magnitude at the band's centre fitted too, or a
@@ -257,22 +333,56 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
         kmax = float(np.max(kd[j, :1] if rod else kd[j]))
         for sensors, suffix in (("body", ""), ("bracket", " (sensors on the bracket)")):
             # a mass in the template switches the node terms on
-            out.append(Candidate("bracket_compliance", f"bracket_compliance {m.name}{suffix}",
-                                 {"type": "bracket_compliance", "mount": m.name, "stiffness": [1e9, 1e9, 1e9],
-                                  "loss_angle_deg": 0.0, "mass": 0.5, "body_side_sensors": sensors},
-                                 [Param("stiffness", ["stiffness[0]", "stiffness[1]", "stiffness[2]"], 0.05 * kmax, 1e4 * kmax, log=True),
-                                  Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0),
-                                  Param("mass", ["mass"], 0.0, 10.0)],
-                                 np.array([[3 * kmax, 1.0, 0.5], [10 * kmax, 1.0, 0.5], [50 * kmax, 1.0, 0.5]]),
-                                 "min_stiffness", m.name, variant=f"sensors on the {sensors}"))
+            out.append(
+                Candidate(
+                    "bracket_compliance",
+                    f"bracket_compliance {m.name}{suffix}",
+                    {
+                        "type": "bracket_compliance",
+                        "mount": m.name,
+                        "stiffness": [1e9, 1e9, 1e9],
+                        "loss_angle_deg": 0.0,
+                        "mass": 0.5,
+                        "body_side_sensors": sensors,
+                    },
+                    [
+                        Param(
+                            "stiffness",
+                            ["stiffness[0]", "stiffness[1]", "stiffness[2]"],
+                            0.05 * kmax,
+                            1e4 * kmax,
+                            log=True,
+                        ),
+                        Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0),
+                        Param("mass", ["mass"], 0.0, 10.0),
+                    ],
+                    np.array([[3 * kmax, 1.0, 0.5], [10 * kmax, 1.0, 0.5], [50 * kmax, 1.0, 0.5]]),
+                    "min_stiffness",
+                    m.name,
+                    variant=f"sensors on the {sensors}",
+                )
+            )
         if not rod:  # a bracket is often stiffer along one axis than across it
-            out.append(Candidate("bracket_compliance", f"bracket_compliance {m.name} per axis",
-                                 {"type": "bracket_compliance", "mount": m.name, "stiffness": [1e9, 1e9, 1e9],
-                                  "loss_angle_deg": 0.0, "mass": 0.5, "body_side_sensors": "body"},
-                                 [Param(f"stiffness[{a}]", [f"stiffness[{a}]"], 0.05 * kmax, 1e4 * kmax, log=True) for a in range(3)]
-                                 + [Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0), Param("mass", ["mass"], 0.0, 10.0)],
-                                 np.array([[3 * kmax] * 3 + [1.0, 0.5], [10 * kmax] * 3 + [1.0, 0.5], [50 * kmax] * 3 + [1.0, 0.5]]),
-                                 "min_stiffness", m.name, variant="per axis, sensors on the body"))
+            out.append(
+                Candidate(
+                    "bracket_compliance",
+                    f"bracket_compliance {m.name} per axis",
+                    {
+                        "type": "bracket_compliance",
+                        "mount": m.name,
+                        "stiffness": [1e9, 1e9, 1e9],
+                        "loss_angle_deg": 0.0,
+                        "mass": 0.5,
+                        "body_side_sensors": "body",
+                    },
+                    [Param(f"stiffness[{a}]", [f"stiffness[{a}]"], 0.05 * kmax, 1e4 * kmax, log=True) for a in range(3)]
+                    + [Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0), Param("mass", ["mass"], 0.0, 10.0)],
+                    np.array([[3 * kmax] * 3 + [1.0, 0.5], [10 * kmax] * 3 + [1.0, 0.5], [50 * kmax] * 3 + [1.0, 0.5]]),
+                    "min_stiffness",
+                    m.name,
+                    variant="per axis, sensors on the body",
+                )
+            )
         if not rod:
             for a, ax in enumerate("uvw"):
                 kc = 0.5 * kd[j, a]
@@ -280,16 +390,33 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                 for fn in (15.0, 25.0, 38.0, 60.0):
                     mass = kc / (2 * np.pi * fn) ** 2
                     starts.append([mass, 2 * 0.3 * np.sqrt(kc * mass), kc, 0.01 * kd[j, a], 1.0])
-                out.append(Candidate("hydraulic_mount", f"hydraulic_mount {m.name} {ax}",
-                                     {"type": "hydraulic_mount", "mount": m.name, "axis": ax, "fluid_mass": 1.0,
-                                      "track_damping": 1.0, "chamber_stiffness": 1.0, "lower_chamber_stiffness": 0.0,
-                                      "chamber_loss_angle_deg": 0.0},
-                                     [Param("fluid_mass", ["fluid_mass"], 0.01, 5000.0, log=True),
-                                      Param("track_damping", ["track_damping"], 0.1, 1e6, log=True),
-                                      Param("chamber_stiffness", ["chamber_stiffness"], 1e2, 1e9, log=True),
-                                      Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, float(kd[j, a])),
-                                      Param("chamber_loss_angle_deg", ["chamber_loss_angle_deg"], 0.0, 30.0)],
-                                     np.array(starts), "resonance_hz", m.name, ax))
+                out.append(
+                    Candidate(
+                        "hydraulic_mount",
+                        f"hydraulic_mount {m.name} {ax}",
+                        {
+                            "type": "hydraulic_mount",
+                            "mount": m.name,
+                            "axis": ax,
+                            "fluid_mass": 1.0,
+                            "track_damping": 1.0,
+                            "chamber_stiffness": 1.0,
+                            "lower_chamber_stiffness": 0.0,
+                            "chamber_loss_angle_deg": 0.0,
+                        },
+                        [
+                            Param("fluid_mass", ["fluid_mass"], 0.01, 5000.0, log=True),
+                            Param("track_damping", ["track_damping"], 0.1, 1e6, log=True),
+                            Param("chamber_stiffness", ["chamber_stiffness"], 1e2, 1e9, log=True),
+                            Param("lower_chamber_stiffness", ["lower_chamber_stiffness"], 0.0, float(kd[j, a])),
+                            Param("chamber_loss_angle_deg", ["chamber_loss_angle_deg"], 0.0, 30.0),
+                        ],
+                        np.array(starts),
+                        "resonance_hz",
+                        m.name,
+                        ax,
+                    )
+                )
     out.extend(_compound_candidates(spec, f_mid))
     # body mode: x, y, z participation at every mount's chassis side, chassis point and
     # suspension corner (where the corner springs and dampers act on the mode)
@@ -297,55 +424,133 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
     tied = _tied_to_mounts(spec, located)
     where = [w for w in located if w not in tied]
     corners = [c.name for c in spec.suspension]
-    params = [Param("frequency_hz", ["frequency_hz"], 8.0, 120.0, log=True),
-              Param("damping_ratio", ["damping_ratio"], 0.003, 0.5, log=True)]
-    params += [Param(f"participation.{w}[{a}]", [f"participation.{x}[{a}]" for x in [w, *(t for t, m in tied.items() if m == w)]],
-                     -0.3, 0.3) for w in where for a in range(3)]
-    params += [Param(f"participation.{c}[{a}]", [f"participation.{c}[{a}]"], -0.3, 0.3) for c in corners for a in range(3)]
+    params = [
+        Param("frequency_hz", ["frequency_hz"], 8.0, 120.0, log=True),
+        Param("damping_ratio", ["damping_ratio"], 0.003, 0.5, log=True),
+    ]
+    params += [
+        Param(
+            f"participation.{w}[{a}]",
+            [f"participation.{x}[{a}]" for x in [w, *(t for t, m in tied.items() if m == w)]],
+            -0.3,
+            0.3,
+        )
+        for w in where
+        for a in range(3)
+    ]
+    params += [
+        Param(f"participation.{c}[{a}]", [f"participation.{c}[{a}]"], -0.3, 0.3) for c in corners for a in range(3)
+    ]
     shape_start = [0.0, 0.0, 0.01] * len(where) + [0.0] * 3 * len(corners)
     # four starts in the band and one above it: a mode above the band still acts in it
     # (as residual flexibility), and a second body mode is often there
     starts = [[f, 0.04] + shape_start for f in [*np.geomspace(f_lo * 1.05, f_hi * 0.95, 4), f_hi * 1.8]]
-    out.append(Candidate("body_mode", "body_mode",
-                         {"type": "body_mode", "frequency_hz": f_mid, "damping_ratio": 0.04,
-                          "participation": {w: [0.0, 0.0, 0.0] for w in [*located, *corners]}},
-                         params, np.array(starts), "frequency_hz"))
-    out.append(Candidate("powertrain_inertia", "powertrain_inertia",
-                         {"type": "powertrain_inertia", "mass_scale": 1.0, "inertia_scale": 1.0, "cg_offset": [0.0, 0.0, 0.0]},
-                         [Param("mass_scale", ["mass_scale"], 0.5, 2.0, log=True),
-                          Param("inertia_scale", ["inertia_scale"], 0.5, 2.0, log=True)]
-                         + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
-                         np.array([[1.0, 1.0, 0.0, 0.0, 0.0]]), "inertia_ratio"))
+    out.append(
+        Candidate(
+            "body_mode",
+            "body_mode",
+            {
+                "type": "body_mode",
+                "frequency_hz": f_mid,
+                "damping_ratio": 0.04,
+                "participation": {w: [0.0, 0.0, 0.0] for w in [*located, *corners]},
+            },
+            params,
+            np.array(starts),
+            "frequency_hz",
+        )
+    )
+    out.append(
+        Candidate(
+            "powertrain_inertia",
+            "powertrain_inertia",
+            {"type": "powertrain_inertia", "mass_scale": 1.0, "inertia_scale": 1.0, "cg_offset": [0.0, 0.0, 0.0]},
+            [
+                Param("mass_scale", ["mass_scale"], 0.5, 2.0, log=True),
+                Param("inertia_scale", ["inertia_scale"], 0.5, 2.0, log=True),
+            ]
+            + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
+            np.array([[1.0, 1.0, 0.0, 0.0, 0.0]]),
+            "inertia_ratio",
+        )
+    )
     # the tensor corrected per principal axis (its second moments scaled: always a physical body)
-    out.append(Candidate("powertrain_inertia", "powertrain_inertia per principal axis",
-                         {"type": "powertrain_inertia", "mass_scale": 1.0, "second_moment_scales": [1.0, 1.0, 1.0],
-                          "principal_axes_rotation_deg": [0.0, 0.0, 0.0], "cg_offset": [0.0, 0.0, 0.0]},
-                         [Param("mass_scale", ["mass_scale"], 0.5, 2.0, log=True)]
-                         + [Param(f"second_moment_scales[{i}]", [f"second_moment_scales[{i}]"], 0.3, 3.0, log=True) for i in range(3)]
-                         + [Param(f"principal_axes_rotation_deg[{i}]", [f"principal_axes_rotation_deg[{i}]"], -15.0, 15.0)
-                            for i in range(3)]
-                         + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
-                         np.array([[1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]), "inertia_ratio",
-                         variant="per principal axis"))
-    out.append(Candidate("excitation", "excitation gas torque",
-                         {"type": "excitation", "gas_torque_scale": 1.0, "gas_phase_delta_deg": 0.0},
-                         [Param("gas_torque_scale", ["gas_torque_scale"], 0.0, 5.0),
-                          Param("gas_phase_delta_deg", ["gas_phase_delta_deg"], -180.0, 180.0)],
-                         np.array([[1.0, 0.0]]), "gas_torque_scale", variant="gas"))
-    out.append(Candidate("excitation", "excitation extra force",
-                         {"type": "excitation", "extra_force_ratio": [0.0, 0.0, 0.0]},
-                         [Param(f"extra_force_ratio[{i}]", [f"extra_force_ratio[{i}]"], -2.0, 2.0) for i in range(3)],
-                         np.array([[0.0, 0.0, 0.0]]), "extra_force_ratio", variant="force"))
+    out.append(
+        Candidate(
+            "powertrain_inertia",
+            "powertrain_inertia per principal axis",
+            {
+                "type": "powertrain_inertia",
+                "mass_scale": 1.0,
+                "second_moment_scales": [1.0, 1.0, 1.0],
+                "principal_axes_rotation_deg": [0.0, 0.0, 0.0],
+                "cg_offset": [0.0, 0.0, 0.0],
+            },
+            [Param("mass_scale", ["mass_scale"], 0.5, 2.0, log=True)]
+            + [
+                Param(f"second_moment_scales[{i}]", [f"second_moment_scales[{i}]"], 0.3, 3.0, log=True)
+                for i in range(3)
+            ]
+            + [
+                Param(f"principal_axes_rotation_deg[{i}]", [f"principal_axes_rotation_deg[{i}]"], -15.0, 15.0)
+                for i in range(3)
+            ]
+            + [Param(f"cg_offset[{i}]", [f"cg_offset[{i}]"], -0.15, 0.15) for i in range(3)],
+            np.array([[1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]),
+            "inertia_ratio",
+            variant="per principal axis",
+        )
+    )
+    out.append(
+        Candidate(
+            "excitation",
+            "excitation gas torque",
+            {"type": "excitation", "gas_torque_scale": 1.0, "gas_phase_delta_deg": 0.0},
+            [
+                Param("gas_torque_scale", ["gas_torque_scale"], 0.0, 5.0),
+                Param("gas_phase_delta_deg", ["gas_phase_delta_deg"], -180.0, 180.0),
+            ],
+            np.array([[1.0, 0.0]]),
+            "gas_torque_scale",
+            variant="gas",
+        )
+    )
+    out.append(
+        Candidate(
+            "excitation",
+            "excitation extra force",
+            {"type": "excitation", "extra_force_ratio": [0.0, 0.0, 0.0]},
+            [Param(f"extra_force_ratio[{i}]", [f"extra_force_ratio[{i}]"], -2.0, 2.0) for i in range(3)],
+            np.array([[0.0, 0.0, 0.0]]),
+            "extra_force_ratio",
+            variant="force",
+        )
+    )
     cg = np.asarray(spec.powertrain.cg)
     box = np.array([0.8, 0.8, 0.5])
     params = [Param(f"position[{i}]", [f"position[{i}]"], cg[i] - box[i], cg[i] + box[i]) for i in range(3)]
     params += [Param(f"k[{i}]", [f"k[{i}]"], 0.0, 3e6) for i in range(3)]
     params += [Param("loss_angle_deg", ["loss_angle_deg"], 0.0, 30.0)]
-    starts = [list(cg + np.array(d) * box * 0.6) + [2e4, 2e4, 2e4, 3.0]
-              for d in ((-1, 0, -0.5), (-1, 0.8, 0.3), (0.2, -1, -0.6), (0.8, 0.6, -0.6))]
-    out.append(Candidate("extra_path", "extra_path",
-                         {"type": "extra_path", "name": "GAP_PATH", "position": list(cg), "k": [0.0, 0.0, 0.0], "loss_angle_deg": 0.0},
-                         params, np.array(starts), "k"))
+    starts = [
+        list(cg + np.array(d) * box * 0.6) + [2e4, 2e4, 2e4, 3.0]
+        for d in ((-1, 0, -0.5), (-1, 0.8, 0.3), (0.2, -1, -0.6), (0.8, 0.6, -0.6))
+    ]
+    out.append(
+        Candidate(
+            "extra_path",
+            "extra_path",
+            {
+                "type": "extra_path",
+                "name": "GAP_PATH",
+                "position": list(cg),
+                "k": [0.0, 0.0, 0.0],
+                "loss_angle_deg": 0.0,
+            },
+            params,
+            np.array(starts),
+            "k",
+        )
+    )
     context = {"band_hz": (float(f_lo), float(f_hi)), "inertia": np.asarray(spec.powertrain.inertia, dtype=float)}
     for cand in out:
         cand.context = context
@@ -380,24 +585,57 @@ def _stiffening(mount: str | None, mounts: list[str] | None, f_mid: float, model
     name = mount if mount is not None else "+".join(mounts or [])
     scale = Param("scale", ["scale"], 0.2, 5.0, log=True)
     if model == "power_law":
-        return Candidate("frequency_stiffening", f"frequency_stiffening {name} power law, scale fitted",
-                         {"type": "frequency_stiffening", **target, "exponent": 0.0, "reference_hz": f_mid, "scale": 1.0},
-                         [Param("exponent", ["exponent"], 0.0, 1.0), scale], np.array([[0.05, 1.0], [0.2, 1.0]]),
-                         "stiffening_ratio", mount, variant="power law, scale fitted", mounts=mounts)
+        return Candidate(
+            "frequency_stiffening",
+            f"frequency_stiffening {name} power law, scale fitted",
+            {"type": "frequency_stiffening", **target, "exponent": 0.0, "reference_hz": f_mid, "scale": 1.0},
+            [Param("exponent", ["exponent"], 0.0, 1.0), scale],
+            np.array([[0.05, 1.0], [0.2, 1.0]]),
+            "stiffening_ratio",
+            mount,
+            variant="power law, scale fitted",
+            mounts=mounts,
+        )
     # the relaxation's phase matters as much as its magnitude: the law holds the mount's
     # complex stiffness at an anchor frequency that is fitted
-    return Candidate("frequency_stiffening", f"frequency_stiffening {name} fractional zener, anchor fitted",
-                     {"type": "frequency_stiffening", **target, "model": "fractional_zener", "reference_hz": f_mid,
-                      "strength": 1.0, "relaxation_hz": 100.0, "order": 1.0, "anchor": "complex"},
-                     [Param("strength", ["strength"], 1.0, 10.0, log=True),
-                      Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
-                      Param("order", ["order"], 0.05, 1.0),
-                      Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True)],
-                     # relaxation below, in and above the band, anchors below, in and above it
-                     np.array([[s, f, a, r] for s, f, a, r in ((1.5, f_mid, 0.5, 10.0), (2.0, f_mid / 3, 0.5, f_mid),
-                                                              (2.0, f_mid * 3, 0.5, f_mid), (1.3, f_mid, 1.0, f_mid),
-                                                              (2.5, f_mid, 0.4, 60.0), (1.5, 100.0, 0.6, 10.0))]),
-                     "stiffening_ratio", mount, variant="fractional zener, anchor fitted", mounts=mounts)
+    return Candidate(
+        "frequency_stiffening",
+        f"frequency_stiffening {name} fractional zener, anchor fitted",
+        {
+            "type": "frequency_stiffening",
+            **target,
+            "model": "fractional_zener",
+            "reference_hz": f_mid,
+            "strength": 1.0,
+            "relaxation_hz": 100.0,
+            "order": 1.0,
+            "anchor": "complex",
+        },
+        [
+            Param("strength", ["strength"], 1.0, 10.0, log=True),
+            Param("relaxation_hz", ["relaxation_hz"], 1.0, 1e4, log=True),
+            Param("order", ["order"], 0.05, 1.0),
+            Param("reference_hz", ["reference_hz"], 1.0, 1000.0, log=True),
+        ],
+        # relaxation below, in and above the band, anchors below, in and above it
+        np.array(
+            [
+                [s, f, a, r]
+                for s, f, a, r in (
+                    (1.5, f_mid, 0.5, 10.0),
+                    (2.0, f_mid / 3, 0.5, f_mid),
+                    (2.0, f_mid * 3, 0.5, f_mid),
+                    (1.3, f_mid, 1.0, f_mid),
+                    (2.5, f_mid, 0.4, 60.0),
+                    (1.5, 100.0, 0.6, 10.0),
+                )
+            ]
+        ),
+        "stiffening_ratio",
+        mount,
+        variant="fractional zener, anchor fitted",
+        mounts=mounts,
+    )
 
 
 def compound_groups(spec: SystemSpec) -> list[list[str]]:
@@ -423,13 +661,30 @@ def _compound_candidates(spec: SystemSpec, f_mid: float) -> list[Candidate]:
         phi = min(m.loss_angle_deg for m in spec.mounts if m.name in group)
         out.append(_stiffening(None, group, f_mid, "power_law"))
         out.append(_stiffening(None, group, f_mid, "fractional_zener"))
-        out.append(Candidate("damping", f"damping {name} loss angle",
-                             {"type": "damping", "mounts": group, "loss_angle_delta_deg": 0.0},
-                             [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -phi + 0.05, 40.0)],
-                             np.array([[0.0]]), "loss_angle_delta_deg", variant="hysteretic", mounts=group))
+        out.append(
+            Candidate(
+                "damping",
+                f"damping {name} loss angle",
+                {"type": "damping", "mounts": group, "loss_angle_delta_deg": 0.0},
+                [Param("loss_angle_delta_deg", ["loss_angle_delta_deg"], -phi + 0.05, 40.0)],
+                np.array([[0.0]]),
+                "loss_angle_delta_deg",
+                variant="hysteretic",
+                mounts=group,
+            )
+        )
         for static in (False, True):
-            out.append(Candidate("mount_stiffness_scale", f"mount_stiffness_scale {name} all{' static' if static else ''}",
-                                 {"type": "mount_stiffness_scale", "mounts": group, "axis": "all", "scale": 1.0, "static": static},
-                                 [Param("scale", ["scale"], 0.2, 5.0, log=True)], np.array([[1.0]]), "scale", axis="all",
-                                 variant="force law" if static else "dynamic", mounts=group))
+            out.append(
+                Candidate(
+                    "mount_stiffness_scale",
+                    f"mount_stiffness_scale {name} all{' static' if static else ''}",
+                    {"type": "mount_stiffness_scale", "mounts": group, "axis": "all", "scale": 1.0, "static": static},
+                    [Param("scale", ["scale"], 0.2, 5.0, log=True)],
+                    np.array([[1.0]]),
+                    "scale",
+                    axis="all",
+                    variant="force law" if static else "dynamic",
+                    mounts=group,
+                )
+            )
     return out

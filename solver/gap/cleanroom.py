@@ -19,6 +19,7 @@ Scoring (per case; ``expected`` lists the truth's effects in the workflow's voca
 - the main quantity is *recovered* when ``|fitted − true| ≤ max(0.1·|true|, 3σ)``, σ the
   fit's 1-σ.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,8 +41,19 @@ GENERATOR = ROOT / "tests" / "data" / "gap" / "cleanroom" / "generate.py"
 # true effect gains that χ² less p·ln n ≈ 8p, and it must also clear the ΔBIC threshold and
 # the ambiguity margin. Fixed before the held-out run; both shares are reported.
 DETECTABLE_CHI2 = 100.0
-OUTCOMES = ("right", "partial right", "wrong type", "wrong target", "ambiguous", "none", "unexplained", "partial wrong",
-            "effect", "partial", "error")
+OUTCOMES = (
+    "right",
+    "partial right",
+    "wrong type",
+    "wrong target",
+    "ambiguous",
+    "none",
+    "unexplained",
+    "partial wrong",
+    "effect",
+    "partial",
+    "error",
+)
 
 
 def generate(out_dir: Path, seed: int | None = None) -> list[dict]:
@@ -68,8 +80,13 @@ def fitted_main(named: dict, main_name: str) -> tuple[float, float] | None:
     m, params = named["main"], named["parameters"]
     if m["name"] == main_name:
         return m["value"], m["std"]
-    alias = {"mass_ratio": "mass_scale", "scale": "scale", "gas_torque_scale": "gas_torque_scale",
-             "loss_angle_delta_deg": "loss_angle_delta_deg", "frequency_hz": "frequency_hz"}.get(main_name)
+    alias = {
+        "mass_ratio": "mass_scale",
+        "scale": "scale",
+        "gas_torque_scale": "gas_torque_scale",
+        "loss_angle_delta_deg": "loss_angle_delta_deg",
+        "frequency_hz": "frequency_hz",
+    }.get(main_name)
     if alias and alias in params:
         return params[alias]["value"], params[alias]["std"]
     if main_name == "k_max" and m["name"].startswith("k["):
@@ -87,22 +104,73 @@ def run_case(entry: dict, data_dir: str) -> dict:
     except Exception as exc:  # a case that fails is counted as such, not dropped
         return _failed(entry, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
     elapsed = time.perf_counter() - t0
-    named = [{k: e[k] for k in ("type", "label", "mount", "mounts", "target", "axis", "main", "parameters")} for e in rep["effects"]]
-    row = {k: entry.get(k) for k in ("id", "vehicle", "split", "class", "family", "noise_rel", "phase_reference",
-                                     "coordinate_points", "signal_chi2", "signal_chi2_phase_free", "expected", "main", "truth")}
-    row.update(verdict=rep["verdict"], named=named, elapsed_s=elapsed,
-               first_effect_removed=rep.get("first_effect_removed"),
-               ambiguous_with=[a["label"] for a in rep["ambiguous_with"]],
-               before_reduced_chi2=rep["before"]["reduced_chi2"], after_reduced_chi2=rep["after"]["reduced_chi2"],
-               after_band=rep["after"]["consistent_band"], consistent=rep["after"]["consistent"])
+    named = [
+        {k: e[k] for k in ("type", "label", "mount", "mounts", "target", "axis", "main", "parameters")}
+        for e in rep["effects"]
+    ]
+    row = {
+        k: entry.get(k)
+        for k in (
+            "id",
+            "vehicle",
+            "split",
+            "class",
+            "family",
+            "noise_rel",
+            "phase_reference",
+            "coordinate_points",
+            "signal_chi2",
+            "signal_chi2_phase_free",
+            "expected",
+            "main",
+            "truth",
+        )
+    }
+    row.update(
+        verdict=rep["verdict"],
+        named=named,
+        elapsed_s=elapsed,
+        first_effect_removed=rep.get("first_effect_removed"),
+        ambiguous_with=[a["label"] for a in rep["ambiguous_with"]],
+        before_reduced_chi2=rep["before"]["reduced_chi2"],
+        after_reduced_chi2=rep["after"]["reduced_chi2"],
+        after_band=rep["after"]["consistent_band"],
+        consistent=rep["after"]["consistent"],
+    )
     return classify(row)
 
 
 def _failed(entry: dict, error: str, elapsed: float) -> dict:
-    row = {k: entry.get(k) for k in ("id", "vehicle", "split", "class", "family", "noise_rel", "phase_reference",
-                                     "coordinate_points", "signal_chi2", "signal_chi2_phase_free", "expected", "main", "truth")}
-    row.update(verdict="error", error=error, named=[], elapsed_s=elapsed, first_effect_removed=None, ambiguous_with=[],
-               before_reduced_chi2=float("nan"), after_reduced_chi2=float("nan"), after_band=[0.0, 0.0], consistent=False)
+    row = {
+        k: entry.get(k)
+        for k in (
+            "id",
+            "vehicle",
+            "split",
+            "class",
+            "family",
+            "noise_rel",
+            "phase_reference",
+            "coordinate_points",
+            "signal_chi2",
+            "signal_chi2_phase_free",
+            "expected",
+            "main",
+            "truth",
+        )
+    }
+    row.update(
+        verdict="error",
+        error=error,
+        named=[],
+        elapsed_s=elapsed,
+        first_effect_removed=None,
+        ambiguous_with=[],
+        before_reduced_chi2=float("nan"),
+        after_reduced_chi2=float("nan"),
+        after_band=[0.0, 0.0],
+        consistent=False,
+    )
     return classify(row)
 
 
@@ -156,14 +224,20 @@ def figures(rows: list[dict]) -> dict:
     effect = [r for r in rows if r["verdict"] == "effect"]
     strong = [r for r in lib if _signal(r) >= DETECTABLE_CHI2]
     return {
-        "detectable": len(strong), "detectable_named_right": sum(r["named_right"] for r in strong),
+        "detectable": len(strong),
+        "detectable_named_right": sum(r["named_right"] for r in strong),
         "detectable_named_right_share": sum(r["named_right"] for r in strong) / max(len(strong), 1),
-        "cases": len(rows), "library": len(lib), "named_right": sum(r["named_right"] for r in lib),
+        "cases": len(rows),
+        "library": len(lib),
+        "named_right": sum(r["named_right"] for r in lib),
         "named_right_share": sum(r["named_right"] for r in lib) / max(len(lib), 1),
-        "nulls": len(null), "null_false_positives": sum(r["verdict"] != "none" for r in null),
+        "nulls": len(null),
+        "null_false_positives": sum(r["verdict"] != "none" for r in null),
         "null_fp_share": sum(r["verdict"] != "none" for r in null) / max(len(null), 1),
-        "out_of_library": len(ool), "ool_plain_effect": sum(r["verdict"] == "effect" for r in ool),
-        "main_checked": len(mains), "main_ok": sum(r["main_ok"] for r in mains),
+        "out_of_library": len(ool),
+        "ool_plain_effect": sum(r["verdict"] == "effect" for r in ool),
+        "main_checked": len(mains),
+        "main_ok": sum(r["main_ok"] for r in mains),
         "main_ok_share": sum(r["main_ok"] for r in mains) / max(len(mains), 1),
         "effect_verdicts": len(effect),
         "effect_chi2_in_band": sum(r["after_band"][0] <= r["after_reduced_chi2"] <= r["after_band"][1] for r in effect),
@@ -184,19 +258,25 @@ def markdown(rows: list[dict], fig: dict) -> str:
         counts = [sum(r["outcome"] == c for r in mine) for c in lib_cols]
         cells = " | ".join(str(c) if c else "·" for c in counts)
         out.append(f"| {cls} / {fam} | {len(mine)} | {cells} |")
-    out += ["", f"- library truths named right (type and target; partial counts): **{fig['named_right']}/{fig['library']}** "
-            f"({100 * fig['named_right_share']:.1f} %)",
-            f"- of them with a signal χ² ≥ {DETECTABLE_CHI2:.0f} (detectable): **{fig['detectable_named_right']}/{fig['detectable']}** "
-            f"({100 * fig['detectable_named_right_share']:.1f} %)",
-            f"- false positives on nulls: **{fig['null_false_positives']}/{fig['nulls']}** ({100 * fig['null_fp_share']:.1f} %)",
-            f"- out-of-library truths with a plain `effect` verdict: **{fig['ool_plain_effect']}/{fig['out_of_library']}**",
-            f"- main quantity within max(10 %, 3σ): **{fig['main_ok']}/{fig['main_checked']}** ({100 * fig['main_ok_share']:.1f} %)",
-            f"- χ²ᵣ after the fix inside the noise band, `effect` verdicts: **{fig['effect_chi2_in_band']}/{fig['effect_verdicts']}**",
-            f"- time per case (`run_gap`): median {fig['median_elapsed_s']:.1f} s, max {fig['max_elapsed_s']:.1f} s", ""]
+    out += [
+        "",
+        f"- library truths named right (type and target; partial counts): **{fig['named_right']}/{fig['library']}** "
+        f"({100 * fig['named_right_share']:.1f} %)",
+        f"- of them with a signal χ² ≥ {DETECTABLE_CHI2:.0f} (detectable): **{fig['detectable_named_right']}/{fig['detectable']}** "
+        f"({100 * fig['detectable_named_right_share']:.1f} %)",
+        f"- false positives on nulls: **{fig['null_false_positives']}/{fig['nulls']}** ({100 * fig['null_fp_share']:.1f} %)",
+        f"- out-of-library truths with a plain `effect` verdict: **{fig['ool_plain_effect']}/{fig['out_of_library']}**",
+        f"- main quantity within max(10 %, 3σ): **{fig['main_ok']}/{fig['main_checked']}** ({100 * fig['main_ok_share']:.1f} %)",
+        f"- χ²ᵣ after the fix inside the noise band, `effect` verdicts: **{fig['effect_chi2_in_band']}/{fig['effect_verdicts']}**",
+        f"- time per case (`run_gap`): median {fig['median_elapsed_s']:.1f} s, max {fig['max_elapsed_s']:.1f} s",
+        "",
+    ]
     lib = [r for r in rows if r["class"] == "library"]
-    for label, keep in (("unknown phase reference", lambda r: r["phase_reference"] == "unknown"),
-                        ("sensor points by coordinates", lambda r: r["coordinate_points"]),
-                        ("two effects", lambda r: len(r["expected"]) > 1)):
+    for label, keep in (
+        ("unknown phase reference", lambda r: r["phase_reference"] == "unknown"),
+        ("sensor points by coordinates", lambda r: r["coordinate_points"]),
+        ("two effects", lambda r: len(r["expected"]) > 1),
+    ):
         mine = [r for r in lib if keep(r)]
         out.append(f"- {label}: {sum(r['named_right'] for r in mine)}/{len(mine)} named right")
     effect = [r["after_reduced_chi2"] for r in rows if r["verdict"] == "effect"]
@@ -207,12 +287,23 @@ def markdown(rows: list[dict], fig: dict) -> str:
     for name in sorted({r["main"]["name"] for r in rows if r["main_ok"] is not None}):
         mine = [r for r in rows if r["main_ok"] is not None and r["main"]["name"] == name]
         err = [abs(r["main_fitted"] - _comparable_truth(r)) / abs(_comparable_truth(r)) for r in mine]
-        out.append(f"| {name} | {len(mine)} | {sum(r['main_ok'] for r in mine)} | {100 * float(np.median(err)):.1f} % |")
-    misses = [r for r in rows if (r["class"] == "library" and not r["named_right"]) or
-              (r["class"] != "library" and r["verdict"] not in ("none", "unexplained"))]
+        out.append(
+            f"| {name} | {len(mine)} | {sum(r['main_ok'] for r in mine)} | {100 * float(np.median(err)):.1f} % |"
+        )
+    misses = [
+        r
+        for r in rows
+        if (r["class"] == "library" and not r["named_right"])
+        or (r["class"] != "library" and r["verdict"] not in ("none", "unexplained"))
+    ]
     if misses:
-        out += ["", "Cases not named right (library), and nulls or out-of-library truths given a name:", "",
-                "| case | family | signal χ² | verdict | first named | expected |", "|---|---|---:|---|---|---|"]
+        out += [
+            "",
+            "Cases not named right (library), and nulls or out-of-library truths given a name:",
+            "",
+            "| case | family | signal χ² | verdict | first named | expected |",
+            "|---|---|---:|---|---|---|",
+        ]
         for r in misses:
             first = r["named"][0]["label"] if r["named"] else "–"
             exp = ", ".join(f"{e['type']} {e.get('target') or ''}".strip() for e in r["expected"]) or "–"
@@ -246,7 +337,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, help="write the rows (JSON)")
     ap.add_argument("--markdown", type=Path, help="write the report (Markdown)")
     ap.add_argument("--from-json", type=Path, help="do not run: report the rows of an earlier --out file")
-    ap.add_argument("--write-docs", action="store_true", help="replace the clean-room section of docs/gap-validation.md")
+    ap.add_argument(
+        "--write-docs", action="store_true", help="replace the clean-room section of docs/gap-validation.md"
+    )
     args = ap.parse_args(argv)
     if args.from_json:
         rows = json.loads(args.from_json.read_text())["rows"]

@@ -19,6 +19,7 @@ is χ²-distributed with rank(NᵀΣN) degrees of freedom when the true shape is
 above ``DEFORMATION_ALPHA`` means the data do not show a deformation: the fit could as well be
 a resonator on the rigid chassis, and the workflow's verdict is ``unexplained``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -76,7 +77,12 @@ def deformation_test(spec: SystemSpec, names: list[str], values: np.ndarray, cov
                 rows[i, a] = names.index(key)
                 shape[i, a] = values[rows[i, a]]
     positions = np.array([where[n] for n in loc], dtype=float).reshape(-1, 3)
-    out = {"rigid_share": rigid_fraction(positions, shape), "statistic": float("nan"), "dof": 0, "p_value": float("nan")}
+    out = {
+        "rigid_share": rigid_fraction(positions, shape),
+        "statistic": float("nan"),
+        "dof": 0,
+        "p_value": float("nan"),
+    }
     if len(loc) < 3 or cov is None:
         return out
     # fixed (unfitted) components are exactly known: zero variance
@@ -91,7 +97,7 @@ def deformation_test(spec: SystemSpec, names: list[str], values: np.ndarray, cov
     sigma[:, free] = 0.0
     allowed = np.concatenate([rigid_motion_basis(positions), np.eye(3 * len(loc))[:, free]], axis=1)
     q, _ = np.linalg.qr(allowed, mode="complete")
-    complement = q[:, np.linalg.matrix_rank(allowed):]
+    complement = q[:, np.linalg.matrix_rank(allowed) :]
     part = complement.T @ shape.ravel()
     s = complement.T @ sigma @ complement
     dof = int(np.linalg.matrix_rank(s, tol=1e-12 * max(np.abs(s).max(), 1e-300)))

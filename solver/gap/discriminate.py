@@ -15,6 +15,7 @@ The noise of an unmeasured channel is taken as the measurement's typical relativ
 ``s_cw = |m_a − m_b| / σ_c``; a channel's score is ``sqrt(Σ_w s_cw²)`` over the measured sweep
 (the same test, one more sensor) and, separately, over the extended sweep.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,13 +38,17 @@ def candidate_channels(spec: SystemSpec) -> list[tuple[str, ChannelSpec]]:
     for m in spec.mounts:
         for body in ("powertrain", "chassis"):
             for d in "xyz":
-                out.append((f"{m.name} {body} side, {d}", ChannelSpec("acceleration", body=body, location=m.name, direction=d)))
+                out.append(
+                    (f"{m.name} {body} side, {d}", ChannelSpec("acceleration", body=body, location=m.name, direction=d))
+                )
         axes = ("axial",) if isinstance(m, RodMount) else ("u", "v", "w")
         for a in axes:
             out.append((f"{m.name} force, {a}", ChannelSpec("mount_force", mount=m.name, axis=a)))
     for p in spec.points:
         for d in "xyz":
-            out.append((f"{p.name} ({p.body}), {d}", ChannelSpec("acceleration", body=p.body, location=p.name, direction=d)))
+            out.append(
+                (f"{p.name} ({p.body}), {d}", ChannelSpec("acceleration", body=p.body, location=p.name, direction=d))
+            )
     return out
 
 
@@ -95,7 +100,13 @@ def discriminating_measurements(target: Target, spec_a: SystemSpec, spec_b: Syst
         rows = []
         for c in np.argsort(-score)[:top]:
             s = specs[c]
-            rows.append({"channel": chans[c][0], "measured": (s.quantity, s.body, s.location, s.direction, s.mount, s.axis) in measured,
-                         "separation_sigma": float(score[c]), "rpm_range": _speed_range(grid, sep[c])})
+            rows.append(
+                {
+                    "channel": chans[c][0],
+                    "measured": (s.quantity, s.body, s.location, s.direction, s.mount, s.axis) in measured,
+                    "separation_sigma": float(score[c]),
+                    "rpm_range": _speed_range(grid, sep[c]),
+                }
+            )
         out[key] = rows
     return out

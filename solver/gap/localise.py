@@ -20,6 +20,7 @@ system's effects). The 1-σ relative uncertainty of |k| is ``sqrt((σ_F/|F|)² +
 by linear propagation; the summary is the inverse-variance weighted mean of the ratio
 |k_meas|/|k_model| and of the loss-angle difference.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -62,14 +63,25 @@ def gap_table(target: Target, model: np.ndarray) -> dict:
     bl = bands(target.measurement.frequency_hz)
     rows = []
     for c, name in enumerate(target.names):
-        row = {"channel": name, "chi2_per_dof": float(chi[c].sum() / dof[c].sum()),
-               "db_error": float(np.sqrt(np.mean(db[c] ** 2))), "bands": {}}
+        row = {
+            "channel": name,
+            "chi2_per_dof": float(chi[c].sum() / dof[c].sum()),
+            "db_error": float(np.sqrt(np.mean(db[c] ** 2))),
+            "bands": {},
+        }
         for label, mask in bl:
-            row["bands"][label] = {"chi2_per_dof": float(chi[c, mask].sum() / dof[c, mask].sum()),
-                                   "db_error": float(np.sqrt(np.mean(db[c, mask] ** 2)))}
+            row["bands"][label] = {
+                "chi2_per_dof": float(chi[c, mask].sum() / dof[c, mask].sum()),
+                "db_error": float(np.sqrt(np.mean(db[c, mask] ** 2))),
+            }
         rows.append(row)
-    totals = {label: {"chi2_per_dof": float(chi[:, mask].sum() / dof[:, mask].sum()),
-                      "db_error": float(np.sqrt(np.mean(db[:, mask] ** 2)))} for label, mask in bl}
+    totals = {
+        label: {
+            "chi2_per_dof": float(chi[:, mask].sum() / dof[:, mask].sum()),
+            "db_error": float(np.sqrt(np.mean(db[:, mask] ** 2))),
+        }
+        for label, mask in bl
+    }
     return {"channels": rows, "bands": totals, "band_labels": [b[0] for b in bl]}
 
 
@@ -88,9 +100,16 @@ def localise(target: Target, model: np.ndarray, n_parameters: int = 0) -> dict:
     re, im = target.residual_parts(model[None])
     z_runs, z_ch = runs_z(re[0], im[0], target.mag)
     p_smooth, smooth_chi2, smooth_p = smooth_structure(re[0], im[0], target.mag, meas.frequency_hz)
-    channels = [{"channel": n, **_group_stats(chi, dof, np.arange(len(target.names)) == c), "runs_z": float(z_ch[c]),
-                 "smooth_chi2": float(smooth_chi2[c]), "smooth_p": float(smooth_p[c])}
-                for c, n in enumerate(target.names)]
+    channels = [
+        {
+            "channel": n,
+            **_group_stats(chi, dof, np.arange(len(target.names)) == c),
+            "runs_z": float(z_ch[c]),
+            "smooth_chi2": float(smooth_chi2[c]),
+            "smooth_p": float(smooth_p[c]),
+        }
+        for c, n in enumerate(target.names)
+    ]
     groups = np.array([c.group for c in meas.channels])
     sides = {g: _group_stats(chi, dof, groups == g) for g in ("powertrain", "chassis", "mount") if (groups == g).any()}
     owners = np.array([c.mount or "" for c in meas.channels])
@@ -102,13 +121,24 @@ def localise(target: Target, model: np.ndarray, n_parameters: int = 0) -> dict:
     rank = lambda d: sorted(d, key=lambda k: -d[k]["excess"])
     worst = sorted(channels, key=lambda r: -r["excess"])
     return {
-        "chi2": chi2, "nu": int(nu), "reduced_chi2": chi2 / max(nu, 1), "runs_z": z_runs,
-        "smooth_p": p_smooth, "structured_channels": [n for c, n in enumerate(target.names) if smooth_p[c] * len(target.names) < SMOOTH_ALPHA],
-        "channels": channels, "sides": sides, "mounts": mounts, "bands": band_stats,
-        "where": {"channels": [r["channel"] for r in worst[:5] if r["excess"] > 0],
-                  "bands": [b for b in rank(band_stats) if band_stats[b]["excess"] > 0],
-                  "side": rank(sides)[0] if sides else None,
-                  "mount": rank(mounts)[0] if mounts else None},
+        "chi2": chi2,
+        "nu": int(nu),
+        "reduced_chi2": chi2 / max(nu, 1),
+        "runs_z": z_runs,
+        "smooth_p": p_smooth,
+        "structured_channels": [
+            n for c, n in enumerate(target.names) if smooth_p[c] * len(target.names) < SMOOTH_ALPHA
+        ],
+        "channels": channels,
+        "sides": sides,
+        "mounts": mounts,
+        "bands": band_stats,
+        "where": {
+            "channels": [r["channel"] for r in worst[:5] if r["excess"] > 0],
+            "bands": [b for b in rank(band_stats) if band_stats[b]["excess"] > 0],
+            "side": rank(sides)[0] if sides else None,
+            "mount": rank(mounts)[0] if mounts else None,
+        },
     }
 
 
@@ -152,14 +182,22 @@ def in_situ_stiffness(target: Target, spec) -> list[dict]:
         dloss = np.degrees(np.angle(k) - np.angle(km))
         w = np.where(defined, 1.0 / np.maximum(rel, 1e-6) ** 2, 0.0)
         total = float(np.sum(w))
-        out.append({
-            "mount": s.mount, "axis": s.axis, "channel": ch.name,
-            "rpm": meas.rpm.tolist(), "k_measured_re": k.real.tolist(), "k_measured_im": k.imag.tolist(),
-            "k_model_re": km.real.tolist(), "k_model_im": km.imag.tolist(), "relative_std": rel.tolist(),
-            "magnitude_ratio": float(np.sum(w * np.nan_to_num(ratio)) / total) if total else None,
-            "magnitude_ratio_std": float(1 / np.sqrt(total)) if total else None,
-            "loss_angle_difference_deg": float(np.sum(w * np.nan_to_num(dloss)) / total) if total else None,
-            "loss_angle_difference_std_deg": float(np.degrees(1 / np.sqrt(total))) if total else None,
-            "reliable": bool(total and np.median(rel) < 0.3),
-        })
+        out.append(
+            {
+                "mount": s.mount,
+                "axis": s.axis,
+                "channel": ch.name,
+                "rpm": meas.rpm.tolist(),
+                "k_measured_re": k.real.tolist(),
+                "k_measured_im": k.imag.tolist(),
+                "k_model_re": km.real.tolist(),
+                "k_model_im": km.imag.tolist(),
+                "relative_std": rel.tolist(),
+                "magnitude_ratio": float(np.sum(w * np.nan_to_num(ratio)) / total) if total else None,
+                "magnitude_ratio_std": float(1 / np.sqrt(total)) if total else None,
+                "loss_angle_difference_deg": float(np.sum(w * np.nan_to_num(dloss)) / total) if total else None,
+                "loss_angle_difference_std_deg": float(np.degrees(1 / np.sqrt(total))) if total else None,
+                "reliable": bool(total and np.median(rel) < 0.3),
+            }
+        )
     return out

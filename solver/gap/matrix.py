@@ -20,6 +20,7 @@ sweeps and channel sets (their ``truth.json`` gives the expected verdicts).
 ``--calibrate`` runs 100 separate null seeds (1000–1099) and prints the quantiles of the
 largest first-step ΔBIC, from which ``naming.DBIC_THRESHOLD`` is set.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,39 +41,93 @@ NOISES = (0.01, 0.03)
 LIBRARY = {
     "frequency_stiffening": [
         {"type": "frequency_stiffening", "mount": "RHM", "exponent": 0.05},
-        {"type": "frequency_stiffening", "mount": "RHM", "exponent": 0.15}],
+        {"type": "frequency_stiffening", "mount": "RHM", "exponent": 0.15},
+    ],
     "mount_stiffness_scale": [
         {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.12},
-        {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.35}],
+        {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.35},
+    ],
     "damping": [
         {"type": "damping", "mount": "LTR", "loss_angle_delta_deg": 3.0},
-        {"type": "damping", "mount": "LTR", "loss_angle_delta_deg": 8.0}],
+        {"type": "damping", "mount": "LTR", "loss_angle_delta_deg": 8.0},
+    ],
     "hydraulic_mount": [
-        {"type": "hydraulic_mount", "mount": "LHM", "axis": "w", "fluid_mass": 4.0, "track_damping": 150.0, "chamber_stiffness": 1.3e5},
-        {"type": "hydraulic_mount", "mount": "LHM", "axis": "w", "fluid_mass": 12.0, "track_damping": 300.0, "chamber_stiffness": 4.0e5}],
+        {
+            "type": "hydraulic_mount",
+            "mount": "LHM",
+            "axis": "w",
+            "fluid_mass": 4.0,
+            "track_damping": 150.0,
+            "chamber_stiffness": 1.3e5,
+        },
+        {
+            "type": "hydraulic_mount",
+            "mount": "LHM",
+            "axis": "w",
+            "fluid_mass": 12.0,
+            "track_damping": 300.0,
+            "chamber_stiffness": 4.0e5,
+        },
+    ],
     "bracket_compliance": [
         {"type": "bracket_compliance", "mount": "RHM", "stiffness": 2.0e6},
-        {"type": "bracket_compliance", "mount": "RHM", "stiffness": 6.0e5}],
+        {"type": "bracket_compliance", "mount": "RHM", "stiffness": 6.0e5},
+    ],
     "body_mode": [  # free-free beam modes (solver/gap/beam.py): two modes each, the library fits one
         {"type": "flexible_body", "shape": "bending", "frequency_hz": 29.0, "damping_ratio": 0.03, "mass": 1.0e5},
-        {"type": "flexible_body", "shape": "torsion", "frequency_hz": 34.0, "damping_ratio": 0.025, "roll_inertia": 1.0e4}],
+        {
+            "type": "flexible_body",
+            "shape": "torsion",
+            "frequency_hz": 34.0,
+            "damping_ratio": 0.025,
+            "roll_inertia": 1.0e4,
+        },
+    ],
     "powertrain_inertia": [
         {"type": "powertrain_inertia", "inertia_scale": 1.08},
-        {"type": "powertrain_inertia", "inertia_scale": 1.25}],
-    "excitation": [
-        {"type": "excitation", "gas_torque_scale": 1.1},
-        {"type": "excitation", "gas_torque_scale": 1.35}],
+        {"type": "powertrain_inertia", "inertia_scale": 1.25},
+    ],
+    "excitation": [{"type": "excitation", "gas_torque_scale": 1.1}, {"type": "excitation", "gas_torque_scale": 1.35}],
     "extra_path": [
         {"type": "extra_path", "name": "EXH", "position": [-0.35, 0.3, 0.35], "k": [2.0e4, 5.0e3, 5.0e3]},
-        {"type": "extra_path", "name": "EXH", "position": [-0.35, 0.3, 0.35], "k": [6.0e4, 1.0e4, 1.0e4]}],
+        {"type": "extra_path", "name": "EXH", "position": [-0.35, 0.3, 0.35], "k": [6.0e4, 1.0e4, 1.0e4]},
+    ],
 }
 OUT_OF_LIBRARY = {
     "tuned_absorber": [
-        {"type": "tuned_absorber", "at": "LHSF", "direction": [0, 0, 1], "mass": 8.0, "frequency_hz": 30.0, "damping_ratio": 0.04},
-        {"type": "tuned_absorber", "at": "LHSF", "direction": [0, 0, 1], "mass": 25.0, "frequency_hz": 30.0, "damping_ratio": 0.04}],
+        {
+            "type": "tuned_absorber",
+            "at": "LHSF",
+            "direction": [0, 0, 1],
+            "mass": 8.0,
+            "frequency_hz": 30.0,
+            "damping_ratio": 0.04,
+        },
+        {
+            "type": "tuned_absorber",
+            "at": "LHSF",
+            "direction": [0, 0, 1],
+            "mass": 25.0,
+            "frequency_hz": 30.0,
+            "damping_ratio": 0.04,
+        },
+    ],
     "force_component": [
-        {"type": "force_component", "position": [0.3, -0.2, 0.5], "direction": [0.3, 1.0, 0.2], "amplitude": 20.0, "phase_deg": 40.0},
-        {"type": "force_component", "position": [0.3, -0.2, 0.5], "direction": [0.3, 1.0, 0.2], "amplitude": 60.0, "phase_deg": 40.0}],
+        {
+            "type": "force_component",
+            "position": [0.3, -0.2, 0.5],
+            "direction": [0.3, 1.0, 0.2],
+            "amplitude": 20.0,
+            "phase_deg": 40.0,
+        },
+        {
+            "type": "force_component",
+            "position": [0.3, -0.2, 0.5],
+            "direction": [0.3, 1.0, 0.2],
+            "amplitude": 60.0,
+            "phase_deg": 40.0,
+        },
+    ],
 }
 CONFUSABLE = [  # a stiff bracket against a stiffness scale, forces measured as magnitudes
     {"type": "bracket_compliance", "mount": "LHM", "stiffness": 4.0e6},
@@ -89,18 +144,75 @@ UNSEEN = [
     {"effect": {"type": "frequency_stiffening", "mount": "LHM", "exponent": 0.1}, "noise": 0.02},
     {"effect": {"type": "damping", "mount": "RHM", "model": "viscous", "reference_hz": 15.0}, "noise": 0.02},
     {"effect": {"type": "damping", "mount": "LHM", "loss_angle_delta_deg": -2.5}, "noise": 0.01},
-    {"effect": {"type": "hydraulic_mount", "mount": "RHM", "axis": "w", "fluid_mass": 10.0, "track_damping": 400.0, "chamber_stiffness": 1.9e5}, "noise": 0.02},
+    {
+        "effect": {
+            "type": "hydraulic_mount",
+            "mount": "RHM",
+            "axis": "w",
+            "fluid_mass": 10.0,
+            "track_damping": 400.0,
+            "chamber_stiffness": 1.9e5,
+        },
+        "noise": 0.02,
+    },
     {"effect": {"type": "bracket_compliance", "mount": "LTR", "stiffness": 5.0e5}, "noise": 0.02},
-    {"effect": {"type": "flexible_body", "shape": "bending", "frequency_hz": 37.0, "damping_ratio": 0.02, "mass": 6000.0,
-                "modes": 3}, "noise": 0.02},
+    {
+        "effect": {
+            "type": "flexible_body",
+            "shape": "bending",
+            "frequency_hz": 37.0,
+            "damping_ratio": 0.02,
+            "mass": 6000.0,
+            "modes": 3,
+        },
+        "noise": 0.02,
+    },
     {"effect": {"type": "powertrain_inertia", "mass_scale": 0.92, "cg_offset": [0.02, 0.0, 0.0]}, "noise": 0.02},
     {"effect": {"type": "excitation", "gas_phase_delta_deg": 20.0}, "noise": 0.02},
     {"effect": {"type": "excitation", "extra_force_ratio": [0.0, 0.2, 0.0]}, "noise": 0.02},
-    {"effect": {"type": "extra_path", "name": "DS", "position": [0.3, -0.5, 0.3], "k": [1.0e4, 3.0e4, 0.0]}, "noise": 0.02},
-    {"effect": {"type": "hydraulic_mount", "mount": "LHM", "axis": "w", "fluid_mass": 6.0, "track_damping": 200.0, "chamber_stiffness": 2.5e5}, "noise": 0.02, "compact": True},
-    {"effect": {"type": "mount_stiffness_scale", "mount": "RRM", "axis": "all", "scale": 1.3}, "noise": 0.02, "system": "three-rubber"},
-    {"effect": {"type": "tuned_absorber", "at": "RHSF", "direction": [0, 1, 0], "mass": 15.0, "frequency_hz": 27.0, "damping_ratio": 0.05}, "noise": 0.02},
-    {"effect": {"type": "force_component", "position": [0.0, 0.3, 0.6], "direction": [1, 0, 0.5], "amplitude": 30.0, "exponent": 1.0, "phase_deg": -60.0}, "noise": 0.02},
+    {
+        "effect": {"type": "extra_path", "name": "DS", "position": [0.3, -0.5, 0.3], "k": [1.0e4, 3.0e4, 0.0]},
+        "noise": 0.02,
+    },
+    {
+        "effect": {
+            "type": "hydraulic_mount",
+            "mount": "LHM",
+            "axis": "w",
+            "fluid_mass": 6.0,
+            "track_damping": 200.0,
+            "chamber_stiffness": 2.5e5,
+        },
+        "noise": 0.02,
+        "compact": True,
+    },
+    {
+        "effect": {"type": "mount_stiffness_scale", "mount": "RRM", "axis": "all", "scale": 1.3},
+        "noise": 0.02,
+        "system": "three-rubber",
+    },
+    {
+        "effect": {
+            "type": "tuned_absorber",
+            "at": "RHSF",
+            "direction": [0, 1, 0],
+            "mass": 15.0,
+            "frequency_hz": 27.0,
+            "damping_ratio": 0.05,
+        },
+        "noise": 0.02,
+    },
+    {
+        "effect": {
+            "type": "force_component",
+            "position": [0.0, 0.3, 0.6],
+            "direction": [1, 0, 0.5],
+            "amplitude": 30.0,
+            "exponent": 1.0,
+            "phase_deg": -60.0,
+        },
+        "noise": 0.02,
+    },
 ] + [{"effect": None, "noise": 0.05, "seed": 500 + s} for s in range(10)]
 
 
@@ -110,8 +222,18 @@ def unseen_cases() -> list[dict]:
         eff = c["effect"]
         kind = "null" if eff is None else ("out_of_library" if eff["type"] in OUT_OF_LIBRARY else "library")
         truth = "none" if eff is None else {"flexible_body": "body_mode"}.get(eff["type"], eff["type"])
-        out.append({"kind": kind, "truth": truth, "magnitude": "unseen", "noise": c["noise"], "effect": eff,
-                    "seed": c.get("seed", 400 + i), "compact": c.get("compact", False), "system": c.get("system")})
+        out.append(
+            {
+                "kind": kind,
+                "truth": truth,
+                "magnitude": "unseen",
+                "noise": c["noise"],
+                "effect": eff,
+                "seed": c.get("seed", 400 + i),
+                "compact": c.get("compact", False),
+                "system": c.get("system"),
+            }
+        )
     return out
 
 
@@ -122,14 +244,21 @@ def external_cases(folder: Path = EXTERNAL) -> list[dict]:
     for name, entry in json.loads((folder / "truth.json").read_text())["files"].items():
         exp = entry["expected"]
         kind = {"none": "null", "unexplained": "out_of_library"}.get(exp["verdict"], "library")
-        case = {"kind": kind, "truth": exp.get("type", "none" if kind == "null" else "external out-of-library"),
-                "magnitude": "external", "noise": entry["noise_rel"], "file": str(folder / name), "effect": None,
-                "truth_mount": exp.get("mount")}
+        case = {
+            "kind": kind,
+            "truth": exp.get("type", "none" if kind == "null" else "external out-of-library"),
+            "magnitude": "external",
+            "noise": entry["noise_rel"],
+            "file": str(folder / name),
+            "effect": None,
+            "truth_mount": exp.get("mount"),
+        }
         main = exp.get("main")
         if main and exp.get("comparable") and main["value"] is not None:
             value = main["value"]
-            case["main_key"], case["main_value"] = (_largest_component(main["name"], value) if isinstance(value, list)
-                                                    else (main["name"], float(value)))
+            case["main_key"], case["main_value"] = (
+                _largest_component(main["name"], value) if isinstance(value, list) else (main["name"], float(value))
+            )
         out.append(case)
     return out
 
@@ -155,8 +284,14 @@ def truth_main(effect: dict) -> tuple[str, float]:
         return "resonance_hz", float(np.sqrt(k / effect["fluid_mass"]) / (2 * np.pi))
     if t == "flexible_body":
         return "frequency_hz", effect["frequency_hz"]
-    key = {"frequency_stiffening": "exponent", "mount_stiffness_scale": "scale", "damping": "loss_angle_delta_deg",
-           "bracket_compliance": "stiffness", "powertrain_inertia": "inertia_scale", "excitation": "gas_torque_scale"}.get(t)
+    key = {
+        "frequency_stiffening": "exponent",
+        "mount_stiffness_scale": "scale",
+        "damping": "loss_angle_delta_deg",
+        "bracket_compliance": "stiffness",
+        "powertrain_inertia": "inertia_scale",
+        "excitation": "gas_torque_scale",
+    }.get(t)
     if key:
         return key, float(effect[key])
     if t == "extra_path":
@@ -169,19 +304,43 @@ def cases(null_seeds=range(60)) -> list[dict]:
     for name, mags in LIBRARY.items():
         for mi, eff in enumerate(mags):
             for ni, noise in enumerate(NOISES):
-                out.append({"kind": "library", "truth": name, "magnitude": ("small", "large")[mi], "noise": noise,
-                            "effect": eff, "seed": 100 + 10 * mi + ni})
+                out.append(
+                    {
+                        "kind": "library",
+                        "truth": name,
+                        "magnitude": ("small", "large")[mi],
+                        "noise": noise,
+                        "effect": eff,
+                        "seed": 100 + 10 * mi + ni,
+                    }
+                )
     for s in null_seeds:
         out.append({"kind": "null", "truth": "none", "noise": NOISES[s % 2], "effect": None, "seed": s})
     for name, mags in OUT_OF_LIBRARY.items():
         for mi, eff in enumerate(mags):
             for ni, noise in enumerate(NOISES):
-                out.append({"kind": "out_of_library", "truth": name, "magnitude": ("small", "large")[mi], "noise": noise,
-                            "effect": eff, "seed": 200 + 10 * mi + ni})
+                out.append(
+                    {
+                        "kind": "out_of_library",
+                        "truth": name,
+                        "magnitude": ("small", "large")[mi],
+                        "noise": noise,
+                        "effect": eff,
+                        "seed": 200 + 10 * mi + ni,
+                    }
+                )
     for ci, eff in enumerate(CONFUSABLE):
         for ni, noise in enumerate(NOISES):
-            out.append({"kind": "confusable", "truth": "body_mode" if eff["type"] == "flexible_body" else eff["type"],
-                        "noise": noise, "effect": eff, "seed": 300 + 10 * ci + ni, "magnitude_only_forces": True})
+            out.append(
+                {
+                    "kind": "confusable",
+                    "truth": "body_mode" if eff["type"] == "flexible_body" else eff["type"],
+                    "noise": noise,
+                    "effect": eff,
+                    "seed": 300 + 10 * ci + ni,
+                    "magnitude_only_forces": True,
+                }
+            )
     return out
 
 
@@ -196,9 +355,16 @@ def _measurement(case: dict):
         return load_measurement_file(case["file"])
     system = json.loads((THREE_RUBBER if case.get("system") == "three-rubber" else SYSTEM).read_text())
     channels = default_channels(parse_system(system), compact=case.get("compact", False))
-    mag = tuple(c["name"] for c in channels if c["quantity"] == "mount_force") if case.get("magnitude_only_forces") else ()
-    return parse_measurement(synthesize(system, case["effect"], noise=case["noise"], seed=case["seed"],
-                                        channels=channels, magnitude_only=mag))
+    mag = (
+        tuple(c["name"] for c in channels if c["quantity"] == "mount_force")
+        if case.get("magnitude_only_forces")
+        else ()
+    )
+    return parse_measurement(
+        synthesize(
+            system, case["effect"], noise=case["noise"], seed=case["seed"], channels=channels, magnitude_only=mag
+        )
+    )
 
 
 def run_case(case: dict, threshold: float | None = None) -> dict:
@@ -217,25 +383,44 @@ def run_case(case: dict, threshold: float | None = None) -> dict:
         truth_mount = (eff or {}).get("mount")
     named = rep["effect"]
     row = {k: v for k, v in case.items() if k != "effect"}
-    row.update(truth_type=truth_type, truth_mount=truth_mount, verdict=rep["verdict"],
-               named=named["type"] if named else None, named_label=named["label"] if named else None,
-               named_mount=named["mount"] if named else None,
-               n_effects=len(rep["effects"]), elapsed_s=elapsed,
-               before_reduced_chi2=rep["before"]["reduced_chi2"], after_reduced_chi2=rep["after"]["reduced_chi2"],
-               after_band=rep["after"]["consistent_band"], step1_dbic=rep["steps"][0]["best"]["dbic"] if rep["steps"] else None,
-               ambiguous_with=[a["label"] for a in rep["ambiguous_with"]],
-               deformation=next((e["deformation"] for e in rep["effects"] if "deformation" in e), None),
-               n_channels=rep["n_channels"], n_rpm=rep["n_rpm"])
+    row.update(
+        truth_type=truth_type,
+        truth_mount=truth_mount,
+        verdict=rep["verdict"],
+        named=named["type"] if named else None,
+        named_label=named["label"] if named else None,
+        named_mount=named["mount"] if named else None,
+        n_effects=len(rep["effects"]),
+        elapsed_s=elapsed,
+        before_reduced_chi2=rep["before"]["reduced_chi2"],
+        after_reduced_chi2=rep["after"]["reduced_chi2"],
+        after_band=rep["after"]["consistent_band"],
+        step1_dbic=rep["steps"][0]["best"]["dbic"] if rep["steps"] else None,
+        ambiguous_with=[a["label"] for a in rep["ambiguous_with"]],
+        deformation=next((e["deformation"] for e in rep["effects"] if "deformation" in e), None),
+        n_channels=rep["n_channels"],
+        n_rpm=rep["n_rpm"],
+    )
     if "main_key" in case and named:
         key, value = case["main_key"], case["main_value"]
         fitted, std = _fitted(named, key)
-        row.update(main=key, main_true=value, main_fitted=fitted, main_std=std,
-                   main_error=(abs(fitted - value) / abs(value)) if fitted is not None else None)
+        row.update(
+            main=key,
+            main_true=value,
+            main_fitted=fitted,
+            main_std=std,
+            main_error=(abs(fitted - value) / abs(value)) if fitted is not None else None,
+        )
     elif eff and named:
         key, value = truth_main(eff)
         fitted, std = _fitted(named, key)
-        row.update(main=key, main_true=value, main_fitted=fitted, main_std=std,
-                   main_error=(abs(fitted - value) / abs(value)) if fitted is not None else None)
+        row.update(
+            main=key,
+            main_true=value,
+            main_fitted=fitted,
+            main_std=std,
+            main_error=(abs(fitted - value) / abs(value)) if fitted is not None else None,
+        )
     return row
 
 
@@ -250,7 +435,9 @@ def _fitted(named: dict, key: str) -> tuple[float | None, float | None]:
 def main_recovered(row) -> bool:
     """Within max(10 %, 3σ) of the truth: a 10 % target where the data allow it, and the
     fit's own 3σ where its information (the Fisher bound) does not reach 10 %."""
-    return abs(row["main_fitted"] - row["main_true"]) <= max(0.10 * abs(row["main_true"]), 3 * (row.get("main_std") or 0.0))
+    return abs(row["main_fitted"] - row["main_true"]) <= max(
+        0.10 * abs(row["main_true"]), 3 * (row.get("main_std") or 0.0)
+    )
 
 
 def _run_all(case_list, workers, threshold=None):
@@ -263,7 +450,11 @@ def _run_all(case_list, workers, threshold=None):
 
 def correct(row) -> bool:
     ok_type = row["named"] == row["truth_type"]
-    return row["verdict"] in ("effect", "partial") and ok_type and (row["truth_mount"] is None or row["named_mount"] == row["truth_mount"])
+    return (
+        row["verdict"] in ("effect", "partial")
+        and ok_type
+        and (row["truth_mount"] is None or row["named_mount"] == row["truth_mount"])
+    )
 
 
 def figures(rows: list[dict]) -> dict:
@@ -276,18 +467,27 @@ def figures(rows: list[dict]) -> dict:
     after = [r for r in named_ok if r["verdict"] == "effect"]
     in_band = [r for r in after if r["after_band"][0] <= r["after_reduced_chi2"] <= r["after_band"][1]]
     return {
-        "library_cases": len(lib), "library_correct": len(named_ok),
+        "library_cases": len(lib),
+        "library_correct": len(named_ok),
         "library_correct_share": len(named_ok) / max(len(lib), 1),
-        "null_cases": len(null), "null_false_positives": sum(r["verdict"] != "none" for r in null),
+        "null_cases": len(null),
+        "null_false_positives": sum(r["verdict"] != "none" for r in null),
         "null_fp_share": sum(r["verdict"] != "none" for r in null) / max(len(null), 1),
-        "ool_cases": len(ool), "ool_misnamed": sum(r["verdict"] in ("effect", "ambiguous") for r in ool),
+        "ool_cases": len(ool),
+        "ool_misnamed": sum(r["verdict"] in ("effect", "ambiguous") for r in ool),
         "ool_unexplained": sum(r["verdict"] == "unexplained" for r in ool),
         "confusable_cases": len(conf),
-        "confusable_ok": sum(correct(r) or (r["verdict"] == "ambiguous" and any(r["truth_type"] in a for a in r["ambiguous_with"])) for r in conf),
+        "confusable_ok": sum(
+            correct(r) or (r["verdict"] == "ambiguous" and any(r["truth_type"] in a for a in r["ambiguous_with"]))
+            for r in conf
+        ),
         "main_within_10pct": sum(r["main_error"] <= 0.10 for r in params),
-        "main_recovered": sum(main_recovered(r) for r in params), "main_checked": len(params),
-        "after_chi2_in_band": len(in_band), "after_checked": len(after),
-        "max_elapsed_s": max(r["elapsed_s"] for r in rows), "mean_elapsed_s": float(np.mean([r["elapsed_s"] for r in rows])),
+        "main_recovered": sum(main_recovered(r) for r in params),
+        "main_checked": len(params),
+        "after_chi2_in_band": len(in_band),
+        "after_checked": len(after),
+        "max_elapsed_s": max(r["elapsed_s"] for r in rows),
+        "mean_elapsed_s": float(np.mean([r["elapsed_s"] for r in rows])),
     }
 
 
@@ -300,7 +500,12 @@ def confusion(rows: list[dict]) -> tuple[list[str], list[str], dict]:
         if r["kind"] == "confusable":
             continue
         col = r["named"] if r["verdict"] in ("effect", "partial") else r["verdict"]
-        if r["verdict"] in ("effect", "partial") and r["truth_mount"] and r["named_mount"] != r["truth_mount"] and col == r["truth_type"]:
+        if (
+            r["verdict"] in ("effect", "partial")
+            and r["truth_mount"]
+            and r["named_mount"] != r["truth_mount"]
+            and col == r["truth_type"]
+        ):
             col = r["named"]  # counted below as wrong mount
         m[r["truth"] if r["kind"] != "library" else r["truth"]][col] += 1
     return truths, cols, m
@@ -309,30 +514,50 @@ def confusion(rows: list[dict]) -> tuple[list[str], list[str], dict]:
 def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
     truths, cols, m = confusion(rows)
     short = {c: c.replace("_", " ") for c in cols}
-    lines = ["| truth \\ verdict | " + " | ".join(short[c] for c in cols) + " |",
-             "|---|" + "---|" * len(cols)]
+    lines = ["| truth \\ verdict | " + " | ".join(short[c] for c in cols) + " |", "|---|" + "---|" * len(cols)]
     for t in truths:
         lines.append(f"| {t.replace('_', ' ')} | " + " | ".join(str(m[t][c]) if m[t][c] else "·" for c in cols) + " |")
-    wrong_mount = [r for r in rows if r["kind"] == "library" and r["verdict"] == "effect" and r["named"] == r["truth_type"]
-                   and r["truth_mount"] and r["named_mount"] != r["truth_mount"]]
+    wrong_mount = [
+        r
+        for r in rows
+        if r["kind"] == "library"
+        and r["verdict"] == "effect"
+        and r["named"] == r["truth_type"]
+        and r["truth_mount"]
+        and r["named_mount"] != r["truth_mount"]
+    ]
     f = fig
     noises = sorted({r["noise"] for r in rows})
     nch = sorted({r["n_channels"] for r in rows})
     nrpm = sorted({r.get("n_rpm", 61) for r in rows})
-    lines += ["", f"ΔBIC threshold {threshold:g}; noise levels {', '.join(f'{100 * n:g}%' for n in noises)}; "
-              f"{' or '.join(str(n) for n in nch)} channels × {' or '.join(str(n) for n in nrpm)} rpm; {len(rows)} measurements.", "",
-              "| target | measured | met |", "|---|---|---|",
-              f"| named-effect cases correct (type and mount) ≥ 90 % | {f['library_correct']}/{f['library_cases']} = {f['library_correct_share']:.0%} | {'yes' if f['library_correct_share'] >= 0.9 else '**no**'} |",
-              f"| null false positives ≤ 5 % | {f['null_false_positives']}/{f['null_cases']} = {f['null_fp_share']:.1%} | {'yes' if f['null_fp_share'] <= 0.05 else '**no**'} |",
-              f"| out-of-library misnamed 0 | {f['ool_misnamed']}/{f['ool_cases']} (unexplained {f['ool_unexplained']}) | {'yes' if f['ool_misnamed'] == 0 else '**no**'} |",
-              f"| confusable pair correct or ambiguous | {f['confusable_ok']}/{f['confusable_cases']} | {'yes' if f['confusable_ok'] == f['confusable_cases'] else '**no**'} |",
-              f"| main parameter within max(10 %, 3σ) (correctly named cases) | {f['main_recovered']}/{f['main_checked']} | {'yes' if f['main_recovered'] >= 0.9 * f['main_checked'] else '**no**'} |",
-              f"| reduced χ² after the fix within 1 ± 3·√(2/ν) | {f['after_chi2_in_band']}/{f['after_checked']} | {'yes' if f['after_chi2_in_band'] == f['after_checked'] else '**no**'} |",
-              f"| time per measurement < 60 s | max {f['max_elapsed_s']:.1f} s, mean {f['mean_elapsed_s']:.1f} s (1 thread each) | {'yes' if f['max_elapsed_s'] < 60 else '**no**'} |"]
+    lines += [
+        "",
+        f"ΔBIC threshold {threshold:g}; noise levels {', '.join(f'{100 * n:g}%' for n in noises)}; "
+        f"{' or '.join(str(n) for n in nch)} channels × {' or '.join(str(n) for n in nrpm)} rpm; {len(rows)} measurements.",
+        "",
+        "| target | measured | met |",
+        "|---|---|---|",
+        f"| named-effect cases correct (type and mount) ≥ 90 % | {f['library_correct']}/{f['library_cases']} = {f['library_correct_share']:.0%} | {'yes' if f['library_correct_share'] >= 0.9 else '**no**'} |",
+        f"| null false positives ≤ 5 % | {f['null_false_positives']}/{f['null_cases']} = {f['null_fp_share']:.1%} | {'yes' if f['null_fp_share'] <= 0.05 else '**no**'} |",
+        f"| out-of-library misnamed 0 | {f['ool_misnamed']}/{f['ool_cases']} (unexplained {f['ool_unexplained']}) | {'yes' if f['ool_misnamed'] == 0 else '**no**'} |",
+        f"| confusable pair correct or ambiguous | {f['confusable_ok']}/{f['confusable_cases']} | {'yes' if f['confusable_ok'] == f['confusable_cases'] else '**no**'} |",
+        f"| main parameter within max(10 %, 3σ) (correctly named cases) | {f['main_recovered']}/{f['main_checked']} | {'yes' if f['main_recovered'] >= 0.9 * f['main_checked'] else '**no**'} |",
+        f"| reduced χ² after the fix within 1 ± 3·√(2/ν) | {f['after_chi2_in_band']}/{f['after_checked']} | {'yes' if f['after_chi2_in_band'] == f['after_checked'] else '**no**'} |",
+        f"| time per measurement < 60 s | max {f['max_elapsed_s']:.1f} s, mean {f['mean_elapsed_s']:.1f} s (1 thread each) | {'yes' if f['max_elapsed_s'] < 60 else '**no**'} |",
+    ]
     if wrong_mount:
-        lines += ["", "Right type, wrong mount: " + ", ".join(f"{r['truth']} {r['magnitude']} {r['noise']:.0%} → {r['named_label']}" for r in wrong_mount)]
-    lines += ["", "Per case (library, out-of-library and confusable):", "",
-              "| truth | magnitude | noise | verdict | named (partial fit if unexplained) | main true → fitted | χ²ᵣ before → after |", "|---|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "Right type, wrong mount: "
+            + ", ".join(f"{r['truth']} {r['magnitude']} {r['noise']:.0%} → {r['named_label']}" for r in wrong_mount),
+        ]
+    lines += [
+        "",
+        "Per case (library, out-of-library and confusable):",
+        "",
+        "| truth | magnitude | noise | verdict | named (partial fit if unexplained) | main true → fitted | χ²ᵣ before → after |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         if r["kind"] == "null":
             continue
@@ -341,14 +566,22 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
         if r["verdict"] == "ambiguous":
             named = " / ".join(r["ambiguous_with"])
         truth = f"{r['truth']} ({Path(r['file']).stem})" if "file" in r else r["truth"]
-        lines.append(f"| {truth} | {r.get('magnitude', '')} | {r['noise']:.0%} | {r['verdict']} | {named} | {main} | "
-                     f"{r['before_reduced_chi2']:.3g} → {r['after_reduced_chi2']:.3g} |")
+        lines.append(
+            f"| {truth} | {r.get('magnitude', '')} | {r['noise']:.0%} | {r['verdict']} | {named} | {main} | "
+            f"{r['before_reduced_chi2']:.3g} → {r['after_reduced_chi2']:.3g} |"
+        )
     return "\n".join(lines)
 
 
 def calibrate(workers: int) -> dict:
-    rows = _run_all([{"kind": "null", "truth": "none", "noise": NOISES[s % 2], "effect": None, "seed": s}
-                     for s in range(1000, 1100)], workers, threshold=float("inf"))
+    rows = _run_all(
+        [
+            {"kind": "null", "truth": "none", "noise": NOISES[s % 2], "effect": None, "seed": s}
+            for s in range(1000, 1100)
+        ],
+        workers,
+        threshold=float("inf"),
+    )
     stat = np.array([r["step1_dbic"] for r in rows])
     q = {f"q{int(p)}": float(np.percentile(stat, p)) for p in (50, 90, 95, 98, 99, 100)}
     return {"n": len(stat), "quantiles": q, "stat": stat.tolist()}
@@ -361,7 +594,9 @@ def main(argv=None) -> int:
     ap.add_argument("--write-docs", action="store_true", help="replace the generated section of docs/gap-validation.md")
     ap.add_argument("--calibrate", action="store_true", help="null calibration of the ΔBIC threshold only")
     ap.add_argument("--unseen", action="store_true", help="run the unseen set instead (its own docs section)")
-    ap.add_argument("--external", action="store_true", help="run the external files (tests/data/gap/external; own docs section)")
+    ap.add_argument(
+        "--external", action="store_true", help="run the external files (tests/data/gap/external; own docs section)"
+    )
     ap.add_argument("--from-json", help="do not run: take the rows of an earlier --json output")
     args = ap.parse_args(argv)
     if args.calibrate:
@@ -371,6 +606,7 @@ def main(argv=None) -> int:
             Path(args.json).write_text(json.dumps(out, indent=1))
         return 0
     from .naming import DBIC_THRESHOLD
+
     t0 = time.time()
     if args.from_json:
         earlier = json.loads(Path(args.from_json).read_text())
@@ -391,7 +627,13 @@ def main(argv=None) -> int:
         section = "unseen" if args.unseen else "external" if args.external else "matrix"
         a, b = f"<!-- {section}:begin -->", f"<!-- {section}:end -->"
         i, j = body.index(a) + len(a), body.index(b)
-        doc.write_text(body[:i] + "\n" + text + f"\n\nWall time of the matrix: {fig['wall_s']:.0f} s with {args.workers} workers.\n" + body[j:])
+        doc.write_text(
+            body[:i]
+            + "\n"
+            + text
+            + f"\n\nWall time of the matrix: {fig['wall_s']:.0f} s with {args.workers} workers.\n"
+            + body[j:]
+        )
     return 0
 
 

@@ -12,6 +12,7 @@ name (the mount's elastic centre on that body).
 :func:`parse_measurement` returns a :class:`Measurement` or raises
 :class:`MeasurementFileError` with one ``"path: reason"`` line per problem.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -42,7 +43,7 @@ class MeasurementFileError(ValueError):
     """A measurement file that is malformed or inconsistent; ``errors``: "path: reason"."""
 
     def __init__(self, errors: list[str]):
-        self.errors = list(errors)[:MAX_ERRORS + 1]
+        self.errors = list(errors)[: MAX_ERRORS + 1]
         super().__init__("invalid measurement file:\n" + "\n".join("  " + e for e in self.errors))
 
 
@@ -99,9 +100,9 @@ class Sweep(_Model):
     """``order`` (2: the modelled order) and the engine speeds ``rpm[]`` (rev/min, > 0)."""
 
     order: Literal[2] = Field(description="The engine order of the phasors: 2.")
-    rpm: Annotated[list[Annotated[Num, Field(gt=0, le=20000)]], BeforeValidator(_number_list),
-                   Field(min_length=2)] = Field(
-        description="Engine speeds, rev/min (> 0, strictly increasing, 2-2000 values).")
+    rpm: Annotated[list[Annotated[Num, Field(gt=0, le=20000)]], BeforeValidator(_number_list), Field(min_length=2)] = (
+        Field(description="Engine speeds, rev/min (> 0, strictly increasing, 2-2000 values).")
+    )
 
 
 class ChannelData(_Model):
@@ -109,15 +110,26 @@ class ChannelData(_Model):
 
     name: Name = Field(description="The channel's name, unique in the file.")
     quantity: Literal["acceleration", "mount_force"] = Field(description="acceleration (m/s²) or mount_force (N).")
-    body: Literal["powertrain", "chassis"] | None = Field(None, description="acceleration: the body the sensor sits on, powertrain or chassis.")
-    point: PointRef | None = Field(None, description="acceleration: a system point, a mount name (its elastic centre on that body), or coordinates [x, y, z] in m.")
+    body: Literal["powertrain", "chassis"] | None = Field(
+        None, description="acceleration: the body the sensor sits on, powertrain or chassis."
+    )
+    point: PointRef | None = Field(
+        None,
+        description="acceleration: a system point, a mount name (its elastic centre on that body), or coordinates [x, y, z] in m.",
+    )
     direction: Literal["x", "y", "z"] | None = Field(None, description="acceleration: the global axis, x, y or z.")
     mount: Name | None = Field(None, description="mount_force: the mount.")
-    axis: Literal["u", "v", "w", "axial"] | None = Field(None, description="mount_force: the local axis, u, v, w (rubber) or axial (rod).")
+    axis: Literal["u", "v", "w", "axial"] | None = Field(
+        None, description="mount_force: the local axis, u, v, w (rubber) or axial (rod)."
+    )
     re: Numbers | None = Field(None, description="Real parts of the order phasors, one per rpm (with im).")
     im: Numbers | None = Field(None, description="Imaginary parts of the order phasors, one per rpm (with re).")
-    magnitude: Numbers | None = Field(None, description="Magnitudes only, one per rpm (>= 0), when the phase was not measured.")
-    noise_std: Annotated[float | list[Num], BeforeValidator(_noise)] = Field(description="Standard deviation of each of the real and imaginary parts (> 0): a number, or one per rpm.")
+    magnitude: Numbers | None = Field(
+        None, description="Magnitudes only, one per rpm (>= 0), when the phase was not measured."
+    )
+    noise_std: Annotated[float | list[Num], BeforeValidator(_noise)] = Field(
+        description="Standard deviation of each of the real and imaginary parts (> 0): a number, or one per rpm."
+    )
     unit: str | None = Field(None, description="Informative unit, not checked.")
 
 
@@ -137,10 +149,17 @@ class MeasurementFile(_Model):
     format: Literal["mountopt.measurement/1"] = Field(description="The format and its version: mountopt.measurement/1.")
     name: Name | None = Field(None, description="The measurement's name (default: the system's).")
     notes: str | None = Field(None, description="Free text.")
-    system: SystemReference = Field(description="The tested system: a mountopt.system/1 object, or a file name (beside the file, then examples/).")
+    system: SystemReference = Field(
+        description="The tested system: a mountopt.system/1 object, or a file name (beside the file, then examples/)."
+    )
     sweep: Sweep = Field(description="The engine-speed sweep.")
-    phase_reference: Literal["excitation", "unknown"] = Field("excitation", description="excitation (phases against the model's excitation, force phase 0) or unknown (one common phase is fitted).")
-    channels: Annotated[list[ChannelData], BeforeValidator(_channels)] = Field(description="The measured channels (1-512).")
+    phase_reference: Literal["excitation", "unknown"] = Field(
+        "excitation",
+        description="excitation (phases against the model's excitation, force phase 0) or unknown (one common phase is fitted).",
+    )
+    channels: Annotated[list[ChannelData], BeforeValidator(_channels)] = Field(
+        description="The measured channels (1-512)."
+    )
 
 
 @dataclass
@@ -184,24 +203,38 @@ MIN_NOISE_STD = 1e-12
 
 def _plausible(at: str, ch, values: np.ndarray, sigma: np.ndarray, errors: list[str]) -> bool:  # noqa: ANN001
     """Append an error (and return False) for values or noise outside the physical ranges."""
-    field = "magnitude" if ch.magnitude is not None else ("re" if np.abs(values.real).max() >= np.abs(values.imag).max() else "im")
+    field = (
+        "magnitude"
+        if ch.magnitude is not None
+        else ("re" if np.abs(values.real).max() >= np.abs(values.imag).max() else "im")
+    )
     peak = float(np.abs(values).max())
     if peak > MAX_VALUE:
-        errors.append(f"{at}.{field}: values up to {peak:.3g} are not a measured phasor (at most {MAX_VALUE:g} m/s² or N)")
+        errors.append(
+            f"{at}.{field}: values up to {peak:.3g} are not a measured phasor (at most {MAX_VALUE:g} m/s² or N)"
+        )
     elif peak == 0:  # a noisy sensor never reads exactly 0 everywhere
-        errors.append(f"{at}.{field}: every value is 0, which no sensor with noise measures (a dead or "
-                      "unconnected channel?): leave the channel out")
+        errors.append(
+            f"{at}.{field}: every value is 0, which no sensor with noise measures (a dead or "
+            "unconnected channel?): leave the channel out"
+        )
     elif sigma.min() < MIN_NOISE_STD or sigma.max() > MAX_VALUE:
         bad = sigma.min() if sigma.min() < MIN_NOISE_STD else sigma.max()
-        errors.append(f"{at}.noise_std: {bad:.3g} is outside the physical range "
-                      f"[{MIN_NOISE_STD:g}, {MAX_VALUE:g}] (m/s² or N)")
+        errors.append(
+            f"{at}.noise_std: {bad:.3g} is outside the physical range [{MIN_NOISE_STD:g}, {MAX_VALUE:g}] (m/s² or N)"
+        )
     else:
         return True
     return False
 
 
-def parse_measurement(data: object, *, base_dir: str | Path | None = None,
-                      allow_paths: bool = True, examples_dir: str | Path | None = None) -> Measurement:
+def parse_measurement(
+    data: object,
+    *,
+    base_dir: str | Path | None = None,
+    allow_paths: bool = True,
+    examples_dir: str | Path | None = None,
+) -> Measurement:
     """Validate a decoded measurement file.
 
     ``base_dir``: where a system given by file name is looked for first (then examples/).
@@ -220,8 +253,12 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
     # the system
     if isinstance(mf.system, str):
         try:
-            spec, path = resolve_system_name(mf.system, base_dir=None if base_dir is None else Path(base_dir),
-                                             allow_paths=allow_paths, examples_dir=Path(examples_dir or EXAMPLES_DIR))
+            spec, path = resolve_system_name(
+                mf.system,
+                base_dir=None if base_dir is None else Path(base_dir),
+                allow_paths=allow_paths,
+                examples_dir=Path(examples_dir or EXAMPLES_DIR),
+            )
         except SystemFileError as exc:
             raise MeasurementFileError(exc.errors) from None
         source = str(path)
@@ -229,7 +266,9 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
         try:
             spec = parse_system(mf.system)
         except SystemFileError as exc:
-            raise MeasurementFileError([f"system.{e}" if not e.startswith("(") else f"system: {e}" for e in exc.errors]) from None
+            raise MeasurementFileError(
+                [f"system.{e}" if not e.startswith("(") else f"system: {e}" for e in exc.errors]
+            ) from None
         source = "inline"
     phys = physical_errors(spec)
     if phys:
@@ -265,8 +304,10 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
                 elif point in mounts:
                     owner = point
                 else:
-                    errors.append(f"{at}.point: no point or mount {_show(point)} "
-                                  f"(points: {', '.join(points) or 'none'}; mounts: {', '.join(mounts)})")
+                    errors.append(
+                        f"{at}.point: no point or mount {_show(point)} "
+                        f"(points: {', '.join(points) or 'none'}; mounts: {', '.join(mounts)})"
+                    )
             group = ch.body or "chassis"
             spec_c = ChannelSpec("acceleration", body=ch.body, location=point, direction=ch.direction)
         else:
@@ -322,10 +363,13 @@ def parse_measurement(data: object, *, base_dir: str | Path | None = None,
             group = "mount"
         channels.append(Channel(ch.name, spec_c, values, sigma, ch.magnitude is not None, group, owner))
     if errors:
-        raise MeasurementFileError(errors[:MAX_ERRORS] + ([f"(top level): {len(errors) - MAX_ERRORS} more errors not shown"]
-                                                          if len(errors) > MAX_ERRORS else []))
-    return Measurement(mf.name or spec.name, spec, source, rpm, channels, raw=data,
-                       phase_unknown=mf.phase_reference == "unknown")
+        raise MeasurementFileError(
+            errors[:MAX_ERRORS]
+            + ([f"(top level): {len(errors) - MAX_ERRORS} more errors not shown"] if len(errors) > MAX_ERRORS else [])
+        )
+    return Measurement(
+        mf.name or spec.name, spec, source, rpm, channels, raw=data, phase_unknown=mf.phase_reference == "unknown"
+    )
 
 
 SENSOR_PREFIX = "sensor"
@@ -350,7 +394,9 @@ def _sensor_points(spec: SystemSpec, channels: list[ChannelData]) -> tuple[Syste
         key = (ch.body, tuple(float(x) for x in ch.point))
         if key not in where:
             if len(spec.points) + len(added) >= MAX_POINTS:
-                errors.append(f"channels[{i}].point: too many locations (at most {MAX_POINTS} points with the system's)")
+                errors.append(
+                    f"channels[{i}].point: too many locations (at most {MAX_POINTS} points with the system's)"
+                )
                 continue
             n = len(added) + 1
             while f"{SENSOR_PREFIX}{n}" in names:

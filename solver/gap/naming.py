@@ -23,6 +23,7 @@ docs/model-gap.md and solver/gap/matrix.py). Parameter uncertainties are the squ
 the diagonal of ``(JᵀJ)⁻¹ · max(1, χ²_red)`` at the optimum (internal coordinates: log for
 log-scaled parameters, so relative there).
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -85,12 +86,21 @@ class FitResult:
 
     def summary(self) -> dict:
         name, v, s = self.candidate.main_value(self.theta, self.cov)
-        return {"type": self.candidate.type, "label": self.label, "mount": self.candidate.mount,
-                "mounts": self.candidate.mounts, "target": self.candidate.target,
-                "axis": self.candidate.axis, "variant": self.candidate.variant,
-                "dbic": self.dbic, "chi2": self.chi2, "n_parameters": self.candidate.p,
-                "main": {"name": name, "value": v, "std": s},
-                "parameters": self.parameters(), "effect": self.effect}
+        return {
+            "type": self.candidate.type,
+            "label": self.label,
+            "mount": self.candidate.mount,
+            "mounts": self.candidate.mounts,
+            "target": self.candidate.target,
+            "axis": self.candidate.axis,
+            "variant": self.candidate.variant,
+            "dbic": self.dbic,
+            "chi2": self.chi2,
+            "n_parameters": self.candidate.p,
+            "main": {"name": name, "value": v, "std": s},
+            "parameters": self.parameters(),
+            "effect": self.effect,
+        }
 
 
 class FitProblem:
@@ -101,8 +111,13 @@ class FitProblem:
     internal values, used as the templates' fixed fields (default: each first start).
     """
 
-    def __init__(self, target: Target, base: SystemSpec, cands: Candidate | list[Candidate],
-                 thetas: list[np.ndarray] | None = None):
+    def __init__(
+        self,
+        target: Target,
+        base: SystemSpec,
+        cands: Candidate | list[Candidate],
+        thetas: list[np.ndarray] | None = None,
+    ):
         self.cands = [cands] if isinstance(cands, Candidate) else list(cands)
         self.target = target
         k = len(base.effects)
@@ -111,8 +126,11 @@ class FitProblem:
         data["effects"] = list(data["effects"]) + [c.effect_with(c.physical(t)) for c, t in zip(self.cands, thetas)]
         self.spec = parse_system(data)
         self.layout = ParameterLayout.from_spec(self.spec)
-        self.params = [(q, [self.layout.index(f"effects[{k + i}].{key}") for key in q.keys])
-                       for i, c in enumerate(self.cands) for q in c.params]
+        self.params = [
+            (q, [self.layout.index(f"effects[{k + i}].{key}") for key in q.keys])
+            for i, c in enumerate(self.cands)
+            for q in c.params
+        ]
         bounds = [c.bounds_internal() for c in self.cands]
         self.lo, self.hi = (np.concatenate([b[j] for b in bounds]) for j in (0, 1))
         self.calls = 0
@@ -204,8 +222,18 @@ class FitProblem:
             return j[0]
 
         x0 = np.clip(theta, self.lo + 1e-12 * (self.hi - self.lo), self.hi - 1e-12 * (self.hi - self.lo))
-        res = least_squares(fun, x0, jac=jac, bounds=(self.lo, self.hi), method="trf", x_scale="jac",
-                            max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10)
+        res = least_squares(
+            fun,
+            x0,
+            jac=jac,
+            bounds=(self.lo, self.hi),
+            method="trf",
+            x_scale="jac",
+            max_nfev=max_nfev,
+            ftol=1e-10,
+            xtol=1e-10,
+            gtol=1e-10,
+        )
         r, j = self.value_and_jacobian(res.x[None])
         jtj = j[0].T @ j[0]
         # Equilibrate first: parameters in N/m next to log parameters differ by ~1e14 in
@@ -223,8 +251,15 @@ class FitProblem:
         return res.x, float(r[0] @ r[0]), cov, int(res.nfev)
 
 
-def search(target: Target, base: SystemSpec, chi2_base: float, *, exclude_groups: set[str] = frozenset(),
-           refine_top: int = REFINE_TOP, detail: Callable[[str], None] | None = None) -> list[FitResult]:
+def search(
+    target: Target,
+    base: SystemSpec,
+    chi2_base: float,
+    *,
+    exclude_groups: set[str] = frozenset(),
+    refine_top: int = REFINE_TOP,
+    detail: Callable[[str], None] | None = None,
+) -> list[FitResult]:
     """Fit every candidate on top of ``base``; results sorted by ΔBIC, best first.
     ``detail`` hears of each candidate as it is screened and refined (for progress bars)."""
     tell = detail or (lambda message: None)

@@ -12,6 +12,7 @@ mean to first order in σ²/|m|²) and standard deviation σ; the residual is
 ``(|y| − sqrt(|m|² + σ²))/σ`` (1 degree of freedom per rpm). Below that SNR the residual is
 biased low in spread (down to 0.66 σ at zero signal), which errs on the side of "no gap".
 """
+
 from __future__ import annotations
 
 from contextlib import contextmanager
@@ -145,8 +146,9 @@ def _runs_one(x: np.ndarray) -> float:
 SMOOTH_ALPHA = 1e-4
 
 
-def smooth_structure(re: np.ndarray, im: np.ndarray, mag: np.ndarray, freq_hz: np.ndarray,
-                     degree: int = 2) -> tuple[float, np.ndarray, np.ndarray]:
+def smooth_structure(
+    re: np.ndarray, im: np.ndarray, mag: np.ndarray, freq_hz: np.ndarray, degree: int = 2
+) -> tuple[float, np.ndarray, np.ndarray]:
     """Per-channel test for smooth structure left in the residuals.
 
     For each channel, fit a polynomial of ``degree`` in frequency to the normalised residual

@@ -23,6 +23,7 @@ The responses of the richer models come from the library's matrices plus the ext
 solved here with numpy (``solve_augmented``); without extra terms this reproduces
 ``models.channels.simulate_channels`` to round-off (tests/test_gap_synth.py).
 """
+
 from __future__ import annotations
 
 import copy
@@ -59,8 +60,24 @@ def default_channels(spec, compact: bool = False) -> list[dict]:
     dirs = "z" if compact else "xyz"
     for m in spec.mounts:
         for d in dirs:
-            out.append({"name": f"{m.name}_pt_{d}", "quantity": "acceleration", "body": "powertrain", "point": m.name, "direction": d})
-            out.append({"name": f"{m.name}_body_{d}", "quantity": "acceleration", "body": "chassis", "point": m.name, "direction": d})
+            out.append(
+                {
+                    "name": f"{m.name}_pt_{d}",
+                    "quantity": "acceleration",
+                    "body": "powertrain",
+                    "point": m.name,
+                    "direction": d,
+                }
+            )
+            out.append(
+                {
+                    "name": f"{m.name}_body_{d}",
+                    "quantity": "acceleration",
+                    "body": "chassis",
+                    "point": m.name,
+                    "direction": d,
+                }
+            )
         axes = ["axial"] if isinstance(m, RodMount) else (["w"] if compact else ["u", "v", "w"])
         for a in axes:
             out.append({"name": f"F_{m.name}_{a}", "quantity": "mount_force", "mount": m.name, "axis": a})
@@ -68,7 +85,15 @@ def default_channels(spec, compact: bool = False) -> list[dict]:
         for p in spec.points:
             if p.body == "chassis":
                 for d in "xyz":
-                    out.append({"name": f"{p.name}_{d}", "quantity": "acceleration", "body": "chassis", "point": p.name, "direction": d})
+                    out.append(
+                        {
+                            "name": f"{p.name}_{d}",
+                            "quantity": "acceleration",
+                            "body": "chassis",
+                            "point": p.name,
+                            "direction": d,
+                        }
+                    )
     return out
 
 
@@ -86,8 +111,11 @@ def solve_augmented(batch, rpm, extra=()):
     mats = dynamic_matrices(batch, tangent)
     omega = ORDER * engine_speed_rad(np.asarray(rpm, dtype=float))
     n = mats.mass.shape[-1]
-    z = (mats.stiffness[0][None] + 1j * omega[:, None, None] * mats.damping[0][None]
-         - omega[:, None, None] ** 2 * mats.mass[0][None])
+    z = (
+        mats.stiffness[0][None]
+        + 1j * omega[:, None, None] * mats.damping[0][None]
+        - omega[:, None, None] ** 2 * mats.mass[0][None]
+    )
     gains = term_gains(batch, tangent, omega[None])[0]  # (W, T)
     b = mats.term_vectors[0]  # (T, n)
     z = z + np.einsum("wt,ti,tj->wij", gains, b, b)
@@ -164,14 +192,25 @@ def simulate_hidden(system: dict, effect: dict | None, channels: list[dict], rpm
 
         x, tangent = solve_augmented(batch, rpm, [force])
     else:
-        raise ValueError(f"effect.type: unknown hidden effect {kind!r} (library: {', '.join(EFFECT_TYPES)}; "
-                         f"also flexible_body, tuned_absorber, force_component)")
+        raise ValueError(
+            f"effect.type: unknown hidden effect {kind!r} (library: {', '.join(EFFECT_TYPES)}; "
+            f"also flexible_body, tuned_absorber, force_component)"
+        )
     return channels_from_response(batch, specs, rpm, x, tangent)[0]
 
 
-def synthesize(system: dict, effect: dict | None = None, *, noise: float = 0.02, seed: int = 0,
-               rpm=None, channels: list[dict] | None = None, compact: bool = False,
-               magnitude_only: tuple[str, ...] = (), name: str | None = None) -> dict:
+def synthesize(
+    system: dict,
+    effect: dict | None = None,
+    *,
+    noise: float = 0.02,
+    seed: int = 0,
+    rpm=None,
+    channels: list[dict] | None = None,
+    compact: bool = False,
+    magnitude_only: tuple[str, ...] = (),
+    name: str | None = None,
+) -> dict:
     """A ``mountopt.measurement/1`` object (see the module doc); ``noise`` relative (> 0)."""
     if not (noise > 0 and math.isfinite(noise)):
         raise ValueError("noise: must be a finite number > 0")
@@ -193,6 +232,11 @@ def synthesize(system: dict, effect: dict | None = None, *, noise: float = 0.02,
         entry["noise_std"] = sigma
         entry["unit"] = "m/s^2" if ch["quantity"] == "acceleration" else "N"
         out_channels.append(entry)
-    return {"format": "mountopt.measurement/1", "name": name or f"synthetic measurement of {spec.name}",
-            "notes": f"synthetic (mountopt synth-measurement), relative noise {noise:g}, seed {seed}",
-            "system": system, "sweep": {"order": 2, "rpm": [float(r) for r in rpm]}, "channels": out_channels}
+    return {
+        "format": "mountopt.measurement/1",
+        "name": name or f"synthetic measurement of {spec.name}",
+        "notes": f"synthetic (mountopt synth-measurement), relative noise {noise:g}, seed {seed}",
+        "system": system,
+        "sweep": {"order": 2, "rpm": [float(r) for r in rpm]},
+        "channels": out_channels,
+    }

@@ -24,6 +24,7 @@ Verdicts
 The greedy loop stops as soon as the reduced χ² is within ``1 ± 3·sqrt(2/ν)`` and the runs
 test passes.
 """
+
 from __future__ import annotations
 
 import time
@@ -62,8 +63,14 @@ def _with_effects(spec, effects: list[dict]):
     return parse_system(data)
 
 
-def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
-            margin: float = AMBIGUITY_MARGIN, progress=None, detail=None) -> dict:
+def run_gap(
+    measurement: Measurement,
+    *,
+    threshold: float = DBIC_THRESHOLD,
+    margin: float = AMBIGUITY_MARGIN,
+    progress=None,
+    detail=None,
+) -> dict:
     """Run the workflow; returns the report dict (``report["updated_system"]`` is the
     nominal system plus the named effects, as a system-file object). ``progress(message)``
     hears of each stage (a few calls), ``detail(message)`` of each candidate screened or
@@ -93,19 +100,34 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             significant = [r for r in results if r.refined and r.dbic > threshold]
             rivals = []
             for r in results:
-                if r.refined and r.dbic > threshold and r.candidate.group != best.candidate.group \
-                        and best.dbic - r.dbic < margin and r.candidate.group not in {x.candidate.group for x in rivals}:
+                if (
+                    r.refined
+                    and r.dbic > threshold
+                    and r.candidate.group != best.candidate.group
+                    and best.dbic - r.dbic < margin
+                    and r.candidate.group not in {x.candidate.group for x in rivals}
+                ):
                     rivals.append(r)
-            steps.append({"step": step + 1, "chi2_before": chi2, "best": best.summary(),
-                          "runner_ups": [r.summary() for r in results[1:6]],
-                          "rivals": [r.summary() for r in rivals],
-                          "candidates": [{"label": r.label, "dbic": r.dbic, "chi2": r.chi2, "refined": r.refined}
-                                         for r in results],
-                          "accepted": bool(significant) and best.dbic > threshold})
+            steps.append(
+                {
+                    "step": step + 1,
+                    "chi2_before": chi2,
+                    "best": best.summary(),
+                    "runner_ups": [r.summary() for r in results[1:6]],
+                    "rivals": [r.summary() for r in rivals],
+                    "candidates": [
+                        {"label": r.label, "dbic": r.dbic, "chi2": r.chi2, "refined": r.refined} for r in results
+                    ],
+                    "accepted": bool(significant) and best.dbic > threshold,
+                }
+            )
             if best.dbic <= threshold:
                 break
             added.append(best)
-            if best.candidate.type not in REPEATABLE or sum(r.candidate.group == best.candidate.group for r in added) >= 2:
+            if (
+                best.candidate.type not in REPEATABLE
+                or sum(r.candidate.group == best.candidate.group for r in added) >= 2
+            ):
                 # a later step explains what is left by another effect, not the same one again
                 groups.add(best.candidate.group)
             chi2 = best.chi2 if len(added) == 1 else refit_jointly(target, base, added)
@@ -123,23 +145,37 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
         # weaker body mode (one above the band, say) only closes the fit and keeps its test.
         first = report_effects[0] if report_effects else {}
         resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
-        removed = _removed_fraction(before, steps[0]["best"]["chi2"], target, steps[0]["best"]["n_parameters"]) if added else 0.0
+        removed = (
+            _removed_fraction(before, steps[0]["best"]["chi2"], target, steps[0]["best"]["n_parameters"])
+            if added
+            else 0.0
+        )
         rivals = steps[0]["rivals"] if added and steps[0]["rivals"] else []
         verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed)
         discriminate = None
         if verdict == "ambiguous":
             named = _with_effects(base, [steps[0]["best"]["effect"]])
-            discriminate = [{"rival": rv["label"], **discriminating_measurements(target, named, _with_effects(base, [rv["effect"]]))}
-                            for rv in rivals[:2]]
+            discriminate = [
+                {
+                    "rival": rv["label"],
+                    **discriminating_measurements(target, named, _with_effects(base, [rv["effect"]])),
+                }
+                for rv in rivals[:2]
+            ]
         insitu = in_situ_stiffness(target, base)
         for loc in (before, after):
             loc["where"]["mount_in_situ"] = _in_situ_suspect(insitu)
         lo, hi = reduced_chi2_bounds(after["nu"])
         report = {
             "format": "mountopt.gap-report/1",
-            "measurement": measurement.name, "system": base.name, "system_source": measurement.system_source,
-            "n_channels": len(target.names), "n_rpm": int(len(measurement.rpm)), "n_residuals": target.n,
-            "threshold_dbic": threshold, "ambiguity_margin": margin,
+            "measurement": measurement.name,
+            "system": base.name,
+            "system_source": measurement.system_source,
+            "n_channels": len(target.names),
+            "n_rpm": int(len(measurement.rpm)),
+            "n_residuals": target.n,
+            "threshold_dbic": threshold,
+            "ambiguity_margin": margin,
             "verdict": verdict,
             "effects": report_effects,
             "effect": report_effects[0] if added else None,
@@ -147,17 +183,47 @@ def run_gap(measurement: Measurement, *, threshold: float = DBIC_THRESHOLD,
             "first_effect_removed": removed,
             "ambiguous_with": ([steps[0]["best"]] + rivals) if verdict == "ambiguous" else [],
             "discriminating_measurements": discriminate,
-            "remaining": ({"where": after["where"], "reduced_chi2": after["reduced_chi2"], "runs_z": after["runs_z"],
-                           "structured_channels": after["structured_channels"]} if verdict == "partial" else None),
-            "unexplained": ({"reason": _unexplained_reason(bool(added), resonator, ok, removed),
-                             "where": after["where"], "reduced_chi2": after["reduced_chi2"], "runs_z": after["runs_z"],
-                             "structured_channels": after["structured_channels"], "partial_effects": report_effects} if verdict == "unexplained" else None),
+            "remaining": (
+                {
+                    "where": after["where"],
+                    "reduced_chi2": after["reduced_chi2"],
+                    "runs_z": after["runs_z"],
+                    "structured_channels": after["structured_channels"],
+                }
+                if verdict == "partial"
+                else None
+            ),
+            "unexplained": (
+                {
+                    "reason": _unexplained_reason(bool(added), resonator, ok, removed),
+                    "where": after["where"],
+                    "reduced_chi2": after["reduced_chi2"],
+                    "runs_z": after["runs_z"],
+                    "structured_channels": after["structured_channels"],
+                    "partial_effects": report_effects,
+                }
+                if verdict == "unexplained"
+                else None
+            ),
             "steps": steps,
-            "before": {"chi2": before["chi2"], "nu": before["nu"], "reduced_chi2": before["reduced_chi2"],
-                       "runs_z": before["runs_z"], "localisation": before, "table": gap_table(target, model0)},
-            "after": {"chi2": after["chi2"], "nu": after["nu"], "reduced_chi2": after["reduced_chi2"],
-                      "runs_z": after["runs_z"], "consistent_band": [lo, hi], "consistent": ok,
-                      "localisation": after, "table": gap_table(target, model1)},
+            "before": {
+                "chi2": before["chi2"],
+                "nu": before["nu"],
+                "reduced_chi2": before["reduced_chi2"],
+                "runs_z": before["runs_z"],
+                "localisation": before,
+                "table": gap_table(target, model0),
+            },
+            "after": {
+                "chi2": after["chi2"],
+                "nu": after["nu"],
+                "reduced_chi2": after["reduced_chi2"],
+                "runs_z": after["runs_z"],
+                "consistent_band": [lo, hi],
+                "consistent": ok,
+                "localisation": after,
+                "table": gap_table(target, model1),
+            },
             "in_situ_stiffness": insitu,
             "overlays": _overlays(target, model0, model1),
             "updated_system": spec.model_dump(mode="json"),
@@ -190,12 +256,16 @@ def _verdict(named: bool, ok: bool, resonator: bool, rivals: bool, removed: floa
 
 def _unexplained_reason(named: bool, resonator: bool, ok: bool, removed: float) -> str:
     if resonator:
-        return ("a body mode that does not deform the chassis (its shape is a rigid motion at the measured points): "
-                "a resonator on the body, outside the library")
+        return (
+            "a body mode that does not deform the chassis (its shape is a rigid motion at the measured points): "
+            "a resonator on the body, outside the library"
+        )
     if not named:
         return "no library effect improves on the model by the ΔBIC threshold, and the residuals are structured"
-    return (f"the best library effect removes {100 * removed:.0f} % of the excess χ² "
-            f"(a partial verdict needs {100 * PARTIAL_FRACTION:.0f} %)")
+    return (
+        f"the best library effect removes {100 * removed:.0f} % of the excess χ² "
+        f"(a partial verdict needs {100 * PARTIAL_FRACTION:.0f} %)"
+    )
 
 
 def _in_situ_suspect(insitu: list[dict]) -> str | None:
@@ -216,8 +286,16 @@ def _overlays(target: Target, model0: np.ndarray, model1: np.ndarray) -> list[di
     m0 = target.magnitude_model(model0[None])[0]
     m1 = target.magnitude_model(model1[None])[0]
     for c, name in enumerate(target.names):
-        out.append({"channel": name, "unit": "N" if target.specs[c].quantity == "mount_force" else "m/s^2",
-                    "rpm": target.rpm.tolist(), "measured": np.abs(target.data[c]).tolist(),
-                    "noise": target.sigma[c].tolist(), "before": m0[c].tolist(), "after": m1[c].tolist(),
-                    "magnitude_only": bool(target.mag[c])})
+        out.append(
+            {
+                "channel": name,
+                "unit": "N" if target.specs[c].quantity == "mount_force" else "m/s^2",
+                "rpm": target.rpm.tolist(),
+                "measured": np.abs(target.data[c]).tolist(),
+                "noise": target.sigma[c].tolist(),
+                "before": m0[c].tolist(),
+                "after": m1[c].tolist(),
+                "magnitude_only": bool(target.mag[c]),
+            }
+        )
     return out

@@ -1,4 +1,5 @@
 """Every router of the HTTP API, in one :data:`api_router` (included before the static mount at /)."""
+
 from __future__ import annotations
 
 from fastapi import APIRouter

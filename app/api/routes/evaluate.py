@@ -1,4 +1,5 @@
 """POST /api/evaluate: one system evaluated at once, in the request (a few milliseconds)."""
+
 from __future__ import annotations
 
 from typing import Any
@@ -41,7 +42,9 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
         if isinstance(system, str):
             doc = shipped_examples(settings.examples_path()).get(system)
             if doc is None or doc.get("format") != SYSTEM_FORMAT:
-                names = [n for n, d in shipped_examples(settings.examples_path()).items() if d.get("format") == SYSTEM_FORMAT]
+                names = [
+                    n for n, d in shipped_examples(settings.examples_path()).items() if d.get("format") == SYSTEM_FORMAT
+                ]
                 raise ApiError(422, [f"system: no shipped system example {system!r} (there are: {', '.join(names)})"])
             system = doc
     try:
@@ -53,11 +56,27 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
     return EvaluatePublic(name=spec.name, settings=ev_settings, evaluation=json_safe(evaluation_dict(batch, ev)))
 
 
-@router.post("/evaluate", response_model=EvaluatePublic, summary="Evaluate one system at once",
-                      responses={422: {"model": ErrorResponse}, 413: {"model": ErrorResponse}},
-                      openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {
-                          "oneOf": [{"$ref": "#/components/schemas/EvaluateRequest"},
-                                    {"type": "object", "description": "a bare mountopt.system/1 document"}]}}}}})
+@router.post(
+    "/evaluate",
+    response_model=EvaluatePublic,
+    summary="Evaluate one system at once",
+    responses={422: {"model": ErrorResponse}, 413: {"model": ErrorResponse}},
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/json": {
+                    "schema": {
+                        "oneOf": [
+                            {"$ref": "#/components/schemas/EvaluateRequest"},
+                            {"type": "object", "description": "a bare mountopt.system/1 document"},
+                        ]
+                    }
+                }
+            },
+        }
+    },
+)
 async def evaluate_system(request: Request, settings: SettingsDep, _principal: PrincipalDep) -> EvaluatePublic:
     data = await read_json(request, settings.max_body_bytes)
     return await run_in_threadpool(_evaluate, data, settings)

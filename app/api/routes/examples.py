@@ -1,4 +1,5 @@
 """/api/examples: the example files shipped in the examples folder (``MOUNTOPT_EXAMPLES_DIR``)."""
+
 from __future__ import annotations
 
 import json
@@ -32,18 +33,20 @@ def shipped_examples(directory: Path) -> dict[str, dict[str, Any]]:
 
 
 def _kind(fmt: Any) -> str:
-    return {"mountopt.system/1": "system", "mountopt.study/1": "study",
-            "mountopt.measurement/1": "measurement"}.get(fmt, "other")
+    return {"mountopt.system/1": "system", "mountopt.study/1": "study", "mountopt.measurement/1": "measurement"}.get(
+        fmt, "other"
+    )
 
 
 @router.get("", response_model=list[ExamplePublic], summary="The shipped example files")
 def list_examples(settings: SettingsDep) -> list[ExamplePublic]:
-    return [ExamplePublic(file=name, format=doc.get("format"), name=doc.get("name"), kind=_kind(doc.get("format")))
-            for name, doc in shipped_examples(settings.examples_path()).items()]
+    return [
+        ExamplePublic(file=name, format=doc.get("format"), name=doc.get("name"), kind=_kind(doc.get("format")))
+        for name, doc in shipped_examples(settings.examples_path()).items()
+    ]
 
 
-@router.get("/{file}", summary="One shipped example document",
-                     responses={404: {"description": "no such example"}})
+@router.get("/{file}", summary="One shipped example document", responses={404: {"description": "no such example"}})
 def get_example(file: str, settings: SettingsDep) -> dict[str, Any]:
     doc = shipped_examples(settings.examples_path()).get(file)
     if doc is None:

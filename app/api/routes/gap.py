@@ -19,6 +19,7 @@ workers, and a run whose worker is killed is requeued after the stale timeout an
 as a study does; the pending limit ``max_gap_runs_per_owner`` (queued or running) is per
 owner (429 past it). A system given by file name is looked up in examples/ only (no paths).
 """
+
 from __future__ import annotations
 
 import datetime as dt
@@ -121,41 +122,61 @@ def _validated(data: Any, folder: Path) -> tuple[dict[str, Any], str]:
 
 _ERROR = {"model": ErrorResponse}
 _MESSAGE = {"model": MessageResponse}
-START_RESPONSES = {**WRITE, 202: {"description": "the run is queued; poll Location"},
-                   413: {**_ERROR, "description": "request body too large"},
-                   422: {**_ERROR, "description": "invalid measurement, with field paths"},
-                   429: {**_ERROR, "description": "too many model-gap runs pending for this owner, or too many "
-                                                  "submissions (Retry-After)"}}
+START_RESPONSES = {
+    **WRITE,
+    202: {"description": "the run is queued; poll Location"},
+    413: {**_ERROR, "description": "request body too large"},
+    422: {**_ERROR, "description": "invalid measurement, with field paths"},
+    429: {
+        **_ERROR,
+        "description": "too many model-gap runs pending for this owner, or too many submissions (Retry-After)",
+    },
+}
 RUN_RESPONSES = {**AUTH, 404: {**_MESSAGE, "description": "no such run"}}
 
 
 def _json(schema: str, description: str) -> dict[str, Any]:
     # explicit JSON content: the HTML report's route would document its errors as text/html
-    return {"description": description,
-            "content": {"application/json": {"schema": {"$ref": f"#/components/schemas/{schema}"}}}}
+    return {
+        "description": description,
+        "content": {"application/json": {"schema": {"$ref": f"#/components/schemas/{schema}"}}},
+    }
 
 
-DONE_RESPONSES = {401: _json("MessageResponse", AUTH[401]["description"]),
-                  404: _json("MessageResponse", "no such run"),
-                  409: _json("ErrorResponse", "the run has not finished")}
+DONE_RESPONSES = {
+    401: _json("MessageResponse", AUTH[401]["description"]),
+    404: _json("MessageResponse", "no such run"),
+    409: _json("ErrorResponse", "the run has not finished"),
+}
 
 
-@router.get("/examples", summary="Example measurements for POST /api/gap {\"example\": name}")
+@router.get("/examples", summary='Example measurements for POST /api/gap {"example": name}')
 def list_examples(settings: SettingsDep) -> dict:
     return {"examples": example_names(settings.examples_path())}
 
 
-@router.post("", status_code=202, response_model=GapRunCreated, responses=START_RESPONSES,
-             summary="Queue a model-gap run on a measurement",
-             openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {"type": "object"}}}}})
-async def start_gap(request: Request, response: Response, storage: StorageDep, settings: SettingsDep,
-                    principal: WriterDep) -> GapRunCreated:
+@router.post(
+    "",
+    status_code=202,
+    response_model=GapRunCreated,
+    responses=START_RESPONSES,
+    summary="Queue a model-gap run on a measurement",
+    openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {"type": "object"}}}}},
+)
+async def start_gap(
+    request: Request, response: Response, storage: StorageDep, settings: SettingsDep, principal: WriterDep
+) -> GapRunCreated:
     request.app.state.submit_limiter.hit(principal.name)
     data = await read_json(request, settings.max_body_bytes)
     measurement, name = await run_in_threadpool(_validated, data, settings.examples_path())
     try:
-        run = await run_in_threadpool(GapRunStore(storage).create, measurement, name=name, owner=principal.name,
-                                      max_pending=settings.max_gap_runs_per_owner)
+        run = await run_in_threadpool(
+            GapRunStore(storage).create,
+            measurement,
+            name=name,
+            owner=principal.name,
+            max_pending=settings.max_gap_runs_per_owner,
+        )
     except QuotaExceeded as exc:
         raise ApiError(429, [f"(owner): {exc} (MOUNTOPT_MAX_GAP_RUNS_PER_OWNER); try again when one has finished"])
     url = f"/api/gap/{run.id}"
@@ -164,17 +185,29 @@ async def start_gap(request: Request, response: Response, storage: StorageDep, s
 
 
 @router.get("", response_model=GapRunPage, responses=AUTH, summary="List model-gap runs, newest first (paged)")
-def list_runs(storage: StorageDep, settings: SettingsDep, principal: PrincipalDep,
-              limit: Annotated[int, Query(ge=1, le=1000)] = 50,
-              offset: Annotated[int, Query(ge=0, le=10**9)] = 0) -> GapRunPage:
+def list_runs(
+    storage: StorageDep,
+    settings: SettingsDep,
+    principal: PrincipalDep,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> GapRunPage:
     limit = min(limit, settings.max_page_size)
     rows, total = GapRunStore(storage).page(owner=principal.owner, limit=limit, offset=offset)
-    return GapRunPage(items=[GapRunSummary.model_validate(r, from_attributes=True) for r in rows],
-                      total=total, limit=limit, offset=offset)
+    return GapRunPage(
+        items=[GapRunSummary.model_validate(r, from_attributes=True) for r in rows],
+        total=total,
+        limit=limit,
+        offset=offset,
+    )
 
 
-@router.get("/{run_id:gaprun}", response_model=GapRunPublic, responses=RUN_RESPONSES,
-            summary="Status of a model-gap run, and its report when done")
+@router.get(
+    "/{run_id:gaprun}",
+    response_model=GapRunPublic,
+    responses=RUN_RESPONSES,
+    summary="Status of a model-gap run, and its report when done",
+)
 def get_run(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> GapRunPublic:
     run = GapRunStore(storage).get(run_id, owner=principal.owner)
     public = GapRunPublic.model_validate(run, from_attributes=True)
@@ -189,23 +222,34 @@ def _finished(storage, run_id: str, owner: str | None):  # noqa: ANN001
     return run
 
 
-@router.get("/{run_id:gaprun}/report.html", response_class=HTMLResponse, responses=DONE_RESPONSES,
-            summary="The self-contained HTML report of a finished run")
+@router.get(
+    "/{run_id:gaprun}/report.html",
+    response_class=HTMLResponse,
+    responses=DONE_RESPONSES,
+    summary="The self-contained HTML report of a finished run",
+)
 def get_run_html(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> HTMLResponse:
     from solver.gap.report import render_html
 
     return HTMLResponse(render_html(_finished(storage, run_id, principal.owner).report))
 
 
-@router.get("/{run_id:gaprun}/system.json", responses=DONE_RESPONSES,
-            summary="The updated system of a finished run: the nominal one plus effects[]")
+@router.get(
+    "/{run_id:gaprun}/system.json",
+    responses=DONE_RESPONSES,
+    summary="The updated system of a finished run: the nominal one plus effects[]",
+)
 def get_run_system(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> SafeJSONResponse:
     run = _finished(storage, run_id, principal.owner)
-    return SafeJSONResponse(run.report["updated_system"],
-                            headers={"Content-Disposition": f'attachment; filename="system-updated-{run_id}.json"'})
+    return SafeJSONResponse(
+        run.report["updated_system"],
+        headers={"Content-Disposition": f'attachment; filename="system-updated-{run_id}.json"'},
+    )
 
 
-@router.delete("/{run_id:gaprun}", status_code=204, responses={**WRITE, **RUN_RESPONSES}, summary="Delete a model-gap run")
+@router.delete(
+    "/{run_id:gaprun}", status_code=204, responses={**WRITE, **RUN_RESPONSES}, summary="Delete a model-gap run"
+)
 def delete_run(run_id: RunId, storage: StorageDep, principal: WriterDep) -> Response:
     GapRunStore(storage).delete(run_id, owner=principal.owner)
     return Response(status_code=204)

@@ -4,6 +4,7 @@ Bounds: the body size (413), the study size and the queued studies per token (42
 submission rate per token (429 with Retry-After). The generations, the CSV export and the
 JSON export are streamed from the store a page at a time, never built in memory whole.
 """
+
 from __future__ import annotations
 
 import csv
@@ -27,15 +28,28 @@ from models.text import utf8
 
 from ..errors import ApiError, SafeJSONResponse, dumps, read_json
 from ..responses import AUTH, ERRORS, NOT_FOUND, WRITE
-from ..schemas import (StudyValidated, CancelPublic, ErrorResponse, GenerationPublic, GenerationSummary, MessageResponse,
-                      ParetoDesignPublic, ParetoExport, ParetoPublic, StudyCreated, StudyListItem, StudyListPage,
-                      StudyPublic, StudySummary)
+from ..schemas import (
+    StudyValidated,
+    CancelPublic,
+    ErrorResponse,
+    GenerationPublic,
+    GenerationSummary,
+    MessageResponse,
+    ParetoDesignPublic,
+    ParetoExport,
+    ParetoPublic,
+    StudyCreated,
+    StudyListItem,
+    StudyListPage,
+    StudyPublic,
+    StudySummary,
+)
 
 router = APIRouter(prefix="/api/studies", tags=["studies"])
 
 
-
 # ------------------------------------------------------------------ loaded studies
+
 
 def _row_key(row) -> tuple:  # noqa: ANN001
     """A study row's identity across databases and apps in one process: ids alone repeat
@@ -124,14 +138,22 @@ def _names(row) -> dict[str, Any]:  # noqa: ANN001
     try:
         study = _studies.get(row)
     except Exception:  # noqa: BLE001 - a spec stored by an older solver: show what we can
-        return {"objective_names": [], "constraint_names": [],
-                "variable_paths": [v.get("path", "") for v in spec.get("design_variables", [])],
-                "population": spec.get("algorithm", {}).get("population"),
-                "samples": spec.get("uncertainty", {}).get("samples"),
-                "algorithm": spec.get("algorithm", {}).get("name")}
-    return {"objective_names": list(study.objective_names), "constraint_names": list(study.constraint_names),
-            "variable_paths": list(study.variable_paths), "population": study.population, "samples": study.samples,
-            "algorithm": study.spec.algorithm.label}
+        return {
+            "objective_names": [],
+            "constraint_names": [],
+            "variable_paths": [v.get("path", "") for v in spec.get("design_variables", [])],
+            "population": spec.get("algorithm", {}).get("population"),
+            "samples": spec.get("uncertainty", {}).get("samples"),
+            "algorithm": spec.get("algorithm", {}).get("name"),
+        }
+    return {
+        "objective_names": list(study.objective_names),
+        "constraint_names": list(study.constraint_names),
+        "variable_paths": list(study.variable_paths),
+        "population": study.population,
+        "samples": study.samples,
+        "algorithm": study.spec.algorithm.label,
+    }
 
 
 def _eta(row, history: list[dict[str, Any]], algorithm: dict[str, Any] | None = None) -> float | None:
@@ -162,16 +184,20 @@ def _submission_limits(study, settings) -> list[str]:
     total = count["physics"] + count["surrogate"]
     if total <= settings.max_study_evaluations:
         return []
-    limit = (f"exceeds the limit max_study_evaluations = {settings.max_study_evaluations:,} "
-             "(MOUNTOPT_MAX_STUDY_EVALUATIONS)")
-    physics = (f"population × samples × generations = {study.population} × {study.samples} × "
-               f"{study.generations} = {count['physics']:,} system evaluations")
+    limit = (
+        f"exceeds the limit max_study_evaluations = {settings.max_study_evaluations:,} (MOUNTOPT_MAX_STUDY_EVALUATIONS)"
+    )
+    physics = (
+        f"population × samples × generations = {study.population} × {study.samples} × "
+        f"{study.generations} = {count['physics']:,} system evaluations"
+    )
     if not count["surrogate"]:
         return [f"algorithm.population: {physics} {limit}"]
-    field = ("algorithm.surrogate_generations" if study.spec.algorithm.surrogate_generations
-             else "algorithm.prescreen")
-    return [f"{field}: {physics}, plus {count['surrogate']:,} designs the surrogate predicts "
-            f"(its inner search or pre-screening), = {total:,} evaluations {limit}"]
+    field = "algorithm.surrogate_generations" if study.spec.algorithm.surrogate_generations else "algorithm.prescreen"
+    return [
+        f"{field}: {physics}, plus {count['surrogate']:,} designs the surrogate predicts "
+        f"(its inner search or pre-screening), = {total:,} evaluations {limit}"
+    ]
 
 
 def load_submission(data: Any, settings) -> Any:
@@ -199,65 +225,107 @@ def _study_body_schema() -> dict[str, Any]:
     return {"$ref": "#/components/schemas/StudySpec"}
 
 
-@router.post("", status_code=201, response_model=StudyCreated, responses=ERRORS,
-             summary="Submit a study (system inline, or a shipped example's file name)",
-             openapi_extra={"requestBody": {"required": True, "content": {
-                 "application/json": {"schema": _study_body_schema()}}}})
-async def create_study(request: Request, response: Response, storage: StorageDep, settings: SettingsDep,
-                       principal: WriterDep) -> StudyCreated:
+@router.post(
+    "",
+    status_code=201,
+    response_model=StudyCreated,
+    responses=ERRORS,
+    summary="Submit a study (system inline, or a shipped example's file name)",
+    openapi_extra={
+        "requestBody": {"required": True, "content": {"application/json": {"schema": _study_body_schema()}}}
+    },
+)
+async def create_study(
+    request: Request, response: Response, storage: StorageDep, settings: SettingsDep, principal: WriterDep
+) -> StudyCreated:
     request.app.state.submit_limiter.hit(principal.name)
     data = await read_json(request, settings.max_body_bytes)
     study = await run_in_threadpool(load_submission, data, settings)
     row = await run_in_threadpool(
-        storage.create_study, study.to_json(), name=study.name, owner=principal.name,
-        generations_total=study.generations, max_queued=settings.max_queued_per_owner)
+        storage.create_study,
+        study.to_json(),
+        name=study.name,
+        owner=principal.name,
+        generations_total=study.generations,
+        max_queued=settings.max_queued_per_owner,
+    )
     url = f"/api/studies/{row.id}"
     response.headers["Location"] = url
     return StudyCreated(id=row.id, name=row.name, status=row.status, url=url)
 
 
-@router.post("/validate", response_model=StudyValidated, responses=ERRORS,
-             summary="Check a study as a submission would, without creating it",
-             openapi_extra={"requestBody": {"required": True, "content": {
-                 "application/json": {"schema": _study_body_schema()}}}})
+@router.post(
+    "/validate",
+    response_model=StudyValidated,
+    responses=ERRORS,
+    summary="Check a study as a submission would, without creating it",
+    openapi_extra={
+        "requestBody": {"required": True, "content": {"application/json": {"schema": _study_body_schema()}}}
+    },
+)
 async def validate_study(request: Request, settings: SettingsDep, principal: PrincipalDep) -> StudyValidated:
     data = await read_json(request, settings.max_body_bytes)
     study = await run_in_threadpool(load_submission, data, settings)
-    return StudyValidated(name=study.name, variables=len(study.variable_paths), objectives=study.objective_names,
-                          constraints=study.constraint_names, population=study.population,
-                          generations=study.generations, samples=study.samples)
+    return StudyValidated(
+        name=study.name,
+        variables=len(study.variable_paths),
+        objectives=study.objective_names,
+        constraints=study.constraint_names,
+        population=study.population,
+        generations=study.generations,
+        samples=study.samples,
+    )
 
 
 def _list_item(storage: Storage, row, algorithms: dict[int, dict[str, Any]]) -> StudyListItem:  # noqa: ANN001
     # Only a running study has an ETA, so only its generation times (and algorithm) are read.
-    eta = (_eta(row, storage.generation_summaries(row.id), algorithms.get(row.id, {}))
-           if row.status == StudyStatus.RUNNING else None)
+    eta = (
+        _eta(row, storage.generation_summaries(row.id), algorithms.get(row.id, {}))
+        if row.status == StudyStatus.RUNNING
+        else None
+    )
     return StudyListItem(**StudySummary.model_validate(row).model_dump(), eta_s=eta)
 
 
 @router.get("", response_model=StudyListPage, responses=AUTH, summary="List studies, newest first (paged)")
-def list_studies(storage: StorageDep, settings: SettingsDep, principal: PrincipalDep,
-                 limit: Annotated[int, Query(ge=1, le=1000)] = 50,
-                 offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
-                 status: StudyStatus | None = None) -> StudyListPage:
+def list_studies(
+    storage: StorageDep,
+    settings: SettingsDep,
+    principal: PrincipalDep,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 50,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+    status: StudyStatus | None = None,
+) -> StudyListPage:
     limit = min(limit, settings.max_page_size)
-    rows, total = storage.list_studies(owner=principal.owner, status=status, limit=limit, offset=offset,
-                                       with_spec=False)
+    rows, total = storage.list_studies(
+        owner=principal.owner, status=status, limit=limit, offset=offset, with_spec=False
+    )
     algorithms = storage.algorithms([r.id for r in rows if r.status == StudyStatus.RUNNING])
-    return StudyListPage(items=[_list_item(storage, r, algorithms) for r in rows], total=total, limit=limit,
-                         offset=offset)
+    return StudyListPage(
+        items=[_list_item(storage, r, algorithms) for r in rows], total=total, limit=limit, offset=offset
+    )
 
 
-@router.get("/{study_id:int}", response_model=StudyPublic, responses=NOT_FOUND,
-            summary="Status, progress, hypervolume history and ETA of one study")
+@router.get(
+    "/{study_id:int}",
+    response_model=StudyPublic,
+    responses=NOT_FOUND,
+    summary="Status, progress, hypervolume history and ETA of one study",
+)
 def get_study(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> Response:
     row = storage.get_study(study_id, owner=principal.owner)
 
     def build() -> StudyPublic:
         history = storage.generation_summaries(study_id)
         base = StudySummary.model_validate(row).model_dump()
-        return StudyPublic(**base, worker_id=row.worker_id, heartbeat_at=row.heartbeat_at, **_names(row),
-                           history=[GenerationSummary(**h) for h in history], eta_s=_eta(row, history))
+        return StudyPublic(
+            **base,
+            worker_id=row.worker_id,
+            heartbeat_at=row.heartbeat_at,
+            **_names(row),
+            history=[GenerationSummary(**h) for h in history],
+            eta_s=_eta(row, history),
+        )
 
     return _cached("study", row, build)
 
@@ -279,23 +347,39 @@ def _json_array(items: Iterator[Any]) -> Iterator[bytes]:
 
 def _generation_items(storage: Storage, study_id: int, offset: int, limit: int, summary: bool) -> Iterator[dict]:
     if summary:
-        for r in storage.generation_summaries(study_id)[offset:offset + limit]:
+        for r in storage.generation_summaries(study_id)[offset : offset + limit]:
             yield GenerationSummary(**r).model_dump(mode="json")
         return
     for g in storage.iter_generations(study_id, offset=offset, limit=limit):
-        yield GenerationPublic(generation=g.generation, hypervolume=g.hypervolume, feasible=g.feasible,
-                               n_evals=g.n_evals, elapsed_s=g.elapsed_s, created_at=g.created_at,
-                               record=g.record).model_dump(mode="json")
+        yield GenerationPublic(
+            generation=g.generation,
+            hypervolume=g.hypervolume,
+            feasible=g.feasible,
+            n_evals=g.n_evals,
+            elapsed_s=g.elapsed_s,
+            created_at=g.created_at,
+            record=g.record,
+        ).model_dump(mode="json")
 
 
-@router.get("/{study_id:int}/generations", response_model=list[GenerationPublic], responses=NOT_FOUND,
-            summary="The stored generations (with the populations unless summary=true), streamed")
-def get_generations(study_id: StudyId, storage: StorageDep, principal: PrincipalDep, summary: bool = False,
-                    limit: Annotated[int, Query(ge=1, le=100_000)] = 100_000,
-                    offset: Annotated[int, Query(ge=0, le=10**9)] = 0) -> StreamingResponse:
+@router.get(
+    "/{study_id:int}/generations",
+    response_model=list[GenerationPublic],
+    responses=NOT_FOUND,
+    summary="The stored generations (with the populations unless summary=true), streamed",
+)
+def get_generations(
+    study_id: StudyId,
+    storage: StorageDep,
+    principal: PrincipalDep,
+    summary: bool = False,
+    limit: Annotated[int, Query(ge=1, le=100_000)] = 100_000,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> StreamingResponse:
     storage.get_study(study_id, owner=principal.owner)
-    return StreamingResponse(_json_array(_generation_items(storage, study_id, offset, limit, summary)),
-                             media_type="application/json")
+    return StreamingResponse(
+        _json_array(_generation_items(storage, study_id, offset, limit, summary)), media_type="application/json"
+    )
 
 
 def _live_front(record: dict[str, Any], names: dict[str, Any]) -> list[ParetoDesignPublic]:
@@ -306,22 +390,35 @@ def _live_front(record: dict[str, Any], names: dict[str, Any]) -> list[ParetoDes
             continue
         g = G[i] if i < len(G) and G[i] is not None else []
         feasible = all(v is not None and v <= 0 for v in g)
-        out.append(ParetoDesignPublic(
-            k=i, feasible=feasible, x=dict(zip(names["variable_paths"], X[i] or [])),
-            objectives=dict(zip(names["objective_names"], F[i] or [])),
-            constraints={f"g:{n}": v for n, v in zip(names["constraint_names"], g)}))
+        out.append(
+            ParetoDesignPublic(
+                k=i,
+                feasible=feasible,
+                x=dict(zip(names["variable_paths"], X[i] or [])),
+                objectives=dict(zip(names["objective_names"], F[i] or [])),
+                constraints={f"g:{n}": v for n, v in zip(names["constraint_names"], g)},
+            )
+        )
     return out
 
 
 def _public_design(d) -> ParetoDesignPublic:  # noqa: ANN001
-    return ParetoDesignPublic(k=d.k, feasible=d.feasible, x=d.design.get("x") or {},
-                              objectives=d.design.get("objectives") or {},
-                              constraints=d.design.get("constraints") or {},
-                              reevaluated=d.design.get("reevaluated") or {})
+    return ParetoDesignPublic(
+        k=d.k,
+        feasible=d.feasible,
+        x=d.design.get("x") or {},
+        objectives=d.design.get("objectives") or {},
+        constraints=d.design.get("constraints") or {},
+        reevaluated=d.design.get("reevaluated") or {},
+    )
 
 
-@router.get("/{study_id:int}/pareto", response_model=ParetoPublic, responses=NOT_FOUND,
-            summary="The Pareto front (final, or the latest generation's while running)")
+@router.get(
+    "/{study_id:int}/pareto",
+    response_model=ParetoPublic,
+    responses=NOT_FOUND,
+    summary="The Pareto front (final, or the latest generation's while running)",
+)
 def get_pareto(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> Response:
     row = storage.get_study(study_id, owner=principal.owner)
     return _cached("pareto", row, lambda: _pareto(storage, row))
@@ -329,17 +426,27 @@ def get_pareto(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) 
 
 def _pareto(storage: Storage, row) -> ParetoPublic:  # noqa: ANN001
     names = _names(row)
-    common = dict(study_id=row.id, status=row.status, objective_names=names["objective_names"],
-                  constraint_names=names["constraint_names"], variable_paths=names["variable_paths"])
+    common = dict(
+        study_id=row.id,
+        status=row.status,
+        objective_names=names["objective_names"],
+        constraint_names=names["constraint_names"],
+        variable_paths=names["variable_paths"],
+    )
     final = storage.pareto(row.id)
     if final:
-        return ParetoPublic(**common, source="final", generation=row.generations_done or None,
-                            designs=[_public_design(d) for d in final])
+        return ParetoPublic(
+            **common,
+            source="final",
+            generation=row.generations_done or None,
+            designs=[_public_design(d) for d in final],
+        )
     last = storage.latest_generation(row.id)
     if last is None:
         return ParetoPublic(**common, source="none", generation=None, designs=[])
-    return ParetoPublic(**common, source="latest_generation", generation=last.generation,
-                        designs=_live_front(last.record or {}, names))
+    return ParetoPublic(
+        **common, source="latest_generation", generation=last.generation, designs=_live_front(last.record or {}, names)
+    )
 
 
 def _sample_validity(failed_share: Any, samples: int | None) -> dict[str, Any] | None:
@@ -359,8 +466,11 @@ def _pareto_x(study, design, study_id: int, k: int) -> list[float]:  # noqa: ANN
     return x
 
 
-@router.get("/{study_id:int}/designs/{k:int}", responses=NOT_FOUND,
-            summary="Full evaluation of Pareto design k: modes, energy table, TRA, load cases, sweep, Monte Carlo cloud")
+@router.get(
+    "/{study_id:int}/designs/{k:int}",
+    responses=NOT_FOUND,
+    summary="Full evaluation of Pareto design k: modes, energy table, TRA, load cases, sweep, Monte Carlo cloud",
+)
 def get_design(study_id: StudyId, k: DesignK, storage: StorageDep, principal: PrincipalDep) -> dict[str, Any]:
     row = storage.get_study(study_id, owner=principal.owner)
     design = storage.pareto_design(study_id, k)
@@ -368,20 +478,27 @@ def get_design(study_id: StudyId, k: DesignK, storage: StorageDep, principal: Pr
     x = _pareto_x(study, design, study_id, k)
     failed = (design.design.get("constraints") or {}).get("failed_share")
     # Not cached with the detail: details stored before these fields lack them.
-    extra = {"samples": _sample_validity(failed, study.samples),
-             "system_file": _system_file_status(study, x, row, *_pareto_file(study_id, k))}
+    extra = {
+        "samples": _sample_validity(failed, study.samples),
+        "system_file": _system_file_status(study, x, row, *_pareto_file(study_id, k)),
+    }
     cached = storage.design_detail(study_id, k)
     if cached is not None:
         return {**cached, **extra}
     from solver.details import design_detail
 
-    detail = json_safe({"study_id": study_id, "k": k, "feasible": design.feasible,
-                        "objectives": design.design.get("objectives"), "reevaluated": design.design.get("reevaluated"),
-                        **design_detail(study, x)})
+    detail = json_safe(
+        {
+            "study_id": study_id,
+            "k": k,
+            "feasible": design.feasible,
+            "objectives": design.design.get("objectives"),
+            "reevaluated": design.design.get("reevaluated"),
+            **design_detail(study, x),
+        }
+    )
     storage.put_design_detail(study_id, k, detail)
     return {**detail, **extra}
-
-
 
 
 def _population_design(storage: Storage, row, g: int, i: int) -> tuple[Any, dict[str, Any]]:  # noqa: ANN001
@@ -393,10 +510,14 @@ def _population_design(storage: Storage, row, g: int, i: int) -> tuple[Any, dict
     return _studies.get(row), record
 
 
-@router.get("/{study_id:int}/generations/{g:int}/designs/{i:int}", responses=NOT_FOUND,
-            summary="Full evaluation of any stored design: design i of the population of generation g")
-def get_population_design(study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep,
-                          principal: PrincipalDep) -> dict[str, Any]:
+@router.get(
+    "/{study_id:int}/generations/{g:int}/designs/{i:int}",
+    responses=NOT_FOUND,
+    summary="Full evaluation of any stored design: design i of the population of generation g",
+)
+def get_population_design(
+    study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep, principal: PrincipalDep
+) -> dict[str, Any]:
     row = storage.get_study(study_id, owner=principal.owner)
     study, record = _population_design(storage, row, g, i)
     from solver.details import design_detail
@@ -404,32 +525,49 @@ def get_population_design(study_id: StudyId, g: GenerationN, i: DesignI, storage
     constraints = record["G"][i]
     # The solver appends the failed-sample share to the constraints (solver/robust.py).
     failed = constraints[-1] if len(constraints) == len(study.constraint_names) + 1 else None
-    return json_safe({"study_id": study_id, "generation": g, "index": i,
-                      "feasible": all(v <= 0.0 for v in constraints),
-                      "objectives": dict(zip(study.objective_names, record["F"][i])),
-                      "samples": _sample_validity(failed, study.samples),
-                      "system_file": _system_file_status(study, record["X"][i], row, *_population_file(study_id, g, i)),
-                      **design_detail(study, record["X"][i])})
+    return json_safe(
+        {
+            "study_id": study_id,
+            "generation": g,
+            "index": i,
+            "feasible": all(v <= 0.0 for v in constraints),
+            "objectives": dict(zip(study.objective_names, record["F"][i])),
+            "samples": _sample_validity(failed, study.samples),
+            "system_file": _system_file_status(study, record["X"][i], row, *_population_file(study_id, g, i)),
+            **design_detail(study, record["X"][i]),
+        }
+    )
 
 
 # ------------------------------------------------------------------ system files of designs
 
+
 def _pareto_file(study_id: int, k: int) -> tuple[str, str, str]:
     """What the file holds, its address and its download name."""
-    return (f"Pareto design {k}", f"/api/studies/{study_id}/designs/{k}/system.json",
-            f"study-{study_id}-design-{k}-system.json")
+    return (
+        f"Pareto design {k}",
+        f"/api/studies/{study_id}/designs/{k}/system.json",
+        f"study-{study_id}-design-{k}-system.json",
+    )
 
 
 def _population_file(study_id: int, g: int, i: int) -> tuple[str, str, str]:
-    return (f"design {i} of generation {g}", f"/api/studies/{study_id}/generations/{g}/designs/{i}/system.json",
-            f"study-{study_id}-gen-{g}-design-{i}-system.json")
+    return (
+        f"design {i} of generation {g}",
+        f"/api/studies/{study_id}/generations/{g}/designs/{i}/system.json",
+        f"study-{study_id}-gen-{g}-design-{i}-system.json",
+    )
 
 
-SYSTEM_FILE = {**NOT_FOUND,
-               200: {"content": {"application/json": {}}, "description": "a mountopt.system/1 document (attachment)"},
-               409: {"model": ErrorResponse,
-                     "description": "the design is no valid system file: the system's field paths and reasons "
-                                    "(e.g. a load case without equilibrium)"}}
+SYSTEM_FILE = {
+    **NOT_FOUND,
+    200: {"content": {"application/json": {}}, "description": "a mountopt.system/1 document (attachment)"},
+    409: {
+        "model": ErrorResponse,
+        "description": "the design is no valid system file: the system's field paths and reasons "
+        "(e.g. a load case without equilibrium)",
+    },
+}
 
 
 def _system_document(study, x: list[float], row, what: str) -> dict[str, Any]:  # noqa: ANN001
@@ -439,8 +577,10 @@ def _system_document(study, x: list[float], row, what: str) -> dict[str, Any]:  
     name = f"{study.system.name} · {what} of study {row.id}"
     if len(name) > 200:  # the system file's limit on a name
         name = f"{what} of study {row.id}"[:200]
-    notes = (f"The system of study {row.id} ({row.name}) with the {len(study.variable_paths)} design variables of "
-             f"its {what} applied; written by mountopt.")
+    notes = (
+        f"The system of study {row.id} ({row.name}) with the {len(study.variable_paths)} design variables of "
+        f"its {what} applied; written by mountopt."
+    )
     return design_system(study, x, name=name, notes=notes)
 
 
@@ -467,8 +607,12 @@ def _system_file_status(study, x: list[float], row, what: str, path: str, filena
     return {"path": path, "filename": filename, "errors": []}
 
 
-@router.get("/{study_id:int}/designs/{k:int}/system.json", response_class=SafeJSONResponse, responses=SYSTEM_FILE,
-            summary="Pareto design k as a mountopt.system/1 file: the study's system with its design variables")
+@router.get(
+    "/{study_id:int}/designs/{k:int}/system.json",
+    response_class=SafeJSONResponse,
+    responses=SYSTEM_FILE,
+    summary="Pareto design k as a mountopt.system/1 file: the study's system with its design variables",
+)
 def get_design_system(study_id: StudyId, k: DesignK, storage: StorageDep, principal: PrincipalDep) -> SafeJSONResponse:
     row = storage.get_study(study_id, owner=principal.owner)
     design = storage.pareto_design(study_id, k)
@@ -476,11 +620,15 @@ def get_design_system(study_id: StudyId, k: DesignK, storage: StorageDep, princi
     return _system_file(study, _pareto_x(study, design, study_id, k), row, *_pareto_file(study_id, k)[::2])
 
 
-@router.get("/{study_id:int}/generations/{g:int}/designs/{i:int}/system.json", response_class=SafeJSONResponse,
-            responses=SYSTEM_FILE,
-            summary="Design i of generation g as a mountopt.system/1 file: the study's system with its design variables")
-def get_population_design_system(study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep,
-                                 principal: PrincipalDep) -> SafeJSONResponse:
+@router.get(
+    "/{study_id:int}/generations/{g:int}/designs/{i:int}/system.json",
+    response_class=SafeJSONResponse,
+    responses=SYSTEM_FILE,
+    summary="Design i of generation g as a mountopt.system/1 file: the study's system with its design variables",
+)
+def get_population_design_system(
+    study_id: StudyId, g: GenerationN, i: DesignI, storage: StorageDep, principal: PrincipalDep
+) -> SafeJSONResponse:
     row = storage.get_study(study_id, owner=principal.owner)
     study, record = _population_design(storage, row, g, i)
     return _system_file(study, record["X"][i], row, *_population_file(study_id, g, i)[::2])
@@ -501,10 +649,12 @@ def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterato
 
     first = storage.pareto(study_id, limit=1)
     d0 = first[0].design if first else {}
-    columns = (names["variable_paths"],
-               names["objective_names"] or list((d0.get("objectives") or {}).keys()),
-               list((d0.get("reevaluated") or {}).keys()),
-               list((d0.get("constraints") or {}).keys()) or names["constraint_names"])  # with failed_share
+    columns = (
+        names["variable_paths"],
+        names["objective_names"] or list((d0.get("objectives") or {}).keys()),
+        list((d0.get("reevaluated") or {}).keys()),
+        list((d0.get("constraints") or {}).keys()) or names["constraint_names"],
+    )  # with failed_share
     writer.writerow(pareto_header(*columns))
     yield flush()
     offset = 0
@@ -524,40 +674,62 @@ def _attachment(study_id: int, ext: str) -> dict[str, str]:
     return {"Content-Disposition": f'attachment; filename="study-{study_id}-pareto-{stamp}.{ext}"'}
 
 
-@router.get("/{study_id:int}/export.csv", responses={**NOT_FOUND, 200: {"content": {"text/csv": {}}}},
-            response_class=StreamingResponse, summary="The final Pareto front as CSV (streamed)")
+@router.get(
+    "/{study_id:int}/export.csv",
+    responses={**NOT_FOUND, 200: {"content": {"text/csv": {}}}},
+    response_class=StreamingResponse,
+    summary="The final Pareto front as CSV (streamed)",
+)
 def export_csv(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> StreamingResponse:
     row = storage.get_study(study_id, owner=principal.owner)
-    return StreamingResponse(_csv_rows(storage, study_id, _names(row)), media_type="text/csv; charset=utf-8",
-                             headers=_attachment(study_id, "csv"))
+    return StreamingResponse(
+        _csv_rows(storage, study_id, _names(row)),
+        media_type="text/csv; charset=utf-8",
+        headers=_attachment(study_id, "csv"),
+    )
 
 
 def _export_json(storage: Storage, row, names: dict[str, Any]) -> Iterator[bytes]:  # noqa: ANN001
-    head = {"study_id": row.id, "name": row.name, "status": row.status, **{k: names[k] for k in (
-        "objective_names", "constraint_names", "variable_paths")}}
+    head = {
+        "study_id": row.id,
+        "name": row.name,
+        "status": row.status,
+        **{k: names[k] for k in ("objective_names", "constraint_names", "variable_paths")},
+    }
     text = json.dumps(json_safe(head), ensure_ascii=False, allow_nan=False, separators=(",", ":"))
     yield utf8(text[:-1]) + b',"designs":'
     yield from _json_array(_public_design(d).model_dump(mode="json") for d in storage.iter_pareto(row.id))
     yield b"}"
 
 
-@router.get("/{study_id:int}/export.json", response_model=ParetoExport, responses=NOT_FOUND,
-            summary="The final Pareto front as one JSON document (streamed)")
+@router.get(
+    "/{study_id:int}/export.json",
+    response_model=ParetoExport,
+    responses=NOT_FOUND,
+    summary="The final Pareto front as one JSON document (streamed)",
+)
 def export_json(study_id: StudyId, storage: StorageDep, principal: PrincipalDep) -> StreamingResponse:
     row = storage.get_study(study_id, owner=principal.owner)
-    return StreamingResponse(_export_json(storage, row, _names(row)), media_type="application/json",
-                             headers=_attachment(study_id, "json"))
+    return StreamingResponse(
+        _export_json(storage, row, _names(row)), media_type="application/json", headers=_attachment(study_id, "json")
+    )
 
 
-@router.post("/{study_id:int}/cancel", status_code=202, response_model=CancelPublic,
-             responses={**NOT_FOUND, **WRITE, 409: {"model": MessageResponse, "description": "already finished"}},
-             summary="Cancel: at once if queued, between generations if running")
+@router.post(
+    "/{study_id:int}/cancel",
+    status_code=202,
+    response_model=CancelPublic,
+    responses={**NOT_FOUND, **WRITE, 409: {"model": MessageResponse, "description": "already finished"}},
+    summary="Cancel: at once if queued, between generations if running",
+)
 def cancel_study(study_id: StudyId, storage: StorageDep, principal: WriterDep) -> CancelPublic:
     status = storage.request_cancel(study_id, owner=principal.owner)
     return CancelPublic(id=study_id, status=status, cancel_requested=True)
 
 
-@router.delete("/{study_id:int}", status_code=204, responses={**NOT_FOUND, **WRITE}, summary="Delete a study and its results")
+@router.delete(
+    "/{study_id:int}", status_code=204, responses={**NOT_FOUND, **WRITE}, summary="Delete a study and its results"
+)
 def delete_study(study_id: StudyId, storage: StorageDep, principal: WriterDep) -> Response:
     storage.delete_study(study_id, owner=principal.owner)
     return Response(status_code=204)

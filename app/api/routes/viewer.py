@@ -10,6 +10,7 @@ lifetime; the version is part of the ETag.
 
 Include :data:`router` in the app *before* the static mount at ``/``.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -51,8 +52,7 @@ def plotly_js() -> FileResponse:
     path = plotly_js_path()
     if path is None:
         raise HTTPException(404, "plotly.min.js not found: install the plotly Python package")
-    return FileResponse(path, media_type="text/javascript; charset=utf-8",
-                        headers={"Cache-Control": CACHE_CONTROL})
+    return FileResponse(path, media_type="text/javascript; charset=utf-8", headers={"Cache-Control": CACHE_CONTROL})
 
 
 # ------------------------------------------------------------------ study populations
@@ -72,15 +72,18 @@ def _matrix(rows: list[Any], n: int) -> np.ndarray:
     out = np.full((n, max((len(r) for r in rows if r), default=0)), np.nan)
     for i, row in enumerate(rows):  # ragged rows: older or partial records only
         if row:
-            out[i, :len(row)] = np.array(row, dtype=float)
+            out[i, : len(row)] = np.array(row, dtype=float)
     return out
 
 
 def _stacked(blocks: list[np.ndarray]) -> np.ndarray:
     """The blocks one below the other, each padded with NaN to the widest."""
     width = max((b.shape[1] for b in blocks), default=0)
-    return np.vstack([np.pad(b, ((0, 0), (0, width - b.shape[1])), constant_values=np.nan) for b in blocks]) \
-        if blocks else np.zeros((0, 0))
+    return (
+        np.vstack([np.pad(b, ((0, 0), (0, width - b.shape[1])), constant_values=np.nan) for b in blocks])
+        if blocks
+        else np.zeros((0, 0))
+    )
 
 
 def population_columns(generations: list[Any]) -> tuple[bytes, dict[str, int]]:
@@ -97,8 +100,11 @@ def population_columns(generations: list[Any]) -> tuple[bytes, dict[str, int]]:
         f = record.get("F") or []
         n = len(f)
         ranks = [r if r is not None else -1 for r in (record.get("rank") or [])[:n]]
-        heads.append(np.column_stack([np.full(n, g.generation), np.arange(n), np.full(n, np.nan),
-                                      ranks + [-1] * (n - len(ranks))]))
+        heads.append(
+            np.column_stack(
+                [np.full(n, g.generation), np.arange(n), np.full(n, np.nan), ranks + [-1] * (n - len(ranks))]
+            )
+        )
         F.append(_matrix(f, n))
         X.append(_matrix(record.get("X") or [], n))
         G.append(_matrix(record.get("G") or [], n))
@@ -123,5 +129,6 @@ def study_population(study_id: StudyId, storage: StorageDep, principal: Principa
     storage.get_study(study_id, owner=principal.owner)  # 404 for unknown (or others') studies
     body, layout = population_columns(storage.generations(study_id))
     header = ";".join(f"{k}={v}" for k, v in layout.items())
-    return Response(body, media_type=POPULATION_MEDIA_TYPE,
-                    headers={"X-Mountopt-Layout": header, "Cache-Control": "no-store"})
+    return Response(
+        body, media_type=POPULATION_MEDIA_TYPE, headers={"X-Mountopt-Layout": header, "Cache-Control": "no-store"}
+    )
