@@ -224,8 +224,9 @@ class SystemSpec(SpecModel):
         for i, effect in enumerate(self.effects):
             group = isinstance(effect, MountTarget) and effect.mounts is not None
             targets = effect.targets if isinstance(effect, MountTarget) else [getattr(effect, "mount", None)]
+            axis = getattr(effect, "axis", None)  # the mount effects that act per local axis have one
             for k, target in enumerate(targets):
-                at = ("effects", i, "mounts", k) if group else ("effects", i, "mount")
+                at: tuple[str | int, ...] = ("effects", i, "mounts", k) if group else ("effects", i, "mount")
                 if target is not None and target not in mounts:
                     problems.append((at, f"no mount {show(target)} (mounts: {', '.join(mounts)})", target))
                 elif (
@@ -233,22 +234,21 @@ class SystemSpec(SpecModel):
                     and isinstance(mounts[target], RodMount)
                     and getattr(effect, "axis", "axial") not in ("axial", "all")
                 ):
-                    problems.append((("effects", i, "axis"), f"mount {target} is a rod: use axis 'axial'", effect.axis))
+                    problems.append((("effects", i, "axis"), f"mount {target} is a rod: use axis 'axial'", axis))
                 elif (
                     target is not None
                     and isinstance(mounts[target], RubberMount)
                     and getattr(effect, "axis", "all") == "axial"
                 ):
                     problems.append(
-                        (("effects", i, "axis"), f"mount {target} is a rubber mount: use u, v, w or all", effect.axis)
+                        (("effects", i, "axis"), f"mount {target} is a rubber mount: use u, v, w or all", axis)
                     )
-                if (
-                    target in mounts
-                    and isinstance(mounts[target], FittedMount)
-                    and isinstance(effect, (MountStiffnessScale, Damping, FrequencyStiffening))
+                fitted_mount = mounts.get(target) if target is not None else None
+                if isinstance(fitted_mount, FittedMount) and isinstance(
+                    effect, (MountStiffnessScale, Damping, FrequencyStiffening)
                 ):
                     axes = set(AXES_OF[getattr(effect, "axis", "all")])
-                    fitted = {f.axis for f in mounts[target].fits}
+                    fitted = {f.axis for f in fitted_mount.fits}
                     if axes <= fitted:  # a lab curve is the whole dynamic stiffness of its axis
                         problems.append(
                             (
