@@ -20,11 +20,12 @@ def _small_scenario(tmp_path=None):
 
 
 def _run_cli(argv):
+    from app.cli_common import run_command  # bad input: its lines on stderr, exit 2
+
     parser = argparse.ArgumentParser(prog="mountopt")
     sub = parser.add_subparsers(dest="command", required=True)
     cli_ride.register(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    return run_command(parser.parse_args(argv))
 
 
 def test_cli_prints_cases_side_by_side_and_writes_outputs(tmp_path, capsys):
