@@ -17,7 +17,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
 
 def r_squared(y, y_fit) -> float:
@@ -52,6 +51,9 @@ def sigmoid_net(omega, params) -> np.ndarray:
 def fit_sigmoid_net(omega, y, n_units: int = 5, seed: int = 0, restarts: int = 3) -> dict:
     """Fit the seed 000 network shape by nonlinear least squares (scaled variables,
     deterministic multi-start from ``seed``).  Returns {"d1", "d2", "d3", "d4", "r2"}."""
+    # imported here: the scenario format evaluates fitted curves, and loads without scipy
+    from scipy.optimize import least_squares
+
     w, y = np.asarray(omega, float), np.asarray(y, float)
     ws, ys = w.max(), max(np.ptp(y), 1e-12)
     x, yy = w / ws, (y - y.mean()) / ys

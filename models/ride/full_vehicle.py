@@ -41,6 +41,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from . import iso2631, road
+from .full_vehicle_scenario import expand_cases, speed_kmh
 from .mounts import choose_hydraulic_mode
 
 N_BASE = 10
@@ -71,11 +72,6 @@ class LinearModel:
         return a, b
 
 
-def speed_kmh(rpm: float, wheel_radius: float, final_drive: float, gear_ratio: float) -> float:
-    """Vehicle speed (km/h) from engine speed (rpm), seed 001 eq. 17."""
-    return 0.377 * wheel_radius * rpm / (final_drive * gear_ratio)
-
-
 def mean_torque(rpm: float, coeffs) -> float:
     """Mean engine torque M_e (N m) from the quadratic ``[c2, c1, c0]`` in rpm (seed 001:
     -6.8e-6 rpm^2 + 0.059 rpm + 112.5)."""
@@ -103,7 +99,7 @@ def _row(n, dof_z, dof_pitch, dof_roll, x, y):
 
 
 def build_model(sc: dict, hydraulic_mode: str) -> LinearModel:
-    """Assemble M, C, K, Bu from a validated scenario (see :mod:`models.ride.scenario`).
+    """Assemble M, C, K, Bu from a validated scenario (see :mod:`models.ride.full_vehicle_scenario`).
 
     ``hydraulic_mode`` is ``"inertia_track"`` or ``"decoupler"`` (resolved already).
     """
@@ -330,7 +326,7 @@ def run_case(sc: dict) -> dict:
 
 
 def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progress: (str) -> None
-    """Validate and run a ``"mountopt.ride/1"`` scenario (see :mod:`models.ride.scenario`);
+    """Validate and run a ``"mountopt.ride/1"`` scenario (see :mod:`models.ride.full_vehicle_scenario`);
     ``progress(message)``, if given, hears of each case before it runs.
 
     Returns ``{"format": "mountopt.ride-result/1", "name", "cases": [case result, ...]}``;
@@ -338,16 +334,14 @@ def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progr
     Wk-weighted body vertical acceleration, m/s^2; ``awphi`` and ``awteta`` We-weighted
     body pitch and roll accelerations, rad/s^2; and unweighted ``ab``, ``aphi``, ``ateta``),
     the speed, the resolved hydraulic mode, natural frequencies, and optionally ``psd`` and
-    ``time`` histories.  Raises :class:`models.ride.scenario.ScenarioError` (a ValueError)
+    ``time`` histories.  Raises :class:`models.ride.fields.ScenarioError` (a ValueError)
     listing every ``"path: reason"``.
     """
-    from .scenario import expand_cases
-
     return run_cases(expand_cases(scenario), scenario.get("name", ""), progress)
 
 
 def run_cases(cases: list[dict], name: str, progress=None) -> dict:  # noqa: ANN001
-    """:func:`run_scenario` of the cases :func:`models.ride.scenario.expand_cases` has
+    """:func:`run_scenario` of the cases :func:`models.ride.full_vehicle_scenario.expand_cases` has
     returned; ``name`` is the scenario's."""
     results = []
     for i, case in enumerate(cases):

@@ -29,16 +29,13 @@ or any fit of :func:`models.ride.characterisation.fit_mount`, or constant ``k``,
 
 from __future__ import annotations
 
-import copy
 import math
 import time
-from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import characterisation as ch
-from .scenario import MAX_MAGNITUDE, FieldChecker
+from .quarter_car_scenario import METHOD_COST, integration_time, mount_coefficients, omega_grid, output_times, validate
 
 #: Seed 000 Table 1.
 TABLE1 = {
@@ -51,34 +48,9 @@ TABLE1 = {
     "k_snl": 235e4,
     "k_t": 190e3,
 }
-#: Seed 000 Table 1 / Figure 8: engine displacement amplitudes (m).
-AMPLITUDES_M = (1e-4, 2e-4, 2e-3)
 #: Seed 000 Section 4 text: first-mode reductions (%) of the maximum chassis displacement
 #: against the elastomeric mount, per Figure 8 amplitude, for case 2 and case 3.
 PAPER_FIRST_MODE_REDUCTION_PCT = {1e-4: (48.94, 48.58), 2e-4: (48.74, 48.60), 2e-3: (65.91, 66.47)}
-
-DEFAULTS: dict[str, dict[str, Any]] = {
-    "excitation": {"amplitudes_m": list(AMPLITUDES_M), "omega_rad_s": {"start": 2.5, "stop": 250.0, "step": 2.5}},
-    "simulation": {"settle_s": 3.0, "rtol": 1e-4, "method": "RK45", "points_per_period": 40},
-}
-
-
-# ----------------------------------------------------------------------------- mounts
-
-
-def mount_coefficients(mount: dict, omega) -> tuple[np.ndarray, np.ndarray]:
-    """``(k_m, b_m)`` (N/m, N s/m) of a mount-case description at ``omega`` (rad/s)."""
-    w = np.asarray(omega, float)
-    if "seed000" in mount:
-        curves = ch.SEED000_CURVES[mount["seed000"]]
-    elif "fit" in mount:
-        curves = mount["fit"]
-    else:
-        return np.full_like(w, float(mount["k"])), np.full_like(w, float(mount["c"]))
-    lo = curves.get("omega_range", [0.0])[0]
-    wk = np.maximum(w, lo)  # keep ln(w) finite; the seed's curves were fitted from 1 Hz
-    return ch.evaluate_form(curves["K"], wk), ch.evaluate_form(curves["C"], wk)
-
 
 # ----------------------------------------------------------------------------- model
 
@@ -155,163 +127,9 @@ def mode_peaks(omega, x) -> list[dict]:
 
 
 # ----------------------------------------------------------------------------- scenario
-
-
-def _err(errors, path, reason):
-    errors.append(f"{path}: {reason}")
-
-
-def _num(errors, obj, key, path, lo=None, strict=False):
-    return FieldChecker(errors).num(obj, key, path, lo=lo, strict_lo=strict)
-
-
-def validate(sc) -> dict:
-    """Check a quarter-car scenario (``"model": "quarter_car"``); return it with defaults.
-
-    Format::
-
-        {"format": "mountopt.ride/1", "model": "quarter_car", "name": str, "notes": [...],
-         "vehicle": {"m_s", "m_u", "b_sl", "b_snl", "b_sy", "k_sl", "k_snl", "k_t"}  (Table 1),
-         "mounts": [{"name": str, "seed000": "case1"|"case2"|"case3"}
-                    | {"name", "fit": <characterisation.fit_mount result>}
-                    | {"name", "k": N/m, "c": N s/m}, ...]   (the first is the reference),
-         "excitation": {"amplitudes_m": [m, ...], "omega_rad_s": {"start", "stop", "step"}},
-         "simulation": {"settle_s": 3, "rtol": 1e-4, "method": "RK45", "points_per_period": 40}}
-
-    Raises :class:`models.ride.scenario.ScenarioError` listing every ``"path: reason"``.
-    """
-    from .scenario import FORMAT, ScenarioError
-
-    errors: list[str] = []
-    if not isinstance(sc, dict):
-        raise ScenarioError(["(root): must be an object"])
-    sc = copy.deepcopy(sc)
-    if sc.get("format") != FORMAT:
-        _err(errors, "format", f"must be {FORMAT!r} (got {sc.get('format')!r})")
-    veh = sc.get("vehicle")
-    if not isinstance(veh, dict):
-        _err(errors, "vehicle", "field required (an object with the seed 000 Table 1 parameters)")
-    else:
-        for key in TABLE1:
-            _num(errors, veh, key, "vehicle", 0, strict=key in ("m_s", "m_u", "k_t"))
-    mounts = sc.get("mounts")
-    if not isinstance(mounts, list) or not mounts:
-        _err(errors, "mounts", "must be a non-empty list of mount cases")
-    else:
-        for i, m in enumerate(mounts):
-            p = f"mounts[{i}]"
-            if not isinstance(m, dict):
-                _err(errors, p, "must be an object")
-                continue
-            if not isinstance(m.get("name"), str):
-                _err(errors, f"{p}.name", "field required (a string)")
-            if "seed000" in m:
-                if not isinstance(m["seed000"], str) or m["seed000"] not in ch.SEED000_CURVES:
-                    _err(errors, f"{p}.seed000", f"must be one of {sorted(ch.SEED000_CURVES)} (got {m['seed000']!r})")
-            elif "fit" in m:
-                f = m["fit"]
-                for part in ("K", "C"):
-                    fp = f.get(part) if isinstance(f, dict) else None
-                    if not isinstance(fp, dict) or fp.get("form") not in ("power_law", "logarithmic", "sigmoid_net"):
-                        _err(
-                            errors,
-                            f"{p}.fit.{part}",
-                            "must be a fitted curve with form 'power_law', 'logarithmic' or 'sigmoid_net'",
-                        )
-                        continue
-                    try:
-                        val = ch.evaluate_form(fp, np.array([10.0]))
-                        if not np.all(np.isfinite(val)):
-                            raise ValueError
-                    except (KeyError, TypeError, ValueError):
-                        _err(errors, f"{p}.fit.{part}", f"parameters missing or invalid for form {fp['form']!r}")
-            else:
-                _num(errors, m, "k", p, 0, strict=True)
-                _num(errors, m, "c", p, 0)
-    exc = sc["excitation"] = {**DEFAULTS["excitation"], **(sc.get("excitation") or {})}
-    amps = exc["amplitudes_m"]
-    if not isinstance(amps, list) or not amps:
-        _err(errors, "excitation.amplitudes_m", "must be a non-empty list")
-    else:
-        for i, a in enumerate(amps):
-            _num(errors, {i: a}, i, "excitation.amplitudes_m", 0, strict=True)
-    om = exc["omega_rad_s"]
-    if not isinstance(om, dict):
-        _err(errors, "excitation.omega_rad_s", "must be an object with start, stop, step")
-    else:
-        a = _num(errors, om, "start", "excitation.omega_rad_s", 0, strict=True)
-        b = _num(errors, om, "stop", "excitation.omega_rad_s", 0, strict=True)
-        s = _num(errors, om, "step", "excitation.omega_rad_s", 0, strict=True)
-        if None not in (a, b, s) and (b < a or (b - a) / s > 2000):
-            _err(errors, "excitation.omega_rad_s", "needs start <= stop and at most 2000 steps")
-    sim = sc["simulation"] = {**DEFAULTS["simulation"], **(sc.get("simulation") or {})}
-    _num(errors, sim, "settle_s", "simulation", 0)
-    _num(errors, sim, "rtol", "simulation", 0, strict=True)
-    _num(errors, sim, "points_per_period", "simulation", 4)
-    if not isinstance(sim.get("method"), str) or sim.get("method") not in METHOD_COST:
-        # The implicit methods (Radau, BDF, LSODA) difference a dense Jacobian of all 4 x n
-        # states side by side: 100 frequencies took 66-92 s an integration against RK45's 2 s.
-        _err(errors, "simulation.method", f"must be RK45 or DOP853, the explicit methods (got {sim.get('method')!r})")
-    if not errors:
-        _check_sizes(errors, sc)
-    if errors:
-        raise ScenarioError(errors)
-    return sc
-
-
-# Hostile sizes are refused before any array is allocated.
-#: An output step's cost against RK45's (the seed 000 car, 100 frequencies, rtol 1e-4,
-#: measured: RK45 2.1 s, DOP853 14.7 s an integration).
-METHOD_COST = {"RK45": 1.0, "DOP853": 7.0}
-MAX_CASES = 16  #: mounts × amplitudes (each one integration of every frequency at once)
-MIN_RTOL = 1e-10
-MAX_STATE_SAMPLES = 20_000_000  #: states × output times of one integration (160 MB)
-
-
-def _check_sizes(errors: list[str], sc: dict) -> None:
-    sim = sc["simulation"]
-    cases = len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"])
-    if cases > MAX_CASES:
-        _err(
-            errors,
-            "mounts",
-            f"{len(sc['mounts'])} mounts × {len(sc['excitation']['amplitudes_m'])} amplitudes "
-            f"= {cases} integrations, more than {MAX_CASES}",
-        )
-    if sim["rtol"] < MIN_RTOL:
-        _err(errors, "simulation.rtol", f"must be >= {MIN_RTOL:g} (got {sim['rtol']:g})")
-    samples = 4 * omega_grid(sc["excitation"]).size * _output_times(sc)
-    if samples > MAX_STATE_SAMPLES:
-        _err(
-            errors,
-            "excitation.omega_rad_s",
-            f"{samples:.3g} state samples per integration (4 states × frequencies "
-            f"× output times of settle_s + the longest period at points_per_period of the shortest), more than "
-            f"{MAX_STATE_SAMPLES:.3g}: narrow the range, coarsen the step or lower points_per_period",
-        )
-    w = omega_grid(sc["excitation"])
-    for i, mount in enumerate(sc["mounts"]):
-        with np.errstate(all="ignore"):
-            km, bm = mount_coefficients(mount, w)
-        if not (np.all((km > 0) & (km <= MAX_MAGNITUDE)) and np.all((bm >= 0) & (bm <= MAX_MAGNITUDE))):
-            _err(
-                errors,
-                f"mounts[{i}]",
-                f"K(w) must be in (0, {MAX_MAGNITUDE:g}] N/m and C(w) in [0, "
-                f"{MAX_MAGNITUDE:g}] N s/m at every frequency of excitation.omega_rad_s",
-            )
-
-
-def _output_times(sc: dict) -> int:
-    """Output times of one integration: ``settle_s`` plus the longest period, sampled at
-    ``points_per_period`` per shortest period (as :func:`max_chassis_displacement`)."""
-    om, sim = sc["excitation"]["omega_rad_s"], sc["simulation"]
-    return int(_t_end(sc) / (2 * math.pi / om["stop"] / sim["points_per_period"])) + 1
-
-
-def _t_end(sc: dict) -> float:
-    """An integration's length: ``settle_s`` plus the longest period (s)."""
-    return sc["simulation"]["settle_s"] + 2 * math.pi / sc["excitation"]["omega_rad_s"]["start"]
+#
+# The scenario's models and :func:`validate` are in models/ride/quarter_car_scenario.py, with
+# the excitation grid and the mount coefficients they check (imported above).
 
 
 #: Steps per unit of t·|λ|max once the fastest eigenvalue sets RK45's step (measured 1.8-2.1
@@ -352,15 +170,9 @@ def time_steps(sc: dict) -> int:
     by side) × the larger of the output times and the steps the fastest eigenvalue forces
     (:func:`fastest_rate`: a tyre of 1e12 N/m would take hours, not seconds); the cost
     measure of :func:`models.ride.scenario.time_steps`."""
-    steps = max(_output_times(sc), int(STEPS_PER_RATE * _t_end(sc) * fastest_rate(sc)))
+    steps = max(output_times(sc), int(STEPS_PER_RATE * integration_time(sc) * fastest_rate(sc)))
     per_integration = METHOD_COST[sc["simulation"]["method"]] * steps * omega_grid(sc["excitation"]).size
     return int(len(sc["mounts"]) * len(sc["excitation"]["amplitudes_m"]) * per_integration)
-
-
-def omega_grid(exc: dict) -> np.ndarray:
-    om = exc["omega_rad_s"]
-    n = int(math.floor((om["stop"] - om["start"]) / om["step"] + 1e-9)) + 1
-    return om["start"] + om["step"] * np.arange(n)
 
 
 def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progress: (str) -> None
@@ -373,7 +185,7 @@ def run_scenario(scenario: dict, progress=None) -> dict:  # noqa: ANN001 - progr
     "amplitude_m", "x_s_max_m": [...], "x_s_max_linear_m": [...], "peaks": [...],
     "first_mode": {...}, "first_mode_reduction_pct": float}]}], "elapsed_s"}``;
     ``progress(message)``, if given, hears of each integration before it runs.  Raises
-    :class:`models.ride.scenario.ScenarioError` listing every ``"path: reason"``.
+    :class:`models.ride.fields.ScenarioError` listing every ``"path: reason"``.
     """
     return run_validated(validate(scenario), progress)
 

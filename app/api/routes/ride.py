@@ -24,7 +24,7 @@ from fastapi import APIRouter, Request
 from ..deps import PrincipalDep, SettingsDep
 from ..errors import ApiError, SafeJSONResponse, read_json
 from ..schemas import ErrorResponse
-from models.ride.fields import json_schema as ride_request_schema
+from models.ride.scenario import json_schema as ride_request_schema
 
 from ...compute import PoolBusy, run_ride
 from ..responses import AUTH
