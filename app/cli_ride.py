@@ -4,6 +4,7 @@ Prints the weighted-r.m.s. table of every case side by side (quarter-car scenari
 first-mode peaks).  With ``--out DIR`` writes ``result.json`` and, per case, the time
 histories and PSDs as CSV.  Bad input: exit code 2, one ``path: reason`` line per error.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,11 +18,14 @@ from .cli_common import CliError, Parser, output_dir, read_json_input, run_comma
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    p = subparsers.add_parser("ride", help="run a ride-comfort scenario",
-                              description="Run a ride-comfort scenario (mountopt.ride/1): the 10-DOF full vehicle "
-                                          "of seeds 001/002 or the seed 000 quarter car. Prints the weighted r.m.s. "
-                                          "of every case (quarter car: the first-mode peaks); --out DIR also writes "
-                                          "result.json and the time histories and PSDs as CSV.")
+    p = subparsers.add_parser(
+        "ride",
+        help="run a ride-comfort scenario",
+        description="Run a ride-comfort scenario (mountopt.ride/1): the 10-DOF full vehicle "
+        "of seeds 001/002 or the seed 000 quarter car. Prints the weighted r.m.s. "
+        "of every case (quarter car: the first-mode peaks); --out DIR also writes "
+        "result.json and the time histories and PSDs as CSV.",
+    )
     p.add_argument("scenario", help="scenario JSON file (format mountopt.ride/1)")
     p.add_argument("--out", metavar="DIR", help="write result.json and CSV series here")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -47,6 +51,7 @@ def _write_csv(path: Path, block: dict) -> None:
 
 def write_outputs(result: dict, out: Path) -> list[Path]:
     from models.ride.results import json_safe
+
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "result.json"]
     written[0].write_text(json.dumps(json_safe(result), indent=1), encoding="utf-8")

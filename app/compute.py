@@ -9,6 +9,7 @@ that the server's reads go first on a busy machine). At most ``max_pending_rides
 wait at once; past that :class:`PoolBusy` (the API says 429 with ``Retry-After``). The
 request awaits its result without holding a thread.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -58,12 +59,15 @@ def run_ride(body: dict[str, Any], max_steps: int) -> tuple[str, Any]:
         return "errors", list(exc.errors)
     except (TypeError, KeyError, AttributeError, IndexError) as exc:  # a shape the validators missed
         log.warning("a ride scenario broke its validation", exc_info=True)
-        return "errors", [f"(top level): the scenario is not a valid mountopt.ride/1 document "
-                          f"({type(exc).__name__}: {exc})"]
+        return "errors", [
+            f"(top level): the scenario is not a valid mountopt.ride/1 document ({type(exc).__name__}: {exc})"
+        ]
     if prepared.steps > max_steps:
-        return "errors", [f"simulation.duration: the scenario needs {prepared.steps:.3g} time steps over its cases, "
-                          f"more than max_ride_steps = {max_steps:.3g} (MOUNTOPT_MAX_RIDE_STEPS): shorten it, lower "
-                          "simulation.fs or run it with `mountopt ride`"]
+        return "errors", [
+            f"simulation.duration: the scenario needs {prepared.steps:.3g} time steps over its cases, "
+            f"more than max_ride_steps = {max_steps:.3g} (MOUNTOPT_MAX_RIDE_STEPS): shorten it, lower "
+            "simulation.fs or run it with `mountopt ride`"
+        ]
     try:
         return "ok", for_display(prepared.run())
     except ScenarioError as exc:
@@ -84,8 +88,9 @@ class ComputePool:
     def _executor(self) -> ProcessPoolExecutor:
         with self._lock:
             if self._pool is None:
-                self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_child_init)
+                self._pool = ProcessPoolExecutor(
+                    self.workers, mp_context=multiprocessing.get_context("spawn"), initializer=_child_init
+                )
             return self._pool
 
     async def run(self, fn, *args: Any) -> Any:  # noqa: ANN001

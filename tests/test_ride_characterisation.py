@@ -1,4 +1,5 @@
 """Seed 000 mount-characteristic fits: parameter recovery and R^2 on noisy data."""
+
 import numpy as np
 import pytest
 
@@ -10,7 +11,7 @@ W = 2 * np.pi * np.linspace(1, 40, 60)
 
 def test_power_law_recovers_seed000_eq2_parameters():
     # Seed 000 eq. 2: K_case1 = 2648.5 omega^0.807 (N/m, omega in rad/s).
-    fit = ch.fit_power_law(W, 2648.5 * W ** 0.807)
+    fit = ch.fit_power_law(W, 2648.5 * W**0.807)
     assert fit["b1"] == pytest.approx(2648.5, rel=0.01)
     assert fit["b2"] == pytest.approx(0.807, rel=0.01)
 
@@ -25,7 +26,7 @@ def test_logarithmic_recovers_known_parameters():
 
 def test_elastomer_fits_on_noisy_data_reach_r2():
     rng = np.random.default_rng(4)
-    k = 2648.5 * W ** 0.807 * (1 + 0.01 * rng.standard_normal(W.size))
+    k = 2648.5 * W**0.807 * (1 + 0.01 * rng.standard_normal(W.size))
     c = (-3899.2 * np.log(W) + 128820) + 100 * rng.standard_normal(W.size)
     fk, fc = ch.fit_power_law(W, k), ch.fit_logarithmic(W, c)
     assert fk["r2"] >= 0.985 and fc["r2"] >= 0.985
@@ -47,7 +48,7 @@ def test_sigmoid_network_fits_a_hydraulic_shaped_curve():
 
 
 def test_dynamic_stiffness_of_a_fitted_mount():
-    kd = ch.dynamic_stiffness(W, lambda w: 2648.5 * w ** 0.807, lambda w: 500.0 + 0 * w)
+    kd = ch.dynamic_stiffness(W, lambda w: 2648.5 * w**0.807, lambda w: 500.0 + 0 * w)
     assert np.allclose(kd.imag, W * 500.0)
 
 
@@ -71,13 +72,17 @@ def test_csv_loader_errors_name_line_and_column():
     text = "# comment\nfrequency_hz,amplitude_m,K_n_per_m,C_ns_per_m\n1,1e-4,1e5,100\n2,x,1e5,100\n3,1e-4,-5,100\n4,1e-4,1e5\n"
     with pytest.raises(ch.MountDataError) as e:
         ch.parse_mount_csv(text, source="m.csv")
-    assert e.value.errors == ["m.csv: line 4, column amplitude_m: not a number: 'x'",
-                              "m.csv: line 5, column K_n_per_m: must be > 0 (got -5)",
-                              "m.csv: line 6, column -: expected 4 values (got 3)"]
+    assert e.value.errors == [
+        "m.csv: line 4, column amplitude_m: not a number: 'x'",
+        "m.csv: line 5, column K_n_per_m: must be > 0 (got -5)",
+        "m.csv: line 6, column -: expected 4 values (got 3)",
+    ]
     with pytest.raises(ch.MountDataError) as e:
         ch.parse_mount_csv("frequency_hz,K_n_per_m,C_ns_per_m\n", source="")
-    assert e.value.errors == ["line 1, column amplitude_m: missing from the header "
-                              "(expected columns frequency_hz, amplitude_m, K_n_per_m, C_ns_per_m)"]
+    assert e.value.errors == [
+        "line 1, column amplitude_m: missing from the header "
+        "(expected columns frequency_hz, amplitude_m, K_n_per_m, C_ns_per_m)"
+    ]
 
 
 def test_network_recovers_parameters_within_1_percent():
@@ -104,7 +109,7 @@ def test_fitted_dynamic_stiffness_from_fit_mount():
     w = 2 * np.pi * f
     d = {"frequency_hz": np.tile(np.linspace(1, 40, 20), 1), "amplitude_m": np.full(20, 1e-4)}
     wd = 2 * np.pi * d["frequency_hz"]
-    d["K"], d["C"] = 2648.5 * wd ** 0.807, -3899.2 * np.log(wd) + 128820  # seed 000 eqs. 2-3
+    d["K"], d["C"] = 2648.5 * wd**0.807, -3899.2 * np.log(wd) + 128820  # seed 000 eqs. 2-3
     kd = ch.fitted_dynamic_stiffness(ch.fit_mount(d, "elastomer"), f)
-    np.testing.assert_allclose(kd.real, 2648.5 * w ** 0.807, rtol=1e-6)
+    np.testing.assert_allclose(kd.real, 2648.5 * w**0.807, rtol=1e-6)
     np.testing.assert_allclose(kd.imag, w * (-3899.2 * np.log(w) + 128820), rtol=1e-6)

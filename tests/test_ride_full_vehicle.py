@@ -1,4 +1,5 @@
 """10-DOF ride model: exact steady states, road-driven spectra, scenario format, speed."""
+
 import copy
 import json
 import math
@@ -32,9 +33,9 @@ def test_engine_loads_closed_form():
     t = np.array([0.0])
     fz, mx, my = fv.engine_loads(t, 1400.0, exc)[:, 0]
     w = 2 * math.pi * 1400 / 60
-    assert fz == pytest.approx(4 * 0.702 * 0.044 * 0.29 * w * w)      # 770.3 N
+    assert fz == pytest.approx(4 * 0.702 * 0.044 * 0.29 * w * w)  # 770.3 N
     assert my == pytest.approx(fz * 0.135)
-    assert mx == pytest.approx(-6.8e-6 * 1400 ** 2 + 0.059 * 1400 + 112.5)  # 181.8 N m
+    assert mx == pytest.approx(-6.8e-6 * 1400**2 + 0.059 * 1400 + 112.5)  # 181.8 N m
 
 
 def test_hydraulic_mount_limits_closed_form():
@@ -58,11 +59,10 @@ def test_engine_only_response_equals_frequency_domain_steady_state(mounts):
     res = fv.run_case(sc)
     model = fv.build_model(sc, res["hydraulic_mode"] or "inertia_track")
     om, _, ph = fv.engine_phasors(1400.0, sc["engine_excitation"])
-    q = np.linalg.solve(model.K - om ** 2 * model.M + 1j * om * model.C,
-                        model.Bu @ np.concatenate([np.zeros(8), ph]))
+    q = np.linalg.solve(model.K - om**2 * model.M + 1j * om * model.C, model.Bu @ np.concatenate([np.zeros(8), ph]))
     f = om / (2 * math.pi)
     for key, dof, w in (("awb", 3, "Wk"), ("awphi", 4, "We"), ("awteta", 5, "We")):
-        expect = om ** 2 * abs(q[dof]) / math.sqrt(2) * float(iso2631.weighting_magnitude(w, f))
+        expect = om**2 * abs(q[dof]) / math.sqrt(2) * float(iso2631.weighting_magnitude(w, f))
         assert res["rms"][key] == pytest.approx(expect, rel=0.01), key
 
 
@@ -83,7 +83,7 @@ def test_road_response_matches_spectral_integral(i):
     h = fv.frequency_response(model, f)
     w = 2 * math.pi * f
     n = f / v
-    sq = road.class_gd0("B") * road.N0 ** 2 / (n ** 2 + sc["road"]["n_cut"] ** 2) / v
+    sq = road.class_gd0("B") * road.N0**2 / (n**2 + sc["road"]["n_cut"] ** 2) / v
     tau = (ax["a"] + ax["b"]) / v
     sims = []
     for seed in (1, 2, 3):
@@ -94,7 +94,7 @@ def test_road_response_matches_spectral_integral(i):
         for fr, rr in ((0, 2), (1, 3)):
             hf = h[:, dof, fr] + 1j * w * h[:, dof, 4 + fr]
             hr = (h[:, dof, rr] + 1j * w * h[:, dof, 4 + rr]) * np.exp(-1j * w * tau)
-            s = s + np.abs(w ** 2 * (hf + hr)) ** 2 * sq
+            s = s + np.abs(w**2 * (hf + hr)) ** 2 * sq
         expect = math.sqrt(np.trapezoid(s * iso2631.weighting_magnitude(wt, f) ** 2, f))
         got = np.mean([r[key] for r in sims])
         assert got == pytest.approx(expect, rel=0.04), (key, got, expect)
@@ -127,8 +127,9 @@ def test_hem_below_rem_in_awb_at_every_table3_speed():
         assert hem["rms"]["awb"] < rem["rms"]["awb"], (rem["rpm"], rem["rms"], hem["rms"])
 
 
-@pytest.mark.parametrize("name", ["ride-seed001-rem-vs-hem.json", "ride-seed001-speed-table.json",
-                                  "ride-seed002-damping.json"])
+@pytest.mark.parametrize(
+    "name", ["ride-seed001-rem-vs-hem.json", "ride-seed001-speed-table.json", "ride-seed002-damping.json"]
+)
 def test_examples_validate_and_document_choices(name):
     sc = json.loads((EX / name).read_text())
     assert sc["format"] == "mountopt.ride/1"
@@ -149,8 +150,14 @@ def test_bad_fields_are_named():
         expand_cases(bad)
     msg = "\n".join(e.value.errors)
     assert isinstance(e.value, ValueError)
-    for path in ("format:", "vehicle.body.mass:", "mounts[2].inertia_track.m:", "road.class:",
-                 "simulation.fs:", "operating.gear:"):
+    for path in (
+        "format:",
+        "vehicle.body.mass:",
+        "mounts[2].inertia_track.m:",
+        "road.class:",
+        "simulation.fs:",
+        "operating.gear:",
+    ):
         assert path in msg, (path, msg)
     missing = copy.deepcopy(sc)
     del missing["vehicle"]["tyre"]
@@ -159,20 +166,30 @@ def test_bad_fields_are_named():
         fv.run_scenario(missing)
 
 
-@pytest.mark.parametrize("change, path, reason", [
-    # (warmup + duration) * fs: 5 s + 1e6 s at 2 kHz would be 2e9 steps (16 GB per state)
-    ({"simulation": {"duration": 1e6}}, "simulation.duration", "must be <= 3600"),
-    ({"simulation": {"duration": 3000.0, "fs": 2000.0}}, "simulation.duration", "more than 5e+06"),
-    ({"simulation": {"fs": 1e9}}, "simulation.fs", "must be <= 50000"),
-    # order 2 at 20000 rpm is 667 Hz: above fs/2 = 500 Hz it would alias into the band
-    ({"simulation": {"fs": 1000.0}, "operating": {"rpm": 20000.0}}, "simulation.fs", "is not below fs/2 = 500 Hz"),
-    ({"road": {"dx": 1e-7}}, "road.dx", "samples per track"),
-    ({"operating": {"rpm": 1e9}}, "operating.rpm", "must be <= 20000"),
-    # a mount of 1e20 N/m beside 2e5 N/m tyres: the state matrix's exponential is at round-off
-    # and awb rose 66 % (0.345 -> 0.574 m/s²); 1e12 still agreed with 1e10 to 2e-6
-    ({"mount_sets": {"REM": [{"name": "M1", "position": [0.23, -0.08], "kind": "rubber", "k": 1e20, "c": 98.0}]}},
-     "mounts[0].k", "must be at most 1e+12 in magnitude"),
-])
+@pytest.mark.parametrize(
+    "change, path, reason",
+    [
+        # (warmup + duration) * fs: 5 s + 1e6 s at 2 kHz would be 2e9 steps (16 GB per state)
+        ({"simulation": {"duration": 1e6}}, "simulation.duration", "must be <= 3600"),
+        ({"simulation": {"duration": 3000.0, "fs": 2000.0}}, "simulation.duration", "more than 5e+06"),
+        ({"simulation": {"fs": 1e9}}, "simulation.fs", "must be <= 50000"),
+        # order 2 at 20000 rpm is 667 Hz: above fs/2 = 500 Hz it would alias into the band
+        ({"simulation": {"fs": 1000.0}, "operating": {"rpm": 20000.0}}, "simulation.fs", "is not below fs/2 = 500 Hz"),
+        ({"road": {"dx": 1e-7}}, "road.dx", "samples per track"),
+        ({"operating": {"rpm": 1e9}}, "operating.rpm", "must be <= 20000"),
+        # a mount of 1e20 N/m beside 2e5 N/m tyres: the state matrix's exponential is at round-off
+        # and awb rose 66 % (0.345 -> 0.574 m/s²); 1e12 still agreed with 1e10 to 2e-6
+        (
+            {
+                "mount_sets": {
+                    "REM": [{"name": "M1", "position": [0.23, -0.08], "kind": "rubber", "k": 1e20, "c": 98.0}]
+                }
+            },
+            "mounts[0].k",
+            "must be at most 1e+12 in magnitude",
+        ),
+    ],
+)
 def test_hostile_sizes_are_refused_before_any_array(change, path, reason):
     sc = json.loads((EX / "ride-seed001-rem-vs-hem.json").read_text())
     for part, fields in change.items():
@@ -184,6 +201,7 @@ def test_hostile_sizes_are_refused_before_any_array(change, path, reason):
 
 def test_time_steps_count_every_case():
     from models.ride.scenario import time_steps
+
     sc = json.loads((EX / "ride-seed001-rem-vs-hem.json").read_text())
     sims = [c["simulation"] for c in expand_cases(sc)]
     # two cases, each (warmup + duration) * fs steps: the example's 5 s + 20 s at 2 kHz

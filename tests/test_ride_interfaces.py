@@ -1,4 +1,5 @@
 """`mountopt ride` (app/cli_ride.py) and `POST /api/ride` (app/api/routes/ride.py)."""
+
 import argparse
 import json
 import math
@@ -127,7 +128,9 @@ def test_api_example_by_name_and_422_paths(client):
     assert "cases[0].mounts[1].k: must be a finite number" in r.json()["errors"]
     assert r.json()["detail"][0] == {"path": "cases[0].mounts[1].k", "msg": "must be a finite number"}
     r = client.post("/api/ride", json={"format": "mountopt.ride/1", "model": "bicycle"})
-    assert r.status_code == 422 and r.json()["errors"] == ["model: must be 'full_vehicle' or 'quarter_car' (got 'bicycle')"]
+    assert r.status_code == 422 and r.json()["errors"] == [
+        "model: must be 'full_vehicle' or 'quarter_car' (got 'bicycle')"
+    ]
 
 
 def test_api_quarter_car_small_grid(client):
@@ -151,8 +154,9 @@ def test_api_refuses_a_stiff_quarter_car_by_its_cost(client):
 
 
 def test_api_refuses_nan_and_costly_scenarios_naming_the_field(tmp_path):
-    with make_client(tmp_path, upgrade=True, raise_server_exceptions=True, max_ride_steps=60_000,
-                     submit_rate_limit=3) as c:
+    with make_client(
+        tmp_path, upgrade=True, raise_server_exceptions=True, max_ride_steps=60_000, submit_rate_limit=3
+    ) as c:
         sc = _small_scenario()
         raw = json.dumps(sc).replace('"duration": 2.0', '"duration": NaN')
         r = c.post("/api/ride", content=raw, headers={"content-type": "application/json"})

@@ -1,4 +1,5 @@
 """ISO 2631-1:1997 weightings against the standard's tabulated factors and closed forms."""
+
 import csv
 import math
 from pathlib import Path

@@ -1,5 +1,6 @@
 """Rides run in a process pool of their own (app/compute.py), never on the API's threads;
 and a ride refuses unknown fields, at the top level, nested and in a case's ``set``."""
+
 from __future__ import annotations
 
 import copy
@@ -37,8 +38,10 @@ def test_reads_stay_fast_while_two_rides_run(tmp_path):
     server = ViewerServer(tmp_path / "rides.sqlite", api_threads=2, ride_workers=2, submit_rate_limit=0).start()
     try:
         results: list[tuple[int, dict]] = []
-        rides = [threading.Thread(target=lambda: results.append(_post(f"{server.url}/api/ride", _long_ride())))
-                 for _ in range(2)]
+        rides = [
+            threading.Thread(target=lambda: results.append(_post(f"{server.url}/api/ride", _long_ride())))
+            for _ in range(2)
+        ]
         t0 = time.monotonic()
         for t in rides:
             t.start()
@@ -72,8 +75,9 @@ def test_rides_past_the_pending_limit_get_429(tmp_path):
         deadline = time.monotonic() + 30
         while server.app.state.compute.pending == 0 and time.monotonic() < deadline:
             time.sleep(0.05)
-        req = urllib.request.Request(f"{server.url}/api/ride", data=json.dumps(_long_ride(1.0)).encode(),
-                                     headers=JSON, method="POST")
+        req = urllib.request.Request(
+            f"{server.url}/api/ride", data=json.dumps(_long_ride(1.0)).encode(), headers=JSON, method="POST"
+        )
         with pytest.raises(urllib.error.HTTPError) as err:
             urllib.request.urlopen(req, timeout=60)
         assert err.value.code == 429
@@ -93,8 +97,9 @@ def test_unknown_ride_fields_are_refused(tmp_path):
 
     base = json.loads((EXAMPLES / "ride-seed001-speed-table.json").read_text())
     quarter = json.loads((EXAMPLES / "ride-seed000-quarter-car.json").read_text())
-    with TestClient(create_app(Settings(db=tmp_path / "r.sqlite", database_url=None), reaper=False),
-                    raise_server_exceptions=False) as client:
+    with TestClient(
+        create_app(Settings(db=tmp_path / "r.sqlite", database_url=None), reaper=False), raise_server_exceptions=False
+    ) as client:
         cases = []
         for mutate, path in [
             (lambda d: d.update(zzz=1), "zzz"),
@@ -128,8 +133,10 @@ def test_shapes_the_validators_missed_are_422_not_500():
     from app.compute import run_ride
 
     quarter = json.loads((EXAMPLES / "ride-seed000-quarter-car.json").read_text())
-    for mutate, path in [(lambda d: d["simulation"].update(method={}), "simulation.method"),
-                         (lambda d: d["mounts"][0].update(seed000=[1]), "mounts[0].seed000")]:
+    for mutate, path in [
+        (lambda d: d["simulation"].update(method={}), "simulation.method"),
+        (lambda d: d["mounts"][0].update(seed000=[1]), "mounts[0].seed000"),
+    ]:
         doc = copy.deepcopy(quarter)
         doc.setdefault("simulation", {})
         mutate(doc)

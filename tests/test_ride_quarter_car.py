@@ -1,4 +1,5 @@
 """Seed 000 quarter car with engine (models/ride/quarter_car.py)."""
+
 import json
 import math
 from pathlib import Path
@@ -31,11 +32,15 @@ def _first_mode_peaks(alpha):
     return out
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Seed 000 (Section 4, Fig. 8 text) reports 48.6-66.5 % lower first-mode chassis displacement "
-    "for the hydraulic mounts; with its own printed curves (eqs. 2-8, signs restored as in "
-    "docs/seeds.md) and Table 1 the case 2 peak is about 70 % HIGHER: the eq. 6 stiffness "
-    "(about 730 kN/m below 12 Hz) is 10-60 x the eq. 2 one. Not reproduced; see docs/seeds.md."))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "Seed 000 (Section 4, Fig. 8 text) reports 48.6-66.5 % lower first-mode chassis displacement "
+        "for the hydraulic mounts; with its own printed curves (eqs. 2-8, signs restored as in "
+        "docs/seeds.md) and Table 1 the case 2 peak is about 70 % HIGHER: the eq. 6 stiffness "
+        "(about 730 kN/m below 12 Hz) is 10-60 x the eq. 2 one. Not reproduced; see docs/seeds.md."
+    ),
+)
 def test_hydraulic_mounts_reduce_first_mode_as_seed000_reports():
     peaks = _first_mode_peaks(2e-4)
     assert peaks["case2"] < peaks["case1"] and peaks["case3"] < peaks["case1"]
@@ -58,13 +63,16 @@ def test_quarter_car_scenario_runs_through_dispatch():
 
 def test_quarter_car_validation_paths():
     from models.ride.scenario import ScenarioError
+
     sc = json.loads(EX.read_text())
     sc["vehicle"]["m_s"] = 0
     sc["mounts"][1] = {"name": "x", "seed000": "case9"}
     with pytest.raises(ScenarioError) as e:
         run_scenario(sc)
-    assert e.value.errors == ["vehicle.m_s: must be > 0 (got 0)",
-                              "mounts[1].seed000: must be one of ['case1', 'case2', 'case3'] (got 'case9')"]
+    assert e.value.errors == [
+        "vehicle.m_s: must be > 0 (got 0)",
+        "mounts[1].seed000: must be one of ['case1', 'case2', 'case3'] (got 'case9')",
+    ]
 
 
 def test_a_stiff_car_costs_the_steps_its_fastest_eigenvalue_forces():
@@ -86,35 +94,43 @@ def test_a_stiff_car_costs_the_steps_its_fastest_eigenvalue_forces():
 
 def test_unphysical_numbers_and_implicit_methods_are_refused():
     from models.ride.scenario import ScenarioError
+
     sc = json.loads(EX.read_text())
     sc["vehicle"]["k_t"] = 1e13
     sc["vehicle"]["m_s"] = -1e30  # one reason a field: the sign, not also the magnitude
     sc["simulation"]["method"] = "Radau"
-    sc["mounts"][0] = {"name": "negative", "fit": {"K": {"form": "power_law", "b1": -1e5, "b2": 0.1},
-                                                   "C": {"form": "power_law", "b1": 100.0, "b2": 0.0}}}
+    sc["mounts"][0] = {
+        "name": "negative",
+        "fit": {"K": {"form": "power_law", "b1": -1e5, "b2": 0.1}, "C": {"form": "power_law", "b1": 100.0, "b2": 0.0}},
+    }
     with pytest.raises(ScenarioError) as e:
         qc.validate(sc)
-    assert e.value.errors == ["vehicle.m_s: must be > 0 (got -1e+30)",
-                              "vehicle.k_t: must be at most 1e+12 in magnitude, in SI units (got 1e+13)",
-                              "simulation.method: must be RK45 or DOP853, the explicit methods (got 'Radau')"]
+    assert e.value.errors == [
+        "vehicle.m_s: must be > 0 (got -1e+30)",
+        "vehicle.k_t: must be at most 1e+12 in magnitude, in SI units (got 1e+13)",
+        "simulation.method: must be RK45 or DOP853, the explicit methods (got 'Radau')",
+    ]
     sc["vehicle"]["m_s"] = 375.0
     del sc["vehicle"]["k_t"], sc["simulation"]["method"]
     sc["vehicle"]["k_t"] = 1.9e5
     with pytest.raises(ScenarioError) as e:
         qc.validate(sc)
-    assert e.value.errors == ["mounts[0]: K(w) must be in (0, 1e+12] N/m and C(w) in [0, 1e+12] N s/m at every "
-                              "frequency of excitation.omega_rad_s"]
+    assert e.value.errors == [
+        "mounts[0]: K(w) must be in (0, 1e+12] N/m and C(w) in [0, 1e+12] N s/m at every "
+        "frequency of excitation.omega_rad_s"
+    ]
 
 
 def test_quarter_car_hostile_sizes_are_refused():
     from models.ride.scenario import ScenarioError
+
     sc = json.loads(EX.read_text())
     # the shipped grid: 100 frequencies 2.5..250 rad/s; one integration outputs settle 3 s
     # plus the longest period 2π/2.5 s at 40 points per shortest period 2π/250 s
     n_times = int((3.0 + 2 * math.pi / 2.5) / (2 * math.pi / 250 / 40)) + 1
     assert qc.time_steps(qc.validate(sc)) == 3 * 3 * 100 * n_times
     slow = json.loads(EX.read_text())
-    slow["excitation"]["omega_rad_s"]["start"] = 1e-4   # a period of 17 hours, sampled at 1 ms
+    slow["excitation"]["omega_rad_s"]["start"] = 1e-4  # a period of 17 hours, sampled at 1 ms
     with pytest.raises(ScenarioError, match=r"excitation\.omega_rad_s: .* state samples per integration"):
         qc.validate(slow)
     many = json.loads(EX.read_text())
@@ -129,7 +145,9 @@ def test_progress_hears_of_each_integration():
     sc["excitation"] = {"amplitudes_m": [1e-4, 2e-4], "omega_rad_s": {"start": 20.0, "stop": 30.0, "step": 5.0}}
     heard = []
     run_scenario(sc, progress=heard.append)
-    assert heard == ["integration 1/4: case1 elastomer, amplitude 0.0001 m",
-                     "integration 2/4: case1 elastomer, amplitude 0.0002 m",
-                     "integration 3/4: case2 hydraulic, standard decoupler, amplitude 0.0001 m",
-                     "integration 4/4: case2 hydraulic, standard decoupler, amplitude 0.0002 m"]
+    assert heard == [
+        "integration 1/4: case1 elastomer, amplitude 0.0001 m",
+        "integration 2/4: case1 elastomer, amplitude 0.0002 m",
+        "integration 3/4: case2 hydraulic, standard decoupler, amplitude 0.0001 m",
+        "integration 4/4: case2 hydraulic, standard decoupler, amplitude 0.0002 m",
+    ]

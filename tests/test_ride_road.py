@@ -1,4 +1,5 @@
 """ISO 8608 road generation: PSD, reproducibility, tracks, wheelbase delay."""
+
 import numpy as np
 import pytest
 from scipy import signal

@@ -2,6 +2,7 @@
 quarter_car_scenario.py, scenario.py): pydantic models with every field described and
 documented, unknown fields refused at every level, the import order fields -> models ->
 dispatcher, and the published schema."""
+
 import ast
 import copy
 import json
@@ -52,8 +53,9 @@ def test_every_field_has_a_description_with_its_meaning(kind):
 def test_every_field_is_named_in_the_ride_scenario_page(kind):
     text = (ROOT / "docs" / "ride-scenario.md").read_text(encoding="utf-8")
     code = "\n".join(re.findall(r"`([^`\n]+)`", text))
-    missing = sorted({f"{m}.{n}" for m, n, _ in _fields(ROOTS[kind])
-                      if not re.search(rf"(?<![\w]){re.escape(n)}(?![\w])", code)})
+    missing = sorted(
+        {f"{m}.{n}" for m, n, _ in _fields(ROOTS[kind]) if not re.search(rf"(?<![\w]){re.escape(n)}(?![\w])", code)}
+    )
     assert not missing, f"fields named nowhere in docs/ride-scenario.md (as `code`): {missing}"
 
 
@@ -107,8 +109,13 @@ def test_validate_alone_refuses_unknown_fields_at_every_level():
         fvs.validate(single)
     assert e.value.errors == ["vehicle.axles.aa: unknown field", "mounts[1].decoupler.mm: unknown field"]
     quarter = _quarter()
-    quarter["mounts"][0] = {"name": "fitted", "fit": {"K": {"form": "power_law", "b1": 1e5, "b2": 0.1, "bb": 0},
-                                                      "C": {"form": "logarithmic", "s1": 10.0, "s2": 1e3}}}
+    quarter["mounts"][0] = {
+        "name": "fitted",
+        "fit": {
+            "K": {"form": "power_law", "b1": 1e5, "b2": 0.1, "bb": 0},
+            "C": {"form": "logarithmic", "s1": 10.0, "s2": 1e3},
+        },
+    }
     with pytest.raises(ScenarioError) as e:
         qcs.validate(quarter)
     assert e.value.errors == ["mounts[0].fit.K.bb: unknown field"]
@@ -134,11 +141,13 @@ def test_list_items_and_the_first_broken_rule_are_named():
     single["simulation"]["duration"] = -1e30  # the sign, not also the magnitude
     with pytest.raises(ScenarioError) as e:
         expand_cases(single)
-    assert e.value.errors == ["vehicle.engine.cg[1]: must be a finite number",
-                              "vehicle.suspension.c: must have 4 entries (got 2)",
-                              "vehicle.tyre.k[2]: must be > 0 (got 0)",
-                              "engine_excitation.enabled: must be true or false",
-                              "simulation.duration: must be > 0 (got -1e+30)"]
+    assert e.value.errors == [
+        "vehicle.engine.cg[1]: must be a finite number",
+        "vehicle.suspension.c: must have 4 entries (got 2)",
+        "vehicle.tyre.k[2]: must be > 0 (got 0)",
+        "engine_excitation.enabled: must be true or false",
+        "simulation.duration: must be > 0 (got -1e+30)",
+    ]
 
 
 def test_shape_errors_come_alone_and_before_the_values():
@@ -148,19 +157,34 @@ def test_shape_errors_come_alone_and_before_the_values():
     doc["cases"][1]["set"]["mounts.0.k_rr"] = 1.0
     with pytest.raises(ScenarioError) as e:
         prepare(doc)
-    assert e.value.errors == ["mount_sets.HEM[0].inertia_track.mass: unknown field",
-                              "cases[1].set.mounts.0.k_rr: unknown field 'k_rr' in the path"]
+    assert e.value.errors == [
+        "mount_sets.HEM[0].inertia_track.mass: unknown field",
+        "cases[1].set.mounts.0.k_rr: unknown field 'k_rr' in the path",
+    ]
 
 
 def test_defaults_are_the_models_declared_ones():
-    assert fvs.DEFAULTS["simulation"] == {"duration": 20.0, "fs": 1000.0, "discard": 0.0, "warmup": 5.0,
-                                          "hydraulic_mode": "auto", "switch_hz": 50.0}
-    assert fvs.DEFAULTS["road"] == {"method": "white_noise", "seed": 0, "coherence": 0.0, "dx": 0.02,
-                                    "n_cut": 0.0011, "band": [0.011, 2.83]}
+    assert fvs.DEFAULTS["simulation"] == {
+        "duration": 20.0,
+        "fs": 1000.0,
+        "discard": 0.0,
+        "warmup": 5.0,
+        "hydraulic_mode": "auto",
+        "switch_hz": 50.0,
+    }
+    assert fvs.DEFAULTS["road"] == {
+        "method": "white_noise",
+        "seed": 0,
+        "coherence": 0.0,
+        "dx": 0.02,
+        "n_cut": 0.0011,
+        "band": [0.011, 2.83],
+    }
     assert fvs.DEFAULTS["outputs"] == {"psd": False, "psd_fmax_hz": 100.0, "time_histories": False, "decimate": 1}
-    assert qcs.DEFAULTS == {"excitation": {"amplitudes_m": [1e-4, 2e-4, 2e-3],
-                                           "omega_rad_s": {"start": 2.5, "stop": 250.0, "step": 2.5}},
-                            "simulation": {"settle_s": 3.0, "rtol": 1e-4, "method": "RK45", "points_per_period": 40}}
+    assert qcs.DEFAULTS == {
+        "excitation": {"amplitudes_m": [1e-4, 2e-4, 2e-3], "omega_rad_s": {"start": 2.5, "stop": 250.0, "step": 2.5}},
+        "simulation": {"settle_s": 3.0, "rtol": 1e-4, "method": "RK45", "points_per_period": 40},
+    }
     # the checked scenario keeps its numbers as written: 1400, not 1400.0
     case = expand_cases(_full())[0]
     assert case["operating"] == {"rpm": 1400, "gear": 5} and isinstance(case["operating"]["rpm"], int)

@@ -6,13 +6,14 @@ a file of the examples folder (``MOUNTOPT_EXAMPLES_DIR``).  The response is the 
 with a ``table`` (weighted r.m.s. per case, or quarter-car first-mode peaks), PSDs decimated
 to at most 500 points and time histories to at most 2000 points per series; NaN never
 appears (null instead).  The body is read strictly (NaN and Infinity refused with their
-path); invalid scenarios (unknown fields included, models/ride/fields.py) give the app-wide
+path); invalid scenarios (unknown fields included: the pydantic models of models/ride/scenario.py) give the app-wide
 422 ``{"detail": [{"path", "msg"}], "errors": ["path: reason"]}``.  A ride runs in a pool of
 processes of its own (app/compute.py: ``ride_workers``, at most ``max_pending_rides`` at
 once, else 429), never on the threads that serve the API; a scenario costlier than
 ``max_ride_steps`` time steps is refused, and each request counts towards the token's
 submission rate (``submit_rate_limit``).
 """
+
 from __future__ import annotations
 
 import json
@@ -41,9 +42,16 @@ def list_examples(directory: Path) -> list[dict]:
             d = json.loads(p.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError):
             continue
-        out.append({"file": p.name, "name": d.get("name", ""), "model": d.get("model", "full_vehicle"),
-                    "cases": len(d.get("cases") or d.get("mounts") if d.get("model") == "quarter_car"
-                                 else d.get("cases") or [None])})
+        out.append(
+            {
+                "file": p.name,
+                "name": d.get("name", ""),
+                "model": d.get("model", "full_vehicle"),
+                "cases": len(
+                    d.get("cases") or d.get("mounts") if d.get("model") == "quarter_car" else d.get("cases") or [None]
+                ),
+            }
+        )
     return out
 
 
@@ -54,15 +62,24 @@ def get_examples(settings: SettingsDep) -> dict:
 
 
 _ERROR = {"model": ErrorResponse}
-RIDE_RESPONSES = {**AUTH, 200: {"description": "the run's results"},
-                  413: {**_ERROR, "description": "request body too large"},
-                  422: {**_ERROR, "description": "invalid or too costly scenario, with field paths"},
-                  429: {**_ERROR, "description": "too many submissions, or too many rides running (Retry-After)"}}
+RIDE_RESPONSES = {
+    **AUTH,
+    200: {"description": "the run's results"},
+    413: {**_ERROR, "description": "request body too large"},
+    422: {**_ERROR, "description": "invalid or too costly scenario, with field paths"},
+    429: {**_ERROR, "description": "too many submissions, or too many rides running (Retry-After)"},
+}
 
 
-@router.post("", response_class=SafeJSONResponse, responses=RIDE_RESPONSES, summary="Run a ride scenario",
-             openapi_extra={"requestBody": {"required": True, "content": {"application/json": {
-                 "schema": ride_request_schema()}}}})
+@router.post(
+    "",
+    response_class=SafeJSONResponse,
+    responses=RIDE_RESPONSES,
+    summary="Run a ride scenario",
+    openapi_extra={
+        "requestBody": {"required": True, "content": {"application/json": {"schema": ride_request_schema()}}}
+    },
+)
 async def post_ride(request: Request, settings: SettingsDep, principal: PrincipalDep):
     """Run a ride scenario and return its results (it runs in a process pool of its own).
 
@@ -84,9 +101,14 @@ async def post_ride(request: Request, settings: SettingsDep, principal: Principa
     try:
         outcome, value = await request.app.state.compute.run(run_ride, body, settings.max_ride_steps)
     except PoolBusy as exc:
-        raise ApiError(429, [f"(rides): {exc.limit} rides are running or waiting already, the limit "
-                             "max_pending_rides (MOUNTOPT_MAX_PENDING_RIDES); retry when one has finished"],
-                       headers={"Retry-After": "10"}) from None
+        raise ApiError(
+            429,
+            [
+                f"(rides): {exc.limit} rides are running or waiting already, the limit "
+                "max_pending_rides (MOUNTOPT_MAX_PENDING_RIDES); retry when one has finished"
+            ],
+            headers={"Retry-After": "10"},
+        ) from None
     if outcome == "errors":
         raise ApiError(422, value)
     return SafeJSONResponse(value)
