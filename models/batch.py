@@ -15,7 +15,7 @@ import numpy as np
 from .rigid import add_point_mass, point_map, rigid_mass_matrix
 
 if TYPE_CHECKING:
-    from .layout import BatchNames
+    from .system import SystemSpec
 
 
 CURVE_FORMS = ("power_law", "logarithmic", "sigmoid_net")  # codes 1, 2, 3; 0 = no curve
@@ -42,6 +42,26 @@ def mount_rotation(u: np.ndarray, w: np.ndarray, is_rod: np.ndarray) -> np.ndarr
     w = _unit(w)
     v = np.cross(w, u)
     return np.stack([u, v, w], axis=-1)
+
+
+@dataclass(frozen=True)
+class BatchNames:
+    """Names along the non-batch axes of a SystemBatch."""
+
+    mounts: tuple[str, ...]
+    corners: tuple[str, ...]
+    points: tuple[str, ...]
+    load_cases: tuple[str, ...]
+    body_modes: tuple[str, ...] = ()
+
+    @classmethod
+    def from_spec(cls, spec: SystemSpec) -> "BatchNames":
+        return cls(
+            mounts=tuple(m.name for m in spec.mounts),
+            corners=tuple(c.name for c in spec.suspension),
+            points=tuple(p.name for p in spec.points),
+            load_cases=tuple(c.name for c in spec.load_cases),
+        )
 
 
 @dataclass(frozen=True)
@@ -107,7 +127,7 @@ class SystemBatch:
     point_on_chassis: np.ndarray
     lc_torque: np.ndarray
     lc_accel_g: np.ndarray
-    names: "BatchNames"
+    names: BatchNames
     stiff_exponent: np.ndarray
     stiff_ref_hz: np.ndarray
     zener_strength: np.ndarray

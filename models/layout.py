@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .batch import CURVE_FORMS, CURVE_PARAMS, SystemBatch
+from .batch import CURVE_FORMS, CURVE_PARAMS, BatchNames, SystemBatch
 from .effects import apply_effects
 from .mount_specs import LOCAL_AXES, RodMount
 from .system import SystemSpec
@@ -266,26 +266,6 @@ class ParameterLayout:
             curve_k=params["stiffness"],
             curve_c=params["damping"],
             freq_axes=freq_axes,
-        )
-
-
-@dataclass(frozen=True)
-class BatchNames:
-    """Names along the non-batch axes of a SystemBatch."""
-
-    mounts: tuple[str, ...]
-    corners: tuple[str, ...]
-    points: tuple[str, ...]
-    load_cases: tuple[str, ...]
-    body_modes: tuple[str, ...] = ()
-
-    @classmethod
-    def from_spec(cls, spec: SystemSpec) -> "BatchNames":
-        return cls(
-            mounts=tuple(m.name for m in spec.mounts),
-            corners=tuple(c.name for c in spec.suspension),
-            points=tuple(p.name for p in spec.points),
-            load_cases=tuple(c.name for c in spec.load_cases),
         )
 
 
