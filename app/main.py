@@ -78,19 +78,30 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
         return app.openapi_schema
     schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
     components = schema.setdefault("components", {}).setdefault("schemas", {})
-    extra: list[tuple[str, dict[str, Any]]] = []
-    try:
-        from solver.study import StudySpec
+    from models.system import SystemSpec
+    from solver.gap.measurement import MeasurementFile
+    from solver.study import StudySpec
+    from solver.system_reference import MAX_SYSTEM_NAME
 
-        extra.append(("StudySpec", StudySpec.model_json_schema(ref_template="#/components/schemas/{model}")))
-    except Exception:  # noqa: BLE001 - solver missing: a generic object
-        extra.append(("StudySpec", {"type": "object", "title": "StudySpec"}))
-    for model in (EvaluateRequest, ErrorResponse, MessageResponse):
-        extra.append((model.__name__, model.model_json_schema(ref_template="#/components/schemas/{model}")))
-    for name, s in extra:
+    from .api.routes.gap import GAP_EXAMPLE_REQUEST
+
+    for model in (StudySpec, SystemSpec, MeasurementFile, EvaluateRequest, ErrorResponse, MessageResponse):
+        s = model.model_json_schema(ref_template="#/components/schemas/{model}")
         for def_name, d in s.pop("$defs", {}).items():
             components.setdefault(def_name, d)
-        components.setdefault(name, s)
+        components.setdefault(model.__name__, s)
+    components["GapExampleRequest"] = GAP_EXAMPLE_REQUEST
+    # A system named by file name, or the whole document: published with the system's own
+    # schema, not as any object (the validators refuse what the schema would let through)
+    for owner in ("StudySpec", "MeasurementFile", "EvaluateRequest"):
+        field = components[owner]["properties"]["system"]
+        components[owner]["properties"]["system"] = {
+            "anyOf": [
+                {"type": "string", "minLength": 1, "maxLength": MAX_SYSTEM_NAME},
+                {"$ref": "#/components/schemas/SystemSpec"},
+            ],
+            **{k: v for k, v in field.items() if k in ("description", "title")},
+        }
     _document_errors(schema)
     if '"#/components/schemas/HTTPValidationError"' not in json.dumps(schema["paths"]):
         for unused in ("HTTPValidationError", "ValidationError"):

@@ -57,3 +57,29 @@ def test_options_advertises_only_real_methods(client):
         expected = set(methods) | ({"HEAD"} if "GET" in methods else set())
         assert set(allowed) == expected, (url, allowed, methods)
         assert "OPTIONS" not in allowed
+
+
+def _resolve(schema: dict, node: dict) -> dict:
+    while "$ref" in node:
+        node = schema["components"]["schemas"][node["$ref"].rsplit("/", 1)[1]]
+    return node
+
+
+@pytest.mark.parametrize("path", list(_bodies()))
+def test_published_request_schemas_refuse_unknown_fields(client, path):
+    """Every request body's published schema is a closed object (or a union of closed
+    objects), so a schema-valid body never carries a field the validators refuse."""
+    openapi = client.get("/openapi.json").json()
+    body = openapi["paths"][path]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    alternatives = body.get("oneOf") or body.get("anyOf") or [body]
+    for alternative in alternatives:
+        assert _resolve(openapi, alternative).get("additionalProperties") is False, (path, alternative)
+
+
+def test_a_system_reference_is_published_as_a_name_or_a_system(client):
+    """Not as any object: the system's own schema (types, bounds, required fields)."""
+    components = client.get("/openapi.json").json()["components"]["schemas"]
+    for owner in ("StudySpec", "MeasurementFile", "EvaluateRequest"):
+        system = components[owner]["properties"]["system"]
+        assert {"$ref": "#/components/schemas/SystemSpec"} in system["anyOf"], (owner, system)
+        assert {"type": "string", "minLength": 1, "maxLength": 255} in system["anyOf"], (owner, system)

@@ -69,7 +69,7 @@ def _evaluate(data: Any, settings) -> EvaluatePublic:  # noqa: ANN001
                     "schema": {
                         "oneOf": [
                             {"$ref": "#/components/schemas/EvaluateRequest"},
-                            {"type": "object", "description": "a bare mountopt.system/1 document"},
+                            {"$ref": "#/components/schemas/SystemSpec"},
                         ]
                     }
                 }

@@ -120,6 +120,15 @@ def _validated(data: Any, folder: Path) -> tuple[dict[str, Any], str]:
     return data, measurement.name
 
 
+#: The other body POST /api/gap accepts: a shipped example measurement by name.
+GAP_EXAMPLE_REQUEST = {
+    "type": "object",
+    "title": "GapExampleRequest",
+    "properties": {"example": {"type": "string", "description": "an example of GET /api/gap/examples, e.g. nominal"}},
+    "required": ["example"],
+    "additionalProperties": False,
+}
+
 _ERROR = {"model": ErrorResponse}
 _MESSAGE = {"model": MessageResponse}
 START_RESPONSES = {
@@ -161,7 +170,21 @@ def list_examples(settings: SettingsDep) -> dict:
     response_model=GapRunCreated,
     responses=START_RESPONSES,
     summary="Queue a model-gap run on a measurement",
-    openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {"type": "object"}}}}},
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "content": {
+                "application/json": {
+                    "schema": {
+                        "oneOf": [
+                            {"$ref": "#/components/schemas/MeasurementFile"},
+                            {"$ref": "#/components/schemas/GapExampleRequest"},
+                        ]
+                    }
+                }
+            },
+        }
+    },
 )
 async def start_gap(
     request: Request, response: Response, storage: StorageDep, settings: SettingsDep, principal: WriterDep
