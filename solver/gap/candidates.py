@@ -442,9 +442,9 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
         Param(f"participation.{c}[{a}]", [f"participation.{c}[{a}]"], -0.3, 0.3) for c in corners for a in range(3)
     ]
     shape_start = [0.0, 0.0, 0.01] * len(where) + [0.0] * 3 * len(corners)
-    # four starts in the band and one above it: a mode above the band still acts in it
-    # (as residual flexibility), and a second body mode is often there
-    starts = [[f, 0.04] + shape_start for f in [*np.geomspace(f_lo * 1.05, f_hi * 0.95, 4), f_hi * 1.8]]
+    # four starts in the band, one above it and one below: a mode outside the band still acts
+    # in it (as residual flexibility above, as a mass below), and a second body mode is often there
+    starts = [[f, 0.04] + shape_start for f in [f_lo * 0.75, *np.geomspace(f_lo * 1.05, f_hi * 0.95, 4), f_hi * 1.8]]
     out.append(
         Candidate(
             "body_mode",
@@ -673,18 +673,33 @@ def _compound_candidates(spec: SystemSpec, f_mid: float) -> list[Candidate]:
                 mounts=group,
             )
         )
-        for static in (False, True):
-            out.append(
-                Candidate(
-                    "mount_stiffness_scale",
-                    f"mount_stiffness_scale {name} all{' static' if static else ''}",
-                    {"type": "mount_stiffness_scale", "mounts": group, "axis": "all", "scale": 1.0, "static": static},
-                    [Param("scale", ["scale"], 0.2, 5.0, log=True)],
-                    np.array([[1.0]]),
-                    "scale",
-                    axis="all",
-                    variant="force law" if static else "dynamic",
-                    mounts=group,
+        members = [m for m in spec.mounts if m.name in group]
+        # one local axis of every member too (a compound's stiffness error often differs
+        # between the compression and the shear directions); not on a rod, whose one axis is
+        # axial, nor on an axis that a member's lab curve already describes
+        axes = ["all"]
+        if all(isinstance(m, RubberMount) for m in members):
+            fitted = {f.axis for m in members for f in getattr(m, "fits", [])}
+            axes += [a for a in LOCAL_AXES if a not in fitted]
+        for axis in axes:
+            for static in (False, True):
+                out.append(
+                    Candidate(
+                        "mount_stiffness_scale",
+                        f"mount_stiffness_scale {name} {axis}{' static' if static else ''}",
+                        {
+                            "type": "mount_stiffness_scale",
+                            "mounts": group,
+                            "axis": axis,
+                            "scale": 1.0,
+                            "static": static,
+                        },
+                        [Param("scale", ["scale"], 0.2, 5.0, log=True)],
+                        np.array([[1.0]]),
+                        "scale",
+                        axis=axis,
+                        variant="force law" if static else "dynamic",
+                        mounts=group,
+                    )
                 )
-            )
     return out

@@ -331,6 +331,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m solver.gap.cleanroom", description=__doc__.split("\n\n")[0])
     ap.add_argument("--split", choices=("dev", "test", "all"), default="dev")
     ap.add_argument("--data", type=Path, help="a folder generate.py wrote (default: generate into a temporary one)")
+    ap.add_argument(
+        "--seed", type=int, help="generate with this seed of the prior (default: the generator's own; not with --data)"
+    )
     ap.add_argument("--limit", type=int, help="the first N cases of the split only")
     ap.add_argument("--ids", nargs="*", help="only these case ids")
     ap.add_argument("--workers", type=int, default=2)
@@ -364,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         data = args.data or Path(tmp)
-        manifest = json.loads((data / "manifest.json").read_text()) if args.data else generate(data)
+        manifest = json.loads((data / "manifest.json").read_text()) if args.data else generate(data, args.seed)
         entries = [e for e in manifest if args.split == "all" or e["split"] == args.split]
         if args.ids:
             entries = [e for e in entries if e["id"] in set(args.ids)]

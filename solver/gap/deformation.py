@@ -10,12 +10,15 @@ So a body mode is named only when the *non-rigid part* of its fitted shape at th
 chassis locations (the mounts' chassis sides and the chassis points; P locations, 3P
 participations) is significantly non-zero. With ``B`` (3P × 6) the rigid motions
 ``u + θ × (r − r̄)`` of those locations, ``N`` an orthonormal basis of the complement of B's
-span (3P − 6 columns), ``φ`` the fitted participations and ``Σ`` their covariance (from the
-fit's Jacobian), the Wald statistic
+span (3P − 6 columns), ``φ`` the fitted participations, ``Σ`` their covariance (from the
+fit's Jacobian), ``ψ = φ/|φ|`` the shape's direction and ``P = (I − ψψᵀ)/|φ|`` its
+Jacobian, the Wald statistic
 
-    T = (Nᵀφ)ᵀ (Nᵀ Σ N)⁺ (Nᵀφ)
+    T = (Nᵀψ)ᵀ (Nᵀ P Σ Pᵀ N)⁺ (Nᵀψ)
 
-is χ²-distributed with rank(NᵀΣN) degrees of freedom when the true shape is rigid. A p-value
+is χ²-distributed with rank(Nᵀ P Σ Pᵀ N) degrees of freedom when the true shape is rigid.
+The direction is tested rather than φ because the rigid shapes form a cone (the hypothesis
+is scale-free) while the scale of a mode above the band trades against its frequency. A p-value
 above ``DEFORMATION_ALPHA`` means the data do not show a deformation: the fit could as well be
 a resonator on the rigid chassis, and the workflow's verdict is ``unexplained``.
 """
@@ -98,8 +101,19 @@ def deformation_test(spec: SystemSpec, names: list[str], values: np.ndarray, cov
     allowed = np.concatenate([rigid_motion_basis(positions), np.eye(3 * len(loc))[:, free]], axis=1)
     q, _ = np.linalg.qr(allowed, mode="complete")
     complement = q[:, np.linalg.matrix_rank(allowed) :]
-    part = complement.T @ shape.ravel()
-    s = complement.T @ sigma @ complement
+    # The test is of the shape's direction psi = phi/|phi| (the rigid shapes are a cone, so
+    # the hypothesis is the same): a mode above the band acts as a compliance phi phi^T/omega^2,
+    # whose scale trades against the frequency, and that poorly determined scale would
+    # otherwise swamp a clearly non-rigid shape. To first order it changes nothing when the
+    # shape is rigid (the projection removes only the direction of phi itself).
+    phi = np.where(free, 0.0, shape.ravel())
+    norm = float(np.linalg.norm(phi))
+    if norm == 0.0:
+        return out
+    psi = phi / norm
+    project = (np.eye(len(psi)) - np.outer(psi, psi)) / norm
+    part = complement.T @ psi
+    s = complement.T @ project @ sigma @ project.T @ complement
     dof = int(np.linalg.matrix_rank(s, tol=1e-12 * max(np.abs(s).max(), 1e-300)))
     if dof == 0:
         return out
