@@ -40,7 +40,7 @@ from .residuals import Target
 
 # Calibrated on null synthetic data (``python -m solver.gap.matrix --calibrate``, 100 null
 # seeds 1000-1099, 1 % and 3 % noise, 38 channels): the largest first-step ΔBIC had the
-# quantiles q95 = 0.02, q98 = 1.13, q99 = 1.71, max = 2.42. The threshold is set just above
+# quantiles q95 = 0.05, q98 = 1.15, q99 = 2.35, max = 2.42. The threshold is set just above
 # the maximum, so under 1 % of null data passes it (the target is <= 5 % "not none"); the
 # test matrix checks it on separate seeds. See docs/model-gap.md.
 DBIC_THRESHOLD = 2.5
