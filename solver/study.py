@@ -10,12 +10,13 @@ from __future__ import annotations
 import copy
 import itertools
 import re
+from types import SimpleNamespace
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
@@ -338,6 +339,36 @@ def _pydantic_errors(exc: ValidationError, prefix: str = "") -> list[str]:
     return [prefix + line for line in format_validation_errors(exc)]
 
 
+def _errors_beside(data: dict, failing: set[str], base_dir: Path | None, allow_paths: bool) -> list[str]:
+    """The system's and the paths' problems when other sections of the study did not
+    validate, so that one answer names every problem (a misspelt path next to a bad
+    population). Sections that did not validate themselves are left out."""
+    if "system" in failing or not isinstance(data.get("system"), (str, dict)):
+        return []
+    sections: dict[str, Any] = {}
+    for name in ("design_variables", "uncertainty"):
+        if name in failing or name not in data:
+            continue
+        annotation = StudySpec.model_fields[name].annotation
+        if annotation is None:
+            continue
+        try:
+            sections[name] = TypeAdapter(annotation).validate_python(data[name])
+        except ValidationError:
+            continue
+    try:
+        system = _resolve_system(SimpleNamespace(system=data["system"]), base_dir, allow_paths)  # type: ignore[arg-type]
+    except StudyFileError as exc:
+        return exc.errors
+    errors = [f"system.{e}" for e in physical_errors(system)]
+    layout = ParameterLayout.from_spec(system)
+    if "design_variables" in sections:
+        _columns_and_bounds(SimpleNamespace(design_variables=sections["design_variables"]), layout, errors)  # type: ignore[arg-type]
+    if "uncertainty" in sections:
+        _uncertain(SimpleNamespace(uncertainty=sections["uncertainty"]), layout, errors)  # type: ignore[arg-type]
+    return errors
+
+
 def _resolve_system(spec: StudySpec, base_dir: Path | None, allow_paths: bool = True) -> SystemSpec:
     """The study's system: inline, or a file (solver/system_reference.py; the API passes
     ``allow_paths=False``)."""
@@ -618,7 +649,8 @@ def load_study(data: Any, *, base_dir: Path | None = None, allow_paths: bool = T
     try:
         spec = StudySpec.model_validate(data, context={"stored": stored})
     except ValidationError as exc:
-        raise StudyFileError(_pydantic_errors(exc)) from None
+        failing = {str(e["loc"][0]) for e in exc.errors() if e["loc"]}
+        raise StudyFileError(_pydantic_errors(exc) + _errors_beside(data, failing, base_dir, allow_paths)) from None
     system = _resolve_system(spec, base_dir, allow_paths)
     errors = [f"system.{e}" for e in physical_errors(system)]
     layout = ParameterLayout.from_spec(system)

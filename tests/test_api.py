@@ -111,6 +111,19 @@ BAD_STUDIES = {
 
 
 @requires_solver
+def test_validate_names_every_problem_at_once(client):
+    """A misspelt design-variable path next to an impossible population: both in one answer
+    (the path check used to wait until the schema errors were fixed)."""
+    study = api_study()
+    study["algorithm"]["population"] = -5
+    study["design_variables"][0]["path"] = study["design_variables"][0]["path"].replace("position", "positon")
+    for route in ("/api/studies/validate", "/api/studies"):
+        r = client.post(route, json=study)
+        assert r.status_code == 422, r.text
+        assert _paths(r) == ["algorithm.population", "design_variables[0].path"], r.json()
+
+
+@requires_solver
 @pytest.mark.parametrize("case", list(BAD_STUDIES))
 def test_bad_studies_are_422_with_field_paths(client, case):
     mutate, path = BAD_STUDIES[case]

@@ -357,6 +357,21 @@ def test_invalid_study_shows_the_field_error_and_creates_nothing(page, server):
     assert page.console.unexpected(allowed_statuses=(422,)) == []
 
 
+def test_the_editor_lists_every_problem_of_a_study_at_once(page, server):
+    """A misspelt path and an impossible population: both lines after one submission."""
+    page.goto(server.url + "/")
+    page.wait_for_selector("body[data-ready]")
+    bad = copy.deepcopy(small_study())
+    bad["algorithm"]["population"] = -5
+    bad["design_variables"][0]["path"] = "mounts.LHM.positon[0]"
+    page.fill("#study-json", json.dumps(bad, indent=2))
+    page.click("#submit")
+    page.wait_for_selector('#form-errors li[data-path="design_variables[0].path"]', timeout=30_000)
+    paths = page.eval_on_selector_all("#form-errors li", "items => items.map(li => li.dataset.path)")
+    assert paths == ["algorithm.population", "design_variables[0].path"], paths
+    assert page.console.unexpected(allowed_statuses=(422,)) == []
+
+
 def test_an_error_selects_its_own_field_not_a_same_named_one(page, server):
     """The error's button found the n-th "metric" of the whole text (an objective's for
     constraints[0].metric) and the top-level "design_variables" for design_variables[2]:
