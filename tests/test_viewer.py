@@ -70,6 +70,18 @@ def stored_count(page) -> int:
     return len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
 
 
+def distinct_off_front(server, study_id) -> int:
+    """Stored designs drawn as dots: each design once (however many generations it lived in),
+    and none that a final Pareto design stands for; from the API, not the page."""
+    pareto = server.get_json(f"/api/studies/{study_id}/pareto")
+    paths = pareto["variable_paths"]
+    front = {tuple(d["x"][p] for p in paths) for d in pareto["designs"]} if pareto["source"] == "final" else set()
+    stored = set()
+    for g in server.get_json(f"/api/studies/{study_id}/generations"):
+        stored |= {tuple(x) for x in g["record"]["X"]}
+    return len(stored - front)
+
+
 def page_error(page) -> str:
     page.wait_for_selector("body[data-ready=error]", timeout=60_000)
     assert page.is_visible("#page-error")
@@ -110,13 +122,56 @@ def test_pareto_scatter_draws_the_api_front(page, server):
     got = zip(t["x"], t["y"])
     assert flat(got) == pytest.approx(flat(want))
     assert " · nsga2 · " in page.inner_text("#summary")  # the search that made the front
-    # All stored designs are drawn too (feasible + infeasible = population × generations).
+    # The stored designs are drawn too, each once, and none under a Pareto diamond (so a
+    # hover over a diamond is the Pareto design a click opens)
     study = server.get_json(f"/api/studies/{server.study_id}")
-    n = len(trace(page, "scatter", "Feasible designs")["x"]) + len(trace(page, "scatter", "Infeasible designs")["x"])
-    assert n == study["population"] * study["generations_done"]
+    assert stored_count(page) == distinct_off_front(server, server.study_id)
+    assert stored_count(page) < study["population"] * study["generations_done"]  # NSGA-II keeps its elite
+    distinct = page.evaluate("window.__viewer.data.distinctCount")
+    assert f"{distinct} distinct designs ({study['population'] * study['generations_done']} stored" in page.inner_text(
+        "#summary"
+    )
     assert t["type"] == "scatter"  # SVG for a few points: no WebGL context to start (dom.markerType)
     page.screenshot(path=str(SHOTS / "study.png"), full_page=True)
     assert page.console.unexpected() == []
+
+
+def test_a_tooltip_names_what_a_click_opens_with_every_objective_and_unit(page, server):
+    open_study(page, server)
+    pareto = server.get_json(f"/api/studies/{server.study_id}/pareto")
+    tips = trace(page, "scatter", "Pareto designs")["text"]
+    assert [t.split(":")[0] for t in tips] == [f"<b>Pareto design #{d['k']}" for d in pareto["designs"]]
+    labels = page.evaluate("window.__viewer.data.objectives.map((o) => o.label)")
+    for tip in tips:
+        assert all(f"{label}:" in tip for label in labels), tip
+        assert " mJ" in tip and " dB re 1 m/s²" in tip and " N/mm" in tip  # objectives and variables in display units
+    stored = trace(page, "scatter", "Feasible designs")["text"] + trace(page, "scatter", "Infeasible designs")["text"]
+    assert stored and all(t.startswith("<b>generation ") for t in stored)
+    # a design that lived in several generations is one dot that names them
+    lived_on = page.evaluate(
+        """(() => { const d = window.__viewer.data; let n = 0;
+        for (const [i, g] of d.livedIn) if (new Set(g).size > 1 && !d.onFront[i]) n++; return n; })()"""
+    )
+    assert sum("(also in generation" in t for t in stored) == lived_on
+    # hovering a diamond shows that diamond's own tooltip (no stored dot under it)
+    _hover_pareto_point(page, 0)
+    page.wait_for_selector(".hoverlayer .hovertext", timeout=10_000)
+    shown = page.evaluate("document.querySelector('.hoverlayer').textContent")
+    assert f"Pareto design #{pareto['designs'][0]['k']}" in shown, shown
+    assert page.console.unexpected() == []
+
+
+def _hover_pareto_point(page, index: int) -> None:
+    xy = page.evaluate(
+        """(i) => {
+        const gd = document.getElementById('scatter');
+        const n = gd.data.findIndex((d) => d.name === 'Pareto designs');
+        const t = gd.data[n], L = gd._fullLayout, box = gd.getBoundingClientRect();
+        return [box.left + L.xaxis._offset + L.xaxis.d2p(t.x[i]), box.top + L.yaxis._offset + L.yaxis.d2p(t.y[i])];
+    }""",
+        index,
+    )
+    page.mouse.move(xy[0], xy[1])
 
 
 def test_axis_menus_redraw_with_the_chosen_objectives(page, server):
@@ -474,7 +529,7 @@ def test_ten_thousand_designs_load_and_draw(browser, server):
         assert page.get_attribute("body", "data-ready") == "1", page.inner_text("#summary")
         assert page.evaluate("window.__viewer.data.n") == 10_000
         feasible, infeasible = (trace(page, "scatter", name) for name in ("Feasible designs", "Infeasible designs"))
-        assert len(feasible["x"]) + len(infeasible["x"]) == 10_000
+        assert len(feasible["x"]) + len(infeasible["x"]) == distinct_off_front(server, study_id)
         assert feasible["type"] == infeasible["type"] == "scattergl"
         timings = page.evaluate("window.__viewerTimings")
         stages = ["fetched", "paretoDrawn", "generationsLoaded", "interactive", "complete"]

@@ -83,10 +83,51 @@ export class StudyData {
     this.n = n;
     this.cols = cols;
     this.summaries = summaries;
+    this.findRepeats();
     const gens = new Set(cols.gen);
     this.generationList = [...gens].sort((a, b) => a - b);
     this.generationCount = this.generationList.length;
     this.lastGeneration = this.generationCount ? this.generationList[this.generationCount - 1] : null;
+  }
+
+  // A design that survives several generations is stored once per generation: sameAs[i] is
+  // the first stored row of the same design variables, livedIn its generations, and onFront
+  // marks the stored rows that are a final Pareto design (its diamond stands for them).
+  findRepeats() {
+    const xs = this.variables.map((v) => this.cols[xKey(v.name)]);
+    const key = (c, i) => xs.map((col) => col[i]).join(",");
+    const first = new Map();
+    this.sameAs = new Int32Array(this.n);
+    this.livedIn = new Map();
+    for (let i = 0; i < this.n; i++) {
+      const k = key(this.cols, i);
+      if (!first.has(k)) { first.set(k, i); this.livedIn.set(i, []); }
+      this.sameAs[i] = first.get(k);
+      this.livedIn.get(this.sameAs[i]).push(this.cols.gen[i]);
+    }
+    this.distinctCount = first.size;
+    const px = this.variables.map((v) => this.paretoCols[xKey(v.name)]);
+    const front = new Set(Array.from({ length: this.pareto.designs.length }, (_, r) => px.map((col) => col[r]).join(",")));
+    this.onFront = Uint8Array.from({ length: this.n }, (_, i) => (this.pareto.source === "final" && front.has(key(this.cols, i)) ? 1 : 0));
+  }
+
+  // Of the stored rows ``rows``, one per design, and none that a Pareto diamond stands for.
+  distinct(rows) {
+    const seen = new Set(), out = [];
+    for (const i of rows) {
+      const same = this.sameAs[i];
+      if (this.onFront[i] || seen.has(same)) continue;
+      seen.add(same);
+      out.push(i);
+    }
+    return out;
+  }
+
+  // "generation 2, design 5 (also in generations 3–5)"
+  storedName(i) {
+    const gens = [...new Set(this.livedIn.get(this.sameAs[i]) || [])].sort((a, b) => a - b).filter((g) => g !== this.cols.gen[i]);
+    const also = gens.length ? ` (also in generation${gens.length > 1 ? "s" : ""} ${gens.join(", ")})` : "";
+    return `generation ${this.cols.gen[i]}, design ${this.cols.idx[i]}${also}`;
   }
 
   // Per generation: best (min over the feasible designs, else over all) and median of each

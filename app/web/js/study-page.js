@@ -189,7 +189,7 @@ function summary(study, pareto) {
   const parts = [`status ${study.status}`, study.algorithm ?? "nsga2", `${study.generations_done}/${study.generations_total} generations`,
     `population ${study.population ?? "?"}`, `${study.samples ?? "?"} samples per design`, `${study.n_evals} robust evaluations`,
     `hypervolume ${hv}`, pareto.source === "none" ? "no generation yet" : `${pareto.designs.length} Pareto designs (${source})`];
-  if (data?.n) parts.push(`${data.n} stored designs${data.failed ? ` (${data.failed} with failed evaluations, not plotted)` : ""}`);
+  if (data?.n) parts.push(`${data.distinctCount} distinct designs (${data.n} stored over the generations)${data.failed ? `, ${data.failed} with failed evaluations, not plotted` : ""}`);
   return parts.join(" · ");
 }
 

@@ -1,9 +1,23 @@
-// The Pareto scatter: two objectives chosen from menus, coloured by a third. All stored
-// designs (feasible: coloured dots, infeasible: grey crosses) and the final Pareto designs
-// (large outlined diamonds); WebGL for many points, SVG for few (dom.markerType).
+// The Pareto scatter: two objectives chosen from menus, coloured by a third. The stored
+// designs (feasible: coloured dots, infeasible: grey crosses), each design once however many
+// generations it lived in, and the final Pareto designs (large outlined diamonds, which stand
+// for the stored rows of the same design); WebGL for many points, SVG for few (dom.markerType).
+// A tooltip names what a click opens.
 import { markerType, PLOT_CONFIG, baseLayout, react } from "../dom.js";
-import { fKey } from "../study-data.js";
-import { withUnit } from "../units.js";
+import { fKey, xKey } from "../study-data.js";
+import { fmt, withUnit } from "../units.js";
+
+const KEY_VARIABLES = 8; // variables listed in a tooltip (the first of the study's list)
+
+// Tooltip lines of one design: every objective in display units, the colour value, and
+// the first design variables. col(key) gives that design's stored (SI) value of a column.
+function tooltip(data, title, col, color) {
+  const line = (info, v) => `${info.label}: ${fmt(v * info.scale)}${info.unit && info.unit !== "–" ? " " + info.unit : ""}`;
+  const lines = [`<b>${title}</b>`, ...data.objectives.map((o) => line(o, col(fKey(o.name))))];
+  if (color !== "generation") lines.push(`colour: ${line(color, col(fKey(color.name)))}`);
+  lines.push(...data.variables.slice(0, KEY_VARIABLES).map((v) => line(v, col(xKey(v.name)))));
+  return lines.join("<br>");
+}
 
 export const TRACE_NAMES = { feasible: "Feasible designs", infeasible: "Infeasible designs", pareto: "Pareto designs" };
 
@@ -27,7 +41,9 @@ export class ParetoScatter {
     const { x, y, color } = view;
     const cols = data.cols, pcols = data.paretoCols;
     const feasible = [], infeasible = [];
-    for (const i of rows) (cols.feasible[i] ? feasible : infeasible).push(i);
+    for (const i of data.distinct(rows)) (cols.feasible[i] ? feasible : infeasible).push(i);
+    const storedTip = (i) => tooltip(data, `${data.storedName(i)}: click for detail`, (k) => cols[k]?.[i], color);
+    const paretoTip = (r) => tooltip(data, `Pareto design #${pcols.k[r]}: click for detail`, (k) => pcols[k]?.[r], color);
     const colorOf = (c, idx) => (color === "generation" ? Array.from(idx, (i) => cols.gen[i]) : scaled(c[fKey(color.name)], idx, color.scale));
     const cLabel = color === "generation" ? "Generation" : withUnit(color);
     const pColor = color === "generation" ? paretoRows.map(() => data.lastGeneration ?? 0) : scaled(pcols[fKey(color.name)], paretoRows, color.scale);
@@ -42,22 +58,22 @@ export class ParetoScatter {
         type, mode: "markers", name: TRACE_NAMES.feasible,
         x: scaled(cols[fKey(x.name)] || [], feasible, x.scale), y: scaled(cols[fKey(y.name)] || [], feasible, y.scale),
         marker: { size: 5, opacity: 0.65, color: all, ...colorAxis, showscale: true, colorbar: { title: { text: cLabel, side: "right" }, thickness: 12 } },
-        hovertemplate: `${x.short}: %{x:.4g}<br>${y.short}: %{y:.4g}<br>%{text}<extra>feasible</extra>`,
-        text: feasible.map((i) => `generation ${cols.gen[i]}, design ${cols.idx[i]}`),
+        hovertemplate: "%{text}<extra>feasible</extra>",
+        text: feasible.map(storedTip),
       },
       {
         type, mode: "markers", name: TRACE_NAMES.infeasible,
         x: scaled(cols[fKey(x.name)] || [], infeasible, x.scale), y: scaled(cols[fKey(y.name)] || [], infeasible, y.scale),
         marker: { size: 5, symbol: "x", color: "rgba(120,120,120,0.45)" },
-        hovertemplate: `${x.short}: %{x:.4g}<br>${y.short}: %{y:.4g}<br>%{text}<extra>infeasible</extra>`,
-        text: infeasible.map((i) => `generation ${cols.gen[i]}, design ${cols.idx[i]}`),
+        hovertemplate: "%{text}<extra>infeasible</extra>",
+        text: infeasible.map(storedTip),
       },
       {
         type, mode: "markers", name: TRACE_NAMES.pareto,
         x: scaled(pcols[fKey(x.name)], paretoRows, x.scale), y: scaled(pcols[fKey(y.name)], paretoRows, y.scale),
         marker: { size: 12, symbol: "diamond", color: pColor, ...colorAxis, showscale: false, line: { color: "#d7263d", width: 2 } },
-        hovertemplate: `${x.short}: %{x:.4g}<br>${y.short}: %{y:.4g}<br>Pareto design %{text}<extra>click for detail</extra>`,
-        text: paretoRows.map((r) => String(pcols.k[r])),
+        hovertemplate: "%{text}<extra>Pareto</extra>",
+        text: paretoRows.map(paretoTip),
       },
     ];
     this.maps = [feasible.map((i) => ({ kind: "design", i })), infeasible.map((i) => ({ kind: "design", i })),
