@@ -8,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from . import cli_gap, cli_ride, cli_service
+from . import cli_gap, cli_ride, cli_sensitivity, cli_service
 from .cli_common import (
     PROCESSES_PER_CPU,
     CliError,
@@ -229,6 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_service.register(sub)
     cli_ride.register(sub)
     cli_gap.register(sub)
+    cli_sensitivity.register(sub)
     return parser
 
 
