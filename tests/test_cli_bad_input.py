@@ -69,7 +69,7 @@ def test_argparse_errors_are_one_line(capsys):
     assert_refused(
         run([], capsys),
         "a command is required: evaluate, study, serve, worker, db, token, ride, gap, "
-        "synth-measurement (see mountopt --help)",
+        "synth-measurement, sensitivity, what-if (see mountopt --help)",
     )
     assert_refused(run(["study"], capsys), "study: a command is required: run (see mountopt study --help)")
     assert_refused(run(["db"], capsys), "db: a command is required: upgrade, current (see mountopt db --help)")

@@ -51,7 +51,7 @@ def test_every_field_has_a_description_with_its_meaning(kind):
 
 @pytest.mark.parametrize("kind", sorted(ROOTS))
 def test_every_field_is_named_in_the_ride_scenario_page(kind):
-    text = (ROOT / "docs" / "ride-scenario.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "ride-scenario.md").read_text(encoding="utf-8")  # read only
     code = "\n".join(re.findall(r"`([^`\n]+)`", text))
     missing = sorted(
         {f"{m}.{n}" for m, n, _ in _fields(ROOTS[kind]) if not re.search(rf"(?<![\w]){re.escape(n)}(?![\w])", code)}
