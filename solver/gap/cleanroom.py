@@ -56,6 +56,24 @@ OUTCOMES = (
 )
 
 
+#: The manifest fields of a case that every row of the report carries.
+CASE_FIELDS = (
+    "id",
+    "vehicle",
+    "split",
+    "class",
+    "family",
+    "noise_rel",
+    "phase_reference",
+    "coordinate_points",
+    "signal_chi2",
+    "signal_chi2_phase_free",
+    "expected",
+    "main",
+    "truth",
+)
+
+
 def generate(out_dir: Path, seed: int | None = None) -> list[dict]:
     """Write the clean-room cases into ``out_dir``; returns the manifest."""
     cmd = [sys.executable, str(GENERATOR), "--out", str(out_dir)] + ([] if seed is None else ["--seed", str(seed)])
@@ -108,24 +126,7 @@ def run_case(entry: dict, data_dir: str) -> dict:
         {k: e[k] for k in ("type", "label", "mount", "mounts", "target", "axis", "main", "parameters")}
         for e in rep["effects"]
     ]
-    row = {
-        k: entry.get(k)
-        for k in (
-            "id",
-            "vehicle",
-            "split",
-            "class",
-            "family",
-            "noise_rel",
-            "phase_reference",
-            "coordinate_points",
-            "signal_chi2",
-            "signal_chi2_phase_free",
-            "expected",
-            "main",
-            "truth",
-        )
-    }
+    row = {k: entry.get(k) for k in CASE_FIELDS}
     row.update(
         verdict=rep["verdict"],
         named=named,
@@ -141,24 +142,7 @@ def run_case(entry: dict, data_dir: str) -> dict:
 
 
 def _failed(entry: dict, error: str, elapsed: float) -> dict:
-    row = {
-        k: entry.get(k)
-        for k in (
-            "id",
-            "vehicle",
-            "split",
-            "class",
-            "family",
-            "noise_rel",
-            "phase_reference",
-            "coordinate_points",
-            "signal_chi2",
-            "signal_chi2_phase_free",
-            "expected",
-            "main",
-            "truth",
-        )
-    }
+    row = {k: entry.get(k) for k in CASE_FIELDS}
     row.update(
         verdict="error",
         error=error,
