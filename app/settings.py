@@ -157,12 +157,9 @@ class Settings(BaseSettings):
     def examples_path(self) -> Path:
         if self.examples_dir is not None:
             return self.examples_dir
-        try:
-            from solver.system_reference import EXAMPLES_DIR
+        from solver.system_reference import EXAMPLES_DIR
 
-            return Path(EXAMPLES_DIR)
-        except Exception:  # pragma: no cover - solver missing
-            return Path(__file__).resolve().parent.parent / "examples"
+        return Path(EXAMPLES_DIR)
 
 
 @lru_cache(maxsize=1)
