@@ -17,7 +17,19 @@ export function duration(seconds) {
   return `${Math.floor(s / 3600)} h ${String(Math.floor((s % 3600) / 60)).padStart(2, "0")} min`;
 }
 
+// A running study with every generation stored is re-evaluating its final front on
+// settings.reevaluation_samples fresh samples: no generation, so no percentage or ETA to give.
+const reevaluating = (s) => s.status === "running" && s.generations_total > 0
+  && s.generations_done >= s.generations_total;
+
 function progressCell(s) {
+  if (reevaluating(s)) {
+    const busy = el("progress", { max: "100", "aria-label": `study ${s.id} progress: re-evaluating the front` });
+    return el("td", { class: "text" }, busy, ` ${s.generations_done}/${s.generations_total} gen · `,
+      el("span", { class: "reevaluating", title: "every generation is done; the final Pareto designs are being "
+        + "evaluated again on fresh samples (settings.reevaluation_samples) before the study succeeds" },
+      "re-evaluating the front"));
+  }
   const pct = Math.round((s.progress || 0) * 100);
   const bar = el("progress", { max: "100", value: String(pct), "aria-label": `study ${s.id} progress` });
   // The API estimates from the last generations' pace (running studies only).
