@@ -13,15 +13,38 @@ export class ParetoTable {
     this.chosen = [];
   }
 
+  // The table's columns in order. `get` is the value shown (display units, also the sort
+  // key), `raw` the stored (SI) value, `path` its name in the API and the server's CSV.
   columns(data) {
-    const cols = [{ key: "k", label: "Design", unit: "", get: (d) => d.k, text: true },
-      { key: "feasible", label: "Feasible", unit: "", get: (d) => (d.feasible ? 1 : 0), text: true }];
-    for (const o of data.objectives) cols.push({ key: `f:${o.name}`, label: o.short, unit: o.unit, get: (d) => num(d.objectives[o.name]) * o.scale });
-    for (const o of data.objectives) {
-      cols.push({ key: `r:${o.name}`, label: `${o.short} (re-eval.)`, unit: o.unit, get: (d) => num(d.reevaluated?.[o.name]) * o.scale });
-    }
-    for (const v of data.variables) cols.push({ key: `x:${v.name}`, label: v.short, unit: v.unit, get: (d) => num(d.x[v.name]) * v.scale });
+    const cols = [{ key: "k", label: "Design", unit: "", path: "k", scale: 1, raw: (d) => d.k, get: (d) => d.k, text: true },
+      { key: "feasible", label: "Feasible", unit: "", path: "feasible", scale: 1, raw: (d) => (d.feasible ? 1 : 0),
+        get: (d) => (d.feasible ? 1 : 0), shown: (d) => (d.feasible ? "yes" : "no"), text: true }];
+    const add = (key, label, info, path, raw) => cols.push({ key, label, unit: info.unit, path, scale: info.scale, raw,
+      get: (d) => raw(d) * info.scale });
+    for (const o of data.objectives) add(`f:${o.name}`, o.short, o, o.name, (d) => num(d.objectives[o.name]));
+    for (const o of data.objectives) add(`r:${o.name}`, `${o.short} (re-eval.)`, o, `reevaluated:${o.name}`, (d) => num(d.reevaluated?.[o.name]));
+    for (const v of data.variables) add(`x:${v.name}`, v.short, v, v.name, (d) => num(d.x[v.name]));
     return cols;
+  }
+
+  // The designs of `paretoRows` in the table's order (its sort column and direction).
+  sorted(data, paretoRows, cols = this.columns(data)) {
+    const col = cols.find((c) => c.key === this.sort.key) || cols[0];
+    const designs = paretoRows.map((r) => data.pareto.designs[r]);
+    designs.sort((a, b) => {
+      const va = col.get(a), vb = col.get(b);
+      if (!Number.isFinite(va)) return 1;
+      if (!Number.isFinite(vb)) return -1;
+      return (va - vb) * this.sort.dir;
+    });
+    return designs;
+  }
+
+  // What the table shows now: its columns and its rows (brushed, sorted), for the export.
+  shown() {
+    if (!this.data) return { columns: [], designs: [] };
+    const columns = this.columns(this.data);
+    return { columns, designs: this.sorted(this.data, this.rows, columns) };
   }
 
   draw(data, paretoRows) {
@@ -34,14 +57,7 @@ export class ParetoTable {
       this.onCompareChange(this.chosen);
     }
     const cols = this.columns(data);
-    const col = cols.find((c) => c.key === this.sort.key) || cols[0];
-    const designs = paretoRows.map((r) => data.pareto.designs[r]);
-    designs.sort((a, b) => {
-      const va = col.get(a), vb = col.get(b);
-      if (!Number.isFinite(va)) return 1;
-      if (!Number.isFinite(vb)) return -1;
-      return (va - vb) * this.sort.dir;
-    });
+    const designs = this.sorted(data, paretoRows, cols);
     const head = el("tr", {}, el("th", { class: "text", scope: "col" }, "Compare"),
       ...cols.map((c) => {
         const sorted = c.key === this.sort.key;
@@ -77,3 +93,9 @@ export class ParetoTable {
 }
 
 const num = (v) => (typeof v === "number" ? v : NaN);
+
+// A column's header as text: its label and, if it has one, its unit in brackets
+// ("tra_index MEAN [–]", "LHM k0 u [N/mm]"); the table shows the same two, the unit under the label.
+export function headerText(col, unit = col.unit) {
+  return unit ? `${col.label} [${unit}]` : col.label;
+}

@@ -9,6 +9,7 @@ import { ParallelCoordinates } from "./charts/parcoords.js";
 import { drawHistory } from "./charts/history.js";
 import { drawRobustness } from "./charts/robustness.js";
 import { ParetoTable } from "./pareto-table.js";
+import { download, paretoCsv } from "./export.js";
 import { withUnit, fmt } from "./units.js";
 
 const t0 = performance.now();
@@ -33,6 +34,9 @@ const table = new ParetoTable($("#pareto-table"), {
     const button = $("#compare");
     button.disabled = chosen.length !== 2;
     setStatus($("#table-status"), chosen.length ? `chosen for comparison: ${chosen.map((k) => `#${k}`).join(" and ")}` : "");
+    // "ticked designs only" is offered while a design is ticked
+    $("#export-ticked-box").hidden = !chosen.length;
+    if (!chosen.length) $("#export-ticked").checked = false;
   },
 });
 
@@ -123,6 +127,21 @@ async function drawAll() {
   timings.splom = performance.now() - t0;
 }
 
+// ------------------------------------------------------------------------- export
+
+// The CSV of what the table shows (export.js): its rows, brushed and in its order (with
+// "ticked designs only", those of them ticked for compare), in display units or in SI.
+function exportTable() {
+  const si = $("#export-si").checked;
+  const ticked = $("#export-ticked").checked && table.chosen.length > 0;
+  const { columns, designs: shown } = table.shown();
+  const designs = ticked ? shown.filter((d) => table.chosen.includes(d.k)) : shown;
+  const filename = `study-${studyId}-pareto${si ? "-si" : ""}.csv`;
+  download(filename, paretoCsv(columns, designs, { si }));
+  const which = ticked ? "ticked" : brush.active ? "brushed" : "Pareto";
+  setStatus($("#export-status"), `${filename}: ${designs.length} ${which} design${designs.length === 1 ? "" : "s"}, ${si ? "SI" : "display"} units`);
+}
+
 // ------------------------------------------------------------------------ picking
 
 function openDetail(hit) {
@@ -177,6 +196,7 @@ function wireMenus() {
     parcoords.emit();
   });
   $("#clear-brush").addEventListener("click", () => { parcoords.clear(); brush.clear(); scheduleRedraw(); });
+  $("#export").addEventListener("click", exportTable);
   $("#compare").addEventListener("click", () => {
     const [a, b] = table.chosen;
     window.location.href = `/design.html?study=${studyId}&${paretoDesignQuery(data.pareto, a)}&vs=${b}`;
@@ -241,6 +261,7 @@ async function show({ study, pareto, populations }) {
   }
   timings.generationsLoaded ??= performance.now() - t0;
   table.draw(data, visibleParetoRows());
+  $("#export").disabled = false;
   setStatus($("#summary"), summary(study, pareto));
   await drawAll();
 }
@@ -255,7 +276,7 @@ async function load() {
     return fail(`Could not load study ${studyId}: ${e.message}.`);
   }
   $("#csv").href = api.csvUrl(studyId);
-  $("#csv").setAttribute("download", `study-${studyId}-pareto.csv`);
+  $("#csv").setAttribute("download", `study-${studyId}-pareto-stored.csv`);
   wireMenus();
   await show(fetched);
   timings.complete = performance.now() - t0;
