@@ -229,9 +229,12 @@ def test_rigid_share_of_a_body_mode_shape():
 
 
 def test_deformation_test_is_a_wald_test_of_the_non_rigid_part():
-    """With independent participations of standard deviation σ, the statistic is the squared
-    distance of the shape from the rigid motions over σ², on 3P − 6 degrees of freedom; the
-    distance is computed here by least squares, not by the module's QR complement."""
+    """With independent participations of standard deviation σ, the test of the shape's
+    direction ψ = φ/|φ| (covariance σ²(I − ψψᵀ)/|φ|²) has the statistic
+    T = d²|φ|² / (σ² (|φ|² − d²)) on 3P − 6 degrees of freedom, with d the distance of φ from
+    the rigid motions: with a = Nᵀψ, (I − aaᵀ)⁻¹ = I + aaᵀ/(1 − |a|²) gives
+    aᵀ(I − aaᵀ)⁻¹a = |a|²/(1 − |a|²) and |a| = d/|φ|. The distance is computed here by least
+    squares, not by the module's QR complement."""
     from scipy.stats import chi2
 
     from solver.gap.deformation import deformation_test, measured_chassis_locations
@@ -249,9 +252,11 @@ def test_deformation_test_is_a_wald_test_of_the_non_rigid_part():
     for shape in (rigid, bent):
         out = deformation_test(spec, names, shape, cov)
         distance2 = np.sum((shape - basis @ np.linalg.lstsq(basis, shape, rcond=None)[0]) ** 2)
+        norm2 = np.sum(shape**2)
+        expected = distance2 * norm2 / (sigma**2 * (norm2 - distance2))
         assert out["dof"] == 3 * len(r) - 6
-        assert out["statistic"] == pytest.approx(distance2 / sigma**2, rel=1e-9, abs=1e-12)
-        assert out["p_value"] == pytest.approx(chi2.sf(distance2 / sigma**2, 3 * len(r) - 6), rel=1e-9)
+        assert out["statistic"] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+        assert out["p_value"] == pytest.approx(chi2.sf(expected, 3 * len(r) - 6), rel=1e-9)
     assert deformation_test(spec, names, rigid, cov)["p_value"] == pytest.approx(1.0)
     assert deformation_test(spec, names, bent, cov)["p_value"] < 1e-3
     # without a covariance the test is not made
