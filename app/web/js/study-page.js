@@ -222,6 +222,48 @@ function waitingNote(study) {
     : `This study ended (${study.status}) before its first generation was stored: there is nothing to show.`;
 }
 
+// "45 s", "3 min 05 s", "2 h 10 min", as the list of studies writes an ETA (studies-page.js
+// exports it, but importing that module would start the list page's polling here).
+function duration(seconds) {
+  const s = Math.max(0, Math.round(seconds));
+  if (s < 60) return `${s} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${String(s % 60).padStart(2, "0")} s`;
+  return `${Math.floor(s / 3600)} h ${String(Math.floor((s % 3600) / 60)).padStart(2, "0")} min`;
+}
+
+// The phase of a queued or running study, for the bar. generations_done counts the stored
+// generations (pymoo numbers them from 1), so with k of n done generation k + 1 is being
+// evaluated; with all n stored the worker re-evaluates the final front on fresh samples,
+// which has no percentage or ETA (an indeterminate bar). Null once the study has ended.
+function progressPhase(study) {
+  const done = study.generations_done, total = study.generations_total;
+  const cancelling = study.cancel_requested ? " · cancel requested" : "";
+  if (study.status === "queued") return { value: 0, text: `queued: waiting for a worker${cancelling}` };
+  if (study.status !== "running") return null;
+  if (total > 0 && done >= total) {
+    return { value: null, text: `all ${total} generations done: re-evaluating the final front${cancelling}` };
+  }
+  const pct = Math.round((study.progress || 0) * 100);
+  const eta = Number.isFinite(study.eta_s) ? ` · ETA ${duration(study.eta_s)}` : "";
+  const text = done > 0
+    ? `generation ${done} of ${total} done, generation ${done + 1} being evaluated · ${pct} %${eta}`
+    : `generation 1 of ${total} being evaluated · ${pct} %${eta}`;
+  return { value: pct, text: text + cancelling };
+}
+
+// The bar and its phase, updated in place on every poll (the text only when it changes: the
+// phase is a live region); gone once the study has ended, when the summary gives its status.
+function showProgress(study) {
+  const phase = progressPhase(study);
+  const box = $("#progress-box"), bar = $("#study-progress"), line = $("#progress-phase");
+  box.hidden = phase === null;
+  document.body.dataset.progress = phase === null ? "ended" : phase.value === null ? "indeterminate" : String(phase.value);
+  if (phase === null) return;
+  if (phase.value === null) bar.removeAttribute("value"); // no value: an indeterminate bar
+  else bar.value = phase.value;
+  if (line.textContent !== phase.text) line.textContent = phase.text;
+}
+
 // The page cannot show the study: the reason and a way back, instead of empty cards.
 function fail(text) {
   setStatus($("#summary"), "");
@@ -247,6 +289,7 @@ async function show({ study, pareto, populations }) {
   fillMenus();
   setStatus($("#summary"), summary(study, pareto));
   waitingNote(study);
+  showProgress(study);
   await drawScatter();
   timings.paretoDrawn ??= performance.now() - t0;
   // The table only once the populations are in: laying out its thousands of cells keeps the
@@ -300,6 +343,8 @@ function watch(study) {
         await show(fetched);
         latest = fetched.study;
         document.body.dataset.updates = String(Number(document.body.dataset.updates || 0) + 1);
+      } else {
+        showProgress(now); // e.g. a new ETA, or a cancel request
       }
       lastSeen = new Date();
       $("#stale").hidden = true;
