@@ -2,6 +2,7 @@
 // the stored runs (GET /api/gap), and show one again with gap.html?run=ID.
 // An ES module: HTTP through js/api.js (and so with js/token.js's token); inline SVG.
 import { ApiError, deleteJSON, getJSON, postJSON } from "./js/api.js";
+import { fmt as num, gapParameterInfo, gapValue } from "./js/units.js";
 
 const $ = (id) => document.getElementById(id);
 const SVG = "http://www.w3.org/2000/svg";
@@ -184,55 +185,228 @@ async function deleteRun(run) {
 
 function hideResult() {
   $("result").hidden = true;
+  delete $("verdict").dataset.verdict;
   for (const id of ["html-link", "system-link", "study-link"]) $(id).href = "#";
+}
+
+// ---- the verdict in words (solver/gap/report.py verdict_sentence says the same) ----
+
+const ALONG = { all: "in every direction", axial: "along its axis" };
+const along = (axis) => (axis ? ALONG[axis] ?? `along ${axis}` : "");
+const XYZ = ["x", "y", "z"];
+
+function names(list) {
+  return list.length <= 1 ? list.join("") : `${list.slice(0, -1).join(", ")} and ${list[list.length - 1]}`;
+}
+// 1.3 -> "30 % higher than modelled"
+function change(ratio, more = "higher", less = "lower") {
+  const pct = (ratio - 1) * 100;
+  if (Math.abs(pct) < 0.05) return "as modelled";
+  return `${num(Math.abs(pct), 2)} % ${pct > 0 ? more : less} than modelled`;
+}
+// A quantity in display units: "30.8 Hz", "1000 N/mm"
+function quantity(name, value, digits = 3) {
+  const info = gapParameterInfo(name);
+  const unit = info.unit === "×" || info.unit === "–" ? "" : ` ${info.unit}`;
+  return `${gapValue(value, undefined, info.scale, digits)}${unit}`;
+}
+const value = (eff, name) => eff.parameters?.[name]?.value;
+const identified = (eff, name) => eff.parameters?.[name] && eff.parameters[name].identified !== false;
+function axisOf(name) {
+  const m = /\[(\d)\]$/.exec(name || "");
+  return m ? XYZ[Number(m[1])] : "";
+}
+// The measured band, from the gap table's band labels ("20.0-26.7 Hz", ..., "33.3-40.0 Hz").
+function band(rep) {
+  const labels = rep.before?.table?.band_labels || [];
+  const nums = labels.join(" ").match(/[\d.]+/g)?.map(Number) || [];
+  return nums.length ? [Math.min(...nums), Math.max(...nums)] : null;
+}
+const capital = (text) => text.charAt(0).toUpperCase() + text.slice(1);
+
+// The effect as a noun phrase: "a compliant bracket behind LHM" (headings, rivals).
+export function effectName(eff) {
+  const who = eff.mounts?.length ? names(eff.mounts) : eff.mount || "";
+  switch (eff.type) {
+    case "mount_stiffness_scale": return `${who}'s stiffness ${along(eff.axis)}`.trim();
+    case "frequency_stiffening": return `${who}'s stiffness rising with frequency`;
+    case "damping": return `${who}'s damping`;
+    case "hydraulic_mount": return `a hydromount at ${who} ${along(eff.axis)}`.trim();
+    case "bracket_compliance": return `a compliant bracket behind ${who}`;
+    case "body_mode": return "a flexible body mode";
+    case "powertrain_inertia": return "the powertrain's inertia";
+    case "excitation": return eff.variant === "force" ? "an extra order-2 force" : "the gas torque";
+    case "extra_path": return "an extra path from the powertrain to the body";
+    default: return eff.label || eff.type;
+  }
+}
+
+// One effect as a sentence (no full stop): "LHM's stiffness along w is 30 % higher than modelled".
+export function effectSentence(eff, rep = {}) {
+  const group = !!eff.mounts?.length;
+  const who = group ? names(eff.mounts) : eff.mount || "";
+  const m = eff.main || {};
+  switch (eff.type) {
+    case "mount_stiffness_scale": {
+      const law = eff.variant === "force law" || eff.effect?.static
+        ? ` in its whole force law (a ${m.value > 1 ? "harder" : "softer"} rubber)` : "";
+      return group ? `${who} share a stiffness ${along(eff.axis)} ${change(m.value)}${law}`
+        : `${who}'s stiffness ${along(eff.axis)} is ${change(m.value)}${law}`;
+    }
+    case "frequency_stiffening": {
+      const b = band(rep);
+      const rises = m.value >= 1 ? "rises" : "falls";
+      let text = `${group ? `${who} share a dynamic stiffness that ${rises}` : `${who}'s dynamic stiffness ${rises}`} with frequency: ` +
+        `${num(Math.abs(m.value - 1) * 100, 2)} % ${m.value >= 1 ? "more" : "less"}` +
+        (b ? ` at ${num(b[1], 3)} Hz than at ${num(b[0], 3)} Hz` : " over the measured band");
+      if (value(eff, "scale") !== undefined && b) text += `, and at ${num((b[0] + b[1]) / 2, 3)} Hz it is ${change(value(eff, "scale"))}`;
+      else if (value(eff, "reference_hz") !== undefined) text += `; it is as modelled at ${quantity("reference_hz", value(eff, "reference_hz"))}`;
+      return text;
+    }
+    case "damping": {
+      if (m.name === "reference_hz") {
+        return `${who}'s damping is viscous: its loss grows with frequency and equals the modelled one at ${quantity("reference_hz", m.value)}`;
+      }
+      const d = m.value;
+      const by = Math.abs(d) < 0.005 ? "as modelled" : `${quantity("loss_angle_delta_deg", Math.abs(d), 2)} ${d > 0 ? "higher" : "lower"} than modelled`;
+      return group ? `${who} share a loss angle ${by}` : `${who}'s loss angle is ${by}`;
+    }
+    case "hydraulic_mount":
+      return `${who} behaves as a hydromount ${along(eff.axis)} with its fluid resonance at ${quantity("resonance_hz", m.value)}`.replace("  ", " ");
+    case "bracket_compliance":
+      return `${who} sits on a compliant bracket of ${quantity("min_stiffness", m.value)}` +
+        (eff.parameters?.stiffness ? "" : " along its softest axis");
+    case "body_mode":
+      return `the body has a flexible mode at ${quantity("frequency_hz", m.value)}` +
+        (identified(eff, "damping_ratio") ? ` with ${quantity("damping_ratio", value(eff, "damping_ratio"), 2)} damping` : "");
+    case "powertrain_inertia": {
+      const ms = value(eff, "mass_scale");
+      const mass = ms !== undefined && identified(eff, "mass_scale") && Math.abs(ms - 1) >= 0.01 ? `, and its mass ${change(ms)}` : "";
+      return (eff.parameters?.inertia_scale ? `the powertrain's moments of inertia are ${change(m.value)}`
+        : `one of the powertrain's principal moments of inertia is ${change(m.value)}`) + mass;
+    }
+    case "excitation": {
+      if (m.name?.startsWith("extra_force_ratio")) {
+        return `an extra order-2 force along ${axisOf(m.name)} acts on the powertrain, ${quantity("extra_force_ratio", Math.abs(m.value), 2)} of the modelled one`;
+      }
+      const ph = value(eff, "gas_phase_delta_deg");
+      return `the gas torque is ${change(m.value)}` +
+        (ph !== undefined && identified(eff, "gas_phase_delta_deg") && Math.abs(ph) >= 1 ? `, its phase shifted by ${quantity("gas_phase_delta_deg", ph, 2)}` : "");
+    }
+    case "extra_path": {
+      const pos = [0, 1, 2].map((i) => value(eff, `position[${i}]`));
+      const at = pos.every((x) => x !== undefined) ? ` at (${pos.map((x) => gapValue(x, undefined, 1e3, 3)).join(", ")}) mm` : "";
+      return `an extra path (a hose, hanger or cable) of ${quantity("k", m.value)} along ${axisOf(m.name)} connects the powertrain to the body${at}`;
+    }
+    default:
+      return `${eff.label}: ${gapParameterInfo(m.name).label} ${quantity(m.name, m.value)}`;
+  }
+}
+
+function whereWords(w) {
+  if (!w) return "";
+  const parts = [];
+  if (w.channels?.length) parts.push(`channel${w.channels.length > 1 ? "s" : ""} ${w.channels.slice(0, 3).join(", ")}`);
+  if (w.bands?.length) parts.push(w.bands.slice(0, 2).map((b) => b.replace("-", "–")).join(" and "));
+  if (w.side) parts.push(`the ${w.side} side`);
+  if (w.mount) parts.push(`around ${w.mount}`);
+  return parts.join("; ");
+}
+
+// The verdict as sentences: what the data say, in words and display units.
+export function verdictSentence(rep) {
+  const effects = rep.effects || [];
+  const said = effects.map((e) => capital(effectSentence(e, rep)));
+  switch (rep.verdict) {
+    case "none":
+      return "The model agrees with the measurement within its noise: no effect is missing.";
+    case "effect":
+      return said.length > 1 ? `${said[0]}. With it: ${said.slice(1).map((s) => s.charAt(0).toLowerCase() + s.slice(1)).join("; ")}.` : `${said[0]}.`;
+    case "partial": {
+      const more = said.length > 1 ? ` With it: ${said.slice(1).join("; ")}.` : "";
+      const rest = whereWords(rep.remaining?.where);
+      return `${said[0]}. This explains most of the misfit (${num(100 * rep.first_effect_removed, 3)} %).${more}` +
+        ` The rest${rest ? ` is in ${rest}` : " is not explained"}.`;
+    }
+    case "ambiguous": {
+      const rivals = (rep.ambiguous_with || []).map((x) => (x.type ? effectSentence(x, rep) : x.label));
+      return `The data cannot tell apart: ${effectSentence(effects[0], rep)}; or ${rivals.join("; or ")}.` +
+        ((rep.discriminating_measurements || []).length ? " The measurements below would." : "");
+    }
+    case "unexplained": {
+      const u = rep.unexplained || {};
+      const where = whereWords(u.where);
+      return `No effect of the library explains the gap${u.reason ? `: ${u.reason}` : ""}.` +
+        (where ? ` The misfit is largest in ${where}.` : "") +
+        (said.length ? ` The closest library effect would say: ${effectSentence(effects[0], rep)}.` : "");
+    }
+    default:
+      return `Verdict: ${rep.verdict}.`;
+  }
+}
+
+function parameterTable(eff) {
+  const t = el("table", { class: "data" });
+  t.appendChild(el("tr")).append(el("th", {}, "parameter"), el("th", {}, "value"), el("th", {}, "1σ"),
+    el("th", {}, "unit"), el("th", {}, ""));
+  for (const [k, p] of Object.entries(eff.parameters)) {
+    const info = gapParameterInfo(k, p.unit);
+    // a 1σ as large as the value: the data do not fix this parameter (solver/gap/naming.py)
+    const unfixed = p.identified === false ? "not identified (1σ ≥ |value|)" : "";
+    t.appendChild(el("tr", { "data-name": k, ...(unfixed ? { class: "unidentified" } : {}) })).append(
+      el("td", { class: "text", title: k }, info.label),
+      el("td", {}, gapValue(p.value, p.std, info.scale, 4)), el("td", {}, gapValue(p.std, undefined, info.scale, 2)),
+      el("td", { class: "text" }, info.unit === "–" ? "" : info.unit), el("td", { class: "text" }, unfixed));
+  }
+  return t;
 }
 
 function show(id, rep) {
   $("result").hidden = false;
   const v = $("verdict");
   v.className = "verdict " + rep.verdict;
-  v.textContent = "Verdict: " + rep.verdict;
-  const box = $("effects");
+  v.dataset.verdict = rep.verdict;
+  v.textContent = verdictSentence(rep);
+  const box = $("effects"), stats = $("gap-stats");
   box.textContent = "";
+  stats.textContent = "";
+  const line = (text) => stats.appendChild(el("li", {}, text));
   for (const eff of rep.effects || []) {
-    box.appendChild(el("p", {}, `${eff.label}: ΔBIC ${fmt(eff.dbic, 5)}; ${eff.main.name} = ${fmt(eff.main.value, 5)} ± ${fmt(eff.main.std, 2)}`));
-    const t = el("table", { class: "data" });
-    t.appendChild(el("tr")).append(el("th", {}, "parameter"), el("th", {}, "value"), el("th", {}, "1σ"),
-      el("th", {}, "unit"), el("th", {}, ""));
-    for (const [k, p] of Object.entries(eff.parameters)) {
-      // a 1σ as large as the value: the data do not fix this parameter (solver/gap/naming.py)
-      const unfixed = p.identified === false ? "not identified (1σ ≥ |value|)" : "";
-      t.appendChild(el("tr", unfixed ? { class: "unidentified" } : {})).append(el("td", { class: "text" }, k),
-        el("td", {}, fmt(p.value, 5)), el("td", {}, fmt(p.std, 2)), el("td", { class: "text" }, p.unit ?? ""),
-        el("td", { class: "text" }, unfixed));
-    }
-    box.appendChild(el("div", { class: "scroll-x" })).appendChild(t);  // a narrow screen scrolls the table, not the page
+    box.appendChild(el("p", { class: "effect-title" }, capital(effectName(eff)) + (eff.variant ? ` (${eff.variant})` : "")));
+    box.appendChild(el("div", { class: "scroll-x" })).appendChild(parameterTable(eff));  // a narrow screen scrolls the table, not the page
+    const main = gapParameterInfo(eff.main.name);
+    line(`${capital(effectName(eff))} (${eff.label}): ΔBIC ${fmt(eff.dbic, 5)}; χ² ${fmt(eff.chi2, 6)} with ${eff.n_parameters} fitted parameters; ` +
+      `${main.label} ${gapValue(eff.main.value, undefined, main.scale, 5)} ± ${gapValue(eff.main.std, undefined, main.scale, 2)}` +
+      `${main.unit === "–" ? "" : " " + main.unit}.`);
     const d = eff.deformation;
     if (d && d.p_value !== null && d.p_value !== undefined) {
-      box.appendChild(el("p", {}, `Deformation of the chassis at the measured points: χ² ${fmt(d.statistic, 3)} on ${d.dof} ` +
-        `degrees of freedom, p = ${fmt(d.p_value, 2)} (a body mode needs p < 0.001); ${fmt(100 * d.rigid_share, 3)} % of the shape is a rigid motion.`));
+      line(`Deformation of the chassis at the measured points: χ² ${fmt(d.statistic, 3)} on ${d.dof} ` +
+        `degrees of freedom, p = ${fmt(d.p_value, 2)} (a body mode needs p < 0.001); ${fmt(100 * d.rigid_share, 3)} % of the shape is a rigid motion.`);
     }
   }
-  if ((rep.ambiguous_with || []).length) {
-    box.appendChild(el("p", {}, "Not told apart: " + rep.ambiguous_with.map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 5)})`).join(", ")));
-  }
   for (const d of rep.discriminating_measurements || []) {
-    box.appendChild(el("p", {}, `To tell it from ${d.rival}, measure: ` + d.in_sweep.concat(d.extended.slice(0, 1)).map((x) =>
+    const rival = (rep.ambiguous_with || []).find((x) => x.label === d.rival);
+    box.appendChild(el("p", {}, `To tell it from ${rival?.type ? effectName(rival) : d.rival}, measure: ` + d.in_sweep.concat(d.extended.slice(0, 1)).map((x) =>
       `${x.channel}${x.measured ? " (measured)" : ""}, ${fmt(x.separation_sigma, 3)} σ apart` +
       (x.rpm_range ? ` at ${fmt(x.rpm_range[0], 4)}–${fmt(x.rpm_range[1], 4)} rpm` : "")).join("; ")));
   }
+  if ((rep.ambiguous_with || []).length) {
+    line("Not told apart: " + rep.ambiguous_with.map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 5)})`).join(", ") + ".");
+  }
   if (rep.remaining) {
-    const w = rep.remaining.where;
-    box.appendChild(el("p", {}, `Partial: the first effect removes ${fmt(100 * rep.first_effect_removed, 3)} % of the excess χ²; ` +
-      `structure remains in channels ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));
+    const u = rep.remaining;
+    line(`Partial: the first effect removes ${fmt(100 * rep.first_effect_removed, 3)} % of the excess χ²; after all effects ` +
+      `reduced χ² ${fmt(u.reduced_chi2)}, runs z ${fmt(u.runs_z, 3)}.`);
   }
   if (rep.unexplained) {
-    const w = rep.unexplained.where;
-    box.appendChild(el("p", {}, `Unexplained: ${rep.unexplained.reason} — channels: ${w.channels.join(", ") || "–"}; bands: ${w.bands.join(", ") || "–"}; side: ${w.side}; mount: ${w.mount}.`));
+    const u = rep.unexplained;
+    line(`Unexplained: reduced χ² ${fmt(u.reduced_chi2)}, runs z ${fmt(u.runs_z, 3)}; channels with a smooth trend: ` +
+      `${(u.structured_channels || []).join(", ") || "–"}.`);
   }
   if ((rep.runner_ups || []).length) {
-    box.appendChild(el("p", {}, "Runner-ups: " + rep.runner_ups.slice(0, 4).map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 4)})`).join(", ")));
+    line("Runner-ups: " + rep.runner_ups.slice(0, 4).map((x) => `${x.label} (ΔBIC ${fmt(x.dbic, 4)})`).join(", ") + ".");
   }
+  line(`ΔBIC threshold ${fmt(rep.threshold_dbic, 3)}, ambiguity margin ${fmt(rep.ambiguity_margin, 3)}.`);
   $("chi2").textContent = `Reduced χ²: ${fmt(rep.before.reduced_chi2)} → ${fmt(rep.after.reduced_chi2)} ` +
     `(noise band ${fmt(rep.after.consistent_band[0], 3)}–${fmt(rep.after.consistent_band[1], 3)}); run time ${fmt(rep.elapsed_s, 2)} s.`;
   $("html-link").href = `/api/gap/${encodeURIComponent(id)}/report.html`;

@@ -87,3 +87,63 @@ export function fixed(value, decimals = 2) {
 
 export const mm = (m) => m * 1e3;
 export const db = (amplitude) => 20 * Math.log10(Math.max(Math.abs(amplitude), 1e-30));
+
+// Model-gap parameters (report.json, SI: solver/gap/candidates.py PARAMETER_UNITS) as the
+// viewer shows them: a name in words, a display unit and the factor from SI to it. A vector
+// component "cg_offset[2]" is the entry's label with its axis ("CG offset z"); a body mode's
+// "participation.LHM[2]" names its place ("mode shape at LHM z"). The derived main
+// quantities (resonance_hz, stiffening_ratio, min_stiffness, inertia_ratio) are here too.
+export const GAP_PARAMETERS = {
+  exponent: { label: "stiffening exponent", unit: "–", scale: 1 },
+  strength: { label: "high- to low-frequency stiffness ratio", unit: "×", scale: 1 },
+  order: { label: "fractional order", unit: "–", scale: 1 },
+  scale: { label: "stiffness factor", unit: "×", scale: 1 },
+  damping_ratio: { label: "damping ratio", unit: "%", scale: 100 },
+  mass_scale: { label: "mass factor", unit: "×", scale: 1 },
+  inertia_scale: { label: "inertia factor", unit: "×", scale: 1 },
+  second_moment_scales: { label: "principal moment factor", unit: "×", scale: 1, axes: ["1", "2", "3"] },
+  gas_torque_scale: { label: "gas torque factor", unit: "×", scale: 1 },
+  extra_force_ratio: { label: "extra force, share of the modelled one", unit: "%", scale: 100 },
+  reference_hz: { label: "reference frequency", unit: "Hz", scale: 1 },
+  relaxation_hz: { label: "relaxation frequency", unit: "Hz", scale: 1 },
+  frequency_hz: { label: "frequency", unit: "Hz", scale: 1 },
+  loss_angle_delta_deg: { label: "loss angle change", unit: "°", scale: 1 },
+  loss_angle_deg: { label: "loss angle", unit: "°", scale: 1 },
+  chamber_loss_angle_deg: { label: "chamber loss angle", unit: "°", scale: 1 },
+  gas_phase_delta_deg: { label: "gas torque phase change", unit: "°", scale: 1 },
+  stiffness: { label: "bracket stiffness", unit: "N/mm", scale: 1e-3, axes: ["u", "v", "w"] },
+  chamber_stiffness: { label: "chamber stiffness", unit: "N/mm", scale: 1e-3 },
+  lower_chamber_stiffness: { label: "lower chamber stiffness", unit: "N/mm", scale: 1e-3 },
+  k: { label: "stiffness", unit: "N/mm", scale: 1e-3 },
+  fluid_mass: { label: "fluid mass (effective)", unit: "kg", scale: 1 },
+  mass: { label: "mass", unit: "kg", scale: 1 },
+  track_damping: { label: "inertia track damping", unit: "N·s/m", scale: 1 },
+  participation: { label: "mode shape", unit: "mm", scale: 1e3 },
+  cg_offset: { label: "CG offset", unit: "mm", scale: 1e3 },
+  position: { label: "position", unit: "mm", scale: 1e3 },
+  principal_axes_rotation_deg: { label: "principal axes rotation", unit: "°", scale: 1, axes: ["1", "2", "3"] },
+  resonance_hz: { label: "fluid resonance", unit: "Hz", scale: 1 },
+  stiffening_ratio: { label: "stiffness rise over the band", unit: "×", scale: 1 },
+  min_stiffness: { label: "smallest bracket stiffness", unit: "N/mm", scale: 1e-3 },
+  inertia_ratio: { label: "moment of inertia factor", unit: "×", scale: 1 },
+};
+
+// "cg_offset[2]" -> {label: "CG offset z", unit: "mm", scale: 1e3}; an unknown name keeps
+// its own name and SI unit (scale 1).
+export function gapParameterInfo(name, siUnit = "") {
+  const m = /^([a-z_]+)(?:\.([^[\]]+))?(?:\[(\d+)\])?$/i.exec(name) || [];
+  const base = GAP_PARAMETERS[m[1]];
+  if (!base) return { label: name, unit: siUnit, scale: 1 };
+  const axis = m[3] !== undefined ? (base.axes || ["x", "y", "z"])[Number(m[3])] ?? m[3] : "";
+  const label = base.label + (m[2] ? ` at ${m[2]}` : "") + (axis ? ` ${axis}` : "");
+  return { label, unit: base.unit, scale: base.scale };
+}
+
+// A fitted value in display units: 0 where it is zero to the precision its 1σ allows (below a
+// thousandth of it) or below 1e-12 of the unit; never "7.2e-19 °".
+export function gapValue(value, std, scale = 1, digits = 4) {
+  if (value === null || value === undefined || !Number.isFinite(value)) return fmt(value, digits);
+  const v = value * scale;
+  if (Math.abs(v) < 1e-12 || (Number.isFinite(std) && Math.abs(value) < 1e-3 * Math.abs(std))) return "0";
+  return fmt(v, digits);
+}
