@@ -7,6 +7,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -135,7 +136,7 @@ def render_html(rep: dict) -> str:
         f"<h1>Model gap: {_e(rep['measurement'])}</h1><p>System {_e(rep['system'])} ({_e(rep['system_source'])}); "
         f"{rep['n_channels']} channels × {rep['n_rpm']} rpm, {rep['n_residuals']} residuals. ΔBIC threshold "
         f"{_num(rep['threshold_dbic'])}, ambiguity margin {_num(rep['ambiguity_margin'])}. Run time {rep['elapsed_s']:.1f} s.</p>",
-        f"<p class='verdict'>Verdict: <b>{_e(v)}</b></p>",
+        f"<p class='verdict'>{_e(verdict_sentence(rep))}</p><p>Verdict: <b>{_e(v)}</b></p>",
     ]
     for eff in rep["effects"]:
         out.append(_effect_table(eff))
@@ -235,3 +236,221 @@ def render_html(rep: dict) -> str:
     out.extend(overlay_svg(ov) for ov in rep["overlays"])
     out.append("</div></body></html>")
     return "".join(out)
+
+
+# ---- the verdict in words: the same sentences as the viewer (app/web/gap.js verdictSentence;
+# units as app/web/js/units.js GAP_PARAMETERS; tests/test_viewer_gap_words.py compares the two).
+
+#: The display units of the quantities the sentences name: (unit, factor from SI).
+_SENTENCE_UNITS = {
+    "reference_hz": ("Hz", 1.0),
+    "resonance_hz": ("Hz", 1.0),
+    "frequency_hz": ("Hz", 1.0),
+    "loss_angle_delta_deg": ("°", 1.0),
+    "gas_phase_delta_deg": ("°", 1.0),
+    "min_stiffness": ("N/mm", 1e-3),
+    "k": ("N/mm", 1e-3),
+    "damping_ratio": ("%", 100.0),
+    "extra_force_ratio": ("%", 100.0),
+}
+_ALONG = {"all": "in every direction", "axial": "along its axis"}
+
+
+def display_number(x: float, digits: int = 3) -> str:
+    """units.js fmt: `digits` significant figures (more for a large number), exponential
+    below 1e-3 and from 1e5."""
+    a = abs(x)
+    if a != 0 and (a >= 1e5 or a < 1e-3):
+        mant, exp = f"{x:.{digits - 1}e}".split("e")
+        return f"{mant}e{int(exp):+d}"
+    n = max(digits, math.ceil(math.log10(a + 1e-300)) + 1)
+    text = f"{x:.{n}g}"
+    return text
+
+
+def _quantity(name: str, value: float, digits: int = 3) -> str:
+    unit, scale = _SENTENCE_UNITS[name]
+    v = value * scale
+    return f"{'0' if abs(v) < 1e-12 else display_number(v, digits)} {unit}"
+
+
+def _along(axis) -> str:
+    return _ALONG.get(axis, f"along {axis}") if axis else ""
+
+
+def _names(items: list[str]) -> str:
+    return "".join(items) if len(items) <= 1 else f"{', '.join(items[:-1])} and {items[-1]}"
+
+
+def _change(ratio: float, more: str = "higher", less: str = "lower") -> str:
+    pct = (ratio - 1) * 100
+    if abs(pct) < 0.05:
+        return "as modelled"
+    return f"{display_number(abs(pct), 2)} % {more if pct > 0 else less} than modelled"
+
+
+def _band(rep: dict):
+    labels = ((rep.get("before") or {}).get("table") or {}).get("band_labels") or []
+    nums = [float(x) for x in re.findall(r"[\d.]+", " ".join(labels))]
+    return (min(nums), max(nums)) if nums else None
+
+
+def _capital(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
+def effect_name(eff: dict) -> str:
+    """The effect as a noun phrase ("a compliant bracket behind LHM")."""
+    who = _names(eff["mounts"]) if eff.get("mounts") else eff.get("mount") or ""
+    t = eff["type"]
+    return {
+        "mount_stiffness_scale": f"{who}'s stiffness {_along(eff.get('axis'))}".strip(),
+        "frequency_stiffening": f"{who}'s stiffness rising with frequency",
+        "damping": f"{who}'s damping",
+        "hydraulic_mount": f"a hydromount at {who} {_along(eff.get('axis'))}".strip(),
+        "bracket_compliance": f"a compliant bracket behind {who}",
+        "body_mode": "a flexible body mode",
+        "powertrain_inertia": "the powertrain's inertia",
+        "excitation": "an extra order-2 force" if eff.get("variant") == "force" else "the gas torque",
+        "extra_path": "an extra path from the powertrain to the body",
+    }.get(t, eff.get("label") or t)
+
+
+def effect_sentence(eff: dict, rep: dict | None = None) -> str:
+    """One effect in words, no full stop ("LHM's stiffness along w is 30 % higher than modelled")."""
+    rep = rep or {}
+    params = eff.get("parameters") or {}
+    value = lambda n: params[n]["value"] if n in params else None
+    identified = lambda n: n in params and params[n].get("identified", True) is not False
+    group = bool(eff.get("mounts"))
+    who = _names(eff["mounts"]) if group else eff.get("mount") or ""
+    m = eff.get("main") or {}
+    mv, t = m.get("value"), eff["type"]
+    axis_of = lambda name: "xyz"[int(name[-2])] if name and name.endswith("]") else ""
+    if t == "mount_stiffness_scale":
+        law = ""
+        if eff.get("variant") == "force law" or (eff.get("effect") or {}).get("static"):
+            law = f" in its whole force law (a {'harder' if mv > 1 else 'softer'} rubber)"
+        along = _along(eff.get("axis"))
+        if group:
+            return f"{who} share a stiffness {along} {_change(mv)}{law}"
+        return f"{who}'s stiffness {along} is {_change(mv)}{law}"
+    if t == "frequency_stiffening":
+        b = _band(rep)
+        rises = "rises" if mv >= 1 else "falls"
+        head = f"{who} share a dynamic stiffness that {rises}" if group else f"{who}'s dynamic stiffness {rises}"
+        text = f"{head} with frequency: {display_number(abs(mv - 1) * 100, 2)} % {'more' if mv >= 1 else 'less'}" + (
+            f" at {display_number(b[1], 3)} Hz than at {display_number(b[0], 3)} Hz" if b else " over the measured band"
+        )
+        if value("scale") is not None and b:
+            text += f", and at {display_number((b[0] + b[1]) / 2, 3)} Hz it is {_change(value('scale'))}"
+        elif value("reference_hz") is not None:
+            text += f"; it is as modelled at {_quantity('reference_hz', value('reference_hz'))}"
+        return text
+    if t == "damping":
+        if m.get("name") == "reference_hz":
+            return (
+                f"{who}'s damping is viscous: its loss grows with frequency and equals the modelled one at "
+                f"{_quantity('reference_hz', mv)}"
+            )
+        by = (
+            "as modelled"
+            if abs(mv) < 0.005
+            else f"{_quantity('loss_angle_delta_deg', abs(mv), 2)} {'higher' if mv > 0 else 'lower'} than modelled"
+        )
+        return f"{who} share a loss angle {by}" if group else f"{who}'s loss angle is {by}"
+    if t == "hydraulic_mount":
+        return (
+            f"{who} behaves as a hydromount {_along(eff.get('axis'))} with its fluid resonance at "
+            f"{_quantity('resonance_hz', mv)}"
+        ).replace("  ", " ")
+    if t == "bracket_compliance":
+        return f"{who} sits on a compliant bracket of {_quantity('min_stiffness', mv)}" + (
+            "" if "stiffness" in params else " along its softest axis"
+        )
+    if t == "body_mode":
+        z = value("damping_ratio")
+        return f"the body has a flexible mode at {_quantity('frequency_hz', mv)}" + (
+            f" with {_quantity('damping_ratio', z, 2)} damping" if identified("damping_ratio") else ""
+        )
+    if t == "powertrain_inertia":
+        ms = value("mass_scale")
+        mass = (
+            f", and its mass {_change(ms)}"
+            if ms is not None and identified("mass_scale") and abs(ms - 1) >= 0.01
+            else ""
+        )
+        if "inertia_scale" in params:
+            return f"the powertrain's moments of inertia are {_change(mv)}{mass}"
+        return f"one of the powertrain's principal moments of inertia is {_change(mv)}{mass}"
+    if t == "excitation":
+        if (m.get("name") or "").startswith("extra_force_ratio"):
+            return (
+                f"an extra order-2 force along {axis_of(m['name'])} acts on the powertrain, "
+                f"{_quantity('extra_force_ratio', abs(mv), 2)} of the modelled one"
+            )
+        ph = value("gas_phase_delta_deg")
+        shifted = ph is not None and identified("gas_phase_delta_deg") and abs(ph) >= 1
+        return f"the gas torque is {_change(mv)}" + (
+            f", its phase shifted by {_quantity('gas_phase_delta_deg', ph, 2)}" if shifted else ""
+        )
+    if t == "extra_path":
+        pos = [value(f"position[{i}]") for i in range(3)]
+        at = ""
+        if all(x is not None for x in pos):
+            at = " at (" + ", ".join("0" if abs(x * 1e3) < 1e-12 else display_number(x * 1e3, 3) for x in pos) + ") mm"
+        return (
+            f"an extra path (a hose, hanger or cable) of {_quantity('k', mv)} along {axis_of(m.get('name'))} "
+            f"connects the powertrain to the body{at}"
+        )
+    return f"{eff.get('label')}: {m.get('name')} {display_number(mv, 3)}"
+
+
+def _where_words(w) -> str:
+    if not w:
+        return ""
+    parts = []
+    if w.get("channels"):
+        ch = w["channels"]
+        parts.append(f"channel{'s' if len(ch) > 1 else ''} {', '.join(ch[:3])}")
+    if w.get("bands"):
+        parts.append(" and ".join(b.replace("-", "–", 1) for b in w["bands"][:2]))
+    if w.get("side"):
+        parts.append(f"the {w['side']} side")
+    if w.get("mount"):
+        parts.append(f"around {w['mount']}")
+    return "; ".join(parts)
+
+
+def verdict_sentence(rep: dict) -> str:
+    """The verdict as sentences, in words and display units (the viewer says the same)."""
+    effects = rep.get("effects") or []
+    said = [_capital(effect_sentence(e, rep)) for e in effects]
+    v = rep["verdict"]
+    if v == "none":
+        return "The model agrees with the measurement within its noise: no effect is missing."
+    if v == "effect":
+        if len(said) > 1:
+            return f"{said[0]}. With it: {'; '.join(s[:1].lower() + s[1:] for s in said[1:])}."
+        return f"{said[0]}."
+    if v == "partial":
+        more = f" With it: {'; '.join(said[1:])}." if len(said) > 1 else ""
+        rest = _where_words((rep.get("remaining") or {}).get("where"))
+        return (
+            f"{said[0]}. This explains most of the misfit ({display_number(100 * rep['first_effect_removed'], 3)} %).{more}"
+            f" The rest{f' is in {rest}' if rest else ' is not explained'}."
+        )
+    if v == "ambiguous":
+        rivals = [effect_sentence(x, rep) if x.get("type") else x["label"] for x in rep.get("ambiguous_with") or []]
+        return f"The data cannot tell apart: {effect_sentence(effects[0], rep)}; or {'; or '.join(rivals)}." + (
+            " The measurements below would." if rep.get("discriminating_measurements") else ""
+        )
+    if v == "unexplained":
+        u = rep.get("unexplained") or {}
+        where = _where_words(u.get("where"))
+        return (
+            f"No effect of the library explains the gap{': ' + u['reason'] if u.get('reason') else ''}."
+            + (f" The misfit is largest in {where}." if where else "")
+            + (f" The closest library effect would say: {effect_sentence(effects[0], rep)}." if said else "")
+        )
+    return f"Verdict: {v}."
