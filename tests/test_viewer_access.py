@@ -77,10 +77,10 @@ def test_a_model_gap_run_with_a_token_and_its_download(page, server, tokens):
     enter_token(page, tokens["bob"])
     page.select_option("#example", "compact-inertia")
     page.click("#run")
-    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=120_000)
+    page.wait_for_function("document.getElementById('verdict').dataset.verdict", timeout=120_000)
     run_id = page.evaluate("new URLSearchParams(window.location.search).get('run')")
     stored = GapRunStore(server.storage).get(run_id)  # the run belongs to bob's token
-    assert stored.owner == "bob" and page.inner_text("#verdict") == f"Verdict: {stored.report['verdict']}"
+    assert stored.owner == "bob" and page.get_attribute("#verdict", "data-verdict") == stored.report["verdict"]
     # a link cannot send a header: token.js fetches the file and hands over the blob
     with page.expect_download() as download:
         page.click("#system-link")

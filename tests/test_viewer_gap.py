@@ -60,12 +60,12 @@ def only_expected_console_errors(page) -> list[str]:
 
 def show_run(page, server, run_id: str) -> None:
     page.goto(f"{server.url}/gap.html?run={run_id}")
-    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=60_000)
+    page.wait_for_function("document.getElementById('verdict').dataset.verdict", timeout=60_000)
 
 
 def run_example(page, server, example: str):
     page.goto(f"{server.url}/gap.html?example={example}")
-    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=120_000)
+    page.wait_for_function("document.getElementById('verdict').dataset.verdict", timeout=120_000)
 
 
 def test_page_lists_the_examples_and_is_linked(page, server):
@@ -86,11 +86,12 @@ def test_page_lists_the_examples_and_is_linked(page, server):
 def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlays(page, server):
     report = api_report(server, "absorber")
     run_example(page, server, "absorber")
-    assert page.inner_text("#verdict") == f"Verdict: {report['verdict']}"
-    effects = page.inner_text("#effects")
+    assert page.get_attribute("#verdict", "data-verdict") == report["verdict"]
+    # the statistics are in the details block; the verdict sentence gives the reason
+    effects = page.evaluate("document.getElementById('gap-stats').textContent")
     first = report["effects"][0]
-    assert effects.startswith(f"{first['label']}: ΔBIC")
-    assert f"Unexplained: {report['unexplained']['reason']}" in effects
+    assert f"({first['label']}): ΔBIC" in effects
+    assert report["unexplained"]["reason"] in page.inner_text("#verdict")
     # its first fit is a body mode (the absorber's best library stand-in): the page gives its
     # deformation test with the API's numbers
     assert first["type"] == "body_mode"
@@ -98,16 +99,18 @@ def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlay
     assert f"on {d['dof']} degrees of freedom" in effects
     shown = float(effects.split("p = ")[1].split(" ")[0])
     assert shown == pytest.approx(d["p_value"], rel=0.05)
-    # the parameter table: the API's unit of each, and which the data leave unidentified
+    # the parameter table: one row per API parameter (its raw name kept in data-name), in
+    # display units (mode shapes in mm), and which the data leave unidentified
     rows = page.eval_on_selector_all(
-        "#effects .scroll-x:first-of-type table tr",
-        "rs => rs.slice(1).map((r) => [...r.cells].map((c) => c.textContent))",
+        "#effects .scroll-x:first-of-type table tr[data-name]",
+        "rs => rs.map((r) => [r.dataset.name, ...[...r.cells].map((c) => c.textContent)])",
     )
-    want = [
-        [name, p["unit"], "" if p["identified"] else "not identified (1σ ≥ |value|)"]
-        for name, p in first["parameters"].items()
+    assert [r[0] for r in rows] == list(first["parameters"])
+    assert [r[5] for r in rows] == [
+        "" if p["identified"] else "not identified (1σ ≥ |value|)" for p in first["parameters"].values()
     ]
-    assert [[r[0], r[3], r[4]] for r in rows] == want
+    units = {r[0].split(".")[0]: r[4] for r in rows}
+    assert units["frequency_hz"] == "Hz" and units["participation"] == "mm"
     assert {"Hz", "m", ""} <= {p["unit"] for p in first["parameters"].values()}
     # one overlay per channel, labelled with the channel's name
     labels = page.eval_on_selector_all("#overlays svg", "ss => ss.map((s) => s.getAttribute('aria-label'))")
@@ -126,7 +129,7 @@ def test_a_picked_example_shows_its_file_and_runs_as_edited(page, server):
     # edited, it runs as the edited text: the stored run has the edited name
     page.fill("#measurement", json.dumps({**shown, "name": "edited in the page"}))
     page.click("#run")
-    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=120_000)
+    page.wait_for_function("document.getElementById('verdict').dataset.verdict", timeout=120_000)
     run_id = page.evaluate("new URLSearchParams(window.location.search).get('run')")
     assert server.get_json(f"/api/gap/{run_id}")["name"] == "edited in the page"
     assert page.console.unexpected() == []
@@ -148,7 +151,7 @@ def test_a_stored_run_comes_back_from_the_list_and_by_its_address(page, server):
     run_example(page, server, "compact-inertia")
     run_id = page.evaluate("new URLSearchParams(window.location.search).get('run')")
     job = server.get_json(f"/api/gap/{run_id}")  # the address names the stored run
-    assert job["status"] == "done" and page.inner_text("#verdict") == f"Verdict: {job['report']['verdict']}"
+    assert job["status"] == "done" and page.get_attribute("#verdict", "data-verdict") == job["report"]["verdict"]
     assert page.get_attribute("#system-link", "href") == f"/api/gap/{run_id}/system.json"
     # a fresh page lists the stored runs as the API does, newest first
     page.goto(f"{server.url}/gap.html")
@@ -156,10 +159,10 @@ def test_a_stored_run_comes_back_from_the_list_and_by_its_address(page, server):
     listed = page.eval_on_selector_all("#runs tr[data-run]", "rs => rs.map((r) => r.dataset.run)")
     assert listed == [item["id"] for item in server.get_json("/api/gap?limit=20")["items"]]
     page.click(f"#runs tr[data-run='{run_id}'] a")
-    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=30_000)
-    assert page.inner_text("#verdict") == f"Verdict: {job['report']['verdict']}"
-    effects = page.inner_text("#effects")
-    assert effects.startswith(f"{job['report']['effects'][0]['label']}: ΔBIC")
+    page.wait_for_function("document.getElementById('verdict').dataset.verdict", timeout=30_000)
+    assert page.get_attribute("#verdict", "data-verdict") == job["report"]["verdict"]
+    effects = page.evaluate("document.getElementById('gap-stats').textContent")
+    assert f"({job['report']['effects'][0]['label']}): ΔBIC" in effects
     assert page.console.unexpected() == []
     page.screenshot(path=str(artifact_dir("docs/screenshots") / "gap.png"), full_page=True)
 
@@ -255,9 +258,9 @@ def test_a_failed_poll_says_so_and_tries_again(page, server, stored_runs):
     page.wait_for_function("document.getElementById('status').textContent.includes('HTTP 500')", timeout=30_000)
     assert page.inner_text("#status") == f"run {run_id}: could not reach the server (HTTP 500); trying again in 2 s"
     # the third poll gets through: the run's report, as the API has it
-    page.wait_for_function("document.getElementById('verdict').textContent.startsWith('Verdict')", timeout=30_000)
+    page.wait_for_function("document.getElementById('verdict').dataset.verdict", timeout=30_000)
     assert len(polls) == 3
-    assert page.inner_text("#verdict") == f"Verdict: {report['verdict']}"
+    assert page.get_attribute("#verdict", "data-verdict") == report["verdict"]
     assert page.inner_text("#status").startswith(f"run {run_id}: done")
     assert only_expected_console_errors(page) == []
 
@@ -271,7 +274,7 @@ def test_deleting_the_run_on_screen_removes_it_from_the_page_and_the_address(pag
     # another run: the one on screen stays
     page.click(f"#runs tr[data-run='{other}'] button")
     page.wait_for_selector(f"#runs tr[data-run='{other}']", state="detached", timeout=30_000)
-    assert page.is_visible("#result") and page.inner_text("#verdict") == f"Verdict: {report['verdict']}"
+    assert page.is_visible("#result") and page.get_attribute("#verdict", "data-verdict") == report["verdict"]
     assert page.evaluate("window.location.search") == f"?run={shown}"
     # the run on screen: its result, its links and its address go with it
     page.click(f"#runs tr[data-run='{shown}'] button")
