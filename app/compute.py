@@ -76,6 +76,109 @@ def run_ride(body: dict[str, Any], max_steps: int) -> tuple[str, Any]:
         return "errors", [f"simulation: the run failed: {exc}"]
 
 
+# Studies loaded in a pool process, by the API's study key: a stored spec never changes, and
+# loading one (system, layout, scatter) costs more than a what-if's evaluation.
+_POOL_STUDIES: dict[tuple, Any] = {}
+_POOL_STUDIES_MAX = 8
+
+
+def _pool_study(key: tuple, spec: dict[str, Any]):  # noqa: ANN202 - a solver.study.Study
+    study = _POOL_STUDIES.pop(key, None)
+    if study is None:
+        from solver.study import load_study
+
+        study = load_study(spec, stored=True)  # accepted earlier: as it was accepted
+    _POOL_STUDIES[key] = study
+    while len(_POOL_STUDIES) > _POOL_STUDIES_MAX:
+        _POOL_STUDIES.pop(next(iter(_POOL_STUDIES)))
+    return study
+
+
+def _pool_design(study, x: dict[str, float] | None):  # noqa: ANN001, ANN202
+    from solver.sensitivity import design_from_values
+
+    return None if x is None else design_from_values(study, x)
+
+
+def run_sensitivity(
+    key: tuple, spec: dict[str, Any], x: dict[str, float] | None, options: dict[str, Any]
+) -> tuple[str, Any]:
+    """In a pool process: the Sobol' indices of a stored study's design (``x`` by variable
+    path, None for the nominal design), the document ``mountopt sensitivity`` writes as
+    sensitivity.json. ``options``: ``samples``, ``seed``, ``design_source``. ``("ok",
+    document)``, ``("errors", lines)`` for a request the study cannot answer (422) or
+    ``("conflict", lines)`` for a study without scatter (409)."""
+    from solver.sensitivity import (
+        MAX_SYSTEMS,
+        DesignError,
+        design_sensitivity,
+        level_groups,
+        saltelli_rows,
+        scatter_factors,
+    )
+
+    study = _pool_study(key, spec)
+    factors = scatter_factors(study)
+    if not factors:
+        return "conflict", ["uncertainty: the study has no scatter (no parameters, no point masses)"]
+    samples = options["samples"]
+    rows = saltelli_rows(len(factors), level_groups(factors), samples)
+    if rows > MAX_SYSTEMS:
+        return "errors", [f"samples: {samples:,} base samples need {rows:,} systems here; the limit is {MAX_SYSTEMS:,}"]
+    try:
+        result = design_sensitivity(
+            study,
+            _pool_design(study, x),
+            base_samples=samples,
+            seed=options.get("seed"),
+            design_source=options.get("design_source"),
+        )
+    except DesignError as exc:
+        return "errors", [f"design: {line}" for line in exc.errors]
+    except ValueError as exc:
+        return "errors", [f"samples: {exc}"]
+    return "ok", result.to_dict()
+
+
+def run_what_if(
+    key: tuple, spec: dict[str, Any], x: dict[str, float] | None, options: dict[str, Any]
+) -> tuple[str, Any]:
+    """In a pool process: ``mountopt what-if`` of a stored study's design, the document of
+    what-if.json. ``options``: ``scales`` ([pattern, scale] pairs), ``samples``, ``seed``,
+    ``design_source``; results as :func:`run_sensitivity`'s (a scale pattern that names no
+    scattered parameter is an error of ``scales.PATTERN``)."""
+    from solver.sensitivity import DesignError, scatter_factors
+    from solver.what_if import scale_vector, what_if
+
+    study = _pool_study(key, spec)
+    factors = scatter_factors(study)
+    if not factors:
+        return "conflict", ["uncertainty: the study has no scatter (no parameters, no point masses)"]
+    scales = [(str(p), float(v)) for p, v in options["scales"]]
+    errors = []
+    for pattern, value in scales:
+        try:
+            scale_vector(factors, [(pattern, value)])
+        except DesignError as exc:
+            errors += [f"scales.{pattern}: {line.removeprefix(pattern + ': ')}" for line in exc.errors]
+    if errors:
+        return "errors", errors
+    try:
+        result = what_if(
+            study,
+            scales,
+            _pool_design(study, x),
+            samples=options["samples"],
+            seed=options.get("seed"),
+            design_source=options.get("design_source"),
+        )
+    except DesignError as exc:
+        return "errors", [f"design: {line}" for line in exc.errors]
+    except ValueError as exc:
+        return "errors", [f"samples: {exc}"]
+    return "ok", result.to_dict()
+
+
 class ComputePool:
     """``workers`` processes for long computations; at most ``max_pending`` jobs at once."""
 

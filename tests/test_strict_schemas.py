@@ -33,13 +33,16 @@ def _bodies() -> dict[str, dict]:
         "/api/evaluate": {"system": system},
         "/api/gap": json.loads((EXAMPLES / "measurement-nominal.json").read_text()),
         "/api/ride": json.loads((EXAMPLES / "ride-seed001-speed-table.json").read_text()),
+        "/api/studies/{study_id}/sensitivity": {"design": "nominal", "samples": 16},
+        "/api/studies/{study_id}/what-if": {"design": 0, "scales": {"mounts.LHM.k0": 0.5}},
     }
 
 
 @pytest.mark.parametrize("path", list(_bodies()))
 def test_unknown_fields_are_refused_on_every_route(client, path):
     body = {**_bodies()[path], "zzz": 1}
-    r = client.post(path, content=json.dumps(body), headers={"content-type": "application/json"})
+    url = path.replace("{study_id}", "1")
+    r = client.post(url, content=json.dumps(body), headers={"content-type": "application/json"})
     assert r.status_code == 422, r.text
     assert "zzz" in [d["path"] for d in r.json()["detail"]], r.text
 

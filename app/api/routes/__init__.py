@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from . import evaluate, examples, gap, health, ride, studies, viewer
+from . import evaluate, examples, gap, health, ride, sensitivity, studies, viewer
 
 api_router = APIRouter()
-for _module in (studies, evaluate, examples, health, ride, gap, viewer):
+for _module in (studies, evaluate, examples, health, ride, gap, viewer, sensitivity):
     api_router.include_router(_module.router)
 
 __all__ = ["api_router"]
