@@ -7,6 +7,7 @@ import { drawLayout } from "./design/layout3d.js";
 import { modalTable } from "./design/modal-table.js";
 import { constraintLabel, deflectionConstraint, drawLoadCases, LMAX_NAME } from "./design/load-cases.js";
 import { drawCloud, drawContributions, drawSweep } from "./design/response.js";
+import { setupSensitivity } from "./design/sensitivity.js";
 import { summaryTable } from "./design/summary.js";
 import { showSystemFile } from "./design/system-file.js";
 import { idleConverged, sampleCounts, unconvergedCases, validityNotes } from "./design/validity.js";
@@ -148,6 +149,7 @@ async function main() {
   await drawSweep($("#sweep"), designs);
   await drawCloud($("#cloud"), designs);
   await drawContributions($("#contrib-bars"), $("#contrib-polar"), designs);
+  if (design.ref.k !== undefined) setupSensitivity(studyId, design.ref.k);  // final Pareto designs only (the API's)
   window.__viewerTimings = { complete: performance.now() - t0 };
   window.__designs = designs;
   document.body.dataset.ready = "1";
