@@ -325,7 +325,8 @@ def effect_sentence(eff: dict, rep: dict | None = None) -> str:
     group = bool(eff.get("mounts"))
     who = _names(eff["mounts"]) if group else eff.get("mount") or ""
     m = eff.get("main") or {}
-    mv, t = m.get("value"), eff["type"]
+    mv: float = float("nan") if m.get("value") is None else float(m["value"])
+    t = eff["type"]
     axis_of = lambda name: "xyz"[int(name[-2])] if name and name.endswith("]") else ""
     if t == "mount_stiffness_scale":
         law = ""
@@ -398,7 +399,8 @@ def effect_sentence(eff: dict, rep: dict | None = None) -> str:
         pos = [value(f"position[{i}]") for i in range(3)]
         at = ""
         if all(x is not None for x in pos):
-            at = " at (" + ", ".join("0" if abs(x * 1e3) < 1e-12 else display_number(x * 1e3, 3) for x in pos) + ") mm"
+            mm = [1e3 * float(x) for x in pos if x is not None]
+            at = " at (" + ", ".join("0" if abs(x) < 1e-12 else display_number(x, 3) for x in mm) + ") mm"
         return (
             f"an extra path (a hose, hanger or cable) of {_quantity('k', mv)} along {axis_of(m.get('name'))} "
             f"connects the powertrain to the body{at}"
