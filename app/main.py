@@ -78,6 +78,7 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
         return app.openapi_schema
     schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
     components = schema.setdefault("components", {}).setdefault("schemas", {})
+    from models.spec_fields import standard_bounds
     from models.system import SystemSpec
     from solver.gap.measurement import MeasurementFile
     from solver.study import StudySpec
@@ -102,6 +103,7 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
             ],
             **{k: v for k, v in field.items() if k in ("description", "title")},
         }
+    standard_bounds(schema)
     _document_errors(schema)
     if '"#/components/schemas/HTTPValidationError"' not in json.dumps(schema["paths"]):
         for unused in ("HTTPValidationError", "ValidationError"):

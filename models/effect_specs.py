@@ -18,6 +18,7 @@ from .spec_fields import (
     PositiveVec3,
     SpecModel,
     Vec3,
+    OneOrThree,
     broadcast3,
     fail,
     fixed_length,
@@ -177,7 +178,7 @@ class BracketCompliance(SpecModel):
 
     type: Literal["bracket_compliance"] = Field(description="Effect type: bracket_compliance.")
     mount: Name = Field(description="The mount the bracket is in series with.")
-    stiffness: Annotated[PositiveVec3, BeforeValidator(broadcast3)] = Field(
+    stiffness: Annotated[PositiveVec3, BeforeValidator(broadcast3), OneOrThree()] = Field(
         description="Bracket stiffness per local axis, N/m (one number: all three)."
     )
     loss_angle_deg: LossAngle = Field(0.0, description="Hysteretic loss angle of the bracket, degrees.")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
@@ -206,10 +206,42 @@ def broadcast3(value: object) -> object:
     return (x, x, x)
 
 
+class OneOrThree:
+    """Publishes a 3-vector that :func:`broadcast3` also fills from one number as what it
+    accepts: one number, or the list of 3 (the JSON schema of the tuple alone refuses the
+    number)."""
+
+    def __get_pydantic_json_schema__(self, core_schema: Any, handler: Any) -> dict[str, Any]:
+        array = handler(core_schema)
+        return {"anyOf": [array["prefixItems"][0], array]}
+
+
 ExponentVec3 = Annotated[
     Annotated[tuple[Exponent, Exponent, Exponent], fixed_length(3, "a number or a list of 3 numbers")],
     BeforeValidator(broadcast3),
+    OneOrThree(),
 ]
+
+
+#: pydantic writes a bound it could not apply to a number's core schema (ours are checked by
+#: a validator before it, see finite_number) under its own name; JSON Schema's names are these.
+JSON_SCHEMA_BOUNDS = {"gt": "exclusiveMinimum", "ge": "minimum", "lt": "exclusiveMaximum", "le": "maximum"}
+
+
+def standard_bounds(node: Any) -> Any:
+    """``node`` (a JSON schema, in place) with pydantic's ``gt``/``ge``/``lt``/``le`` keys of
+    number and integer schemas renamed to JSON Schema's, so that a validator applies them."""
+    if isinstance(node, dict):
+        if node.get("type") in ("number", "integer"):
+            for ours, theirs in JSON_SCHEMA_BOUNDS.items():
+                if ours in node:
+                    node[theirs] = node.pop(ours)
+        for value in node.values():
+            standard_bounds(value)
+    elif isinstance(node, list):
+        for value in node:
+            standard_bounds(value)
+    return node
 
 
 class SpecModel(BaseModel):

@@ -86,3 +86,50 @@ def test_a_system_reference_is_published_as_a_name_or_a_system(client):
         system = components[owner]["properties"]["system"]
         assert {"$ref": "#/components/schemas/SystemSpec"} in system["anyOf"], (owner, system)
         assert {"type": "string", "minLength": 1, "maxLength": 255} in system["anyOf"], (owner, system)
+
+
+ROUTE_OF_FORMAT = {
+    "mountopt.system/1": "/api/evaluate",
+    "mountopt.study/1": "/api/studies",
+    "mountopt.measurement/1": "/api/gap",
+    "mountopt.ride/1": "/api/ride",
+}
+
+
+def _body_validator(openapi: dict, path: str):
+    import jsonschema_rs  # schemathesis's JSON Schema validator (test extras)
+
+    body = openapi["paths"][path]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    return jsonschema_rs.validator_for({**body, "components": openapi["components"]})
+
+
+@pytest.mark.parametrize("example", sorted(p.name for p in EXAMPLES.glob("*.json")))
+def test_every_shipped_example_conforms_to_its_published_schema(client, example):
+    """The published schemas are not stricter than the validators: each shipped document is
+    valid against the request schema of the route that reads it (a number for a 3-vector
+    that one number fills, the bounds under their JSON Schema names)."""
+    openapi = client.get("/openapi.json").json()
+    doc = json.loads((EXAMPLES / example).read_text())
+    errors = [
+        f"{e.instance_path}: {e.message}"
+        for e in _body_validator(openapi, ROUTE_OF_FORMAT[doc["format"]]).iter_errors(doc)
+    ]
+    assert errors == []
+
+
+def test_published_bounds_use_json_schema_keywords(client):
+    text = json.dumps(client.get("/openapi.json").json())
+    assert not [k for k in ('"gt":', '"ge":', '"lt":', '"le":') if k in text]
+    assert '"exclusiveMinimum":' in text and '"minimum":' in text
+
+
+def test_a_schema_valid_system_that_no_body_can_have_is_still_refused(client):
+    """Why a schema-valid body can get a 422 (schemathesis's ST202): JSON Schema has no rule
+    across the entries of a 3×3 tensor, so an inertia that breaks the triangle inequality is
+    valid against the published schema and refused by the validator, with its field."""
+    openapi = client.get("/openapi.json").json()
+    system = json.loads((EXAMPLES / "fwd-diesel-i4.json").read_text())
+    system["powertrain"]["inertia"] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 5.0]]
+    assert _body_validator(openapi, "/api/evaluate").is_valid(system)
+    r = client.post("/api/evaluate", json=system)
+    assert r.status_code == 422 and r.json()["detail"][0]["path"] == "powertrain.inertia", r.text
