@@ -1,14 +1,18 @@
 // The sortable table of the Pareto designs. Header buttons sort (Enter/Space work, as
 // they are buttons); "compare" checkboxes pick two designs for the side-by-side view.
+// Hovering a row reports its design (onHover), and mark(k) marks the row of a design
+// hovered in the scatter (class "hovered"), scrolling the table to it if it is out of sight.
 import { el } from "./dom.js";
 import { paretoDesignQuery } from "./study-data.js";
 import { fmt } from "./units.js";
 
 export class ParetoTable {
-  constructor(table, { studyId, onCompareChange }) {
+  constructor(table, { studyId, onCompareChange, onHover = () => {} }) {
     this.table = table;
     this.studyId = studyId;
     this.onCompareChange = onCompareChange;
+    this.onHover = onHover;
+    this.marked = null;
     this.sort = { key: "k", dir: 1 };
     this.chosen = [];
   }
@@ -66,13 +70,35 @@ export class ParetoTable {
             onclick: () => this.sortBy(c.key) },
           c.label, sorted ? (this.sort.dir > 0 ? " ▲" : " ▼") : ""), c.unit && c.unit !== "–" ? el("span", { class: "unit" }, c.unit) : "");
       }));
-    const body = designs.map((d) => el("tr", { dataset: { k: String(d.k) } },
+    const body = designs.map((d) => el("tr", { dataset: { k: String(d.k) },
+      onmouseenter: () => this.onHover(d.k), onmouseleave: () => this.onHover(null) },
       el("td", { class: "text" }, el("input", { type: "checkbox", "aria-label": `compare design ${d.k}`, checked: this.chosen.includes(d.k),
         onchange: (ev) => this.toggle(d.k, ev.target.checked) })),
       el("td", { class: "text" }, el("a", { href: `/design.html?study=${this.studyId}&${paretoDesignQuery(data.pareto, d.k)}` }, `#${d.k}`)),
       el("td", { class: "text" }, el("span", { class: `badge ${d.feasible ? "feasible" : "infeasible"}` }, d.feasible ? "yes" : "no")),
       ...cols.slice(2).map((c) => el("td", {}, fmt(c.get(d), 4)))));
     this.table.replaceChildren(el("thead", {}, head), el("tbody", {}, body));
+    if (this.marked !== null) this.mark(this.marked, false);
+  }
+
+  // Mark the row of design k (null: none). The table's own scroll box follows the row if
+  // it is out of sight there; the page does not scroll (the pointer stays on the chart).
+  mark(k, scroll = true) {
+    this.marked = k;
+    for (const tr of this.table.querySelectorAll("tbody tr.hovered")) {
+      tr.classList.remove("hovered");
+      tr.style.background = "";
+    }
+    const row = k === null ? null : this.table.querySelector(`tbody tr[data-k="${k}"]`);
+    if (!row) return;
+    row.classList.add("hovered");
+    row.style.background = "var(--accent-weak)"; // as a row under the pointer (viewer.css)
+    const box = this.table.closest(".scroll");
+    if (!scroll || !box) return;
+    const b = box.getBoundingClientRect(), r = row.getBoundingClientRect();
+    const head = this.table.tHead?.getBoundingClientRect().height ?? 0; // the header stays on top
+    if (r.top < b.top + head) box.scrollTop -= b.top + head - r.top;
+    else if (r.bottom > b.bottom) box.scrollTop += r.bottom - b.bottom;
   }
 
   sortBy(key) {

@@ -1,5 +1,7 @@
 // The study page: loads the study, its Pareto front and its stored generations, and wires
-// the menus, the charts, the brushing and the table together.
+// the menus, the charts, the brushing and the table together. A box or lasso selection on
+// the scatter filters the table and the other charts like the brushing; hovering a table
+// row rings its point in the scatter and the MEAN/STDV charts, hovering a diamond marks its row.
 import { api } from "./api.js";
 import { $, el, params, setStatus } from "./dom.js";
 import { Brush, StudyData, paretoDesignQuery, xKey } from "./study-data.js";
@@ -7,7 +9,7 @@ import { ParetoScatter } from "./charts/pareto-scatter.js";
 import { drawSplom } from "./charts/splom.js";
 import { ParallelCoordinates } from "./charts/parcoords.js";
 import { drawHistory } from "./charts/history.js";
-import { drawRobustness } from "./charts/robustness.js";
+import { drawRobustness, highlightRobustness } from "./charts/robustness.js";
 import { ParetoTable } from "./pareto-table.js";
 import { download, paretoCsv } from "./export.js";
 import { withUnit, fmt } from "./units.js";
@@ -21,8 +23,13 @@ const WATCH_MS = 3000;
 const brush = new Brush();
 let data = null;
 let redrawTimer = null;
+// the scatter's box or lasso selection: null, or {rows: Set of stored rows, pareto: Set of Pareto k}
+let selection = null;
 
-const scatter = new ParetoScatter($("#scatter"), openDetail);
+const scatter = new ParetoScatter($("#scatter"), openDetail, {
+  onHover: (k) => table.mark(k),
+  onSelect: (hits) => { selection = hits && selectionOf(hits); redrawOthers(); },
+});
 const parcoords = new ParallelCoordinates($("#parcoords"), (ranges) => {
   brush.clear();
   for (const [key, r] of ranges) brush.set(key, r);
@@ -30,6 +37,7 @@ const parcoords = new ParallelCoordinates($("#parcoords"), (ranges) => {
 });
 const table = new ParetoTable($("#pareto-table"), {
   studyId,
+  onHover: (k) => { scatter.highlight(k); highlightRobustness($("#robustness"), k); },
   onCompareChange: (chosen) => {
     const button = $("#compare");
     button.disabled = chosen.length !== 2;
@@ -50,15 +58,35 @@ function view() {
   return { x: find("#x-objective"), y: find("#y-objective"), color: find("#color-objective") };
 }
 
-function visibleRows() {
+// The stored rows and Pareto designs the brushing leaves and, unless `all`, of them those
+// of the scatter's selection (the scatter itself shows all, the selection as selected points).
+function visibleRows(all = false) {
   if (!data.n) return [];
   const last = $("#generation-filter").value === "last" ? data.lastGeneration : null;
-  const gen = data.cols.gen;
-  return brush.select(data.cols, data.n, last === null ? null : (i) => gen[i] === last);
+  const gen = data.cols.gen, sel = all ? null : selection;
+  const keep = last === null && !sel ? null : (i) => (last === null || gen[i] === last) && (!sel || sel.rows.has(i));
+  return brush.select(data.cols, data.n, keep);
 }
 
-function visibleParetoRows() {
-  return brush.select(data.paretoCols, data.pareto.designs.length);
+function visibleParetoRows(all = false) {
+  const sel = all ? null : selection, k = data.paretoCols.k;
+  return brush.select(data.paretoCols, data.pareto.designs.length, sel && ((r) => sel.pareto.has(k[r])));
+}
+
+// The selected points as designs: a dot stands for every stored row of its design, a
+// diamond for its Pareto design and the stored rows of the same design variables.
+function selectionOf(hits) {
+  const pareto = new Set(hits.filter((h) => h.kind === "pareto").map((h) => h.k));
+  const same = new Set(hits.filter((h) => h.kind === "design").map((h) => data.sameAs[h.i]));
+  const keys = data.variables.map((v) => xKey(v.name));
+  const key = (c, i) => keys.map((name) => c[name][i]).join(",");
+  const front = new Set();
+  for (let r = 0; r < data.pareto.designs.length; r++) if (pareto.has(data.paretoCols.k[r])) front.add(key(data.paretoCols, r));
+  const rows = new Set();
+  for (let i = 0; i < data.n; i++) {
+    if (same.has(data.sameAs[i]) || (data.onFront[i] && front.has(key(data.cols, i)))) rows.add(i);
+  }
+  return { rows, pareto, designs: same.size + pareto.size };
 }
 
 function baseRows() {
@@ -80,13 +108,31 @@ function parcoordsVariables() {
 
 // ------------------------------------------------------------------------ drawing
 
+function showBrushStatus(rows, prow) {
+  const counts = `${rows.length} of ${data.n} designs, ${prow.length} of ${data.pareto.designs.length} Pareto designs`;
+  const parts = [];
+  if (selection) parts.push(`selected on the scatter: ${selection.designs} design${selection.designs === 1 ? "" : "s"}`);
+  if (brush.active || selection) parts.push(`${brush.active ? "brushed" : "shown"}: ${counts}`);
+  setStatus($("#brush-status"), parts.join(" · "));
+  $("#clear-brush").disabled = !brush.active && !selection;
+}
+
 function drawScatter() {
-  const rows = visibleRows();
-  const prow = visibleParetoRows();
-  const brushText = brush.active ? `brushed: ${rows.length} of ${data.n} designs, ${prow.length} of ${data.pareto.designs.length} Pareto designs` : "";
-  setStatus($("#brush-status"), brushText);
-  $("#clear-brush").disabled = !brush.active;
-  return scatter.draw(data, view(), rows, prow).then(() => ({ rows, prow }));
+  const rows = visibleRows(), prow = visibleParetoRows();
+  showBrushStatus(rows, prow);
+  return scatter.draw(data, view(), visibleRows(true), visibleParetoRows(true), selection).then(() => ({ rows, prow }));
+}
+
+// The table and the charts other than the scatter (a selection on it leaves it as it is).
+async function redrawOthers() {
+  if (!data) return;
+  const rows = visibleRows(), prow = visibleParetoRows();
+  showBrushStatus(rows, prow);
+  table.draw(data, prow);
+  if (data.n) {
+    await drawRobustness($("#robustness"), data, rows, prow);
+    await drawSplom($("#splom"), data, rows, prow);
+  }
 }
 
 async function redrawFiltered() {
@@ -195,7 +241,7 @@ function wireMenus() {
     await parcoords.draw(data, baseRows(), view().color, parcoordsVariables());
     parcoords.emit();
   });
-  $("#clear-brush").addEventListener("click", () => { parcoords.clear(); brush.clear(); scheduleRedraw(); });
+  $("#clear-brush").addEventListener("click", () => { parcoords.clear(); brush.clear(); selection = null; scheduleRedraw(); });
   $("#export").addEventListener("click", exportTable);
   $("#compare").addEventListener("click", () => {
     const [a, b] = table.chosen;
@@ -286,6 +332,7 @@ async function show({ study, pareto, populations }) {
   $("#title").textContent = `Study ${study.id}: ${study.name}`;
   $("#crumb").textContent = `study ${study.id}`;
   data = new StudyData(study, pareto);
+  selection = null; // its rows are of the data it was made from
   fillMenus();
   setStatus($("#summary"), summary(study, pareto));
   waitingNote(study);
@@ -358,7 +405,7 @@ function watch(study) {
   }, WATCH_MS);
 }
 
-window.__viewer = { get data() { return data; }, parcoords, scatter, table, brush };
+window.__viewer = { get data() { return data; }, get selection() { return selection; }, parcoords, scatter, table, brush };
 
 load().catch((e) => {
   fail(`Could not show study ${studyId}: ${e.message}.`);

@@ -2,8 +2,9 @@
 // designs (feasible: coloured dots, infeasible: grey crosses), each design once however many
 // generations it lived in, and the final Pareto designs (large outlined diamonds, which stand
 // for the stored rows of the same design); WebGL for many points, SVG for few (dom.markerType).
-// A tooltip names what a click opens.
-import { markerType, PLOT_CONFIG, baseLayout, react } from "../dom.js";
+// A tooltip names what a click opens. A ring (its own trace, moved by Plotly.restyle) marks
+// the Pareto design hovered in the table; box and lasso select pick designs (onSelect).
+import { markerType, PLOT_CONFIG, baseLayout, plotly, react } from "../dom.js";
 import { fKey, xKey } from "../study-data.js";
 import { fmt, withUnit } from "../units.js";
 
@@ -19,7 +20,15 @@ function tooltip(data, title, col, color) {
   return lines.join("<br>");
 }
 
-export const TRACE_NAMES = { feasible: "Feasible designs", infeasible: "Infeasible designs", pareto: "Pareto designs" };
+export const TRACE_NAMES = { feasible: "Feasible designs", infeasible: "Infeasible designs", pareto: "Pareto designs",
+  highlight: "Highlighted design" };
+const HIGHLIGHT = 3; // the ring's trace, after the three above
+
+// The ring around a hovered Pareto design: no hover of its own (the diamond under it keeps it).
+export function highlightTrace(extra = {}) {
+  return { type: "scatter", mode: "markers", name: TRACE_NAMES.highlight, showlegend: false, hoverinfo: "skip", x: [], y: [],
+    marker: { size: 24, symbol: "circle-open", color: "#111", line: { width: 3 } }, ...extra };
+}
 
 function scaled(col, idx, scale) {
   const out = new Float64Array(idx.length);
@@ -28,16 +37,24 @@ function scaled(col, idx, scale) {
 }
 
 export class ParetoScatter {
-  constructor(node, onPick) {
+  // onHover(k | null): a Pareto diamond hovered (or left); onSelect(hits | null): the points
+  // of a box or lasso selection, as {kind, k} / {kind, i} (null: the selection cleared).
+  constructor(node, onPick, { onHover = () => {}, onSelect = () => {} } = {}) {
     this.node = node;
     this.onPick = onPick;
+    this.onHover = onHover;
+    this.onSelect = onSelect;
     this.maps = [];
+    this.where = new Map(); // Pareto k -> [x, y] as drawn
+    this.highlighted = null;
+    this.revision = 0;
     this.bound = false;
   }
 
   // view: {x, y, color} objective infos or color "generation"; rows: indices of visible
-  // stored designs; paretoRows: indices of visible Pareto designs.
-  draw(data, view, rows, paretoRows) {
+  // stored designs; paretoRows: indices of visible Pareto designs; selection: null or
+  // {rows: Set of stored rows, pareto: Set of Pareto k}, drawn as Plotly's selected points.
+  draw(data, view, rows, paretoRows, selection = null) {
     const { x, y, color } = view;
     const cols = data.cols, pcols = data.paretoCols;
     const feasible = [], infeasible = [];
@@ -78,14 +95,25 @@ export class ParetoScatter {
     ];
     this.maps = [feasible.map((i) => ({ kind: "design", i })), infeasible.map((i) => ({ kind: "design", i })),
       paretoRows.map((r) => ({ kind: "pareto", k: pcols.k[r] }))];
+    const px = traces[2].x, py = traces[2].y;
+    this.where = new Map(paretoRows.map((r, j) => [pcols.k[r], [px[j], py[j]]]));
+    const ring = this.where.get(this.highlighted);
+    traces.push(highlightTrace(ring ? { x: [ring[0]], y: [ring[1]] } : {}));
+    if (selection) {
+      const picked = (hit) => (hit.kind === "pareto" ? selection.pareto.has(hit.k) : selection.rows.has(hit.i));
+      this.maps.forEach((map, n) => { traces[n].selectedpoints = map.flatMap((hit, p) => (picked(hit) ? [p] : [])); });
+    }
     const layout = baseLayout({
       xaxis: { title: { text: withUnit(x) }, zeroline: false },
       yaxis: { title: { text: withUnit(y) }, zeroline: false },
       legend: { orientation: "h", y: 1.08, x: 0 },
       margin: { l: 70, r: 10, t: 40, b: 55 },
       uirevision: `${x.name}|${y.name}`,
+      // a new revision on every draw: the selected points are the ones given here, never
+      // Plotly's kept ones (point indices change when the brushing filters the designs)
+      selectionrevision: ++this.revision,
     });
-    const done = react(this.node, traces, layout, PLOT_CONFIG);
+    const done = react(this.node, traces, layout, { ...PLOT_CONFIG, modeBarButtonsToRemove: [] });
     if (!this.bound) {
       this.bound = true;
       this.node.on("plotly_click", (ev) => {
@@ -93,7 +121,26 @@ export class ParetoScatter {
         const hit = p && this.maps[p.curveNumber]?.[p.pointIndex];
         if (hit) this.onPick(hit);
       });
+      this.node.on("plotly_hover", (ev) => {
+        const p = ev.points?.[0];
+        const hit = p && this.maps[p.curveNumber]?.[p.pointIndex];
+        if (hit?.kind === "pareto") this.onHover(hit.k);
+      });
+      this.node.on("plotly_unhover", () => this.onHover(null));
+      this.node.on("plotly_selected", (ev) => {
+        const hits = (ev?.points || []).map((p) => this.maps[p.curveNumber]?.[p.pointIndex]).filter(Boolean);
+        this.onSelect(hits.length ? hits : null);
+      });
+      this.node.on("plotly_deselect", () => this.onSelect(null));
     }
     return done;
+  }
+
+  // Ring Pareto design k (null: none): one restyle of the ring's trace, no redraw.
+  highlight(k) {
+    this.highlighted = k;
+    if (!this.node.data || this.node.data.length <= HIGHLIGHT) return;
+    const at = this.where.get(k);
+    plotly().restyle(this.node, { x: [at ? [at[0]] : []], y: [at ? [at[1]] : []] }, [HIGHLIGHT]);
   }
 }

@@ -1,6 +1,8 @@
-// MEAN against STDV for each index with both statistics (the paper's Figure 7).
-import { gridColumns, markerType, PLOT_CONFIG, baseLayout, react } from "../dom.js";
+// MEAN against STDV for each index with both statistics (the paper's Figure 7). A ring in
+// each chart marks the Pareto design hovered in the table (highlightRobustness).
+import { gridColumns, markerType, PLOT_CONFIG, baseLayout, plotly, react } from "../dom.js";
 import { fKey } from "../study-data.js";
+import { highlightTrace } from "./pareto-scatter.js";
 
 export function robustPairs(objectives) {
   const pairs = [];
@@ -23,6 +25,7 @@ export function drawRobustness(node, data, rows, paretoRows) {
   const layout = baseLayout({ grid: { rows: gridRows, columns: cols, pattern: "independent", xgap: 0.1, ygap: 0.3 },
     height: 300 * gridRows + 40,
     legend: { orientation: "h", y: 1.12 }, margin: { l: 60, r: 10, t: 40, b: 55 } });
+  const rings = [];
   const feasible = rows.filter((i) => data.cols.feasible[i]);
   const type = markerType(feasible.length + paretoRows.length);
   pairs.forEach(([m, s], p) => {
@@ -36,8 +39,22 @@ export function drawRobustness(node, data, rows, paretoRows) {
       xaxis: `x${ax}`, yaxis: `y${ax}`, x: pick(data.paretoCols, paretoRows, m), y: pick(data.paretoCols, paretoRows, s),
       text: paretoRows.map((r) => `Pareto design ${data.paretoCols.k[r]}`),
       marker: { size: 9, symbol: "diamond", color: "#d7263d" } });
+    rings.push({ index: traces.length, m, s });
+    traces.push(highlightTrace({ xaxis: `x${ax}`, yaxis: `y${ax}`, marker: { size: 20, symbol: "circle-open", color: "#111", line: { width: 3 } } }));
     layout[`xaxis${ax}`] = { title: { text: `${m.label.replace(/ MEAN$/, "")} MEAN${unit}` }, zeroline: false };
     layout[`yaxis${ax}`] = { title: { text: `STDV${unit}` }, zeroline: false };
   });
-  return react(node, traces, layout, PLOT_CONFIG);
+  node.rings = { rings, data };
+  const done = react(node, traces, layout, PLOT_CONFIG);
+  return node.highlighted == null ? done : done.then(() => highlightRobustness(node, node.highlighted));
+}
+
+// Ring Pareto design k (null: none) in every MEAN/STDV chart: one restyle of the rings.
+export function highlightRobustness(node, k) {
+  node.highlighted = k;
+  if (!node.rings || !node.data) return;
+  const { rings, data } = node.rings;
+  const r = k == null ? -1 : Array.prototype.indexOf.call(data.paretoCols.k, k);
+  const at = (o) => (r < 0 ? [] : [data.paretoCols[fKey(o.name)][r] * o.scale]);
+  return plotly().restyle(node, { x: rings.map(({ m }) => at(m)), y: rings.map(({ s }) => at(s)) }, rings.map(({ index }) => index));
 }
