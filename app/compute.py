@@ -100,6 +100,22 @@ def _pool_design(study, x: dict[str, float] | None):  # noqa: ANN001, ANN202
     return None if x is None else design_from_values(study, x)
 
 
+NO_SCATTER = "uncertainty: the study has no scatter (no parameters, no point masses)"
+
+
+def _answer(compute: Any) -> tuple[str, Any]:
+    """``("ok", document)`` of a sensitivity or what-if run, or ``("errors", lines)`` naming
+    the field a design or sample count the study cannot take."""
+    from solver.sensitivity import DesignError
+
+    try:
+        return "ok", compute().to_dict()
+    except DesignError as exc:
+        return "errors", [f"design: {line}" for line in exc.errors]
+    except ValueError as exc:
+        return "errors", [f"samples: {exc}"]
+
+
 def run_sensitivity(
     key: tuple, spec: dict[str, Any], x: dict[str, float] | None, options: dict[str, Any]
 ) -> tuple[str, Any]:
@@ -110,7 +126,6 @@ def run_sensitivity(
     ``("conflict", lines)`` for a study without scatter (409)."""
     from solver.sensitivity import (
         MAX_SYSTEMS,
-        DesignError,
         design_sensitivity,
         level_groups,
         saltelli_rows,
@@ -120,24 +135,20 @@ def run_sensitivity(
     study = _pool_study(key, spec)
     factors = scatter_factors(study)
     if not factors:
-        return "conflict", ["uncertainty: the study has no scatter (no parameters, no point masses)"]
+        return "conflict", [NO_SCATTER]
     samples = options["samples"]
     rows = saltelli_rows(len(factors), level_groups(factors), samples)
     if rows > MAX_SYSTEMS:
         return "errors", [f"samples: {samples:,} base samples need {rows:,} systems here; the limit is {MAX_SYSTEMS:,}"]
-    try:
-        result = design_sensitivity(
+    return _answer(
+        lambda: design_sensitivity(
             study,
             _pool_design(study, x),
             base_samples=samples,
             seed=options.get("seed"),
             design_source=options.get("design_source"),
         )
-    except DesignError as exc:
-        return "errors", [f"design: {line}" for line in exc.errors]
-    except ValueError as exc:
-        return "errors", [f"samples: {exc}"]
-    return "ok", result.to_dict()
+    )
 
 
 def run_what_if(
@@ -153,7 +164,7 @@ def run_what_if(
     study = _pool_study(key, spec)
     factors = scatter_factors(study)
     if not factors:
-        return "conflict", ["uncertainty: the study has no scatter (no parameters, no point masses)"]
+        return "conflict", [NO_SCATTER]
     scales = [(str(p), float(v)) for p, v in options["scales"]]
     errors = []
     for pattern, value in scales:
@@ -163,8 +174,8 @@ def run_what_if(
             errors += [f"scales.{pattern}: {line.removeprefix(pattern + ': ')}" for line in exc.errors]
     if errors:
         return "errors", errors
-    try:
-        result = what_if(
+    return _answer(
+        lambda: what_if(
             study,
             scales,
             _pool_design(study, x),
@@ -172,11 +183,7 @@ def run_what_if(
             seed=options.get("seed"),
             design_source=options.get("design_source"),
         )
-    except DesignError as exc:
-        return "errors", [f"design: {line}" for line in exc.errors]
-    except ValueError as exc:
-        return "errors", [f"samples: {exc}"]
-    return "ok", result.to_dict()
+    )
 
 
 class ComputePool:

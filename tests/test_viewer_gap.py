@@ -10,7 +10,6 @@ comes back from the list and by its address (docs/screenshots/gap.png). Without
 from __future__ import annotations
 
 import json
-import time
 import urllib.error
 from pathlib import Path
 
@@ -18,7 +17,7 @@ import pytest
 
 from .artifacts import artifact_dir
 from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import serve_for_module
+from .viewer_server import finished_gap_run, serve_for_module
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -29,28 +28,14 @@ def server(tmp_path_factory):
     yield from serve_for_module(tmp_path_factory, "gap-viewer", workers=1, worker_poll_s=0.1)
 
 
-def api_run(server, example: str) -> tuple[str, dict]:
-    """A model-gap run made through the API, to the end: its id and its report."""
-    status, body = server.post_json("/api/gap", {"example": example})
-    assert status == 202, body
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        job = server.get_json(f"/api/gap/{body['id']}")
-        if job["status"] in ("done", "failed"):
-            assert job["status"] == "done", job
-            return body["id"], job["report"]
-        time.sleep(0.3)
-    raise AssertionError("the gap job did not finish in 120 s")
-
-
 def api_report(server, example: str) -> dict:
-    return api_run(server, example)[1]
+    return finished_gap_run(server, example)[1]
 
 
 @pytest.fixture(scope="module")
 def stored_runs(server):
     """Two finished runs of the compact-inertia example: (id, report) each."""
-    return [api_run(server, "compact-inertia") for _ in range(2)]
+    return [finished_gap_run(server, "compact-inertia") for _ in range(2)]
 
 
 def only_expected_console_errors(page) -> list[str]:
@@ -305,7 +290,7 @@ def test_a_result_does_not_scroll_sideways_on_a_phone(browser, server):
     context = browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True, has_touch=True)
     page = context.new_page()
     try:
-        show_run(page, server, api_run(server, "compact-inertia")[0])  # its own: other tests delete theirs
+        show_run(page, server, finished_gap_run(server, "compact-inertia")[0])  # its own: other tests delete theirs
         assert page.evaluate("document.querySelector('#effects table').closest('.scroll-x') !== null")
         assert page.evaluate("document.documentElement.scrollWidth") <= 390
     finally:

@@ -8,12 +8,11 @@ value that is zero to its precision as 0 (never "4.7e-22 kg").
 from __future__ import annotations
 
 import re
-import time
 
 import pytest
 
 from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import serve_for_module
+from .viewer_server import finished_gap_run, serve_for_module
 
 SNAKE = re.compile(r"[a-z]+_[a-z_]+")
 TINY = re.compile(r"e-\d")
@@ -24,28 +23,14 @@ def server(tmp_path_factory):
     yield from serve_for_module(tmp_path_factory, "gap-words", workers=1, worker_poll_s=0.1)
 
 
-def finished_run(server, example: str) -> tuple[str, dict]:
-    """A model-gap run of a shipped example, through the API, to the end: (id, report)."""
-    status, body = server.post_json("/api/gap", {"example": example})
-    assert status == 202, body
-    deadline = time.time() + 180
-    while time.time() < deadline:
-        job = server.get_json(f"/api/gap/{body['id']}")
-        if job["status"] in ("done", "failed"):
-            assert job["status"] == "done", job
-            return body["id"], job["report"]
-        time.sleep(0.3)
-    raise AssertionError(f"the {example} run did not finish in 180 s")
-
-
 @pytest.fixture(scope="module")
 def bracket(server):
-    return finished_run(server, "bracket")
+    return finished_gap_run(server, "bracket", timeout_s=180)
 
 
 @pytest.fixture(scope="module")
 def hydraulic(server):
-    return finished_run(server, "hydraulic")
+    return finished_gap_run(server, "hydraulic", timeout_s=180)
 
 
 def open_run(page, server, run_id: str) -> str:

@@ -222,3 +222,17 @@ def store_fake_study(
     for gen in range(1, generations + 1):
         fake.record(gen)
     return fake.finish()
+
+
+def finished_gap_run(server: "ViewerServer", example: str, timeout_s: float = 120.0) -> tuple[str, dict]:
+    """A model-gap run of a shipped example made through the API, to the end: (id, report)."""
+    status, body = server.post_json("/api/gap", {"example": example})
+    assert status == 202, body
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        job = server.get_json(f"/api/gap/{body['id']}")
+        if job["status"] in ("done", "failed"):
+            assert job["status"] == "done", job
+            return body["id"], job["report"]
+        time.sleep(0.3)
+    raise AssertionError(f"the {example} run did not finish in {timeout_s:g} s")

@@ -95,12 +95,12 @@ export class StudyData {
   // marks the stored rows that are a final Pareto design (its diamond stands for them).
   findRepeats() {
     const xs = this.variables.map((v) => this.cols[xKey(v.name)]);
-    const key = (c, i) => xs.map((col) => col[i]).join(",");
+    const keys = Array.from({ length: this.n }, (_, i) => xs.map((col) => col[i]).join(","));
     const first = new Map();
     this.sameAs = new Int32Array(this.n);
     this.livedIn = new Map();
     for (let i = 0; i < this.n; i++) {
-      const k = key(this.cols, i);
+      const k = keys[i];
       if (!first.has(k)) { first.set(k, i); this.livedIn.set(i, []); }
       this.sameAs[i] = first.get(k);
       this.livedIn.get(this.sameAs[i]).push(this.cols.gen[i]);
@@ -108,7 +108,8 @@ export class StudyData {
     this.distinctCount = first.size;
     const px = this.variables.map((v) => this.paretoCols[xKey(v.name)]);
     const front = new Set(Array.from({ length: this.pareto.designs.length }, (_, r) => px.map((col) => col[r]).join(",")));
-    this.onFront = Uint8Array.from({ length: this.n }, (_, i) => (this.pareto.source === "final" && front.has(key(this.cols, i)) ? 1 : 0));
+    const final = this.pareto.source === "final";
+    this.onFront = Uint8Array.from(keys, (k) => (final && front.has(k) ? 1 : 0));
   }
 
   // Of the stored rows ``rows``, one per design, and none that a Pareto diamond stands for.
