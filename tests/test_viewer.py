@@ -723,11 +723,12 @@ def test_studies_list_fits_at_1280(page, server):
 
 def test_history_legend_is_clear_of_the_panel_titles(page, server):
     open_study(page, server)
-    legend = page.evaluate("document.querySelector('#history .legend').getBoundingClientRect().bottom")
-    tops = page.evaluate(
-        "Array.from(document.querySelectorAll('#history .annotation')).map((a) => a.getBoundingClientRect().top)"
+    # the legend is under the grid (charts/plot.js), below every panel's title
+    legend = page.evaluate("document.querySelector('#history .legend').getBoundingClientRect().top")
+    bottoms = page.evaluate(
+        "Array.from(document.querySelectorAll('#history .annotation')).map((a) => a.getBoundingClientRect().bottom)"
     )
-    assert tops and legend <= min(tops)
+    assert bottoms and legend >= max(bottoms)
 
 
 def test_no_page_scrolls_sideways_on_a_phone(browser, server):

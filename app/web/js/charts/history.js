@@ -1,6 +1,7 @@
 // Iteration history (the paper's iteration-history figures): per generation, each
 // objective's best and median, the normalised hypervolume and the feasible share.
-import { PLOT_CONFIG, baseLayout, gridColumns, react } from "../dom.js";
+import { PLOT_CONFIG, baseLayout, gridColumns } from "../dom.js";
+import { drawPlot } from "./plot.js";
 
 export function drawHistory(node, history) {
   const panels = history.objectives.length + 2;
@@ -10,11 +11,10 @@ export function drawHistory(node, history) {
   const traces = [];
   const layout = baseLayout({
     grid: { rows, columns: cols, pattern: "independent", xgap: 0.12, ygap: 0.38 },
-    // the legend at the very top of the figure (container coordinates), above the top row's
-    // panel titles, which sit 14 % of a panel's height above it
-    height: 230 * rows + 60, showlegend: true,
-    legend: { orientation: "h", x: 1, xanchor: "right", yref: "container", y: 1, yanchor: "top" },
-    margin: { l: 55, r: 10, t: 90, b: 40 }, annotations: [],
+    // the legend under the grid (charts/plot.js); the top margin holds the mode bar and the
+    // top row's panel titles, which sit 14 % of a panel's height above it
+    height: 230 * rows + 40, showlegend: true,
+    margin: { l: 55, r: 10, t: 70, b: 40 }, annotations: [],
   });
   const axisName = (p) => (p === 0 ? "" : String(p + 1));
   const title = (p, text) => {
@@ -40,5 +40,5 @@ export function drawHistory(node, history) {
     x: gen, y: history.feasibleShare.map((v) => (v === null ? null : 100 * v)), line: { color: "#9a6700" } });
   title(hv + 1, "Feasible share [%]");
   layout[`yaxis${axisName(hv + 1)}`].range = [0, 105];
-  return react(node, traces, layout, PLOT_CONFIG);
+  return drawPlot(node, traces, layout, PLOT_CONFIG);
 }

@@ -4,7 +4,8 @@
 // for the stored rows of the same design); WebGL for many points, SVG for few (dom.markerType).
 // A tooltip names what a click opens. A ring (its own trace, moved by Plotly.restyle) marks
 // the Pareto design hovered in the table; box and lasso select pick designs (onSelect).
-import { markerType, PLOT_CONFIG, baseLayout, plotly, react } from "../dom.js";
+import { markerType, PLOT_CONFIG, baseLayout, plotly } from "../dom.js";
+import { drawPlot } from "./plot.js";
 import { fKey, xKey } from "../study-data.js";
 import { fmt, withUnit } from "../units.js";
 
@@ -106,14 +107,13 @@ export class ParetoScatter {
     const layout = baseLayout({
       xaxis: { title: { text: withUnit(x) }, zeroline: false },
       yaxis: { title: { text: withUnit(y) }, zeroline: false },
-      legend: { orientation: "h", y: 1.08, x: 0 },
       margin: { l: 70, r: 10, t: 40, b: 55 },
       uirevision: `${x.name}|${y.name}`,
       // a new revision on every draw: the selected points are the ones given here, never
       // Plotly's kept ones (point indices change when the brushing filters the designs)
       selectionrevision: ++this.revision,
     });
-    const done = react(this.node, traces, layout, { ...PLOT_CONFIG, modeBarButtonsToRemove: [] });
+    const done = drawPlot(this.node, traces, layout, { ...PLOT_CONFIG, modeBarButtonsToRemove: [] });
     if (!this.bound) {
       this.bound = true;
       this.node.on("plotly_click", (ev) => {

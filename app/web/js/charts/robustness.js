@@ -1,6 +1,7 @@
 // MEAN against STDV for each index with both statistics (the paper's Figure 7). A ring in
 // each chart marks the Pareto design hovered in the table (highlightRobustness).
-import { gridColumns, markerType, PLOT_CONFIG, baseLayout, plotly, react } from "../dom.js";
+import { gridColumns, markerType, PLOT_CONFIG, baseLayout, plotly } from "../dom.js";
+import { drawPlot } from "./plot.js";
 import { fKey } from "../study-data.js";
 import { highlightTrace } from "./pareto-scatter.js";
 
@@ -24,7 +25,7 @@ export function drawRobustness(node, data, rows, paretoRows) {
   const gridRows = Math.ceil(pairs.length / cols);
   const layout = baseLayout({ grid: { rows: gridRows, columns: cols, pattern: "independent", xgap: 0.1, ygap: 0.3 },
     height: 300 * gridRows + 40,
-    legend: { orientation: "h", y: 1.12 }, margin: { l: 60, r: 10, t: 40, b: 55 } });
+    margin: { l: 60, r: 10, t: 40, b: 55 } });
   const rings = [];
   const feasible = rows.filter((i) => data.cols.feasible[i]);
   const type = markerType(feasible.length + paretoRows.length);
@@ -45,7 +46,7 @@ export function drawRobustness(node, data, rows, paretoRows) {
     layout[`yaxis${ax}`] = { title: { text: `STDV${unit}` }, zeroline: false };
   });
   node.rings = { rings, data };
-  const done = react(node, traces, layout, PLOT_CONFIG);
+  const done = drawPlot(node, traces, layout, PLOT_CONFIG);
   return node.highlighted == null ? done : done.then(() => highlightRobustness(node, node.highlighted));
 }
 

@@ -4,7 +4,8 @@
 // limit a design must keep is the study's max_mount_deflection constraint. Rods: the axial
 // component only. A load case whose statics did not converge is hatched grey: its numbers
 // are the last Newton iterate, not a working point, and the axis range ignores them.
-import { PLOT_CONFIG, baseLayout, react } from "../dom.js";
+import { PLOT_CONFIG, baseLayout } from "../dom.js";
+import { drawPlot } from "../charts/plot.js";
 import { unconvergedCases } from "./validity.js";
 
 export const LMAX_NAME = "lmax (force-law knee)";
@@ -79,8 +80,8 @@ export function drawLoadCases(node, detail, other = null, constraint = null) {
   const range = finiteTop.length ? [0, 1.12 * Math.max(...finiteTop) * 1e3] : undefined;
   const layout = baseLayout({ barmode: "group", height: 360,
     yaxis: { title: { text: "|deflection| [mm]" }, rangemode: "tozero", ...(range && failed.length ? { range } : {}) },
-    legend: { orientation: "h", y: 1.18 }, margin: { l: 60, r: 10, t: 50, b: 60 } });
-  return react(node, traces, layout, PLOT_CONFIG);
+    margin: { l: 60, r: 10, t: 40, b: 60 } });
+  return drawPlot(node, traces, layout, PLOT_CONFIG);
 }
 
 // The worst converged case per mount axis as a share of lmax (the force-law knee).

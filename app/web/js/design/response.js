@@ -1,7 +1,8 @@
 // Responses: chassis kinetic energy over the sweep, the Monte Carlo cloud of the seat-floor
 // accelerations (LHSF_Z against RHSF_Z, the paper's Figures 13–14) and the bounce/roll/pitch
 // contributions to the seat-floor acceleration at idle (the paper's Figures 8 and 11).
-import { markerType, PLOT_CONFIG, baseLayout, react } from "../dom.js";
+import { markerType, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { drawPlot } from "../charts/plot.js";
 import { cloudConverged, idleConverged } from "./validity.js";
 
 const COLORS = ["#1f5fbf", "#d7263d"];
@@ -13,8 +14,8 @@ export function drawSweep(node, designs) {
       customdata: s.rpm.map((r) => (2 * r) / 60), hovertemplate: "%{x:.0f} rpm (order 2: %{customdata:.1f} Hz)<br>%{y:.3g} mJ<extra></extra>" };
   });
   const layout = baseLayout({ height: 320, xaxis: { title: { text: "engine speed [rpm] (order 2 excitation)" } },
-    yaxis: { title: { text: "chassis kinetic energy [mJ]" }, type: "log", dtick: 1, exponentformat: "power" }, legend: { orientation: "h", y: 1.15 } });
-  return react(node, traces, layout, PLOT_CONFIG);
+    yaxis: { title: { text: "chassis kinetic energy [mJ]" }, type: "log", dtick: 1, exponentformat: "power" } });
+  return drawPlot(node, traces, layout, PLOT_CONFIG);
 }
 
 // Only samples whose statics converged are samples of the design: the others (last Newton
@@ -54,8 +55,8 @@ export function drawCloud(node, designs, xName = "LHSF_Z", yName = "RHSF_Z") {
     return Promise.resolve();
   }
   const layout = baseLayout({ height: 360, xaxis: { title: { text: `${xName} [dB re 1 m/s²]` } }, yaxis: { title: { text: `${yName} [dB re 1 m/s²]` }, scaleanchor: "x" },
-    legend: { orientation: "h", y: 1.15 } });
-  return react(node, traces, layout, PLOT_CONFIG);
+    });
+  return drawPlot(node, traces, layout, PLOT_CONFIG);
 }
 
 const PARTS = ["bounce", "roll", "pitch", "total"];
@@ -80,7 +81,7 @@ export function drawContributions(barNode, polarNode, designs) {
     }
   });
   const barLayout = baseLayout({ barmode: "group", height: 320, yaxis: { title: { text: "|vertical acceleration| at idle [m/s²]" } },
-    legend: { orientation: "h", y: 1.15 } });
+    });
   const first = withData[0].seat_contributions;
   const polar = [];
   for (const point of Object.keys(first)) {
@@ -94,5 +95,5 @@ export function drawContributions(barNode, polarNode, designs) {
   }
   const polarLayout = baseLayout({ height: 320, polar: { radialaxis: { title: { text: "m/s²" }, angle: 0 }, angularaxis: { direction: "counterclockwise" } },
     legend: { font: { size: 10 } }, margin: { l: 45, r: 45, t: 30, b: 30 } });  // room for the 180° label
-  return Promise.all([react(barNode, bars, barLayout, PLOT_CONFIG), react(polarNode, polar, polarLayout, PLOT_CONFIG)]);
+  return Promise.all([drawPlot(barNode, bars, barLayout, PLOT_CONFIG), drawPlot(polarNode, polar, polarLayout, PLOT_CONFIG)]);
 }
