@@ -98,6 +98,72 @@ def overlay_svg(ov: dict, width: int = 360, height: int = 170) -> str:
     return "".join(parts)
 
 
+def _phase_deg(z: np.ndarray) -> list:
+    return np.degrees(np.angle(z)).tolist()
+
+
+def overlay_phasors(measurement, report: dict) -> dict:  # noqa: ANN001 (a Measurement)
+    """The overlays of a finished run with their phases, for interactive charts.
+
+    ``measurement``: the run's parsed :class:`.measurement.Measurement`; ``report``: its
+    report (``report["updated_system"]`` is the nominal system plus the named effects).
+    The two models are simulated again, as the workflow did, so the magnitudes equal
+    ``report["overlays"]``. Returns ``{"format", "order", "rpm" (W,), "frequency_hz" (W,),
+    "phase_reference": known|unknown, "channels": [...]}``; each channel has its name, what
+    it measures (``quantity``, ``body``, ``location``, ``direction``, ``mount``, ``axis``),
+    ``unit`` (m/s^2 or N), ``magnitude_only``, and ``measured``, ``before`` and ``after``,
+    each ``{"magnitude" (W,), "phase_deg" (W,) or None}`` (``measured`` also ``noise`` (W,),
+    the 1σ of each of the real and imaginary parts). Phases are in degrees in (−180, 180];
+    with an unknown phase reference each model is turned by the common phase that fits the
+    data best (:meth:`.residuals.Target.referred`); a magnitude-only channel has none.
+    """
+    from models.layout import batch_from_spec
+    from models.system import parse_system
+
+    from .residuals import Target
+
+    target = Target(measurement)
+    updated = parse_system(report["updated_system"])
+    models = {
+        "before": target.referred(target.simulate(batch_from_spec(measurement.system))),
+        "after": target.referred(target.simulate(batch_from_spec(updated))),
+    }
+    magnitudes = {k: target.magnitude_model(m)[0] for k, m in models.items()}
+    channels = []
+    for c, ch in enumerate(measurement.channels):
+        spec, mag = ch.spec, bool(target.mag[c])
+        entry = {
+            "channel": ch.name,
+            "quantity": spec.quantity,
+            "body": spec.body,
+            "location": spec.location,
+            "direction": spec.direction,
+            "mount": spec.mount,
+            "axis": spec.axis,
+            "unit": "N" if spec.quantity == "mount_force" else "m/s^2",
+            "magnitude_only": mag,
+            "measured": {
+                "magnitude": np.abs(target.data[c]).tolist(),
+                "phase_deg": None if mag else _phase_deg(target.data[c]),
+                "noise": target.sigma[c].tolist(),
+            },
+        }
+        for key, model in models.items():
+            entry[key] = {
+                "magnitude": magnitudes[key][c].tolist(),
+                "phase_deg": None if mag else _phase_deg(model[0, c]),
+            }
+        channels.append(entry)
+    return {
+        "format": "mountopt.gap-overlays/1",
+        "order": 2,
+        "rpm": measurement.rpm.tolist(),
+        "frequency_hz": measurement.frequency_hz.tolist(),
+        "phase_reference": "unknown" if measurement.phase_unknown else "known",
+        "channels": channels,
+    }
+
+
 def _effect_table(eff: dict) -> str:
     rows = "".join(
         f"<tr><td>{_e(k)}</td><td>{_num(v['value'], 5)}</td><td>± {_num(v['std'], 2)}</td>"

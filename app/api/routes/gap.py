@@ -11,6 +11,9 @@
 - ``GET /api/gap/{id}/report.html``: the self-contained HTML report (409 until done).
 - ``GET /api/gap/{id}/system.json``: the updated system, nominal plus ``effects[]`` (409
   until done).
+- ``GET /api/gap/{id}/overlays``: measured against the model before and after, per channel
+  and rpm, magnitudes and phases (``solver/gap/report.py`` ``overlay_phasors``; 409 until
+  done); read only, for the viewer's charts.
 - ``DELETE /api/gap/{id}``: remove the run (a worker running it drops it).
 
 Runs live in the store (table ``gap_runs``): they survive a restart of the API and of the
@@ -25,12 +28,12 @@ from __future__ import annotations
 import datetime as dt
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Path as PathParam, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import HTMLResponse
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 from starlette.convertors import Convertor, register_url_convertor
 
 from ..deps import PrincipalDep, SettingsDep, StorageDep, WriterDep
@@ -91,6 +94,43 @@ class GapRunPage(BaseModel):
 class GapRunPublic(GapRunSummary):
     report: dict[str, Any] | None = None
     errors: list[str] | None = None
+
+
+class OverlaySeries(BaseModel):
+    magnitude: list[float] = Field(
+        description="|value| per rpm, m/s² or N (a magnitude-only channel's model: sqrt(|m|² + σ²))"
+    )
+    phase_deg: list[float] | None = Field(
+        description="phase per rpm in degrees, (−180, 180]; null for a magnitude-only channel"
+    )
+
+
+class MeasuredSeries(OverlaySeries):
+    noise: list[float] = Field(description="1σ of each of the real and imaginary parts per rpm, m/s² or N")
+
+
+class OverlayChannel(BaseModel):
+    channel: str = Field(description="the channel's name in the measurement")
+    quantity: Literal["acceleration", "mount_force"]
+    body: str | None = Field(description="acceleration: powertrain or chassis")
+    location: str | None = Field(description="acceleration: the point or mount")
+    direction: str | None = Field(description="acceleration: x, y or z")
+    mount: str | None = Field(description="mount_force: the mount")
+    axis: str | None = Field(description="mount_force: u, v, w or axial")
+    unit: Literal["m/s^2", "N"]
+    magnitude_only: bool
+    measured: MeasuredSeries
+    before: OverlaySeries = Field(description="the nominal model")
+    after: OverlaySeries = Field(description="the model with the named effects (the updated system)")
+
+
+class GapOverlays(BaseModel):
+    format: Literal["mountopt.gap-overlays/1"]
+    order: int = Field(description="the engine order of the phasors")
+    rpm: list[float] = Field(description="engine speeds, rev/min")
+    frequency_hz: list[float] = Field(description="the order's frequency at each engine speed, Hz")
+    phase_reference: Literal["known", "unknown"]
+    channels: list[OverlayChannel]
 
 
 def example_names(folder: Path) -> list[str]:
@@ -268,6 +308,24 @@ def get_run_system(run_id: RunId, storage: StorageDep, principal: PrincipalDep) 
         run.report["updated_system"],
         headers={"Content-Disposition": f'attachment; filename="system-updated-{run_id}.json"'},
     )
+
+
+@router.get(
+    "/{run_id:gaprun}/overlays",
+    response_model=GapOverlays,
+    responses=DONE_RESPONSES,
+    summary="Measured against the model before and after, per channel: magnitudes and phases",
+)
+def get_run_overlays(
+    run_id: RunId, storage: StorageDep, settings: SettingsDep, principal: PrincipalDep
+) -> SafeJSONResponse:
+    from solver.gap.measurement import parse_measurement
+    from solver.gap.report import overlay_phasors
+
+    run = _finished(storage, run_id, principal.owner)
+    # the stored measurement holds its system inline: the models are those the run fitted
+    measurement = parse_measurement(run.measurement, allow_paths=False, examples_dir=settings.examples_path())
+    return SafeJSONResponse(overlay_phasors(measurement, run.report))
 
 
 @router.delete(
