@@ -31,6 +31,7 @@ from .api.guard import CrossSiteGuard
 from .api.head import HeadAsGetMiddleware
 from .api.timing import ServerTimingMiddleware
 from .api.schemas import ErrorResponse, EvaluateRequest, MessageResponse
+from .analysis_storage import AnalysisStore
 from .compute import ComputePool
 from .settings import Settings, get_settings
 from .gap_storage import GapRunStore
@@ -56,7 +57,8 @@ def open_storage(settings: Settings, *, upgrade: bool | None = None) -> Storage:
 
 
 class _Reaper(threading.Thread):
-    """Requeues studies and model-gap runs whose worker went silent, every heartbeat interval."""
+    """Requeues studies, model-gap runs and analyses whose worker went silent, every heartbeat
+    interval."""
 
     def __init__(self, storage: Storage, settings: Settings):
         super().__init__(name="stale-reaper", daemon=True)
@@ -69,6 +71,8 @@ class _Reaper(threading.Thread):
                     log.warning("requeued stale study %s", sid)
                 for run_id in GapRunStore(self.storage).requeue_stale(self.settings.stale_timeout_s):
                     log.warning("requeued stale model-gap run %s", run_id)
+                for job_id in AnalysisStore(self.storage).requeue_stale(self.settings.stale_timeout_s):
+                    log.warning("requeued stale analysis %s", job_id)
             except Exception:  # noqa: BLE001
                 log.warning("stale requeue failed", exc_info=True)
 

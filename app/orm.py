@@ -13,6 +13,10 @@
   running, done, failed), progress message, owning worker, heartbeat, and the report or
   the error (revision 0003).
 - ``deleted_studies``: the ids of deleted studies, never given to another (revision 0004).
+- ``analyses``: sensitivity and what-if jobs of a study's design (``POST
+  /api/studies/{id}/sensitivity``, ``/what-if``): kind, design, request, status (queued,
+  running, done, failed), owning worker, heartbeat, and the document or the error; deleted
+  with their study (revision 0005).
 
 Datetimes are timezone-aware UTC in Python on every backend.
 """
@@ -40,7 +44,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-from .states import GapRunStatus, StudyStatus
+from .states import AnalysisStatus, GapRunStatus, StudyStatus
 
 NAMING = {
     "ix": "ix_%(table_name)s_%(column_0_N_name)s",
@@ -205,6 +209,38 @@ class GapRun(Base):
     progress: Mapped[str] = mapped_column(String(500), default="queued")
     verdict: Mapped[str | None] = mapped_column(String(32))
     report: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    error: Mapped[str | None] = mapped_column(Text)
+    worker_id: Mapped[str | None] = mapped_column(String(200))
+    heartbeat_at: Mapped[dt.datetime | None]
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    created_at: Mapped[dt.datetime] = mapped_column(default=utcnow)
+    started_at: Mapped[dt.datetime | None]
+    finished_at: Mapped[dt.datetime | None]
+
+
+class Analysis(Base):
+    """One sensitivity or what-if job of a study's design; a worker claims it like a model-gap
+    run (app/analysis_storage.py)."""
+
+    __tablename__ = "analyses"
+    __table_args__ = (
+        CheckConstraint(f"status IN ({', '.join(repr(str(v)) for v in AnalysisStatus)})", name="status"),
+        CheckConstraint("kind IN ('sensitivity', 'what-if')", name="kind"),
+        Index("ix_analyses_status_created", "status", "created_at"),
+        Index("ix_analyses_owner_status", "owner", "status"),
+        Index("ix_analyses_study_id", "study_id"),
+    )
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    kind: Mapped[str] = mapped_column(String(16))
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"))
+    owner: Mapped[str] = mapped_column(String(200), default="local")
+    design: Mapped[dict[str, Any]]  # {"source": "nominal"} or {"source": "pareto", "study_id", "k"}
+    x: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # a Pareto design's variables by path
+    options: Mapped[dict[str, Any]]  # samples, seed and (what-if) scales as [pattern, scale] pairs
+    status: Mapped[str] = mapped_column(String(16), default=AnalysisStatus.QUEUED)
+    progress: Mapped[str] = mapped_column(String(500), default="queued")
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     error: Mapped[str | None] = mapped_column(Text)
     worker_id: Mapped[str | None] = mapped_column(String(200))
     heartbeat_at: Mapped[dt.datetime | None]

@@ -15,7 +15,9 @@ Limits (requests past them get 413 or 422 naming the limit):
   is the API token's name when auth is on, so this is per token; 422 past it);
 - ``max_gap_runs_per_owner``: model-gap runs one owner may have queued or running at once
   (429 past it);
-- ``submit_rate_limit`` per ``submit_rate_window_s``: study, model-gap and ride submissions
+- ``max_analyses_per_owner``: sensitivity and what-if jobs one owner may have queued or
+  running at once (429 past it);
+- ``submit_rate_limit`` per ``submit_rate_window_s``: study, model-gap, analysis and ride submissions
   one token (one owner) may make in a sliding window, counted in each API process (429 with
   ``Retry-After`` past it; 0 turns the limit off);
 - ``max_ride_steps``: integration time steps of one ``POST /api/ride`` scenario, summed
@@ -74,6 +76,9 @@ class Settings(BaseSettings):
     )
     max_queued_per_owner: int = Field(default=20, ge=1)
     max_gap_runs_per_owner: int = Field(default=4, ge=1, description="model-gap runs queued or running per owner")
+    max_analyses_per_owner: int = Field(
+        default=8, ge=1, description="sensitivity and what-if jobs queued or running per owner"
+    )
     max_page_size: int = Field(default=200, ge=1)
     max_ride_steps: int = Field(
         default=10_000_000, ge=1000, description="integration time steps of one POST /api/ride scenario (all cases)"

@@ -1,5 +1,7 @@
 """Workers: claim a queued study, run it, persist every generation, survive crashes; and
-run the queued model-gap runs (``POST /api/gap``, app/gap_storage.py) the same way.
+run the queued model-gap runs (``POST /api/gap``, app/gap_storage.py) and sensitivity and
+what-if jobs (``POST /api/studies/{id}/sensitivity``, ``/what-if``, app/analysis_storage.py)
+the same way.
 
 A :class:`Worker` loops (:meth:`Worker.serve`):
 
@@ -18,9 +20,12 @@ A :class:`Worker` loops (:meth:`Worker.serve`):
 6. on success the Pareto front is stored (succeeded); on any exception the study is
    marked failed with the error message, and the worker goes on with the next study.
 
-Model-gap runs are claimed before studies (a run takes seconds, at most minutes). A run has
-no checkpoints: its heartbeat and progress message are refreshed while the workflow runs,
-and a run whose worker was killed is requeued like a study and run again from the start.
+Sensitivity and what-if jobs are claimed first (seconds each, and someone waits on the
+design page), then model-gap runs (seconds, at most minutes), then studies; a worker running
+a study also takes up to ``ANALYSES_PER_GENERATION`` queued jobs after each generation it
+stores, so a long study delays a job by one generation at most. Neither jobs nor runs have
+checkpoints: their heartbeat is refreshed while they compute, and one whose worker was
+killed is requeued like a study and computed again from the start.
 
 A worker killed with ``kill -9`` leaves its study running with a heartbeat that stops;
 after ``stale_timeout_s`` another worker (or the API) requeues it, and the next claimer
@@ -64,6 +69,7 @@ from sqlalchemy.exc import DBAPIError, OperationalError
 
 from .states import RunOutcome
 from .settings import Settings
+from .analysis_storage import AnalysisStore, ClaimedAnalysis
 from .gap_storage import ClaimedGapRun, GapRunStore
 from .storage import Claimed, LostClaim, Storage, StorageError
 
@@ -73,6 +79,7 @@ DB_RETRY_S = 90.0  # how long a running study's store calls are retried while th
 MAX_IDLE_BACKOFF_S = 15.0
 PROGRESS_WRITE_S = 0.5  # a model-gap run's progress message is written at most this often
 CANCEL_POLL_S = 1.0  # a running study looks up its cancel request at most this often
+ANALYSES_PER_GENERATION = 4  # sensitivity / what-if jobs a study's worker takes after each generation
 
 
 def _transient(exc: BaseException) -> bool:
@@ -196,6 +203,14 @@ def _default_gap(measurement: dict[str, Any], progress: Callable[[str], None]) -
     return run_gap(parse_measurement(measurement, allow_paths=False), progress=progress, detail=progress)
 
 
+def _default_analysis(
+    kind: str, key: tuple, spec: dict[str, Any], x: dict[str, float] | None, options: dict[str, Any], design: dict
+) -> dict[str, Any]:
+    from .analysis import run
+
+    return run(kind, key, spec, x, options, design)
+
+
 class Worker:
     """One worker; run several (threads or processes) on one store to scale."""
 
@@ -208,8 +223,11 @@ class Worker:
         load: Callable[[dict[str, Any]], Any] | None = None,
         run: Callable[..., Any] | None = None,
         gap: Callable[[dict[str, Any], Callable[[str], None]], dict[str, Any]] | None = None,
+        analysis: Callable[..., dict[str, Any]] | None = None,
     ):
         self.storage = storage
+        self.analyses = AnalysisStore(storage)
+        self.analysis = analysis or _default_analysis
         self.gap_runs = GapRunStore(storage)
         self.gap = gap or _default_gap
         self.settings = settings
@@ -257,12 +275,17 @@ class Worker:
         self.stop_event.set()
 
     def run_once(self) -> bool:
-        """Requeue stale work, claim one model-gap run (they are short: they go first) or
-        else one study, and run it. False when nothing was queued."""
+        """Requeue stale work, claim one sensitivity or what-if job, else one model-gap run
+        (the shorter work goes first), else one study, and run it. False when nothing was
+        queued."""
         for study_id in self.storage.requeue_stale(self.settings.stale_timeout_s):
             log.warning("requeued stale study %s", study_id)
         for run_id in self.gap_runs.requeue_stale(self.settings.stale_timeout_s):
             log.warning("requeued stale model-gap run %s", run_id)
+        for job_id in self.analyses.requeue_stale(self.settings.stale_timeout_s):
+            log.warning("requeued stale analysis %s", job_id)
+        if self.run_analysis_once():
+            return True
         gap_run = self.gap_runs.claim(self.worker_id)
         if gap_run is not None:
             self.run_gap_claimed(gap_run)
@@ -312,6 +335,7 @@ class Worker:
             stage[0] = f"evaluating generation {int(data.get('generation', -1)) + 1}"
             if cancel:
                 beat.cancel.set()
+            self._analyses_between_generations()
 
         def body() -> RunOutcome:
             study = self.load(claimed.spec)
@@ -337,6 +361,64 @@ class Worker:
 
         return self._settle(
             f"study {sid}", beat, body, lambda: stage[0], lambda message: self.storage.fail(sid, wid, message)
+        )
+
+    # ------------------------------------------------------- sensitivity and what-if jobs
+
+    def run_analysis_once(self) -> bool:
+        """Claim one queued sensitivity or what-if job and run it; False when none was queued."""
+        claimed = self.analyses.claim(self.worker_id)
+        if claimed is None:
+            return False
+        self.run_analysis_claimed(claimed)
+        return True
+
+    def _analyses_between_generations(self) -> None:
+        """Up to ANALYSES_PER_GENERATION queued jobs, between two generations of a study (its
+        own heartbeat thread goes on meanwhile); a store error leaves them to the next time."""
+        for _ in range(ANALYSES_PER_GENERATION):
+            if self.stop_event.is_set():
+                return
+            try:
+                if not self.run_analysis_once():
+                    return
+            except Exception:  # noqa: BLE001 - the study must not fail because of a job
+                log.warning("worker %s: claiming an analysis between generations failed", self.worker_id, exc_info=True)
+                return
+
+    def run_analysis_claimed(self, claimed: ClaimedAnalysis) -> RunOutcome:
+        """Compute a job this worker claimed; returns done, failed, lost or abandoned. A
+        refused request (AnalysisRefused: checked at submission, so only a changed limit)
+        fails with its ``field: reason`` lines."""
+        from .analysis import AnalysisRefused, study_key
+
+        jid, wid = claimed.id, self.worker_id
+        beat = _Heartbeat(f"analysis-{jid}", lambda: self.analyses.beat(jid, wid), self.settings.heartbeat_interval_s)
+        beat.start()
+        log.info("worker %s: running %s job %s (attempt %s)", wid, claimed.kind, jid, claimed.attempts)
+
+        def body() -> RunOutcome:
+            row = retrying(self.storage.get_study, claimed.study_id, what=f"analysis {jid}: reading its study")
+            try:
+                document = self.analysis(
+                    claimed.kind, study_key(row), row.spec, claimed.x, claimed.options, claimed.design
+                )
+            except AnalysisRefused as exc:
+                retrying(
+                    self.analyses.fail, jid, wid, "\n".join(exc.errors), what=f"analysis {jid}: storing the failure"
+                )
+                return RunOutcome.FAILED
+            if beat.lost.is_set():
+                raise LostClaim(f"analysis {jid} was taken away from {wid}")
+            retrying(self.analyses.finish, jid, wid, document, what=f"analysis {jid}: storing the document")
+            return RunOutcome.DONE
+
+        return self._settle(
+            f"{claimed.kind} job {jid}",
+            beat,
+            body,
+            lambda: f"computing the {claimed.kind}",
+            lambda message: self.analyses.fail(jid, wid, message),
         )
 
     # ----------------------------------------------------------------- one model-gap run

@@ -121,3 +121,41 @@ def test_db_upgrade_command(tmp_path):
         run + ["current", "--db", str(db)], cwd=tmp_path, capture_output=True, text=True, check=True, env=env
     )
     assert "at head" in out.stdout
+
+
+def test_0005_adds_the_analyses_of_existing_studies_and_drops_them_on_downgrade(db_url):
+    """A study stored at 0004 gets sensitivity and what-if jobs after the upgrade; its jobs go
+    with it when it is deleted; the downgrade removes only the new table."""
+    from alembic import command
+
+    from app.analysis_storage import AnalysisStore
+    from app.db import alembic_config
+    from app.storage import NotFound, Storage
+
+    engine = make_engine(db_url)
+    try:
+        upgrade(engine, "0004")
+        assert "analyses" not in inspect(engine).get_table_names()
+        store = Storage(engine)
+        sid = store.create_study({"a": 1}, name="old", owner="ann", generations_total=1).id
+        upgrade(engine)
+        assert current_revision(engine) == head_revision()
+        jobs = AnalysisStore(store)
+        job = jobs.create(
+            "what-if", sid, owner="ann", design={"source": "nominal"}, x=None, options={"samples": 2, "scales": []}
+        )
+        assert jobs.claim("w").id == job.id
+        jobs.finish(job.id, "w", {"format": "mountopt.what-if/1", "nan": float("nan")})
+        assert jobs.get(job.id, study_id=sid, kind="what-if").result == {"format": "mountopt.what-if/1", "nan": None}
+        store.delete_study(sid)
+        with pytest.raises(NotFound):
+            jobs.get(job.id)
+        with engine.begin() as conn:
+            config = alembic_config(engine.url.render_as_string(hide_password=False))
+            config.attributes["connection"] = conn
+            command.downgrade(config, "0004")
+        assert current_revision(engine) == "0004"
+        assert "analyses" not in inspect(engine).get_table_names()
+        assert "deleted_studies" in inspect(engine).get_table_names()
+    finally:
+        engine.dispose()

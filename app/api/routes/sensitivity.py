@@ -1,41 +1,58 @@
-"""``POST /api/studies/{id}/sensitivity`` and ``POST /api/studies/{id}/what-if``.
+"""Sensitivity and what-if jobs of a stored study's design: ``/api/studies/{id}/sensitivity``
+and ``/api/studies/{id}/what-if``.
 
 Include with ``app.include_router(router)``. ``mountopt sensitivity`` and ``mountopt
-what-if`` (docs/sensitivity.md) of one design of a stored study: its nominal design or a
-final Pareto design k. The answer is the document the CLI writes (sensitivity.json,
-what-if.json). Each runs in the API's compute pool (app/compute.py, shared with
-``POST /api/ride``: ``ride_workers`` processes, at most ``max_pending_rides`` jobs at once,
-else 429 with ``Retry-After``), never on the threads that serve reads; each request counts
-towards the token's submission rate (``submit_rate_limit``). Nothing is stored, so a
-read-only token is enough.
+what-if`` (docs/sensitivity.md) of one design of a stored study, its nominal design or a
+final Pareto design k, as queued jobs that the workers compute (app/worker.py; jobs go
+before model-gap runs and studies, and a worker running a study takes them between its
+generations):
+
+- ``POST /api/studies/{id}/sensitivity`` ``{"design", "samples", "seed"}`` and
+  ``POST /api/studies/{id}/what-if`` ``{"design", "scales", "samples", "seed"}``: the request
+  is checked at once and stored as a queued job; ``202 {"id", "kind", "status", "url"}``
+  with ``Location`` (the job's URL below). Each counts towards the token's submission rate
+  (``submit_rate_limit``) and needs a token that may write; an owner has at most
+  ``max_analyses_per_owner`` jobs queued or running (429 past it).
+- ``GET /api/studies/{id}/sensitivity/{job}`` and ``GET /api/studies/{id}/what-if/{job}``:
+  ``{"id", "kind", "study_id", "design", "request", "status": queued|running|done|failed,
+  "progress", "queued_before", "attempts", times, "result" (when done: the document the CLI
+  writes, sensitivity.json or what-if.json), "errors" (when failed)}``.
+
+Jobs live in the store (table ``analyses``, app/analysis_storage.py): they survive a restart,
+a job whose worker is killed is requeued after the stale timeout and computed again, and a
+job is deleted with its study.
 
 Errors: unknown fields, a k the final front does not have, a scale pattern that names no
 scattered parameter, a negative scale or too many samples give the app-wide 422 with field
-paths; a study of another owner 404; design k of a study whose final front does not exist
-yet (still running, failed, cancelled) 409.
+paths; a study (or job) of another owner 404; design k of a study whose final front does not
+exist yet (still running, failed, cancelled), or a study without scatter, 409.
 """
 
 from __future__ import annotations
 
+import datetime as dt
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Path, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, WithJsonSchema, field_validator
 
-from ...compute import PoolBusy, run_sensitivity, run_what_if
-from ...storage import Storage
-from ..deps import PrincipalDep, SettingsDep, StorageDep, StudyId
-from ..errors import ApiError, SafeJSONResponse, read_json
-from ..responses import AUTH
+from ...analysis import AnalysisRefused, check, study_key
+from ...analysis_storage import AnalysisStore
+from ...orm import Analysis
+from ...states import AnalysisStatus
+from ...storage import QuotaExceeded, Storage
+from ..deps import PrincipalDep, SettingsDep, StorageDep, StudyId, WriterDep
+from ..errors import ApiError, read_json
+from ..responses import AUTH, WRITE
 from ..schemas import ErrorResponse, MessageResponse
 
 router = APIRouter(prefix="/api/studies", tags=["sensitivity"])
 
 # The CLI's defaults (app/cli_sensitivity.py). The API's maxima are far below the CLI's
-# (65,536 and 100,000): a request is interactive and holds one of the few pool processes,
-# so it must end within seconds (about 4 s and 3 s on the shipped study); more samples are
-# for `mountopt sensitivity` / `mountopt what-if`.
+# (65,536 and 100,000): a job is interactive (someone waits on the design page) and holds a
+# worker, so it must end within seconds (about 4 s and 3 s on the shipped study); more
+# samples are for `mountopt sensitivity` / `mountopt what-if`.
 SENSITIVITY_SAMPLES = 1024
 SENSITIVITY_MAX_SAMPLES = 1024
 WHAT_IF_SAMPLES = 1024
@@ -131,16 +148,44 @@ class WhatIfRequest(_DesignRequest):
 
 
 _ERROR = {"model": ErrorResponse}
-_RETRY = {"Retry-After": {"description": "seconds to wait before retrying", "schema": {"type": "integer"}}}
+_MESSAGE = {"model": MessageResponse}
+
+JobId = Annotated[str, Path(pattern="^[0-9a-f]{24}$", description="the job's id (24 hex digits)")]
 
 
-def _responses(what: str) -> dict[int | str, dict[str, Any]]:
+class AnalysisCreated(BaseModel):
+    id: str
+    kind: str = Field(description="sensitivity or what-if")
+    status: AnalysisStatus
+    url: str = Field(description="the job's URL, to poll (also the Location header)")
+
+
+class AnalysisJob(BaseModel):
+    id: str
+    kind: str = Field(description="sensitivity or what-if")
+    study_id: int
+    design: str | int = Field(description="'nominal' or k, the final Pareto design")
+    request: dict[str, Any] = Field(description="samples, seed and (what-if) scales, as submitted")
+    status: AnalysisStatus
+    progress: str
+    queued_before: int | None = Field(description="jobs queued before this one that still wait (while queued)")
+    attempts: int
+    created_at: dt.datetime
+    started_at: dt.datetime | None
+    finished_at: dt.datetime | None
+    result: dict[str, Any] | None = Field(
+        description="when done: the sensitivity.json or what-if.json document (docs/sensitivity.md)"
+    )
+    errors: list[str] | None = Field(description="when failed: 'field: reason' lines")
+
+
+def _submit_responses() -> dict[int | str, dict[str, Any]]:
     return {
-        **AUTH,
-        200: {"description": f"the {what} document, as the CLI writes it (docs/sensitivity.md)"},
-        404: {"model": MessageResponse, "description": "no such study (or another owner's)"},
+        **WRITE,
+        202: {"description": "the job is queued; poll Location"},
+        404: {**_MESSAGE, "description": "no such study (or another owner's)"},
         409: {
-            "model": MessageResponse,
+            **_MESSAGE,
             "description": "design k asked of a study whose final Pareto front does not exist yet, or a study "
             "without scatter",
         },
@@ -148,10 +193,18 @@ def _responses(what: str) -> dict[int | str, dict[str, Any]]:
         422: {**_ERROR, "description": "invalid request, with field paths (design, scales.PATTERN, samples, ...)"},
         429: {
             **_ERROR,
-            "description": "too many submissions, or the compute pool is full (Retry-After)",
-            "headers": _RETRY,
+            "description": "too many submissions, or too many jobs queued or running for this owner (Retry-After)",
+            "headers": {
+                "Retry-After": {"description": "seconds to wait before retrying", "schema": {"type": "integer"}}
+            },
         },
     }
+
+
+JOB_RESPONSES: dict[int | str, dict[str, Any]] = {
+    **AUTH,
+    404: {**_MESSAGE, "description": "no such study or job (or another owner's)"},
+}
 
 
 def _body(model: type[BaseModel]) -> dict[str, Any]:
@@ -195,70 +248,146 @@ async def _parse(request: Request, settings, model: type[BaseModel]) -> Any:  # 
         raise ApiError(422, format_validation_errors(exc)) from None
 
 
-async def _run(request: Request, fn, row, x, options: dict[str, Any]) -> SafeJSONResponse:  # noqa: ANN001
-    key = (row.id, str(row.created_at), row.name)
+def _queue(storage: Storage, settings, kind: str, study_id: int, principal, design: str | int, options: dict):  # noqa: ANN001, ANN202
+    """Check the request against the study and store it as a queued job (an Analysis row)
+    of the caller (the token's name; auth off: the default owner)."""
+    row, x, source = _design(storage, study_id, principal.owner, design)
     try:
-        outcome, value = await request.app.state.compute.run(fn, key, row.spec, x, options)
-    except PoolBusy as exc:
+        check(kind, study_key(row), row.spec, options)
+    except AnalysisRefused as exc:
+        raise ApiError(exc.status, exc.errors) from None
+    try:
+        return AnalysisStore(storage).create(
+            kind,
+            study_id,
+            owner=principal.name,
+            design=source,
+            x=x,
+            options=options,
+            max_pending=settings.max_analyses_per_owner,
+        )
+    except QuotaExceeded as exc:
         raise ApiError(
             429,
-            [
-                f"(compute): {exc.limit} computations (rides, sensitivities, what-ifs) are running or waiting "
-                "already, the limit max_pending_rides (MOUNTOPT_MAX_PENDING_RIDES); retry when one has finished"
-            ],
-            headers={"Retry-After": "10"},
+            [f"(owner): {exc} (MOUNTOPT_MAX_ANALYSES_PER_OWNER); try again when one has finished"],
+            headers={"Retry-After": "5"},
         ) from None
-    if outcome == "conflict":
-        raise ApiError(409, value)
-    if outcome == "errors":
-        raise ApiError(422, value)
-    return SafeJSONResponse(value)
+
+
+async def _submit(
+    kind: str,
+    model: type[BaseModel],
+    study_id: int,
+    request: Request,
+    response: Response,
+    settings,
+    storage,
+    principal,  # noqa: ANN001
+) -> AnalysisCreated:
+    request.app.state.submit_limiter.hit(principal.name)
+    body = await _parse(request, settings, model)
+    options: dict[str, Any] = {"samples": body.samples, "seed": body.seed}
+    if kind == "what-if":
+        options["scales"] = [[p, s] for p, s in body.scales.items()]
+    job = await run_in_threadpool(_queue, storage, settings, kind, study_id, principal, body.design, options)
+    url = f"/api/studies/{study_id}/{kind}/{job.id}"
+    response.headers["Location"] = url
+    return AnalysisCreated(id=job.id, kind=kind, status=job.status, url=url)
+
+
+def _public(storage: Storage, job: Analysis) -> AnalysisJob:
+    options = job.options or {}
+    request: dict[str, Any] = {"samples": options.get("samples"), "seed": options.get("seed")}
+    if job.kind == "what-if":
+        request["scales"] = {str(p): s for p, s in options.get("scales", [])}
+    design = job.design.get("k", "nominal") if job.design.get("source") == "pareto" else "nominal"
+    failed = job.status == AnalysisStatus.FAILED
+    return AnalysisJob(
+        id=job.id,
+        kind=job.kind,
+        study_id=job.study_id,
+        design=design,
+        request={"design": design, **request},
+        status=AnalysisStatus(job.status),
+        progress=job.progress,
+        queued_before=AnalysisStore(storage).queued_before(job) if job.status == AnalysisStatus.QUEUED else None,
+        attempts=job.attempts,
+        created_at=job.created_at,
+        started_at=job.started_at,
+        finished_at=job.finished_at,
+        result=job.result if job.status == AnalysisStatus.DONE else None,
+        errors=(job.error or "failed").splitlines() if failed else None,
+    )
+
+
+def _job(storage: Storage, kind: str, study_id: int, job_id: str, owner: str | None) -> AnalysisJob:
+    storage.get_study(study_id, owner=owner)  # 404 for a study of another owner, before its jobs
+    return _public(storage, AnalysisStore(storage).get(job_id, study_id=study_id, kind=kind, owner=owner))
 
 
 @router.post(
     "/{study_id:int}/sensitivity",
-    response_class=SafeJSONResponse,
-    responses=_responses("sensitivity.json"),
-    summary="Sobol' indices of a design's metrics with respect to the study's tolerances",
+    status_code=202,
+    response_model=AnalysisCreated,
+    responses=_submit_responses(),
+    summary="Queue the Sobol' indices of a design's metrics with respect to the study's tolerances",
     openapi_extra=_body(SensitivityRequest),
 )
 async def post_sensitivity(
-    study_id: StudyId, request: Request, settings: SettingsDep, storage: StorageDep, principal: PrincipalDep
-):
-    """``mountopt sensitivity`` of the nominal design or final Pareto design k: per metric the
-    first-order and total Sobol' indices (S1, ST) and the half-widths of their 95 % bootstrap
-    intervals at the parameter, group and tolerance levels (the sensitivity.json document,
-    docs/sensitivity.md). About 4 s at the default 1024 base samples on the shipped study;
-    it runs in the compute pool (429 with Retry-After when that is full)."""
-    request.app.state.submit_limiter.hit(principal.name)
-    body = await _parse(request, settings, SensitivityRequest)
-    row, x, source = await run_in_threadpool(_design, storage, study_id, principal.owner, body.design)
-    options = {"samples": body.samples, "seed": body.seed, "design_source": source}
-    return await _run(request, run_sensitivity, row, x, options)
+    study_id: StudyId,
+    request: Request,
+    response: Response,
+    settings: SettingsDep,
+    storage: StorageDep,
+    principal: WriterDep,
+) -> AnalysisCreated:
+    """``mountopt sensitivity`` of the nominal design or final Pareto design k, queued: when
+    done, the job holds per metric the first-order and total Sobol' indices (S1, ST) and the
+    half-widths of their 95 % bootstrap intervals at the parameter, group and tolerance levels
+    (the sensitivity.json document, docs/sensitivity.md). About 4 s of a worker at the default
+    1024 base samples on the shipped study."""
+    return await _submit("sensitivity", SensitivityRequest, study_id, request, response, settings, storage, principal)
+
+
+@router.get(
+    "/{study_id:int}/sensitivity/{job_id}",
+    response_model=AnalysisJob,
+    responses=JOB_RESPONSES,
+    summary="State of a sensitivity job, and its sensitivity.json document when done",
+)
+def get_sensitivity(study_id: StudyId, job_id: JobId, storage: StorageDep, principal: PrincipalDep) -> AnalysisJob:
+    return _job(storage, "sensitivity", study_id, job_id, principal.owner)
 
 
 @router.post(
     "/{study_id:int}/what-if",
-    response_class=SafeJSONResponse,
-    responses=_responses("what-if.json"),
-    summary="A design's MEAN and STDV with chosen tolerances scaled, before and after",
+    status_code=202,
+    response_model=AnalysisCreated,
+    responses=_submit_responses(),
+    summary="Queue a design's MEAN and STDV with chosen tolerances scaled, before and after",
     openapi_extra=_body(WhatIfRequest),
 )
 async def post_what_if(
-    study_id: StudyId, request: Request, settings: SettingsDep, storage: StorageDep, principal: PrincipalDep
-):
-    """``mountopt what-if`` of the nominal design or final Pareto design k: MEAN and STDV of
-    every metric before and after scaling the tolerances ``scales`` names, on the same draws
-    (common random numbers), with paired bootstrap intervals (the what-if.json document,
-    docs/sensitivity.md). A scale of 1 leaves the metrics bitwise unchanged. It runs in the
-    compute pool (429 with Retry-After when that is full)."""
-    request.app.state.submit_limiter.hit(principal.name)
-    body = await _parse(request, settings, WhatIfRequest)
-    row, x, source = await run_in_threadpool(_design, storage, study_id, principal.owner, body.design)
-    options = {
-        "scales": [[p, s] for p, s in body.scales.items()],
-        "samples": body.samples,
-        "seed": body.seed,
-        "design_source": source,
-    }
-    return await _run(request, run_what_if, row, x, options)
+    study_id: StudyId,
+    request: Request,
+    response: Response,
+    settings: SettingsDep,
+    storage: StorageDep,
+    principal: WriterDep,
+) -> AnalysisCreated:
+    """``mountopt what-if`` of the nominal design or final Pareto design k, queued: when done,
+    the job holds MEAN and STDV of every metric before and after scaling the tolerances
+    ``scales`` names, on the same draws (common random numbers), with paired bootstrap
+    intervals (the what-if.json document, docs/sensitivity.md). A scale of 1 leaves the
+    metrics bitwise unchanged."""
+    return await _submit("what-if", WhatIfRequest, study_id, request, response, settings, storage, principal)
+
+
+@router.get(
+    "/{study_id:int}/what-if/{job_id}",
+    response_model=AnalysisJob,
+    responses=JOB_RESPONSES,
+    summary="State of a what-if job, and its what-if.json document when done",
+)
+def get_what_if(study_id: StudyId, job_id: JobId, storage: StorageDep, principal: PrincipalDep) -> AnalysisJob:
+    return _job(storage, "what-if", study_id, job_id, principal.owner)
