@@ -1,8 +1,9 @@
 """The design page's Sensitivity panel (app/web/js/design/sensitivity.js) in headless
-Chromium against a real server holding a finished small study: the button calls
-POST /api/studies/{id}/sensitivity and draws S1 and ST of every group of the chosen metric,
-ranked, with error bars; errors are shown as a line. Skips without Chromium as
-tests/test_viewer.py does (MOUNTOPT_REQUIRE_BROWSER=1 makes it fail instead)."""
+Chromium against a real server holding a finished small study and a worker: the button
+queues a job (POST /api/studies/{id}/sensitivity), says where it is while it waits and runs,
+and draws S1 and ST of every group of the chosen metric, ranked, with error bars; a refused
+request and a failed job are shown as a line. Skips without Chromium as tests/test_viewer.py
+does (MOUNTOPT_REQUIRE_BROWSER=1 makes it fail instead)."""
 
 from __future__ import annotations
 
@@ -14,11 +15,24 @@ from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
 from .viewer_server import run_small_study, serve_for_module
 
 
+def serve_with_worker(tmp_path_factory, name: str):
+    """The body of a module-scoped fixture: a server with a finished small study
+    (``.study_id``) and then a worker thread of its own for the page's jobs."""
+    from app.worker import WorkerThread
+
+    for srv in serve_for_module(tmp_path_factory, name, submit_rate_limit=0, worker_poll_s=0.2):
+        srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
+        worker = WorkerThread(srv.storage, srv.settings)
+        worker.start()
+        try:
+            yield srv
+        finally:
+            worker.stop(timeout=60)
+
+
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    for srv in serve_for_module(tmp_path_factory, "viewer-sensitivity", submit_rate_limit=0):
-        srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
-        yield srv
+    yield from serve_with_worker(tmp_path_factory, "viewer-sensitivity")
 
 
 def _levels(server) -> dict[str, list[str]]:
@@ -56,6 +70,10 @@ def test_the_sensitivity_panel_draws_every_group_of_the_chosen_metric(server, pa
     page.wait_for_function(
         "() => document.getElementById('sensitivity-run').disabled"
         " && document.getElementById('sensitivity-run').textContent === 'computing…'",
+        timeout=10_000,
+    )
+    page.wait_for_function(
+        "() => /^Sensitivity (queued for|running on) a worker/.test(document.getElementById('sensitivity-status').textContent)",
         timeout=10_000,
     )
     page.wait_for_selector("#sensitivity[data-state=done]", timeout=120_000)
@@ -110,3 +128,50 @@ def test_an_error_is_shown_as_a_line(server, page):
     assert "4 computations are running" in text, text
     assert page.locator("#sensitivity-run").is_enabled()
     assert page.console.unexpected(allowed_statuses=(429,)) == []
+
+
+def test_a_queued_job_says_so_until_a_worker_has_computed_it(server, page):
+    """The page polls the job: while the API says queued, the status line says how many jobs
+    are ahead; then the real answers take it to the chart."""
+
+    def queued(route):
+        if route.request.method != "GET":
+            return route.fallback()
+        job_id = route.request.url.rsplit("/", 1)[1]
+        body = {"id": job_id, "kind": "sensitivity", "status": "queued", "progress": "queued", "queued_before": 2}
+        route.fulfill(status=200, content_type="application/json", body=json.dumps(body))
+
+    page.route("**/api/studies/*/sensitivity/*", queued)
+    _open(page, server)
+    page.click("#sensitivity-run")
+    page.wait_for_selector("#sensitivity[data-state=queued]", timeout=30_000)
+    page.wait_for_function(
+        "() => document.getElementById('sensitivity-status').textContent.includes('queued for a worker (2 jobs ahead)')",
+        timeout=10_000,
+    )
+    assert page.locator("#sensitivity-run").is_disabled()
+    page.unroute("**/api/studies/*/sensitivity/*")
+    page.wait_for_selector("#sensitivity[data-state=done]", timeout=120_000)
+    assert len(_bars(page)) == 2
+    assert page.console.unexpected() == []
+
+
+def test_a_failed_job_shows_its_reasons(server, page):
+    def failed(route):
+        if route.request.method != "GET":
+            return route.fallback()
+        body = {
+            "status": "failed",
+            "progress": "failed",
+            "errors": ["samples: 1,024 base samples need too many systems"],
+        }
+        route.fulfill(status=200, content_type="application/json", body=json.dumps(body))
+
+    page.route("**/api/studies/*/sensitivity/*", failed)
+    _open(page, server)
+    page.click("#sensitivity-run")
+    page.wait_for_selector("#sensitivity[data-state=error]", timeout=30_000)
+    text = page.inner_text("#sensitivity-error")
+    assert "the job failed: samples: 1,024 base samples need too many systems" in text, text
+    assert page.locator("#sensitivity-run").is_enabled()
+    assert page.console.unexpected() == []

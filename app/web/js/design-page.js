@@ -8,6 +8,7 @@ import { modalTable } from "./design/modal-table.js";
 import { constraintLabel, deflectionConstraint, drawLoadCases, LMAX_NAME } from "./design/load-cases.js";
 import { drawCloud, drawContributions, drawSweep } from "./design/response.js";
 import { setupSensitivity } from "./design/sensitivity.js";
+import { setupWhatIf } from "./design/what-if.js";
 import { summaryTable } from "./design/summary.js";
 import { showSystemFile } from "./design/system-file.js";
 import { idleConverged, sampleCounts, unconvergedCases, validityNotes } from "./design/validity.js";
@@ -149,7 +150,10 @@ async function main() {
   await drawSweep($("#sweep"), designs);
   await drawCloud($("#cloud"), designs);
   await drawContributions($("#contrib-bars"), $("#contrib-polar"), designs);
-  if (design.ref.k !== undefined) setupSensitivity(studyId, design.ref.k);  // final Pareto designs only (the API's)
+  if (design.ref.k !== undefined) {  // final Pareto designs only (the API's)
+    setupSensitivity(studyId, design.ref.k);
+    setupWhatIf(studyId, design.ref.k);
+  }
   window.__viewerTimings = { complete: performance.now() - t0 };
   window.__designs = designs;
   document.body.dataset.ready = "1";

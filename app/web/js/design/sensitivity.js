@@ -1,10 +1,16 @@
-// The Sensitivity panel of the design page: POST /api/studies/{id}/sensitivity of this design
-// (docs/sensitivity.md), drawn per metric as a ranked horizontal bar chart of the Sobol'
+// The Sensitivity panel of the design page: a sensitivity job of this design
+// (POST /api/studies/{id}/sensitivity, polled until a worker has computed it;
+// docs/sensitivity.md), drawn per metric as a ranked horizontal bar chart of the Sobol'
 // indices S1 and ST with their bootstrap intervals as error bars, at one level (group by
-// default; parameter and tolerance if the document has them).
-import { postJSON } from "../api.js";
+// default; parameter and tolerance if the document has them). Each drawing announces the
+// top-ranked factors (RANKED_EVENT) for the What-if panel's "halve" buttons.
 import { $, el, PLOT_CONFIG, baseLayout, react } from "../dom.js";
 import { objectiveInfo, withUnit } from "../units.js";
+import { jobStateText, runJob } from "./job.js";
+
+// On document: detail {metric (its display name), level, names: the top factors, largest ST first}.
+export const RANKED_EVENT = "mountopt:sensitivity-ranked";
+const TOP = 3;
 
 const LEVELS = [
   { key: "group", label: "group (a tolerance on one mount)" },
@@ -88,6 +94,12 @@ export function setupSensitivity(studyId, design) {
     if (!doc) return Promise.resolve();
     const k = Number(metricMenu.value);
     status.textContent = summary(doc, doc.metrics[k]);
+    const block = levelBlock(doc.metrics[k], levelMenu.value);
+    if (block) {
+      const names = rankedRows(block).filter((r) => Number.isFinite(r.ST)).slice(0, TOP).map((r) => r.name);
+      const detail = { metric: metricLabel(doc.metrics[k]), level: levelMenu.value, names };
+      document.dispatchEvent(new CustomEvent(RANKED_EVENT, { detail }));
+    }
     return drawSensitivity(chart, doc, k, levelMenu.value);
   };
   metricMenu.addEventListener("change", redraw);
@@ -97,9 +109,14 @@ export function setupSensitivity(studyId, design) {
     button.disabled = true;
     button.textContent = "computing…";
     error.hidden = true;
-    panel.dataset.state = "running";
+    panel.dataset.state = "submitting";
+    const started = performance.now();
+    const onState = (job) => {
+      panel.dataset.state = job.status === "queued" ? "queued" : "running";
+      status.textContent = `Sensitivity ${jobStateText(job, (performance.now() - started) / 1000)}`;
+    };
     try {
-      doc = await postJSON(`/api/studies/${studyId}/sensitivity`, { design });
+      doc = await runJob(`/api/studies/${studyId}/sensitivity`, { design }, onState);
       metricMenu.replaceChildren(...doc.metrics.map((m, i) => el("option", { value: String(i) }, metricLabel(m))));
       const levels = LEVELS.filter((l) => doc.metrics.some((m) => levelBlock(m, l.key)));
       const previous = levelMenu.value;
@@ -109,6 +126,7 @@ export function setupSensitivity(studyId, design) {
       await redraw();
       panel.dataset.state = "done";
     } catch (e) {
+      status.textContent = "";
       error.textContent = `Could not compute the sensitivity: ${e.message}.`;
       error.hidden = false;
       panel.dataset.state = "error";
