@@ -86,7 +86,7 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
     from models.system import SystemSpec
     from solver.gap.measurement import MeasurementFile
     from solver.study import StudySpec
-    from solver.system_reference import MAX_SYSTEM_NAME
+    from solver.system_reference import shipped_systems
 
     from .api.routes.gap import GAP_EXAMPLE_REQUEST
 
@@ -97,23 +97,65 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
         components.setdefault(model.__name__, s)
     components["GapExampleRequest"] = GAP_EXAMPLE_REQUEST
     # A system named by file name, or the whole document: published with the system's own
-    # schema, not as any object (the validators refuse what the schema would let through)
+    # schema, not as any object (the validators refuse what the schema would let through).
+    # The API reads no file but the shipped systems (solver/system_reference.py): their names,
+    # with or without .json, are all a name can be.
+    shipped = shipped_systems(app.state.settings.examples_path())
+    names = sorted({*shipped, *(n.removesuffix(".json") for n in shipped)})
     for owner in ("StudySpec", "MeasurementFile", "EvaluateRequest"):
         field = components[owner]["properties"]["system"]
         components[owner]["properties"]["system"] = {
-            "anyOf": [
-                {"type": "string", "minLength": 1, "maxLength": MAX_SYSTEM_NAME},
-                {"$ref": "#/components/schemas/SystemSpec"},
-            ],
+            "anyOf": [{"type": "string", "enum": names}, {"$ref": "#/components/schemas/SystemSpec"}],
             **{k: v for k, v in field.items() if k in ("description", "title")},
         }
     standard_bounds(schema)
+    _publish_text_rule(schema)
     _document_errors(schema)
     if '"#/components/schemas/HTTPValidationError"' not in json.dumps(schema["paths"]):
         for unused in ("HTTPValidationError", "ValidationError"):
             components.pop(unused, None)
     app.openapi_schema = schema
     return schema
+
+
+def _publish_text_rule(schema: dict[str, Any]) -> None:
+    """Every string and object key of a request body keeps the text rule (models/text.py: no
+    NUL), which the service checks over the whole document: give each string schema of the
+    request bodies without a pattern of its own models.text.TEXT_PATTERN, and each object
+    whose keys are free (a map) a ``propertyNames`` of it. Response schemas keep theirs."""
+    from models.text import TEXT_PATTERN
+
+    components = schema.get("components", {}).get("schemas", {})
+    seen: set[str] = set()
+
+    def walk(node: Any) -> None:
+        if isinstance(node, list):
+            for item in node:
+                walk(item)
+            return
+        if not isinstance(node, dict):
+            return
+        ref = node.get("$ref")
+        if isinstance(ref, str) and ref.startswith("#/components/schemas/"):
+            name = ref.rsplit("/", 1)[1]
+            if name not in seen and name in components:
+                seen.add(name)
+                walk(components[name])
+        if node.get("type") == "string" and not {"pattern", "enum", "const"} & node.keys():
+            node["pattern"] = TEXT_PATTERN
+        free_keys = isinstance(node.get("additionalProperties"), dict) or (
+            node.get("type") == "object" and "properties" not in node and node.get("additionalProperties") is not False
+        )
+        if free_keys and "propertyNames" not in node:
+            node["propertyNames"] = {"pattern": TEXT_PATTERN}
+        for key, value in node.items():
+            if key not in ("$ref", "propertyNames"):
+                walk(value)
+
+    for item in schema.get("paths", {}).values():
+        for op in item.values():
+            if isinstance(op, dict):
+                walk(op.get("requestBody", {}).get("content", {}))
 
 
 OWN_TAGS = {"studies", "evaluate", "examples", "health"}

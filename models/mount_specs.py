@@ -6,7 +6,7 @@ import math
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from .spec_fields import (
     PARALLEL_TOL,
@@ -21,9 +21,11 @@ from .spec_fields import (
     Positive,
     PositiveVec3,
     SpecModel,
+    case,
     fail,
     fmt_number,
     raise_at,
+    schema_rules,
 )
 
 
@@ -125,12 +127,38 @@ class RubberMount(SpecModel):
 
 
 MAX_NET_UNITS = 6
+#: The parameters of each curve form, the others being left out.
+FORM_PARAMETERS = {"power_law": ("b1", "b2"), "logarithmic": ("s1", "s2"), "sigmoid_net": ("d1", "d2", "d3", "d4")}
+_CURVE_PARAMETERS = ("b1", "b2", "s1", "s2", "d1", "d2", "d3", "d4")
+
+
+def _one_form(schema: dict) -> dict:
+    """The schema's rule of FittedCurve._parameters: a form's parameters given, the others
+    not; a sigmoid net's d1, d2, d3 of one length, 1 to MAX_NET_UNITS."""
+    alternatives = []
+    for form, need in FORM_PARAMETERS.items():
+        absent = [k for k in _CURVE_PARAMETERS if k not in need]
+        alternative = case(schema, given=need, absent=absent, where={"form": {"const": form}})
+        if form != "sigmoid_net":
+            alternatives.append(alternative)
+            continue
+        for units in range(1, MAX_NET_UNITS + 1):
+            sized = {k: {**v, "minItems": units, "maxItems": units} for k, v in alternative["properties"].items()}
+            alternatives.append(
+                {
+                    **alternative,
+                    "properties": {**alternative["properties"], **{k: sized[k] for k in ("d1", "d2", "d3")}},
+                }
+            )
+    return {"oneOf": alternatives}
 
 
 class FittedCurve(SpecModel):
     """A fitted frequency curve of seed 000's forms, ω in rad/s:
     ``power_law`` ``b1·ω^b2``, ``logarithmic`` ``s1·ln ω + s2``, or ``sigmoid_net``
     ``Σ d1_i/(1 + exp(d2_i ω + d3_i)) + d4`` (at most 6 units)."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_one_form))
 
     form: Literal["power_law", "logarithmic", "sigmoid_net"] = Field(
         description="Curve form: power_law b1*ω^b2, logarithmic s1*ln(ω) + s2, or sigmoid_net Σ d1/(1 + exp(d2 ω + d3)) + d4 (ω in rad/s)."
@@ -152,15 +180,9 @@ class FittedCurve(SpecModel):
 
     @model_validator(mode="after")
     def _parameters(self) -> "FittedCurve":
-        need = {"power_law": ("b1", "b2"), "logarithmic": ("s1", "s2"), "sigmoid_net": ("d1", "d2", "d3", "d4")}[
-            self.form
-        ]
+        need = FORM_PARAMETERS[self.form]
         missing = [k for k in need if getattr(self, k) is None]
-        extra = [
-            k
-            for k in ("b1", "b2", "s1", "s2", "d1", "d2", "d3", "d4")
-            if k not in need and getattr(self, k) is not None
-        ]
+        extra = [k for k in _CURVE_PARAMETERS if k not in need and getattr(self, k) is not None]
         problems: list[tuple[tuple[str | int, ...], str, object]]
         problems = [((k,), f"field required for form {self.form!r}", None) for k in missing]
         problems += [((k,), f"not a parameter of form {self.form!r}", getattr(self, k)) for k in extra]

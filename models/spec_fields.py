@@ -10,14 +10,23 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    GetCoreSchemaHandler,
+    GetJsonSchemaHandler,
+    ValidationError,
+)
+from pydantic_core import CoreSchema, InitErrorDetails, PydanticCustomError, core_schema
 
-from .text import name_problem
+from .text import JsonSchema, name_pattern, name_problem
 
 # Limits against hostile input; a real car is far below them.
 MAX_MOUNTS = 64
@@ -101,8 +110,23 @@ def fixed_length(n: int, what: str):
     return BeforeValidator(check)
 
 
-def bounded_list(noun: str, maximum: int, *, required: bool = False):
-    """Refuse a hostile list by its length before any item is validated."""
+class CheckedList:
+    """Annotation metadata: ``check`` runs before the list's items are validated, and the
+    JSON schema gets ``keywords`` (the length ``check`` enforces)."""
+
+    def __init__(self, check: Callable[[object], object], **keywords: Any):
+        self.check, self.keywords = check, keywords
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> CoreSchema:
+        return core_schema.no_info_before_validator_function(self.check, handler(source))
+
+    def __get_pydantic_json_schema__(self, schema: CoreSchema, handler: GetJsonSchemaHandler) -> dict[str, Any]:
+        return {**handler(schema), **self.keywords}
+
+
+def bounded_list(noun: str, maximum: int, *, required: bool = False) -> CheckedList:
+    """Refuse a hostile list by its length before any item is validated (the schema says
+    ``maxItems``, and ``minItems: 1`` when ``required``)."""
 
     def check(value: object) -> object:
         if not isinstance(value, (list, tuple)):
@@ -113,7 +137,7 @@ def bounded_list(noun: str, maximum: int, *, required: bool = False):
             raise fail(f"at least one {noun.removesuffix('s')} is required")
         return value
 
-    return BeforeValidator(check)
+    return CheckedList(check, maxItems=maximum, **({"minItems": 1} if required else {}))
 
 
 def _text(value: object, *, path_safe: bool) -> str:
@@ -191,11 +215,24 @@ def _plausible_coordinate(value: float) -> float:
     return value
 
 
-Coordinate = Annotated[Num, AfterValidator(_plausible_coordinate)]
+Coordinate = Annotated[
+    Num, AfterValidator(_plausible_coordinate), JsonSchema(minimum=-MAX_COORDINATE_M, maximum=MAX_COORDINATE_M)
+]
 Position = Annotated[tuple[Coordinate, Coordinate, Coordinate], fixed_length(3, "a list of 3 numbers")]
 Inertia = Annotated[tuple[Vec3, Vec3, Vec3], fixed_length(3, "a 3x3 list of lists"), AfterValidator(_inertia_ok)]
-Name = Annotated[str, BeforeValidator(lambda v: _text(v, path_safe=True))]
-Label = Annotated[str, BeforeValidator(lambda v: _text(v, path_safe=False))]
+#: A name of the system file: not blank, at most MAX_NAME_LENGTH characters, no control
+#: characters, none of the characters of design-variable paths.
+Name = Annotated[
+    str,
+    BeforeValidator(lambda v: _text(v, path_safe=True)),
+    JsonSchema(minLength=1, maxLength=MAX_NAME_LENGTH, pattern=lambda: name_pattern(blank=False, also=_PATH_CHARS)),
+]
+#: A label (the system's name): a Name that may hold the characters of paths.
+Label = Annotated[
+    str,
+    BeforeValidator(lambda v: _text(v, path_safe=False)),
+    JsonSchema(minLength=1, maxLength=MAX_NAME_LENGTH, pattern=lambda: name_pattern(blank=False)),
+]
 
 
 def broadcast3(value: object) -> object:
@@ -242,6 +279,42 @@ def standard_bounds(node: Any) -> Any:
         for value in node:
             standard_bounds(value)
     return node
+
+
+def _non_null(prop: dict[str, Any]) -> dict[str, Any]:
+    """The schema of a given (not null) value of the property ``prop``; a model as any object
+    (its own schema is where the property's is)."""
+    alternatives = [a for a in prop.get("anyOf", [prop]) if a != {"type": "null"}]
+    if len(alternatives) != 1:
+        return {"anyOf": alternatives}
+    kept = {k: v for k, v in alternatives[0].items() if k not in ("$ref", "description", "title", "default")}
+    return {"type": "object", **kept} if "$ref" in alternatives[0] else kept
+
+
+def case(
+    schema: dict[str, Any],
+    *,
+    given: Sequence[str] = (),
+    absent: Sequence[str] = (),
+    where: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """One alternative of a rule across fields, as a JSON schema of the model whose schema is
+    ``schema``: the fields ``given`` are there and not null, the fields ``absent`` are left
+    out or null, and each property of ``where`` matches its schema."""
+    props = schema["properties"]
+    properties = {**(where or {}), **{f: _non_null(props[f]) for f in given}, **{f: {"type": "null"} for f in absent}}
+    return {"properties": properties, **({"required": list(given)} if given else {})}
+
+
+def schema_rules(*rules: Callable[[dict[str, Any]], dict[str, Any]]) -> Callable[[dict[str, Any]], None]:
+    """A model's ``json_schema_extra``: each of ``rules`` turns the model's JSON schema into a
+    rule its validators enforce across fields (built with :func:`case`), added under
+    ``allOf``, so that the published schema carries it."""
+
+    def publish(schema: dict[str, Any]) -> None:
+        schema.setdefault("allOf", []).extend(rule(schema) for rule in rules)
+
+    return publish
 
 
 class SpecModel(BaseModel):

@@ -148,7 +148,9 @@ class Engine(SpecModel):
     ``idle_rpm`` in rev/min and ``idle_mean_torque`` in N*m about the crank axis.
     """
 
-    cylinders: Integer = Field(4, description="Number of cylinders: 4 (in-line four, order 2).")
+    cylinders: Integer = Field(
+        4, description="Number of cylinders: 4 (in-line four, order 2).", json_schema_extra={"enum": [4]}
+    )
     reciprocating_mass: NonNegative = Field(description="Reciprocating mass per cylinder, kg.")
     crank_radius: NonNegative = Field(description="Crank radius r, m.")
     rod_ratio: Annotated[Num, Field(gt=0, lt=1)] = Field(

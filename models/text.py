@@ -13,13 +13,17 @@
 :func:`document_text_errors` walks a decoded JSON document and gives one ``"path: reason"``
 line per bad string; :data:`Text` and :data:`Name` are the pydantic field types.
 :func:`printable` turns text that broke the rule before it existed into text that can be
-sent (each lone surrogate becomes U+FFFD).
+sent (each lone surrogate becomes U+FFFD). :data:`TEXT_PATTERN` and :func:`name_pattern` are
+the rule as JSON Schema patterns, for the published request schemas (:class:`JsonSchema`
+adds keywords to a type's schema).
 """
 
 from __future__ import annotations
 
+import functools
 import re
 import unicodedata
+from collections.abc import Callable
 from typing import Annotated, Any
 
 from pydantic import AfterValidator, ValidationInfo
@@ -50,6 +54,69 @@ def name_problem(value: str) -> str | None:
         if unicodedata.category(c).startswith("C"):
             return f"must not contain control characters (U+{ord(c):04X} at character {i})"
     return None
+
+
+def _code_point_ranges(keep: Callable[[str], bool]) -> list[tuple[int, int]]:
+    """The runs ``(first, last)`` of the code points outside the surrogates that ``keep``."""
+    runs: list[tuple[int, int]] = []
+    for cp in (cp for cp in range(0x110000) if not 0xD800 <= cp <= 0xDFFF and keep(chr(cp))):
+        if runs and runs[-1][1] == cp - 1:
+            runs[-1] = (runs[-1][0], cp)
+        else:
+            runs.append((cp, cp))
+    return runs
+
+
+def _class_body(runs: list[tuple[int, int]]) -> str:
+    # \uXXXX below U+10000 (a regex escape every dialect reads); the astral characters as
+    # themselves, since ECMA-262, Python and Rust spell their escapes differently
+    def one(cp: int) -> str:
+        return f"\\u{cp:04x}" if cp < 0x10000 else chr(cp)
+
+    return "".join(one(a) if a == b else f"{one(a)}-{one(b)}" for a, b in runs)
+
+
+@functools.cache
+def _not_in_names() -> str:
+    """The characters a name may not hold (Unicode category C*, of this Python's Unicode
+    database, as name_problem reads it), as the body of a regex character class."""
+    return _class_body(_code_point_ranges(lambda c: unicodedata.category(c).startswith("C")))
+
+
+@functools.cache
+def _blank() -> str:
+    """Whitespace that str.strip() removes and that is not a control character, likewise."""
+    return _class_body(_code_point_ranges(lambda c: c.isspace() and not unicodedata.category(c).startswith("C")))
+
+
+#: JSON Schema ``pattern`` of text (:data:`Text`): no NUL. A lone surrogate cannot reach a
+#: schema validator that reads UTF-8, so the pattern leaves it to the service.
+TEXT_PATTERN = "^[^\\u0000]*$"
+
+
+@functools.cache
+def name_pattern(*, blank: bool = True, also: str = "") -> str:
+    """The JSON Schema ``pattern`` of a name (:data:`Name`): no control or other non-printing
+    character; with ``blank=False`` at least one character that is not whitespace; none of
+    the characters of ``also``. (Built on first use: it reads the whole Unicode database.)"""
+    bad = _not_in_names() + "".join(f"\\u{ord(c):04x}" for c in also)
+    if blank:
+        return f"^[^{bad}]*$"
+    return f"^[^{bad}]*[^{bad}{_blank()}][^{bad}]*$"
+
+
+class JsonSchema:
+    """Annotation metadata that adds ``keywords`` to the JSON schema of the annotated type,
+    for a rule a validator function checks (pydantic cannot see into the function). A
+    keyword's value may be a function of no arguments, called when the schema is built."""
+
+    def __init__(self, **keywords: Any):
+        self.keywords = keywords
+
+    def __get_pydantic_json_schema__(self, core_schema: Any, handler: Any) -> dict[str, Any]:
+        schema = dict(handler(core_schema))
+        schema.update({k: v() if callable(v) else v for k, v in self.keywords.items()})
+        return schema
 
 
 def _path(parts: list[str | int]) -> str:
@@ -104,9 +171,9 @@ def _check_name(value: str, info: ValidationInfo) -> str:
 
 
 #: Free text (notes, descriptions): Unicode scalar values, no NUL.
-Text = Annotated[str, AfterValidator(_check_text)]
+Text = Annotated[str, AfterValidator(_check_text), JsonSchema(pattern=TEXT_PATTERN)]
 #: A name: the text rule, and no control characters.
-Name = Annotated[str, AfterValidator(_check_name)]
+Name = Annotated[str, AfterValidator(_check_name), JsonSchema(pattern=name_pattern)]
 
 
 def printable(text: str) -> str:

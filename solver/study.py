@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
 from models.checks import physical_errors
 from models.layout import ParameterLayout
 from models.spec_errors import format_validation_errors, other_format_error, read_json_file
-from models.spec_fields import Integer, MAX_COORDINATE_M, MAX_ENGINE_RPM, Num
+from models.spec_fields import Integer, MAX_COORDINATE_M, MAX_ENGINE_RPM, Num, case, schema_rules
 from models.system import SystemFileError, SystemReference, SystemSpec, parse_system
 from models.text import Name, Text, document_text_errors
 
@@ -83,9 +83,21 @@ class DesignVariable(_Model):
 class UncertainParameter(_Model):
     """Normal scatter of every system parameter a glob matches; exactly one of std, relative_std."""
 
+def _one_spread(schema: dict) -> dict:
+    """The schema's rule of UncertainParameter._one_spread."""
+    return {
+        "oneOf": [
+            case(schema, given=["std"], absent=["relative_std"]),
+            case(schema, given=["relative_std"], absent=["std"]),
+        ]
+    }
+
+
     match: str = Field(
         min_length=1,
         max_length=300,
+    model_config = ConfigDict(json_schema_extra=schema_rules(_one_spread))
+
         description="Glob over parameter paths: '*' one path segment, '**' any run of them, '?' one "
         "character; a trailing [i] may be left out (e.g. 'mounts.*.k0' matches every "
         "component of every mount's k0). A later entry overrides an earlier one.",
@@ -141,9 +153,27 @@ class Uncertainty(_Model):
 class Metric(_Model):
     """A performance index of a design (docs/physics.md, 7)."""
 
+def _point_only_for_point_accel(schema: dict) -> dict:
+    """The schema's rule of Metric._point_metric."""
+    others = [m for m in METRICS if m != "point_accel_db"]
+    return {
+        "anyOf": [
+            case(schema, given=["point", "direction"], where={"metric": {"const": "point_accel_db"}}),
+            case(schema, absent=["point", "direction"], where={"metric": {"enum": others}}),
+        ]
+    }
+
+
+def _min_or_max(schema: dict) -> dict:
+    """The schema's rule of Constraint._bounds (min < max aside: a rule across values)."""
+    return {"anyOf": [case(schema, given=["min"]), case(schema, given=["max"])]}
+
+
     metric: Literal[METRICS] = Field(  # type: ignore[valid-type]
         description="tra_index (-), chassis_ke_rms (J), point_accel_db (dB re 1 m/s²), bounce_hz (Hz), "
         "max_mount_deflection (m), max_rotation_deg (°)."
+    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel))
+
     )
     point: str | None = Field(
         None, description="For point_accel_db only: the name of a response point of the system's points[]."
@@ -182,6 +212,8 @@ class Constraint(Metric):
     stat: Stat = Field("mean", description="The statistic bounded: 'mean' or 'std'.")
     min: Num | None = Field(None, description="Lower bound of the statistic, in the metric's unit.")
     max: Num | None = Field(None, description="Upper bound of the statistic, in the metric's unit.")
+    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel, _min_or_max))
+
 
     @model_validator(mode="after")
     def _bounds(self) -> "Constraint":

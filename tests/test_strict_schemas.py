@@ -80,12 +80,17 @@ def test_published_request_schemas_refuse_unknown_fields(client, path):
 
 
 def test_a_system_reference_is_published_as_a_name_or_a_system(client):
-    """Not as any object: the system's own schema (types, bounds, required fields)."""
+    """Not as any object: the system's own schema (types, bounds, required fields), or the
+    name of a shipped system (the only files the API reads), with or without .json."""
     components = client.get("/openapi.json").json()["components"]["schemas"]
     for owner in ("StudySpec", "MeasurementFile", "EvaluateRequest"):
         system = components[owner]["properties"]["system"]
         assert {"$ref": "#/components/schemas/SystemSpec"} in system["anyOf"], (owner, system)
-        assert {"type": "string", "minLength": 1, "maxLength": 255} in system["anyOf"], (owner, system)
+        names = {
+            "type": "string",
+            "enum": ["fwd-diesel-i4", "fwd-diesel-i4-fitted", "fwd-diesel-i4-fitted.json", "fwd-diesel-i4.json"],
+        }
+        assert names in system["anyOf"], (owner, system)
 
 
 ROUTE_OF_FORMAT = {
@@ -133,3 +138,142 @@ def test_a_schema_valid_system_that_no_body_can_have_is_still_refused(client):
     assert _body_validator(openapi, "/api/evaluate").is_valid(system)
     r = client.post("/api/evaluate", json=system)
     assert r.status_code == 422 and r.json()["detail"][0]["path"] == "powertrain.inertia", r.text
+
+
+def _example(name: str) -> dict:
+    return json.loads((EXAMPLES / name).read_text())
+
+
+def _set(doc: dict, path: tuple, value: object) -> dict:
+    """``doc`` (a copy) with the item at ``path`` replaced, or removed when ``value`` is DROP."""
+    import copy
+
+    doc = copy.deepcopy(doc)
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    if value is DROP:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return doc
+
+
+DROP = object()
+SYSTEM, FITTED = "fwd-diesel-i4.json", "fwd-diesel-i4-fitted.json"
+QUARTER_CAR, FULL_VEHICLE = "ride-seed000-quarter-car.json", "ride-seed001-speed-table.json"
+_TORQUE = {"metric": "tra_index"}
+
+# One case per class of rule that the validators enforce and the published schema carries:
+# (route, document, path, value, the field the service's 422 names; a full-vehicle ride
+# checks its values case by case).
+RULES = {
+    "a name with a control character": ("/api/evaluate", SYSTEM, ("mounts", 0, "name"), "L\nHM", "mounts[0].name"),
+    "a name that is blank": ("/api/evaluate", SYSTEM, ("points", 0, "name"), " \u3000", "points[0].name"),
+    "a name with a path character": ("/api/evaluate", SYSTEM, ("mounts", 0, "name"), "L.HM", "mounts[0].name"),
+    "a name that is too long": ("/api/evaluate", SYSTEM, ("load_cases", 0, "name"), "x" * 201, "load_cases[0].name"),
+    "a study name with a format character": ("/api/studies/validate", "study", ("name",), "a\u200bb", "name"),
+    "a NUL in free text": ("/api/evaluate", SYSTEM, ("notes",), "a\x00b", "notes"),
+    "a NUL in a map key": ("/api/ride", FULL_VEHICLE, ("cases", 0, "set"), {"operating.rpm\x00": 900}, "cases[0].set"),
+    "an empty list of mounts": ("/api/evaluate", SYSTEM, ("mounts",), [], "mounts"),
+    "an empty list of quarter-car mounts": ("/api/ride", QUARTER_CAR, ("mounts",), [], "mounts"),
+    "a coordinate beyond 1000 m": ("/api/evaluate", SYSTEM, ("powertrain", "cg", 0), 1001.0, "powertrain.cg[0]"),
+    "a ride number beyond 1e12": ("/api/ride", QUARTER_CAR, ("vehicle", "k_t"), 2e12, "vehicle.k_t"),
+    "an engine of six cylinders": ("/api/evaluate", SYSTEM, ("engine", "cylinders"), 6, "engine.cylinders"),
+    "a system name that is not shipped": ("/api/studies/validate", "study", ("system",), "nope.json", "system"),
+    "both std and relative_std": (
+        "/api/studies/validate",
+        "study",
+        ("uncertainty", "parameters"),
+        [{"match": "mounts.*.k0", "std": 1.0, "relative_std": 0.1}],
+        "uncertainty.parameters[0]",
+    ),
+    "neither std nor relative_std": (
+        "/api/studies/validate",
+        "study",
+        ("uncertainty", "parameters"),
+        [{"match": "mounts.*.k0"}],
+        "uncertainty.parameters[0]",
+    ),
+    "a constraint without min or max": (
+        "/api/studies/validate",
+        "study",
+        ("constraints",),
+        [{"metric": "bounce_hz"}],
+        "constraints[0]",
+    ),
+    "point_accel_db without a point": (
+        "/api/studies/validate",
+        "study",
+        ("objectives",),
+        [{"metric": "point_accel_db", "direction": "z"}],
+        "objectives[0]",
+    ),
+    "a point for another metric": (
+        "/api/studies/validate",
+        "study",
+        ("objectives",),
+        [{**_TORQUE, "point": "seat", "direction": "z"}],
+        "objectives[0]",
+    ),
+    "a road class outside A..H": ("/api/ride", FULL_VEHICLE, ("road", "class"), "Z", "cases[0].road.class"),
+    "a road without class or gd0": ("/api/ride", FULL_VEHICLE, ("road", "class"), DROP, "cases[0].road.class"),
+    "an operating point without gear or speed": (
+        "/api/ride",
+        FULL_VEHICLE,
+        ("operating", "gear"),
+        DROP,
+        "cases[0].operating.gear",
+    ),
+    "a fitted curve with another form's parameter": (
+        "/api/evaluate",
+        FITTED,
+        ("mounts", 0, "fits", 0, "stiffness", "s1"),
+        1.0,
+        "mounts[0].fits[0].stiffness.s1",
+    ),
+    "a fitted curve without its form's parameter": (
+        "/api/evaluate",
+        FITTED,
+        ("mounts", 0, "fits", 0, "damping", "s2"),
+        DROP,
+        "mounts[0].fits[0].damping.s2",
+    ),
+    "a sigmoid net of unequal lengths": (
+        "/api/evaluate",
+        FITTED,
+        ("mounts", 0, "fits", 0, "stiffness"),
+        {"form": "sigmoid_net", "d1": [1.0, 2.0], "d2": [0.1], "d3": [0.0], "d4": 1e5},
+        "mounts[0].fits[0].stiffness.d1",
+    ),
+    "a quarter-car curve without its form's parameter": (
+        "/api/ride",
+        QUARTER_CAR,
+        ("mounts", 0),
+        {"name": "fit", "fit": {"K": {"form": "power_law", "b1": 1e5}, "C": {"form": "logarithmic", "s1": 1, "s2": 9}}},
+        "mounts[0].fit.K.b2",
+    ),
+    "a quarter-car mount without k and c": ("/api/ride", QUARTER_CAR, ("mounts", 0), {"name": "m"}, "mounts[0].k"),
+}
+
+
+def _rule_document(document: str) -> dict:
+    return api_study() if document == "study" else _example(document)
+
+
+@pytest.mark.parametrize("rule", list(RULES))
+def test_a_rule_of_the_validators_is_in_the_published_schema(client, rule):
+    """Each class of rule the validators enforce and JSON Schema can express is published: the
+    document that breaks it is schema-invalid, and the service refuses it naming the field
+    (so a schema-valid body is not refused for it: schemathesis's ST202)."""
+    route, document, path, value, field = RULES[rule]
+    base = _rule_document(document)
+    openapi = client.get("/openapi.json").json()
+    validator = _body_validator(openapi, route)
+    assert validator.is_valid(base), [e.message[:200] for e in validator.iter_errors(base)]
+    broken = _set(base, path, value)
+    assert not validator.is_valid(broken), rule
+    r = client.post(route, content=json.dumps(broken), headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    paths = [d["path"] for d in r.json()["detail"]]
+    assert any(p == field or p.startswith(field + ".") or p.startswith(field + "[") for p in paths), (field, paths)

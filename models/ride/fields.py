@@ -25,11 +25,11 @@ import types
 from collections.abc import Collection, Iterable, Sequence
 from typing import Annotated, Any, Union, get_args, get_origin
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, Field, ValidationError
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic import BaseModel, BeforeValidator, Field, GetCoreSchemaHandler, GetJsonSchemaHandler, ValidationError
+from pydantic_core import CoreSchema, InitErrorDetails, PydanticCustomError, core_schema
 
 from models.spec_errors import error_reason
-from models.spec_fields import SpecModel, show
+from models.spec_fields import CheckedList, SpecModel, show
 
 FORMAT = "mountopt.ride/1"
 
@@ -96,10 +96,26 @@ def _moderate(value: float) -> float:
     return value
 
 
+class _Moderate:
+    """Annotation metadata: at most :data:`MAX_MAGNITUDE` in magnitude, checked after the
+    other rules and published as the bounds the field has not got already."""
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> CoreSchema:
+        return core_schema.no_info_after_validator_function(_moderate, handler(source))
+
+    def __get_pydantic_json_schema__(self, schema: CoreSchema, handler: GetJsonSchemaHandler) -> dict[str, Any]:
+        out = dict(handler(schema))
+        if not {"maximum", "exclusiveMaximum", "le", "lt"} & out.keys():
+            out["maximum"] = MAX_MAGNITUDE
+        if not {"minimum", "exclusiveMinimum", "ge", "gt"} & out.keys():
+            out["minimum"] = -MAX_MAGNITUDE
+        return out
+
+
 #: A finite number: the type check of every number field, written after its bounds.
 FINITE = BeforeValidator(_finite)
 #: At most :data:`MAX_MAGNITUDE` in magnitude: written last, after the bounds.
-MODERATE = AfterValidator(_moderate)
+MODERATE = _Moderate()
 
 #: A finite number (curve parameters: no magnitude limit; their K and C are checked instead).
 Finite = Annotated[float, FINITE]
@@ -122,15 +138,16 @@ def entries(n: int) -> BeforeValidator:
     return BeforeValidator(check)
 
 
-def a_list(reason: str = "must be a list", *, nonempty: bool = False) -> BeforeValidator:
-    """A JSON list (not an object or a string), optionally not empty; ``reason`` otherwise."""
+def a_list(reason: str = "must be a list", *, nonempty: bool = False) -> CheckedList:
+    """A JSON list (not an object or a string), optionally not empty (``minItems: 1`` in the
+    schema); ``reason`` otherwise."""
 
     def check(value: object) -> object:
         if not isinstance(value, list) or (nonempty and not value):
             raise fail(reason)
         return value
 
-    return BeforeValidator(check)
+    return CheckedList(check, **({"minItems": 1} if nonempty else {}))
 
 
 Vector2 = Annotated[list[Real], Field(min_length=2, max_length=2), entries(2)]

@@ -58,12 +58,16 @@ from typing import Annotated, Any, Literal
 from pydantic import (
     AfterValidator,
     BeforeValidator,
+    ConfigDict,
     Field,
     ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
 )
+
+from models.spec_fields import case as schema_case
+from models.spec_fields import schema_rules
 
 from .fields import (
     FINITE,
@@ -254,8 +258,26 @@ class Drivetrain(RideModel):
     )
 
 
+def _gear_or_speed(schema: dict) -> dict:
+    """The schema's rule of Operating._gear_or_speed."""
+    return {"anyOf": [schema_case(schema, given=["gear"]), schema_case(schema, given=["speed_kmh"])]}
+
+
+def _class_or_gd0(schema: dict) -> dict:
+    """The schema's rule of Road._class_and_band (lower < upper of the band aside)."""
+    return {"anyOf": [schema_case(schema, given=["class"]), schema_case(schema, given=["gd0"])]}
+
+
+def _drivetrain_or_speed(schema: dict) -> dict:
+    """The schema's rule of FullVehicleScenario._runnable: a drivetrain unless the road speed is given."""
+    speed = {"type": "object", "properties": {"speed_kmh": {"type": "number"}}, "required": ["speed_kmh"]}
+    return {"anyOf": [schema_case(schema, given=["drivetrain"]), {"properties": {"operating": speed}}]}
+
+
 class Operating(RideModel):
     """The operating point: engine speed and either the gear or the road speed."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_gear_or_speed))
 
     rpm: Annotated[float, Field(gt=0, le=MAX_RPM), FINITE] = Field(description="Engine speed, rpm (> 0, <= 20000).")
     gear: Annotated[int, Field(ge=1), whole("must be an integer, the 1-based gear index")] | None = Field(
@@ -277,6 +299,8 @@ class Operating(RideModel):
 class Road(RideModel):
     """An ISO 8608 random road, the same profile under both wheels of an axle up to
     ``coherence``, the rear wheels on the front track delayed by the wheelbase."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_class_or_gd0))
 
     class_: (
         Annotated[
@@ -399,6 +423,8 @@ class Case(RideModel):
 class FullVehicleScenario(RideModel):
     """A ride scenario of the 10-DOF full vehicle (seeds 001, 002) on an ISO 8608 road with
     ISO 2631-1 weighting."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_drivetrain_or_speed))
 
     format: Literal["mountopt.ride/1"] = Field(description="The format and its version: mountopt.ride/1.")
     model: Literal["full_vehicle"] = Field(

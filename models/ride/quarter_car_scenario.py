@@ -24,7 +24,9 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BeforeValidator, Field, ValidationError, model_validator
+from pydantic import BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from models.spec_fields import case, schema_rules
 
 from . import characterisation as ch
 from .fields import (
@@ -116,10 +118,24 @@ class QuarterCarVehicle(RideModel):
 FORM_PARAMETERS = {"power_law": ("b1", "b2"), "logarithmic": ("s1", "s2"), "sigmoid_net": ("d1", "d2", "d3", "d4")}
 
 
+def _form_parameters(schema: dict) -> dict:
+    """The schema's rule of Curve._parameters: the parameters of the curve's form given."""
+    return {
+        "oneOf": [case(schema, given=need, where={"form": {"const": form}}) for form, need in FORM_PARAMETERS.items()]
+    }
+
+
+def _one_description(schema: dict) -> dict:
+    """The schema's rule of QuarterCarMount._one_description."""
+    return {"anyOf": [case(schema, given=["seed000"]), case(schema, given=["fit"]), case(schema, given=["k", "c"])]}
+
+
 class Curve(RideModel):
     """A fitted curve of omega (rad/s), as :func:`models.ride.characterisation.fit_mount`
     returns it: ``power_law`` b1 omega^b2, ``logarithmic`` s1 ln(omega) + s2, or
     ``sigmoid_net`` sum_i d1_i/(1 + exp(d2_i omega + d3_i)) + d4."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_form_parameters))
 
     form: Literal["power_law", "logarithmic", "sigmoid_net"] = Field(
         description="The curve's form: power_law, logarithmic or sigmoid_net (seed 000 eqs. 2-8)."
@@ -167,6 +183,8 @@ class Fit(RideModel):
 class QuarterCarMount(RideModel):
     """A mount case: one of seed 000's curves, a fit, or constant k and c (in that order of
     precedence)."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_one_description))
 
     name: str = Field(description="The mount case's name.")
     seed000: (
