@@ -220,6 +220,8 @@ def figures(rows: list[dict]) -> dict:
         "null_fp_share": sum(r["verdict"] != "none" for r in null) / max(len(null), 1),
         "out_of_library": len(ool),
         "ool_plain_effect": sum(r["verdict"] == "effect" for r in ool),
+        "ool_detectable": sum(_signal(r) >= DETECTABLE_CHI2 for r in ool),
+        "ool_detectable_plain_effect": sum(r["verdict"] == "effect" and _signal(r) >= DETECTABLE_CHI2 for r in ool),
         "main_checked": len(mains),
         "main_ok": sum(r["main_ok"] for r in mains),
         "main_ok_share": sum(r["main_ok"] for r in mains) / max(len(mains), 1),
@@ -249,7 +251,8 @@ def markdown(rows: list[dict], fig: dict) -> str:
         f"- of them with a signal χ² ≥ {DETECTABLE_CHI2:.0f} (detectable): **{fig['detectable_named_right']}/{fig['detectable']}** "
         f"({100 * fig['detectable_named_right_share']:.1f} %)",
         f"- false positives on nulls: **{fig['null_false_positives']}/{fig['nulls']}** ({100 * fig['null_fp_share']:.1f} %)",
-        f"- out-of-library truths with a plain `effect` verdict: **{fig['ool_plain_effect']}/{fig['out_of_library']}**",
+        f"- out-of-library truths with a plain `effect` verdict: **{fig['ool_plain_effect']}/{fig['out_of_library']}**; "
+        f"of the detectable ones: **{fig['ool_detectable_plain_effect']}/{fig['ool_detectable']}**",
         f"- main quantity within max(10 %, 3σ): **{fig['main_ok']}/{fig['main_checked']}** ({100 * fig['main_ok_share']:.1f} %)",
         f"- χ²ᵣ after the fix inside the noise band, `effect` verdicts: **{fig['effect_chi2_in_band']}/{fig['effect_verdicts']}**",
         f"- time per case (`run_gap`): median {fig['median_elapsed_s']:.1f} s, max {fig['max_elapsed_s']:.1f} s",

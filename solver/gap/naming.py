@@ -55,6 +55,7 @@ REFINE_TOP = 6
 BLIND_VARIANCE = 1e6  # internal units²: far beyond any parameter's bounds
 REFINE_STARTS = 2  # refinements per chosen candidate: from its best screened starts
 SCREEN_ITERATIONS = 2  # the minimum; FitProblem.screen gives p // 2 to p-parameter candidates
+EXCHANGE_TOP = 6  # first-step explanations (groups) tried in place of the first effect
 
 
 @dataclass
@@ -353,3 +354,57 @@ def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> fl
         f.nfev += nfev
         start = block.stop
     return chi2
+
+
+def exchange_first(
+    target: Target, base: SystemSpec, fits: list[FitResult], alternatives: list[FitResult], top: int = EXCHANGE_TOP
+) -> list[dict]:
+    """The exchange step of stepwise selection: with the later effects in place, try each of
+    the ``top`` leading first-step explanations of other groups in place of the first effect,
+    every one refitted jointly with the others. The first effect is replaced, in place, by the
+    alternative of lowest joint BIC (χ² + p·ln n) when that is below the current one.
+
+    Why: the greedy first pick is the single effect that best explains *both* parts of a
+    two-effect gap, so it can be a many-parameter variant that absorbs part of the second
+    (a fractional Zener law taking up a loss-angle change); once the second is fitted, the
+    right first effect fits better with fewer parameters, and BIC says so.
+
+    Returns one row per alternative tried: its ``label``, ``group``, joint ``chi2`` and
+    ``bic``, the current first effect's row first.
+    """
+    ln_n = np.log(target.n)
+    rest = fits[1:]
+    p_rest = sum(f.candidate.p for f in rest)
+    current = fits[-1].chi2 + (fits[0].candidate.p + p_rest) * ln_n
+    rows = [{"label": fits[0].label, "group": fits[0].candidate.group, "chi2": fits[-1].chi2, "bic": current}]
+    taken = {f.candidate.group for f in fits}
+    tried: set[str] = set()
+    best = None
+    for alt in alternatives:
+        g = alt.candidate.group
+        if len(tried) >= top:
+            break
+        if g in taken or g in tried or not alt.refined:
+            continue
+        tried.add(g)
+        cands = [alt.candidate, *(f.candidate for f in rest)]
+        thetas = [alt.theta, *(f.theta for f in rest)]
+        prob = FitProblem(target, base, cands, thetas)
+        theta, chi2, cov, nfev = prob.refine(np.concatenate(thetas))
+        bic = chi2 + (alt.candidate.p + p_rest) * ln_n
+        rows.append({"label": alt.label, "group": g, "chi2": chi2, "bic": bic})
+        if bic < current and (best is None or bic < best[0]):
+            best = (bic, alt, theta, chi2, cov, nfev)
+    if best is not None:
+        _, alt, theta, chi2, cov, nfev = best
+        n_free = max(target.n - target.nuisance - len(theta), 1)
+        cov = cov * max(1.0, chi2 / n_free)
+        fits[0] = FitResult(alt.candidate, alt.theta, alt.chi2, alt.dbic, alt.cov, True, alt.nfev)
+        start = 0
+        for f in fits:
+            block = slice(start, start + f.candidate.p)
+            f.theta, f.cov, f.chi2 = theta[block], cov[block, block], chi2
+            f.effect = f.candidate.effect_with(f.candidate.physical(f.theta))
+            f.nfev += nfev
+            start = block.stop
+    return rows

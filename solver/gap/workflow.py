@@ -38,7 +38,7 @@ from .deformation import DEFORMATION_ALPHA, deformation_test
 from .discriminate import discriminating_measurements
 from .localise import gap_table, in_situ_stiffness, localise
 from .measurement import Measurement
-from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, refit_jointly, search
+from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, exchange_first, refit_jointly, search
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
 
 MAX_EFFECTS = 3
@@ -85,6 +85,7 @@ def run_gap(
         say("localised")
         chi2 = before["chi2"]
         added: list = []
+        first_results: list = []  # the first step's fits, each alone on the nominal model
         steps = []
         spec = base
         groups: set[str] = set()
@@ -130,7 +131,14 @@ def run_gap(
             ):
                 # a later step explains what is left by another effect, not the same one again
                 groups.add(best.candidate.group)
-            chi2 = best.chi2 if len(added) == 1 else refit_jointly(target, base, added)
+            if len(added) == 1:
+                first_results, chi2 = results, best.chi2
+            else:
+                refit_jointly(target, base, added)
+                exchanged = exchange_first(target, base, added, first_results)
+                steps[-1]["exchange"] = exchanged
+                chi2 = added[-1].chi2
+                groups.add(added[0].candidate.group)
             spec = _with_effects(base, [r.effect for r in added])
         p_total = sum(r.candidate.p for r in added)
         model1 = target.simulate(batch_from_spec(spec))[0]
@@ -145,16 +153,24 @@ def run_gap(
         # weaker body mode (one above the band, say) only closes the fit and keeps its test.
         first = report_effects[0] if report_effects else {}
         resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
-        removed = (
-            _removed_fraction(before, steps[0]["best"]["chi2"], target, steps[0]["best"]["n_parameters"])
-            if added
-            else 0.0
-        )
         rivals = steps[0]["rivals"] if added and steps[0]["rivals"] else []
+        first_alone = steps[0]["best"] if added else None
+        if added and added[0].candidate is not first_results[0].candidate:
+            # the exchange step put another first effect: its own fit alone, and as rivals the
+            # other first effects whose joint fit came within the margin of its own
+            alone = {r.candidate.group: r for r in first_results}
+            first_alone = alone[added[0].candidate.group].summary()
+            joint = [row for s in steps for row in s.get("exchange", [])]
+            lowest = min(row["bic"] for row in joint)
+            close = {row["group"] for row in joint if row["bic"] - lowest < margin}
+            rivals = [alone[g].summary() for g in close - {added[0].candidate.group} if g in alone]
+        removed = (
+            _removed_fraction(before, first_alone["chi2"], target, first_alone["n_parameters"]) if first_alone else 0.0
+        )
         verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed)
         discriminate = None
         if verdict == "ambiguous":
-            named = _with_effects(base, [steps[0]["best"]["effect"]])
+            named = _with_effects(base, [first_alone["effect"]])
             discriminate = [
                 {
                     "rival": rv["label"],
@@ -181,7 +197,7 @@ def run_gap(
             "effect": report_effects[0] if added else None,
             "runner_ups": steps[0]["runner_ups"] if steps else [],
             "first_effect_removed": removed,
-            "ambiguous_with": ([steps[0]["best"]] + rivals) if verdict == "ambiguous" else [],
+            "ambiguous_with": ([first_alone] + rivals) if verdict == "ambiguous" else [],
             "discriminating_measurements": discriminate,
             "remaining": (
                 {
