@@ -255,11 +255,15 @@ def test_two_designs_side_by_side(page, server):
     open_study(page, server)
     page.check(f'#pareto-table tr[data-k="{a}"] input[type=checkbox]')
     page.check(f'#pareto-table tr[data-k="{b}"] input[type=checkbox]')
-    with page.expect_navigation(url="**/design.html?**"):
+    with page.expect_navigation(url="**/compare.html?**"):
         page.click("#compare")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.url.endswith(f"/compare.html?study={server.study_id}&designs=k{a},k{b}")
     heads = page.eval_on_selector_all(".summary-table thead th", "ths => ths.map((t) => t.textContent)")
     assert f"Pareto design #{a}" in heads and f"Pareto design #{b}" in heads
+    # the design page still sets a second design of the front beside one (?vs=)
+    page.goto(f"{server.url}/design.html?study={server.study_id}&k={a}&vs={b}")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.locator(".modal-table").count() == 2
     assert page.console.unexpected() == []
 
@@ -280,13 +284,15 @@ def test_the_front_of_a_cancelled_study_opens_as_its_generation_members(page, se
     assert href == f"/design.html?study={fake.id}&gen=2&i={a}"
     page.check(f'#pareto-table tr[data-k="{a}"] input[type=checkbox]')
     page.check(f'#pareto-table tr[data-k="{b}"] input[type=checkbox]')
-    with page.expect_navigation(url="**/design.html?**"):
+    with page.expect_navigation(url="**/compare.html?**"):
         page.click("#compare")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.get_attribute("body", "data-ready") == "1", page.inner_text("main")
-    assert page.url.endswith(f"/design.html?study={fake.id}&gen=2&i={a}&vs={b}")
+    assert page.url.endswith(f"/compare.html?study={fake.id}&designs=g2i{a},g2i{b}")
     heads = page.eval_on_selector_all(".summary-table thead th", "ths => ths.map((t) => t.textContent)")
     assert f"Design {a} of generation 2" in heads and f"Design {b} of generation 2" in heads
+    page.goto(f"{server.url}/design.html?study={fake.id}&gen=2&i={a}&vs={b}")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
     options = page.eval_on_selector_all("#compare-with option", "os => os.map((o) => o.textContent)")
     assert f"Design {b} of generation 2" in " ".join(options) and f"Design {a} of generation 2" not in " ".join(options)
     assert page.console.unexpected() == []
@@ -1071,3 +1077,44 @@ def test_the_list_shows_the_eta_of_a_running_study_and_deletes_a_study(page, ser
     page.wait_for_selector(f"#studies tbody tr[data-id='{fake.id}']", state="detached")
     assert api_error(server, f"/api/studies/{fake.id}")[0] == 404
     assert page.console.unexpected() == []
+
+
+# ------------------------------------------------------------------------------ one vocabulary
+
+
+def test_table_headers_and_tooltips_use_the_display_names(page, server):
+    """The menus, the table, the tooltips and the axis titles name a quantity alike
+    (units.js): "TRA decoupling index MEAN", never "tra_index MEAN"; the code name is the
+    header's tooltip, for the API and the stored CSV."""
+    open_study(page, server)
+    menu = page.eval_on_selector_all("#x-objective option", "os => os.map((o) => o.textContent)")
+    heads = page.eval_on_selector_all("#pareto-table thead th button", "bs => bs.map((b) => b.textContent)")
+    for label in menu:
+        assert any(h.startswith(label.split(" [")[0]) for h in heads), (label, heads)
+    codes = ("tra_index", "chassis_ke_rms", "point_accel_db", "[", ".mean", ".std")
+    assert not any(c in h for h in heads for c in codes), heads
+    tip = page.get_attribute('#pareto-table th button[data-key="f:tra_index.mean"]', "title")
+    assert tip == "TRA decoupling index MEAN [–]: tra_index.mean in the API and the stored CSV"
+    page.goto(f"{server.url}/design.html?study={server.study_id}&k=0")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert axis_title(page, "cloud", "xaxis") == "Acceleration LHSF_Z [dB re 1 m/s²]"
+    assert "Acceleration RHSF_Z" in page.evaluate("document.getElementById('cloud').data[0].hovertemplate")
+
+
+def test_negative_kinetic_energy_shares_are_explained(page, server):
+    pareto = server.get_json(f"/api/studies/{server.study_id}/pareto")
+    for d in pareto["designs"]:
+        shares = server.get_json(f"/api/studies/{server.study_id}/designs/{d['k']}")["evaluation"]["modes"]
+        lowest = min(min(row) for row in shares["energy_fraction"])
+        page.goto(f"{server.url}/design.html?study={server.study_id}&k={d['k']}")
+        page.wait_for_selector("body[data-ready]", timeout=60_000)
+        note = page.locator("#modal .modal-negative")
+        if lowest >= 0:
+            assert note.count() == 0
+            continue
+        text = note.inner_text()
+        assert text.startswith(f"Negative shares (down to {100 * lowest:.1f} %)") and "products of inertia" in text
+        title = page.get_attribute("#modal td.heat.negative", "title")
+        assert "negative: see the note under the table" in title
+        return
+    pytest.skip("no design of the test front has a negative share")

@@ -1,33 +1,37 @@
 // The sortable table of the Pareto designs. Header buttons sort (Enter/Space work, as
-// they are buttons); "compare" checkboxes pick two designs for the side-by-side view.
+// they are buttons); "compare" checkboxes pick designs for the compare page (at most
+// `limit()` of them: the page's room left beside the designs picked on the scatter).
 // Hovering a row reports its design (onHover), and mark(k) marks the row of a design
 // hovered in the scatter (class "hovered"), scrolling the table to it if it is out of sight.
 import { el } from "./dom.js";
 import { paretoDesignQuery } from "./study-data.js";
+import { MAX_COMPARED } from "./compare/refs.js";
 import { fmt } from "./units.js";
 
 export class ParetoTable {
-  constructor(table, { studyId, onCompareChange, onHover = () => {} }) {
+  constructor(table, { studyId, onCompareChange, onHover = () => {}, limit = () => MAX_COMPARED }) {
     this.table = table;
     this.studyId = studyId;
     this.onCompareChange = onCompareChange;
     this.onHover = onHover;
+    this.limit = limit;
     this.marked = null;
     this.sort = { key: "k", dir: 1 };
     this.chosen = [];
   }
 
   // The table's columns in order. `get` is the value shown (display units, also the sort
-  // key), `raw` the stored (SI) value, `path` its name in the API and the server's CSV.
+  // key), `raw` the stored (SI) value, `path` its name in the API and the server's CSV,
+  // `label` its display name (units.js, as the menus and tooltips name it).
   columns(data) {
     const cols = [{ key: "k", label: "Design", unit: "", path: "k", scale: 1, raw: (d) => d.k, get: (d) => d.k, text: true },
       { key: "feasible", label: "Feasible", unit: "", path: "feasible", scale: 1, raw: (d) => (d.feasible ? 1 : 0),
         get: (d) => (d.feasible ? 1 : 0), shown: (d) => (d.feasible ? "yes" : "no"), text: true }];
-    const add = (key, label, info, path, raw) => cols.push({ key, label, unit: info.unit, path, scale: info.scale, raw,
+    const add = (key, label, info, path, raw) => cols.push({ key, label, unit: info.unit, siUnit: info.siUnit, path, scale: info.scale, raw,
       get: (d) => raw(d) * info.scale });
-    for (const o of data.objectives) add(`f:${o.name}`, o.short, o, o.name, (d) => num(d.objectives[o.name]));
-    for (const o of data.objectives) add(`r:${o.name}`, `${o.short} (re-eval.)`, o, `reevaluated:${o.name}`, (d) => num(d.reevaluated?.[o.name]));
-    for (const v of data.variables) add(`x:${v.name}`, v.short, v, v.name, (d) => num(d.x[v.name]));
+    for (const o of data.objectives) add(`f:${o.name}`, o.label, o, o.name, (d) => num(d.objectives[o.name]));
+    for (const o of data.objectives) add(`r:${o.name}`, `${o.label} (re-eval.)`, o, `reevaluated:${o.name}`, (d) => num(d.reevaluated?.[o.name]));
+    for (const v of data.variables) add(`x:${v.name}`, v.label, v, v.name, (d) => num(d.x[v.name]));
     return cols;
   }
 
@@ -67,7 +71,7 @@ export class ParetoTable {
         const sorted = c.key === this.sort.key;
         return el("th", { scope: "col", class: c.text ? "text" : "", "aria-sort": sorted ? (this.sort.dir > 0 ? "ascending" : "descending") : "none" },
           el("button", { type: "button", class: "sort", dataset: { key: c.key }, "aria-label": `Sort by ${c.label}`,
-            onclick: () => this.sortBy(c.key) },
+            title: c.text ? undefined : `${headerText(c)}: ${c.path} in the API and the stored CSV`, onclick: () => this.sortBy(c.key) },
           c.label, sorted ? (this.sort.dir > 0 ? " ▲" : " ▼") : ""), c.unit && c.unit !== "–" ? el("span", { class: "unit" }, c.unit) : "");
       }));
     const body = designs.map((d) => el("tr", { dataset: { k: String(d.k) },
@@ -110,7 +114,7 @@ export class ParetoTable {
   toggle(k, on) {
     this.chosen = this.chosen.filter((x) => x !== k);
     if (on) this.chosen.push(k);
-    while (this.chosen.length > 2) this.chosen.shift();
+    while (this.chosen.length > Math.max(0, this.limit())) this.chosen.shift();
     this.table.querySelectorAll("tbody input[type=checkbox]").forEach((box) => {
       box.checked = this.chosen.includes(Number(box.closest("tr").dataset.k));
     });
@@ -121,7 +125,7 @@ export class ParetoTable {
 const num = (v) => (typeof v === "number" ? v : NaN);
 
 // A column's header as text: its label and, if it has one, its unit in brackets
-// ("tra_index MEAN [–]", "LHM k0 u [N/mm]"); the table shows the same two, the unit under the label.
+// ("TRA decoupling index MEAN [–]", "LHM k0 u [N/mm]"); the table shows the same two, the unit under the label.
 export function headerText(col, unit = col.unit) {
   return unit ? `${col.label} [${unit}]` : col.label;
 }

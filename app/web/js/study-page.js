@@ -2,6 +2,8 @@
 // the menus, the charts, the brushing and the table together. A box or lasso selection on
 // the scatter filters the table and the other charts like the brushing; hovering a table
 // row rings its point in the scatter and the MEAN/STDV charts, hovering a diamond marks its row.
+// The designs to compare (compare.html, at most MAX_COMPARED): the table's ticked Pareto
+// designs and the designs shift-clicked on the scatter, of any generation.
 import { api } from "./api.js";
 import { $, el, params, setStatus } from "./dom.js";
 import { Brush, StudyData, paretoDesignQuery, xKey } from "./study-data.js";
@@ -12,6 +14,7 @@ import { drawHistory } from "./charts/history.js";
 import { drawRobustness, highlightRobustness } from "./charts/robustness.js";
 import { ParetoTable } from "./pareto-table.js";
 import { download, paretoCsv } from "./export.js";
+import { MAX_COMPARED, compareUrl } from "./compare/refs.js";
 import { withUnit, fmt } from "./units.js";
 
 const t0 = performance.now();
@@ -25,6 +28,8 @@ let data = null;
 let redrawTimer = null;
 // the scatter's box or lasso selection: null, or {rows: Set of stored rows, pareto: Set of Pareto k}
 let selection = null;
+// stored designs off the table picked for the comparison: [{ref: {gen, i}, label}]
+let picked = [];
 
 const scatter = new ParetoScatter($("#scatter"), openDetail, {
   onHover: (k) => table.mark(k),
@@ -38,15 +43,43 @@ const parcoords = new ParallelCoordinates($("#parcoords"), (ranges) => {
 const table = new ParetoTable($("#pareto-table"), {
   studyId,
   onHover: (k) => { scatter.highlight(k); highlightRobustness($("#robustness"), k); },
+  limit: () => MAX_COMPARED - picked.length,
   onCompareChange: (chosen) => {
-    const button = $("#compare");
-    button.disabled = chosen.length !== 2;
-    setStatus($("#table-status"), chosen.length ? `chosen for comparison: ${chosen.map((k) => `#${k}`).join(" and ")}` : "");
+    showCompareStatus();
     // "ticked designs only" is offered while a design is ticked
     $("#export-ticked-box").hidden = !chosen.length;
     if (!chosen.length) $("#export-ticked").checked = false;
   },
 });
+
+// ------------------------------------------------------------------ comparison
+
+// The chosen designs as design references (compare/refs.js), the table's ticks first.
+function compareRefs() {
+  const pareto = table.chosen.map((k) => (data.pareto.source === "final" ? { k } : { gen: data.pareto.generation, i: k }));
+  return [...pareto, ...picked.map((p) => p.ref)];
+}
+
+function showCompareStatus(extra = "") {
+  const names = [...table.chosen.map((k) => `#${k}`), ...picked.map((p) => p.label)];
+  $("#compare").disabled = names.length < 2;
+  const text = names.length ? `chosen for comparison (${names.length} of at most ${MAX_COMPARED}): ${names.join(", ")}` : "";
+  setStatus($("#table-status"), [text, extra].filter(Boolean).join(" · "));
+}
+
+// A shift-click on the scatter: a Pareto diamond ticks (or unticks) its row, any other
+// design joins (or leaves) the comparison.
+function togglePick(hit) {
+  if (hit.kind === "pareto") return table.toggle(hit.k, !table.chosen.includes(hit.k));
+  const k = data.lastGeneration === data.cols.gen[hit.i] && data.pareto.source === "final" ? paretoIndexOf(hit.i) : null;
+  if (k !== null) return table.toggle(k, !table.chosen.includes(k));
+  const ref = { gen: data.cols.gen[hit.i], i: data.cols.idx[hit.i] };
+  const at = picked.findIndex((p) => p.ref.gen === ref.gen && p.ref.i === ref.i);
+  if (at >= 0) picked.splice(at, 1);
+  else if (picked.length + table.chosen.length >= MAX_COMPARED) return showCompareStatus(`at most ${MAX_COMPARED} designs: untick one first`);
+  else picked.push({ ref, label: `generation ${ref.gen} design ${ref.i}` });
+  showCompareStatus();
+}
 
 // ---------------------------------------------------------------- selection state
 
@@ -190,7 +223,8 @@ function exportTable() {
 
 // ------------------------------------------------------------------------ picking
 
-function openDetail(hit) {
+function openDetail(hit, event) {
+  if (event?.shiftKey) return togglePick(hit);
   if (hit.kind === "pareto") {
     window.location.href = `/design.html?study=${studyId}&${paretoDesignQuery(data.pareto, hit.k)}`;
     return;
@@ -243,10 +277,7 @@ function wireMenus() {
   });
   $("#clear-brush").addEventListener("click", () => { parcoords.clear(); brush.clear(); selection = null; scheduleRedraw(); });
   $("#export").addEventListener("click", exportTable);
-  $("#compare").addEventListener("click", () => {
-    const [a, b] = table.chosen;
-    window.location.href = `/design.html?study=${studyId}&${paretoDesignQuery(data.pareto, a)}&vs=${b}`;
-  });
+  $("#compare").addEventListener("click", () => { window.location.href = compareUrl(studyId, compareRefs()); });
 }
 
 function summary(study, pareto) {
@@ -405,7 +436,8 @@ function watch(study) {
   }, WATCH_MS);
 }
 
-window.__viewer = { get data() { return data; }, get selection() { return selection; }, parcoords, scatter, table, brush };
+window.__viewer = { get data() { return data; }, get selection() { return selection; }, get picked() { return picked; },
+  parcoords, scatter, table, brush };
 
 load().catch((e) => {
   fail(`Could not show study ${studyId}: ${e.message}.`);

@@ -119,7 +119,7 @@ export class ParetoScatter {
       this.node.on("plotly_click", (ev) => {
         const p = ev.points?.[0];
         const hit = p && this.maps[p.curveNumber]?.[p.pointIndex];
-        if (hit) this.onPick(hit);
+        if (hit) this.onPick(hit, ev.event);  // the mouse event: a shift-click picks for comparison
       });
       this.node.on("plotly_hover", (ev) => {
         const p = ev.points?.[0];

@@ -7,12 +7,13 @@ import { PLOT_CONFIG, plotly, react } from "../dom.js";
 const GAP_PX = 6;  // between the axes' labels and the legend, and under the mode bar
 const drawn = new Set();  // the charts to measure again when the window's width changes
 
-// The layout with its legend under the chart, left-aligned and horizontal.
+// The layout with its legend under the chart, left-aligned and horizontal; never a
+// scrolled box (Plotly's default caps a horizontal legend at half the chart's height).
 export function legendBelow(layout) {
   return {
     ...layout,
     legend: { ...(layout.legend || {}), orientation: "h", x: 0, xanchor: "left", y: 0, yanchor: "bottom", yref: "container",
-      bgcolor: "rgba(255,255,255,0)" },
+      bgcolor: "rgba(255,255,255,0)", maxheight: 2000 },
   };
 }
 

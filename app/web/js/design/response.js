@@ -2,19 +2,26 @@
 // accelerations (LHSF_Z against RHSF_Z, the paper's Figures 13–14) and the bounce/roll/pitch
 // contributions to the seat-floor acceleration at idle (the paper's Figures 8 and 11).
 import { markerType, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { designColor } from "../charts/palette.js";
 import { drawPlot } from "../charts/plot.js";
+import { objectiveInfo, withUnit } from "../units.js";
 import { cloudConverged, idleConverged } from "./validity.js";
 
-const COLORS = ["#1f5fbf", "#d7263d"];
+// A seat-floor channel of the cloud ("LHSF_Z") by the name the menus and tables give it
+// ("Acceleration LHSF_Z", dB re 1 m/s²).
+export function channelInfo(channel) {
+  const [point, axis] = channel.split("_");
+  return objectiveInfo(`point_accel_db[${point}.${axis.toLowerCase()}]`);
+}
 
 export function drawSweep(node, designs) {
   const traces = designs.map((d, n) => {
     const s = d.evaluation.response.sweep;
-    return { type: "scatter", mode: "lines", name: d.title, x: s.rpm, y: s.chassis_ke.map((v) => v * 1e3), line: { color: COLORS[n], width: 2 },
+    return { type: "scatter", mode: "lines", name: d.title, x: s.rpm, y: s.chassis_ke.map((v) => v * 1e3), line: { color: designColor(n), width: 2 },
       customdata: s.rpm.map((r) => (2 * r) / 60), hovertemplate: "%{x:.0f} rpm (order 2: %{customdata:.1f} Hz)<br>%{y:.3g} mJ<extra></extra>" };
   });
-  const layout = baseLayout({ height: 320, xaxis: { title: { text: "engine speed [rpm] (order 2 excitation)" } },
-    yaxis: { title: { text: "chassis kinetic energy [mJ]" }, type: "log", dtick: 1, exponentformat: "power" } });
+  const layout = baseLayout({ height: 320, xaxis: { title: { text: "Engine speed [rpm] (order 2 excitation)" } },
+    yaxis: { title: { text: "Chassis kinetic energy [mJ]" }, type: "log", dtick: 1, exponentformat: "power" } });
   return drawPlot(node, traces, layout, PLOT_CONFIG);
 }
 
@@ -28,14 +35,16 @@ export function cloudTraceName(d) {
 
 export function drawCloud(node, designs, xName = "LHSF_Z", yName = "RHSF_Z") {
   const traces = [];
+  const cx = channelInfo(xName), cy = channelInfo(yName);
   const type = markerType(designs.reduce((n, d) => n + (d.cloud?.values?.[xName]?.length ?? 0), 0));
   designs.forEach((d, n) => {
     const v = d.cloud?.values;
     if (!v?.[xName] || !v?.[yName]) return;
     const { flags, valid, total } = cloudConverged(d);
     const pick = (values, ok) => values.filter((_, i) => flags[i] === ok);
-    traces.push({ type, mode: "markers", name: cloudTraceName(d), x: pick(v[xName], true), y: pick(v[yName], true),
-      marker: { size: 5, color: COLORS[n], opacity: 0.5 }, hovertemplate: `${xName} %{x:.2f} dB<br>${yName} %{y:.2f} dB<extra></extra>` });
+    traces.push({ type, mode: "markers", name: cloudTraceName(d), legendgroup: d.title, x: pick(v[xName], true), y: pick(v[yName], true),
+      marker: { size: 5, color: designColor(n), opacity: 0.5 },
+      hovertemplate: `${d.title}<br>${cx.label} %{x:.2f} dB<br>${cy.label} %{y:.2f} dB<extra></extra>` });
     if (valid < total) {
       // Plotly leaves an empty trace out of the legend: with no converged sample this label carries the count.
       traces.push({ type, mode: "markers", name: `${d.title}: ${total - valid} of ${total} not converged (no result)`, visible: "legendonly",
@@ -46,16 +55,19 @@ export function drawCloud(node, designs, xName = "LHSF_Z", yName = "RHSF_Z") {
     const [px, pa] = xName.split("_"), [qy, qa] = yName.split("_");
     const nx = pts[px]?.accel_db?.[pa.toLowerCase()], ny = pts[qy]?.accel_db?.[qa.toLowerCase()];
     if (Number.isFinite(nx) && Number.isFinite(ny) && idleConverged(d)) {
+      // beside more than one other design, a star per design in the legend is clutter: it
+      // follows its cloud's entry (one entry per design)
       traces.push({ type: "scatter", mode: "markers", name: `${d.title}: nominal`, x: [nx], y: [ny],
-        marker: { size: 13, symbol: "star", color: COLORS[n], line: { width: 1.5, color: "#111" } } });
+        legendgroup: d.title, showlegend: designs.length <= 2,
+        marker: { size: 13, symbol: "star", color: designColor(n), line: { width: 1.5, color: "#111" } },
+        hovertemplate: `${d.title}, nominal<br>${cx.label} %{x:.2f} dB<br>${cy.label} %{y:.2f} dB<extra></extra>` });
     }
   });
   if (!traces.length) {
     node.replaceChildren(document.createTextNode("No Monte Carlo cloud: the API re-evaluates the final Pareto designs only."));
     return Promise.resolve();
   }
-  const layout = baseLayout({ height: 360, xaxis: { title: { text: `${xName} [dB re 1 m/s²]` } }, yaxis: { title: { text: `${yName} [dB re 1 m/s²]` }, scaleanchor: "x" },
-    });
+  const layout = baseLayout({ height: 360, xaxis: { title: { text: withUnit(cx) } }, yaxis: { title: { text: withUnit(cy) }, scaleanchor: "x" } });
   return drawPlot(node, traces, layout, PLOT_CONFIG);
 }
 

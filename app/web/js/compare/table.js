@@ -1,0 +1,22 @@
+// The comparison's table: the design page's key figures (objectives, modes, TRA, statics and
+// the design variables, in display units) with one column per design, headed by its colour
+// (the charts' legend) and a link to its own page.
+import { el } from "../dom.js";
+import { designColor } from "../charts/palette.js";
+import { summaryTable } from "../design/summary.js";
+import { designUrl } from "./refs.js";
+
+export function compareTable(studyId, designs, objectiveNames, constraint) {
+  const table = summaryTable(designs, objectiveNames, constraint);
+  table.classList.add("compare-table");
+  // beside several designs nearly every row differs: the design page's highlight says nothing here
+  for (const row of table.querySelectorAll("tr.differs")) row.classList.remove("differs");
+  const heads = table.querySelectorAll("thead th");
+  designs.forEach((d, n) => {
+    const th = heads[n + 1];
+    th.dataset.design = d.title;
+    th.replaceChildren(el("span", { class: "swatch", style: `background:${designColor(n)}`, "aria-hidden": "true" }),
+      el("a", { href: designUrl(studyId, d.ref), title: `${d.title}: its own page` }, d.title));
+  });
+  return table;
+}
