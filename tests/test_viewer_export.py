@@ -105,13 +105,17 @@ def test_the_export_is_the_sorted_table_in_display_units(page, server, front, tm
     for text, (label, unit) in zip(head, shown):
         assert text == (f"{label} [{unit or '–'}]" if label not in ("Design", "Feasible") else label)
     assert head[:2] == ["Design", "Feasible"]
-    assert "LHM k0 u [N/mm]" in head and "chassis_ke_rms MEAN [mJ]" in head and "tra_index MEAN [–]" in head
-    assert "chassis_ke_rms MEAN (re-eval.) [mJ]" in head
+    assert (
+        "LHM k0 u [N/mm]" in head
+        and "Chassis kinetic energy (RMS over sweep) MEAN [mJ]" in head
+        and "TRA decoupling index MEAN [–]" in head
+    )
+    assert "Chassis kinetic energy (RMS over sweep) MEAN (re-eval.) [mJ]" in head
     # the values: display units at full precision (not the table's four digits)
     k0, ke, re_ke = (
         head.index("LHM k0 u [N/mm]"),
-        head.index("chassis_ke_rms MEAN [mJ]"),
-        head.index("chassis_ke_rms MEAN (re-eval.) [mJ]"),
+        head.index("Chassis kinetic energy (RMS over sweep) MEAN [mJ]"),
+        head.index("Chassis kinetic energy (RMS over sweep) MEAN (re-eval.) [mJ]"),
     )
     for r in body:
         d = by_k[int(r[0])]

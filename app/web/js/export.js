@@ -3,14 +3,11 @@
 // its order. In display units (mm, N/mm, mJ ...) with the table's labels and units as the
 // header, or in SI with the stored paths as the header. Full precision: the scaled value
 // as JavaScript writes a number, not the table's rounded text.
+// The units and their SI counterparts are units.js's, carried by each column.
 import { headerText } from "./pareto-table.js";
 
-// The stored unit of a column shown scaled (units.js scales m, N/m and J for display).
-const SI_OF = { mm: "m", "N/mm": "N/m", mJ: "J" };
-
-export function siUnit(col) {
-  return col.scale === 1 ? col.unit : SI_OF[col.unit] ?? "";
-}
+// The stored unit of a column (units.js siUnit: m, N/m, J where mm, N/mm, mJ are shown).
+export const siUnit = (col) => col.siUnit ?? col.unit;
 
 // The CSV text (RFC 4180: comma-separated, CRLF, quoted where needed) of `designs` in
 // `columns` (ParetoTable.columns); a missing or non-finite value is an empty cell.

@@ -1,13 +1,17 @@
 // Units as NVH engineers read them. Inside the API everything is SI (m, N/m, J, Hz);
-// the viewer shows mm, N/mm, mJ, Hz and dB re 1 m/s².
+// the viewer shows mm, N/mm, mJ, Hz and dB re 1 m/s². This file is the viewer's one
+// vocabulary: every table header, tooltip, axis title and export header takes its display
+// name (`label`), its unit and its factor from SI (`scale`) from here, and the SI export its
+// stored unit (`siUnit`).
 
-// compact and compactUnit: for axis labels with little room (parallel coordinates).
+// compact and compactUnit: for axis labels with little room (parallel coordinates);
+// si: the stored unit where the display unit is scaled from it.
 const METRICS = {
   tra_index: { label: "TRA decoupling index", compact: "TRA index", unit: "–", scale: 1 },
-  chassis_ke_rms: { label: "Chassis kinetic energy (RMS over sweep)", compact: "chassis KE", unit: "mJ", scale: 1e3 },
+  chassis_ke_rms: { label: "Chassis kinetic energy (RMS over sweep)", compact: "chassis KE", unit: "mJ", si: "J", scale: 1e3 },
   point_accel_db: { label: "Acceleration", compact: "accel", unit: "dB re 1 m/s²", compactUnit: "dB", scale: 1 },
   bounce_hz: { label: "Bounce frequency", compact: "bounce", unit: "Hz", scale: 1 },
-  max_mount_deflection: { label: "Max mount deflection", compact: "max deflection", unit: "mm", scale: 1e3 },
+  max_mount_deflection: { label: "Max mount deflection", compact: "max deflection", unit: "mm", si: "m", scale: 1e3 },
   max_rotation_deg: { label: "Max powertrain rotation", compact: "max rotation", unit: "°", scale: 1 },
 };
 
@@ -31,7 +35,7 @@ export function objectiveInfo(name) {
     stat,
     scale: base.scale,
     unit: base.unit,
-    short: `${metric}${arg ? `[${arg}]` : ""}${statLabel ? " " + statLabel : ""}${rest}`,
+    siUnit: base.si ?? base.unit,
     label: `${base.label}${where}${statLabel ? " " + statLabel : ""}${rest}`,
     // "LHSF_Z accel MEAN [dB]"
     compact: `${where.trim()}${where ? " " : ""}${base.compact || metric}${statLabel ? " " + statLabel : ""}${rest}`
@@ -45,9 +49,9 @@ export function withUnit(info) {
 
 // Design variables: "mounts.LHM.k0[2]" -> k0 in N/mm along w, etc.
 const VARS = {
-  position: { unit: "mm", scale: 1e3, axes: ["x", "y", "z"] },
-  k0: { unit: "N/mm", scale: 1e-3, axes: ["u", "v", "w"] },
-  lmax: { unit: "mm", scale: 1e3, axes: ["u", "v", "w"] },
+  position: { unit: "mm", si: "m", scale: 1e3, axes: ["x", "y", "z"] },
+  k0: { unit: "N/mm", si: "N/m", scale: 1e-3, axes: ["u", "v", "w"] },
+  lmax: { unit: "mm", si: "m", scale: 1e3, axes: ["u", "v", "w"] },
   fmax: { unit: "N", scale: 1, axes: ["u", "v", "w"] },
   beta: { unit: "–", scale: 1, axes: ["u", "v", "w"] },
   loss_angle_deg: { unit: "°", scale: 1, axes: ["u", "v", "w"] },
@@ -56,12 +60,12 @@ const VARS = {
 
 export function variableInfo(path) {
   const m = /^mounts\.([^.]+)\.([a-z_0-9]+)(?:\[(\d+)\])?$/i.exec(path);
-  if (!m) return { name: path, short: path, label: path, compact: path, unit: "", scale: 1 };
+  if (!m) return { name: path, label: path, compact: path, unit: "", siUnit: "", scale: 1 };
   const [, mount, field, index] = m;
   const v = VARS[field] || { unit: "", scale: 1, axes: [] };
   const axis = index !== undefined ? v.axes[Number(index)] ?? index : "";
-  const short = `${mount} ${field}${axis ? " " + axis : ""}`;
-  return { name: path, short, label: short, compact: v.unit ? `${short} [${v.unit}]` : short, unit: v.unit, scale: v.scale };
+  const label = `${mount} ${field}${axis ? " " + axis : ""}`;
+  return { name: path, label, compact: v.unit ? `${label} [${v.unit}]` : label, unit: v.unit, siUnit: v.si ?? v.unit, scale: v.scale };
 }
 
 export function fmt(value, digits = 3) {
@@ -126,6 +130,15 @@ export const GAP_PARAMETERS = {
   stiffening_ratio: { label: "stiffness rise over the band", unit: "×", scale: 1 },
   min_stiffness: { label: "smallest bracket stiffness", unit: "N/mm", scale: 1e-3 },
   inertia_ratio: { label: "moment of inertia factor", unit: "×", scale: 1 },
+};
+
+// The model-gap overlays' quantities (GET /api/gap/{id}/overlays, SI) as the charts name them.
+export const GAP_OVERLAY = {
+  acceleration: { label: "acceleration", unit: "m/s²", scale: 1 },
+  mount_force: { label: "mount force", unit: "N", scale: 1 },
+  phase_deg: { label: "phase", unit: "°", scale: 1 },
+  rpm: { label: "engine speed", unit: "rpm", scale: 1 },
+  frequency_hz: { label: "frequency", unit: "Hz", scale: 1 },
 };
 
 // "cg_offset[2]" -> {label: "CG offset z", unit: "mm", scale: 1e3}; an unknown name keeps
