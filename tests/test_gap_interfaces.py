@@ -241,5 +241,6 @@ def test_api_pending_runs_are_bounded_per_owner(client):
 def test_viewer_page_is_self_contained():
     html = (ROOT / "app" / "web" / "gap.html").read_text()
     js = (ROOT / "app" / "web" / "gap.js").read_text()
-    assert '<script type="module" src="/gap.js"></script>' in html and "plotly" not in html.lower() + js.lower()
-    assert "/api/gap" in js and "createElementNS" in js
+    assert '<script type="module" src="/gap.js"></script>' in html and "/api/gap" in js
+    # nothing from elsewhere: Plotly is the server's own copy (GET /vendor/plotly.min.js)
+    assert '<script src="/vendor/plotly.min.js"></script>' in html and "://" not in html + js

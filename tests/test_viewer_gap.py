@@ -97,8 +97,9 @@ def test_absorber_example_shows_the_verdict_the_deformation_test_and_the_overlay
     units = {r[0].split(".")[0]: r[4] for r in rows}
     assert units["frequency_hz"] == "Hz" and units["participation"] == "mm"
     assert {"Hz", "m", ""} <= {p["unit"] for p in first["parameters"].values()}
-    # one overlay per channel, labelled with the channel's name
-    labels = page.eval_on_selector_all("#overlays svg", "ss => ss.map((s) => s.getAttribute('aria-label'))")
+    # the overlay chart's menu has one line per channel, led by the channel's name
+    page.wait_for_function("document.getElementById('overlay').data?.length > 0", timeout=30_000)
+    labels = page.eval_on_selector_all("#overlay-channel option", "os => os.map((o) => o.textContent.split(':')[0])")
     assert labels == [o["channel"] for o in report["overlays"]]
     assert page.console.unexpected() == []
 

@@ -1,21 +1,17 @@
 // Model-gap page: submit a measurement to POST /api/gap, poll the run, show the report; list
 // the stored runs (GET /api/gap), and show one again with gap.html?run=ID.
-// An ES module: HTTP through js/api.js (and so with js/token.js's token); inline SVG.
+// An ES module: HTTP through js/api.js (and so with js/token.js's token); the overlays in
+// Plotly (js/gap/overlay.js).
 import { ApiError, deleteJSON, getJSON, postJSON } from "./js/api.js";
+import { channelOption, drawOverlay } from "./js/gap/overlay.js";
 import { fmt as num, gapParameterInfo, gapValue } from "./js/units.js";
 
 const $ = (id) => document.getElementById(id);
-const SVG = "http://www.w3.org/2000/svg";
 
 function el(tag, attrs, text) {
   const e = document.createElement(tag);
   for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
   if (text !== undefined) e.textContent = text;
-  return e;
-}
-function svgEl(tag, attrs) {
-  const e = document.createElementNS(SVG, tag);
-  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, String(v));
   return e;
 }
 const fmt = (x, d = 4) => (x === null || x === undefined || !isFinite(x)) ? "–" : Number(x).toPrecision(d);
@@ -413,7 +409,7 @@ function show(id, rep) {
   $("system-link").href = `/api/gap/${encodeURIComponent(id)}/system.json`;
   $("study-link").href = `/?gap=${encodeURIComponent(id)}#submit-title`;
   table(rep);
-  overlays(rep.overlays);
+  overlays(id, rep);
 }
 
 function table(rep) {
@@ -426,7 +422,9 @@ function table(rep) {
   rep.before.table.channels.forEach((r0, i) => {
     const r1 = rep.after.table.channels[i];
     const tr = t.appendChild(el("tr"));
-    tr.appendChild(el("td", { class: "text" }, r0.channel));
+    const name = tr.appendChild(el("td", { class: "text" })).appendChild(
+      el("button", { type: "button", class: "link", title: "show its overlay" }, r0.channel));
+    name.addEventListener("click", () => showChannel(r0.channel));
     const cells = [[r0, r1]].concat(labels.map((l) => [r0.bands[l], r1.bands[l]]));
     for (const [a, b] of cells) {
       tr.appendChild(el("td", { class: b.chi2_per_dof > 2 ? "bad" : "ok" }, `${fmt(a.chi2_per_dof, 3)} → ${fmt(b.chi2_per_dof, 3)}`));
@@ -435,46 +433,44 @@ function table(rep) {
   });
 }
 
-function overlays(list) {
-  const box = $("overlays");
-  box.textContent = "";
-  for (const ov of list) box.appendChild(overlay(ov));
+// The overlays: one chart, the channel from the menu (first the one the nominal model fitted
+// worst); a click on a channel in the gap table shows it too.
+let overlayData = null;
+async function overlays(id, rep) {
+  const menu = $("overlay-channel"), note = $("overlay-note");
+  overlayData = null;
+  menu.textContent = "";
+  note.textContent = "loading the overlays…";
+  let data;
+  try {
+    data = await getJSON(`${runUrl(id)}/overlays`);
+  } catch (e) {
+    note.textContent = `Could not load the overlays: ${e.message}.`;
+    return;
+  }
+  if (named() !== id) return;  // another run is on screen by now
+  const fits = new Map(rep.before.table.channels.map((r, i) => [r.channel, [r.chi2_per_dof, rep.after.table.channels[i].chi2_per_dof]]));
+  data.channels.forEach((ch, i) => menu.appendChild(el("option", { value: String(i) }, channelOption(ch, fits.get(ch.channel)))));
+  const worst = data.channels.reduce((best, ch, i) => ((fits.get(ch.channel)?.[0] ?? 0) > (fits.get(data.channels[best].channel)?.[0] ?? 0) ? i : best), 0);
+  menu.value = String(worst);
+  note.textContent = data.phase_reference === "unknown"
+    ? "The phase reference of this measurement is unknown: each model's phases are turned by the one common angle that fits the data best."
+    : "";
+  overlayData = data;
+  redrawOverlay();
 }
-
-function overlay(ov, W = 340, H = 176) {
-  const s = svgEl("svg", { width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": ov.channel });
-  const all = ov.measured.concat(ov.before, ov.after);
-  const ymax = Math.max(...all) * 1.08 || 1;
-  // room above the frame for the title, at the right for the last tick, below for the axis name
-  const x0 = 46, x1 = W - 16, y0 = H - 36, y1 = 20, r = ov.rpm;
-  const sx = (v) => x0 + (v - r[0]) / ((r[r.length - 1] - r[0]) || 1) * (x1 - x0);
-  const sy = (v) => y0 - Math.min(Math.max(v / ymax, 0), 1.05) * (y0 - y1);
-  s.appendChild(svgEl("rect", { x: x0, y: y1, width: x1 - x0, height: y0 - y1, fill: "#fff", stroke: "#bbb" }));
-  for (let k = 0; k <= 4; k++) {
-    const t = svgEl("text", { x: x0 - 4, y: sy(ymax * k / 4) + 3, "font-size": 9, "text-anchor": "end", fill: "#555" });
-    t.textContent = (ymax * k / 4).toPrecision(3);
-    s.appendChild(t);
-  }
-  for (const v of [r[0], (r[0] + r[r.length - 1]) / 2, r[r.length - 1]]) {
-    const t = svgEl("text", { x: sx(v), y: y0 + 12, "font-size": 9, "text-anchor": "middle", fill: "#555" });
-    t.textContent = v.toFixed(0);
-    s.appendChild(t);
-  }
-  const xName = svgEl("text", { x: (x0 + x1) / 2, y: H - 6, "font-size": 9, "text-anchor": "middle", fill: "#555" });
-  xName.textContent = "engine speed [rpm]";
-  s.appendChild(xName);
-  r.forEach((v, i) => {
-    const m = ov.measured[i], n = ov.noise[i];
-    s.appendChild(svgEl("line", { x1: sx(v), x2: sx(v), y1: sy(m - 2 * n), y2: sy(m + 2 * n), stroke: "#999", "stroke-width": 0.6 }));
-    s.appendChild(svgEl("circle", { cx: sx(v), cy: sy(m), r: 1.6, fill: "#222" }));
-  });
-  const path = (ys) => "M" + r.map((v, i) => `${sx(v).toFixed(1)},${sy(ys[i]).toFixed(1)}`).join(" L");
-  s.appendChild(svgEl("path", { d: path(ov.before), fill: "none", stroke: "#d62728", "stroke-width": 1.4, "stroke-dasharray": "4 3" }));
-  s.appendChild(svgEl("path", { d: path(ov.after), fill: "none", stroke: "#1f77b4", "stroke-width": 1.6 }));
-  const title = svgEl("text", { x: x0, y: y1 - 6, "font-size": 10, "font-weight": "bold" });
-  title.textContent = `${ov.channel} [${ov.unit}]${ov.magnitude_only ? " (magnitude only)" : ""}`;
-  s.appendChild(title);
-  return s;
+function redrawOverlay() {
+  if (!overlayData) return;
+  drawOverlay($("overlay"), overlayData, Number($("overlay-channel").value), $("overlay-x").value);
+}
+$("overlay-channel").addEventListener("change", redrawOverlay);
+$("overlay-x").addEventListener("change", redrawOverlay);
+function showChannel(name) {
+  const i = overlayData?.channels.findIndex((c) => c.channel === name) ?? -1;
+  if (i < 0) return;
+  $("overlay-channel").value = String(i);
+  redrawOverlay();
+  $("overlays-title").scrollIntoView({ block: "start" });
 }
 
 // gap.html?example=NAME preselects an example and runs it (links from docs and demos);
