@@ -265,6 +265,8 @@ def test_two_designs_side_by_side(page, server):
     page.goto(f"{server.url}/design.html?study={server.study_id}&k={a}&vs={b}")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.locator(".modal-table").count() == 2
+    # and opens the pair on the compare page
+    assert page.get_attribute("#compare-page", "href") == f"/compare.html?study={server.study_id}&designs=k{a},k{b}"
     assert page.console.unexpected() == []
 
 

@@ -149,6 +149,16 @@ def test_eight_designs_at_most_and_a_bad_entry_is_named(page, server, front):
     assert page.get_attribute("body", "data-ready") == "1"
     assert "Not shown: k999" in page.inner_text("#notice")
     assert page.eval_on_selector_all(".compare-table thead th[data-design]", "ths => ths.length") == 2
+    # "Add a design" checks its entry and adds it to the address
+    page.fill("#add-design", "k 3")
+    page.click("#add")
+    assert '"k 3" names no design' in page.inner_text("#add-status")
+    page.fill("#add-design", "g1i5")
+    with page.expect_navigation(url="**/compare.html?**"):
+        page.click("#add")
+    assert page.url.endswith(f"designs=k{front['designs'][0]['k']},k999,g2i1,g1i5")
+    page.wait_for_selector("body[data-ready]", timeout=60_000)
+    assert page.eval_on_selector_all(".compare-table thead th[data-design]", "ths => ths.length") == 3
     assert page.console.unexpected(allowed_statuses=(404,)) == []
 
 

@@ -11,6 +11,7 @@ import { setupSensitivity } from "./design/sensitivity.js";
 import { setupWhatIf } from "./design/what-if.js";
 import { summaryTable } from "./design/summary.js";
 import { showSystemFile } from "./design/system-file.js";
+import { compareUrl } from "./compare/refs.js";
 import { idleConverged, sampleCounts, unconvergedCases, validityNotes } from "./design/validity.js";
 
 const t0 = performance.now();
@@ -128,6 +129,8 @@ async function main() {
   setStatus($("#summary-line"), summaryLine(study, design));
   showSystemFile($("#system-file"), $("#system-file-note"), design);
   fillCompareMenu(pareto);
+  $("#compare-page").href = compareUrl(studyId, designs.map((d) => d.ref));
+  $("#compare-page").hidden = false;
   showValidity(designs);
   const constraint = deflectionConstraint(study.constraint_names);
   const notes = [];

@@ -8,7 +8,7 @@ import { deflectionConstraint } from "../design/load-cases.js";
 import { drawCloud, drawSweep } from "../design/response.js";
 import { validityNotes } from "../design/validity.js";
 import { drawContributionBars, drawDeflections } from "./charts.js";
-import { parseDesigns, refToken } from "./refs.js";
+import { MAX_COMPARED, compareUrl, parseDesigns, parseToken, refToken } from "./refs.js";
 import { compareTable } from "./table.js";
 
 const q = params();
@@ -38,6 +38,20 @@ function showNotes(designs, missing) {
   $("#notice").textContent = notes.join(" ");
 }
 
+// "Add a design": the address with one more entry (the page then loads anew).
+function wireAdd(refs) {
+  $("#add-form").addEventListener("submit", (ev) => {
+    ev.preventDefault();
+    const token = $("#add-design").value.trim();
+    const ref = parseToken(token);
+    const status = (text) => setStatus($("#add-status"), text, "errors");
+    if (!ref) return status(`"${token}" names no design: k<Pareto design> or g<generation>i<design>`);
+    if (refs.some((r) => refToken(r) === refToken(ref))) return status(`${token} is compared already`);
+    if (refs.length >= MAX_COMPARED) return status(`at most ${MAX_COMPARED} designs`);
+    window.location.href = compareUrl(studyId, [...refs, ref]);
+  });
+}
+
 async function main() {
   if (studyId === null) return fail("No study in the address: pick the designs to compare on a study's page.");
   $("#back").href = `/study.html?id=${studyId}`;
@@ -45,6 +59,7 @@ async function main() {
   $("#crumb-study").textContent = `study ${studyId}`;
   const { refs, error } = parseDesigns(q.get("designs"));
   if (error) return fail(error);
+  wireAdd(refs);
   let study, pareto;
   try {
     [study, pareto] = await Promise.all([api.study(studyId), api.pareto(studyId)]);
