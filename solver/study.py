@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, ValidationInfo, model_validator
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
@@ -42,6 +42,9 @@ MAX_PRESCREEN_CANDIDATES = 200_000  # offspring mated and ranked per generation 
 # algorithm.surrogate_generations: quadratic features grow as n_var², the inner NSGA-II's sort as population²
 MAX_SURROGATE_VARIABLES = 60
 MAX_SURROGATE_POPULATION = 5_000
+# The default search of a study that names none: NSGA-II with this many surrogate generations
+# (docs/benchmarks.md, "Front quality"); a stored study that names none ran plain NSGA-II
+DEFAULT_SURROGATE_GENERATIONS = 40
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
 #: The metrics that cannot be negative (a norm, an energy, a frequency, a largest magnitude);
@@ -80,9 +83,6 @@ class DesignVariable(_Model):
     )
 
 
-class UncertainParameter(_Model):
-    """Normal scatter of every system parameter a glob matches; exactly one of std, relative_std."""
-
 def _one_spread(schema: dict) -> dict:
     """The schema's rule of UncertainParameter._one_spread."""
     return {
@@ -93,11 +93,14 @@ def _one_spread(schema: dict) -> dict:
     }
 
 
+class UncertainParameter(_Model):
+    """Normal scatter of every system parameter a glob matches; exactly one of std, relative_std."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_one_spread))
+
     match: str = Field(
         min_length=1,
         max_length=300,
-    model_config = ConfigDict(json_schema_extra=schema_rules(_one_spread))
-
         description="Glob over parameter paths: '*' one path segment, '**' any run of them, '?' one "
         "character; a trailing [i] may be left out (e.g. 'mounts.*.k0' matches every "
         "component of every mount's k0). A later entry overrides an earlier one.",
@@ -150,9 +153,6 @@ class Uncertainty(_Model):
     )
 
 
-class Metric(_Model):
-    """A performance index of a design (docs/physics.md, 7)."""
-
 def _point_only_for_point_accel(schema: dict) -> dict:
     """The schema's rule of Metric._point_metric."""
     others = [m for m in METRICS if m != "point_accel_db"]
@@ -169,11 +169,14 @@ def _min_or_max(schema: dict) -> dict:
     return {"anyOf": [case(schema, given=["min"]), case(schema, given=["max"])]}
 
 
+class Metric(_Model):
+    """A performance index of a design (docs/physics.md, 7)."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel))
+
     metric: Literal[METRICS] = Field(  # type: ignore[valid-type]
         description="tra_index (-), chassis_ke_rms (J), point_accel_db (dB re 1 m/s²), bounce_hz (Hz), "
         "max_mount_deflection (m), max_rotation_deg (°)."
-    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel))
-
     )
     point: str | None = Field(
         None, description="For point_accel_db only: the name of a response point of the system's points[]."
@@ -209,11 +212,11 @@ class Objective(Metric):
 class Constraint(Metric):
     """A bound on one statistic of a metric; give min, max or both."""
 
+    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel, _min_or_max))
+
     stat: Stat = Field("mean", description="The statistic bounded: 'mean' or 'std'.")
     min: Num | None = Field(None, description="Lower bound of the statistic, in the metric's unit.")
     max: Num | None = Field(None, description="Upper bound of the statistic, in the metric's unit.")
-    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel, _min_or_max))
-
 
     @model_validator(mode="after")
     def _bounds(self) -> "Constraint":
@@ -260,11 +263,14 @@ class Algorithm(_Model):
         description="NSGA-II only: mate this many times the offspring and evaluate those a k-NN surrogate "
         "prefers; 1 = off.",
     )
-    # > 0: offspring from this many generations of NSGA-II on quadratic surrogates (solver/surrogate.py)
-    surrogate_generations: Annotated[Integer, Field(ge=0, le=200)] = Field(
-        0,
+    # > 0: offspring from this many generations of NSGA-II on quadratic surrogates (solver/surrogate.py);
+    # None until StudySpec resolves the default search
+    surrogate_generations: Annotated[Integer, Field(ge=0, le=200)] | None = Field(
+        None,
         description="NSGA-II only, not with prescreen: take the offspring from this many generations of "
-        "NSGA-II on quadratic response surfaces; 0 = off.",
+        "NSGA-II on quadratic response surfaces; 0 = off, the plain algorithm (the paper's search). Left out: "
+        f"the default search, fixed when the study is accepted and stored with it: {DEFAULT_SURROGATE_GENERATIONS} "
+        "for nsga2 without prescreen within the surrogate's limits, else 0.",
     )
 
     @property
@@ -312,6 +318,25 @@ class StudySpec(_Model):
     )
     settings: Settings = Field(Settings(), description="Evaluation settings.")
     algorithm: Algorithm = Field(Algorithm(), description="The optimiser and its budget.")
+
+    @model_validator(mode="after")
+    def _resolve_search(self, info: ValidationInfo) -> "StudySpec":
+        """Fix the default search of a study that names none (``surrogate_generations`` left
+        out), so that its stored spec names the search it runs. A stored spec without the
+        field was accepted when the default was plain NSGA-II, and stays so."""
+        a = self.algorithm
+        if a.surrogate_generations is not None:
+            return self
+        stored = bool(info.context and info.context.get("stored"))
+        fits = (
+            a.name == "nsga2"
+            and a.prescreen == 1
+            and len(self.design_variables) <= MAX_SURROGATE_VARIABLES
+            and a.population <= MAX_SURROGATE_POPULATION
+        )
+        inner = DEFAULT_SURROGATE_GENERATIONS if fits and not stored else 0
+        self.algorithm = a.model_copy(update={"surrogate_generations": inner})
+        return self
 
 
 @dataclass
@@ -609,7 +634,7 @@ def evaluation_count(spec: StudySpec) -> dict[str, int]:
 
     a = spec.algorithm
     physics = a.population * spec.uncertainty.samples * a.generations
-    surrogate = a.generations * a.surrogate_generations * INNER_POPULATION_FACTOR * a.population
+    surrogate = a.generations * (a.surrogate_generations or 0) * INNER_POPULATION_FACTOR * a.population
     if a.prescreen > 1:
         surrogate += a.generations * a.population * a.prescreen
     return {"physics": physics, "surrogate": surrogate}
