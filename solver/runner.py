@@ -36,9 +36,11 @@ def make_algorithm(study: Study):
     spec = study.spec.algorithm
     common = dict(pop_size=spec.population, sampling=LHS(), eliminate_duplicates=True)
     if spec.name == "nsga2" and spec.surrogate_generations:
-        from .surrogate import SurrogateNSGA2
+        from .surrogate import INNER_POPULATION_FACTOR, SurrogateNSGA2
 
-        return SurrogateNSGA2(spec.surrogate_generations, **common)
+        return SurrogateNSGA2(
+            spec.surrogate_generations, spec.surrogate_population or INNER_POPULATION_FACTOR, **common
+        )
     if spec.name == "nsga2" and spec.prescreen > 1:
         from .prescreen import PrescreenedNSGA2
 

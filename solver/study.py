@@ -45,6 +45,10 @@ MAX_SURROGATE_POPULATION = 5_000
 # The default search of a study that names none: NSGA-II with this many surrogate generations
 # (docs/benchmarks.md, "Front quality"); a stored study that names none ran plain NSGA-II
 DEFAULT_SURROGATE_GENERATIONS = 40
+# The inner search's population, in populations, where algorithm.surrogate_population is left
+# out (a stored study without it ran solver.surrogate.INNER_POPULATION_FACTOR, 2)
+DEFAULT_SURROGATE_POPULATION = 3
+MAX_SURROGATE_POPULATION_FACTOR = 4
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
 #: The metrics that cannot be negative (a norm, an energy, a frequency, a largest magnitude);
@@ -272,13 +276,22 @@ class Algorithm(_Model):
         f"the default search, fixed when the study is accepted and stored with it: {DEFAULT_SURROGATE_GENERATIONS} "
         "for nsga2 without prescreen within the surrogate's limits, else 0.",
     )
+    surrogate_population: Annotated[Integer, Field(ge=1, le=MAX_SURROGATE_POPULATION_FACTOR)] | None = Field(
+        None,
+        description="With surrogate_generations > 0: the inner NSGA-II's population, in populations; its "
+        "final designs are ranked on the predictions for the population's offspring. Left out: "
+        f"{DEFAULT_SURROGATE_POPULATION}, fixed when the study is accepted and stored with it.",
+    )
 
     @property
     def label(self) -> str:
         """The algorithm in words, as the viewer shows it."""
         if self.surrogate_generations:
             plural = "s" if self.surrogate_generations > 1 else ""
-            return f"{self.name} with quadratic surrogates ({self.surrogate_generations} inner generation{plural})"
+            inner = f"{self.surrogate_generations} inner generation{plural}"
+            if self.surrogate_population not in (None, DEFAULT_SURROGATE_POPULATION):
+                inner += f" of {self.surrogate_population}× the population"
+            return f"{self.name} with quadratic surrogates ({inner})"
         if self.prescreen > 1:
             return f"{self.name} with {self.prescreen}-fold k-NN pre-screening"
         return self.name
@@ -293,6 +306,13 @@ class Algorithm(_Model):
             )
         if self.surrogate_generations and self.prescreen > 1:
             raise ValueError("give either prescreen or surrogate_generations, not both")
+        if self.surrogate_population is not None:
+            if self.surrogate_generations == 0:
+                raise ValueError("surrogate_population needs the surrogate search (surrogate_generations > 0)")
+            if self.name != "nsga2":
+                raise ValueError(f"surrogate_population needs name 'nsga2' (got {self.name!r})")
+            if self.prescreen > 1:
+                raise ValueError("give either prescreen or surrogate_population, not both")
         return self
 
 
@@ -322,20 +342,30 @@ class StudySpec(_Model):
     @model_validator(mode="after")
     def _resolve_search(self, info: ValidationInfo) -> "StudySpec":
         """Fix the default search of a study that names none (``surrogate_generations`` left
-        out), so that its stored spec names the search it runs. A stored spec without the
-        field was accepted when the default was plain NSGA-II, and stays so."""
+        out) and the surrogate's inner population, so that its stored spec names the search it
+        runs. A stored spec without them was accepted when the default was plain NSGA-II, and
+        the inner population twice the population, and stays so."""
         a = self.algorithm
-        if a.surrogate_generations is not None:
-            return self
         stored = bool(info.context and info.context.get("stored"))
-        fits = (
-            a.name == "nsga2"
-            and a.prescreen == 1
-            and len(self.design_variables) <= MAX_SURROGATE_VARIABLES
-            and a.population <= MAX_SURROGATE_POPULATION
-        )
-        inner = DEFAULT_SURROGATE_GENERATIONS if fits and not stored else 0
-        self.algorithm = a.model_copy(update={"surrogate_generations": inner})
+        inner = a.surrogate_generations
+        if inner is None:
+            fits = (
+                a.name == "nsga2"
+                and a.prescreen == 1
+                and len(self.design_variables) <= MAX_SURROGATE_VARIABLES
+                and a.population <= MAX_SURROGATE_POPULATION
+            )
+            # an inner population given asks for the surrogate search (the size checks then speak)
+            inner = DEFAULT_SURROGATE_GENERATIONS if (fits or a.surrogate_population is not None) and not stored else 0
+        factor = a.surrogate_population
+        if inner and factor is None and stored:
+            from .surrogate import INNER_POPULATION_FACTOR  # what the search had before the field
+
+            factor = INNER_POPULATION_FACTOR
+        elif inner and factor is None:
+            factor = DEFAULT_SURROGATE_POPULATION
+        if (inner, factor) != (a.surrogate_generations, a.surrogate_population):
+            self.algorithm = a.model_copy(update={"surrogate_generations": inner, "surrogate_population": factor})
         return self
 
 
@@ -627,14 +657,15 @@ def evaluation_count(spec: StudySpec) -> dict[str, int]:
     """Every evaluation a run makes: ``"physics"``, population × samples × generations
     robust evaluations, and ``"surrogate"``, the designs its surrogate predicts (the inner
     search of ``algorithm.surrogate_generations``: generations × inner generations × its
-    population of INNER_POPULATION_FACTOR × population; ``algorithm.prescreen``:
+    population of ``algorithm.surrogate_population`` × population; ``algorithm.prescreen``:
     generations × population × prescreen candidates). An inner search of hundreds of
     generations on a large population costs hours that the physics count alone hides."""
     from .surrogate import INNER_POPULATION_FACTOR
 
     a = spec.algorithm
     physics = a.population * spec.uncertainty.samples * a.generations
-    surrogate = a.generations * (a.surrogate_generations or 0) * INNER_POPULATION_FACTOR * a.population
+    factor = a.surrogate_population or INNER_POPULATION_FACTOR
+    surrogate = a.generations * (a.surrogate_generations or 0) * factor * a.population
     if a.prescreen > 1:
         surrogate += a.generations * a.population * a.prescreen
     return {"physics": physics, "surrogate": surrogate}

@@ -1,8 +1,9 @@
 """NSGA-II assisted by quadratic response surfaces (``algorithm.surrogate_generations``).
 
 Each generation, every objective and constraint of the designs evaluated so far is fitted
-with a full quadratic response surface; an inner NSGA-II of twice the population runs
-``surrogate_generations`` generations on those surfaces, started from the current
+with a full quadratic response surface; an inner NSGA-II of ``surrogate_population`` times
+the population (3 unless the study says otherwise; 2 for a study accepted before that field)
+runs ``surrogate_generations`` generations on those surfaces, started from the current
 population; and of its final designs not evaluated before, the population size that
 rank-and-crowding prefers on the predictions are evaluated for real. The evaluation budget is unchanged:
 one population of robust evaluations per generation. The real survival step is NSGA-II's.
@@ -47,8 +48,8 @@ RIDGE = 1e-4
 # every child (pymoo mutates 90 % of them); binary tournament on rank, then crowding.
 SBX_ETA, SBX_PROB, SBX_PROB_VAR, PM_ETA = 15.0, 0.9, 0.5, 20.0
 MAX_TRAINING_DESIGNS = 20_000  # the most recent evaluations kept for the fit (in the checkpoint)
-# The inner search's population, in outer populations: rank and crowding on the predictions
-# then pick the outer population from it (1 or 3 gave lower fronts: docs/history.md, "Front quality")
+# The inner search's population, in outer populations (algorithm.surrogate_population), of a
+# study accepted before that field existed and of its checkpoints (no population_factor)
 INNER_POPULATION_FACTOR = 2
 
 
@@ -284,11 +285,15 @@ def surrogate_search(
 
 
 class SurrogateNSGA2(RemembersEvaluations, NSGA2):
-    """NSGA-II whose offspring come from an inner NSGA-II run on :class:`RobustSurrogate`."""
+    """NSGA-II whose offspring come from an inner NSGA-II run on :class:`RobustSurrogate`, of
+    ``population_factor`` × the population."""
 
-    def __init__(self, inner_generations: int, **kwargs):
+    population_factor = INNER_POPULATION_FACTOR  # a checkpoint pickled before the attribute
+
+    def __init__(self, inner_generations: int, population_factor: int = INNER_POPULATION_FACTOR, **kwargs):
         super().__init__(**kwargs)
         self.inner_generations = int(inner_generations)
+        self.population_factor = int(population_factor)
 
     def archive_size(self) -> int:
         return MAX_TRAINING_DESIGNS
@@ -303,7 +308,7 @@ class SurrogateNSGA2(RemembersEvaluations, NSGA2):
             self.problem.xu,
             self.inner_generations,
             self.random_state,
-            INNER_POPULATION_FACTOR * self.pop_size,
+            self.population_factor * self.pop_size,
         )
         # new designs only: not in the archive, nor in the population (an elite may outlive the archive)
         seen = np.vstack([X_seen, self.pop.get("X")])

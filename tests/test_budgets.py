@@ -27,7 +27,7 @@ JSON = {"content-type": "application/json"}
 
 def test_the_limit_counts_the_surrogates_inner_search(tmp_path):
     # inside every other limit: 5000 × 2 × 200 = 2,000,000 robust evaluations, the default limit
-    study = small_study(population=5000, generations=200, samples=2, surrogate_generations=200)
+    study = small_study(population=5000, generations=200, samples=2, surrogate_generations=200, surrogate_population=2)
     count = evaluation_count(load_study(study).spec)
     assert count == {"physics": 2_000_000, "surrogate": 200 * 200 * 2 * 5000}
     with TestClient(
