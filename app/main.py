@@ -110,6 +110,7 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
         }
     standard_bounds(schema)
     _publish_text_rule(schema)
+    _share_name_patterns(schema)
     _document_errors(schema)
     if '"#/components/schemas/HTTPValidationError"' not in json.dumps(schema["paths"]):
         for unused in ("HTTPValidationError", "ValidationError"):
@@ -156,6 +157,42 @@ def _publish_text_rule(schema: dict[str, Any]) -> None:
         for op in item.values():
             if isinstance(op, dict):
                 walk(op.get("requestBody", {}).get("content", {}))
+
+
+def _share_name_patterns(schema: dict[str, Any]) -> None:
+    """Publish each name pattern once: the characters a name may not hold are every Unicode
+    control, format, private-use and unassigned code point, a class of some 4,400 characters;
+    a schema that has one gets ``allOf: [{"$ref": ...}]`` to a component instead of its copy."""
+    from models.spec_fields import PATH_CHARS
+    from models.text import name_pattern
+
+    shared = {name_pattern(): "NameCharacters", name_pattern(also=PATH_CHARS): "PathSafeNameCharacters"}
+    components = schema["components"]["schemas"]
+    own = dict(components)  # before the two shared ones join them
+    components["NameCharacters"] = {
+        "type": "string",
+        "pattern": name_pattern(),
+        "description": "no control or other non-printing character (Unicode category C)",
+    }
+    components["PathSafeNameCharacters"] = {
+        "type": "string",
+        "pattern": name_pattern(also=PATH_CHARS),
+        "description": f"no control or other non-printing character, none of {' '.join(PATH_CHARS)}",
+    }
+
+    def walk(node: Any) -> None:
+        if isinstance(node, list):
+            for item in node:
+                walk(item)
+        elif isinstance(node, dict):
+            for value in node.values():
+                walk(value)
+            if isinstance(node.get("pattern"), str) and node["pattern"] in shared:
+                ref = {"$ref": f"#/components/schemas/{shared[node.pop('pattern')]}"}
+                node["allOf"] = [*node.get("allOf", []), ref]
+
+    walk(schema["paths"])
+    walk(own)
 
 
 OWN_TAGS = {"studies", "evaluate", "examples", "health"}

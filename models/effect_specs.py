@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BeforeValidator, Field, model_validator
+from pydantic import BeforeValidator, ConfigDict, Field, model_validator
 
 from .spec_fields import (
     MAX_MOUNTS,
@@ -20,22 +20,35 @@ from .spec_fields import (
     Vec3,
     OneOrThree,
     broadcast3,
+    case,
     fail,
     fixed_length,
+    names_as_keys,
+    schema_rules,
 )
 
 MAX_EFFECTS = 32
 AxisName = Literal["u", "v", "w", "axial", "all"]
 
 
+def _one_target(schema: dict) -> dict:
+    """The schema's rule of MountTarget._one_target (the names distinct: ``uniqueItems``)."""
+    return {
+        "oneOf": [case(schema, given=["mount"], absent=["mounts"]), case(schema, given=["mounts"], absent=["mount"])]
+    }
+
+
 class MountTarget(SpecModel):
     """An effect on one ``mount``, or on a group of ``mounts`` that share it (one rubber
     compound from one supplier: the same law and the same parameters on every member)."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_one_target))
 
     mount: Name | None = Field(None, description="The one mount the effect acts on (give mount or mounts).")
     mounts: Annotated[list[Name], Field(min_length=2, max_length=MAX_MOUNTS)] | None = Field(
         None,
         description="A group of 2-64 mounts that share the effect: one compound, the same parameters (give mount or mounts).",
+        json_schema_extra={"uniqueItems": True},
     )
 
     @model_validator(mode="after")
@@ -203,7 +216,8 @@ class BodyMode(SpecModel):
     frequency_hz: Annotated[Num, Field(gt=0, le=1000)] = Field(description="Natural frequency of the chassis mode, Hz.")
     damping_ratio: Annotated[Num, Field(gt=0, le=1)] = Field(description="Viscous damping ratio of the mode (0-1].")
     participation: Annotated[dict[Name, Vec3], Field(max_length=MAX_POINTS + MAX_MOUNTS)] = Field(
-        description="Mode shape per unit modal coordinate [x, y, z], m, at named chassis points, mounts (chassis side) and suspension corners; others 0."
+        description="Mode shape per unit modal coordinate [x, y, z], m, at named chassis points, mounts (chassis side) and suspension corners; others 0.",
+        json_schema_extra=names_as_keys,
     )
 
 

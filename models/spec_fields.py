@@ -26,7 +26,7 @@ from pydantic import (
 )
 from pydantic_core import CoreSchema, InitErrorDetails, PydanticCustomError, core_schema
 
-from .text import JsonSchema, name_pattern, name_problem
+from .text import JsonSchema, blank_pattern, name_pattern, name_problem
 
 # Limits against hostile input; a real car is far below them.
 MAX_MOUNTS = 64
@@ -37,8 +37,8 @@ MAX_NAME_LENGTH = 200
 MAX_FILE_BYTES = 16 * 1024 * 1024
 MAX_REPORTED_ERRORS = 100
 
-# Characters with a meaning in design-variable paths such as ``mounts.LHM.k0[2]``.
-_PATH_CHARS = ".[]*?"
+#: Characters with a meaning in design-variable paths such as ``mounts.LHM.k0[2]``.
+PATH_CHARS = ".[]*?"
 
 _ZERO_NORM = 1e-9  # a direction vector shorter than this is "zero"
 PARALLEL_TOL = 1e-6  # |u_hat x w_hat| at or below this: u and w are parallel
@@ -151,7 +151,7 @@ def _text(value: object, *, path_safe: bool) -> str:
     if (problem := name_problem(value)) is not None:
         raise fail(problem)
     if path_safe:
-        bad = sorted(set(value) & set(_PATH_CHARS))
+        bad = sorted(set(value) & set(PATH_CHARS))
         if bad:
             raise fail(
                 f"must not contain {' '.join(repr(c) for c in bad)} "
@@ -225,13 +225,20 @@ Inertia = Annotated[tuple[Vec3, Vec3, Vec3], fixed_length(3, "a 3x3 list of list
 Name = Annotated[
     str,
     BeforeValidator(lambda v: _text(v, path_safe=True)),
-    JsonSchema(minLength=1, maxLength=MAX_NAME_LENGTH, pattern=lambda: name_pattern(blank=False, also=_PATH_CHARS)),
+    JsonSchema(
+        minLength=1,
+        maxLength=MAX_NAME_LENGTH,
+        pattern=lambda: name_pattern(also=PATH_CHARS),
+        **{"not": lambda: {"pattern": blank_pattern()}},
+    ),
 ]
 #: A label (the system's name): a Name that may hold the characters of paths.
 Label = Annotated[
     str,
     BeforeValidator(lambda v: _text(v, path_safe=False)),
-    JsonSchema(minLength=1, maxLength=MAX_NAME_LENGTH, pattern=lambda: name_pattern(blank=False)),
+    JsonSchema(
+        minLength=1, maxLength=MAX_NAME_LENGTH, pattern=name_pattern, **{"not": lambda: {"pattern": blank_pattern()}}
+    ),
 ]
 
 
@@ -304,6 +311,17 @@ def case(
     props = schema["properties"]
     properties = {**(where or {}), **{f: _non_null(props[f]) for f in given}, **{f: {"type": "null"} for f in absent}}
     return {"properties": properties, **({"required": list(given)} if given else {})}
+
+
+def names_as_keys(schema: dict[str, Any]) -> None:
+    """A ``json_schema_extra`` of a map keyed by :data:`Name`: pydantic publishes the key's
+    pattern as ``patternProperties``, which lets every other key through with any value;
+    publish the whole rule of a name as ``propertyNames`` and the value's schema for every key."""
+    from pydantic import TypeAdapter
+
+    ((_, value),) = schema.pop("patternProperties").items()
+    schema["propertyNames"] = TypeAdapter(Name).json_schema()
+    schema["additionalProperties"] = value
 
 
 def schema_rules(*rules: Callable[[dict[str, Any]], dict[str, Any]]) -> Callable[[dict[str, Any]], None]:

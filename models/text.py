@@ -95,14 +95,18 @@ TEXT_PATTERN = "^[^\\u0000]*$"
 
 
 @functools.cache
-def name_pattern(*, blank: bool = True, also: str = "") -> str:
+def name_pattern(*, also: str = "") -> str:
     """The JSON Schema ``pattern`` of a name (:data:`Name`): no control or other non-printing
-    character; with ``blank=False`` at least one character that is not whitespace; none of
-    the characters of ``also``. (Built on first use: it reads the whole Unicode database.)"""
-    bad = _not_in_names() + "".join(f"\\u{ord(c):04x}" for c in also)
-    if blank:
-        return f"^[^{bad}]*$"
-    return f"^[^{bad}]*[^{bad}{_blank()}][^{bad}]*$"
+    character, and none of the characters of ``also``. (Built on first use: it reads the whole
+    Unicode database.)"""
+    escaped = "".join(f"\\u{ord(c):04x}" for c in also)
+    return f"^[^{_not_in_names()}{escaped}]*$"
+
+
+def blank_pattern() -> str:
+    """The JSON Schema ``pattern`` of a blank name, all whitespace (with :func:`name_pattern`:
+    the whitespace that str.strip() removes); ``{"not": {"pattern": ...}}`` refuses it."""
+    return f"^[{_blank()}]*$"
 
 
 class JsonSchema:

@@ -254,10 +254,40 @@ RULES = {
         "mounts[0].fit.K.b2",
     ),
     "a quarter-car mount without k and c": ("/api/ride", QUARTER_CAR, ("mounts", 0), {"name": "m"}, "mounts[0].k"),
+    "an effect on both one mount and a group": (
+        "/api/evaluate",
+        SYSTEM,
+        ("effects",),
+        [{"type": "damping", "mount": "LHM", "mounts": ["LHM", "RHM"]}],
+        "effects[0]",
+    ),
+    "a group naming a mount twice": (
+        "/api/evaluate",
+        SYSTEM,
+        ("effects",),
+        [{"type": "damping", "mounts": ["LHM", "LHM"]}],
+        "effects[0]",
+    ),
+    "a key of a map of names with a control character": (
+        "/api/evaluate",
+        SYSTEM,
+        ("effects",),
+        [{"type": "body_mode", "frequency_hz": 40.0, "damping_ratio": 0.05, "participation": {"LHSF\t": [0, 0, 1]}}],
+        "effects[0].participation",
+    ),
+    "a sensitivity sample count that is not a power of 2": (
+        "/api/studies/1/sensitivity",
+        "sensitivity",
+        ("samples",),
+        96,
+        "samples",
+    ),
 }
 
 
 def _rule_document(document: str) -> dict:
+    if document == "sensitivity":
+        return {"design": "nominal", "samples": 64}
     return api_study() if document == "study" else _example(document)
 
 
@@ -269,7 +299,7 @@ def test_a_rule_of_the_validators_is_in_the_published_schema(client, rule):
     route, document, path, value, field = RULES[rule]
     base = _rule_document(document)
     openapi = client.get("/openapi.json").json()
-    validator = _body_validator(openapi, route)
+    validator = _body_validator(openapi, re.sub(r"/\d+/", "/{study_id}/", route))
     assert validator.is_valid(base), [e.message[:200] for e in validator.iter_errors(base)]
     broken = _set(base, path, value)
     assert not validator.is_valid(broken), rule
@@ -277,3 +307,54 @@ def test_a_rule_of_the_validators_is_in_the_published_schema(client, rule):
     assert r.status_code == 422, r.text
     paths = [d["path"] for d in r.json()["detail"]]
     assert any(p == field or p.startswith(field + ".") or p.startswith(field + "[") for p in paths), (field, paths)
+
+
+NESTED = {
+    "/api/studies": ("study", ("algorithm", "zzz"), "algorithm.zzz"),
+    "/api/studies/validate": ("study", ("uncertainty", "zzz"), "uncertainty.zzz"),
+    "/api/evaluate": (SYSTEM, ("mounts", 0, "axes", "zzz"), "mounts[0].axes.zzz"),
+    "/api/gap": ("measurement-nominal.json", ("channels", 0, "zzz"), "channels[0].zzz"),
+    "/api/ride": (FULL_VEHICLE, ("vehicle", "body", "zzz"), "vehicle.body.zzz"),
+}
+RIDE_NESTED = {
+    "a full-vehicle mount": (FULL_VEHICLE, ("mount_sets", "HEM", 0, "inertia_track", "zzz")),
+    "a full-vehicle section with defaults": (FULL_VEHICLE, ("simulation", "zzz")),
+    "a case": (FULL_VEHICLE, ("cases", 0, "zzz")),
+    "the quarter car's vehicle": (QUARTER_CAR, ("vehicle", "zzz")),
+    "a quarter-car mount": (QUARTER_CAR, ("mounts", 0, "zzz")),
+    "the quarter car's excitation": (QUARTER_CAR, ("excitation", "zzz")),
+}
+
+
+@pytest.mark.parametrize("route", list(NESTED))
+def test_unknown_nested_fields_are_refused(client, route):
+    document, path, field = NESTED[route]
+    body = _set(_rule_document(document), path, 1)
+    r = client.post(route, content=json.dumps(body), headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    assert field in [d["path"] for d in r.json()["detail"]], r.text
+
+
+@pytest.mark.parametrize("where", list(RIDE_NESTED))
+def test_unknown_fields_are_refused_anywhere_in_a_ride(client, where):
+    document, path = RIDE_NESTED[where]
+    doc = _example(document)
+    node = doc
+    for key in path[:-1]:
+        node = node.setdefault(key, {}) if isinstance(node, dict) else node[key]
+    node[path[-1]] = 1
+    r = client.post("/api/ride", content=json.dumps(doc), headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    paths = [d["path"] for d in r.json()["detail"]]
+    assert any(p.endswith(".zzz") for p in paths), paths
+
+
+def test_gear_ratios_whose_product_underflows_are_refused_not_a_server_error(client):
+    """A schema-valid drivetrain whose final drive and gear multiply to 0 (5e-324 · 0.5): no
+    finite road speed, refused at the speed limit instead of dividing by zero."""
+    ride = _example(FULL_VEHICLE)
+    ride["drivetrain"]["final_drive"] = 5e-324
+    ride["drivetrain"]["gears"] = [0.5] * len(ride["drivetrain"]["gears"])
+    r = client.post("/api/ride", content=json.dumps(ride), headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    assert "operating.gear" in r.text and "km/h" in r.text, r.text

@@ -53,6 +53,7 @@ the defaults of ``simulation``, ``road`` and ``outputs`` filled in), which the r
 from __future__ import annotations
 
 import copy
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -111,8 +112,10 @@ MOUNT_KINDS = ("rubber", "hydraulic")
 
 
 def speed_kmh(rpm: float, wheel_radius: float, final_drive: float, gear_ratio: float) -> float:
-    """Vehicle speed (km/h) from engine speed (rpm), seed 001 eq. 17."""
-    return 0.377 * wheel_radius * rpm / (final_drive * gear_ratio)
+    """Vehicle speed (km/h) from engine speed (rpm), seed 001 eq. 17; inf when the ratios are
+    so small that their product is 0 (5e-324 · 0.5), which the speed limit then refuses."""
+    ratio = final_drive * gear_ratio
+    return 0.377 * wheel_radius * rpm / ratio if ratio > 0 else math.inf
 
 
 # ----------------------------------------------------------------------------- vehicle

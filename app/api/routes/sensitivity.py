@@ -114,6 +114,7 @@ class SensitivityRequest(_DesignRequest):
         strict=True,
         description=f"base samples N of the Saltelli design, a power of 2 from 4 to {SENSITIVITY_MAX_SAMPLES} "
         "(N·(factors + 2) systems per level)",
+        json_schema_extra={"enum": [2**k for k in range(2, SENSITIVITY_MAX_SAMPLES.bit_length())]},
     )
     seed: Seed = None
 
