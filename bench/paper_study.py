@@ -2,18 +2,26 @@
 10 generations, 20 samples (72,000 robust evaluations = 1.44 M system evaluations).
 
 Reports (see docs/benchmarks.md):
-1. wall time, evaluations/s and final hypervolume of ``examples/robust-study.json``;
+1. wall time, evaluations/s and final hypervolume of ``examples/robust-study.json`` (the
+   paper's plain NSGA-II, named there by ``"surrogate_generations": 0``);
 2. front quality: hypervolume at the paper's budget (3,600 robust evaluations, spent as
    360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60; and 360 × 10 with 20-fold k-NN
-   pre-screening of the offspring, or with offspring from 20, 40 or 80 surrogate generations on
-   quadratic response surfaces) against a reference run of ten
-   times the budget (360 × 100), median over 5 seeds, on two fixed normalisations: the
-   bounds of all fronts compared (strict: only the fronts' region counts) and the bounds of
-   the reference run's initial population (what the run reports as its hypervolume);
+   pre-screening of the offspring, with offspring from 20, 40 or 80 surrogate generations on
+   quadratic response surfaces, or with the default search of a study that names none)
+   against a reference run of ten times the budget (360 × 100, plain NSGA-II), per seed with
+   the median and the worst, on two fixed normalisations: the bounds of all fronts compared
+   (strict: only the fronts' region counts) and the bounds of the reference run's initial
+   population (what the run reports as its hypervolume); each on the optimisation's
+   estimates, on each run's own 200-sample re-estimates, and on re-estimates of every front
+   on one common sample set (the reference's own 200 samples), which takes the luck of each
+   run's re-estimation draw out of the comparison;
 3. robustness of the estimates: mean |20-sample − 200-sample| MEAN and STDV per objective
    over the re-evaluated Pareto designs, plain Monte Carlo against LHS.
 
-Usage: ``python bench/paper_study.py [--repeat N] [--skip-reference] [--only LABEL ...] [--seeds N]``.
+Usage: ``python bench/paper_study.py [--repeat N] [--skip-reference] [--reference-cache FILE]
+[--only LABEL ...] [--seeds N] [--first-seed N]``. The reference run (about 80 s) is kept in
+``--reference-cache`` when given, and read back while its study and seed are unchanged
+(delete the file after a change of the solver: the key is the study, not the code).
 """
 
 from __future__ import annotations
@@ -28,8 +36,10 @@ from pathlib import Path
 import numpy as np
 
 from solver.hypervolume import normalised_hypervolume
-from solver.runner import run_study
+from solver.robust import RobustEvaluator
+from solver.runner import FINAL_STREAM, run_study
 from solver.study import load_study, load_study_file
+from solver.uncertainty import generation_rng
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDY = ROOT / "examples" / "robust-study.json"
@@ -46,10 +56,13 @@ def front(result, reevaluated: bool = False) -> np.ndarray:
 
 
 BUDGET = 3600  # robust design evaluations of the paper's study: 360 designs × 10 generations
-# label: algorithm settings. The budget in 10, 20, 30 and 60 generations, and the shipped
-# split with 20-fold k-NN pre-screening of the offspring (solver/prescreen.py) or with
-# offspring from 20, 40 or 80 inner generations on quadratic surrogates (solver/surrogate.py)
+REFERENCE_SEED = 1000
+# label: algorithm settings (None: the field left out). The budget in 10, 20, 30 and 60
+# generations, and the shipped split with 20-fold k-NN pre-screening of the offspring
+# (solver/prescreen.py), with offspring from 20, 40 or 80 inner generations on quadratic
+# surrogates (solver/surrogate.py), or with the search of a study that names none
 CONFIGURATIONS = {
+    "360 × 10, default search": dict(population=360, surrogate_generations=None),
     "360 × 10": dict(population=360),
     "180 × 20": dict(population=180),
     "120 × 30": dict(population=120),
@@ -71,11 +84,16 @@ def initial_spread(result) -> tuple[np.ndarray, np.ndarray]:
 
 
 def variant(**changes) -> dict:
+    """The shipped study, system inline, with ``section__field=value`` changes (None: the
+    field left out, e.g. ``algorithm__surrogate_generations=None`` names no search)."""
     data = json.loads(STUDY.read_text())
     data["system"] = json.loads((ROOT / "examples" / data["system"]).read_text())
     for key, value in changes.items():
         section, field = key.split("__")
-        data[section][field] = value
+        if value is None:
+            data[section].pop(field, None)
+        else:
+            data[section][field] = value
     return data
 
 
@@ -86,28 +104,72 @@ def timed(data: dict):
     return result, time.perf_counter() - t
 
 
-def compare(split: str, runs: list, ref, ref_label: str) -> None:
-    """Print HV(run)/HV(reference) per seed and the median, for the estimates and the
-    re-estimates, on the two fixed normalisations (the reference's initial population, and
-    the bounds of all the fronts compared)."""
-    start = initial_spread(ref)
-    for reevaluated in (False, True):
-        fronts = [front(r, reevaluated) for r in runs]
-        ref_front = front(ref, reevaluated)
+def common_reestimates(data: dict, result) -> np.ndarray:
+    """Objectives (n, n_obj) of the feasible Pareto designs of ``result`` (a run of the study
+    ``data``) re-estimated on the reference run's own re-estimation sample set (its seed's
+    final stream, as solver/runner.py draws it), so that every front compared is re-estimated
+    on the same samples: one run's 200 samples may raise a heavy-tailed STDV for all its
+    designs alike (tra_index STDV of the nominal design: 1.0-3.6 over seeds)."""
+    study = load_study(copy.deepcopy(data))
+    X = np.array([[p.x[k] for k in study.variable_paths] for p in result.pareto if p.feasible])
+    evaluator = RobustEvaluator(study)
+    n = study.spec.settings.reevaluation_samples
+    samples = evaluator.scatter.draw(generation_rng(REFERENCE_SEED, 0, FINAL_STREAM), n, X)
+    return evaluator.evaluate(X, samples).F
+
+
+def ratios(fronts: list[np.ndarray], ref_front: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[float]:
+    ref_hv = normalised_hypervolume(ref_front, lower, upper)
+    return [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
+
+
+def compare(split: str, runs: list, commons: list | None, ref: dict, ref_label: str) -> None:
+    """Print HV(run)/HV(reference) per seed, the median and the worst, for the estimates,
+    the runs' own re-estimates and (``commons``, given) the re-estimates on the reference's
+    sample set, on the two fixed normalisations (the reference's initial population, and
+    the bounds of all the fronts compared). ``ref``: :func:`reference_fronts`."""
+    measures = [
+        ("optimisation estimates", [front(r) for r in runs], ref["estimates"]),
+        ("200-sample re-estimates", [front(r, True) for r in runs], ref["reestimates"]),
+    ]
+    if commons is not None:
+        measures.append(("200-sample re-estimates on the reference's samples", commons, ref["reestimates"]))
+    for label, fronts, ref_front in measures:
         everything = np.vstack(fronts + [ref_front])
-        label = "200-sample re-estimates" if reevaluated else "optimisation estimates"
         for bounds_label, (lower, upper) in (
             ("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
-            ("bounds of the initial population", start),
+            ("bounds of the initial population", ref["start"]),
         ):
-            ref_hv = normalised_hypervolume(ref_front, lower, upper)
-            ratios = [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
+            values = ratios(fronts, ref_front, lower, upper)
             print(
                 f"## front quality, {split} vs {ref_label} ({label}, {bounds_label}): "
-                f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in ratios)}; "
-                f"median {statistics.median(ratios):.3f}",
+                f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in values)}; "
+                f"median {statistics.median(values):.3f}; worst {min(values):.3f}",
                 flush=True,
             )
+
+
+def reference_fronts(result) -> dict:
+    """What the comparison needs of a reference run: its fronts and normalisation."""
+    return {"estimates": front(result), "reestimates": front(result, True), "start": initial_spread(result)}
+
+
+def cached_reference(data: dict, cache: Path | None, label: str) -> dict:
+    """:func:`reference_fronts` of a run of ``data``, read from ``cache`` when it holds the
+    same study, else run (and written there)."""
+    key = json.dumps(data, sort_keys=True)
+    if cache is not None and cache.exists():
+        saved = json.loads(cache.read_text())
+        if saved.get("study") == key:
+            print(f"reference: {label}, from {cache}", flush=True)
+            return {k: np.array(v) if k != "start" else tuple(map(np.array, v)) for k, v in saved["fronts"].items()}
+    result, w = timed(data)
+    ref = reference_fronts(result)
+    print(f"reference: {label}, {len(ref['estimates'])} designs, {w:.1f} s", flush=True)
+    if cache is not None:
+        fronts = {k: [a.tolist() for a in v] if k == "start" else v.tolist() for k, v in ref.items()}
+        cache.write_text(json.dumps({"study": key, "fronts": fronts}))
+    return ref
 
 
 def estimate_gaps(result) -> dict[str, float]:
@@ -124,7 +186,8 @@ def positive_int(text: str) -> int:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=positive_int, default=5, help="seeds per budget split")
+    parser.add_argument("--first-seed", type=int, default=1, help="the first of them (default 1)")
     parser.add_argument(
         "--repeat",
         type=positive_int,
@@ -134,6 +197,12 @@ def main() -> None:
     )
     parser.add_argument("--reference-factor", type=int, default=10)
     parser.add_argument("--skip-reference", action="store_true")
+    parser.add_argument(
+        "--reference-cache",
+        type=Path,
+        metavar="FILE",
+        help="keep the reference runs' fronts in FILE (JSON) and reuse them while their study is unchanged",
+    )
     parser.add_argument(
         "--only",
         nargs="+",
@@ -145,7 +214,9 @@ def main() -> None:
 
     # 1. The shipped study, as it is (kernels already compiled by a warm-up run), run
     # ``--repeat`` times: this machine's speed varies by 10-20 % from run to run.
-    run_study(load_study(variant(algorithm__generations=1, algorithm__population=8)))
+    run_study(
+        load_study(variant(algorithm__generations=1, algorithm__population=8, algorithm__surrogate_generations=2))
+    )
     walls = []
     for _ in range(args.repeat):
         study = load_study_file(STUDY)
@@ -165,38 +236,40 @@ def main() -> None:
     # 2. Front quality at the paper's budget vs ten times the budget, fixed bounds.
     if not args.skip_reference:
         generations = 10 * args.reference_factor
-        ref, w = timed(variant(algorithm__generations=generations, algorithm__seed=1000))
-        print(f"reference: plain NSGA-II, {generations} generations, {len(front(ref))} designs, {w:.1f} s", flush=True)
-        same_algorithm_refs = {}  # surrogate settings -> the same algorithm at ten times the budget
+        cache = args.reference_cache
+        ref = cached_reference(
+            variant(algorithm__generations=generations, algorithm__seed=REFERENCE_SEED),
+            cache,
+            f"plain NSGA-II, {generations} generations",
+        )
+        seeds = range(args.first_seed, args.first_seed + args.seeds)
         for split in args.only:
             settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
-            runs, walls = [], []
-            for seed in range(1, args.seeds + 1):
-                r, w = timed(
-                    variant(
-                        algorithm__seed=seed,
-                        algorithm__generations=BUDGET // settings["algorithm__population"],
-                        **settings,
-                    )
+            runs, commons, walls = [], [], []
+            for seed in seeds:
+                data = variant(
+                    algorithm__seed=seed, algorithm__generations=BUDGET // settings["algorithm__population"], **settings
                 )
+                r, w = timed(data)
                 runs.append(r)
+                commons.append(common_reestimates(data, r))
                 walls.append(w)
                 print(f"{split}, seed {seed}: {len(front(r))} feasible Pareto designs, {w:.1f} s", flush=True)
-            print(f"{split}: median wall time {statistics.median(walls):.1f} s", flush=True)
-            compare(split, runs, ref, "plain NSGA-II × 10")
-            if "surrogate_generations" in CONFIGURATIONS[split]:
+            print(
+                f"{split}: wall per run median {statistics.median(walls):.1f} s, "
+                f"{min(walls):.1f}-{max(walls):.1f} s over seeds {seeds.start}-{seeds.stop - 1}",
+                flush=True,
+            )
+            compare(split, runs, commons, ref, "plain NSGA-II × 10")
+            inner = CONFIGURATIONS[split].get("surrogate_generations", 0)
+            if inner:
                 # the stricter yardstick: the same algorithm at ten times the budget
-                key = tuple(sorted(settings.items()))
-                if key not in same_algorithm_refs:
-                    same_algorithm_refs[key], w = timed(
-                        variant(algorithm__generations=generations, algorithm__seed=1000, **settings)
-                    )
-                    print(
-                        f"reference: {split.split(', ')[1]}, {generations} generations, "
-                        f"{len(front(same_algorithm_refs[key]))} designs, {w:.1f} s",
-                        flush=True,
-                    )
-                compare(split, runs, same_algorithm_refs[key], "the same algorithm × 10")
+                same = cached_reference(
+                    variant(algorithm__generations=generations, algorithm__seed=REFERENCE_SEED, **settings),
+                    None if cache is None else cache.with_name(f"{cache.stem}-surrogate-{inner}{cache.suffix}"),
+                    f"{split.split(', ')[1]}, {generations} generations",
+                )
+                compare(split, runs, None, same, "the same algorithm × 10")
 
     # 3. Robustness of the 20-sample estimates: MC against LHS.
     for method in ("mc", "lhs"):
