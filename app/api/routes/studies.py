@@ -194,9 +194,11 @@ def _submission_limits(study, settings) -> list[str]:
     if not count["surrogate"]:
         return [f"algorithm.population: {physics} {limit}"]
     field = "algorithm.surrogate_generations" if study.spec.algorithm.surrogate_generations else "algorithm.prescreen"
+    # the default search of a study that names none is the surrogate's: say how to go without it
+    plain = "; surrogate_generations 0 runs plain NSGA-II" if field == "algorithm.surrogate_generations" else ""
     return [
         f"{field}: {physics}, plus {count['surrogate']:,} designs the surrogate predicts "
-        f"(its inner search or pre-screening), = {total:,} evaluations {limit}"
+        f"(its inner search or pre-screening), = {total:,} evaluations {limit}{plain}"
     ]
 
 
