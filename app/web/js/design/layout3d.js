@@ -1,7 +1,7 @@
 // The mount layout in 3D (mm, ISO 8855 axes: x forward, y left, z up): the powertrain CG,
 // the mounts (rubber: squares with their local u, v, w axes; rods: along their axis), the
 // torque roll axis (TRA) through the CG and the crank axis.
-import { PLOT_CONFIG, baseLayout, react } from "../dom.js";
+import { NARROW_PX, PLOT_CONFIG, baseLayout, react } from "../dom.js";
 
 const MM = 1e3;
 const P = (v) => v.map((c) => c * MM);
@@ -66,15 +66,69 @@ export function layoutTraces(detail, { suffix = "", faded = false } = {}) {
   return traces;
 }
 
+// The axes' titles name the ISO 8855 directions. Ticks (Plotly's nticks, an upper bound for
+// a step of 1, 2 or 5 × 10^n): `most` on the longest axis and fewer on a shorter one, as its
+// length says, but not below `fewest`; Plotly's own choice put 8 on a fore-aft axis of
+// 350 mm, piled on 90 px. A phone's scene has room for fewer.
+const AXIS_NAMES = { x: "x forward", y: "y left", z: "z up" };
+const TICKS = { wide: [5, 6], narrow: [4, 5] };  // [fewest, most]
+// The camera looks from behind, right and above. A perspective keeps the scene as high as its
+// box whatever the width, so a narrow box (a phone) moves the eye away until the scene's
+// width fits too; and the axis titles and ticks keep their size in px, so the smaller the
+// box the more room they take (TITLE_PX).
+const EYE = { x: -1.5, y: -1.6, z: 0.9 };
+const EYE_ROOM = 0.95;
+const WIDE_ASPECT = 1.35;  // width / height of a scene the base eye fits
+const TITLE_PX = 120;
+const HEIGHT = 460, MIN_HEIGHT = 280;  // px
+
+function extents(traces) {
+  return ["x", "y", "z"].map((c) => {
+    const v = traces.flatMap((t) => t[c]).filter((x) => x !== null && Number.isFinite(x));
+    return v.length ? Math.max(...v) - Math.min(...v) : 0;
+  });
+}
+
+// The layout of the scene in a chart of width × height px.
+export function layoutFigure(traces, width, height) {
+  const span = extents(traces), longest = Math.max(...span) || 1;
+  const wide = width >= NARROW_PX;
+  const [fewest, most] = TICKS[wide ? "wide" : "narrow"];
+  const axis = (c, i) => ({
+    title: { text: `${AXIS_NAMES[c]} [mm]`, font: { size: 12 } },
+    nticks: Math.max(fewest, Math.round((most * span[i]) / longest)),
+    tickfont: { size: 10 },
+    backgroundcolor: "#f7f8fa", gridcolor: "#d6dae1",
+  });
+  // the legend beside the scene (a desktop) or under it (a phone, js/dom.js fitLegend):
+  // over the scene it hid ticks and titles
+  const legendPx = wide ? legendWidth(traces, width) : 0;
+  const aspect = (width - legendPx) / height;
+  const zoom = EYE_ROOM * Math.max(1, WIDE_ASPECT / aspect) * (1 + TITLE_PX / (width - legendPx));
+  return baseLayout({
+    height, margin: { l: 0, r: 0, t: 10, b: 0 },
+    legend: { x: 1, xanchor: "right", y: 1, yanchor: "top", bgcolor: "rgba(255,255,255,0)", font: { size: 11 } },
+    scene: {
+      domain: { x: [0, 1 - legendPx / width], y: [0, 1] },
+      xaxis: axis("x", 0), yaxis: axis("y", 1), zaxis: axis("z", 2), aspectmode: "data",
+      camera: { eye: { x: EYE.x * zoom, y: EYE.y * zoom, z: EYE.z * zoom }, up: { x: 0, y: 0, z: 1 } },
+    },
+  });
+}
+
+// The legend's width beside the scene: its longest entry at 11 px (about 6.5 px a character)
+// after the symbol, at most 40 % of the chart (a comparison's names are long).
+function legendWidth(traces, width) {
+  const longest = Math.max(...traces.filter((t) => t.showlegend !== false).map((t) => t.name.length));
+  return Math.min(0.4 * width, 50 + 6.5 * longest);
+}
+
 export function drawLayout(node, detail, other = null) {
   const traces = layoutTraces(detail);
   if (other) traces.push(...layoutTraces(other, { suffix: ` (${other.title})`, faded: true }));
-  const axis = (t) => ({ title: { text: `${t} [mm]` }, backgroundcolor: "#f7f8fa", gridcolor: "#d6dae1" });
-  const layout = baseLayout({
-    height: 460, margin: { l: 0, r: 0, t: 10, b: 0 }, legend: { x: 0, y: 1, bgcolor: "rgba(255,255,255,0.7)", font: { size: 11 } },
-    scene: { xaxis: axis("x"), yaxis: axis("y"), zaxis: axis("z"), aspectmode: "data",
-      camera: { eye: { x: -1.5, y: -1.6, z: 0.9 }, up: { x: 0, y: 0, z: 1 } } },
-  });
+  const width = node.clientWidth || window.innerWidth;
+  // a phone's scene is about as high as wide: a taller box only pushed the legend away
+  const layout = layoutFigure(traces, width, width >= NARROW_PX ? HEIGHT : Math.max(MIN_HEIGHT, Math.min(HEIGHT, Math.round(width))));
   passWheelToPage(node);
   // The wheel scrolls the page, not the scene (the page is long); the scene still zooms
   // with the mode bar's zoom tool and a drag.
