@@ -406,3 +406,59 @@ def test_the_routes_are_documented(env):
         assert schema["additionalProperties"] is False
         job = paths[f"/api/studies/{{study_id}}/{route}/{{job_id}}"]["get"]
         assert {"200", "404"} <= set(job["responses"]), job["responses"]
+
+
+def test_kill_9_a_worker_during_a_job(storage, db_url, tmp_path):
+    """A real ``mountopt worker`` process killed while it computes a what-if: the job is left
+    running, requeued when its heartbeat goes stale and computed by the next worker."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    from app.analysis_storage import AnalysisStore
+    from solver.study import load_study
+
+    from .service_helpers import ROOT, SERVICE
+
+    spec = load_study(api_study(), base_dir=ROOT / "examples").to_json()
+    sid = storage.create_study(spec, name="kill-job", owner="local", generations_total=3).id
+    jobs = AnalysisStore(storage)
+    options = {"samples": 4096, "seed": 2, "scales": [["mounts.*.k0", 0.5]]}
+    job_id = jobs.create("what-if", sid, owner="local", design={"source": "nominal"}, x=None, options=options).id
+    env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL")}
+    env.update(
+        DATABASE_URL=db_url,
+        MOUNTOPT_HEARTBEAT_INTERVAL_S="0.3",
+        MOUNTOPT_STALE_TIMEOUT_S="2.5",
+        MOUNTOPT_WORKER_POLL_S="0.1",
+    )
+
+    def worker(tag: str) -> subprocess.Popen:
+        log = open(tmp_path / f"worker-{tag}.log", "w")  # noqa: SIM115 - the child writes it until it ends
+        return subprocess.Popen(SERVICE + ["worker", "-v"], env=env, cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT)
+
+    def wait_for(status: tuple[str, ...], timeout: float):  # noqa: ANN202
+        deadline = time.time() + timeout
+        while (row := jobs.get(job_id)).status not in status:
+            assert time.time() < deadline, f"the job is still {row.status} after {timeout:g} s"
+            time.sleep(0.02)
+        return row
+
+    procs = [worker("a")]
+    try:
+        victim = wait_for(("running", "done", "failed"), 120)
+        assert victim.status == "running", "the job ended before it could be killed"
+        os.kill(int(victim.worker_id.split(":")[1]), signal.SIGKILL)
+        procs[0].wait(10)
+        assert jobs.get(job_id).status == "running"  # left behind by the dead worker
+        procs.append(worker("b"))
+        done = wait_for(("done", "failed"), 300)
+        assert done.status == "done" and done.attempts == 2, (done.status, done.error)
+        assert done.result["samples"] == 4096 and done.result["seed"] == 2
+        assert done.result["scales"] == [{"match": "mounts.*.k0", "scale": 0.5}]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+                p.wait(30)
