@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
-"""Set-up-free entry point: ``python3 tasks.py serve``, ``test`` or ``lint``.
+"""Set-up-free entry point: ``python3 tasks.py serve``, ``test``, ``lint`` or ``screenshots``.
 
 Creates ``.venv`` beside this file on first use, installs mountopt with its test extras
 into it, then runs the command inside it. Only Python 3.11+ and a package index are needed.
+``screenshots`` runs the browser tests that take the viewer's screenshots with
+``MOUNTOPT_REGENERATE=1``, so that they write docs/screenshots/ (tests/artifacts.py), and
+needs Chromium at /usr/bin/chromium (tests/browser_support.py).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 STAMP = VENV / ".mountopt-installed"
+SCREENSHOTS = ROOT / "docs" / "screenshots"
 
 
 def ensure_env() -> None:
@@ -39,9 +43,30 @@ def ensure_env() -> None:
         STAMP.touch()
 
 
+def screenshot_tests() -> list[str]:
+    """The test modules that write docs/screenshots/ (through tests/artifacts.py)."""
+    tests = sorted((ROOT / "tests").glob("test_*.py"))
+    return [
+        str(p.relative_to(ROOT)) for p in tests if 'artifact_dir("docs/screenshots")' in p.read_text(encoding="utf-8")
+    ]
+
+
+def screenshots(rest: list[str]) -> int:
+    # without Chromium the browser tests would skip and write nothing: fail instead
+    env = {**os.environ, "MOUNTOPT_REGENERATE": "1", "MOUNTOPT_REQUIRE_BROWSER": "1"}
+    before = {p.name: p.read_bytes() for p in SCREENSHOTS.glob("*.png")}
+    code = subprocess.call([str(BIN / "python"), "-m", "pytest", *screenshot_tests(), *rest], cwd=ROOT, env=env)
+    changed = sorted(p.name for p in SCREENSHOTS.glob("*.png") if before.get(p.name) != p.read_bytes())
+    print(f"tasks: screenshots changed in docs/screenshots/: {', '.join(changed) or 'none'}", flush=True)
+    return code
+
+
 def main() -> int:
-    if len(sys.argv) < 2 or sys.argv[1] not in ("serve", "test", "lint", "mountopt"):
-        print("usage: python3 tasks.py serve [ARGS] | test [PYTEST ARGS] | lint | mountopt ARGS", file=sys.stderr)
+    if len(sys.argv) < 2 or sys.argv[1] not in ("serve", "test", "lint", "screenshots", "mountopt"):
+        print(
+            "usage: python3 tasks.py serve [ARGS] | test [PYTEST ARGS] | lint | screenshots [PYTEST ARGS] | mountopt ARGS",
+            file=sys.stderr,
+        )
         return 2
     ensure_env()
     command, rest = sys.argv[1], sys.argv[2:]
@@ -49,6 +74,8 @@ def main() -> int:
         # ruff and mypy as configured in pyproject.toml; every step runs, the worst code returns
         steps = [["ruff", "check", "."], ["ruff", "format", "--check", "."], ["mypy"]]
         return max(subprocess.call([str(BIN / step[0]), *step[1:]], cwd=ROOT) for step in steps)
+    if command == "screenshots":
+        return screenshots(rest)
     if command == "test":
         argv = [str(BIN / "python"), "-m", "pytest", *rest]
     elif command == "serve":

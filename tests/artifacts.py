@@ -3,10 +3,10 @@
 
 A test run leaves the tracked copies alone and writes to a temporary folder
 (``$TMPDIR/mountopt-test-artifacts/``, kept for a look after the run). To regenerate the
-tracked files, run the tests that write them with ``MOUNTOPT_REGENERATE=1``::
+tracked files, run the tests that write them with ``MOUNTOPT_REGENERATE=1``: the
+screenshots with ``python3 tasks.py screenshots`` (docs/viewer.md), the timing with::
 
-    MOUNTOPT_REGENERATE=1 python3 tasks.py test tests/test_viewer.py tests/test_viewer_ride.py \
-        tests/test_viewer_gap.py tests/test_gap_workflow.py
+    MOUNTOPT_REGENERATE=1 python3 tasks.py test tests/test_gap_workflow.py
 """
 
 from __future__ import annotations
