@@ -18,8 +18,8 @@ Reports (see docs/benchmarks.md):
 3. robustness of the estimates: mean |20-sample − 200-sample| MEAN and STDV per objective
    over the re-evaluated Pareto designs, plain Monte Carlo against LHS.
 
-Usage: ``python bench/paper_study.py [--repeat N] [--skip-reference] [--reference-cache FILE]
-[--only LABEL ...] [--seeds N] [--first-seed N]``. The reference run (about 80 s) is kept in
+Usage: ``python bench/paper_study.py [--repeat N] [--skip-reference] [--skip-same-algorithm]
+[--reference-cache FILE] [--only LABEL ...] [--seeds N] [--first-seed N]``. The reference run (about 80 s) is kept in
 ``--reference-cache`` when given, and read back while its study and seed are unchanged
 (delete the file after a change of the solver: the key is the study, not the code).
 """
@@ -60,7 +60,8 @@ REFERENCE_SEED = 1000
 # label: algorithm settings (None: the field left out). The budget in 10, 20, 30 and 60
 # generations, and the shipped split with 20-fold k-NN pre-screening of the offspring
 # (solver/prescreen.py), with offspring from 20, 40 or 80 inner generations on quadratic
-# surrogates (solver/surrogate.py), or with the search of a study that names none
+# surrogates (solver/surrogate.py; inner population 3 × the population unless given), or
+# with the search of a study that names none
 CONFIGURATIONS = {
     "360 × 10, default search": dict(population=360, surrogate_generations=None),
     "360 × 10": dict(population=360),
@@ -71,6 +72,9 @@ CONFIGURATIONS = {
     "360 × 10, surrogate_generations 20": dict(population=360, surrogate_generations=20),
     "360 × 10, surrogate_generations 40": dict(population=360, surrogate_generations=40),
     "360 × 10, surrogate_generations 80": dict(population=360, surrogate_generations=80),
+    "360 × 10, surrogate_generations 40, surrogate_population 2": dict(
+        population=360, surrogate_generations=40, surrogate_population=2
+    ),
 }
 
 
@@ -198,6 +202,11 @@ def main() -> None:
     parser.add_argument("--reference-factor", type=int, default=10)
     parser.add_argument("--skip-reference", action="store_true")
     parser.add_argument(
+        "--skip-same-algorithm",
+        action="store_true",
+        help="compare the surrogate rows with the plain reference only, not with their own algorithm at 10×",
+    )
+    parser.add_argument(
         "--reference-cache",
         type=Path,
         metavar="FILE",
@@ -262,7 +271,7 @@ def main() -> None:
             )
             compare(split, runs, commons, ref, "plain NSGA-II × 10")
             inner = CONFIGURATIONS[split].get("surrogate_generations", 0)
-            if inner:
+            if inner and not args.skip_same_algorithm:
                 # the stricter yardstick: the same algorithm at ten times the budget
                 same = cached_reference(
                     variant(algorithm__generations=generations, algorithm__seed=REFERENCE_SEED, **settings),
