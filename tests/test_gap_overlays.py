@@ -72,9 +72,30 @@ def test_the_overlays_are_the_reports_with_their_phases(client, run):
     assert report["after"]["chi2"] < report["before"]["chi2"]
 
 
+def test_a_magnitude_only_channel_has_no_phases(client):
+    body = json.loads(EXAMPLE.read_text())
+    first = body["channels"][0]
+    first["magnitude"] = np.abs(np.array(first.pop("re")) + 1j * np.array(first.pop("im"))).tolist()
+    body["name"] = "compact-inertia, first channel magnitude only"
+    r = client.post("/api/gap", json=body)
+    assert r.status_code == 202, r.text
+    deadline = time.time() + 120
+    while (job := client.get(f"/api/gap/{r.json()['id']}").json())["status"] not in ("done", "failed"):
+        assert time.time() < deadline, "the run did not finish"
+        time.sleep(0.2)
+    assert job["status"] == "done", job
+    body = client.get(f"/api/gap/{job['id']}/overlays").json()
+    ch, rest = body["channels"][0], body["channels"][1:]
+    assert ch["magnitude_only"] and all(ch[k]["phase_deg"] is None for k in ("measured", "before", "after"))
+    assert ch["measured"]["magnitude"] == pytest.approx(first["magnitude"], rel=1e-12)
+    for key in ("before", "after"):  # the model as the noise model compares it: sqrt(|m|² + σ²)
+        assert ch[key]["magnitude"] == pytest.approx(job["report"]["overlays"][0][key], rel=1e-12)
+    assert all(c["measured"]["phase_deg"] is not None and not c["magnitude_only"] for c in rest)
+
+
 def test_the_overlays_wait_for_the_run_and_name_an_unknown_one(client, run):
     assert client.get(f"/api/gap/{'0' * 24}/overlays").status_code == 404
-    client.app.state.threads[0].worker.stop()  # nothing runs: a new run stays queued
+    client.app.state.threads[0].worker.stop()  # nothing runs from here on (the module's last test)
     client.app.state.threads[0].join(30)
     queued = client.post("/api/gap", json={"example": "compact-inertia"}).json()["id"]
     r = client.get(f"/api/gap/{queued}/overlays")

@@ -7,10 +7,14 @@ GAP_OVERLAY gives them.
 
 from __future__ import annotations
 
+import json
+import time
+
+import numpy as np
 import pytest
 
 from .browser_support import browser, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import finished_gap_run, serve_for_module
+from .viewer_server import EXAMPLES, finished_gap_run, serve_for_module
 
 SIZES = {"desktop": {"width": 1440, "height": 900}, "phone": {"width": 390, "height": 844}}
 
@@ -25,6 +29,22 @@ def hydraulic(server):
     """A finished run of the hydraulic example (38 channels, phases known): (id, overlays)."""
     run_id, _ = finished_gap_run(server, "hydraulic", timeout_s=180)
     return run_id, server.get_json(f"/api/gap/{run_id}/overlays")
+
+
+@pytest.fixture(scope="module")
+def magnitude_only(server):
+    """A finished run of the compact-inertia example whose first channel has no phase: its id."""
+    body = json.loads((EXAMPLES / "measurement-compact-inertia.json").read_text())
+    first = body["channels"][0]
+    first["magnitude"] = np.abs(np.array(first.pop("re")) + 1j * np.array(first.pop("im"))).tolist()
+    status, answer = server.post_json("/api/gap", body)
+    assert status == 202, answer
+    deadline = time.time() + 120
+    while (job := server.get_json(f"/api/gap/{answer['id']}"))["status"] not in ("done", "failed"):
+        assert time.time() < deadline, "the run did not finish"
+        time.sleep(0.3)
+    assert job["status"] == "done", job
+    return answer["id"]
 
 
 @pytest.fixture(params=list(SIZES))
@@ -160,4 +180,25 @@ def test_the_menu_and_the_gap_table_pick_the_channel_and_the_axis(sized, server,
     page.click(f"#gap-table button:text-is('{last}')")
     page.wait_for_function(f"document.getElementById('overlay').dataset.channel === '{last}'")
     assert page.input_value("#overlay-channel") == str(len(data["channels"]) - 1)
+    assert page.errors == []
+
+
+def test_a_magnitude_only_channel_has_no_phase_panel(sized, server, magnitude_only):
+    page = sized
+    data = server.get_json(f"/api/gap/{magnitude_only}/overlays")
+    open_overlay(page, server, magnitude_only)
+    first = data["channels"][0]
+    assert first["magnitude_only"]
+    option = page.eval_on_selector("#overlay-channel option", "o => o.textContent")
+    assert option.startswith(f"{first['channel']}: ") and ", magnitude only (χ²/dof" in option
+    page.select_option("#overlay-channel", "0")
+    page.wait_for_function(f"document.getElementById('overlay').dataset.channel === '{first['channel']}'")
+    c = chart(page)
+    assert [t["name"] for t in c["traces"]] == ["measured ±2σ", "model before", "model after the fix"]
+    assert c["titles"]["y2"] is None
+    assert series(c, "model after the fix") == pytest.approx(first["after"]["magnitude"], rel=1e-12)
+    # a channel with phases, in the same run, has its phase panel
+    page.select_option("#overlay-channel", "1")
+    page.wait_for_function(f"document.getElementById('overlay').dataset.channel === '{data['channels'][1]['channel']}'")
+    assert chart(page)["titles"]["y2"] == "phase [°]"
     assert page.errors == []

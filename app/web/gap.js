@@ -3,7 +3,7 @@
 // An ES module: HTTP through js/api.js (and so with js/token.js's token); the overlays in
 // Plotly (js/gap/overlay.js).
 import { ApiError, deleteJSON, getJSON, postJSON } from "./js/api.js";
-import { channelOption, drawOverlay } from "./js/gap/overlay.js";
+import { channelOption, clearOverlay, drawOverlay } from "./js/gap/overlay.js";
 import { fmt as num, gapParameterInfo, gapValue } from "./js/units.js";
 
 const $ = (id) => document.getElementById(id);
@@ -440,6 +440,7 @@ async function overlays(id, rep) {
   const menu = $("overlay-channel"), note = $("overlay-note");
   overlayData = null;
   menu.textContent = "";
+  clearOverlay($("overlay"));
   note.textContent = "loading the overlays…";
   let data;
   try {

@@ -3,7 +3,7 @@
 // magnitude above and phase below on a shared engine-speed or frequency axis. The data are
 // GET /api/gap/{id}/overlays (solver/gap/report.py overlay_phasors); names and units from
 // js/units.js GAP_OVERLAY.
-import { PLOT_CONFIG, baseLayout, react } from "../dom.js";
+import { PLOT_CONFIG, baseLayout, plotly, react } from "../dom.js";
 import { GAP_OVERLAY } from "../units.js";
 
 const COLORS = { measured: "#222", before: "#d62728", after: "#1f77b4" };
@@ -96,6 +96,12 @@ export function overlayFigure(data, index, against = "rpm") {
 export function channelOption(ch, fit) {
   const gap = fit ? ` (χ²/dof ${fit[0].toPrecision(3)} → ${fit[1].toPrecision(3)})` : "";  // as the gap table
   return `${ch.channel}: ${channelWords(ch)}${ch.magnitude_only ? ", magnitude only" : ""}${gap}`;
+}
+
+// No chart while another run's overlays load.
+export function clearOverlay(node) {
+  plotly().purge(node);
+  delete node.dataset.channel;
 }
 
 export function drawOverlay(node, data, index, against) {
