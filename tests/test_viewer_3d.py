@@ -88,14 +88,22 @@ DIFF_BOX = """async ([a, b]) => {
 
 
 def title_box(page, axis: str) -> list[int] | None:
-    """Where the axis title's pixels are: the chart with it against the chart without it."""
+    """Where the axis title's pixels are: the chart with it against the chart without it
+    (the scene redraws on a later animation frame: a busy machine may take a while)."""
     shown = png(page)
     page.evaluate(f"Plotly.relayout('layout3d', {{'scene.{axis}.title.text': ''}})")
-    page.wait_for_timeout(300)
-    hidden = png(page)
+    box = None
+    for _ in range(20):
+        page.wait_for_timeout(250)
+        box = page.evaluate(DIFF_BOX, [shown, png(page)])
+        if box is not None:
+            break
     page.evaluate(f"Plotly.relayout('layout3d', {{'scene.{axis}.title.text': '{TITLES[axis]}'}})")
-    page.wait_for_timeout(300)
-    return page.evaluate(DIFF_BOX, [shown, hidden])
+    for _ in range(20):  # back as it was before the next title is looked at
+        page.wait_for_timeout(250)
+        if page.evaluate(DIFF_BOX, [shown, png(page)]) is None:
+            break
+    return box
 
 
 def test_each_axis_title_is_drawn_whole_inside_the_scene(sized, server):
