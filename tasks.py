@@ -3,13 +3,14 @@
 
 Creates ``.venv`` beside this file on first use, installs mountopt with its test extras
 into it, then runs the command inside it. Only Python 3.11+ and a package index are needed.
-``screenshots`` runs the browser tests that take the viewer's screenshots with
+``screenshots`` runs the browser tests that take the viewer's screenshots (only those) with
 ``MOUNTOPT_REGENERATE=1``, so that they write docs/screenshots/ (tests/artifacts.py), and
 needs Chromium at /usr/bin/chromium (tests/browser_support.py).
 """
 
 from __future__ import annotations
 
+import ast
 import os
 import subprocess
 import sys
@@ -44,11 +45,18 @@ def ensure_env() -> None:
 
 
 def screenshot_tests() -> list[str]:
-    """The test modules that write docs/screenshots/ (through tests/artifacts.py)."""
-    tests = sorted((ROOT / "tests").glob("test_*.py"))
-    return [
-        str(p.relative_to(ROOT)) for p in tests if 'artifact_dir("docs/screenshots")' in p.read_text(encoding="utf-8")
-    ]
+    """The tests that take docs/screenshots/, as pytest node ids: in the modules that write
+    there through tests/artifacts.py, each test function that saves a screenshot."""
+    ids = []
+    for path in sorted((ROOT / "tests").glob("test_*.py")):
+        source = path.read_text(encoding="utf-8")
+        if 'artifact_dir("docs/screenshots")' not in source:
+            continue
+        for node in ast.parse(source).body:
+            if isinstance(node, ast.FunctionDef) and node.name.startswith("test_"):
+                if "screenshot(path=" in (ast.get_source_segment(source, node) or ""):
+                    ids.append(f"{path.relative_to(ROOT).as_posix()}::{node.name}")
+    return ids
 
 
 def screenshots(rest: list[str]) -> int:

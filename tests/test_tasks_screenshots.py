@@ -1,6 +1,6 @@
 """``python3 tasks.py screenshots``: it runs the browser tests that take the viewer's
-screenshots with MOUNTOPT_REGENERATE=1 (and Chromium required), and every screenshot the
-docs show is one of them writes."""
+screenshots, and only those, with MOUNTOPT_REGENERATE=1 (and Chromium required), and every
+screenshot the docs show is one that they write."""
 
 from __future__ import annotations
 
@@ -25,7 +25,9 @@ def test_the_command_runs_the_screenshot_tests_regenerating(monkeypatch, capsys)
     assert tasks.screenshots(["-x"]) == 0
     ((argv, env),) = calls
     assert argv[1:3] == ["-m", "pytest"] and argv[-1] == "-x"
-    assert set(argv[3:-1]) == {"tests/test_viewer.py", "tests/test_viewer_gap.py", "tests/test_viewer_ride.py"}
+    modules = {node.split("::")[0] for node in argv[3:-1]}
+    assert modules == {"tests/test_viewer.py", "tests/test_viewer_gap.py", "tests/test_viewer_ride.py"}
+    assert "tests/test_viewer.py::test_clicking_a_point_opens_its_detail_with_the_api_frequencies" in argv
     assert env["MOUNTOPT_REGENERATE"] == "1" and env["MOUNTOPT_REQUIRE_BROWSER"] == "1"
     assert "screenshots changed in docs/screenshots/: none" in capsys.readouterr().out
 
@@ -34,7 +36,11 @@ def test_every_screenshot_the_docs_show_is_taken_by_a_test():
     shown = set()
     for doc in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:  # read only
         shown |= set(re.findall(r"screenshots/([\w-]+\.png)", doc.read_text(encoding="utf-8")))
-    sources = "".join((ROOT / t).read_text(encoding="utf-8") for t in tasks.screenshot_tests())
-    taken = set(re.findall(r'"([\w-]+\.png)"', sources))
+    taken = set()
+    for node in tasks.screenshot_tests():
+        module, name = node.split("::")
+        source = (ROOT / module).read_text(encoding="utf-8")
+        body = source[source.index(f"def {name}(") :].split("\ndef ", 1)[0]
+        taken |= set(re.findall(r'"([\w-]+\.png)"', body))
     assert shown and shown <= taken, shown - taken
     assert all((tasks.SCREENSHOTS / name).is_file() for name in shown)
