@@ -84,6 +84,14 @@ def test_pareto_and_stored_designs_are_compared_in_one_table_and_overlaid_charts
     page.keyboard.up("Shift")
     assert page.evaluate("window.__viewer.picked.map((p) => p.ref)") == [{"gen": 1, "i": dot["i"]}]
     assert "(4 of at most 8)" in page.inner_text("#table-status")
+    # each chosen design is squared in the scatter, the shift-clicked one on its dot
+    squares = page.evaluate(
+        """() => { const t = document.getElementById('scatter').data.find((d) => d.name === 'Chosen for comparison');
+            return {x: Array.from(t.x), y: Array.from(t.y)}; }"""
+    )
+    assert len(squares["x"]) == 4
+    drawn = page.evaluate("(c) => document.getElementById('scatter').data[c.c].x[c.p]", dot)
+    assert squares["x"][-1] == pytest.approx(drawn)
     assert page.url.endswith(f"/study.html?id={server.study_id}")  # the shift-click opened nothing
     tokens = ",".join([*(f"k{k}" for k in ks), f"g1i{dot['i']}"])
     with page.expect_navigation(url="**/compare.html?**"):

@@ -60,8 +60,15 @@ function compareRefs() {
   return [...pareto, ...picked.map((p) => p.ref)];
 }
 
+// The stored row of a picked design in the current data (a running study's update rebuilds the rows).
+function storedRow(ref) {
+  for (let r = 0; r < data.n; r++) if (data.cols.gen[r] === ref.gen && data.cols.idx[r] === ref.i) return r;
+  return -1;
+}
+
 function showCompareStatus(extra = "") {
   const names = [...table.chosen.map((k) => `#${k}`), ...picked.map((p) => p.label)];
+  scatter.markChosen({ pareto: [...table.chosen], stored: picked.map((p) => storedRow(p.ref)).filter((r) => r >= 0) });
   $("#compare").disabled = names.length < 2;
   const text = names.length ? `chosen for comparison (${names.length} of at most ${MAX_COMPARED}): ${names.join(", ")}` : "";
   setStatus($("#table-status"), [text, extra].filter(Boolean).join(" · "));

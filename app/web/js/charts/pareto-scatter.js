@@ -22,8 +22,9 @@ function tooltip(data, title, col, color) {
 }
 
 export const TRACE_NAMES = { feasible: "Feasible designs", infeasible: "Infeasible designs", pareto: "Pareto designs",
-  highlight: "Highlighted design" };
+  highlight: "Highlighted design", chosen: "Chosen for comparison" };
 const HIGHLIGHT = 3; // the ring's trace, after the three above
+const CHOSEN = 4; // the squares around the designs chosen for comparison
 
 // The ring around a hovered Pareto design: no hover of its own (the diamond under it keeps it).
 export function highlightTrace(extra = {}) {
@@ -48,6 +49,7 @@ export class ParetoScatter {
     this.maps = [];
     this.where = new Map(); // Pareto k -> [x, y] as drawn
     this.highlighted = null;
+    this.chosen = { pareto: [], stored: [] };  // Pareto k and stored rows chosen for comparison
     this.revision = 0;
     this.bound = false;
   }
@@ -100,6 +102,10 @@ export class ParetoScatter {
     this.where = new Map(paretoRows.map((r, j) => [pcols.k[r], [px[j], py[j]]]));
     const ring = this.where.get(this.highlighted);
     traces.push(highlightTrace(ring ? { x: [ring[0]], y: [ring[1]] } : {}));
+    this.axes = { cols, x, y };
+    const [cx, cy] = this.chosenXY();
+    traces.push({ type: "scatter", mode: "markers", name: TRACE_NAMES.chosen, hoverinfo: "skip", x: cx, y: cy,
+      showlegend: cx.length > 0, marker: { size: 18, symbol: "square-open", color: "#7b3fb5", line: { width: 2 } } });
     if (selection) {
       const picked = (hit) => (hit.kind === "pareto" ? selection.pareto.has(hit.k) : selection.rows.has(hit.i));
       this.maps.forEach((map, n) => { traces[n].selectedpoints = map.flatMap((hit, p) => (picked(hit) ? [p] : [])); });
@@ -134,6 +140,26 @@ export class ParetoScatter {
       this.node.on("plotly_deselect", () => this.onSelect(null));
     }
     return done;
+  }
+
+  // Where the designs chosen for comparison are drawn: [xs, ys] in display units.
+  chosenXY() {
+    const xs = [], ys = [];
+    for (const k of this.chosen.pareto) { const at = this.where.get(k); if (at) { xs.push(at[0]); ys.push(at[1]); } }
+    const { cols, x, y } = this.axes || {};
+    for (const i of cols ? this.chosen.stored : []) {
+      xs.push(cols[fKey(x.name)][i] * x.scale);
+      ys.push(cols[fKey(y.name)][i] * y.scale);
+    }
+    return [xs, ys];
+  }
+
+  // Square the designs chosen for comparison ({pareto: [k], stored: [row]}): one restyle.
+  markChosen(chosen) {
+    this.chosen = chosen;
+    if (!this.node.data || this.node.data.length <= CHOSEN) return;
+    const [xs, ys] = this.chosenXY();
+    plotly().restyle(this.node, { x: [xs], y: [ys], showlegend: xs.length > 0 }, [CHOSEN]);
   }
 
   // Ring Pareto design k (null: none): one restyle of the ring's trace, no redraw.
