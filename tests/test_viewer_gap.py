@@ -150,6 +150,7 @@ def test_a_stored_run_comes_back_from_the_list_and_by_its_address(page, server):
     effects = page.evaluate("document.getElementById('gap-stats').textContent")
     assert f"({job['report']['effects'][0]['label']}): ΔBIC" in effects
     assert page.console.unexpected() == []
+    page.wait_for_function("document.getElementById('overlay').data?.length > 0", timeout=30_000)  # in the picture
     page.screenshot(path=str(artifact_dir("docs/screenshots") / "gap.png"), full_page=True)
 
 
