@@ -99,12 +99,15 @@ def _checkpoint_to_resume(run_dir, out: str, document: dict):  # noqa: ANN001 - 
         raise CliError(
             [f"--resume: {run_dir.study_path} is unreadable ({exc}): run without --resume into a new --out"]
         ) from None
+    if saved is not None:
+        saved = _as_recorded(saved)
     if saved is not None and (differences := study_differences(saved, document)):
         shown = ", ".join(differences[:6]) + (f", and {len(differences) - 6} more" if len(differences) > 6 else "")
         raise CliError(
             [
                 f"--resume: the checkpoint in {out} is of a different study ({shown}): run it with its own "
-                f"study file ({run_dir.study_path}) or choose another --out"
+                f"study file ({run_dir.study_path}; a field a file leaves out takes today's default, so write "
+                "the recorded value) or choose another --out"
             ]
         )
     try:
@@ -114,6 +117,17 @@ def _checkpoint_to_resume(run_dir, out: str, document: dict):  # noqa: ANN001 - 
             [f"--resume: {run_dir.checkpoint_path} is unreadable ({exc}): run without --resume into a new --out"]
         ) from None
     return checkpoint, saved is not None
+
+
+def _as_recorded(saved: dict) -> dict:
+    """The recorded study with the fields it left out filled as they ran then (a search it
+    names none of ran plain NSGA-II; solver/study.py ``StudySpec._resolve_search``)."""
+    from solver.study import StudyFileError, load_study
+
+    try:
+        return load_study(saved, stored=True).to_json()
+    except StudyFileError:
+        return saved  # compared as written: the differences then say what is off
 
 
 def cmd_study_run(args: argparse.Namespace) -> int:

@@ -53,9 +53,27 @@ def test_resume_with_another_study_exits_2_naming_the_fields(run, tmp_path):
     assert out.stderr == (
         f"mountopt: --resume: the checkpoint in {run} is of a different study (uncertainty.samples "
         f"6 ≠ 4, objectives 3 ≠ 2 entries, algorithm.generations 2 ≠ 1): run it with its own study "
-        f"file ({run / 'study-resolved.json'}) or choose another --out\n"
+        f"file ({run / 'study-resolved.json'}; a field a file leaves out takes today's default, so write "
+        "the recorded value) or choose another --out\n"
     )
     assert (run / "pareto.csv").read_text() == before  # nothing written
+
+
+def test_a_run_recorded_before_the_default_search_resumes_as_it_ran(run, tmp_path):
+    # a study recorded without algorithm.surrogate_generations ran plain NSGA-II: resuming it
+    # with a file that names no search (today: the surrogate search) names the field to write
+    path = run / "study-resolved.json"
+    recorded = json.loads(path.read_text())
+    for key in ("surrogate_generations", "surrogate_population"):
+        recorded["algorithm"].pop(key, None)
+    path.write_text(json.dumps(recorded))
+    data = small_study(**BUDGET, generations=2)
+    data.get("algorithm", {}).pop("surrogate_generations", None)
+    study = tmp_path / "study.json"
+    study.write_text(json.dumps(data))
+    out = mountopt("study", "run", study, "--out", run, "--resume", "--quiet")
+    assert out.returncode == 2, out.stderr
+    assert "algorithm.surrogate_generations 0 ≠ 40" in out.stderr, out.stderr
 
 
 def test_a_changed_system_is_another_study(run, tmp_path):

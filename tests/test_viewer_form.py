@@ -83,9 +83,10 @@ def test_the_fields_rewrite_the_json_and_the_study_is_submitted_with_them(page, 
         "(() => { const t = document.getElementById('study-json').value;"
         " return t === JSON.stringify(JSON.parse(t), null, 2); })()"
     )
-    # plain again, and back: the surrogate's key goes and comes
+    # plain again, and back: plain NSGA-II is said with 0 inner generations, since a study
+    # that leaves the key out gets the default, surrogate search (docs/study-file.md)
     page.select_option("#f-search", "nsga2")
-    assert "surrogate_generations" not in editor_doc(page)["algorithm"]
+    assert editor_doc(page)["algorithm"]["surrogate_generations"] == 0
     page.select_option("#f-search", "surrogates")
     assert editor_doc(page)["algorithm"]["surrogate_generations"] == 40
 
@@ -141,9 +142,14 @@ def test_editing_the_json_updates_the_fields(page, server):
     page.fill("#study-json", json.dumps(doc))
     assert page.input_value("#f-search") == ""
     assert "none of the searches listed" in page.inner_text("#study-fields-note")
+    # a document that names no search gets the default one, the surrogate NSGA-II
+    doc["algorithm"] = {"name": "nsga2"}
+    page.fill("#study-json", json.dumps(doc))
+    assert page.input_value("#f-search") == "surrogates"
     # and a field typed into a document without the section adds it
     del doc["algorithm"]
     page.fill("#study-json", json.dumps(doc))
+    assert page.input_value("#f-search") == "surrogates"
     page.fill("#f-generations", "3")
     assert editor_doc(page)["algorithm"] == {"generations": 3}
     assert page.console.unexpected() == []

@@ -129,11 +129,13 @@ function parseObject(text) {
 }
 
 // The search a document's "algorithm" names: a <select> value, "" when no option fits.
+// NSGA-II with surrogate_generations left out is the default search, the surrogate one;
+// plain NSGA-II says surrogate_generations 0 (docs/study-file.md, "The search").
 function searchOf(alg) {
   const name = alg.name ?? "nsga2";
-  const inner = alg.surrogate_generations ?? 0;
+  const inner = alg.surrogate_generations ?? null;
   const factor = alg.prescreen ?? 1;
-  if (name === "nsga2" && inner > 0 && !(factor > 1)) return "surrogates";
+  if (name === "nsga2" && !(factor > 1) && (inner === null || inner > 0)) return "surrogates";
   if (name === "nsga2" && factor > 1 && !inner) return "prescreen";
   if (!inner && !(factor > 1) && PLAIN.includes(name)) return name;
   return "";
@@ -225,7 +227,9 @@ function initStudyFields(textarea) {
       alg.name = search.value === "surrogates" || search.value === "prescreen" ? "nsga2" : search.value;
       delete alg.surrogate_generations;
       delete alg.prescreen;
+      if (search.value !== "surrogates") delete alg.surrogate_population;
       if (search.value === "surrogates") alg.surrogate_generations = remembered.surrogate_generations;
+      if (search.value === "nsga2") alg.surrogate_generations = 0;  // left out, it means the default
       if (search.value === "prescreen") alg.prescreen = remembered.prescreen;
     } else {
       const f = NUMBER_FIELDS.find((x) => x.id === input.id);
