@@ -186,7 +186,7 @@ def _submit_responses() -> dict[int | str, dict[str, Any]]:
         202: {"description": "the job is queued; poll Location"},
         404: {**_MESSAGE, "description": "no such study (or another owner's)"},
         409: {
-            **_MESSAGE,
+            **_ERROR,
             "description": "design k asked of a study whose final Pareto front does not exist yet, or a study "
             "without scatter",
         },
