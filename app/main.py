@@ -12,6 +12,7 @@ For uvicorn: ``uvicorn --factory app.main:app_from_env`` (settings from the envi
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import threading
@@ -80,7 +81,10 @@ class _Reaper(threading.Thread):
 def _openapi(app: FastAPI) -> dict[str, Any]:
     if app.openapi_schema:
         return app.openapi_schema
-    schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+    # a copy: the steps below change it in place, and it holds the routes' own openapi_extra
+    schema = copy.deepcopy(
+        get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+    )
     components = schema.setdefault("components", {}).setdefault("schemas", {})
     from models.spec_fields import standard_bounds
     from models.system import SystemSpec
@@ -95,14 +99,15 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
         for def_name, d in s.pop("$defs", {}).items():
             components.setdefault(def_name, d)
         components.setdefault(model.__name__, s)
-    components["GapExampleRequest"] = GAP_EXAMPLE_REQUEST
+    components["GapExampleRequest"] = copy.deepcopy(GAP_EXAMPLE_REQUEST)
+    _publish_example_names(schema, app.state.settings.examples_path())
     # A system named by file name, or the whole document: published with the system's own
     # schema, not as any object (the validators refuse what the schema would let through).
-    # The API reads no file but the shipped systems (solver/system_reference.py): their names,
-    # with or without .json, are all a name can be.
+    # The API reads no file but the shipped systems: their file names are all a name can be,
+    # and a study's or a measurement's may leave out .json (solver/system_reference.py).
     shipped = shipped_systems(app.state.settings.examples_path())
-    names = sorted({*shipped, *(n.removesuffix(".json") for n in shipped)})
-    for owner in ("StudySpec", "MeasurementFile", "EvaluateRequest"):
+    short = sorted({*shipped, *(n.removesuffix(".json") for n in shipped)})
+    for owner, names in (("StudySpec", short), ("MeasurementFile", short), ("EvaluateRequest", shipped)):
         field = components[owner]["properties"]["system"]
         components[owner]["properties"]["system"] = {
             "anyOf": [{"type": "string", "enum": names}, {"$ref": "#/components/schemas/SystemSpec"}],
@@ -110,13 +115,27 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
         }
     standard_bounds(schema)
     _publish_text_rule(schema)
-    _share_name_patterns(schema)
     _document_errors(schema)
     if '"#/components/schemas/HTTPValidationError"' not in json.dumps(schema["paths"]):
         for unused in ("HTTPValidationError", "ValidationError"):
             components.pop(unused, None)
     app.openapi_schema = schema
     return schema
+
+
+def _publish_example_names(schema: dict[str, Any], folder: Path) -> None:
+    """``{"example": name}`` of POST /api/gap and POST /api/ride: the names of the shipped
+    examples are all the name can be (the schema is built once, from the folder as it is)."""
+    from .api.routes.gap import example_names
+
+    gap = schema["components"]["schemas"]["GapExampleRequest"]
+    gap["properties"] = {"example": {**gap["properties"]["example"], "enum": example_names(folder)}}
+    body = schema["paths"]["/api/ride"]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    for alternative in body["anyOf"]:
+        if set(alternative.get("properties", {})) == {"example"}:
+            alternative["properties"] = {
+                "example": {"type": "string", "enum": sorted(p.name for p in folder.glob("ride-*.json"))}
+            }
 
 
 def _publish_text_rule(schema: dict[str, Any]) -> None:
@@ -147,8 +166,8 @@ def _publish_text_rule(schema: dict[str, Any]) -> None:
         free_keys = isinstance(node.get("additionalProperties"), dict) or (
             node.get("type") == "object" and "properties" not in node and node.get("additionalProperties") is not False
         )
-        if free_keys and "propertyNames" not in node:
-            node["propertyNames"] = {"pattern": TEXT_PATTERN}
+        if free_keys and "pattern" not in node.get("propertyNames", {}):
+            node["propertyNames"] = {**node.get("propertyNames", {}), "pattern": TEXT_PATTERN}
         for key, value in node.items():
             if key not in ("$ref", "propertyNames"):
                 walk(value)
@@ -157,42 +176,6 @@ def _publish_text_rule(schema: dict[str, Any]) -> None:
         for op in item.values():
             if isinstance(op, dict):
                 walk(op.get("requestBody", {}).get("content", {}))
-
-
-def _share_name_patterns(schema: dict[str, Any]) -> None:
-    """Publish each name pattern once: the characters a name may not hold are every Unicode
-    control, format, private-use and unassigned code point, a class of some 4,400 characters;
-    a schema that has one gets ``allOf: [{"$ref": ...}]`` to a component instead of its copy."""
-    from models.spec_fields import PATH_CHARS
-    from models.text import name_pattern
-
-    shared = {name_pattern(): "NameCharacters", name_pattern(also=PATH_CHARS): "PathSafeNameCharacters"}
-    components = schema["components"]["schemas"]
-    own = dict(components)  # before the two shared ones join them
-    components["NameCharacters"] = {
-        "type": "string",
-        "pattern": name_pattern(),
-        "description": "no control or other non-printing character (Unicode category C)",
-    }
-    components["PathSafeNameCharacters"] = {
-        "type": "string",
-        "pattern": name_pattern(also=PATH_CHARS),
-        "description": f"no control or other non-printing character, none of {' '.join(PATH_CHARS)}",
-    }
-
-    def walk(node: Any) -> None:
-        if isinstance(node, list):
-            for item in node:
-                walk(item)
-        elif isinstance(node, dict):
-            for value in node.values():
-                walk(value)
-            if isinstance(node.get("pattern"), str) and node["pattern"] in shared:
-                ref = {"$ref": f"#/components/schemas/{shared[node.pop('pattern')]}"}
-                node["allOf"] = [*node.get("allOf", []), ref]
-
-    walk(schema["paths"])
-    walk(own)
 
 
 OWN_TAGS = {"studies", "evaluate", "examples", "health"}

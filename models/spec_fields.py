@@ -228,17 +228,15 @@ Name = Annotated[
     JsonSchema(
         minLength=1,
         maxLength=MAX_NAME_LENGTH,
-        pattern=lambda: name_pattern(also=PATH_CHARS),
-        **{"not": lambda: {"pattern": blank_pattern()}},
+        pattern=name_pattern(also=PATH_CHARS),
+        **{"not": {"pattern": blank_pattern()}},
     ),
 ]
 #: A label (the system's name): a Name that may hold the characters of paths.
 Label = Annotated[
     str,
     BeforeValidator(lambda v: _text(v, path_safe=False)),
-    JsonSchema(
-        minLength=1, maxLength=MAX_NAME_LENGTH, pattern=name_pattern, **{"not": lambda: {"pattern": blank_pattern()}}
-    ),
+    JsonSchema(minLength=1, maxLength=MAX_NAME_LENGTH, pattern=name_pattern(), **{"not": {"pattern": blank_pattern()}}),
 ]
 
 

@@ -20,10 +20,8 @@ adds keywords to a type's schema).
 
 from __future__ import annotations
 
-import functools
 import re
 import unicodedata
-from collections.abc import Callable
 from typing import Annotated, Any
 
 from pydantic import AfterValidator, ValidationInfo
@@ -56,70 +54,40 @@ def name_problem(value: str) -> str | None:
     return None
 
 
-def _code_point_ranges(keep: Callable[[str], bool]) -> list[tuple[int, int]]:
-    """The runs ``(first, last)`` of the code points outside the surrogates that ``keep``."""
-    runs: list[tuple[int, int]] = []
-    for cp in (cp for cp in range(0x110000) if not 0xD800 <= cp <= 0xDFFF and keep(chr(cp))):
-        if runs and runs[-1][1] == cp - 1:
-            runs[-1] = (runs[-1][0], cp)
-        else:
-            runs.append((cp, cp))
-    return runs
-
-
-def _class_body(runs: list[tuple[int, int]]) -> str:
-    # \uXXXX below U+10000 (a regex escape every dialect reads); the astral characters as
-    # themselves, since ECMA-262, Python and Rust spell their escapes differently
-    def one(cp: int) -> str:
-        return f"\\u{cp:04x}" if cp < 0x10000 else chr(cp)
-
-    return "".join(one(a) if a == b else f"{one(a)}-{one(b)}" for a, b in runs)
-
-
-@functools.cache
-def _not_in_names() -> str:
-    """The characters a name may not hold (Unicode category C*, of this Python's Unicode
-    database, as name_problem reads it), as the body of a regex character class."""
-    return _class_body(_code_point_ranges(lambda c: unicodedata.category(c).startswith("C")))
-
-
-@functools.cache
-def _blank() -> str:
-    """Whitespace that str.strip() removes and that is not a control character, likewise."""
-    return _class_body(_code_point_ranges(lambda c: c.isspace() and not unicodedata.category(c).startswith("C")))
-
-
 #: JSON Schema ``pattern`` of text (:data:`Text`): no NUL. A lone surrogate cannot reach a
 #: schema validator that reads UTF-8, so the pattern leaves it to the service.
 TEXT_PATTERN = "^[^\\u0000]*$"
+#: The whitespace that str.strip() removes from a name (the rest of it is of category C).
+_BLANK = "".join(
+    f"\\u{ord(c):04x}" for c in map(chr, range(0x3001)) if c.isspace() and not unicodedata.category(c).startswith("C")
+)
 
 
-@functools.cache
 def name_pattern(*, also: str = "") -> str:
-    """The JSON Schema ``pattern`` of a name (:data:`Name`): no control or other non-printing
-    character, and none of the characters of ``also``. (Built on first use: it reads the whole
-    Unicode database.)"""
+    """The JSON Schema ``pattern`` of a name (:data:`Name`): no character of Unicode category
+    C (``\\p{C}``: control, format, surrogate, private use, unassigned), and none of ``also``.
+    A validator of a later Unicode version than this Python's (unicodedata.unidata_version)
+    takes a character assigned since as a letter; name_problem refuses it as unassigned."""
     escaped = "".join(f"\\u{ord(c):04x}" for c in also)
-    return f"^[^{_not_in_names()}{escaped}]*$"
+    return f"^[^\\p{{C}}{escaped}]*$"
 
 
 def blank_pattern() -> str:
-    """The JSON Schema ``pattern`` of a blank name, all whitespace (with :func:`name_pattern`:
-    the whitespace that str.strip() removes); ``{"not": {"pattern": ...}}`` refuses it."""
-    return f"^[{_blank()}]*$"
+    """The JSON Schema ``pattern`` of a blank name, all whitespace; ``{"not": {"pattern": ...}}``
+    refuses it."""
+    return f"^[{_BLANK}]*$"
 
 
 class JsonSchema:
     """Annotation metadata that adds ``keywords`` to the JSON schema of the annotated type,
-    for a rule a validator function checks (pydantic cannot see into the function). A
-    keyword's value may be a function of no arguments, called when the schema is built."""
+    for a rule a validator function checks (pydantic cannot see into the function)."""
 
     def __init__(self, **keywords: Any):
         self.keywords = keywords
 
     def __get_pydantic_json_schema__(self, core_schema: Any, handler: Any) -> dict[str, Any]:
         schema = dict(handler(core_schema))
-        schema.update({k: v() if callable(v) else v for k, v in self.keywords.items()})
+        schema.update(self.keywords)
         return schema
 
 
@@ -177,7 +145,7 @@ def _check_name(value: str, info: ValidationInfo) -> str:
 #: Free text (notes, descriptions): Unicode scalar values, no NUL.
 Text = Annotated[str, AfterValidator(_check_text), JsonSchema(pattern=TEXT_PATTERN)]
 #: A name: the text rule, and no control characters.
-Name = Annotated[str, AfterValidator(_check_name), JsonSchema(pattern=name_pattern)]
+Name = Annotated[str, AfterValidator(_check_name), JsonSchema(pattern=name_pattern())]
 
 
 def printable(text: str) -> str:

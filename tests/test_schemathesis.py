@@ -97,3 +97,90 @@ def test_api_conforms_to_its_schema(case):
             pytest.xfail(f"{case.operation.label} does not conform to its documented responses: {exc}")
         return
     case.validate_response(response, checks=CONFORMANCE)
+
+
+# ---------------------------------------------------------------- positive-data acceptance
+#
+# A schema-valid body that the service refuses (schemathesis's ST202) is refused for a rule
+# the published schema cannot carry, never for one it could: each 422 line of a schema-valid
+# body must match one of these, the rules of docs/operations.md, "Rules the schema cannot
+# carry". A line that matches none is a rule to publish (models/..., app/main._openapi).
+ACCEPTANCE_EXAMPLES = int(os.environ.get("MOUNTOPT_ACCEPTANCE_EXAMPLES", "12"))
+BODY_ROUTES = r"^/api/(studies(/validate|/\{study_id\}/(sensitivity|what-if))?|evaluate|ride|gap)$"
+CANNOT_CARRY = {
+    "physics of a rigid body (symmetric, positive definite, triangle inequality)": r"inertia\b.*(symmetric|positive "
+    r"definite|principal moments|triangle inequality|did not converge)",
+    "a direction of non-zero length": r"must be a non-zero direction",
+    "perpendicular mount axes": r"axes: u and w are (parallel|not perpendicular)",
+    "a stiffening force law (fmax >= k0·lmax)": r"fmax < k0\*lmax gives a softening law",
+    "names unique in their list": r"duplicate name|is named twice|listed twice|each axis at most once",
+    "one value below another": r"must be below the last|first speed .* must be below|must be < max|lower limit must "
+    r"be below|needs start <= stop|must be shorter than simulation.duration",
+    "a name that must exist elsewhere in the document or the system": r"(no mount|no point|no mount, point or "
+    r"suspension corner|unknown path|matches no parameter|names mount set|which mount_sets does not define|is "
+    r"already a mount name|is a powertrain point|is a rod: use|is a rubber mount: use|is fitted on axis|must be "
+    r"between 1 and \d+|names no scattered parameter)",
+    "a design or a scatter that the system's own values bound": r"design_variables\[\d+\]|a scatter of",
+    "mounts that carry the powertrain, and the physical checks": r"^system\.(?!name|notes)|^(mounts|powertrain|"
+    r"chassis|engine|load_cases|points|suspension|effects)\b.*(singular|static|equilibri|working point|carry|"
+    r"deflect|mode)",
+    "a budget: a product of sizes": r"exceeds the (.* )?limit|more than [\d.e+,]+|time steps|GiB|integrations|samples per "
+    r"track|at most \d+ mounts",
+    "a frequency that the time step must resolve": r"is not below fs/2",
+    "a road speed from engine speed and gear": r"km/h at operating\.rpm",
+    "a fitted curve finite over the frequencies": r"parameters missing or invalid for form|K\(w\) must be in",
+    "an integer written with a decimal point (JSON Schema's integer admits 2.0)": r"must be (an integer|a "
+    r"non-negative integer|1 or 2|a valid integer)|design: must be 'nominal' or a design number",
+    "a stored study's final front": r"design .*Pareto front|has no final front|final Pareto front of study \d+ has",
+    "the errors past the first 100, counted": r"^\(top level\): .*\d+ more errors not shown$",
+    "a run whose numbers overflow the integration": r"^simulation: the run failed",
+}
+# Rules JSON Schema could carry, refused by models whose owners have not published them yet.
+NOT_YET_PUBLISHED = {
+    "class Algorithm (solver/study.py): prescreen and surrogate_generations only with nsga2, not both": r"^algorithm: ",
+    "solver/gap/measurement.py: channel and measurement names (not blank, no control characters), one channel "
+    "at least": r"^(channels\[\d+\]\.(name|mount|point)|name|channels): (must not be empty|must not contain "
+    r"control characters|at least one channel is required)",
+}
+
+
+def _unexplained(lines: list[str]) -> list[str]:
+    import re
+
+    rules = [re.compile(p) for p in (*CANNOT_CARRY.values(), *NOT_YET_PUBLISHED.values())]
+    return [line for line in lines if not any(rule.search(line) for rule in rules)]
+
+
+def _schema_valid(case) -> bool:
+    """``case``'s body is valid against its published schema, by schemathesis's own validator
+    (its generator reads ``\\p{C}`` more loosely and draws a few characters the schema refuses)."""
+    import jsonschema_rs
+
+    openapi = APP.openapi()
+    body = openapi["paths"][case.operation.path]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    return jsonschema_rs.validator_for({**body, "components": openapi["components"]}).is_valid(case.body)
+
+
+acceptance = schemathesis.openapi.from_asgi("/openapi.json", APP).include(path_regex=BODY_ROUTES, method="POST")
+acceptance.config.generation.update(modes=[schemathesis.GenerationMode.POSITIVE])
+
+
+@acceptance.parametrize()
+@settings(
+    max_examples=ACCEPTANCE_EXAMPLES,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=list(HealthCheck),
+)
+def test_a_schema_valid_body_is_refused_only_for_a_rule_no_schema_can_carry(case):
+    """schemathesis's positive-data acceptance (ST202), each refusal explained: a schema-valid
+    body gets a 2xx, or 401/404/409/429 (a study that does not exist, a full queue), or a 422
+    whose every line is a rule of CANNOT_CARRY (or of NOT_YET_PUBLISHED)."""
+    response = case.call()
+    case.validate_response(response, checks=[not_a_server_error])
+    if response.status_code == 422 and _schema_valid(case):
+        lines = response.json()["errors"]
+        assert _unexplained(lines) == [], f"{case.operation.label}: schema-valid body refused for {lines}"
+    elif response.status_code != 422:
+        assert response.status_code < 300 or response.status_code in (401, 404, 409, 413, 429), response.text

@@ -81,16 +81,15 @@ def test_published_request_schemas_refuse_unknown_fields(client, path):
 
 def test_a_system_reference_is_published_as_a_name_or_a_system(client):
     """Not as any object: the system's own schema (types, bounds, required fields), or the
-    name of a shipped system (the only files the API reads), with or without .json."""
+    name of a shipped system (the only files the API reads; a study's or a measurement's
+    may leave out .json)."""
     components = client.get("/openapi.json").json()["components"]["schemas"]
     for owner in ("StudySpec", "MeasurementFile", "EvaluateRequest"):
         system = components[owner]["properties"]["system"]
         assert {"$ref": "#/components/schemas/SystemSpec"} in system["anyOf"], (owner, system)
-        names = {
-            "type": "string",
-            "enum": ["fwd-diesel-i4", "fwd-diesel-i4-fitted", "fwd-diesel-i4-fitted.json", "fwd-diesel-i4.json"],
-        }
-        assert names in system["anyOf"], (owner, system)
+        shipped = ["fwd-diesel-i4-fitted.json", "fwd-diesel-i4.json"]
+        names = sorted(shipped + [n.removesuffix(".json") for n in shipped]) if owner != "EvaluateRequest" else shipped
+        assert {"type": "string", "enum": names} in system["anyOf"], (owner, system)
 
 
 ROUTE_OF_FORMAT = {
@@ -358,3 +357,13 @@ def test_gear_ratios_whose_product_underflows_are_refused_not_a_server_error(cli
     r = client.post("/api/ride", content=json.dumps(ride), headers={"content-type": "application/json"})
     assert r.status_code == 422, r.text
     assert "operating.gear" in r.text and "km/h" in r.text, r.text
+
+
+def test_a_quarter_car_grid_without_a_finite_period_is_refused_at_its_size(client):
+    """A schema-valid grid from 5e-324 rad/s: its longest period overflows (inf / inf was a
+    NaN the sample count could not hold); refused as too many samples, at the grid."""
+    ride = _example(QUARTER_CAR)
+    ride["excitation"] = {"omega_rad_s": {"start": 5e-324, "stop": 5e-324, "step": 1.0}}
+    r = client.post("/api/ride", content=json.dumps(ride), headers={"content-type": "application/json"})
+    assert r.status_code == 422, r.text
+    assert [d["path"] for d in r.json()["detail"]] == ["excitation.omega_rad_s"], r.text

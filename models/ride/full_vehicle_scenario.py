@@ -69,6 +69,7 @@ from pydantic import (
 
 from models.spec_fields import case as schema_case
 from models.spec_fields import schema_rules
+from models.text import JsonSchema
 
 from .fields import (
     FINITE,
@@ -356,7 +357,9 @@ class Simulation(RideModel):
     duration: Annotated[float, Field(gt=0, le=MAX_DURATION_S), FINITE] = Field(
         20.0, description="Length of the recorded run, s (> 0, <= 3600)."
     )
-    fs: Annotated[float, Field(gt=0, le=MAX_FS), FINITE, AfterValidator(_fs_resolves_weightings)] = Field(
+    fs: Annotated[
+        float, Field(gt=0, le=MAX_FS), FINITE, AfterValidator(_fs_resolves_weightings), JsonSchema(minimum=MIN_FS)
+    ] = Field(
         1000.0,
         description="Sampling rate of the fixed-step integration, Hz (250-50000: >= 250 Hz resolves the weightings "
         "up to 100 Hz).",
@@ -599,7 +602,8 @@ def expand_cases(sc: Any) -> list[dict]:
             errors.append(f"{where}: must be an object with an optional 'set' object")
             continue
         c = copy.deepcopy(base)
-        c["name"] = case.get("name", f"{base.get('name', 'case')}#{i}")
+        # null as absent, as the Case model (and the published schema) has it
+        c["name"] = case["name"] if case.get("name") is not None else f"{base.get('name', 'case')}#{i}"
         sets = case.get("set", {})
         try:
             if "mounts" in sets:

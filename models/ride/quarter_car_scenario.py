@@ -58,6 +58,7 @@ MAX_CASES = 16  #: mounts × amplitudes (each one integration of every frequency
 MIN_RTOL = 1e-10
 MAX_STATE_SAMPLES = 20_000_000  #: states × output times of one integration (160 MB)
 MAX_STEPS = 2000  #: of the excitation grid
+_NO_FINITE_COUNT = 1e18  # output times of a grid whose periods overflow, above every limit
 
 
 # ----------------------------------------------------------------------------- what the fields mean
@@ -94,7 +95,9 @@ def output_times(sc: dict) -> int:
     ``points_per_period`` per shortest period (as
     :func:`models.ride.quarter_car.max_chassis_displacement`)."""
     om, sim = sc["excitation"]["omega_rad_s"], sc["simulation"]
-    return int(integration_time(sc) / (2 * math.pi / om["stop"] / sim["points_per_period"])) + 1
+    times = integration_time(sc) / (2 * math.pi / om["stop"] / sim["points_per_period"])
+    # a grid from 5e-324 rad/s has no finite period (inf / inf): count it past every limit
+    return int(times if times < _NO_FINITE_COUNT else _NO_FINITE_COUNT) + 1
 
 
 # ----------------------------------------------------------------------------- models
