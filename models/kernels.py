@@ -216,10 +216,10 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
     for all frequencies of an item at once: real and imaginary parts in separate
     (n, n, W) arrays with the frequency innermost, so the compiler vectorises the complex
     arithmetic (3–4.5× faster than one frequency at a time for a batch, 2.5× for one item;
-    docs/history.md, "Physics"). A pivot smaller than 1e-10 of the largest diagonal entry (possible
-    without damping near a sub-system resonance), or one whose |d|² would under- or
-    overflow, falls back to LU with partial pivoting for that frequency; an exactly
-    singular Z gives NaN there. No
+    docs/benchmarks.md, "Why the kernels are built as they are"). A pivot smaller than
+    1e-10 of the largest diagonal entry (possible without damping near a sub-system
+    resonance), or one whose |d|² would under- or overflow, falls back to LU with partial
+    pivoting for that frequency; an exactly singular Z gives NaN there. No
     ``fastmath``: it let the JIT-compiled and the cache-loaded code round differently (1 ulp),
     which broke bit-identical fronts across processes (tests/test_dask.py, tests/test_local_parallel.py).
     """

@@ -14,7 +14,8 @@ The surrogate is inverse-distance-weighted k-nearest-neighbour regression (k =
 needs no fitting, is exact at evaluated designs and cannot extrapolate beyond the data,
 which keeps the pre-screening conservative in 30 dimensions with a few thousand points.
 The archive keeps the ``ARCHIVE_GENERATIONS`` × population most recent evaluations (the
-checkpoint carries it). Measured effect on the paper's study: docs/history.md, "Front quality".
+checkpoint carries it). Measured effect on the paper's study: docs/benchmarks.md, "Why the
+search is built as it is".
 """
 
 from __future__ import annotations

@@ -21,8 +21,8 @@ fitted on the designs without one (failing that, on those with finite statistics
 the failed-sample share (G's last column) is predicted by the k-nearest-neighbour rule of
 :mod:`solver.prescreen`. On the paper's study, held-out Spearman rank correlations of the
 quadratic predictions with the 20-sample estimates are 0.55–0.99 per objective (k-NN:
-0.57–0.88; the STDV objectives are the noisy, low ones); docs/history.md has these and
-the effect on the front.
+0.57–0.88; the STDV objectives are the noisy, low ones); docs/benchmarks.md, "Why the
+search is built as it is", has these and the effect on the front.
 
 The inner search's SBX, polynomial mutation, Pareto ranks and crowding distances are
 compiled loops (:mod:`solver._inner_kernels`) that give pymoo's ``cross_sbx`` and
