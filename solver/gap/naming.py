@@ -56,6 +56,7 @@ BLIND_VARIANCE = 1e6  # internal units²: far beyond any parameter's bounds
 REFINE_STARTS = 2  # refinements per chosen candidate: from its best screened starts
 SCREEN_ITERATIONS = 2  # the minimum; FitProblem.screen gives p // 2 to p-parameter candidates
 EXCHANGE_TOP = 6  # first-step explanations (groups) tried in place of the first effect
+EXCHANGE_NFEV = 15  # evaluations of each exchange trial; the winner is then refined fully
 
 
 @dataclass
@@ -361,8 +362,9 @@ def exchange_first(
 ) -> list[dict]:
     """The exchange step of stepwise selection: with the later effects in place, try each of
     the ``top`` leading first-step explanations of other groups in place of the first effect,
-    every one refitted jointly with the others. The first effect is replaced, in place, by the
-    alternative of lowest joint BIC (χ² + p·ln n) when that is below the current one.
+    every one refitted jointly with the others (``EXCHANGE_NFEV`` evaluations each). The first
+    effect is replaced, in place, by the alternative of lowest joint BIC (χ² + p·ln n) when
+    that is below the current one, and that fit is then refined to convergence.
 
     Why: the greedy first pick is the single effect that best explains *both* parts of a
     two-effect gap, so it can be a many-parameter variant that absorbs part of the second
@@ -390,13 +392,15 @@ def exchange_first(
         cands = [alt.candidate, *(f.candidate for f in rest)]
         thetas = [alt.theta, *(f.theta for f in rest)]
         prob = FitProblem(target, base, cands, thetas)
-        theta, chi2, cov, nfev = prob.refine(np.concatenate(thetas))
-        bic = chi2 + (alt.candidate.p + p_rest) * ln_n
-        rows.append({"label": alt.label, "group": g, "chi2": chi2, "bic": bic})
-        if bic < current and (best is None or bic < best[0]):
-            best = (bic, alt, theta, chi2, cov, nfev)
+        theta, chi2, _, nfev = prob.refine(np.concatenate(thetas), max_nfev=EXCHANGE_NFEV)
+        rows.append({"label": alt.label, "group": g, "chi2": chi2, "bic": chi2 + (alt.candidate.p + p_rest) * ln_n})
+        if rows[-1]["bic"] < current and (best is None or rows[-1]["bic"] < best[0]["bic"]):
+            best = (rows[-1], alt, prob, theta, nfev)
     if best is not None:
-        _, alt, theta, chi2, cov, nfev = best
+        row, alt, prob, theta, nfev = best
+        theta, chi2, cov, more = prob.refine(theta)
+        nfev += more
+        row["chi2"], row["bic"] = chi2, chi2 + len(theta) * ln_n
         n_free = max(target.n - target.nuisance - len(theta), 1)
         cov = cov * max(1.0, chi2 / n_free)
         fits[0] = FitResult(alt.candidate, alt.theta, alt.chi2, alt.dbic, alt.cov, True, alt.nfev)
