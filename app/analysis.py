@@ -21,6 +21,11 @@ from typing import Any
 
 KINDS = ("sensitivity", "what-if")
 NO_SCATTER = "uncertainty: the study has no scatter (no parameters, no point masses)"
+# A scale pattern's '*' become nested wildcards of one regular expression
+# (models/layout.py): matching 7, 8, 9 '**' against one parameter name took 0.05, 0.3,
+# 1.6 s, about 5 times as long per '**' more, so a request could hold the API's thread
+# (the check) or a worker for hours. Real patterns have one or two.
+MAX_WILDCARDS = 4
 
 
 class AnalysisRefused(Exception):
@@ -74,6 +79,12 @@ def _check(kind: str, study: Any, options: dict[str, Any]) -> None:
         return
     errors = []
     for pattern, value in options["scales"]:
+        if str(pattern).count("*") > MAX_WILDCARDS:
+            errors.append(
+                f"scales.{pattern}: at most {MAX_WILDCARDS} '*' in a pattern (more take too long to match); name "
+                "the tolerance, group or parameter instead, e.g. mounts.*.k0 or mounts.LHM.k0"
+            )
+            continue
         try:
             scale_vector(factors, [(str(pattern), float(value))])
         except DesignError as exc:

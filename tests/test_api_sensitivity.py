@@ -232,6 +232,8 @@ def test_what_if_with_a_tighter_tolerance(env):
         ("sensitivity", {"seed": -1}, "seed"),
         ("what-if", {"scales": {"mounts.LHM.k0": -0.5}}, "scales.mounts.LHM.k0"),
         ("what-if", {"scales": {"mounts.NOPE.k0": 0.5}}, "scales.mounts.NOPE.k0"),
+        # nested wildcards would take hours to match: refused at once
+        ("what-if", {"scales": {"**" * 10 + "x": 0.5}}, "scales." + "**" * 10 + "x"),
         ("what-if", {"scales": {}}, "scales"),
         ("what-if", {}, "scales"),
         ("what-if", {"scales": {"**": 0.5}, "samples": 16_385}, "samples"),
