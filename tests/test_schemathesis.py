@@ -6,6 +6,10 @@ succeeded study (with generations, a Pareto front and a checkpoint), one queued 
 failed. Asserted for every response: no 5xx (``not_a_server_error``), the status code is
 documented, the content type and the body conform to the documented response schema.
 
+A second test sends positive (schema-valid) bodies to the routes with a request body
+(``MOUNTOPT_ACCEPTANCE_EXAMPLES``, default 12 per operation) and allows a 422 only for a rule
+the published schema cannot carry (schemathesis's ST202, each refusal explained).
+
 Generation is deterministic (``derandomize``), so a failure reproduces.
 """
 
@@ -48,6 +52,9 @@ def _make_app():
         submit_rate_limit=0,
         max_queued_per_owner=10_000,
         max_study_evaluations=20_000,
+        # a shipped ride example (POST /api/ride {"example": ...}) runs for tens of seconds:
+        # refused at its cost, so that every request stays within the client's timeout
+        max_ride_steps=20_000,
         heartbeat_interval_s=0.2,
         stale_timeout_s=5,
     )
@@ -119,7 +126,7 @@ CANNOT_CARRY = {
     "a name that must exist elsewhere in the document or the system": r"(no mount|no point|no mount, point or "
     r"suspension corner|unknown path|matches no parameter|names mount set|which mount_sets does not define|is "
     r"already a mount name|is a powertrain point|is a rod: use|is a rubber mount: use|is fitted on axis|must be "
-    r"between 1 and \d+|names no scattered parameter)",
+    r"between 1 and \d+|names no scattered parameter|unknown field .* in the path)",
     "a design or a scatter that the system's own values bound": r"design_variables\[\d+\]|a scatter of",
     "mounts that carry the powertrain, and the physical checks": r"^system\.(?!name|notes)|^(mounts|powertrain|"
     r"chassis|engine|load_cases|points|suspension|effects)\b.*(singular|static|equilibri|working point|carry|"
