@@ -27,24 +27,63 @@ _CURVE_SLOTS = {"b1": 0, "b2": 1, "s1": 2, "s2": 3, "d1": 4, "d2": 10, "d3": 16,
 _SYM = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
 
-def _glob_regex(pattern: str) -> re.Pattern[str]:
-    """``*`` matches one path segment, ``**`` any run of them; brackets are literal."""
-    out = []
+_SEPARATORS = ".[]"
+_TRAILING_INDEX = re.compile(r"\[\d+\]$")
+
+
+def glob_match(pattern: str, path: str) -> bool:
+    """True if the glob ``pattern`` names ``path``: ``*`` matches one path segment (no ``.``,
+    ``[`` or ``]``), ``**`` any run of them, ``?`` one segment character, brackets are
+    literal, and trailing indices of the path (``k0[2]``) may be left out.
+
+    Notes
+    -----
+    Matched by dynamic programming over (pattern position, path position), so the cost is
+    O(len(pattern) · len(path)) whatever the pattern: a regular expression of nested wildcards
+    backtracks exponentially on a miss (nine ``**`` took seconds on one name).
+    """
+    tokens: list[str] = []
     i = 0
     while i < len(pattern):
         if pattern.startswith("**", i):
-            out.append(r".*")
-            i += 2
-        elif pattern[i] == "*":
-            out.append(r"[^.\[\]]*")
-            i += 1
-        elif pattern[i] == "?":
-            out.append(r"[^.\[\]]")
-            i += 1
+            j = i
+            while j < len(pattern) and pattern[j] == "*":
+                j += 1
+            tokens.append("**")  # a run of three or more stars is still any run
+            i = j
         else:
-            out.append(re.escape(pattern[i]))
+            tokens.append(pattern[i])
             i += 1
-    return re.compile("".join(out) + r"(\[\d+\])*")
+    candidates = [path]
+    while _TRAILING_INDEX.search(candidates[-1]):
+        candidates.append(_TRAILING_INDEX.sub("", candidates[-1]))
+    return any(_match_tokens(tokens, c) for c in candidates)
+
+
+def _match_tokens(tokens: list[str], text: str) -> bool:
+    n = len(text)
+    # reach[j]: the tokens so far can consume exactly text[:j]
+    reach = [True] + [False] * n
+    for tok in tokens:
+        new = [False] * (n + 1)
+        if tok == "**":
+            seen = False
+            for j in range(n + 1):
+                seen = seen or reach[j]
+                new[j] = seen
+        elif tok == "*":
+            for j in range(n + 1):
+                new[j] = reach[j] or (j > 0 and new[j - 1] and text[j - 1] not in _SEPARATORS)
+        elif tok == "?":
+            for j in range(1, n + 1):
+                new[j] = reach[j - 1] and text[j - 1] not in _SEPARATORS
+        else:
+            for j in range(1, n + 1):
+                new[j] = reach[j - 1] and text[j - 1] == tok
+        reach = new
+        if not any(reach):
+            return False
+    return reach[n]
 
 
 @dataclass
@@ -181,8 +220,7 @@ class ParameterLayout:
 
     def match(self, pattern: str) -> list[int]:
         """Columns whose path matches a glob (``*`` = one segment, a trailing index optional)."""
-        rx = _glob_regex(pattern)
-        return [i for i, p in enumerate(self.paths) if rx.fullmatch(p)]
+        return [i for i, p in enumerate(self.paths) if glob_match(pattern, p)]
 
     def matrix(self, n: int) -> np.ndarray:
         """``n`` copies of the nominal parameters: (n, P)."""

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from models.layout import _glob_regex
+from models.layout import glob_match
 
 from .robust import DEFAULT_CHUNK, RobustEvaluator
 from .sensitivity import (
@@ -64,7 +64,7 @@ def factor_matches(pattern: str, factor: Factor) -> bool:
         return True
     if factor.name.startswith(pattern + "."):  # point_masses.powertrain -> its position and mass
         return True
-    return _glob_regex(pattern).fullmatch(factor.name) is not None
+    return glob_match(pattern, factor.name)
 
 
 def scale_vector(factors: list[Factor], scales: list[tuple[str, float]]) -> tuple[np.ndarray, list[str]]:
