@@ -17,7 +17,7 @@ Cases (the workflow is never told the hidden effect):
 this project by its own forward model, with its own hidden effects, magnitudes, systems,
 sweeps and channel sets (their ``truth.json`` gives the expected verdicts).
 
-``--calibrate`` runs 100 separate null seeds (1000–1099) and prints the quantiles of the
+``--calibrate`` runs 1000 separate null seeds (1000–1999) and prints the quantiles of the
 largest first-step ΔBIC, from which ``naming.DBIC_THRESHOLD`` is set.
 """
 
@@ -573,17 +573,30 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
     return "\n".join(lines)
 
 
-def calibrate(workers: int) -> dict:
-    rows = _run_all(
-        [
-            {"kind": "null", "truth": "none", "noise": NOISES[s % 2], "effect": None, "seed": s}
-            for s in range(1000, 1100)
-        ],
-        workers,
-        threshold=float("inf"),
-    )
-    stat = np.array([r["step1_dbic"] for r in rows])
-    q = {f"q{int(p)}": float(np.percentile(stat, p)) for p in (50, 90, 95, 98, 99, 100)}
+# A thousand nulls: the threshold sits in the 1 ‰ tail, which a hundred cannot resolve
+CALIBRATION_SEEDS = range(1000, 2000)
+
+
+def calibrate(workers: int, log: Path | None = None) -> dict:
+    """The largest first-step ΔBIC of each calibration null (searched with an infinite
+    threshold) and its quantiles. With ``log``, each null's value is appended to it (JSON
+    lines) as it completes, and the nulls already there are not run again."""
+    done = {}
+    if log is not None and log.exists():
+        done = {row["seed"]: row["step1_dbic"] for row in map(json.loads, log.read_text().splitlines())}
+    todo = [
+        {"kind": "null", "truth": "none", "noise": NOISES[s % 2], "effect": None, "seed": s}
+        for s in CALIBRATION_SEEDS
+        if s not in done
+    ]
+    with ProcessPoolExecutor(max(workers, 1), mp_context=multiprocessing.get_context("spawn")) as ex:
+        for row in ex.map(run_case, todo, [float("inf")] * len(todo)):
+            done[row["seed"]] = row["step1_dbic"]
+            if log is not None:
+                with log.open("a") as f:
+                    f.write(json.dumps({"seed": row["seed"], "step1_dbic": row["step1_dbic"]}) + "\n")
+    stat = np.array([done[s] for s in CALIBRATION_SEEDS])
+    q = {f"q{p:g}": float(np.percentile(stat, p)) for p in (50, 90, 95, 98, 99, 99.5, 99.9, 100)}
     return {"n": len(stat), "quantiles": q, "stat": stat.tolist()}
 
 
@@ -593,6 +606,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", help="write the rows and figures here")
     ap.add_argument("--write-docs", action="store_true", help="replace the generated section of docs/gap-validation.md")
     ap.add_argument("--calibrate", action="store_true", help="null calibration of the ΔBIC threshold only")
+    ap.add_argument("--calibration-log", help="with --calibrate: append each null here, and resume from it")
     ap.add_argument("--unseen", action="store_true", help="run the unseen set instead (its own docs section)")
     ap.add_argument(
         "--external", action="store_true", help="run the external files (tests/data/gap/external; own docs section)"
@@ -600,7 +614,7 @@ def main(argv=None) -> int:
     ap.add_argument("--from-json", help="do not run: take the rows of an earlier --json output")
     args = ap.parse_args(argv)
     if args.calibrate:
-        out = calibrate(args.workers)
+        out = calibrate(args.workers, Path(args.calibration_log) if args.calibration_log else None)
         print(json.dumps({"n": out["n"], "quantiles": out["quantiles"]}, indent=1))
         if args.json:
             Path(args.json).write_text(json.dumps(out, indent=1))

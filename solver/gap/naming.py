@@ -38,12 +38,14 @@ from models.system import SystemSpec, parse_system
 from .candidates import Candidate, build_candidates
 from .residuals import Target
 
-# Calibrated on null synthetic data (``python -m solver.gap.matrix --calibrate``, 100 null
-# seeds 1000-1099, 1 % and 3 % noise, 38 channels): the largest first-step ΔBIC had the
-# quantiles q95 = 0.05, q98 = 1.15, q99 = 2.35, max = 2.42. The threshold is set just above
-# the maximum, so under 1 % of null data passes it (the target is <= 5 % "not none"); the
-# test matrix checks it on separate seeds. See docs/model-gap.md.
-DBIC_THRESHOLD = 2.5
+# Calibrated on null synthetic data (``python -m solver.gap.matrix --calibrate``, 1000 null
+# seeds 1000-1999, 1 % and 3 % noise, 38 channels): the largest first-step ΔBIC had the
+# quantiles q95 = -0.06, q99 = 3.02, q99.5 = 3.83, q99.9 = 7.81, max = 8.26. The threshold is
+# set just above the maximum, so about 1 in 1000 null measurements passes it (the target is
+# <= 2 % "not none"); the test matrix and the clean-room set check it on other data. A hundred
+# nulls (max 2.42) could not resolve that tail. It sits in the "strong" band of the
+# Kass-Raftery scale (6-10). See docs/model-gap.md.
+DBIC_THRESHOLD = 8.5
 # Two explanations (type + mount) whose ΔBIC differ by less than this are not told apart
 # ("strong" evidence on the Kass–Raftery scale starts at a BIC difference of 6).
 AMBIGUITY_MARGIN = 6.0
