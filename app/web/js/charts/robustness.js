@@ -1,6 +1,6 @@
 // MEAN against STDV for each index with both statistics (the paper's Figure 7). A ring in
 // each chart marks the Pareto design hovered in the table (highlightRobustness).
-import { gridColumns, markerType, PLOT_CONFIG, baseLayout, plotly } from "../dom.js";
+import { NARROW_PX, gridColumns, markerType, PLOT_CONFIG, baseLayout, plotly } from "../dom.js";
 import { drawPlot } from "./plot.js";
 import { fKey } from "../study-data.js";
 import { highlightTrace } from "./pareto-scatter.js";
@@ -23,6 +23,9 @@ export function drawRobustness(node, data, rows, paretoRows) {
   const traces = [];
   const cols = gridColumns(node, pairs.length);
   const gridRows = Math.ceil(pairs.length / cols);
+  // A full label ("Chassis kinetic energy (RMS over sweep) MEAN [mJ]", ~370 px) is cut on a
+  // phone's 320 px chart: narrow charts are titled with the metrics' compact names.
+  const narrow = (node.clientWidth || window.innerWidth) < NARROW_PX;
   const layout = baseLayout({ grid: { rows: gridRows, columns: cols, pattern: "independent", xgap: 0.1, ygap: 0.3 },
     height: 300 * gridRows + 40,
     margin: { l: 60, r: 10, t: 40, b: 55 } });
@@ -42,8 +45,10 @@ export function drawRobustness(node, data, rows, paretoRows) {
       marker: { size: 9, symbol: "diamond", color: "#d7263d" } });
     rings.push({ index: traces.length, m, s });
     traces.push(highlightTrace({ xaxis: `x${ax}`, yaxis: `y${ax}`, marker: { size: 20, symbol: "circle-open", color: "#111", line: { width: 3 } } }));
-    layout[`xaxis${ax}`] = { title: { text: `${m.label.replace(/ MEAN$/, "")} MEAN${unit}` }, zeroline: false };
-    layout[`yaxis${ax}`] = { title: { text: `STDV${unit}` }, zeroline: false };
+    const compactUnit = /\s\[[^\]]*\]$/.exec(s.compact)?.[0] ?? "";
+    const xTitle = narrow ? m.compact : `${m.label.replace(/ MEAN$/, "")} MEAN${unit}`;
+    layout[`xaxis${ax}`] = { title: { text: xTitle }, zeroline: false };
+    layout[`yaxis${ax}`] = { title: { text: `STDV${narrow ? compactUnit : unit}` }, zeroline: false };
   });
   node.rings = { rings, data };
   const done = drawPlot(node, traces, layout, PLOT_CONFIG);
