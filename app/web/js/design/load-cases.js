@@ -4,7 +4,7 @@
 // limit a design must keep is the study's max_mount_deflection constraint. Rods: the axial
 // component only. A load case whose statics did not converge is hatched grey: its numbers
 // are the last Newton iterate, not a working point, and the axis range ignores them.
-import { PLOT_CONFIG, baseLayout } from "../dom.js";
+import { NARROW_PX, PLOT_CONFIG, baseLayout } from "../dom.js";
 import { drawPlot } from "../charts/plot.js";
 import { unconvergedCases } from "./validity.js";
 
@@ -48,7 +48,10 @@ export function convergedMaxima(detail) {
 
 export function drawLoadCases(node, detail, other = null, constraint = null) {
   const { cats, cases, failed, value } = deflectionRows(detail);
-  const x = cats.map((c) => c.label);
+  // On a phone 8 axes share ~250 px: a label on two lines ("LHM<br>u") instead of one at 30°.
+  const narrow = (node.clientWidth || window.innerWidth) < NARROW_PX;
+  const catLabel = (c) => (narrow ? c.label.replace(" ", "<br>") : c.label);
+  const x = cats.map(catLabel);
   const traces = cases.map((c) => ({ type: "bar", name: c, x, y: cats.map((cat) => value(c, cat) * 1e3),
     hovertemplate: `${c}<br>%{x}: %{y:.2f} mm<extra></extra>` }));
   for (const c of failed) {
@@ -56,14 +59,21 @@ export function drawLoadCases(node, detail, other = null, constraint = null) {
       marker: { color: "#d0d3d8", line: { color: "#6b7280", width: 1 }, pattern: { shape: "/", fgcolor: "#6b7280", size: 6 } },
       hovertemplate: `${c}: statics did not converge<br>%{x}: last Newton iterate %{y:.2f} mm (no working point)<extra></extra>` });
   }
-  traces.push({ type: "scatter", mode: "markers", name: LMAX_NAME, x, y: cats.map((c) => c.lmax * 1e3),
-    marker: { symbol: "line-ew-open", size: 28, line: { width: 3, color: "#111" } },
+  // lmax as a line across its bar group (0.8 of a category with Plotly's bargap 0.2), in data
+  // units so it never outgrows the group; a legend-only trace names it, hidden markers hover it.
+  const lmaxLine = { color: "#111", width: 3 };
+  const shapes = cats.map((c, i) => ({ type: "line", xref: "x", yref: "y", x0: i - 0.4, x1: i + 0.4,
+    y0: c.lmax * 1e3, y1: c.lmax * 1e3, line: lmaxLine }));
+  traces.push({ type: "scatter", mode: "lines", name: LMAX_NAME, legendgroup: "lmax", x: [null], y: [null], line: lmaxLine });
+  traces.push({ type: "scatter", mode: "markers", name: LMAX_NAME, legendgroup: "lmax", showlegend: false, x,
+    y: cats.map((c) => c.lmax * 1e3), marker: { size: 12, opacity: 0 },
     hovertemplate: "lmax %{x}: %{y:.2f} mm, where the force law reaches fmax (not a limit)<extra></extra>" });
   const top = [];
   for (const c of cases) for (const cat of cats) top.push(value(c, cat), cat.lmax);
   if (constraint && constraint.stat === "mean") {
     // A line across every axis: the study requires the MEAN of the largest deflection below it.
-    traces.push({ type: "scatter", mode: "lines", name: constraintLabel(constraint), x: [x[0], x[x.length - 1]],
+    const name = narrow ? `constraint ≤ ${(constraint.max * 1e3).toFixed(1)} mm` : constraintLabel(constraint);
+    traces.push({ type: "scatter", mode: "lines", name, x: [x[0], x[x.length - 1]],
       y: [constraint.max * 1e3, constraint.max * 1e3], line: { color: "#b3261e", width: 2, dash: "dash" },
       hovertemplate: `${constraintLabel(constraint)} (the study's constraint)<extra></extra>` });
     top.push(constraint.max);
@@ -71,14 +81,15 @@ export function drawLoadCases(node, detail, other = null, constraint = null) {
   if (other) {
     const o = deflectionRows(other);
     const y = o.cats.map((cat) => (o.cases.length ? Math.max(...o.cases.map((c) => o.value(c, cat))) * 1e3 : NaN));
-    traces.push({ type: "scatter", mode: "markers", name: `max over converged cases, ${other.title}`, x: o.cats.map((c) => c.label),
+    traces.push({ type: "scatter", mode: "markers", name: `max over converged cases, ${other.title}`, x: o.cats.map(catLabel),
       y, marker: { symbol: "x", size: 9, color: "#d7263d" } });
     top.push(...y.map((v) => v / 1e3));
   }
   const finiteTop = top.filter(Number.isFinite);
   // Without converged cases the range is Plotly's own; with them, unconverged bars are cut off.
   const range = finiteTop.length ? [0, 1.12 * Math.max(...finiteTop) * 1e3] : undefined;
-  const layout = baseLayout({ barmode: "group", height: 360,
+  const layout = baseLayout({ barmode: "group", height: 360, shapes,
+    xaxis: narrow ? { tickangle: 0 } : {},
     yaxis: { title: { text: "|deflection| [mm]" }, rangemode: "tozero", ...(range && failed.length ? { range } : {}) },
     margin: { l: 60, r: 10, t: 40, b: 60 } });
   return drawPlot(node, traces, layout, PLOT_CONFIG);
