@@ -250,8 +250,41 @@ class Settings(_Model):
     )
 
 
+def _search_rules(schema: dict) -> dict:
+    """The schema's rules of Algorithm._surrogates_with_nsga2: prescreen and the surrogate's
+    fields with name nsga2 only, prescreen not with either of them, and an inner population
+    not with 0 inner generations."""
+
+    def both(a: str, a_rule: dict, b: str, b_rule: dict) -> dict:
+        return {"not": {"required": [a, b], "properties": {a: a_rule, b: b_rule}}}
+
+    given = {"type": "integer"}
+    return {
+        "allOf": [
+            {
+                "anyOf": [
+                    {"not": {"required": ["name"]}},
+                    {"properties": {"name": {"const": "nsga2"}}},
+                    {
+                        "properties": {
+                            "prescreen": {"const": 1},
+                            "surrogate_generations": {"enum": [0, None]},
+                            "surrogate_population": {"const": None},
+                        }
+                    },
+                ]
+            },
+            both("prescreen", {"minimum": 2}, "surrogate_generations", {"minimum": 1}),
+            both("prescreen", {"minimum": 2}, "surrogate_population", given),
+            both("surrogate_generations", {"const": 0}, "surrogate_population", given),
+        ]
+    }
+
+
 class Algorithm(_Model):
     """The optimiser and its budget."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_search_rules))
 
     name: Literal["nsga2", "nsga3", "agemoea", "smsemoa"] = Field("nsga2", description="The pymoo algorithm.")
     population: Annotated[Integer, Field(ge=4, le=MAX_POPULATION)] = Field(100, description="Designs per generation.")

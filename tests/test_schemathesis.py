@@ -142,9 +142,11 @@ CANNOT_CARRY = {
     "the errors past the first 100, counted": r"^\(top level\): .*\d+ more errors not shown$",
     "a run whose numbers overflow the integration": r"^simulation: the run failed",
 }
-# Rules JSON Schema could carry, refused by models whose owners have not published them yet.
+# Rules JSON Schema could carry that the published schema does not carry yet (docs/operations.md).
 NOT_YET_PUBLISHED = {
-    "class Algorithm (solver/study.py): prescreen and surrogate_generations only with nsga2, not both": r"^algorithm: ",
+    "solver/study.py _unmeetable_constraints: a bound outside its statistic's range": (
+        r"^constraints\[\d+\]\.(min|max): .* so a (min|max) of .* leaves no design feasible"
+    ),
     "solver/gap/measurement.py: channel and measurement names (not blank, no control characters), one channel "
     "at least": r"^(channels\[\d+\]\.(name|mount|point)|name|channels): (must not be empty|must not contain "
     r"control characters|at least one channel is required)",

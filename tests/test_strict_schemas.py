@@ -194,6 +194,27 @@ RULES = {
         [{"match": "mounts.*.k0"}],
         "uncertainty.parameters[0]",
     ),
+    "a pre-screening factor with NSGA-III": (
+        "/api/studies/validate",
+        "study",
+        ("algorithm",),
+        {"name": "nsga3", "prescreen": 5},
+        "algorithm",
+    ),
+    "pre-screening and surrogates at once": (
+        "/api/studies/validate",
+        "study",
+        ("algorithm",),
+        {"name": "nsga2", "prescreen": 5, "surrogate_generations": 10},
+        "algorithm",
+    ),
+    "an inner population with 0 inner generations": (
+        "/api/studies/validate",
+        "study",
+        ("algorithm",),
+        {"surrogate_generations": 0, "surrogate_population": 3},
+        "algorithm",
+    ),
     "a constraint without min or max": (
         "/api/studies/validate",
         "study",
