@@ -44,8 +44,8 @@ def test_named_effects_correct_at_least_90_percent(fig):
     assert fig["library_correct_share"] >= 0.90, fig
 
 
-def test_null_false_positives_at_most_5_percent(fig):
-    assert fig["null_fp_share"] <= 0.05, fig
+def test_null_false_positives_at_most_2_percent(fig):
+    assert fig["null_fp_share"] <= 0.02, fig
 
 
 @pytest.mark.xfail(

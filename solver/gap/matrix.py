@@ -538,7 +538,7 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
         "| target | measured | met |",
         "|---|---|---|",
         f"| named-effect cases correct (type and mount) ≥ 90 % | {f['library_correct']}/{f['library_cases']} = {f['library_correct_share']:.0%} | {'yes' if f['library_correct_share'] >= 0.9 else '**no**'} |",
-        f"| null false positives ≤ 5 % | {f['null_false_positives']}/{f['null_cases']} = {f['null_fp_share']:.1%} | {'yes' if f['null_fp_share'] <= 0.05 else '**no**'} |",
+        f"| null false positives ≤ 2 % | {f['null_false_positives']}/{f['null_cases']} = {f['null_fp_share']:.1%} | {'yes' if f['null_fp_share'] <= 0.02 else '**no**'} |",
         f"| out-of-library misnamed 0 | {f['ool_misnamed']}/{f['ool_cases']} (unexplained {f['ool_unexplained']}) | {'yes' if f['ool_misnamed'] == 0 else '**no**'} |",
         f"| confusable pair correct or ambiguous | {f['confusable_ok']}/{f['confusable_cases']} | {'yes' if f['confusable_ok'] == f['confusable_cases'] else '**no**'} |",
         f"| main parameter within max(10 %, 3σ) (correctly named cases) | {f['main_recovered']}/{f['main_checked']} | {'yes' if f['main_recovered'] >= 0.9 * f['main_checked'] else '**no**'} |",
