@@ -198,3 +198,54 @@ def test_the_compare_page_fits_a_phone(browser, server, front):
             assert width >= 200, (chart, width)
     finally:
         context.close()
+
+
+def test_the_chosen_designs_system_files_download_in_one_archive(page, server, front):
+    """Ticked Pareto designs and a shift-clicked stored design: one ZIP of their system files
+    (GET /api/studies/{id}/systems.zip), each a system file the CLI accepts."""
+    import io
+    import json
+    import zipfile
+
+    from models.system import parse_system
+
+    open_study(page, server)
+    assert page.is_hidden("#systems-zip")  # nothing chosen yet
+    ks = [d["k"] for d in front["designs"][:2]]
+    for k in ks:
+        page.check(f'#pareto-table tr[data-k="{k}"] input[type=checkbox]')
+    dot = lonely_stored_dot(page)
+    page.keyboard.down("Shift")
+    page.mouse.click(dot["px"], dot["py"])
+    page.keyboard.up("Shift")
+    page.wait_for_function("document.getElementById('systems-zip').href.includes(',g1i')")
+    with page.expect_download() as download:
+        page.click("#systems-zip")
+    data = download.value.path().read_bytes()
+    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+        names = archive.namelist()
+        assert names == [
+            *(f"study-{server.study_id}-design-{k}-system.json" for k in ks),
+            f"study-{server.study_id}-gen-1-design-{dot['i']}-system.json",
+        ]
+        for name in names:
+            parse_system(json.loads(archive.read(name)))  # raises if not a valid system file
+    assert page.console.unexpected() == []
+
+
+def test_an_archive_of_no_design_or_an_unknown_one_is_refused(server, front):
+    import json
+    import urllib.error
+    import urllib.request
+
+    def status(query: str) -> tuple[int, str]:
+        try:
+            with urllib.request.urlopen(f"{server.url}/api/studies/{server.study_id}/systems.zip?{query}") as r:
+                return r.status, ""
+        except urllib.error.HTTPError as exc:
+            return exc.code, json.dumps(json.loads(exc.read()))
+
+    code, body = status("designs=k0,zz")
+    assert code == 422 and "designs" in body
+    code, body = status(f"designs=k{len(front['designs']) + 5}")
+    assert code == 404, body

@@ -636,6 +636,60 @@ def get_population_design_system(
     return _system_file(study, record["X"][i], row, *_population_file(study_id, g, i)[::2])
 
 
+MAX_ARCHIVED = 50
+_DESIGN_TOKEN = r"(k\d{1,9}|g\d{1,9}i\d{1,9})"
+DesignTokens = Annotated[
+    str,
+    Query(
+        min_length=2,
+        max_length=1000,
+        pattern=rf"^{_DESIGN_TOKEN}(,{_DESIGN_TOKEN}){{0,{MAX_ARCHIVED - 1}}}$",
+        description=f"the designs, comma-separated, at most {MAX_ARCHIVED}: k<Pareto design> or "
+        "g<generation>i<design> (the compare page's references), e.g. k3,k5,g2i4",
+    ),
+]
+
+
+@router.get(
+    "/{study_id:int}/systems.zip",
+    responses={**SYSTEM_FILE, 200: {"content": {"application/zip": {}}}},
+    response_class=Response,
+    summary="The system files of the named designs, in one ZIP archive",
+)
+def get_systems_archive(
+    study_id: StudyId, designs: DesignTokens, storage: StorageDep, principal: PrincipalDep
+) -> Response:
+    """Each design's ``mountopt.system/1`` file (as GET .../system.json gives it, under its
+    download name) in one archive: the viewer's "system files of the chosen"."""
+    import zipfile
+
+    from models.system import SystemFileError
+
+    row = storage.get_study(study_id, owner=principal.owner)
+    study = _studies.get(row)
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for token in dict.fromkeys(designs.split(",")):  # each once, in order
+            if token.startswith("k"):
+                k = int(token[1:])
+                x = _pareto_x(study, storage.pareto_design(study_id, k), study_id, k)
+                what, _, filename = _pareto_file(study_id, k)
+            else:
+                g, i = (int(n) for n in token[1:].split("i"))
+                x = _population_design(storage, row, g, i)[1]["X"][i]
+                what, _, filename = _population_file(study_id, g, i)
+            try:
+                document = _system_document(study, x, row, what)
+            except SystemFileError as exc:
+                raise ApiError(409, [f"designs: {token}: {line}" for line in exc.errors]) from None
+            archive.writestr(filename, dumps(document))
+    return Response(
+        buffer.getvalue(),
+        media_type="application/zip",
+        headers={"Content-Disposition": f'attachment; filename="study-{study_id}-systems.zip"'},
+    )
+
+
 def _csv_rows(storage: Storage, study_id: int, names: dict[str, Any]) -> Iterator[bytes]:
     """The Pareto table of ``mountopt study run``'s pareto.csv (solver.outputs), streamed."""
     from solver.outputs import pareto_header, pareto_row

@@ -14,7 +14,7 @@ import { drawHistory } from "./charts/history.js";
 import { drawRobustness, highlightRobustness } from "./charts/robustness.js";
 import { ParetoTable } from "./pareto-table.js";
 import { download, paretoCsv } from "./export.js";
-import { MAX_COMPARED, compareUrl } from "./compare/refs.js";
+import { MAX_COMPARED, compareUrl, refToken } from "./compare/refs.js";
 import { withUnit, fmt } from "./units.js";
 
 const t0 = performance.now();
@@ -70,6 +70,10 @@ function showCompareStatus(extra = "") {
   const names = [...table.chosen.map((k) => `#${k}`), ...picked.map((p) => p.label)];
   scatter.markChosen({ pareto: [...table.chosen], stored: picked.map((p) => storedRow(p.ref)).filter((r) => r >= 0) });
   $("#compare").disabled = names.length < 2;
+  const zip = $("#systems-zip");  // GET /api/studies/{id}/systems.zip (docs/viewer.md)
+  zip.hidden = names.length < 1;
+  zip.href = `/api/studies/${studyId}/systems.zip?designs=${compareRefs().map(refToken).join(",")}`;
+  zip.setAttribute("download", `study-${studyId}-systems.zip`);
   const text = names.length ? `chosen for comparison (${names.length} of at most ${MAX_COMPARED}): ${names.join(", ")}` : "";
   setStatus($("#table-status"), [text, extra].filter(Boolean).join(" · "));
 }
