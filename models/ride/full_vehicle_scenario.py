@@ -274,7 +274,8 @@ def _class_or_gd0(schema: dict) -> dict:
 
 def _drivetrain_or_speed(schema: dict) -> dict:
     """The schema's rule of FullVehicleScenario._runnable: a drivetrain unless the road speed is given."""
-    speed = {"type": "object", "properties": {"speed_kmh": {"type": "number"}}, "required": ["speed_kmh"]}
+    # a constraint on operating, whose own schema makes it a closed object
+    speed = {"properties": {"speed_kmh": {"type": "number"}}, "required": ["speed_kmh"]}
     return {"anyOf": [schema_case(schema, given=["drivetrain"]), {"properties": {"operating": speed}}]}
 
 
