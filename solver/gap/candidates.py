@@ -572,7 +572,7 @@ def _tied_to_mounts(spec: SystemSpec, located: dict[str, tuple[float, float, flo
         if name in mounts:
             continue
         dist = {m: float(np.linalg.norm(np.asarray(pos) - p)) for m, p in mounts.items()}
-        nearest = min(dist, key=dist.get)
+        nearest = min(dist, key=lambda m: dist[m])
         if dist[nearest] < TIE_DISTANCE_M:
             out[name] = nearest
     return out

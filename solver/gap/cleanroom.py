@@ -174,7 +174,7 @@ def classify(row: dict) -> dict:
     row["outcome"] = outcome
     row["named_right"] = outcome in ("right", "partial right")
     row["main_fitted"] = row["main_std"] = row["main_ok"] = None
-    if row["named_right"] and row.get("main") and matches(first, exp[0])[1]:
+    if first is not None and row["named_right"] and row.get("main") and matches(first, exp[0])[1]:
         got = fitted_main(first, row["main"]["name"])
         if got is not None:
             value, std = got

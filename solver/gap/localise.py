@@ -63,18 +63,21 @@ def gap_table(target: Target, model: np.ndarray) -> dict:
     bl = bands(target.measurement.frequency_hz)
     rows = []
     for c, name in enumerate(target.names):
-        row = {
-            "channel": name,
-            "chi2_per_dof": float(chi[c].sum() / dof[c].sum()),
-            "db_error": float(np.sqrt(np.mean(db[c] ** 2))),
-            "bands": {},
-        }
-        for label, mask in bl:
-            row["bands"][label] = {
+        per_band = {
+            label: {
                 "chi2_per_dof": float(chi[c, mask].sum() / dof[c, mask].sum()),
                 "db_error": float(np.sqrt(np.mean(db[c, mask] ** 2))),
             }
-        rows.append(row)
+            for label, mask in bl
+        }
+        rows.append(
+            {
+                "channel": name,
+                "chi2_per_dof": float(chi[c].sum() / dof[c].sum()),
+                "db_error": float(np.sqrt(np.mean(db[c] ** 2))),
+                "bands": per_band,
+            }
+        )
     totals = {
         label: {
             "chi2_per_dof": float(chi[:, mask].sum() / dof[:, mask].sum()),
@@ -158,7 +161,7 @@ def in_situ_stiffness(target: Target, spec) -> list[dict]:
     out = []
     for c, ch in enumerate(meas.channels):
         s = ch.spec
-        if s.quantity != "mount_force" or ch.magnitude_only:
+        if s.quantity != "mount_force" or ch.magnitude_only or s.mount is None or s.axis is None:
             continue
         need = [(s.mount, b, d) for b in ("powertrain", "chassis") for d in "xyz"]
         if not all(k in index for k in need):

@@ -28,6 +28,7 @@ import json
 import multiprocessing
 import os
 import time
+from typing import Any
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -38,7 +39,7 @@ SYSTEM = ROOT / "examples" / "fwd-diesel-i4.json"
 EXTERNAL = ROOT / "tests" / "data" / "gap" / "external"
 NOISES = (0.01, 0.03)
 
-LIBRARY = {
+LIBRARY: dict[str, list[dict[str, Any]]] = {
     "frequency_stiffening": [
         {"type": "frequency_stiffening", "mount": "RHM", "exponent": 0.05},
         {"type": "frequency_stiffening", "mount": "RHM", "exponent": 0.15},
@@ -138,7 +139,7 @@ CONFUSABLE = [  # a stiff bracket against a stiffness scale, forces measured as 
 # A second set, not used to design or tune anything: other targets, variants, magnitudes,
 # noise levels, a 12-channel set and another system (``--unseen``).
 THREE_RUBBER = ROOT / "tests" / "data" / "systems" / "three-rubber.json"
-UNSEEN = [
+UNSEEN: list[dict[str, Any]] = [
     {"effect": {"type": "mount_stiffness_scale", "mount": "UTR", "axis": "axial", "scale": 0.8}, "noise": 0.02},
     {"effect": {"type": "mount_stiffness_scale", "mount": "RHM", "axis": "u", "scale": 1.25}, "noise": 0.05},
     {"effect": {"type": "frequency_stiffening", "mount": "LHM", "exponent": 0.1}, "noise": 0.02},
@@ -300,7 +301,7 @@ def truth_main(effect: dict) -> tuple[str, float]:
 
 
 def cases(null_seeds=range(60)) -> list[dict]:
-    out = []
+    out: list[dict[str, Any]] = []
     for name, mags in LIBRARY.items():
         for mi, eff in enumerate(mags):
             for ni, noise in enumerate(NOISES):

@@ -188,7 +188,7 @@ class FitProblem:
             jtj = np.einsum("snp,snq->spq", jac, jac)
             g = np.einsum("snp,sn->sp", jac, r)
             diag = np.einsum("spp->sp", jtj) + 1e-30
-            trials = []
+            steps: list[np.ndarray] = []
             for s in range(n_starts):
                 a = jtj[s] + lam[s] * np.diag(diag[s])
                 try:
@@ -196,8 +196,8 @@ class FitProblem:
                 except np.linalg.LinAlgError:
                     d = -np.linalg.lstsq(a, g[s], rcond=None)[0]
                 for alpha in (1.0, 0.4, 0.1):
-                    trials.append(np.clip(theta[s] + alpha * d, self.lo, self.hi))
-            trials = np.array(trials).reshape(n_starts, 3, -1)
+                    steps.append(np.clip(theta[s] + alpha * d, self.lo, self.hi))
+            trials = np.array(steps).reshape(n_starts, 3, -1)
             rt = self.residuals(trials.reshape(n_starts * 3, -1))
             ct = np.einsum("kn,kn->k", rt, rt).reshape(n_starts, 3)
             j = np.argmin(ct, axis=1)
@@ -260,7 +260,7 @@ def search(
     base: SystemSpec,
     chi2_base: float,
     *,
-    exclude_groups: set[str] = frozenset(),
+    exclude_groups: frozenset[str] | set[str] = frozenset(),
     refine_top: int = REFINE_TOP,
     detail: Callable[[str], None] | None = None,
 ) -> list[FitResult]:
@@ -283,7 +283,8 @@ def search(
         res.other_starts = list(thetas[1:REFINE_STARTS])
         results.append((res, prob))
     results.sort(key=lambda t: -t[0].dbic)
-    chosen, groups = [], set()
+    chosen: list[tuple[FitResult, FitProblem]] = []
+    groups: set[str] = set()
     for res, prob in results:  # refine the best of the leading groups
         if len(chosen) >= refine_top:
             break
@@ -298,7 +299,7 @@ def search(
     # named; and in every refined group the variants as simple as the one refined (a screen
     # of two steps can leave the right one behind a sibling)
     lead = max(chosen, key=lambda t: t[0].dbic)[0].candidate.group if chosen else None
-    simplest = {}
+    simplest: dict[str, int] = {}
     for res, _ in chosen:
         simplest[res.candidate.group] = min(simplest.get(res.candidate.group, res.candidate.p), res.candidate.p)
     for res, prob in results:

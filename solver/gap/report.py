@@ -409,10 +409,11 @@ def effect_sentence(eff: dict, rep: dict | None = None) -> str:
         text = f"{head} with frequency: {display_number(abs(mv - 1) * 100, 2)} % {'more' if mv >= 1 else 'less'}" + (
             f" at {display_number(b[1], 3)} Hz than at {display_number(b[0], 3)} Hz" if b else " over the measured band"
         )
-        if value("scale") is not None and b:
-            text += f", and at {display_number((b[0] + b[1]) / 2, 3)} Hz it is {_change(value('scale'))}"
-        elif value("reference_hz") is not None:
-            text += f"; it is as modelled at {_quantity('reference_hz', value('reference_hz'))}"
+        scale, reference_hz = value("scale"), value("reference_hz")
+        if scale is not None and b:
+            text += f", and at {display_number((b[0] + b[1]) / 2, 3)} Hz it is {_change(scale)}"
+        elif reference_hz is not None:
+            text += f"; it is as modelled at {_quantity('reference_hz', reference_hz)}"
         return text
     if t == "damping":
         if m.get("name") == "reference_hz":
@@ -438,7 +439,7 @@ def effect_sentence(eff: dict, rep: dict | None = None) -> str:
     if t == "body_mode":
         z = value("damping_ratio")
         return f"the body has a flexible mode at {_quantity('frequency_hz', mv)}" + (
-            f" with {_quantity('damping_ratio', z, 2)} damping" if identified("damping_ratio") else ""
+            f" with {_quantity('damping_ratio', z, 2)} damping" if z is not None and identified("damping_ratio") else ""
         )
     if t == "powertrain_inertia":
         ms = value("mass_scale")
@@ -459,7 +460,7 @@ def effect_sentence(eff: dict, rep: dict | None = None) -> str:
         ph = value("gas_phase_delta_deg")
         shifted = ph is not None and identified("gas_phase_delta_deg") and abs(ph) >= 1
         return f"the gas torque is {_change(mv)}" + (
-            f", its phase shifted by {_quantity('gas_phase_delta_deg', ph, 2)}" if shifted else ""
+            f", its phase shifted by {_quantity('gas_phase_delta_deg', ph, 2)}" if ph is not None and shifted else ""
         )
     if t == "extra_path":
         pos = [value(f"position[{i}]") for i in range(3)]

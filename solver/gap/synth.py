@@ -150,7 +150,7 @@ def simulate_hidden(system: dict, effect: dict | None, channels: list[dict], rpm
     kind = (effect or {}).get("type")
     specs = [_spec_of(c) for c in channels]
     if effect is None or kind in EFFECT_TYPES or kind == "flexible_body":
-        if kind == "flexible_body":  # the beam's modes, simulated by the library
+        if effect is not None and kind == "flexible_body":  # the beam's modes, simulated by the library
             data["effects"] = list(data.get("effects", [])) + beam_body_modes(parse_system(data), effect)
         elif effect is not None:
             data["effects"] = list(data.get("effects", [])) + [effect]

@@ -38,7 +38,7 @@ from .deformation import DEFORMATION_ALPHA, deformation_test
 from .discriminate import discriminating_measurements
 from .localise import gap_table, in_situ_stiffness, localise
 from .measurement import Measurement
-from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, exchange_first, refit_jointly, search
+from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, FitResult, exchange_first, refit_jointly, search
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
 
 MAX_EFFECTS = 3
@@ -99,23 +99,23 @@ def run_gap(
             results = search(target, spec, chi2, exclude_groups=groups, detail=step_detail)
             best = results[0]
             significant = [r for r in results if r.refined and r.dbic > threshold]
-            rivals = []
+            close_results: list[FitResult] = []
             for r in results:
                 if (
                     r.refined
                     and r.dbic > threshold
                     and r.candidate.group != best.candidate.group
                     and best.dbic - r.dbic < margin
-                    and r.candidate.group not in {x.candidate.group for x in rivals}
+                    and r.candidate.group not in {x.candidate.group for x in close_results}
                 ):
-                    rivals.append(r)
+                    close_results.append(r)
             steps.append(
                 {
                     "step": step + 1,
                     "chi2_before": chi2,
                     "best": best.summary(),
                     "runner_ups": [r.summary() for r in results[1:6]],
-                    "rivals": [r.summary() for r in rivals],
+                    "rivals": [r.summary() for r in close_results],
                     "candidates": [
                         {"label": r.label, "dbic": r.dbic, "chi2": r.chi2, "refined": r.refined} for r in results
                     ],
@@ -153,8 +153,8 @@ def run_gap(
         # weaker body mode (one above the band, say) only closes the fit and keeps its test.
         first = report_effects[0] if report_effects else {}
         resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
-        rivals = steps[0]["rivals"] if added and steps[0]["rivals"] else []
-        first_alone = steps[0]["best"] if added else None
+        rivals: list[dict] = steps[0]["rivals"] if added and steps[0]["rivals"] else []
+        first_alone: dict | None = steps[0]["best"] if added else None
         if added and added[0].candidate is not first_results[0].candidate:
             # the exchange step put another first effect: its own fit alone, and as rivals the
             # other first effects whose joint fit came within the margin of its own
@@ -169,7 +169,7 @@ def run_gap(
         )
         verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed)
         discriminate = None
-        if verdict == "ambiguous":
+        if verdict == "ambiguous" and first_alone is not None:
             named = _with_effects(base, [first_alone["effect"]])
             discriminate = [
                 {
