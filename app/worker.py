@@ -1,7 +1,7 @@
 """Workers: claim a queued study, run it, persist every generation, survive crashes; and
 run the queued model-gap runs (``POST /api/gap``, app/gap_storage.py) and sensitivity and
 what-if jobs (``POST /api/studies/{id}/sensitivity``, ``/what-if``, app/analysis_storage.py)
-the same way.
+the same way (both are jobs of one store contract, app/job_storage.py).
 
 A :class:`Worker` loops (:meth:`Worker.serve`):
 
@@ -280,10 +280,9 @@ class Worker:
         queued."""
         for study_id in self.storage.requeue_stale(self.settings.stale_timeout_s):
             log.warning("requeued stale study %s", study_id)
-        for run_id in self.gap_runs.requeue_stale(self.settings.stale_timeout_s):
-            log.warning("requeued stale model-gap run %s", run_id)
-        for job_id in self.analyses.requeue_stale(self.settings.stale_timeout_s):
-            log.warning("requeued stale analysis %s", job_id)
+        for jobs in (self.gap_runs, self.analyses):
+            for job_id in jobs.requeue_stale(self.settings.stale_timeout_s):
+                log.warning("requeued stale %s %s", jobs.noun, job_id)
         if self.run_analysis_once():
             return True
         gap_run = self.gap_runs.claim(self.worker_id)

@@ -330,7 +330,8 @@ def test_a_job_left_running_by_a_dead_worker_is_computed_again(env):
 
 
 def test_a_job_that_keeps_losing_its_worker_fails(env):
-    from app.analysis_storage import MAX_ATTEMPTS, AnalysisStore
+    from app.analysis_storage import AnalysisStore
+    from app.job_storage import MAX_ATTEMPTS
     from app.orm import Analysis
 
     storage = env["client"].app.state.storage
