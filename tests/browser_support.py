@@ -78,3 +78,57 @@ def page(browser):
         yield pg
     finally:
         context.close()
+
+
+# A desktop and a phone, as the layout tests size their pages.
+SIZES = {"desktop": {"width": 1440, "height": 900}, "phone": {"width": 390, "height": 844}}
+
+
+def sized_context(browser, size: str):  # noqa: ANN001
+    """A browser context of SIZES[size]; a phone's is mobile and has touch."""
+    phone = size == "phone"
+    return browser.new_context(viewport=SIZES[size], is_mobile=phone, has_touch=phone)
+
+
+@pytest.fixture(params=list(SIZES))
+def sized_page(request, browser):
+    """A page at each of SIZES, with ``.console`` (Console) and ``.errors`` (uncaught exceptions)."""
+    context = sized_context(browser, request.param)
+    pg = context.new_page()
+    pg.console = Console(pg)
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.errors = errors
+    try:
+        yield pg
+    finally:
+        context.close()
+
+
+def serve_small_study(tmp_path_factory, name: str, *, worker: bool = False, **server):  # noqa: ANN001
+    """The body of a module-scoped server fixture: a server (tests/viewer_server.py) holding a
+    finished small study (``.study_id``: 16 designs × 3 generations, 6 samples); with
+    ``worker`` also a worker thread of its own for the jobs the pages queue (sensitivity,
+    what-if, model-gap runs)."""
+    from app.worker import WorkerThread
+
+    from .viewer_server import run_small_study, serve_for_module
+
+    if worker:
+        server = {"submit_rate_limit": 0, "worker_poll_s": 0.2, **server}
+    for srv in serve_for_module(tmp_path_factory, name, **server):
+        srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
+        thread = WorkerThread(srv.storage, srv.settings) if worker else None
+        if thread is not None:
+            thread.start()
+        try:
+            yield srv
+        finally:
+            if thread is not None:
+                thread.stop(timeout=60)
+
+
+@pytest.fixture(scope="module")
+def study_server(tmp_path_factory):
+    """A server with a finished small study (serve_small_study), one per test module."""
+    yield from serve_small_study(tmp_path_factory, "viewer-study")

@@ -14,34 +14,13 @@ import base64
 
 import pytest
 
-from .browser_support import browser, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import run_small_study, serve_for_module
+from .browser_support import browser, pytestmark, sized_page  # noqa: F401 (fixtures)
+from .browser_support import study_server as server  # noqa: F401 (fixture)
+from .viewer_boxes import RECT
 
-SIZES = {"desktop": {"width": 1440, "height": 900}, "phone": {"width": 390, "height": 844}}
 TITLES = {"xaxis": "x forward [mm]", "yaxis": "y left [mm]", "zaxis": "z up [mm]"}
 TICK_FONT_PX = 10
 CHAR_PX = 0.6 * TICK_FONT_PX  # the width of a digit or minus sign of the tick font, about
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    for srv in serve_for_module(tmp_path_factory, "viewer-3d"):
-        srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
-        yield srv
-
-
-@pytest.fixture(params=list(SIZES))
-def sized(request, browser):
-    phone = request.param == "phone"
-    context = browser.new_context(viewport=SIZES[request.param], is_mobile=phone, has_touch=phone)
-    pg = context.new_page()
-    errors: list[str] = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.errors = errors
-    try:
-        yield pg
-    finally:
-        context.close()
 
 
 def open_layout(page, server, query: str = "k=0") -> None:
@@ -55,11 +34,10 @@ def open_layout(page, server, query: str = "k=0") -> None:
 def boxes(page) -> dict:
     """The chart's, the scene's and the legend's boxes in the page (left, top, right, bottom)."""
     return page.evaluate(
-        """(() => {
-        const gd = document.getElementById('layout3d'), r = (e) => { const b = e.getBoundingClientRect();
-          return [b.left, b.top, b.right, b.bottom]; };
-        return {chart: r(gd), scene: r(gd._fullLayout.scene._scene.container), legend: r(gd.querySelector('.legend'))};
-    })()"""
+        f"""(() => {{
+        const gd = document.getElementById('layout3d'), r = {RECT};
+        return {{chart: r(gd), scene: r(gd._fullLayout.scene._scene.container), legend: r(gd.querySelector('.legend'))}};
+    }})()"""
     )
 
 
@@ -106,8 +84,8 @@ def title_box(page, axis: str) -> list[int] | None:
     return box
 
 
-def test_each_axis_title_is_drawn_whole_inside_the_scene(sized, server):
-    page = sized
+def test_each_axis_title_is_drawn_whole_inside_the_scene(sized_page, server):
+    page = sized_page
     open_layout(page, server)
     titles = page.evaluate(
         "['xaxis', 'yaxis', 'zaxis'].map((a) => document.getElementById('layout3d').layout.scene[a].title.text)"
@@ -127,8 +105,8 @@ def test_each_axis_title_is_drawn_whole_inside_the_scene(sized, server):
     assert page.errors == []
 
 
-def test_the_tick_labels_of_an_axis_do_not_overprint(sized, server):
-    page = sized
+def test_the_tick_labels_of_an_axis_do_not_overprint(sized_page, server):
+    page = sized_page
     open_layout(page, server)
     axes = page.evaluate(
         """(() => {
@@ -154,8 +132,8 @@ def test_the_tick_labels_of_an_axis_do_not_overprint(sized, server):
 
 
 @pytest.mark.parametrize("query", ["k=0", "k=0&vs=1"])
-def test_the_legend_is_beside_or_under_the_scene(sized, server, query):
-    page = sized
+def test_the_legend_is_beside_or_under_the_scene(sized_page, server, query):
+    page = sized_page
     open_layout(page, server, query)
     b = boxes(page)
     legend, scene, chart = b["legend"], b["scene"], b["chart"]

@@ -13,10 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from .browser_support import browser, pytestmark  # noqa: F401 (fixtures)
+from .browser_support import SIZES, browser, pytestmark, sized_page  # noqa: F401 (fixtures)
 from .viewer_server import EXAMPLES, finished_gap_run, serve_for_module
-
-SIZES = {"desktop": {"width": 1440, "height": 900}, "phone": {"width": 390, "height": 844}}
 
 
 @pytest.fixture(scope="module")
@@ -47,20 +45,6 @@ def magnitude_only(server):
     return answer["id"]
 
 
-@pytest.fixture(params=list(SIZES))
-def sized(request, browser):
-    phone = request.param == "phone"
-    context = browser.new_context(viewport=SIZES[request.param], is_mobile=phone, has_touch=phone)
-    pg = context.new_page()
-    errors: list[str] = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.errors = errors
-    try:
-        yield pg
-    finally:
-        context.close()
-
-
 def open_overlay(page, server, run_id: str) -> None:
     page.goto(f"{server.url}/gap.html?run={run_id}")
     page.wait_for_function("document.getElementById('overlay').data?.length > 0", timeout=60_000)
@@ -85,8 +69,8 @@ def series(c: dict, name: str) -> list[float]:
     return next(t for t in c["traces"] if t["name"] == name)["y"]
 
 
-def test_the_overlay_is_a_full_width_chart_of_the_apis_data(sized, server, hydraulic):
-    page = sized
+def test_the_overlay_is_a_full_width_chart_of_the_apis_data(sized_page, server, hydraulic):
+    page = sized_page
     run_id, data = hydraulic
     open_overlay(page, server, run_id)
     # the menu lists every channel, in the measurement's order; the first shown is the one
@@ -120,8 +104,8 @@ def test_the_overlay_is_a_full_width_chart_of_the_apis_data(sized, server, hydra
     assert page.errors == []
 
 
-def test_hovering_shows_the_values_and_dragging_zooms_both_panels(sized, server, hydraulic):
-    page = sized
+def test_hovering_shows_the_values_and_dragging_zooms_both_panels(sized_page, server, hydraulic):
+    page = sized_page
     run_id, data = hydraulic
     open_overlay(page, server, run_id)
     c = chart(page)
@@ -160,8 +144,8 @@ def test_hovering_shows_the_values_and_dragging_zooms_both_panels(sized, server,
     assert page.errors == []
 
 
-def test_the_menu_and_the_gap_table_pick_the_channel_and_the_axis(sized, server, hydraulic):
-    page = sized
+def test_the_menu_and_the_gap_table_pick_the_channel_and_the_axis(sized_page, server, hydraulic):
+    page = sized_page
     run_id, data = hydraulic
     open_overlay(page, server, run_id)
     first = data["channels"][0]
@@ -183,8 +167,8 @@ def test_the_menu_and_the_gap_table_pick_the_channel_and_the_axis(sized, server,
     assert page.errors == []
 
 
-def test_a_magnitude_only_channel_has_no_phase_panel(sized, server, magnitude_only):
-    page = sized
+def test_a_magnitude_only_channel_has_no_phase_panel(sized_page, server, magnitude_only):
+    page = sized_page
     data = server.get_json(f"/api/gap/{magnitude_only}/overlays")
     open_overlay(page, server, magnitude_only)
     first = data["channels"][0]

@@ -4,7 +4,8 @@
 // and the displacement-against-frequency curves (quarter car). The API is SI; the page shows
 // m/s², rad/s², mm, N/mm, Hz, km/h and rpm.
 import { getJSON } from "./api.js";
-import { $, el, params, plotly, selectInTextarea, setStatus, PLOT_CONFIG, baseLayout, react } from "./dom.js";
+import { $, el, params, plotly, selectInTextarea, setStatus, PLOT_CONFIG, baseLayout } from "./dom.js";
+import { drawPlot } from "./charts/plot.js";
 import { fmt } from "./units.js";
 
 const FORMAT = "mountopt.ride/1";
@@ -321,8 +322,6 @@ function render(result, scenario) {
 
 // ------------------------------------------------------------------ charts
 
-const legend = { orientation: "h", x: 0, y: 1.02, yanchor: "bottom" };
-
 function message(node, text) {
   plotly().purge(node);
   node.replaceChildren(el("p", { class: "hint", dataset: { message: "1" } }, text));
@@ -364,8 +363,8 @@ function drawPsd() {
   // (1e-36 where a case is excited above the plotted band), which autoscaling would show
   const top = Math.max(...traces.filter((t) => t.visible !== false && t.visible !== "legendonly").flatMap((t) => t.y));
   const range = Number.isFinite(top) && top > 0 ? [Math.log10(top) - PSD_DECADES, Math.log10(top) + 0.3] : undefined;
-  react(node, traces, baseLayout({
-    legend, margin: { l: 70, r: 20, t: 40, b: 50 }, hovermode: "x unified",
+  drawPlot(node, traces, baseLayout({
+    margin: { l: 70, r: 20, t: 40, b: 50 }, hovermode: "x unified",
     xaxis: { type: "log", title: { text: "Frequency [Hz]" }, exponentformat: "none" },
     // the signal is named in the menu above: a long title was cut at the chart's edge
     yaxis: { type: "log", title: { text: `PSD [${sig.unit}]` }, exponentformat: "power", range },
@@ -398,8 +397,8 @@ function drawTime() {
       : `Every sample of the ${fmt(fs, 4)} Hz record (Δt = ${fmt(dt * 1e3, 3)} ms).`)
     + " Time from the end of the warm-up."
     : "";
-  react(node, traces, baseLayout({
-    legend, margin: { l: 70, r: 20, t: 40, b: 50 },
+  drawPlot(node, traces, baseLayout({
+    margin: { l: 70, r: 20, t: 40, b: 50 },
     xaxis: { title: { text: "Time [s]" } },
     yaxis: { title: { text: `${sig.label} [${sig.unit}]` }, zeroline: true },
   }), PLOT_CONFIG);
@@ -416,8 +415,8 @@ function drawQuarterCar() {
     hovertemplate: `%{x:.2f} Hz (%{customdata:.1f} rad/s)<br>%{y:.4g} mm<extra>${c.name}</extra>`,
   }));
   const a = r.amplitudes_m?.[j];
-  react($("#qc-displacement"), disp, baseLayout({
-    legend, margin: { l: 70, r: 20, t: 40, b: 50 },
+  drawPlot($("#qc-displacement"), disp, baseLayout({
+    margin: { l: 70, r: 20, t: 40, b: 50 },
     xaxis: { title: { text: "Engine excitation frequency [Hz]" } },
     // short: a long title is clipped at this chart's height (the card's heading names it)
     yaxis: { title: { text: `x<sub>s,max</sub> [mm]${a !== undefined ? `, α = ${fmt(a * 1e3, 3)} mm` : ""}` }, rangemode: "tozero" },
@@ -429,8 +428,8 @@ function drawQuarterCar() {
     y: prop === "k" ? (c.k_m_n_per_m || []).map((v) => (v === null ? null : v * 1e-3)) : c.b_m_ns_per_m || [],
     hovertemplate: `%{x:.2f} Hz (%{customdata:.1f} rad/s)<br>%{y:.4g} ${prop === "k" ? "N/mm" : "N·s/m"}<extra>${c.name}</extra>`,
   }));
-  react($("#qc-mount"), mount, baseLayout({
-    legend, margin: { l: 70, r: 20, t: 40, b: 50 },
+  drawPlot($("#qc-mount"), mount, baseLayout({
+    margin: { l: 70, r: 20, t: 40, b: 50 },
     xaxis: { title: { text: "Frequency [Hz]" } },
     yaxis: { title: { text: prop === "k" ? "Dynamic stiffness K(ω) [N/mm]" : "Damping C(ω) [N·s/m]" } },
   }), PLOT_CONFIG);

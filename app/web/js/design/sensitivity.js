@@ -4,7 +4,8 @@
 // indices S1 and ST with their bootstrap intervals as error bars, at one level (group by
 // default; parameter and tolerance if the document has them). Each drawing announces the
 // top-ranked factors (RANKED_EVENT) for the What-if panel's "halve" buttons.
-import { $, el, PLOT_CONFIG, baseLayout, react } from "../dom.js";
+import { $, el, PLOT_CONFIG, baseLayout } from "../dom.js";
+import { drawPlot } from "../charts/plot.js";
 import { objectiveInfo, withUnit } from "../units.js";
 import { jobStateText, runJob } from "./job.js";
 
@@ -64,9 +65,8 @@ export function drawSensitivity(node, doc, metricIndex, level) {
     margin: { l: 220, r: 20, t: 30, b: 50 },
     xaxis: { title: { text: `Sobol' index (share of the variance of ${metricLabel(entry)}); bars: ${conf} intervals` }, zeroline: true },
     yaxis: { automargin: true, type: "category" },
-    legend: { orientation: "h", y: 1.08 },
   });
-  return react(node, traces, layout, PLOT_CONFIG);
+  return drawPlot(node, traces, layout, PLOT_CONFIG);
 }
 
 function summary(doc, entry) {

@@ -3,7 +3,8 @@
 // magnitude above and phase below on a shared engine-speed or frequency axis. The data are
 // GET /api/gap/{id}/overlays (solver/gap/report.py overlay_phasors); names and units from
 // js/units.js GAP_OVERLAY.
-import { PLOT_CONFIG, baseLayout, plotly, react } from "../dom.js";
+import { PLOT_CONFIG, baseLayout, plotly } from "../dom.js";
+import { drawPlot } from "../charts/plot.js";
 import { GAP_OVERLAY } from "../units.js";
 
 const COLORS = { measured: "#222", before: "#d62728", after: "#1f77b4" };
@@ -82,7 +83,6 @@ export function overlayFigure(data, index, against = "rpm") {
     height: withPhase ? 520 : 380,
     margin: { l: 70, r: 20, t: 40, b: 50 },
     hovermode: "x unified",
-    legend: { orientation: "h", x: 0, xanchor: "left", y: 1.02, yanchor: "bottom" },
     xaxis: { title: { text: axisTitle(xInfo) }, anchor: withPhase ? "y2" : "y", zeroline: false },
     yaxis: { title: { text: `|${q.label}| [${q.unit}]` }, domain: withPhase ? [0.42, 1] : [0, 1], rangemode: "tozero", zeroline: false },
   });
@@ -107,5 +107,5 @@ export function clearOverlay(node) {
 export function drawOverlay(node, data, index, against) {
   const { traces, layout } = overlayFigure(data, index, against);
   node.dataset.channel = data.channels[index].channel;
-  return react(node, traces, layout, { ...PLOT_CONFIG, scrollZoom: false });
+  return drawPlot(node, traces, layout, { ...PLOT_CONFIG, scrollZoom: false });
 }
