@@ -71,6 +71,7 @@ from .states import RunOutcome
 from .settings import Settings
 from .analysis_storage import AnalysisStore, ClaimedAnalysis
 from .gap_storage import ClaimedGapRun, GapRunStore
+from .job_storage import JobStore
 from .storage import Claimed, LostClaim, Storage, StorageError
 
 log = logging.getLogger("mountopt.worker")
@@ -391,33 +392,14 @@ class Worker:
         fails with its ``field: reason`` lines."""
         from .analysis import AnalysisRefused, study_key
 
-        jid, wid = claimed.id, self.worker_id
-        beat = _Heartbeat(f"analysis-{jid}", lambda: self.analyses.beat(jid, wid), self.settings.heartbeat_interval_s)
-        beat.start()
-        log.info("worker %s: running %s job %s (attempt %s)", wid, claimed.kind, jid, claimed.attempts)
+        what = f"{claimed.kind} job {claimed.id}"
 
-        def body() -> RunOutcome:
-            row = retrying(self.storage.get_study, claimed.study_id, what=f"analysis {jid}: reading its study")
-            try:
-                document = self.analysis(
-                    claimed.kind, study_key(row), row.spec, claimed.x, claimed.options, claimed.design
-                )
-            except AnalysisRefused as exc:
-                retrying(
-                    self.analyses.fail, jid, wid, "\n".join(exc.errors), what=f"analysis {jid}: storing the failure"
-                )
-                return RunOutcome.FAILED
-            if beat.lost.is_set():
-                raise LostClaim(f"analysis {jid} was taken away from {wid}")
-            retrying(self.analyses.finish, jid, wid, document, what=f"analysis {jid}: storing the document")
-            return RunOutcome.DONE
+        def compute(beat: _Heartbeat) -> dict[str, Any]:
+            row = retrying(self.storage.get_study, claimed.study_id, what=f"{what}: reading its study")
+            return self.analysis(claimed.kind, study_key(row), row.spec, claimed.x, claimed.options, claimed.design)
 
-        return self._settle(
-            f"{claimed.kind} job {jid}",
-            beat,
-            body,
-            lambda: f"computing the {claimed.kind}",
-            lambda message: self.analyses.fail(jid, wid, message),
+        return self._run_job(
+            self.analyses, claimed, what, f"computing the {claimed.kind}", compute, refused=AnalysisRefused
         )
 
     # ----------------------------------------------------------------- one model-gap run
@@ -430,41 +412,66 @@ class Worker:
         requeued as stale and run again).
         """
         rid, wid = claimed.id, self.worker_id
-        beat = _Heartbeat(f"gap-{rid}", lambda: self.gap_runs.beat(rid, wid), self.settings.heartbeat_interval_s)
+        what = f"model-gap run {rid}"
+
+        def compute(beat: _Heartbeat) -> dict[str, Any]:
+            last_write = [0.0]
+
+            def progress(message: str) -> None:
+                # A run deleted or requeued meanwhile stops here (LostClaim out of the workflow).
+                if beat.lost.is_set():
+                    raise LostClaim(f"{what} was taken away from {wid}")
+                if time.monotonic() - last_write[0] < PROGRESS_WRITE_S:
+                    return  # the next message will do: at most one progress write per PROGRESS_WRITE_S
+                last_write[0] = time.monotonic()
+                try:
+                    self.gap_runs.beat(rid, wid, message)
+                except LostClaim:
+                    beat.lost.set()
+                    raise
+                except Exception:  # noqa: BLE001 - progress is best effort; the heartbeat goes on
+                    log.warning("%s: progress not stored", what, exc_info=True)
+
+            return self.gap(claimed.measurement, progress)
+
+        return self._run_job(self.gap_runs, claimed, what, "the run failed", compute)
+
+    # ------------------------------------------------------------ any job, and the end
+
+    def _run_job(
+        self,
+        jobs: JobStore,
+        claimed: Any,
+        what: str,
+        stage: str,
+        compute: Callable[[_Heartbeat], dict[str, Any]],
+        *,
+        refused: type[Exception] | tuple[type[Exception], ...] = (),
+    ) -> RunOutcome:
+        """Run ``claimed``, a job of ``jobs`` this worker claimed: ``compute(beat)`` gives its
+        result while its heartbeat runs, and the result is stored. A ``refused`` exception
+        fails the job with its ``errors`` lines as they are, any other with ``"<stage>:
+        <error>"``; a job taken away meanwhile is dropped (see :meth:`_settle`)."""
+        jid, wid = claimed.id, self.worker_id
+        beat = _Heartbeat(
+            f"{jobs.model.__tablename__}-{jid}", lambda: jobs.beat(jid, wid), self.settings.heartbeat_interval_s
+        )
         beat.start()
-        log.info("worker %s: running model-gap run %s (attempt %s)", wid, rid, claimed.attempts)
-
-        last_write = [0.0]
-
-        def progress(message: str) -> None:
-            # A run deleted or requeued meanwhile stops here (LostClaim out of the workflow).
-            if beat.lost.is_set():
-                raise LostClaim(f"model-gap run {rid} was taken away from {wid}")
-            if time.monotonic() - last_write[0] < PROGRESS_WRITE_S:
-                return  # the next message will do: at most one progress write per PROGRESS_WRITE_S
-            last_write[0] = time.monotonic()
-            try:
-                self.gap_runs.beat(rid, wid, message)
-            except LostClaim:
-                beat.lost.set()
-                raise
-            except Exception:  # noqa: BLE001 - progress is best effort; the heartbeat goes on
-                log.warning("model-gap run %s: progress not stored", rid, exc_info=True)
+        log.info("worker %s: running %s (attempt %s)", wid, what, claimed.attempts)
 
         def body() -> RunOutcome:
-            report = self.gap(claimed.measurement, progress)
+            try:
+                result = compute(beat)
+            except refused as exc:
+                errors = getattr(exc, "errors", None) or [str(exc)]
+                retrying(jobs.fail, jid, wid, "\n".join(errors), what=f"{what}: storing the failure")
+                return RunOutcome.FAILED
             if beat.lost.is_set():
-                raise LostClaim(f"model-gap run {rid} was taken away from {wid}")
-            retrying(self.gap_runs.finish, rid, wid, report, what=f"model-gap run {rid}: storing the report")
+                raise LostClaim(f"{what} was taken away from {wid}")
+            retrying(jobs.finish, jid, wid, result, what=f"{what}: storing the result")
             return RunOutcome.DONE
 
-        return self._settle(
-            f"model-gap run {rid}",
-            beat,
-            body,
-            lambda: "the run failed",
-            lambda message: self.gap_runs.fail(rid, wid, message),
-        )
+        return self._settle(what, beat, body, lambda: stage, lambda message: jobs.fail(jid, wid, message))
 
     def _settle(
         self,
