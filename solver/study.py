@@ -173,6 +173,19 @@ def _min_or_max(schema: dict) -> dict:
     return {"anyOf": [case(schema, given=["min"]), case(schema, given=["max"])]}
 
 
+def _max_in_range(schema: dict) -> dict:
+    """The schema's rule of _unmeetable_constraints: a max of at least 0, unless the statistic
+    can be negative (the MEAN of a metric outside NON_NEGATIVE_METRICS; stat left out is the
+    mean)."""
+    signed = [m for m in METRICS if m not in NON_NEGATIVE_METRICS]
+    return {
+        "anyOf": [
+            {"properties": {"max": {"minimum": 0}}},
+            {"properties": {"metric": {"enum": signed}, "stat": {"const": "mean"}}},
+        ]
+    }
+
+
 class Metric(_Model):
     """A performance index of a design (docs/physics.md, 7)."""
 
@@ -216,7 +229,7 @@ class Objective(Metric):
 class Constraint(Metric):
     """A bound on one statistic of a metric; give min, max or both."""
 
-    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel, _min_or_max))
+    model_config = ConfigDict(json_schema_extra=schema_rules(_point_only_for_point_accel, _min_or_max, _max_in_range))
 
     stat: Stat = Field("mean", description="The statistic bounded: 'mean' or 'std'.")
     min: Num | None = Field(None, description="Lower bound of the statistic, in the metric's unit.")

@@ -122,41 +122,37 @@ CANNOT_CARRY = {
     "a stiffening force law (fmax >= k0·lmax)": r"fmax < k0\*lmax gives a softening law",
     "names unique in their list": r"duplicate name|is named twice|listed twice|each axis at most once",
     "one value below another": r"must be below the last|first speed .* must be below|must be < max|lower limit must "
-    r"be below|needs start <= stop|must be shorter than simulation.duration",
+    r"be below|needs start <= stop|must be shorter than simulation.duration|sweep\.rpm: must be strictly increasing",
+    "one value per engine speed (the lengths of two lists)": r"^channels\[\d+\]\.(re|im|magnitude|noise_std): must "
+    r"(have|be a number or) one value per rpm",
+    "a phasor's modulus, of re and im together": r"^channels\[\d+\]\.(re|im): values up to .* are not a measured "
+    r"phasor",
     "a name that must exist elsewhere in the document or the system": r"(no mount|no point|no mount, point or "
     r"suspension corner|unknown path|matches no parameter|names mount set|which mount_sets does not define|is "
     r"already a mount name|is a powertrain point|is a rod: use|is a rubber mount: use|is fitted on axis|must be "
-    r"between 1 and \d+|names no scattered parameter|unknown field .* in the path)",
+    r"between 1 and \d+|names no scattered parameter|unknown field .* in the path|^channels\[\d+\]\.point: point .* is "
+    r"on the (powertrain|chassis), not the)",
     "a design or a scatter that the system's own values bound": r"design_variables\[\d+\]|a scatter of",
     "mounts that carry the powertrain, and the physical checks": r"^system\.(?!name|notes)|^(mounts|powertrain|"
     r"chassis|engine|load_cases|points|suspension|effects)\b.*(singular|static|equilibri|working point|carry|"
     r"deflect|mode)",
     "a budget: a product of sizes": r"exceeds the (.* )?limit|more than [\d.e+,]+|time steps|GiB|integrations|samples per "
-    r"track|at most \d+ mounts",
+    r"track|at most \d+ mounts|too many locations \(at most \d+ points",
     "a frequency that the time step must resolve": r"is not below fs/2",
     "a road speed from engine speed and gear": r"km/h at operating\.rpm",
     "a fitted curve finite over the frequencies": r"parameters missing or invalid for form|K\(w\) must be in",
     "an integer written with a decimal point (JSON Schema's integer admits 2.0)": r"must be (an integer|a "
     r"non-negative integer|1 or 2|a valid integer)|design: must be 'nominal' or a design number",
     "a stored study's final front": r"design .*Pareto front|has no final front|final Pareto front of study \d+ has",
-    "the errors past the first 100, counted": r"^\(top level\): .*\d+ more errors not shown$",
+    "the errors past the first 100, counted": r"^(system: )?\(top level\): .*\d+ more errors not shown$",
     "a run whose numbers overflow the integration": r"^simulation: the run failed",
-}
-# Rules JSON Schema could carry that the published schema does not carry yet (docs/operations.md).
-NOT_YET_PUBLISHED = {
-    "solver/study.py _unmeetable_constraints: a bound outside its statistic's range": (
-        r"^constraints\[\d+\]\.(min|max): .* so a (min|max) of .* leaves no design feasible"
-    ),
-    "solver/gap/measurement.py: channel and measurement names (not blank, no control characters), one channel "
-    "at least": r"^(channels\[\d+\]\.(name|mount|point)|name|channels): (must not be empty|must not contain "
-    r"control characters|at least one channel is required)",
 }
 
 
 def _unexplained(lines: list[str]) -> list[str]:
     import re
 
-    rules = [re.compile(p) for p in (*CANNOT_CARRY.values(), *NOT_YET_PUBLISHED.values())]
+    rules = [re.compile(p) for p in CANNOT_CARRY.values()]
     return [line for line in lines if not any(rule.search(line) for rule in rules)]
 
 
@@ -185,7 +181,7 @@ acceptance.config.generation.update(modes=[schemathesis.GenerationMode.POSITIVE]
 def test_a_schema_valid_body_is_refused_only_for_a_rule_no_schema_can_carry(case):
     """schemathesis's positive-data acceptance (ST202), each refusal explained: a schema-valid
     body gets a 2xx, or 401/404/409/429 (a study that does not exist, a full queue), or a 422
-    whose every line is a rule of CANNOT_CARRY (or of NOT_YET_PUBLISHED)."""
+    whose every line is a rule of CANNOT_CARRY."""
     response = case.call()
     case.validate_response(response, checks=[not_a_server_error])
     if response.status_code == 422 and _schema_valid(case):

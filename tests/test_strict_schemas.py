@@ -161,6 +161,7 @@ def _set(doc: dict, path: tuple, value: object) -> dict:
 DROP = object()
 SYSTEM, FITTED = "fwd-diesel-i4.json", "fwd-diesel-i4-fitted.json"
 QUARTER_CAR, FULL_VEHICLE = "ride-seed000-quarter-car.json", "ride-seed001-speed-table.json"
+MEASUREMENT, MAGNITUDES = "measurement-nominal.json", "magnitudes"
 _TORQUE = {"metric": "tra_index"}
 
 # One case per class of rule that the validators enforce and the published schema carries:
@@ -295,6 +296,69 @@ RULES = {
         [{"type": "body_mode", "frequency_hz": 40.0, "damping_ratio": 0.05, "participation": {"LHSF\t": [0, 0, 1]}}],
         "effects[0].participation",
     ),
+    "a negative max of a metric that is never negative": (
+        "/api/studies/validate",
+        "study",
+        ("constraints",),
+        [{"metric": "bounce_hz", "max": -1.0}],
+        "constraints[0].max",
+    ),
+    "a negative max of a STDV": (
+        "/api/studies/validate",
+        "study",
+        ("constraints",),
+        [{"metric": "point_accel_db", "point": "LHSF", "direction": "z", "stat": "std", "max": -1.0}],
+        "constraints[0].max",
+    ),
+    "a blank channel name": ("/api/gap", MEASUREMENT, ("channels", 0, "name"), " \u3000", "channels[0].name"),
+    "a channel name with a control character": (
+        "/api/gap",
+        MEASUREMENT,
+        ("channels", 0, "name"),
+        "a\tb",
+        "channels[0].name",
+    ),
+    "a mount name with a format character": (
+        "/api/gap",
+        MEASUREMENT,
+        ("channels", 0, "point"),
+        "LH\u200bM",
+        "channels[0].point",
+    ),
+    "a blank measurement name": ("/api/gap", MEASUREMENT, ("name",), " ", "name"),
+    "a sensor coordinate beyond 1000 m": (
+        "/api/gap",
+        MEASUREMENT,
+        ("channels", 0, "point"),
+        [0.0, 0.0, 1001.0],
+        "channels[0].point",
+    ),
+    "a measurement without channels": ("/api/gap", MEASUREMENT, ("channels",), [], "channels"),
+    "a mount force without its mount and axis": (
+        "/api/gap",
+        MEASUREMENT,
+        ("channels", 0, "quantity"),
+        "mount_force",
+        "channels[0]",
+    ),
+    "an acceleration with a mount": ("/api/gap", MEASUREMENT, ("channels", 0, "mount"), "LHM", "channels[0].mount"),
+    "a channel without re": ("/api/gap", MEASUREMENT, ("channels", 0, "re"), DROP, "channels[0].re"),
+    "a channel with re, im and magnitude": (
+        "/api/gap",
+        MEASUREMENT,
+        ("channels", 0, "magnitude"),
+        [1.0] * 61,
+        "channels[0].magnitude",
+    ),
+    "a negative magnitude": ("/api/gap", MAGNITUDES, ("channels", 0, "magnitude", 0), -1.0, "channels[0].magnitude"),
+    "a noise_std of 0": ("/api/gap", MEASUREMENT, ("channels", 0, "noise_std"), 0.0, "channels[0].noise_std"),
+    "a noise_std below the physical range": (
+        "/api/gap",
+        MEASUREMENT,
+        ("channels", 0, "noise_std"),
+        [1e-300] * 61,
+        "channels[0].noise_std",
+    ),
     "a sensitivity sample count that is not a power of 2": (
         "/api/studies/1/sensitivity",
         "sensitivity",
@@ -305,9 +369,19 @@ RULES = {
 }
 
 
+def _magnitudes_only() -> dict:
+    """The nominal measurement with its channels as magnitudes, phases left out."""
+    doc = _example(MEASUREMENT)
+    for channel in doc["channels"]:
+        channel["magnitude"] = [abs(complex(r, i)) for r, i in zip(channel.pop("re"), channel.pop("im"))]
+    return doc
+
+
 def _rule_document(document: str) -> dict:
     if document == "sensitivity":
         return {"design": "nominal", "samples": 64}
+    if document == MAGNITUDES:
+        return _magnitudes_only()
     return api_study() if document == "study" else _example(document)
 
 
@@ -327,6 +401,17 @@ def test_a_rule_of_the_validators_is_in_the_published_schema(client, rule):
     assert r.status_code == 422, r.text
     paths = [d["path"] for d in r.json()["detail"]]
     assert any(p == field or p.startswith(field + ".") or p.startswith(field + "[") for p in paths), (field, paths)
+
+
+def test_a_negative_max_of_a_signed_statistic_is_valid_and_accepted(client):
+    """The MEAN of point_accel_db is in dB and may be negative: the published rule of a max
+    below 0 leaves it out, as the validators do."""
+    study = api_study()
+    study["constraints"] = [{"metric": "point_accel_db", "point": "LHSF", "direction": "z", "max": -3.0}]
+    validator = _body_validator(client.get("/openapi.json").json(), "/api/studies/validate")
+    assert validator.is_valid(study), [e.message[:200] for e in validator.iter_errors(study)]
+    r = client.post("/api/studies/validate", json=study)
+    assert r.status_code == 200, r.text
 
 
 NESTED = {

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
@@ -26,8 +26,9 @@ from models.channels import ChannelSpec
 from models.checks import physical_errors
 from models.mount_specs import RodMount
 from models.spec_errors import format_validation_errors, other_format_error, read_json_file
-from models.spec_fields import MAX_POINTS, Num, finite_number
+from models.spec_fields import MAX_POINTS, Coordinate, Num, case, finite_number, schema_rules
 from models.system import Point, SystemFileError, SystemReference, SystemSpec, parse_system
+from models.text import JsonSchema, blank_pattern
 
 from ..system_reference import EXAMPLES_DIR, resolve_system_name
 
@@ -37,6 +38,10 @@ MAX_RPM = 2000
 MAX_FILE_BYTES = 32 * 1024 * 1024
 MAX_NAME = 200
 MAX_ERRORS = 100
+# Physical ranges of order phasors in m/s² or N and of their noise: beyond them the
+# normalised residuals (value / σ) overflow the fit's χ² instead of meaning anything.
+MAX_VALUE = 1e9
+MIN_NOISE_STD = 1e-12
 
 
 class MeasurementFileError(ValueError):
@@ -86,10 +91,72 @@ def _point(v: object) -> object:
     return _name(v)
 
 
-Numbers = Annotated[list[Num], BeforeValidator(_number_list)]
-Name = Annotated[str, BeforeValidator(_name)]
-#: A channel's location: a point or mount name, or coordinates [x, y, z] (m, global axes).
-PointRef = Annotated[str | tuple[float, float, float], BeforeValidator(_point)]
+# The rules of the validators above and of parse_measurement that JSON Schema can carry, for
+# the published schema (app/main._openapi); a check across values (one value per rpm, the
+# modulus of re and im, names of the system) stays with parse_measurement.
+
+#: str.isprintable() of _name as a JSON Schema pattern: no character of Unicode category C
+#: (control, format, surrogate, private use, unassigned) or Z (separators) but the space.
+PRINTABLE_PATTERN = "^(?:[^\\p{C}\\p{Z}]| )*$"
+#: _name's rule: not blank, at most MAX_NAME characters, printable.
+NAME_SCHEMA = JsonSchema(
+    minLength=1, maxLength=MAX_NAME, pattern=PRINTABLE_PATTERN, **{"not": {"pattern": blank_pattern()}}
+)
+
+
+def _numbers(*, minimum: float, maximum: float, **keywords: object) -> JsonSchema:
+    """_number_list's length and _plausible's range of each value (m/s² or N)."""
+    return JsonSchema(
+        type="array", maxItems=MAX_RPM, items={"type": "number", "minimum": minimum, "maximum": maximum}, **keywords
+    )
+
+
+Name = Annotated[str, BeforeValidator(_name), NAME_SCHEMA]
+#: A channel's location: a point or mount name, or coordinates [x, y, z] (m, global axes,
+#: within a system point's ±MAX_COORDINATE_M).
+PointRef = Annotated[Annotated[str, NAME_SCHEMA] | tuple[Coordinate, Coordinate, Coordinate], BeforeValidator(_point)]
+#: re[] or im[]: each part within ±MAX_VALUE (the modulus of the two is _plausible's).
+Parts = Annotated[list[Num], BeforeValidator(_number_list), _numbers(minimum=-MAX_VALUE, maximum=MAX_VALUE)]
+#: magnitude[]: >= 0, at most MAX_VALUE, and not all 0 (_plausible).
+Magnitudes = Annotated[
+    list[Num],
+    BeforeValidator(_number_list),
+    _numbers(minimum=0, maximum=MAX_VALUE, contains={"exclusiveMinimum": 0}),
+]
+NOISE_STD = {"type": "number", "minimum": MIN_NOISE_STD, "maximum": MAX_VALUE}
+
+
+class _NoiseSchema:
+    """Publishes noise_std as _noise and _plausible accept it: a number in
+    [MIN_NOISE_STD, MAX_VALUE], or a list of them."""
+
+    def __get_pydantic_json_schema__(self, core_schema: Any, handler: Any) -> dict[str, Any]:
+        return {"anyOf": [NOISE_STD, {"type": "array", "maxItems": MAX_RPM, "items": NOISE_STD}]}
+
+
+def _quantity_fields(schema: dict[str, Any]) -> dict[str, Any]:
+    """parse_measurement's fields per quantity: body, point and direction for an acceleration,
+    mount and axis for a mount force, and not the other quantity's."""
+    sensor, force = ["body", "point", "direction"], ["mount", "axis"]
+    return {
+        "oneOf": [
+            case(schema, given=sensor, absent=force, where={"quantity": {"const": "acceleration"}}),
+            case(schema, given=force, absent=sensor, where={"quantity": {"const": "mount_force"}}),
+        ]
+    }
+
+
+def _phasors(schema: dict[str, Any]) -> dict[str, Any]:
+    """parse_measurement's data: re[] and im[] together, or magnitude[] alone; and not every
+    re and im 0 (_plausible)."""
+    zeros = {"type": "array", "items": {"const": 0}}
+    return {
+        "oneOf": [
+            case(schema, given=["re", "im"], absent=["magnitude"]),
+            case(schema, given=["magnitude"], absent=["re", "im"]),
+        ],
+        "not": {"required": ["re", "im"], "properties": {"re": zeros, "im": zeros}},
+    }
 
 
 class _Model(BaseModel):
@@ -100,13 +167,18 @@ class Sweep(_Model):
     """``order`` (2: the modelled order) and the engine speeds ``rpm[]`` (rev/min, > 0)."""
 
     order: Literal[2] = Field(description="The engine order of the phasors: 2.")
-    rpm: Annotated[list[Annotated[Num, Field(gt=0, le=20000)]], BeforeValidator(_number_list), Field(min_length=2)] = (
-        Field(description="Engine speeds, rev/min (> 0, strictly increasing, 2-2000 values).")
-    )
+    rpm: Annotated[
+        list[Annotated[Num, Field(gt=0, le=20000)]],
+        BeforeValidator(_number_list),
+        Field(min_length=2),
+        JsonSchema(maxItems=MAX_RPM),
+    ] = Field(description="Engine speeds, rev/min (> 0, strictly increasing, 2-2000 values).")
 
 
 class ChannelData(_Model):
     """One measured channel (see the module doc). Units m/s² or N."""
+
+    model_config = ConfigDict(json_schema_extra=schema_rules(_quantity_fields, _phasors))
 
     name: Name = Field(description="The channel's name, unique in the file.")
     quantity: Literal["acceleration", "mount_force"] = Field(description="acceleration (m/s²) or mount_force (N).")
@@ -122,12 +194,12 @@ class ChannelData(_Model):
     axis: Literal["u", "v", "w", "axial"] | None = Field(
         None, description="mount_force: the local axis, u, v, w (rubber) or axial (rod)."
     )
-    re: Numbers | None = Field(None, description="Real parts of the order phasors, one per rpm (with im).")
-    im: Numbers | None = Field(None, description="Imaginary parts of the order phasors, one per rpm (with re).")
-    magnitude: Numbers | None = Field(
+    re: Parts | None = Field(None, description="Real parts of the order phasors, one per rpm (with im).")
+    im: Parts | None = Field(None, description="Imaginary parts of the order phasors, one per rpm (with re).")
+    magnitude: Magnitudes | None = Field(
         None, description="Magnitudes only, one per rpm (>= 0), when the phase was not measured."
     )
-    noise_std: Annotated[float | list[Num], BeforeValidator(_noise)] = Field(
+    noise_std: Annotated[float | list[Num], BeforeValidator(_noise), _NoiseSchema()] = Field(
         description="Standard deviation of each of the real and imaginary parts (> 0): a number, or one per rpm."
     )
     unit: str | None = Field(None, description="Informative unit, not checked.")
@@ -157,9 +229,9 @@ class MeasurementFile(_Model):
         "excitation",
         description="excitation (phases against the model's excitation, force phase 0) or unknown (one common phase is fitted).",
     )
-    channels: Annotated[list[ChannelData], BeforeValidator(_channels)] = Field(
-        description="The measured channels (1-512)."
-    )
+    channels: Annotated[
+        list[ChannelData], BeforeValidator(_channels), JsonSchema(minItems=1, maxItems=MAX_CHANNELS)
+    ] = Field(description="The measured channels (1-512).")
 
 
 @dataclass
@@ -193,12 +265,6 @@ class Measurement:
     @property
     def frequency_hz(self) -> np.ndarray:
         return 2.0 * self.rpm / 60.0
-
-
-# Physical ranges of order phasors in m/s² or N and of their noise: beyond them the
-# normalised residuals (value / σ) overflow the fit's χ² instead of meaning anything.
-MAX_VALUE = 1e9
-MIN_NOISE_STD = 1e-12
 
 
 def _plausible(at: str, ch, values: np.ndarray, sigma: np.ndarray, errors: list[str]) -> bool:  # noqa: ANN001
