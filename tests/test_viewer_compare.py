@@ -12,18 +12,11 @@ from __future__ import annotations
 import pytest
 
 from .browser_support import browser, page, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import run_small_study, serve_for_module
+from .browser_support import study_server as server  # noqa: F401 (fixture)
 
 KE = "chassis_ke_rms.mean"  # J stored, mJ shown
 K0 = "mounts.LHM.k0[0]"  # N/m stored, N/mm shown
 CHARTS = ("compare-sweep", "compare-cloud", "compare-loadcases", "compare-contrib")
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    for srv in serve_for_module(tmp_path_factory, "viewer-compare"):
-        srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
-        yield srv
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +53,11 @@ def lonely_stored_dot(page) -> dict:
         return best;
     }"""
     )
+
+
+def heads(page) -> list[str]:
+    """The designs heading the table's columns, as their links name them."""
+    return page.eval_on_selector_all(".compare-table thead th[data-design] a", "as => as.map((a) => a.textContent)")
 
 
 def legend_colours(page, chart: str) -> dict[str, str]:
@@ -100,8 +98,7 @@ def test_pareto_and_stored_designs_are_compared_in_one_table_and_overlaid_charts
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.get_attribute("body", "data-ready") == "1", page.inner_text("main")
     titles = [*(f"Pareto design #{k}" for k in ks), f"Design {dot['i']} of generation 1"]
-    heads = page.eval_on_selector_all(".compare-table thead th[data-design]", "ths => ths.map((t) => t.textContent)")
-    assert heads == titles
+    assert heads(page) == titles
     # the table: display names and units, the API's values scaled to them
     rows = page.evaluate(
         """() => Object.fromEntries(Array.from(document.querySelectorAll('.compare-table tbody tr'))
@@ -140,6 +137,53 @@ def test_pareto_and_stored_designs_are_compared_in_one_table_and_overlaid_charts
     mount = detail["geometry"]["mounts"][0]["name"]
     biggest = max(abs(c["mount_deflection_m"][mount][0]) for c in lc.values() if c.get("converged", True) is not False)
     assert first[0] == pytest.approx(biggest * 1e3, rel=1e-9)
+    assert page.console.unexpected() == []
+
+
+def test_a_design_leaves_the_comparison_by_the_button_in_its_column_head(page, server, front):
+    """Each column head has a remove button named after its design: it takes the design out of
+    the address (replaced, no new history entry), the table and every chart; the last design
+    stays."""
+    ks = [d["k"] for d in front["designs"][:3]]
+    tokens = [*(f"k{k}" for k in ks), "g1i2"]
+    page.goto(f"{server.url}/compare.html?study={server.study_id}&designs={','.join(tokens)}")
+    page.wait_for_selector('body[data-ready="1"]', timeout=60_000)
+    titles = heads(page)
+    assert titles == [*(f"Pareto design #{k}" for k in ks), "Design 2 of generation 1"]
+    before = page.evaluate("history.length")
+    gone = titles[1]
+    page.get_by_role("button", name=f"Remove {gone} from the comparison").click()
+    page.wait_for_function("document.querySelectorAll('.compare-table thead th[data-design]').length === 3")
+    page.wait_for_selector('body[data-ready="1"]', timeout=60_000)
+    kept = [t for t in titles if t != gone]
+    assert heads(page) == kept
+    assert page.url.endswith(f"/compare.html?study={server.study_id}&designs={tokens[0]},{tokens[2]},{tokens[3]}")
+    assert page.evaluate("history.length") == before
+    assert page.inner_text("#title") == "Comparison of 3 designs"
+    # every chart is drawn again without it, each design in the colour its column shows
+    for chart in CHARTS:
+        names = page.evaluate("(id) => document.getElementById(id).data.map((t) => t.name)", chart)
+        assert not any(n == gone or n.startswith(f"{gone}: ") for n in names), (chart, names)
+    swatches = page.eval_on_selector_all(
+        ".compare-table thead th[data-design] .swatch", "ss => ss.map((s) => s.getAttribute('style').split(':')[1])"
+    )
+    for chart in ("compare-sweep", "compare-loadcases"):
+        shown = legend_colours(page, chart)
+        assert [shown[t] for t in kept] == swatches, chart
+    # the keyboard stays in the table, on the next design's button
+    assert page.evaluate("document.activeElement.getAttribute('aria-label')") == f"Remove {kept[1]} from the comparison"
+    # the address holds the comparison: a reload shows the same three
+    page.reload()
+    page.wait_for_selector('body[data-ready="1"]', timeout=60_000)
+    assert heads(page) == kept
+    # down to one design: it has no remove button
+    for title in kept[:2]:
+        page.get_by_role("button", name=f"Remove {title} from the comparison").click()
+        page.wait_for_selector('body[data-ready="1"]', timeout=60_000)
+    page.wait_for_function("document.querySelectorAll('.compare-table thead th[data-design]').length === 1")
+    assert heads(page) == kept[2:]
+    assert page.locator(".compare-table button.remove-design").count() == 0
+    assert page.url.endswith(f"designs={tokens[3]}")
     assert page.console.unexpected() == []
 
 

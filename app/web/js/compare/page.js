@@ -38,10 +38,15 @@ function showNotes(designs, missing) {
   $("#notice").textContent = notes.join(" ");
 }
 
+// The comparison as the address names it: every entry in its order, each loaded design or
+// the reason it could not be loaded. Removing a design rewrites both.
+const state = { refs: [], loaded: [], study: null, pareto: null };
+
 // "Add a design": the address with one more entry (the page then loads anew).
-function wireAdd(refs) {
+function wireAdd() {
   $("#add-form").addEventListener("submit", (ev) => {
     ev.preventDefault();
+    const refs = state.refs;
     const token = $("#add-design").value.trim();
     const ref = parseToken(token);
     const status = (text) => setStatus($("#add-status"), text, "errors");
@@ -52,6 +57,42 @@ function wireAdd(refs) {
   });
 }
 
+// A design leaves the comparison: out of the address (no new history entry, no reload) and
+// out of the table and every chart, which are drawn again for the designs that stay.
+async function removeDesign(ref) {
+  const token = refToken(ref);
+  const at = state.loaded.filter((l) => l.design).findIndex((l) => refToken(l.design.ref) === token);
+  state.refs = state.refs.filter((r) => refToken(r) !== token);
+  state.loaded = state.loaded.filter((l) => refToken(l.design ? l.design.ref : l.ref) !== token);
+  history.replaceState(history.state, "", compareUrl(studyId, state.refs));
+  await render();
+  // the keyboard stays in the table: on the next design's remove button, else the last one's
+  const buttons = document.querySelectorAll(".compare-table button.remove-design");
+  (buttons[Math.min(at, buttons.length - 1)] ?? $("#title")).focus();
+}
+
+// The table, the notes and the charts of the designs loaded (again after a removal).
+async function render() {
+  const { study, pareto } = state;
+  const designs = state.loaded.filter((l) => l.design).map((l) => l.design);
+  const missing = state.loaded.filter((l) => l.error);
+  document.body.dataset.ready = "";
+  document.title = `mountopt · compare ${designs.length} designs · ${study.name}`;
+  $("#title").textContent = `Comparison of ${designs.length} design${designs.length === 1 ? "" : "s"}`;
+  $("#title").tabIndex = -1;  // focus lands here when the last remove button goes
+  setStatus($("#summary-line"), `${study.name} · ${designs.map((d) => d.title).join(", ")}`);
+  showNotes(designs, missing);
+  const constraint = deflectionConstraint(study.constraint_names);
+  const onRemove = designs.length > 1 ? removeDesign : null;  // the last design stays
+  $("#compare-table").replaceChildren(compareTable(studyId, designs, pareto.objective_names, constraint, onRemove));
+  await drawSweep($("#compare-sweep"), designs);
+  await drawCloud($("#compare-cloud"), designs);
+  await drawDeflections($("#compare-loadcases"), designs, constraint);
+  await drawContributionBars($("#compare-contrib"), designs);
+  window.__designs = designs;
+  document.body.dataset.ready = "1";
+}
+
 async function main() {
   if (studyId === null) return fail("No study in the address: pick the designs to compare on a study's page.");
   $("#back").href = `/study.html?id=${studyId}`;
@@ -59,29 +100,17 @@ async function main() {
   $("#crumb-study").textContent = `study ${studyId}`;
   const { refs, error } = parseDesigns(q.get("designs"));
   if (error) return fail(error);
-  wireAdd(refs);
-  let study, pareto;
+  state.refs = refs;
+  wireAdd();
   try {
-    [study, pareto] = await Promise.all([api.study(studyId), api.pareto(studyId)]);
+    [state.study, state.pareto] = await Promise.all([api.study(studyId), api.pareto(studyId)]);
   } catch (e) {
     return fail(`Could not load study ${studyId}: ${e.message}.`);
   }
-  const loaded = await loadAll(refs);
-  const designs = loaded.filter((l) => l.design).map((l) => l.design);
-  const missing = loaded.filter((l) => l.error);
-  if (!designs.length) return fail(`Could not load any of the designs: ${missing.map((m) => `${refToken(m.ref)} (${m.error})`).join("; ")}.`);
-  document.title = `mountopt · compare ${designs.length} designs · ${study.name}`;
-  $("#title").textContent = `Comparison of ${designs.length} design${designs.length === 1 ? "" : "s"}`;
-  setStatus($("#summary-line"), `${study.name} · ${designs.map((d) => d.title).join(", ")}`);
-  showNotes(designs, missing);
-  const constraint = deflectionConstraint(study.constraint_names);
-  $("#compare-table").replaceChildren(compareTable(studyId, designs, pareto.objective_names, constraint));
-  await drawSweep($("#compare-sweep"), designs);
-  await drawCloud($("#compare-cloud"), designs);
-  await drawDeflections($("#compare-loadcases"), designs, constraint);
-  await drawContributionBars($("#compare-contrib"), designs);
-  window.__designs = designs;
-  document.body.dataset.ready = "1";
+  state.loaded = await loadAll(refs);
+  const missing = state.loaded.filter((l) => l.error);
+  if (missing.length === state.loaded.length) return fail(`Could not load any of the designs: ${missing.map((m) => `${refToken(m.ref)} (${m.error})`).join("; ")}.`);
+  await render();
 }
 
 main().catch((e) => {
