@@ -333,9 +333,10 @@ def test_history_has_one_entry_per_generation(page, server):
         ".map((d) => d.x.length)"
     )
     assert counts and set(counts) == {len(generations)}
-    # panel titles carry their units (units.js: chassis_ke_rms is shown in mJ)
+    # panel titles are the display names with their units (units.js: chassis_ke_rms is shown in mJ)
     titles = page.evaluate("document.getElementById('history').layout.annotations.map((a) => a.text)")
-    assert "chassis KE MEAN [mJ]" in titles and "LHSF_Z accel MEAN [dB]" in titles
+    assert "Chassis kinetic energy (RMS over sweep) MEAN [mJ]" in titles
+    assert "Acceleration LHSF_Z MEAN [dB re 1 m/s²]" in titles
     assert page.console.unexpected() == []
 
 

@@ -11,35 +11,12 @@ from __future__ import annotations
 
 import pytest
 
-from .browser_support import browser, pytestmark  # noqa: F401 (fixtures)
-from .viewer_server import run_small_study, serve_for_module
+from .browser_support import browser, pytestmark, sized_context, sized_page  # noqa: F401 (fixtures)
+from .browser_support import study_server as server  # noqa: F401 (fixture)
+from .viewer_boxes import RECT
 
-SIZES = {"desktop": {"width": 1440, "height": 900}, "phone": {"width": 390, "height": 844}}
 # Sub-pixel rounding of the text boxes (px).
 SLACK = 1.0
-
-RECT = "(e) => { const b = e.getBoundingClientRect(); return [b.left, b.top, b.right, b.bottom]; }"
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    for srv in serve_for_module(tmp_path_factory, "viewer-phone"):
-        srv.study_id = run_small_study(srv, population=16, generations=3, samples=6)
-        yield srv
-
-
-def sized_context(browser, size: str):
-    phone = size == "phone"
-    return browser.new_context(viewport=SIZES[size], is_mobile=phone, has_touch=phone)
-
-
-@pytest.fixture(params=list(SIZES))
-def sized_page(request, browser):
-    context = sized_context(browser, request.param)
-    try:
-        yield context.new_page()
-    finally:
-        context.close()
 
 
 @pytest.fixture
@@ -108,7 +85,7 @@ def test_the_scatter_matrix_texts_do_not_overprint_on_a_phone(phone_page, server
     assert_apart(boxes)
     # A cut title keeps its full name in the canvas's label.
     assert any(text.endswith("…") for text, _ in boxes)
-    assert "chassis KE MEAN [mJ]" in got["label"]
+    assert "Chassis kinetic energy (RMS over sweep) MEAN [mJ]" in got["label"]  # in full
 
 
 def test_load_case_labels_fit_and_lmax_marks_fit_their_bar_groups(sized_page, server):

@@ -1,18 +1,20 @@
 // Units as NVH engineers read them. Inside the API everything is SI (m, N/m, J, Hz);
 // the viewer shows mm, N/mm, mJ, Hz and dB re 1 m/s². This file is the viewer's one
-// vocabulary: every table header, tooltip, axis title and export header takes its display
-// name (`label`), its unit and its factor from SI (`scale`) from here, and the SI export its
-// stored unit (`siUnit`).
+// vocabulary: every table header, tooltip, axis title, chart label and export header takes
+// its display name (`label`; `title` with the unit; `short` where room is tight), its unit
+// and its factor from SI (`scale`) from here, and the SI export its stored unit (`siUnit`).
 
-// compact and compactUnit: for axis labels with little room (parallel coordinates);
-// si: the stored unit where the display unit is scaled from it.
+// label: the display name; short and shortUnit: the short display name and unit where a
+// label has little room (parallel coordinates, the scatter matrix, a phone's panels);
+// si: the stored unit where the display unit is scaled from it. The code names
+// ("tra_index", "point_accel_db[LHSF.z]") are the API's and the stored CSV's, never a label.
 const METRICS = {
-  tra_index: { label: "TRA decoupling index", compact: "TRA index", unit: "–", scale: 1 },
-  chassis_ke_rms: { label: "Chassis kinetic energy (RMS over sweep)", compact: "chassis KE", unit: "mJ", si: "J", scale: 1e3 },
-  point_accel_db: { label: "Acceleration", compact: "accel", unit: "dB re 1 m/s²", compactUnit: "dB", scale: 1 },
-  bounce_hz: { label: "Bounce frequency", compact: "bounce", unit: "Hz", scale: 1 },
-  max_mount_deflection: { label: "Max mount deflection", compact: "max deflection", unit: "mm", si: "m", scale: 1e3 },
-  max_rotation_deg: { label: "Max powertrain rotation", compact: "max rotation", unit: "°", scale: 1 },
+  tra_index: { label: "TRA decoupling index", short: "TRA index", unit: "–", scale: 1 },
+  chassis_ke_rms: { label: "Chassis kinetic energy (RMS over sweep)", short: "chassis KE", unit: "mJ", si: "J", scale: 1e3 },
+  point_accel_db: { label: "Acceleration", short: "accel", unit: "dB re 1 m/s²", shortUnit: "dB", scale: 1 },
+  bounce_hz: { label: "Bounce frequency", short: "bounce", unit: "Hz", scale: 1 },
+  max_mount_deflection: { label: "Max mount deflection", short: "max deflection", unit: "mm", si: "m", scale: 1e3 },
+  max_rotation_deg: { label: "Max powertrain rotation", short: "max rotation", unit: "°", scale: 1 },
 };
 
 const STATS = { mean: "MEAN", std: "STDV" };
@@ -23,12 +25,16 @@ export function parseObjective(name) {
   return { metric: m[1] || name, arg: m[2] || "", stat: m[3] || "", rest: m[4] || "" };
 }
 
+// An objective's names: label ("Acceleration LHSF_Z MEAN"), title (the label with its unit,
+// "TRA decoupling index MEAN [–]") and short ("LHSF_Z accel MEAN [dB]", "TRA index MEAN").
+// A metric units.js does not know keeps its code name: add it to METRICS.
 export function objectiveInfo(name) {
   const { metric, arg, stat, rest } = parseObjective(name);
   const base = METRICS[metric] || { label: metric, unit: "", scale: 1 };
   const where = arg ? ` ${arg.replace(".", " ").toUpperCase().replace(/ ([XYZ])$/, "_$1")}` : "";
   const statLabel = STATS[stat] || stat;
-  const unit = base.compactUnit || base.unit;
+  const unit = base.shortUnit || base.unit;
+  const label = `${base.label}${where}${statLabel ? " " + statLabel : ""}${rest}`;
   return {
     name,
     metric,
@@ -36,9 +42,9 @@ export function objectiveInfo(name) {
     scale: base.scale,
     unit: base.unit,
     siUnit: base.si ?? base.unit,
-    label: `${base.label}${where}${statLabel ? " " + statLabel : ""}${rest}`,
-    // "LHSF_Z accel MEAN [dB]"
-    compact: `${where.trim()}${where ? " " : ""}${base.compact || metric}${statLabel ? " " + statLabel : ""}${rest}`
+    label,
+    title: base.unit ? `${label} [${base.unit}]` : label,
+    short: `${where.trim()}${where ? " " : ""}${base.short || base.label}${statLabel ? " " + statLabel : ""}${rest}`
       + (unit && unit !== "–" ? ` [${unit}]` : ""),
   };
 }
@@ -60,12 +66,13 @@ const VARS = {
 
 export function variableInfo(path) {
   const m = /^mounts\.([^.]+)\.([a-z_0-9]+)(?:\[(\d+)\])?$/i.exec(path);
-  if (!m) return { name: path, label: path, compact: path, unit: "", siUnit: "", scale: 1 };
+  if (!m) return { name: path, label: path, title: path, short: path, unit: "", siUnit: "", scale: 1 };
   const [, mount, field, index] = m;
   const v = VARS[field] || { unit: "", scale: 1, axes: [] };
   const axis = index !== undefined ? v.axes[Number(index)] ?? index : "";
   const label = `${mount} ${field}${axis ? " " + axis : ""}`;
-  return { name: path, label, compact: v.unit ? `${label} [${v.unit}]` : label, unit: v.unit, siUnit: v.si ?? v.unit, scale: v.scale };
+  const title = v.unit ? `${label} [${v.unit}]` : label;  // "LHM k0 u [N/mm]": short already
+  return { name: path, label, title, short: title, unit: v.unit, siUnit: v.si ?? v.unit, scale: v.scale };
 }
 
 export function fmt(value, digits = 3) {

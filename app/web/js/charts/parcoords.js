@@ -36,9 +36,8 @@ export class ParallelCoordinates {
       if (!col) return;
       const values = new Float64Array(rows.length);
       for (let r = 0; r < rows.length; r++) values[r] = col[rows[r]] * info.scale;
-      const unit = info.unit && info.unit !== "–" ? info.unit : "";
-      dims.push({ key, scale: info.scale, label: info.compact, full: info.label + (unit ? ` [${unit}]` : ""),
-        name: info.name, values, range: extent(values) });
+      // the short display name on the axis (units.js), the full one in its tooltip
+      dims.push({ key, scale: info.scale, label: info.short, full: info.title, name: info.name, values, range: extent(values) });
     };
     data.objectives.forEach((o) => add(fKey(o.name), o));
     data.variables.filter((v) => variablePaths.includes(v.name)).forEach((v) => add(xKey(v.name), v));

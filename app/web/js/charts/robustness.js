@@ -24,7 +24,7 @@ export function drawRobustness(node, data, rows, paretoRows) {
   const cols = gridColumns(node, pairs.length);
   const gridRows = Math.ceil(pairs.length / cols);
   // A full label ("Chassis kinetic energy (RMS over sweep) MEAN [mJ]", ~370 px) is cut on a
-  // phone's 320 px chart: narrow charts are titled with the metrics' compact names.
+  // phone's 320 px chart: narrow charts are titled with the metrics' short names (units.js).
   const narrow = (node.clientWidth || window.innerWidth) < NARROW_PX;
   const layout = baseLayout({ grid: { rows: gridRows, columns: cols, pattern: "independent", xgap: 0.1, ygap: 0.3 },
     height: 300 * gridRows + 40,
@@ -45,10 +45,10 @@ export function drawRobustness(node, data, rows, paretoRows) {
       marker: { size: 9, symbol: "diamond", color: "#d7263d" } });
     rings.push({ index: traces.length, m, s });
     traces.push(highlightTrace({ xaxis: `x${ax}`, yaxis: `y${ax}`, marker: { size: 20, symbol: "circle-open", color: "#111", line: { width: 3 } } }));
-    const compactUnit = /\s\[[^\]]*\]$/.exec(s.compact)?.[0] ?? "";
-    const xTitle = narrow ? m.compact : `${m.label.replace(/ MEAN$/, "")} MEAN${unit}`;
+    const shortUnit = /\s\[[^\]]*\]$/.exec(s.short)?.[0] ?? "";
+    const xTitle = narrow ? m.short : `${m.label.replace(/ MEAN$/, "")} MEAN${unit}`;
     layout[`xaxis${ax}`] = { title: { text: xTitle }, zeroline: false };
-    layout[`yaxis${ax}`] = { title: { text: `STDV${narrow ? compactUnit : unit}` }, zeroline: false };
+    layout[`yaxis${ax}`] = { title: { text: `STDV${narrow ? shortUnit : unit}` }, zeroline: false };
   });
   node.rings = { rings, data };
   const done = drawPlot(node, traces, layout, PLOT_CONFIG);

@@ -13,6 +13,12 @@ function fitText(ctx, text, max) {
   return `${shown.trimEnd()}…`;
 }
 
+// An objective's title in at most max px: its display name with the unit if that fits, else
+// its short display name (units.js), cut with "…" if even that is too long.
+function objectiveTitle(ctx, info, max) {
+  return ctx.measureText(info.title).width <= max ? info.title : fitText(ctx, info.short, max);
+}
+
 export function drawSplom(node, data, rows, paretoRows) {
   const objs = data.objectives;
   const n = objs.length - 1;
@@ -21,7 +27,7 @@ export function drawSplom(node, data, rows, paretoRows) {
   const canvas = document.createElement("canvas");
   canvas.setAttribute("role", "img");
   // The titles drawn may be cut: the full names are in the label and the tooltip.
-  const names = `scatter matrix of the objectives: ${objs.map((o) => o.compact).join(", ")}`;
+  const names = `scatter matrix of the objectives: ${objs.map((o) => o.title).join(", ")}`;
   canvas.setAttribute("aria-label", names);
   canvas.title = names;
   node.append(canvas);
@@ -82,12 +88,12 @@ export function drawSplom(node, data, rows, paretoRows) {
       }
       ctx.fillStyle = "#5b6577";
       if (row === n - 1) {
-        label(fitText(ctx, objs[xi].compact, cell - 4), x0 + cell / 2, y0 + cell + 26, "center");
+        label(objectiveTitle(ctx, objs[xi], cell - 4), x0 + cell / 2, y0 + cell + 26, "center");
         label(tickLabel(X.range[0]), x0, y0 + cell + 12, "left");
         label(tickLabel(X.range[1]), x0 + cell, y0 + cell + 12, "right");
       }
       if (col === 0) {
-        rowTitle(fitText(ctx, objs[yi].compact, cell - 4), LEFT - tickW - 8, y0 + cell / 2);
+        rowTitle(objectiveTitle(ctx, objs[yi], cell - 4), LEFT - tickW - 8, y0 + cell / 2);
         label(tickLabel(Y.range[1]), LEFT - 4, y0 + 9, "right");
         label(tickLabel(Y.range[0]), LEFT - 4, y0 + cell, "right");
       }
