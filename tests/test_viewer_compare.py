@@ -183,6 +183,7 @@ def test_a_design_leaves_the_comparison_by_the_button_in_its_column_head(page, s
     page.wait_for_function("document.querySelectorAll('.compare-table thead th[data-design]').length === 1")
     assert heads(page) == kept[2:]
     assert page.locator(".compare-table button.remove-design").count() == 0
+    assert page.inner_text(".compare-table thead th[data-design]").strip() == kept[2]  # the swatch and the link alone
     assert page.url.endswith(f"designs={tokens[3]}")
     assert page.console.unexpected() == []
 

@@ -16,10 +16,13 @@ export function compareTable(studyId, designs, objectiveNames, constraint, onRem
   designs.forEach((d, n) => {
     const th = heads[n + 1];
     th.dataset.design = d.title;
-    th.replaceChildren(el("span", { class: "swatch", style: `background:${designColor(n)}`, "aria-hidden": "true" }),
-      el("a", { href: designUrl(studyId, d.ref), title: `${d.title}: its own page` }, d.title),
-      onRemove && el("button", { type: "button", class: "remove-design", "aria-label": `Remove ${d.title} from the comparison`,
+    const parts = [el("span", { class: "swatch", style: `background:${designColor(n)}`, "aria-hidden": "true" }),
+      el("a", { href: designUrl(studyId, d.ref), title: `${d.title}: its own page` }, d.title)];
+    if (onRemove) {
+      parts.push(el("button", { type: "button", class: "remove-design", "aria-label": `Remove ${d.title} from the comparison`,
         title: `Remove ${d.title} from the comparison`, onclick: () => onRemove(d.ref) }, "×"));
+    }
+    th.replaceChildren(...parts);
   });
   return table;
 }
