@@ -375,7 +375,8 @@ def parse_measurement(
                         f"(points: {', '.join(points) or 'none'}; mounts: {', '.join(mounts)})"
                     )
             group = ch.body or "chassis"
-            spec_c = ChannelSpec("acceleration", body=ch.body, location=point, direction=ch.direction)
+            location = point if isinstance(point, str) else None
+            spec_c = ChannelSpec("acceleration", body=ch.body, location=location, direction=ch.direction)
         else:
             for f in ("mount", "axis"):
                 if getattr(ch, f) is None:
@@ -453,7 +454,7 @@ def _sensor_points(spec: SystemSpec, channels: list[ChannelData]) -> tuple[Syste
     errors: list[str] = []
     where = {(p.body, tuple(float(x) for x in p.position)): p.name for p in spec.points}
     names = {p.name for p in spec.points} | {m.name for m in spec.mounts}
-    added = []
+    added: list[Point] = []
     for i, ch in enumerate(channels):
         if not isinstance(ch.point, tuple) or ch.body is None:
             continue
