@@ -15,7 +15,8 @@ Variables are scaled to ``z = 2 (x − xl)/(xu − xl) − 1 ∈ [−1, 1]``. Th
 training mean; each output column is standardised and fitted by ridge regression,
 ``W = (ΦᵀΦ + λ I)⁻¹ Φᵀ Y`` with ``λ = RIDGE · n`` for n training designs, so the fit is
 defined also while n is smaller than the number of features (generation 0: 360 designs,
-495 features for the paper's 30 variables). Designs with a failed sample have statistics
+495 features for the paper's 30 variables); ``SurrogateNSGA2(ridge=...)`` sets RIDGE per
+search. Designs with a failed sample have statistics
 over their valid samples only (F = 1e30 where too few are valid), so the surfaces are
 fitted on the designs without one (failing that, on those with finite statistics), and
 the failed-sample share (G's last column) is predicted by the k-nearest-neighbour rule of
@@ -42,6 +43,9 @@ from . import _inner_kernels as kernels
 from . import stopping
 from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in
 
+# The ridge of the fit, λ/n on standardised outputs: 1e-4, as every stored study runs it (a
+# checkpoint pickled before SurrogateNSGA2.ridge included). 0.03 fits the noisy STDV
+# objectives better on the paper's study (docs/benchmarks.md, "The surfaces' ridge").
 RIDGE = 1e-4
 # The inner search's operators: pymoo's NSGA-II SBX (η 15, crossover probability 0.9, each
 # variable with 0.5) and polynomial mutation of η 20 with 1/n_var per variable, applied to
@@ -155,7 +159,9 @@ class FailedShareKNN:
 class RobustSurrogate:
     """Quadratic surfaces of F and of G but its last column; k-NN for the failed share."""
 
-    def __init__(self, xl: np.ndarray, xu: np.ndarray, X: np.ndarray, F: np.ndarray, G: np.ndarray):
+    def __init__(
+        self, xl: np.ndarray, xu: np.ndarray, X: np.ndarray, F: np.ndarray, G: np.ndarray, ridge: float = RIDGE
+    ):
         self.xl, self.span = xl, np.where(xu > xl, xu - xl, 1.0)
         z = self.scaled(X)
         finite = np.all(np.abs(F) < 1e29, axis=1) & np.all(np.abs(G) < 1e29, axis=1)
@@ -163,7 +169,7 @@ class RobustSurrogate:
         if clean.sum() < 2:  # every design failed somewhere: fit the statistics of the valid samples
             clean = finite if finite.sum() >= 2 else np.ones(len(X), dtype=bool)
         self.n_obj = F.shape[1]
-        self.surface = QuadraticSurface(z[clean], np.hstack([F[clean], G[clean, :-1]]))
+        self.surface = QuadraticSurface(z[clean], np.hstack([F[clean], G[clean, :-1]]), ridge)
         self.failed = FailedShareKNN(z, G[:, -1])
 
     def scaled(self, X: np.ndarray) -> np.ndarray:
@@ -289,18 +295,27 @@ class SurrogateNSGA2(RemembersEvaluations, NSGA2):
     ``population_factor`` × the population."""
 
     population_factor = INNER_POPULATION_FACTOR  # a checkpoint pickled before the attribute
+    ridge = 1e-4  # the same
 
-    def __init__(self, inner_generations: int, population_factor: int = INNER_POPULATION_FACTOR, **kwargs):
+    def __init__(
+        self,
+        inner_generations: int,
+        population_factor: int = INNER_POPULATION_FACTOR,
+        ridge: float | None = None,
+        **kwargs,
+    ):
         super().__init__(**kwargs)
         self.inner_generations = int(inner_generations)
         self.population_factor = int(population_factor)
+        # RIDGE read now, not bound at import: bench/paper_study.py sets it for a variant
+        self.ridge = float(RIDGE if ridge is None else ridge)
 
     def archive_size(self) -> int:
         return MAX_TRAINING_DESIGNS
 
     def _infill(self):
         X_seen, F_seen, G_seen = self.evaluated
-        model = RobustSurrogate(self.problem.xl, self.problem.xu, X_seen, F_seen, G_seen)
+        model = RobustSurrogate(self.problem.xl, self.problem.xu, X_seen, F_seen, G_seen, self.ridge)
         X = surrogate_search(
             model,
             self.pop.get("X"),

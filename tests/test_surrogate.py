@@ -263,6 +263,34 @@ def test_surrogate_search_converges_faster_than_plain_nsga2_on_zdt1():
     assert distances["surrogate"] < 0.1 * distances["plain"], distances  # measured: 0.02 against 1.4
 
 
+def test_the_search_fits_with_its_own_ridge_and_a_checkpoint_keeps_the_old_one(monkeypatch):
+    import pickle
+
+    import solver.surrogate as surrogate
+
+    fitted_with = []
+    real = surrogate.RobustSurrogate
+
+    def recording(*args):
+        model = real(*args)
+        fitted_with.append(args[-1])
+        return model
+
+    monkeypatch.setattr(surrogate, "RobustSurrogate", recording)
+    search = SurrogateNSGA2(2, pop_size=10, sampling=LHS(), ridge=0.3)
+    algorithm = minimize(_ZDT1WithFailureShare(), search, ("n_gen", 3), seed=1, verbose=False).algorithm
+    assert fitted_with == [0.3, 0.3]  # one fit per generation after the first
+    # the surfaces are fitted with it: the same as a QuadraticSurface of that ridge
+    X, F, G = algorithm.evaluated
+    z = 2.0 * X - 1.0  # bounds [0, 1]
+    clean = G[:, -1] <= 0.0
+    direct = QuadraticSurface(z[clean], np.hstack([F[clean], G[clean, :-1]]), 0.3).predict(z)
+    np.testing.assert_allclose(real(np.zeros(10), np.ones(10), X, F, G, 0.3).predict(X)[0], direct[:, :2])
+    assert SurrogateNSGA2(2, pop_size=10).ridge == surrogate.RIDGE == 1e-4  # what the studies run
+    del algorithm.__dict__["ridge"]  # as pickled before the attribute
+    assert pickle.loads(pickle.dumps(algorithm)).ridge == 1e-4
+
+
 class _ShortMemory(SurrogateNSGA2):
     def archive_size(self) -> int:
         return 2 * self.pop_size  # elites outlive the archive
