@@ -36,10 +36,15 @@ def make_algorithm(study: Study):
     spec = study.spec.algorithm
     common = dict(pop_size=spec.population, sampling=LHS(), eliminate_duplicates=True)
     if spec.name == "nsga2" and spec.surrogate_generations:
-        from .surrogate import INNER_POPULATION_FACTOR, SurrogateNSGA2
+        from .surrogate import INNER_POPULATION_FACTOR, RIDGE, SurrogateNSGA2
 
+        # a spec is resolved (solver/study.py, StudySpec._resolve_search); the fallbacks are what
+        # the search had before the fields
         return SurrogateNSGA2(
-            spec.surrogate_generations, spec.surrogate_population or INNER_POPULATION_FACTOR, **common
+            spec.surrogate_generations,
+            spec.surrogate_population or INNER_POPULATION_FACTOR,
+            ridge=RIDGE if spec.surrogate_ridge is None else spec.surrogate_ridge,
+            **common,
         )
     if spec.name == "nsga2" and spec.prescreen > 1:
         from .prescreen import PrescreenedNSGA2

@@ -49,6 +49,11 @@ DEFAULT_SURROGATE_GENERATIONS = 40
 # out (a stored study without it ran solver.surrogate.INNER_POPULATION_FACTOR, 2)
 DEFAULT_SURROGATE_POPULATION = 3
 MAX_SURROGATE_POPULATION_FACTOR = 4
+# The surfaces' ridge, λ/n of their least-squares fits, where algorithm.surrogate_ridge is left
+# out (docs/benchmarks.md, "The surfaces' ridge"); a stored study without it ran
+# solver.surrogate.RIDGE, 1e-4. Above about 1 the surfaces flatten out (measured there).
+DEFAULT_SURROGATE_RIDGE = 0.03
+MAX_SURROGATE_RIDGE = 10
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
 #: The metrics that cannot be negative (a norm, an energy, a frequency, a largest magnitude);
@@ -265,13 +270,14 @@ class Settings(_Model):
 
 def _search_rules(schema: dict) -> dict:
     """The schema's rules of Algorithm._surrogates_with_nsga2: prescreen and the surrogate's
-    fields with name nsga2 only, prescreen not with either of them, and an inner population
-    not with 0 inner generations."""
+    fields with name nsga2 only, prescreen not with any of them, and an inner population or a
+    ridge not with 0 inner generations."""
 
     def both(a: str, a_rule: dict, b: str, b_rule: dict) -> dict:
         return {"not": {"required": [a, b], "properties": {a: a_rule, b: b_rule}}}
 
     given = {"type": "integer"}
+    number = {"type": "number"}
     return {
         "allOf": [
             {
@@ -283,6 +289,7 @@ def _search_rules(schema: dict) -> dict:
                             "prescreen": {"const": 1},
                             "surrogate_generations": {"enum": [0, None]},
                             "surrogate_population": {"const": None},
+                            "surrogate_ridge": {"const": None},
                         }
                     },
                 ]
@@ -290,6 +297,8 @@ def _search_rules(schema: dict) -> dict:
             both("prescreen", {"minimum": 2}, "surrogate_generations", {"minimum": 1}),
             both("prescreen", {"minimum": 2}, "surrogate_population", given),
             both("surrogate_generations", {"const": 0}, "surrogate_population", given),
+            both("prescreen", {"minimum": 2}, "surrogate_ridge", number),
+            both("surrogate_generations", {"const": 0}, "surrogate_ridge", number),
         ]
     }
 
@@ -328,6 +337,15 @@ class Algorithm(_Model):
         "final designs are ranked on the predictions for the population's offspring. Left out: "
         f"{DEFAULT_SURROGATE_POPULATION}, fixed when the study is accepted and stored with it.",
     )
+    # λ/n of the quadratic surfaces' ridge-regularised least-squares fits (solver/surrogate.py);
+    # None until StudySpec resolves it
+    surrogate_ridge: Annotated[Num, Field(gt=0, le=MAX_SURROGATE_RIDGE)] | None = Field(
+        None,
+        description="With surrogate_generations > 0: the ridge of the quadratic surfaces' least-squares fits, "
+        "λ/n on standardised outputs (λ = surrogate_ridge × designs fitted); larger smooths the noisy "
+        f"estimates more. Left out: {DEFAULT_SURROGATE_RIDGE:g}, fixed when the study is accepted and stored "
+        "with it.",
+    )
 
     @property
     def label(self) -> str:
@@ -337,6 +355,8 @@ class Algorithm(_Model):
             inner = f"{self.surrogate_generations} inner generation{plural}"
             if self.surrogate_population not in (None, DEFAULT_SURROGATE_POPULATION):
                 inner += f" of {self.surrogate_population}× the population"
+            if self.surrogate_ridge not in (None, DEFAULT_SURROGATE_RIDGE):
+                inner += f", ridge {self.surrogate_ridge:g}"
             return f"{self.name} with quadratic surrogates ({inner})"
         if self.prescreen > 1:
             return f"{self.name} with {self.prescreen}-fold k-NN pre-screening"
@@ -359,6 +379,13 @@ class Algorithm(_Model):
                 raise ValueError(f"surrogate_population needs name 'nsga2' (got {self.name!r})")
             if self.prescreen > 1:
                 raise ValueError("give either prescreen or surrogate_population, not both")
+        if self.surrogate_ridge is not None:
+            if self.surrogate_generations == 0:
+                raise ValueError("surrogate_ridge needs the surrogate search (surrogate_generations > 0)")
+            if self.name != "nsga2":
+                raise ValueError(f"surrogate_ridge needs name 'nsga2' (got {self.name!r})")
+            if self.prescreen > 1:
+                raise ValueError("give either prescreen or surrogate_ridge, not both")
         return self
 
 
@@ -388,9 +415,10 @@ class StudySpec(_Model):
     @model_validator(mode="after")
     def _resolve_search(self, info: ValidationInfo) -> "StudySpec":
         """Fix the default search of a study that names none (``surrogate_generations`` left
-        out) and the surrogate's inner population, so that its stored spec names the search it
-        runs. A stored spec without them was accepted when the default was plain NSGA-II, and
-        the inner population twice the population, and stays so."""
+        out), the surrogate's inner population and its surfaces' ridge, so that its stored spec
+        names the search it runs. A stored spec without them was accepted when the default was
+        plain NSGA-II, the inner population twice the population and the ridge 1e-4, and stays
+        so."""
         a = self.algorithm
         stored = bool(info.context and info.context.get("stored"))
         inner = a.surrogate_generations
@@ -401,17 +429,21 @@ class StudySpec(_Model):
                 and len(self.design_variables) <= MAX_SURROGATE_VARIABLES
                 and a.population <= MAX_SURROGATE_POPULATION
             )
-            # an inner population given asks for the surrogate search (the size checks then speak)
-            inner = DEFAULT_SURROGATE_GENERATIONS if (fits or a.surrogate_population is not None) and not stored else 0
-        factor = a.surrogate_population
-        if inner and factor is None and stored:
-            from .surrogate import INNER_POPULATION_FACTOR  # what the search had before the field
+            # an inner population or a ridge given asks for the surrogate search (the size checks then speak)
+            asked = a.surrogate_population is not None or a.surrogate_ridge is not None
+            inner = DEFAULT_SURROGATE_GENERATIONS if (fits or asked) and not stored else 0
+        factor, ridge = a.surrogate_population, a.surrogate_ridge
+        if inner and stored:
+            from .surrogate import INNER_POPULATION_FACTOR, RIDGE  # what the search had before the fields
 
-            factor = INNER_POPULATION_FACTOR
-        elif inner and factor is None:
-            factor = DEFAULT_SURROGATE_POPULATION
-        if (inner, factor) != (a.surrogate_generations, a.surrogate_population):
-            self.algorithm = a.model_copy(update={"surrogate_generations": inner, "surrogate_population": factor})
+            factor = INNER_POPULATION_FACTOR if factor is None else factor
+            ridge = RIDGE if ridge is None else ridge
+        elif inner:
+            factor = DEFAULT_SURROGATE_POPULATION if factor is None else factor
+            ridge = DEFAULT_SURROGATE_RIDGE if ridge is None else ridge
+        resolved = {"surrogate_generations": inner, "surrogate_population": factor, "surrogate_ridge": ridge}
+        if resolved != {key: getattr(a, key) for key in resolved}:
+            self.algorithm = a.model_copy(update=resolved)
         return self
 
 

@@ -64,7 +64,7 @@ def test_a_run_recorded_before_the_default_search_resumes_as_it_ran(run, tmp_pat
     # with a file that names no search (today: the surrogate search) names the field to write
     path = run / "study-resolved.json"
     recorded = json.loads(path.read_text())
-    for key in ("surrogate_generations", "surrogate_population"):
+    for key in ("surrogate_generations", "surrogate_population", "surrogate_ridge"):
         recorded["algorithm"].pop(key, None)
     path.write_text(json.dumps(recorded))
     data = small_study(**BUDGET, generations=2)
@@ -74,6 +74,31 @@ def test_a_run_recorded_before_the_default_search_resumes_as_it_ran(run, tmp_pat
     out = mountopt("study", "run", study, "--out", run, "--resume", "--quiet")
     assert out.returncode == 2, out.stderr
     assert "algorithm.surrogate_generations 0 ≠ 40" in out.stderr, out.stderr
+
+
+def test_a_surrogate_run_recorded_before_the_ridge_resumes_with_1e_4(tmp_path):
+    """A run recorded without algorithm.surrogate_ridge fitted its surfaces with 1e-4: a file
+    that leaves the ridge out (today: 0.03) is another study, one that writes 1e-4 resumes to
+    the front of an uninterrupted run."""
+    search = dict(surrogate_generations=2, surrogate_ridge=1e-4)
+    run = tmp_path / "run"
+    out = mountopt("study", "run", _study(tmp_path, "old.json", generations=2, **search), "--out", run, "--quiet")
+    assert out.returncode == 0, out.stderr
+    path = run / "study-resolved.json"
+    recorded = json.loads(path.read_text())
+    del recorded["algorithm"]["surrogate_ridge"]
+    path.write_text(json.dumps(recorded))
+    unnamed = _study(tmp_path, "unnamed.json", generations=3, surrogate_generations=2)
+    out = mountopt("study", "run", unnamed, "--out", run, "--resume", "--quiet")
+    assert out.returncode == 2, out.stderr
+    assert "algorithm.surrogate_ridge 0.0001 ≠ 0.03" in out.stderr, out.stderr
+    longer = _study(tmp_path, "longer.json", generations=3, **search)
+    resumed = mountopt("study", "run", longer, "--out", run, "--resume", "--quiet")
+    assert resumed.returncode == 0, resumed.stderr
+    reference = mountopt("study", "run", longer, "--out", tmp_path / "ref", "--quiet")
+    assert reference.returncode == 0, reference.stderr
+    a, b = (json.loads((d / "pareto.json").read_text()) for d in (tmp_path / "ref", run))
+    assert a["pareto"] == b["pareto"]
 
 
 def test_a_changed_system_is_another_study(run, tmp_path):

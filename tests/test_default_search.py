@@ -1,13 +1,15 @@
 """The default search of a study that names none (``algorithm.surrogate_generations`` left
-out) and the surrogate's inner population (``algorithm.surrogate_population``): resolved
-when the study is accepted, stored with it, and as before for a spec stored without them
-(plain NSGA-II; an inner population of twice the population)."""
+out), the surrogate's inner population (``algorithm.surrogate_population``) and its surfaces'
+ridge (``algorithm.surrogate_ridge``): resolved when the study is accepted, stored with it,
+and as before for a spec stored without them (plain NSGA-II; an inner population of twice
+the population; a ridge of 1e-4)."""
 
 from __future__ import annotations
 
 import copy
 import json
 
+import numpy as np
 import pytest
 from pymoo.algorithms.moo.nsga2 import NSGA2
 
@@ -17,13 +19,15 @@ from solver.runner import load_checkpoint
 from solver.study import (
     DEFAULT_SURROGATE_GENERATIONS,
     DEFAULT_SURROGATE_POPULATION,
+    DEFAULT_SURROGATE_RIDGE,
+    MAX_SURROGATE_RIDGE,
     StudyFileError,
     evaluation_count,
     load_study,
 )
-from solver.surrogate import INNER_POPULATION_FACTOR, SurrogateNSGA2
+from solver.surrogate import INNER_POPULATION_FACTOR, RIDGE, SurrogateNSGA2
 
-from .study_helpers import EXAMPLES, small_study
+from .study_helpers import EXAMPLES, front_rows, run_with_checkpoints, small_study
 
 
 def unnamed(**algorithm) -> dict:
@@ -48,10 +52,12 @@ def test_a_study_that_names_no_search_gets_the_surrogate_search():
     assert isinstance(algorithm, SurrogateNSGA2)
     assert algorithm.inner_generations == DEFAULT_SURROGATE_GENERATIONS
     assert algorithm.population_factor == DEFAULT_SURROGATE_POPULATION
+    assert algorithm.ridge == DEFAULT_SURROGATE_RIDGE == 0.03
     # what is stored names the search, and reads back as the same search
     stored = study.to_json()
     assert stored["algorithm"]["surrogate_generations"] == DEFAULT_SURROGATE_GENERATIONS
     assert stored["algorithm"]["surrogate_population"] == DEFAULT_SURROGATE_POPULATION
+    assert stored["algorithm"]["surrogate_ridge"] == 0.03
     assert load_study(stored, stored=True).spec.algorithm == study.spec.algorithm
     assert load_study(stored).spec.algorithm == study.spec.algorithm
 
@@ -80,6 +86,7 @@ def test_where_the_surrogate_cannot_run_the_default_is_plain(algorithm):
     study = load_study(data)  # no error about a field the study never gave
     assert study.spec.algorithm.surrogate_generations == 0
     assert "surrogate_population" not in study.to_json()["algorithm"]
+    assert "surrogate_ridge" not in study.to_json()["algorithm"]
     assert not isinstance(make_algorithm(study), SurrogateNSGA2)
 
 
@@ -117,6 +124,68 @@ def test_a_surrogate_spec_stored_without_the_inner_population_keeps_twice_the_po
     assert load_study(old).spec.algorithm.surrogate_population == DEFAULT_SURROGATE_POPULATION
 
 
+def test_a_named_surrogate_search_without_a_ridge_gets_the_default_ridge():
+    """Like the inner population: 0.03 for a study accepted now, 1e-4 for one stored without it."""
+    data = small_study(surrogate_generations=5, surrogate_population=2)
+    study = load_study(data)
+    assert study.spec.algorithm.surrogate_ridge == DEFAULT_SURROGATE_RIDGE
+    assert make_algorithm(study).ridge == DEFAULT_SURROGATE_RIDGE
+    assert study.to_json()["algorithm"]["surrogate_ridge"] == DEFAULT_SURROGATE_RIDGE
+    assert study.spec.algorithm.label == "nsga2 with quadratic surrogates (5 inner generations of 2× the population)"
+    given = load_study(small_study(surrogate_generations=5, surrogate_ridge=0.3))
+    assert make_algorithm(given).ridge == 0.3
+    assert given.spec.algorithm.label == "nsga2 with quadratic surrogates (5 inner generations, ridge 0.3)"
+
+
+def _stored_without_the_ridge(**algorithm) -> dict:
+    old = load_study(small_study(surrogate_generations=2, **algorithm)).to_json()
+    del old["algorithm"]["surrogate_ridge"]
+    return old
+
+
+def test_a_surrogate_spec_stored_without_the_ridge_keeps_1e_4(storage):
+    from app.worker import _default_load
+
+    old = _stored_without_the_ridge()
+    sid = storage.create_study(copy.deepcopy(old), name="old", owner="local", generations_total=4).id
+    spec = storage.get_study(sid).spec
+    assert "surrogate_ridge" not in spec["algorithm"]
+    for study in (load_study(spec, stored=True), _default_load(spec)):
+        assert study.spec.algorithm.surrogate_ridge == RIDGE == 1e-4
+        assert make_algorithm(study).ridge == 1e-4
+        assert study.to_json()["algorithm"]["surrogate_ridge"] == 1e-4
+    # submitted anew, the same search names the current ridge
+    assert load_study(spec).spec.algorithm.surrogate_ridge == DEFAULT_SURROGATE_RIDGE
+
+
+def test_a_spec_stored_without_the_ridge_runs_and_resumes_as_before(monkeypatch):
+    """The front of a spec stored without the ridge is the one the search built without a
+    ridge (solver.surrogate.RIDGE) gives, uninterrupted and resumed; the default ridge's is
+    another."""
+    from pymoo.operators.sampling.lhs import LHS
+
+    import solver.runner
+    from solver.runner import run_study
+
+    sizes = dict(population=16, generations=3, samples=4)
+    old = _stored_without_the_ridge(**sizes)
+    stored, checkpoints = run_with_checkpoints(load_study(old, stored=True))
+    resumed = run_study(load_study(old, stored=True), checkpoint=checkpoints[0])
+    fresh = run_study(load_study(old))  # submitted anew: the default ridge
+    with monkeypatch.context() as m:  # make_algorithm as it was before the field
+        m.setattr(
+            solver.runner,
+            "make_algorithm",
+            lambda study: SurrogateNSGA2(
+                2, study.spec.algorithm.surrogate_population, pop_size=16, sampling=LHS(), eliminate_duplicates=True
+            ),
+        )
+        before = run_study(load_study(old, stored=True))
+    np.testing.assert_array_equal(front_rows(stored), front_rows(before))
+    np.testing.assert_array_equal(front_rows(resumed), front_rows(before))
+    assert not np.array_equal(front_rows(fresh), front_rows(before))
+
+
 def test_a_checkpoint_pickled_before_the_inner_population_resumes_with_twice_the_population():
     import pickle
 
@@ -146,6 +215,37 @@ def test_the_inner_population_is_checked(algorithm, expected):
     assert any(e.startswith("algorithm") and expected in e for e in exc.value.errors), exc.value.errors
 
 
+@pytest.mark.parametrize(
+    "algorithm, expected",
+    [
+        (dict(surrogate_generations=5, surrogate_ridge=0), "algorithm.surrogate_ridge: must be > 0 (got 0)"),
+        (dict(surrogate_generations=5, surrogate_ridge=-0.1), "algorithm.surrogate_ridge: must be > 0"),
+        (
+            dict(surrogate_generations=5, surrogate_ridge=MAX_SURROGATE_RIDGE * 2),
+            f"algorithm.surrogate_ridge: must be <= {MAX_SURROGATE_RIDGE}",
+        ),
+        (dict(surrogate_generations=5, surrogate_ridge="0.1"), "algorithm.surrogate_ridge: must be a number"),
+        (dict(surrogate_generations=0, surrogate_ridge=0.1), "surrogate_ridge needs the surrogate search"),
+        (dict(name="nsga3", surrogate_ridge=0.1), "surrogate_ridge needs name 'nsga2'"),
+        (dict(prescreen=4, surrogate_ridge=0.1), "either prescreen or surrogate_ridge"),
+    ],
+)
+def test_the_ridge_is_checked(algorithm, expected):
+    data = small_study(**algorithm) if "surrogate_generations" in algorithm else unnamed(**algorithm)
+    with pytest.raises(StudyFileError) as exc:
+        load_study(data)
+    assert any(e.startswith("algorithm") and expected in e for e in exc.value.errors), exc.value.errors
+
+
+def test_a_ridge_alone_asks_for_the_surrogate_search():
+    spec = load_study(unnamed(surrogate_ridge=0.1)).spec.algorithm
+    assert (spec.surrogate_generations, spec.surrogate_population, spec.surrogate_ridge) == (
+        DEFAULT_SURROGATE_GENERATIONS,
+        DEFAULT_SURROGATE_POPULATION,
+        0.1,
+    )
+
+
 def test_an_inner_population_alone_asks_for_the_surrogate_search():
     spec = load_study(unnamed(surrogate_population=2)).spec.algorithm
     assert (spec.surrogate_generations, spec.surrogate_population) == (DEFAULT_SURROGATE_GENERATIONS, 2)
@@ -162,7 +262,37 @@ def test_the_api_stores_the_resolved_search(client):
     sid = r.json()["id"]
     spec = client.get(f"/api/studies/{sid}/spec").json()
     assert spec["algorithm"]["surrogate_generations"] == DEFAULT_SURROGATE_GENERATIONS
+    assert spec["algorithm"]["surrogate_ridge"] == DEFAULT_SURROGATE_RIDGE
     assert client.get(f"/api/studies/{sid}").json()["algorithm"].startswith("nsga2 with quadratic surrogates")
     plain = client.post("/api/studies", json=api_study(surrogate_generations=0)).json()["id"]
     assert client.get(f"/api/studies/{plain}/spec").json()["algorithm"]["surrogate_generations"] == 0
     assert client.get(f"/api/studies/{plain}").json()["algorithm"] == "nsga2"
+    assert "surrogate_ridge" not in client.get(f"/api/studies/{plain}/spec").json()["algorithm"]
+
+
+@pytest.mark.parametrize("ridge", [0, 11, "x"])
+def test_the_api_refuses_a_bad_ridge_naming_the_field(client, ridge):
+    from .service_helpers import api_study
+
+    r = client.post("/api/studies", json=api_study(surrogate_generations=5, surrogate_ridge=ridge))
+    assert r.status_code == 422, r.text
+    assert "algorithm.surrogate_ridge" in [d["path"] for d in r.json()["detail"]], r.text
+
+
+def test_the_ridge_is_published_with_its_bounds(client):
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    (algorithm,) = [s for name, s in schemas.items() if name.startswith("Algorithm")]
+    field = algorithm["properties"]["surrogate_ridge"]
+    (number,) = [s for s in field["anyOf"] if s.get("type") == "number"]
+    assert (number["exclusiveMinimum"], number["maximum"]) == (0, MAX_SURROGATE_RIDGE)
+    assert "λ/n" in field["description"] and f"{DEFAULT_SURROGATE_RIDGE:g}" in field["description"]
+
+
+def test_the_cli_refuses_a_bad_ridge_naming_the_field(tmp_path):
+    from .service_helpers import mountopt
+
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps(small_study(surrogate_generations=5, surrogate_ridge=0)))
+    out = mountopt("study", "run", path, "--out", tmp_path / "run", "--quiet")
+    assert out.returncode == 2, out.stderr
+    assert "algorithm.surrogate_ridge: must be > 0" in out.stderr, out.stderr

@@ -216,6 +216,27 @@ RULES = {
         {"surrogate_generations": 0, "surrogate_population": 3},
         "algorithm",
     ),
+    "a surfaces' ridge with 0 inner generations": (
+        "/api/studies/validate",
+        "study",
+        ("algorithm",),
+        {"surrogate_generations": 0, "surrogate_ridge": 0.1},
+        "algorithm",
+    ),
+    "a surfaces' ridge with pre-screening": (
+        "/api/studies/validate",
+        "study",
+        ("algorithm",),
+        {"name": "nsga2", "prescreen": 5, "surrogate_ridge": 0.1},
+        "algorithm",
+    ),
+    "a surfaces' ridge with NSGA-III": (
+        "/api/studies/validate",
+        "study",
+        ("algorithm",),
+        {"name": "nsga3", "surrogate_ridge": 0.1},
+        "algorithm",
+    ),
     "a constraint without min or max": (
         "/api/studies/validate",
         "study",
