@@ -16,7 +16,7 @@ training mean; each output column is standardised and fitted by ridge regression
 ``W = (ΦᵀΦ + λ I)⁻¹ Φᵀ Y`` with ``λ = RIDGE · n`` for n training designs, so the fit is
 defined also while n is smaller than the number of features (generation 0: 360 designs,
 495 features for the paper's 30 variables); ``SurrogateNSGA2(ridge=...)`` sets RIDGE per
-search. Designs with a failed sample have statistics
+search (``algorithm.surrogate_ridge``). Designs with a failed sample have statistics
 over their valid samples only (F = 1e30 where too few are valid), so the surfaces are
 fitted on the designs without one (failing that, on those with finite statistics), and
 the failed-sample share (G's last column) is predicted by the k-nearest-neighbour rule of
@@ -43,9 +43,11 @@ from . import _inner_kernels as kernels
 from . import stopping
 from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in
 
-# The ridge of the fit, λ/n on standardised outputs: 1e-4, as every stored study runs it (a
-# checkpoint pickled before SurrogateNSGA2.ridge included). 0.03 fits the noisy STDV
-# objectives better on the paper's study (docs/benchmarks.md, "The surfaces' ridge").
+# The ridge of the fit, λ/n on standardised outputs, where none is given: 1e-4, as a study
+# stored without algorithm.surrogate_ridge runs it (and a checkpoint pickled before
+# SurrogateNSGA2.ridge). New studies store 0.03, which fits the noisy STDV objectives better
+# on the paper's study (solver/study.py DEFAULT_SURROGATE_RIDGE; docs/benchmarks.md, "The
+# surfaces' ridge").
 RIDGE = 1e-4
 # The inner search's operators: pymoo's NSGA-II SBX (η 15, crossover probability 0.9, each
 # variable with 0.5) and polynomial mutation of η 20 with 1/n_var per variable, applied to
