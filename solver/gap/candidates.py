@@ -93,6 +93,9 @@ class Candidate:
     variant: str | None = None
     mounts: list[str] | None = None  # a group of mounts sharing one compound
     context: dict = field(default_factory=dict)  # what a derived main quantity needs (band, nominal inertia)
+    # the best screened starts refined; a candidate whose starts lie in separate basins (a
+    # hydromount's column resonance, below, in or above the band) refines them all
+    refine_starts: int = 2
     group: str = field(init=False)
 
     def __post_init__(self):
@@ -415,6 +418,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                         "resonance_hz",
                         m.name,
                         ax,
+                        refine_starts=len(starts),
                     )
                 )
     out.extend(_compound_candidates(spec, f_mid))

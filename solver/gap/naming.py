@@ -9,12 +9,15 @@ Every candidate is fitted by weighted least squares on the normalised residuals
    parameters p because a many-parameter candidate (the body mode, p ≈ 30) needs about p/2
    steps from a generic start; with two it ranked far below its converged fit and was never
    refined (external set, B-bodymode-torsion: χ² 1.07e6 after 2 steps, 4.2e3 after 16);
-2. *refinement* of the best few by ``scipy.optimize.least_squares`` (trf, bounds), from
-   each one's ``REFINE_STARTS`` best screened starts (their basins differ: a body mode in the
-   band or above it), whose Jacobian is again one batched call with all forward-perturbed
-   parameter vectors.
+2. *refinement* of the best few groups, each with all its variants, by
+   ``scipy.optimize.least_squares`` (trf, bounds), from each one's ``refine_starts`` best
+   screened starts (their basins differ: a body mode in the band or above it, a hydromount's
+   column resonance below the band or in it), whose Jacobian is again one batched call with
+   all forward-perturbed parameter vectors.
 
-When the workflow names a second effect, :func:`refit_jointly` refines both together.
+When the workflow names a second effect, :func:`refit_jointly` refines both together, the
+exchange step (:func:`exchange_first`) tries other first effects in place of the first, and
+the removal step (:func:`drop_redundant`) drops an effect the others make unnecessary.
 
 The score is ``ΔBIC = χ²_base − χ²_cand − p·ln n`` (n real residuals, p fitted parameters):
 with known noise, χ² is −2 log-likelihood up to a constant, so ΔBIC > 0 favours the effect.
@@ -55,10 +58,10 @@ AMBIGUITY_MARGIN = 6.0
 VARIANT_MARGIN = 2.0
 REFINE_TOP = 6
 BLIND_VARIANCE = 1e6  # internal units²: far beyond any parameter's bounds
-REFINE_STARTS = 2  # refinements per chosen candidate: from its best screened starts
 SCREEN_ITERATIONS = 2  # the minimum; FitProblem.screen gives p // 2 to p-parameter candidates
 EXCHANGE_TOP = 6  # first-step explanations (groups) tried in place of the first effect
 EXCHANGE_NFEV = 15  # evaluations of each exchange trial; the winner is then refined fully
+DROP_NFEV = 40  # evaluations of each removal trial
 
 
 @dataclass
@@ -280,7 +283,7 @@ def search(
         prob = FitProblem(target, base, cand)
         thetas, chi2s = prob.screen()
         res = FitResult(cand, thetas[0], float(chi2s[0]), chi2_base - float(chi2s[0]) - cand.p * ln_n)
-        res.other_starts = list(thetas[1:REFINE_STARTS])
+        res.other_starts = list(thetas[1 : cand.refine_starts])
         results.append((res, prob))
     results.sort(key=lambda t: -t[0].dbic)
     chosen: list[tuple[FitResult, FitProblem]] = []
@@ -295,16 +298,12 @@ def search(
     for j, (res, prob) in enumerate(chosen):
         tell(f"refining {j + 1}/{len(chosen)}: {res.candidate.label}")
         _refine(target, res, prob, chi2_base, ln_n)
-    # the leading explanation's other variants, so that the simplest one the data allow is
-    # named; and in every refined group the variants as simple as the one refined (a screen
-    # of two steps can leave the right one behind a sibling)
-    lead = max(chosen, key=lambda t: t[0].dbic)[0].candidate.group if chosen else None
-    simplest: dict[str, int] = {}
-    for res, _ in chosen:
-        simplest[res.candidate.group] = min(simplest.get(res.candidate.group, res.candidate.p), res.candidate.p)
+    # every variant of the refined groups, so that the simplest one the data allow is named:
+    # a screen of two steps can leave the right one behind a sibling, and it undervalues a
+    # many-parameter variant most (a fractional Zener law converges slowly)
+    refined_groups = {res.candidate.group for res, _ in chosen}
     for res, prob in results:
-        g = res.candidate.group
-        if not res.refined and (g == lead or (g in simplest and res.candidate.p <= simplest[g])):
+        if not res.refined and res.candidate.group in refined_groups:
             tell(f"variant {res.candidate.label}")
             _refine(target, res, prob, chi2_base, ln_n)
     out = [r for r, _ in results]
@@ -358,6 +357,65 @@ def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> fl
         f.nfev += nfev
         start = block.stop
     return chi2
+
+
+def drop_redundant(target: Target, base: SystemSpec, fits: list[FitResult], chi2_base: float) -> list[dict]:
+    """The removal step of stepwise selection (Efroymson's bidirectional procedure): with two or
+    more effects named, refit the others jointly without each one (``DROP_NFEV``
+    evaluations each, from their joint parameters) and drop, in place, the effect whose removal
+    lowers the joint BIC (χ² + p·ln n) most; repeat while one does. The survivors are then
+    refined to convergence.
+
+    Why: the first step can name an effect that explains a sliver of the gap when the right
+    one converges poorly alone (a fractional Zener law from a distant start); that one is then
+    fitted on top of it, explains everything, and the first effect is no longer needed. The
+    exchange step cannot see this, since it only replaces the first effect by explanations of
+    other groups.
+
+    Returns one row per effect dropped: its ``label``, ``group``, and the joint ``chi2`` and
+    ``bic`` with it and without it. A lone survivor's ΔBIC is against ``chi2_base``, the
+    nominal model's χ², as a first step's is.
+    """
+    ln_n = np.log(target.n)
+    rows: list[dict] = []
+    while len(fits) >= 2:
+        p_all = sum(f.candidate.p for f in fits)
+        current = fits[-1].chi2 + p_all * ln_n
+        best = None
+        for i, f in enumerate(fits):
+            rest = fits[:i] + fits[i + 1 :]
+            prob = FitProblem(target, base, [r.candidate for r in rest], [r.theta for r in rest])
+            theta, chi2, _, nfev = prob.refine(np.concatenate([r.theta for r in rest]), max_nfev=DROP_NFEV)
+            bic = chi2 + (p_all - f.candidate.p) * ln_n
+            if bic < current and (best is None or bic < best[0]):
+                best = (bic, i, prob, theta, nfev, chi2)
+        if best is None:
+            break
+        bic, i, prob, theta, nfev, chi2 = best
+        gone = fits.pop(i)
+        theta, chi2, cov, more = prob.refine(theta)
+        rows.append(
+            {
+                "label": gone.label,
+                "group": gone.candidate.group,
+                "chi2_with": gone.chi2,
+                "bic_with": current,
+                "chi2": chi2,
+                "bic": chi2 + len(theta) * ln_n,
+            }
+        )
+        n_free = max(target.n - target.nuisance - len(theta), 1)
+        cov = cov * max(1.0, chi2 / n_free)
+        start = 0
+        for f in fits:
+            block = slice(start, start + f.candidate.p)
+            f.theta, f.cov, f.chi2 = theta[block], cov[block, block], chi2
+            f.effect = f.candidate.effect_with(f.candidate.physical(f.theta))
+            f.nfev += nfev + more
+            start = block.stop
+    if rows and len(fits) == 1:
+        fits[0].dbic = chi2_base - fits[0].chi2 - fits[0].candidate.p * ln_n
+    return rows
 
 
 def exchange_first(

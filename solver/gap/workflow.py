@@ -9,14 +9,16 @@ Verdicts
   target) comes within ``AMBIGUITY_MARGIN`` of the first, and the residuals after adding them
   are consistent with the noise: reduced χ² not above ``1 + 3·sqrt(2/ν)``, a runs test z not
   below ``RUNS_Z_LIMIT`` and no channel with a smooth trend in frequency
-  (:func:`.residuals.smooth_structure`, family-wise p < 1e-4).
-- ``ambiguous``: two or more explanations of different type or target within the margin; the
-  report gives the rivals and the measurements that would tell them apart
+  (:func:`.residuals.smooth_structure`, family-wise p < 1e-4); and together they remove at
+  least ``EFFECT_FRACTION`` of the nominal model's excess χ² (χ² − ν).
+- ``ambiguous``: two or more explanations of different type or target within the margin, the
+  first explaining enough of the gap for ``effect`` or ``partial``; the report gives the rivals and the measurements that would tell them apart
   (:mod:`.discriminate`).
 - ``partial``: the effects are named but structure remains, and the first effect alone
   removes at least ``PARTIAL_FRACTION`` of the nominal model's excess χ² (χ² − ν); the report
   says where the rest lives (channels, bands, side, mount).
-- ``unexplained``: structure remains and no library effect removes that share; or a named body
+- ``unexplained``: structure remains and no library effect removes that share; or the named
+  effects fit within the noise but remove less than ``EFFECT_FRACTION`` of the gap; or a named body
   mode does not deform the chassis significantly (its shape's non-rigid part at the measured
   points, p > ``DEFORMATION_ALPHA``; :mod:`.deformation`): the data are then as well explained
   by a resonator on the rigid chassis, which the library does not have.
@@ -38,13 +40,25 @@ from .deformation import DEFORMATION_ALPHA, deformation_test
 from .discriminate import discriminating_measurements
 from .localise import gap_table, in_situ_stiffness, localise
 from .measurement import Measurement
-from .naming import AMBIGUITY_MARGIN, DBIC_THRESHOLD, FitResult, exchange_first, refit_jointly, search
+from .naming import (
+    AMBIGUITY_MARGIN,
+    DBIC_THRESHOLD,
+    FitResult,
+    drop_redundant,
+    exchange_first,
+    refit_jointly,
+    search,
+)
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
 
 MAX_EFFECTS = 3
 # The share of the nominal model's excess χ² the first effect must remove for a "partial"
 # verdict when structure remains (docs/model-gap.md, "Verdicts").
 PARTIAL_FRACTION = 0.9
+# The share of that excess the named effects together must remove for an "effect" verdict:
+# an effect that brings the residuals into the noise band but removes less than half of the
+# gap leaves most of it unexplained (a weak gap, most of it from something else).
+EFFECT_FRACTION = 0.5
 # Effects a later step may add once more: a chassis has more than one body mode.
 REPEATABLE = {"body_mode"}
 RUNS_Z_LIMIT = -4.0
@@ -135,8 +149,8 @@ def run_gap(
                 first_results, chi2 = results, best.chi2
             else:
                 refit_jointly(target, base, added)
-                exchanged = exchange_first(target, base, added, first_results)
-                steps[-1]["exchange"] = exchanged
+                steps[-1]["exchange"] = exchange_first(target, base, added, first_results)
+                steps[-1]["dropped"] = drop_redundant(target, base, added, before["chi2"])
                 chi2 = added[-1].chi2
                 groups.add(added[0].candidate.group)
             spec = _with_effects(base, [r.effect for r in added])
@@ -156,18 +170,12 @@ def run_gap(
         rivals: list[dict] = steps[0]["rivals"] if added and steps[0]["rivals"] else []
         first_alone: dict | None = steps[0]["best"] if added else None
         if added and added[0].candidate is not first_results[0].candidate:
-            # the exchange step put another first effect: its own fit alone, and as rivals the
-            # other first effects whose joint fit came within the margin of its own
-            alone = {r.candidate.group: r for r in first_results}
-            first_alone = alone[added[0].candidate.group].summary()
-            joint = [row for s in steps for row in s.get("exchange", [])]
-            lowest = min(row["bic"] for row in joint)
-            close = {row["group"] for row in joint if row["bic"] - lowest < margin}
-            rivals = [alone[g].summary() for g in close - {added[0].candidate.group} if g in alone]
+            first_alone, rivals = _first_after_selection(added, first_results, steps, np.log(target.n), margin)
         removed = (
             _removed_fraction(before, first_alone["chi2"], target, first_alone["n_parameters"]) if first_alone else 0.0
         )
-        verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed)
+        removed_all = _removed_fraction(before, after["chi2"], target, p_total) if added else 0.0
+        verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed, removed_all)
         discriminate = None
         if verdict == "ambiguous" and first_alone is not None:
             named = _with_effects(base, [first_alone["effect"]])
@@ -197,6 +205,7 @@ def run_gap(
             "effect": report_effects[0] if added else None,
             "runner_ups": steps[0]["runner_ups"] if steps else [],
             "first_effect_removed": removed,
+            "effects_removed": removed_all,
             "ambiguous_with": ([first_alone] + rivals) if verdict == "ambiguous" else [],
             "discriminating_measurements": discriminate,
             "remaining": (
@@ -211,7 +220,7 @@ def run_gap(
             ),
             "unexplained": (
                 {
-                    "reason": _unexplained_reason(bool(added), resonator, ok, removed),
+                    "reason": _unexplained_reason(bool(added), resonator, ok, removed, removed_all),
                     "where": after["where"],
                     "reduced_chi2": after["reduced_chi2"],
                     "runs_z": after["runs_z"],
@@ -248,6 +257,36 @@ def run_gap(
         return report
 
 
+def _first_after_selection(
+    added: list[FitResult], first_results: list[FitResult], steps: list[dict], ln_n: float, margin: float
+) -> tuple[dict, list[dict]]:
+    """The first effect's fit alone and its rivals, when the exchange or the removal step put
+    another first effect than the first step's best.
+
+    A lone survivor of the removal step is itself a fit alone: its rivals are the first step's
+    explanations of other groups whose BIC alone (χ² + p·ln n) comes within ``margin`` of its
+    own. After an exchange, the first effect's fit alone is its group's best first-step fit,
+    and its rivals the other first effects whose joint fit came within the margin of its own.
+    """
+    best_alone: dict[str, FitResult] = {}
+    for r in first_results:  # sorted best first
+        if r.refined and r.candidate.group not in best_alone:
+            best_alone[r.candidate.group] = r
+    lead = added[0]
+    if len(added) == 1:
+        own = lead.chi2 + lead.candidate.p * ln_n
+        scores = {g: r.chi2 + r.candidate.p * ln_n for g, r in best_alone.items() if g != lead.candidate.group}
+        lowest = min([own, *scores.values()])
+        close = [g for g, b in sorted(scores.items(), key=lambda t: t[1]) if b - lowest < margin]
+        return lead.summary(), [best_alone[g].summary() for g in close]
+    first = best_alone.get(lead.candidate.group, lead)
+    joint = [row for s in steps for row in s.get("exchange", [])]
+    lowest = min(row["bic"] for row in joint)
+    close_groups = {row["group"] for row in joint if row["bic"] - lowest < margin}
+    rivals = [best_alone[g].summary() for g in close_groups - {lead.candidate.group} if g in best_alone]
+    return first.summary(), rivals
+
+
 def _removed_fraction(before: dict, chi2_first: float, target: Target, p_first: int) -> float:
     """The share of the excess χ² (χ² − ν) of the nominal model that the first effect removes."""
     excess0 = before["chi2"] - before["nu"]
@@ -257,20 +296,21 @@ def _removed_fraction(before: dict, chi2_first: float, target: Target, p_first: 
     return float(np.clip(1.0 - max(excess1, 0.0) / excess0, 0.0, 1.0))
 
 
-def _verdict(named: bool, ok: bool, resonator: bool, rivals: bool, removed: float) -> str:
+def _verdict(named: bool, ok: bool, resonator: bool, rivals: bool, removed: float, removed_all: float) -> str:
     """The verdict (see the module docstring) from the named effects and the residuals after."""
     if not named:
         return "none" if ok else "unexplained"
     if resonator:
         return "unexplained"
+    fits = ok and removed_all >= EFFECT_FRACTION
+    if not fits and removed < PARTIAL_FRACTION:
+        return "unexplained"  # rivals that explain too little are no choice to make
     if rivals:
         return "ambiguous"
-    if ok:
-        return "effect"
-    return "partial" if removed >= PARTIAL_FRACTION else "unexplained"
+    return "effect" if fits else "partial"
 
 
-def _unexplained_reason(named: bool, resonator: bool, ok: bool, removed: float) -> str:
+def _unexplained_reason(named: bool, resonator: bool, ok: bool, removed: float, removed_all: float) -> str:
     if resonator:
         return (
             "a body mode that does not deform the chassis (its shape is a rigid motion at the measured points): "
@@ -278,6 +318,12 @@ def _unexplained_reason(named: bool, resonator: bool, ok: bool, removed: float) 
         )
     if not named:
         return "no library effect improves on the model by the ΔBIC threshold, and the residuals are structured"
+    if ok:
+        return (
+            f"the named effects bring the residuals within the noise but remove only {100 * removed_all:.0f} % "
+            f"of the excess χ² (an effect verdict needs {100 * EFFECT_FRACTION:.0f} %): most of the gap is "
+            "something else, too weak to name"
+        )
     return (
         f"the best library effect removes {100 * removed:.0f} % of the excess χ² "
         f"(a partial verdict needs {100 * PARTIAL_FRACTION:.0f} %)"
