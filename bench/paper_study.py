@@ -7,8 +7,8 @@ Reports (see docs/benchmarks.md):
 2. front quality: hypervolume at the paper's budget (3,600 robust evaluations, spent as
    360 × 10 as shipped and as 180 × 20, 120 × 30, 60 × 60; and 360 × 10 with 20-fold k-NN
    pre-screening of the offspring, with offspring from 20, 40 or 80 surrogate generations on
-   quadratic response surfaces, or with the default search of a study that names none, also
-   with a stronger ridge on its surfaces)
+   quadratic response surfaces, or with the default search of a study that names none (the
+   surfaces' ridge 0.03), also with the ridge of 1e-4 a study stored without that field runs)
    against a reference run of ten times the budget (360 × 100, plain NSGA-II), per seed with
    the median and the worst, on two fixed normalisations: the bounds of all fronts compared
    (strict: only the fronts' region counts) and the bounds of the reference run's initial
@@ -36,7 +36,6 @@ from pathlib import Path
 
 import numpy as np
 
-import solver.surrogate
 from solver.hypervolume import normalised_hypervolume
 from solver.robust import RobustEvaluator
 from solver.runner import FINAL_STREAM, run_study
@@ -44,7 +43,6 @@ from solver.study import load_study, load_study_file
 from solver.uncertainty import generation_rng
 
 ROOT = Path(__file__).resolve().parent.parent
-STUDY_RIDGE = solver.surrogate.RIDGE
 STUDY = ROOT / "examples" / "robust-study.json"
 
 
@@ -78,11 +76,8 @@ CONFIGURATIONS = {
     "360 × 10, surrogate_generations 40, surrogate_population 2": dict(
         population=360, surrogate_generations=40, surrogate_population=2
     ),
-    "360 × 10, default search, ridge 0.03": dict(population=360, surrogate_generations=None),
+    "360 × 10, default search, ridge 1e-4": dict(population=360, surrogate_generations=None, surrogate_ridge=1e-4),
 }
-# The surfaces' ridge (λ/n, solver.surrogate.RIDGE) of the labels above that name one: no
-# study setting, so set on the module for their runs (the studies' own is 1e-4)
-RIDGES = {"360 × 10, default search, ridge 0.03": 0.03}
 
 
 def initial_spread(result) -> tuple[np.ndarray, np.ndarray]:
@@ -268,7 +263,6 @@ def main() -> None:
         for split in args.only:
             settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
             runs, commons, walls, cpus = [], [], [], []
-            solver.surrogate.RIDGE = RIDGES.get(split, STUDY_RIDGE)
             for seed in seeds:
                 data = variant(
                     algorithm__seed=seed, algorithm__generations=BUDGET // settings["algorithm__population"], **settings
@@ -283,7 +277,6 @@ def main() -> None:
                     f"{LAST_CPU_S[0]:.1f} s CPU",
                     flush=True,
                 )
-            solver.surrogate.RIDGE = STUDY_RIDGE
             print(
                 f"{split}: wall per run median {statistics.median(walls):.1f} s, "
                 f"{min(walls):.1f}-{max(walls):.1f} s over seeds {seeds.start}-{seeds.stop - 1}; CPU per run median "

@@ -227,7 +227,10 @@ function initStudyFields(textarea) {
       alg.name = search.value === "surrogates" || search.value === "prescreen" ? "nsga2" : search.value;
       delete alg.surrogate_generations;
       delete alg.prescreen;
-      if (search.value !== "surrogates") delete alg.surrogate_population;
+      if (search.value !== "surrogates") {
+        delete alg.surrogate_population;
+        delete alg.surrogate_ridge;
+      }
       if (search.value === "surrogates") alg.surrogate_generations = remembered.surrogate_generations;
       if (search.value === "nsga2") alg.surrogate_generations = 0;  // left out, it means the default
       if (search.value === "prescreen") alg.prescreen = remembered.prescreen;
