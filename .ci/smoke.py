@@ -17,19 +17,18 @@ phase has a deadline, the whole run well under 3 minutes. Run from the repositor
 
 from __future__ import annotations
 
-import json
 import os
-import re
 import shutil
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 import uuid
 from pathlib import Path
 
 import httpx
+
+from app.service_process import ServeFailed, cli_command, non_dominated, service_env, small_study, start_serve
 
 ROOT = Path(__file__).resolve().parent.parent
 PHASE_TIMEOUT_S = 80
@@ -40,23 +39,8 @@ class SmokeFailure(Exception):
     pass
 
 
-def mountopt() -> list[str]:
-    script = Path(sys.executable).parent / "mountopt"
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "app.cli"]
-
-
-def small_study(name: str, seed: int) -> dict:
-    data = json.loads((ROOT / "examples" / "robust-study.json").read_text(encoding="utf-8"))
-    data["name"] = name
-    data["algorithm"].update(population=16, generations=4, seed=seed)
-    data["uncertainty"]["samples"] = 4
-    data.setdefault("settings", {})["reevaluation_samples"] = 16
-    return data
-
-
 def env_for(database_url: str | None) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL", "MOUNTOPT_AUTH")}
-    env.update(
+    env = service_env(
         MOUNTOPT_HEARTBEAT_INTERVAL_S="0.5",
         MOUNTOPT_STALE_TIMEOUT_S="10",
         MOUNTOPT_WORKER_POLL_S="0.2",
@@ -71,36 +55,24 @@ class Processes:
     """Started processes, all stopped (TERM, then KILL) at the end, whatever happened."""
 
     def __init__(self, workdir: Path):
-        self.workdir, self.procs, self.logs = workdir, [], []
+        self.workdir, self.procs = workdir, []
 
     def start(self, args: list[str], env: dict[str, str], tag: str) -> subprocess.Popen:
         log = self.workdir / f"{tag}.log"
-        self.logs.append(log)
         proc = subprocess.Popen(
-            mountopt() + args, cwd=self.workdir, env=env, stdout=subprocess.PIPE, stderr=open(log, "w"), text=True
+            cli_command() + args, cwd=self.workdir, env=env, stdout=subprocess.PIPE, stderr=open(log, "w"), text=True
         )  # noqa: SIM115
         self.procs.append((tag, proc))
         return proc
 
     def serve(self, args: list[str], env: dict[str, str], tag: str) -> str:
-        proc = self.start(["serve", "--port", "0", "--no-example", *args], env, tag)
-        deadline = time.time() + 60
-        lines: list[str] = []
-        while time.time() < deadline:
-            line = proc.stdout.readline()
-            if not line:
-                if proc.poll() is not None:
-                    raise SmokeFailure(
-                        f"{tag}: `mountopt serve` exited with {proc.returncode}: "
-                        f"{''.join(lines)[-500:]} {self.tail(tag)}"
-                    )
-                continue
-            lines.append(line)
-            match = re.search(r"mountopt serving on (http://[\w.\-]+:\d+)", line)
-            if match:
-                threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-                return match.group(1)
-        raise SmokeFailure(f"{tag}: `mountopt serve` printed no URL within 60 s {self.tail(tag)}")
+        """``mountopt serve --no-example ARGS`` (log ``tag``.log): its URL once it serves."""
+        try:
+            proc, url = start_serve(["--no-example", *args], env=env, cwd=self.workdir, log=self.workdir / f"{tag}.log")
+        except ServeFailed as exc:
+            raise SmokeFailure(f"{tag}: {exc}") from None
+        self.procs.append((tag, proc))
+        return url
 
     def tail(self, tag: str, n: int = 1500) -> str:
         log = self.workdir / f"{tag}.log"
@@ -123,14 +95,6 @@ class Processes:
                 proc.wait(10)
 
 
-def non_dominated(front: list[list[float]]) -> bool:
-    for i, a in enumerate(front):
-        for j, b in enumerate(front):
-            if i != j and all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b)):
-                return False
-    return True
-
-
 def run_studies(url: str, procs: Processes, names: list[str], deadline: float) -> list[dict]:
     """Submit the studies, wait for them, check each front; returns their details."""
     out = []
@@ -140,7 +104,7 @@ def run_studies(url: str, procs: Processes, names: list[str], deadline: float) -
             raise SmokeFailure(f"/healthz answered {health.status_code}: {health.text[:300]}")
         ids = []
         for seed, name in enumerate(names, start=1):
-            r = http.post("/api/studies", json=small_study(name, seed))
+            r = http.post("/api/studies", json=small_study(name, population=16, generations=4, samples=4, seed=seed))
             if r.status_code != 201:
                 raise SmokeFailure(f"submitting {name!r} gave {r.status_code}: {r.text[:500]}")
             ids.append(r.json()["id"])
@@ -240,7 +204,7 @@ def phase_postgres(workdir: Path) -> str:
     try:
         env = env_for(url)
         up = subprocess.run(
-            mountopt() + ["db", "upgrade"], cwd=workdir, env=env, capture_output=True, text=True, timeout=60
+            cli_command() + ["db", "upgrade"], cwd=workdir, env=env, capture_output=True, text=True, timeout=60
         )
         if up.returncode != 0:
             raise SmokeFailure(f"`mountopt db upgrade` failed ({up.returncode}): {up.stderr[-800:]}")

@@ -45,51 +45,26 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
 import httpx
 
+from app import service_process
+from app.service_process import small_study
+
 ROOT = Path(__file__).resolve().parent.parent
 TARGET_P99_MS = 100.0
 
 
-def mountopt() -> list[str]:
-    script = Path(sys.executable).parent / "mountopt"
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "app.cli"]
-
-
-def study(name: str, *, population: int, generations: int, samples: int, seed: int) -> dict:
-    data = json.loads((ROOT / "examples" / "robust-study.json").read_text(encoding="utf-8"))
-    data["name"] = name
-    data["algorithm"].update(population=population, generations=generations, seed=seed)
-    data["uncertainty"]["samples"] = samples
-    data.setdefault("settings", {})["reevaluation_samples"] = 16
-    return data
-
-
 def start_serve(args: list[str], env: dict[str, str], workdir: Path) -> tuple[subprocess.Popen, str]:
-    log = open(workdir / "serve.log", "w")  # noqa: SIM115
-    proc = subprocess.Popen(
-        mountopt() + ["serve", "--port", "0", "--no-example", *args],
-        cwd=workdir,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=log,
-        text=True,
-    )
-    deadline = time.time() + 60
-    for line in proc.stdout:
-        m = re.search(r"mountopt serving on (http://[\w.\-]+:\d+)", line)
-        if m:
-            threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-            return proc, m.group(1)
-        if time.time() > deadline:
-            break
-    proc.kill()
-    raise SystemExit(f"load: `mountopt serve` did not start: {(workdir / 'serve.log').read_text()[-2000:]}")
+    """``mountopt serve --no-example ARGS`` (app/service_process.py) in ``workdir``, its log
+    ``workdir/serve.log``: the process and its URL; exits with the log's tail if it does not start."""
+    try:
+        return service_process.start_serve(["--no-example", *args], env=env, cwd=workdir, log=workdir / "serve.log")
+    except service_process.ServeFailed as exc:
+        raise SystemExit(f"load: {exc}") from None
 
 
 def wait_status(http: httpx.Client, sid: int, statuses: set[str], timeout: float) -> dict:
@@ -325,8 +300,7 @@ def main(argv: list[str] | None = None) -> int:
 
     workdir = Path(tempfile.mkdtemp(prefix="mountopt-load-"))
     db = workdir / "load.sqlite"
-    env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL", "MOUNTOPT_AUTH")}
-    env.update(PYTHONUNBUFFERED="1", MOUNTOPT_WORKER_POLL_S="0.2")
+    env = service_process.service_env(PYTHONUNBUFFERED="1", MOUNTOPT_WORKER_POLL_S="0.2")
     serve_args = ["--db", str(db), "--workers", "1", *args.serve_arg]
     proc, url = start_serve(serve_args, env, workdir)
     procs = [proc]
@@ -336,7 +310,7 @@ def main(argv: list[str] | None = None) -> int:
             for seed in (1, 2, 3):
                 r = http.post(
                     "/api/studies",
-                    json=study(f"load: finished {seed}", population=24, generations=4, samples=4, seed=seed),
+                    json=small_study(f"load: finished {seed}", population=24, generations=4, samples=4, seed=seed),
                 )
                 r.raise_for_status()
                 done.append(r.json()["id"])
@@ -346,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
                     raise SystemExit(f"load: seed study {sid} failed: {d['error']}")
             # the study that runs during the test: long enough to outlast it
             big = http.post(
-                "/api/studies", json=study("load: running", population=64, generations=1500, samples=16, seed=7)
+                "/api/studies", json=small_study("load: running", population=64, generations=1500, samples=16, seed=7)
             )
             big.raise_for_status()
             running = big.json()["id"]

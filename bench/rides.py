@@ -26,6 +26,8 @@ from pathlib import Path
 
 import httpx
 
+from app.service_process import service_env
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from load import ROOT, machine, percentile, start_serve  # noqa: E402
 
@@ -41,8 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     workdir = Path(tempfile.mkdtemp(prefix="mountopt-rides-"))
-    env = {k: v for k, v in os.environ.items() if k not in ("DATABASE_URL", "MOUNTOPT_DATABASE_URL", "MOUNTOPT_AUTH")}
-    env.update(
+    env = service_env(
         PYTHONUNBUFFERED="1",
         MOUNTOPT_API_THREADS="2",
         MOUNTOPT_RIDE_WORKERS=str(args.rides),

@@ -1,5 +1,5 @@
 """Shared builders for the service tests: the app's test client, a small API study, and a
-real ``mountopt serve`` process.
+real ``mountopt serve`` process (app/service_process.py, as the benches and the CI smoke start it).
 
 Test modules import these (or use the ``client`` and ``small_study`` fixtures of
 tests/conftest.py) instead of each other's private helpers.
@@ -7,39 +7,31 @@ tests/conftest.py) instead of each other's private helpers.
 
 from __future__ import annotations
 
-import copy
-import json
-import re
 import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
 from fastapi.testclient import TestClient
 
-ROOT = Path(__file__).resolve().parent.parent
-STUDY = json.loads((ROOT / "examples" / "robust-study.json").read_text())
+from app import service_process
+from app.service_process import ROOT, non_dominated, small_study
+
 #: The service's command line, run as a child process.
-SERVICE = [sys.executable, "-m", "app.cli_service"]
+SERVICE = service_process.cli_command()
 
 
 def api_study(**algorithm) -> dict:
     """The shipped study (system by name) at an API-test budget: 12 designs × 3 generations ×
     4 samples; ``algorithm`` overrides its algorithm fields."""
-    data = copy.deepcopy(STUDY)
-    data["name"] = "api test study"
-    data["algorithm"].update({"population": 12, "generations": 3, "seed": 5, **algorithm})
-    data["uncertainty"]["samples"] = 4
-    data.setdefault("settings", {})["reevaluation_samples"] = 8
-    return data
+    budget = {"population": 12, "generations": 3, "seed": 5, **algorithm}
+    return small_study("api test study", samples=4, reevaluation_samples=8, **budget)
 
 
 def mountopt(*args, **kwargs) -> subprocess.CompletedProcess:
     """``mountopt ARGS`` as a user runs it, from the repository root: its exit code and its
     captured stdout and stderr (text)."""
     return subprocess.run(
-        [sys.executable, "-m", "app.cli", *map(str, args)],
+        [*SERVICE, *map(str, args)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -72,30 +64,8 @@ def make_client(
 
 def start_serve(args: list[str], env: dict[str, str], cwd: Path) -> tuple[subprocess.Popen, str]:
     """``mountopt serve --port 0 ARGS`` in ``cwd``: the process and its URL once it serves.
-    Its log goes to a file in ``cwd``."""
-    log = open(cwd / f"serve-{time.time_ns()}.log", "w")  # noqa: SIM115 - the child writes it until it ends
-    proc = subprocess.Popen(
-        SERVICE + ["serve", "--port", "0", *args], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=log, text=True
-    )
-    assert proc.stdout is not None
-    deadline = time.time() + 60
-    for line in proc.stdout:
-        match = re.search(r"mountopt serving on (http://[\w.\-]+:\d+)", line)
-        if match:
-            # keep draining the output so the server never blocks on a full pipe
-            threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-            return proc, match.group(1)
-        assert time.time() < deadline, "serve did not start"
-    raise AssertionError(f"serve exited with {proc.wait()}")
-
-
-def non_dominated(front: list[list[float]]) -> bool:
-    """No point of ``front`` is dominated by another (all objectives minimised)."""
-    for i, a in enumerate(front):
-        for j, b in enumerate(front):
-            if i != j and all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b)):
-                return False
-    return True
+    Its log goes to a file in ``cwd``; raises ``ServeFailed`` if it does not start."""
+    return service_process.start_serve(args, env=env, cwd=cwd, log=cwd / f"serve-{time.time_ns()}.log")
 
 
 def check_front(http, sid: int) -> None:
