@@ -286,7 +286,9 @@ def test_the_search_fits_with_its_own_ridge_and_a_checkpoint_keeps_the_old_one(m
     clean = G[:, -1] <= 0.0
     direct = QuadraticSurface(z[clean], np.hstack([F[clean], G[clean, :-1]]), 0.3).predict(z)
     np.testing.assert_allclose(real(np.zeros(10), np.ones(10), X, F, G, 0.3).predict(X)[0], direct[:, :2])
-    assert SurrogateNSGA2(2, pop_size=10).ridge == surrogate.RIDGE == 1e-4  # what a study stored without surrogate_ridge runs
+    assert (
+        SurrogateNSGA2(2, pop_size=10).ridge == surrogate.RIDGE == 1e-4
+    )  # what a study stored without surrogate_ridge runs
     del algorithm.__dict__["ridge"]  # as pickled before the attribute
     assert pickle.loads(pickle.dumps(algorithm)).ridge == 1e-4
 

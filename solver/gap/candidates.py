@@ -60,6 +60,12 @@ PARAMETER_UNITS = {
 }
 
 
+#: A stiffness scale's starts: as modelled, and a supplier's compound far softer or harder.
+#: From 1.0 alone a screen of two steps does not reach a scale of 1.8: the resonances move
+#: past the measured orders, and the misfit is not convex in the scale that far.
+SCALE_STARTS = np.array([[1.0], [0.6], [1.7]])
+
+
 @dataclass
 class Param:
     name: str
@@ -294,7 +300,7 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                         f"mount_stiffness_scale {m.name} {ax}{' static' if static else ''}",
                         {"type": "mount_stiffness_scale", "mount": m.name, "axis": ax, "scale": 1.0, "static": static},
                         [Param("scale", ["scale"], 0.2, 5.0, log=True)],
-                        np.array([[1.0]]),
+                        SCALE_STARTS,
                         "scale",
                         m.name,
                         ax,
@@ -699,7 +705,7 @@ def _compound_candidates(spec: SystemSpec, f_mid: float) -> list[Candidate]:
                             "static": static,
                         },
                         [Param("scale", ["scale"], 0.2, 5.0, log=True)],
-                        np.array([[1.0]]),
+                        SCALE_STARTS,
                         "scale",
                         axis=axis,
                         variant="force law" if static else "dynamic",
