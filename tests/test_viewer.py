@@ -259,7 +259,10 @@ def test_two_designs_side_by_side(page, server):
         page.click("#compare")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.url.endswith(f"/compare.html?study={server.study_id}&designs=k{a},k{b}")
-    heads = page.eval_on_selector_all(".summary-table thead th", "ths => ths.map((t) => t.textContent)")
+    # a design's column head: its colour, the link to its page (its name) and a remove button
+    heads = page.eval_on_selector_all(
+        ".summary-table thead th", "ths => ths.map((t) => (t.querySelector('a') || t).textContent)"
+    )
     assert f"Pareto design #{a}" in heads and f"Pareto design #{b}" in heads
     # the design page still sets a second design of the front beside one (?vs=)
     page.goto(f"{server.url}/design.html?study={server.study_id}&k={a}&vs={b}")
@@ -291,7 +294,10 @@ def test_the_front_of_a_cancelled_study_opens_as_its_generation_members(page, se
     page.wait_for_selector("body[data-ready]", timeout=60_000)
     assert page.get_attribute("body", "data-ready") == "1", page.inner_text("main")
     assert page.url.endswith(f"/compare.html?study={fake.id}&designs=g2i{a},g2i{b}")
-    heads = page.eval_on_selector_all(".summary-table thead th", "ths => ths.map((t) => t.textContent)")
+    # a design's column head: its colour, the link to its page (its name) and a remove button
+    heads = page.eval_on_selector_all(
+        ".summary-table thead th", "ths => ths.map((t) => (t.querySelector('a') || t).textContent)"
+    )
     assert f"Design {a} of generation 2" in heads and f"Design {b} of generation 2" in heads
     page.goto(f"{server.url}/design.html?study={fake.id}&gen=2&i={a}&vs={b}")
     page.wait_for_selector("body[data-ready]", timeout=60_000)
