@@ -372,20 +372,15 @@ class Algorithm(_Model):
             )
         if self.surrogate_generations and self.prescreen > 1:
             raise ValueError("give either prescreen or surrogate_generations, not both")
-        if self.surrogate_population is not None:
+        for setting in ("surrogate_population", "surrogate_ridge"):  # settings of the surrogate search only
+            if getattr(self, setting) is None:
+                continue
             if self.surrogate_generations == 0:
-                raise ValueError("surrogate_population needs the surrogate search (surrogate_generations > 0)")
+                raise ValueError(f"{setting} needs the surrogate search (surrogate_generations > 0)")
             if self.name != "nsga2":
-                raise ValueError(f"surrogate_population needs name 'nsga2' (got {self.name!r})")
+                raise ValueError(f"{setting} needs name 'nsga2' (got {self.name!r})")
             if self.prescreen > 1:
-                raise ValueError("give either prescreen or surrogate_population, not both")
-        if self.surrogate_ridge is not None:
-            if self.surrogate_generations == 0:
-                raise ValueError("surrogate_ridge needs the surrogate search (surrogate_generations > 0)")
-            if self.name != "nsga2":
-                raise ValueError(f"surrogate_ridge needs name 'nsga2' (got {self.name!r})")
-            if self.prescreen > 1:
-                raise ValueError("give either prescreen or surrogate_ridge, not both")
+                raise ValueError(f"give either prescreen or {setting}, not both")
         return self
 
 

@@ -206,18 +206,6 @@ def test_a_checkpoint_pickled_before_the_inner_population_resumes_with_twice_the
         (dict(name="nsga3", surrogate_population=3), "surrogate_population needs name 'nsga2'"),
         (dict(prescreen=4, surrogate_population=3), "either prescreen or surrogate_population"),
         (dict(surrogate_generations=5, surrogate_population=5), "algorithm.surrogate_population: must be <= 4"),
-    ],
-)
-def test_the_inner_population_is_checked(algorithm, expected):
-    data = small_study(**algorithm) if "surrogate_generations" in algorithm else unnamed(**algorithm)
-    with pytest.raises(StudyFileError) as exc:
-        load_study(data)
-    assert any(e.startswith("algorithm") and expected in e for e in exc.value.errors), exc.value.errors
-
-
-@pytest.mark.parametrize(
-    "algorithm, expected",
-    [
         (dict(surrogate_generations=5, surrogate_ridge=0), "algorithm.surrogate_ridge: must be > 0 (got 0)"),
         (dict(surrogate_generations=5, surrogate_ridge=-0.1), "algorithm.surrogate_ridge: must be > 0"),
         (
@@ -230,7 +218,7 @@ def test_the_inner_population_is_checked(algorithm, expected):
         (dict(prescreen=4, surrogate_ridge=0.1), "either prescreen or surrogate_ridge"),
     ],
 )
-def test_the_ridge_is_checked(algorithm, expected):
+def test_the_surrogate_settings_are_checked(algorithm, expected):
     data = small_study(**algorithm) if "surrogate_generations" in algorithm else unnamed(**algorithm)
     with pytest.raises(StudyFileError) as exc:
         load_study(data)

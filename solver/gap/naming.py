@@ -347,6 +347,15 @@ def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> fl
     theta, chi2, cov, nfev = prob.refine(theta0)
     if not chi2 < fits[-1].chi2:
         return fits[-1].chi2
+    _share_joint_fit(target, fits, theta, chi2, cov, nfev)
+    return chi2
+
+
+def _share_joint_fit(
+    target: Target, fits: list[FitResult], theta: np.ndarray, chi2: float, cov: np.ndarray, nfev: int
+) -> None:
+    """Give each of ``fits`` its block of a joint fit's parameters ``theta`` (concatenated in
+    the order of ``fits``) and covariance, the joint χ², and ``nfev`` more evaluations."""
     n_free = max(target.n - target.nuisance - len(theta), 1)
     cov = cov * max(1.0, chi2 / n_free)
     start = 0
@@ -356,7 +365,6 @@ def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> fl
         f.effect = f.candidate.effect_with(f.candidate.physical(f.theta))
         f.nfev += nfev
         start = block.stop
-    return chi2
 
 
 def drop_redundant(target: Target, base: SystemSpec, fits: list[FitResult], chi2_base: float) -> list[dict]:
@@ -404,15 +412,7 @@ def drop_redundant(target: Target, base: SystemSpec, fits: list[FitResult], chi2
                 "bic": chi2 + len(theta) * ln_n,
             }
         )
-        n_free = max(target.n - target.nuisance - len(theta), 1)
-        cov = cov * max(1.0, chi2 / n_free)
-        start = 0
-        for f in fits:
-            block = slice(start, start + f.candidate.p)
-            f.theta, f.cov, f.chi2 = theta[block], cov[block, block], chi2
-            f.effect = f.candidate.effect_with(f.candidate.physical(f.theta))
-            f.nfev += nfev + more
-            start = block.stop
+        _share_joint_fit(target, fits, theta, chi2, cov, nfev + more)
     if rows and len(fits) == 1:
         fits[0].dbic = chi2_base - fits[0].chi2 - fits[0].candidate.p * ln_n
     return rows
@@ -462,14 +462,6 @@ def exchange_first(
         theta, chi2, cov, more = prob.refine(theta)
         nfev += more
         row["chi2"], row["bic"] = chi2, chi2 + len(theta) * ln_n
-        n_free = max(target.n - target.nuisance - len(theta), 1)
-        cov = cov * max(1.0, chi2 / n_free)
         fits[0] = FitResult(alt.candidate, alt.theta, alt.chi2, alt.dbic, alt.cov, True, alt.nfev)
-        start = 0
-        for f in fits:
-            block = slice(start, start + f.candidate.p)
-            f.theta, f.cov, f.chi2 = theta[block], cov[block, block], chi2
-            f.effect = f.candidate.effect_with(f.candidate.physical(f.theta))
-            f.nfev += nfev
-            start = block.stop
+        _share_joint_fit(target, fits, theta, chi2, cov, nfev)
     return rows
