@@ -52,7 +52,9 @@ def cmd_gap(args: argparse.Namespace) -> int:
         line = f"verdict: {report['verdict']}"
         if eff:
             m = eff["main"]
-            what = "best partial fit: " if report["verdict"] == "unexplained" else ""
+            what = {"unexplained": "best partial fit: ", "weak": "likeliest, within the noise: "}.get(
+                report["verdict"], ""
+            )
             line += f" — {what}{eff['label']} ({m['name']} = {m['value']:.4g} ± {m['std']:.2g}, ΔBIC {eff['dbic']:.1f})"
         for extra in report["effects"][1:]:
             line += f" + {extra['label']}"
@@ -60,7 +62,7 @@ def cmd_gap(args: argparse.Namespace) -> int:
         if rest:
             w = rest["where"]
             line += f"; structured residuals in {', '.join(w['channels'][:3]) or '-'} ({', '.join(w['bands'][:2]) or '-'}, side {w['side']})"
-        if report["ambiguous_with"]:
+        if report["ambiguous_with"] and len(report["ambiguous_with"]) > 1:
             line += " — not told apart from " + " / ".join(x["label"] for x in report["ambiguous_with"][1:])
         print(line)
         for d in report["discriminating_measurements"] or []:

@@ -1,4 +1,4 @@
-"""The acceptance matrix of the model-gap workflow (issue 6) over synthetic data.
+"""The acceptance matrix of the model-gap workflow over synthetic data.
 
 The workflow is never told the hidden effect. The cases and the figures are those of
 ``python -m solver.gap.matrix`` (docs/gap-validation.md): every library effect at two magnitudes

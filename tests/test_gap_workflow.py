@@ -16,9 +16,9 @@ from models.layout import batch_from_spec
 from models.system import parse_system
 from solver.gap.beam import beam_body_modes
 from solver.gap.measurement import parse_measurement
-from solver.gap.report import render_html, write_outputs
+from solver.gap.report import render_html, verdict_sentence, write_outputs
 from solver.gap.synth import _spec_of, default_channels, simulate_hidden, synthesize
-from solver.gap.workflow import run_gap
+from solver.gap.workflow import WEAK_SIGMA, run_gap
 
 from .artifacts import artifact_dir
 
@@ -106,6 +106,27 @@ def test_in_situ_stiffness_skips_the_speeds_a_channel_reads_zero():
         math.isfinite(v) for v in lhm["k_measured_re"][5:]
     )
     assert lhm["magnitude_ratio"] == pytest.approx(1.3, rel=2e-3) and lhm["reliable"]
+
+
+def test_a_gap_of_a_few_noise_deviations_is_named_weak_not_claimed():
+    # LHM 0.25 % stiffer along w, 3 % noise: the nominal model's excess χ² is a few standard
+    # deviations √(2ν) of the noise's, yet the scale clears the ΔBIC threshold. The verdict
+    # names it as the likeliest library effect without claiming it (docs/model-gap.md,
+    # "Why `weak`"); at 1 % the same scale is 9 times the signal, and an effect.
+    scale = {"type": "mount_stiffness_scale", "mount": "LHM", "axis": "w", "scale": 1.0025}
+    rep = run_gap(measure(scale, noise=0.03, seed=2))
+    nu = rep["before"]["nu"]
+    assert rep["before"]["gap_sigma"] == pytest.approx((rep["before"]["chi2"] - nu) / math.sqrt(2 * nu))
+    assert 0 < rep["before"]["gap_sigma"] < WEAK_SIGMA
+    assert rep["verdict"] == "weak" and rep["effect"]["label"] == "mount_stiffness_scale LHM w"
+    assert rep["effect"]["dbic"] > rep["threshold_dbic"]
+    sentence = verdict_sentence(rep)
+    assert sentence.startswith("The model is close to the measurement: its gap is only a few times the noise")
+    assert "LHM's stiffness along w" in sentence and "outside the library" in sentence
+    assert rep["updated_system"]["effects"], "the likeliest effect is still offered to try"
+    clear = run_gap(measure(scale, noise=0.01, seed=2))
+    assert clear["before"]["gap_sigma"] > WEAK_SIGMA
+    assert clear["verdict"] == "effect" and clear["effect"]["label"] == "mount_stiffness_scale LHM w"
 
 
 def test_magnitude_only_channels_null_and_named():

@@ -181,6 +181,18 @@ CASES = [
         "channels LHM_ch_z, F_LHM_w; 33.3–40.0 Hz; the chassis side; around LHM.",
     ),
     (
+        {
+            **BAND,
+            "verdict": "weak",
+            "effects": [SCALE],
+            "ambiguous_with": [SCALE, _eff("damping", "loss_angle_delta_deg", 2.5, mount="RHM")],
+        },
+        "The model is close to the measurement: its gap is only a few times the noise, and looks most like this: "
+        "LHM's "
+        "stiffness along w is 30 % higher than modelled (or: RHM's loss angle is 2.5 ° higher than modelled). A gap "
+        "this small cannot tell it from an effect outside the library: less noise or more channels would.",
+    ),
+    (
         {**BAND, "verdict": "none", "effects": []},
         "The model agrees with the measurement within its noise: no effect is missing.",
     ),

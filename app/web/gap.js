@@ -324,6 +324,12 @@ export function verdictSentence(rep) {
       return `${said[0]}. This explains most of the misfit (${num(100 * rep.first_effect_removed, 3)} %).${more}` +
         ` The rest${rest ? ` is in ${rest}` : " is not explained"}.`;
     }
+    case "weak": {
+      const rivals = (rep.ambiguous_with || []).slice(1).map((x) => (x.type ? effectSentence(x, rep) : x.label));
+      return "The model is close to the measurement: its gap is only a few times the noise, and looks most like this: " +
+        `${effectSentence(effects[0], rep)}` + (rivals.length ? ` (or: ${rivals.join("; or: ")})` : "") +
+        ". A gap this small cannot tell it from an effect outside the library: less noise or more channels would.";
+    }
     case "ambiguous": {
       const rivals = (rep.ambiguous_with || []).map((x) => (x.type ? effectSentence(x, rep) : x.label));
       return `The data cannot tell apart: ${effectSentence(effects[0], rep)}; or ${rivals.join("; or ")}.` +

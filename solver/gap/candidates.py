@@ -371,6 +371,31 @@ def build_candidates(spec: SystemSpec, band_hz: tuple[float, float]) -> list[Can
                     variant=f"sensors on the {sensors}",
                 )
             )
+        # a cast or pressed metal bracket: a series spring of negligible loss whose node
+        # resonance lies far above the band, so its stiffness is all the data can fix
+        out.append(
+            Candidate(
+                "bracket_compliance",
+                f"bracket_compliance {m.name} lossless",
+                {
+                    "type": "bracket_compliance",
+                    "mount": m.name,
+                    "stiffness": [1e9, 1e9, 1e9],
+                    "loss_angle_deg": 0.0,
+                    "mass": 0.0,
+                    "body_side_sensors": "body",
+                },
+                [
+                    Param(
+                        "stiffness", ["stiffness[0]", "stiffness[1]", "stiffness[2]"], 0.05 * kmax, 1e4 * kmax, log=True
+                    )
+                ],
+                np.array([[3 * kmax], [10 * kmax], [50 * kmax]]),
+                "min_stiffness",
+                m.name,
+                variant="lossless, massless",
+            )
+        )
         if not rod:  # a bracket is often stiffer along one axis than across it
             out.append(
                 Candidate(

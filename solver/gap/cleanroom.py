@@ -50,10 +50,15 @@ OUTCOMES = (
     "none",
     "unexplained",
     "partial wrong",
+    "weak right",
+    "weak wrong",
     "effect",
     "partial",
+    "weak",
     "error",
 )
+#: What a verdict that names effects makes of a library truth whose first effect is right.
+RIGHT_OUTCOME = {"effect": "right", "partial": "partial right", "weak": "weak right"}
 
 
 #: The manifest fields of a case that every row of the report carries.
@@ -163,16 +168,16 @@ def classify(row: dict) -> dict:
     exp, named, v = row["expected"], row["named"], row["verdict"]
     first = named[0] if named else None
     outcome = v
-    if row["class"] == "library" and first and v in ("effect", "partial"):
+    if row["class"] == "library" and first and v in RIGHT_OUTCOME:
         hits = [matches(first, e) for e in exp]
         if any(both for _, both in hits):
-            outcome = "right" if v == "effect" else "partial right"
-        elif v == "partial":
-            outcome = "partial wrong"
+            outcome = RIGHT_OUTCOME[v]
+        elif v != "effect":
+            outcome = f"{v} wrong"
         else:
             outcome = "wrong target" if any(t for t, _ in hits) else "wrong type"
     row["outcome"] = outcome
-    row["named_right"] = outcome in ("right", "partial right")
+    row["named_right"] = outcome in RIGHT_OUTCOME.values()
     row["main_fitted"] = row["main_std"] = row["main_ok"] = None
     if first is not None and row["named_right"] and row.get("main") and matches(first, exp[0])[1]:
         got = fitted_main(first, row["main"]["name"])
@@ -220,6 +225,8 @@ def figures(rows: list[dict]) -> dict:
         "null_fp_share": sum(r["verdict"] != "none" for r in null) / max(len(null), 1),
         "out_of_library": len(ool),
         "ool_plain_effect": sum(r["verdict"] == "effect" for r in ool),
+        "ool_weak": sum(r["verdict"] == "weak" for r in ool),
+        "weak_right": sum(r["outcome"] == "weak right" for r in lib),
         "ool_detectable": sum(_signal(r) >= DETECTABLE_CHI2 for r in ool),
         "ool_detectable_plain_effect": sum(r["verdict"] == "effect" and _signal(r) >= DETECTABLE_CHI2 for r in ool),
         "main_checked": len(mains),
@@ -234,7 +241,7 @@ def figures(rows: list[dict]) -> dict:
 
 def markdown(rows: list[dict], fig: dict) -> str:
     """The report: confusion matrix by family (for nulls and out-of-library truths the
-    columns are the verdicts: ``effect``, ``partial``, ``ambiguous``, ``none``,
+    columns are the verdicts: ``effect``, ``partial``, ``weak``, ``ambiguous``, ``none``,
     ``unexplained``), main-quantity recovery, χ²ᵣ band, time."""
     lib_cols = list(OUTCOMES)
     fams = sorted({(r["class"], r["family"]) for r in rows})
@@ -246,13 +253,15 @@ def markdown(rows: list[dict], fig: dict) -> str:
         out.append(f"| {cls} / {fam} | {len(mine)} | {cells} |")
     out += [
         "",
-        f"- library truths named right (type and target; partial counts): **{fig['named_right']}/{fig['library']}** "
-        f"({100 * fig['named_right_share']:.1f} %)",
+        f"- library truths named right (type and target; partial and weak count): **{fig['named_right']}/{fig['library']}** "
+        f"({100 * fig['named_right_share']:.1f} %); of them `weak` (the nominal model already within the noise): "
+        f"{fig['weak_right']}",
         f"- of them with a signal χ² ≥ {DETECTABLE_CHI2:.0f} (detectable): **{fig['detectable_named_right']}/{fig['detectable']}** "
         f"({100 * fig['detectable_named_right_share']:.1f} %)",
         f"- false positives on nulls: **{fig['null_false_positives']}/{fig['nulls']}** ({100 * fig['null_fp_share']:.1f} %)",
         f"- out-of-library truths with a plain `effect` verdict: **{fig['ool_plain_effect']}/{fig['out_of_library']}**; "
-        f"of the detectable ones: **{fig['ool_detectable_plain_effect']}/{fig['ool_detectable']}**",
+        f"of the detectable ones: **{fig['ool_detectable_plain_effect']}/{fig['ool_detectable']}**; "
+        f"with a `weak` verdict: {fig['ool_weak']}",
         f"- main quantity within max(10 %, 3σ): **{fig['main_ok']}/{fig['main_checked']}** ({100 * fig['main_ok_share']:.1f} %)",
         f"- χ²ᵣ after the fix inside the noise band, `effect` verdicts: **{fig['effect_chi2_in_band']}/{fig['effect_verdicts']}**",
         f"- time per case (`run_gap`): median {fig['median_elapsed_s']:.1f} s, max {fig['max_elapsed_s']:.1f} s",

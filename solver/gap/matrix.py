@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .workflow import NAMING_VERDICTS
+
 ROOT = Path(__file__).resolve().parents[2]
 SYSTEM = ROOT / "examples" / "fwd-diesel-i4.json"
 EXTERNAL = ROOT / "tests" / "data" / "gap" / "external"
@@ -452,7 +454,7 @@ def _run_all(case_list, workers, threshold=None):
 def correct(row) -> bool:
     ok_type = row["named"] == row["truth_type"]
     return (
-        row["verdict"] in ("effect", "partial")
+        row["verdict"] in NAMING_VERDICTS
         and ok_type
         and (row["truth_mount"] is None or row["named_mount"] == row["truth_mount"])
     )
@@ -500,9 +502,9 @@ def confusion(rows: list[dict]) -> tuple[list[str], list[str], dict]:
     for r in rows:
         if r["kind"] == "confusable":
             continue
-        col = r["named"] if r["verdict"] in ("effect", "partial") else r["verdict"]
+        col = r["named"] if r["verdict"] in NAMING_VERDICTS else r["verdict"]
         if (
-            r["verdict"] in ("effect", "partial")
+            r["verdict"] in NAMING_VERDICTS
             and r["truth_mount"]
             and r["named_mount"] != r["truth_mount"]
             and col == r["truth_type"]

@@ -189,7 +189,14 @@ def _effect_table(eff: dict) -> str:
 
 def render_html(rep: dict) -> str:
     v = rep["verdict"]
-    colour = {"effect": "#2a7", "none": "#555", "ambiguous": "#d90", "partial": "#b70", "unexplained": "#c33"}[v]
+    colour = {
+        "effect": "#2a7",
+        "none": "#555",
+        "weak": "#678",
+        "ambiguous": "#d90",
+        "partial": "#b70",
+        "unexplained": "#c33",
+    }[v]
     b, a = rep["before"], rep["after"]
     out = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>model gap: ",
@@ -508,6 +515,16 @@ def verdict_sentence(rep: dict) -> str:
         return (
             f"{said[0]}. This explains most of the misfit ({display_number(100 * rep['first_effect_removed'], 3)} %).{more}"
             f" The rest{f' is in {rest}' if rest else ' is not explained'}."
+        )
+    if v == "weak":
+        rivals = [
+            effect_sentence(x, rep) if x.get("type") else x["label"] for x in (rep.get("ambiguous_with") or [])[1:]
+        ]
+        return (
+            "The model is close to the measurement: its gap is only a few times the noise, and looks most like this: "
+            f"{effect_sentence(effects[0], rep)}"
+            + (f" (or: {'; or: '.join(rivals)})" if rivals else "")
+            + ". A gap this small cannot tell it from an effect outside the library: less noise or more channels would."
         )
     if v == "ambiguous":
         rivals = [effect_sentence(x, rep) if x.get("type") else x["label"] for x in rep.get("ambiguous_with") or []]

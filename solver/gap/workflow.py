@@ -17,6 +17,10 @@ Verdicts
 - ``partial``: the effects are named but structure remains, and the first effect alone
   removes at least ``PARTIAL_FRACTION`` of the nominal model's excess χ² (χ² − ν); the report
   says where the rest lives (channels, bands, side, mount).
+- ``weak``: effects clear the threshold, but the nominal model's excess χ² (χ² − ν) is below
+  ``WEAK_SIGMA`` standard deviations of the noise's, ``WEAK_SIGMA·sqrt(2ν)``. The gap is then
+  too small for its shape to tell a library effect from one outside the library, so the
+  effects are given as the likeliest library explanation, not as the finding.
 - ``unexplained``: structure remains and no library effect removes that share; or the named
   effects fit within the noise but remove less than ``EFFECT_FRACTION`` of the gap; or a named body
   mode does not deform the chassis significantly (its shape's non-rigid part at the measured
@@ -59,6 +63,11 @@ PARTIAL_FRACTION = 0.9
 # an effect that brings the residuals into the noise band but removes less than half of the
 # gap leaves most of it unexplained (a weak gap, most of it from something else).
 EFFECT_FRACTION = 0.5
+# A nominal gap below this many standard deviations of the noise's χ² is evidence that
+# something is missing, not enough to say what (docs/model-gap.md, "Why `weak`").
+WEAK_SIGMA = 5.0
+# The verdicts that name effects (a scorer counts a library truth named right only under these).
+NAMING_VERDICTS = ("effect", "partial", "weak")
 # Effects a later step may add once more: a chassis has more than one body mode.
 REPEATABLE = {"body_mode"}
 RUNS_Z_LIMIT = -4.0
@@ -175,7 +184,9 @@ def run_gap(
             _removed_fraction(before, first_alone["chi2"], target, first_alone["n_parameters"]) if first_alone else 0.0
         )
         removed_all = _removed_fraction(before, after["chi2"], target, p_total) if added else 0.0
-        verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed, removed_all)
+        gap_sigma = float((before["chi2"] - before["nu"]) / np.sqrt(2.0 * before["nu"]))
+        weak = gap_sigma < WEAK_SIGMA
+        verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed, removed_all, weak)
         discriminate = None
         if verdict == "ambiguous" and first_alone is not None:
             named = _with_effects(base, [first_alone["effect"]])
@@ -206,7 +217,7 @@ def run_gap(
             "runner_ups": steps[0]["runner_ups"] if steps else [],
             "first_effect_removed": removed,
             "effects_removed": removed_all,
-            "ambiguous_with": ([first_alone] + rivals) if verdict == "ambiguous" else [],
+            "ambiguous_with": ([first_alone] + rivals) if verdict in ("ambiguous", "weak") and rivals else [],
             "discriminating_measurements": discriminate,
             "remaining": (
                 {
@@ -235,6 +246,7 @@ def run_gap(
                 "chi2": before["chi2"],
                 "nu": before["nu"],
                 "reduced_chi2": before["reduced_chi2"],
+                "gap_sigma": gap_sigma,
                 "runs_z": before["runs_z"],
                 "localisation": before,
                 "table": gap_table(target, model0),
@@ -296,10 +308,15 @@ def _removed_fraction(before: dict, chi2_first: float, target: Target, p_first: 
     return float(np.clip(1.0 - max(excess1, 0.0) / excess0, 0.0, 1.0))
 
 
-def _verdict(named: bool, ok: bool, resonator: bool, rivals: bool, removed: float, removed_all: float) -> str:
-    """The verdict (see the module docstring) from the named effects and the residuals after."""
+def _verdict(
+    named: bool, ok: bool, resonator: bool, rivals: bool, removed: float, removed_all: float, weak: bool
+) -> str:
+    """The verdict (see the module docstring) from the named effects, the size of the nominal
+    gap (``weak``) and the residuals after (``ok``)."""
     if not named:
         return "none" if ok else "unexplained"
+    if weak:
+        return "weak"  # too small a gap for its shape to single out a library effect
     if resonator:
         return "unexplained"
     fits = ok and removed_all >= EFFECT_FRACTION
