@@ -79,3 +79,31 @@ def test_a_few_development_cases_end_to_end(manifest):
     fig = cleanroom.figures(rows)
     assert fig["named_right"] == 3 and fig["null_false_positives"] == 0
     assert json.loads(cleanroom._json(fig))["cases"] == 4
+
+
+def test_the_scorer_counts_a_weak_verdict_as_named_but_not_as_an_effect():
+    # docs/gap-validation.md, "Scoring": `weak` names the likeliest library effect without
+    # claiming it, so a right one counts for a library truth (apart), and for an
+    # out-of-library truth it is not a plain `effect`; for a null it is a false positive
+    bracket = {"type": "bracket_compliance", "mount": "UTR", "mounts": None, "target": "UTR"}
+    expected = [{"type": "bracket_compliance", "target": "UTR", "mounts": ["UTR"]}]
+
+    def row(cls, verdict, named, exp):
+        return {"class": cls, "family": "f", "verdict": verdict, "named": named, "expected": exp, "main": None}
+
+    right = cleanroom.classify(row("library", "weak", [bracket], expected))
+    assert right["outcome"] == "weak right" and right["named_right"]
+    wrong = cleanroom.classify(row("library", "weak", [dict(bracket, type="damping")], expected))
+    assert wrong["outcome"] == "weak wrong" and not wrong["named_right"]
+    rows = [
+        right,
+        wrong,
+        cleanroom.classify(row("out_of_library", "weak", [bracket], [])),
+        cleanroom.classify(row("null", "weak", [bracket], [])),
+    ]
+    for r in rows:
+        r.update(elapsed_s=1.0, after_reduced_chi2=1.0, after_band=[0.9, 1.1], signal_chi2=500.0)
+    fig = cleanroom.figures(rows)
+    assert fig["weak_right"] == 1 and fig["named_right"] == 1
+    assert fig["ool_plain_effect"] == 0 and fig["ool_weak"] == 1
+    assert fig["null_false_positives"] == 1

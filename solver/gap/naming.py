@@ -15,7 +15,8 @@ Every candidate is fitted by weighted least squares on the normalised residuals
    column resonance below the band or in it), whose Jacobian is again one batched call with
    all forward-perturbed parameter vectors.
 
-When the workflow names a second effect, :func:`refit_jointly` refines both together, the
+When the workflow names a further effect, :func:`add_jointly` chooses it among the step's
+leading explanations by their joint fits with the effects named before, the
 exchange step (:func:`exchange_first`) tries other first effects in place of the first, and
 the removal step (:func:`drop_redundant`) drops an effect the others make unnecessary.
 
@@ -62,6 +63,7 @@ SCREEN_ITERATIONS = 2  # the minimum; FitProblem.screen gives p // 2 to p-parame
 EXCHANGE_TOP = 6  # first-step explanations (groups) tried in place of the first effect
 EXCHANGE_NFEV = 15  # evaluations of each exchange trial; the winner is then refined fully
 DROP_NFEV = 40  # evaluations of each removal trial
+JOINT_TOP = 3  # later-step explanations (groups) each refitted jointly with the effects named
 
 
 @dataclass
@@ -114,7 +116,7 @@ class FitProblem:
     """Candidates added to the base system: residuals of batches of parameter vectors.
 
     ``cands`` is one candidate (the search) or several (the joint refit of the effects named
-    so far, :func:`refit_jointly`), whose parameter vectors are concatenated; ``thetas`` their
+    so far, :func:`add_jointly`), whose parameter vectors are concatenated; ``thetas`` their
     internal values, used as the templates' fixed fields (default: each first start).
     """
 
@@ -338,19 +340,6 @@ def _simplest_variant_first(out: list[FitResult], order: dict[int, int]) -> list
     return [pick] + [r for r in out if r is not pick]
 
 
-def refit_jointly(target: Target, base: SystemSpec, fits: list[FitResult]) -> float:
-    """Refine the named effects' parameters together (backfitting the greedy picks), in place
-    when that lowers χ²; returns the joint χ². A first effect fitted alone bends to take up
-    part of a second one (two body modes, say), and the greedy second step cannot undo it."""
-    prob = FitProblem(target, base, [f.candidate for f in fits], [f.theta for f in fits])
-    theta0 = np.concatenate([f.theta for f in fits])
-    theta, chi2, cov, nfev = prob.refine(theta0)
-    if not chi2 < fits[-1].chi2:
-        return fits[-1].chi2
-    _share_joint_fit(target, fits, theta, chi2, cov, nfev)
-    return chi2
-
-
 def _share_joint_fit(
     target: Target, fits: list[FitResult], theta: np.ndarray, chi2: float, cov: np.ndarray, nfev: int
 ) -> None:
@@ -415,6 +404,58 @@ def drop_redundant(target: Target, base: SystemSpec, fits: list[FitResult], chi2
         _share_joint_fit(target, fits, theta, chi2, cov, nfev + more)
     if rows and len(fits) == 1:
         fits[0].dbic = chi2_base - fits[0].chi2 - fits[0].candidate.p * ln_n
+    return rows
+
+
+def add_jointly(
+    target: Target,
+    base: SystemSpec,
+    fits: list[FitResult],
+    results: list[FitResult],
+    threshold: float,
+    top: int = JOINT_TOP,
+) -> list[dict]:
+    """Name the next effect by its joint fit with the effects named so far: each of the
+    ``top`` leading explanations of a later step (distinct groups, refined, clearing
+    ``threshold`` on top of ``fits``) is refitted jointly with them (``EXCHANGE_NFEV``
+    evaluations each), and the one of lowest joint BIC (χ² + p·ln n) is appended to ``fits``,
+    in place, with that fit refined to convergence.
+
+    Why: a later step's candidates are fitted on top of the named effects held fixed, and a
+    many-parameter explanation (the per-axis inertia correction) absorbs what is left of a
+    first effect that bent to take up part of the second, where the right second effect
+    would have let the first relax. The joint fit is what the verdict judges, so it is what
+    should choose.
+
+    Returns one row per explanation tried: its ``label``, ``group``, joint ``chi2`` and
+    ``bic``; the one appended first.
+    """
+    ln_n = np.log(target.n)
+    p_named = sum(f.candidate.p for f in fits)
+    rows: list[dict] = []
+    tried: set[str] = set()
+    best = None
+    for r in results:
+        if len(tried) >= top:
+            break
+        g = r.candidate.group
+        if g in tried or not r.refined or r.dbic <= threshold:
+            continue
+        tried.add(g)
+        cands = [*(f.candidate for f in fits), r.candidate]
+        thetas = [*(f.theta for f in fits), r.theta]
+        prob = FitProblem(target, base, cands, thetas)
+        theta, chi2, _, nfev = prob.refine(np.concatenate(thetas), max_nfev=EXCHANGE_NFEV)
+        rows.append({"label": r.label, "group": g, "chi2": chi2, "bic": chi2 + (p_named + r.candidate.p) * ln_n})
+        if best is None or rows[-1]["bic"] < best[0]["bic"]:
+            best = (rows[-1], r, prob, theta, nfev)
+    assert best is not None, "add_jointly needs a result that clears the threshold"
+    row, r, prob, theta, nfev = best
+    theta, chi2, cov, more = prob.refine(theta)
+    row["chi2"], row["bic"] = chi2, chi2 + len(theta) * ln_n
+    fits.append(FitResult(r.candidate, r.theta, r.chi2, r.dbic, r.cov, True, r.nfev))
+    _share_joint_fit(target, fits, theta, chi2, cov, nfev + more)
+    rows.sort(key=lambda x: x is not row)
     return rows
 
 

@@ -48,9 +48,9 @@ from .naming import (
     AMBIGUITY_MARGIN,
     DBIC_THRESHOLD,
     FitResult,
+    add_jointly,
     drop_redundant,
     exchange_first,
-    refit_jointly,
     search,
 )
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
@@ -147,7 +147,11 @@ def run_gap(
             )
             if best.dbic <= threshold:
                 break
-            added.append(best)
+            if added:
+                steps[-1]["joint"] = add_jointly(target, base, added, results, threshold)
+                best = added[-1]
+            else:
+                added.append(best)
             if (
                 best.candidate.type not in REPEATABLE
                 or sum(r.candidate.group == best.candidate.group for r in added) >= 2
@@ -157,7 +161,6 @@ def run_gap(
             if len(added) == 1:
                 first_results, chi2 = results, best.chi2
             else:
-                refit_jointly(target, base, added)
                 steps[-1]["exchange"] = exchange_first(target, base, added, first_results)
                 steps[-1]["dropped"] = drop_redundant(target, base, added, before["chi2"])
                 chi2 = added[-1].chi2
