@@ -121,7 +121,9 @@ def test_a_gap_of_a_few_noise_deviations_is_named_weak_not_claimed():
     assert rep["verdict"] == "weak" and rep["effect"]["label"] == "mount_stiffness_scale LHM w"
     assert rep["effect"]["dbic"] > rep["threshold_dbic"]
     sentence = verdict_sentence(rep)
-    assert sentence.startswith("The model is close to the measurement: its gap is only a few times the noise")
+    assert (
+        sentence.startswith("The model is close to the measurement: its gap is ") and "standard deviations" in sentence
+    )
     assert "LHM's stiffness along w" in sentence and "outside the library" in sentence
     assert rep["updated_system"]["effects"], "the likeliest effect is still offered to try"
     clear = run_gap(measure(scale, noise=0.01, seed=2))

@@ -161,7 +161,7 @@ CASES = [
             "verdict": "ambiguous",
             "effects": [SCALE],
             "discriminating_measurements": [{}],
-            "ambiguous_with": [_eff("bracket_compliance", "min_stiffness", 2e5, mount="LHM")],
+            "ambiguous_with": [SCALE, _eff("bracket_compliance", "min_stiffness", 2e5, mount="LHM")],
         },
         "The data cannot tell apart: LHM's stiffness along w is 30 % higher than modelled; or LHM sits on a "
         "compliant bracket of 200 N/mm along its softest axis. The measurements below would.",
@@ -184,13 +184,15 @@ CASES = [
         {
             **BAND,
             "verdict": "weak",
+            "before": {**BAND["before"], "gap_sigma": 3.27},
             "effects": [SCALE],
             "ambiguous_with": [SCALE, _eff("damping", "loss_angle_delta_deg", 2.5, mount="RHM")],
+            "discriminating_measurements": [{}],
         },
-        "The model is close to the measurement: its gap is only a few times the noise, and looks most like this: "
-        "LHM's "
-        "stiffness along w is 30 % higher than modelled (or: RHM's loss angle is 2.5 ° higher than modelled). A gap "
-        "this small cannot tell it from an effect outside the library: less noise or more channels would.",
+        "The model is close to the measurement: its gap is 3.3 standard deviations of the noise. It looks most "
+        "like this: LHM's stiffness along w is 30 % higher than modelled (or: RHM's loss angle is 2.5 ° higher than "
+        "modelled). A gap this small cannot tell it from an effect outside the library: less noise or more channels "
+        "would, as would the measurements below.",
     ),
     (
         {**BAND, "verdict": "none", "effects": []},

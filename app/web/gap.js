@@ -326,12 +326,17 @@ export function verdictSentence(rep) {
     }
     case "weak": {
       const rivals = (rep.ambiguous_with || []).slice(1).map((x) => (x.type ? effectSentence(x, rep) : x.label));
-      return "The model is close to the measurement: its gap is only a few times the noise, and looks most like this: " +
-        `${effectSentence(effects[0], rep)}` + (rivals.length ? ` (or: ${rivals.join("; or: ")})` : "") +
-        ". A gap this small cannot tell it from an effect outside the library: less noise or more channels would.";
+      const more = said.length > 1 ? ` With it: ${said.slice(1).map((s) => s.charAt(0).toLowerCase() + s.slice(1)).join("; ")}.` : "";
+      const rest = whereWords(rep.remaining?.where);
+      return `The model is close to the measurement: its gap is ${num(rep.before.gap_sigma, 2)} standard deviations of the noise. ` +
+        `It looks most like this: ${effectSentence(effects[0], rep)}` + (rivals.length ? ` (or: ${rivals.join("; or: ")})` : "") +
+        `.${more}` + (rest ? ` Structure remains in ${rest}.` : "") +
+        " A gap this small cannot tell it from an effect outside the library: less noise or more channels would" +
+        ((rep.discriminating_measurements || []).length ? ", as would the measurements below." : ".");
     }
     case "ambiguous": {
-      const rivals = (rep.ambiguous_with || []).map((x) => (x.type ? effectSentence(x, rep) : x.label));
+      // ambiguous_with leads with the first effect fitted alone: the rivals follow it
+      const rivals = (rep.ambiguous_with || []).slice(1).map((x) => (x.type ? effectSentence(x, rep) : x.label));
       return `The data cannot tell apart: ${effectSentence(effects[0], rep)}; or ${rivals.join("; or ")}.` +
         ((rep.discriminating_measurements || []).length ? " The measurements below would." : "");
     }
@@ -397,7 +402,7 @@ function show(id, rep) {
   }
   if (rep.remaining) {
     const u = rep.remaining;
-    line(`Partial: the first effect removes ${fmt(100 * rep.first_effect_removed, 3)} % of the excess χ²; after all effects ` +
+    line(`${rep.verdict === "partial" ? "Partial" : "Left after the effects"}: the first effect removes ${fmt(100 * rep.first_effect_removed, 3)} % of the excess χ²; after all effects ` +
       `reduced χ² ${fmt(u.reduced_chi2)}, runs z ${fmt(u.runs_z, 3)}.`);
   }
   if (rep.unexplained) {

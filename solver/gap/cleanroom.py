@@ -11,9 +11,10 @@ reported once (docs/gap-validation.md).
 
 Scoring (per case; ``expected`` lists the truth's effects in the workflow's vocabulary):
 
-- a library truth is *named right* when the verdict is ``effect`` or ``partial`` and the
-  first named effect has the type and target of one of the expected effects (target: the
-  mount, the same group of mounts for a compound, or none);
+- a library truth is *named right* when the verdict is ``effect``, ``partial`` or ``weak``
+  and the first named effect has the type and target of one of the expected effects
+  (target: the mount, the same group of mounts for a compound, or none); the ``weak`` ones
+  are counted apart;
 - a null is a *false positive* unless the verdict is ``none``;
 - an out-of-library truth must not get a plain ``effect`` verdict;
 - the main quantity is *recovered* when ``|fitted − true| ≤ max(0.1·|true|, 3σ)``, σ the

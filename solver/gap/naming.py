@@ -449,7 +449,8 @@ def add_jointly(
         rows.append({"label": r.label, "group": g, "chi2": chi2, "bic": chi2 + (p_named + r.candidate.p) * ln_n})
         if best is None or rows[-1]["bic"] < best[0]["bic"]:
             best = (rows[-1], r, prob, theta, nfev)
-    assert best is not None, "add_jointly needs a result that clears the threshold"
+    if best is None:
+        raise ValueError("add_jointly needs a refined result that clears the threshold")
     row, r, prob, theta, nfev = best
     theta, chi2, cov, more = prob.refine(theta)
     row["chi2"], row["bic"] = chi2, chi2 + len(theta) * ln_n

@@ -233,7 +233,7 @@ def render_html(rep: dict) -> str:
     if rep.get("remaining"):
         u = rep["remaining"]
         out.append(
-            f"<p>Partial: the first effect removes {_num(100 * rep['first_effect_removed'], 3)} % of the excess χ²; "
+            f"<p>{'Partial' if v == 'partial' else 'Left after the effects'}: the first effect removes {_num(100 * rep['first_effect_removed'], 3)} % of the excess χ²; "
             f"structure remains. Reduced χ² {_num(u['reduced_chi2'])}, runs z {_num(u['runs_z'], 3)}. "
             f"Where: channels {_e(', '.join(u['where']['channels']) or '–')}; bands {_e(', '.join(u['where']['bands']) or '–')}; "
             f"side {_e(u['where']['side'])}; mount {_e(u['where']['mount'])}.</p>"
@@ -520,14 +520,23 @@ def verdict_sentence(rep: dict) -> str:
         rivals = [
             effect_sentence(x, rep) if x.get("type") else x["label"] for x in (rep.get("ambiguous_with") or [])[1:]
         ]
+        more = f" With it: {'; '.join(s[:1].lower() + s[1:] for s in said[1:])}." if len(said) > 1 else ""
+        rest = _where_words((rep.get("remaining") or {}).get("where"))
         return (
-            "The model is close to the measurement: its gap is only a few times the noise, and looks most like this: "
-            f"{effect_sentence(effects[0], rep)}"
+            f"The model is close to the measurement: its gap is "
+            f"{display_number(rep['before']['gap_sigma'], 2)} standard deviations of the noise. "
+            f"It looks most like this: {effect_sentence(effects[0], rep)}"
             + (f" (or: {'; or: '.join(rivals)})" if rivals else "")
-            + ". A gap this small cannot tell it from an effect outside the library: less noise or more channels would."
+            + f".{more}"
+            + (f" Structure remains in {rest}." if rest else "")
+            + " A gap this small cannot tell it from an effect outside the library: less noise or more channels would"
+            + (", as would the measurements below." if rep.get("discriminating_measurements") else ".")
         )
     if v == "ambiguous":
-        rivals = [effect_sentence(x, rep) if x.get("type") else x["label"] for x in rep.get("ambiguous_with") or []]
+        # ambiguous_with leads with the first effect fitted alone: the rivals follow it
+        rivals = [
+            effect_sentence(x, rep) if x.get("type") else x["label"] for x in (rep.get("ambiguous_with") or [])[1:]
+        ]
         return f"The data cannot tell apart: {effect_sentence(effects[0], rep)}; or {'; or '.join(rivals)}." + (
             " The measurements below would." if rep.get("discriminating_measurements") else ""
         )

@@ -191,7 +191,7 @@ def run_gap(
         weak = gap_sigma < WEAK_SIGMA
         verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed, removed_all, weak)
         discriminate = None
-        if verdict == "ambiguous" and first_alone is not None:
+        if verdict in ("ambiguous", "weak") and rivals and first_alone is not None:
             named = _with_effects(base, [first_alone["effect"]])
             discriminate = [
                 {
@@ -229,7 +229,7 @@ def run_gap(
                     "runs_z": after["runs_z"],
                     "structured_channels": after["structured_channels"],
                 }
-                if verdict == "partial"
+                if verdict == "partial" or (verdict == "weak" and not ok)
                 else None
             ),
             "unexplained": (
