@@ -1,5 +1,5 @@
-"""The model-gap workflow on measurement files made outside this project (issue 6,
-acceptance 3): tests/data/gap/external, written by an outside party with its own forward
+"""The model-gap workflow on measurement files made outside this project:
+tests/data/gap/external, written by an outside party with its own forward
 model (from the written definitions only: docs/physics.md, docs/measurement-file.md), its own hidden effects, magnitudes, a second vehicle, other rpm
 grids, channel subsets, per-rpm noise and magnitude-only forces. Its truth.json gives the
 expected verdicts; nothing in the workflow was tuned on these files (docs/gap-validation.md,

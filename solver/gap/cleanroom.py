@@ -255,7 +255,7 @@ def markdown(rows: list[dict], fig: dict) -> str:
     out += [
         "",
         f"- library truths named right (type and target; partial and weak count): **{fig['named_right']}/{fig['library']}** "
-        f"({100 * fig['named_right_share']:.1f} %); of them `weak` (the nominal model already within the noise): "
+        f"({100 * fig['named_right_share']:.1f} %); of them `weak` (a gap below 5 standard deviations of the noise): "
         f"{fig['weak_right']}",
         f"- of them with a signal χ² ≥ {DETECTABLE_CHI2:.0f} (detectable): **{fig['detectable_named_right']}/{fig['detectable']}** "
         f"({100 * fig['detectable_named_right_share']:.1f} %)",
