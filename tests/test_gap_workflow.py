@@ -152,7 +152,10 @@ def test_magnitude_only_channels_null_and_named():
             {"type": "bracket_compliance", "mount": "RHM", "stiffness": 8e5}, noise=0.02, seed=6, magnitude_only=forces
         )
     )
-    assert named["verdict"] == "effect" and named["effect"]["label"] == "bracket_compliance RHM"
+    # a bracket at RHM, in whichever variant is the simplest within the variant margin of the
+    # group's best (docs/model-gap.md, "The simplest variant")
+    assert named["verdict"] == "effect" and named["effect"]["type"] == "bracket_compliance"
+    assert named["effect"]["mount"] == "RHM"
     assert named["effect"]["main"]["value"] == pytest.approx(8e5, rel=0.1)
 
 
