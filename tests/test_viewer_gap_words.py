@@ -88,9 +88,9 @@ def test_a_bracket_is_named_in_a_sentence_with_its_stiffness_in_n_per_mm(page, s
     assert float(rows["bracket stiffness"][1]) == pytest.approx(
         first["parameters"]["stiffness"]["value"] * 1e-3, rel=1e-3
     )
-    # the fitted bracket mass is 1e-22 kg or so: zero, shown as 0
-    assert first["parameters"]["mass"]["value"] < 1e-9
-    assert rows["mass"][1] == "0" and rows["mass"][3] == "kg"
+    # the example's bracket (1e6 N/m, no loss, no node mass) is named in the lossless variant,
+    # whose only parameter is the stiffness; zero values shown as 0: the hydromount test
+    assert set(first["parameters"]) == {"stiffness"} and list(rows) == ["bracket stiffness"]
     assert page.console.unexpected() == []
 
 
