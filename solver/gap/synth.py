@@ -103,10 +103,9 @@ def _spec_of(ch: dict) -> ChannelSpec:
     return ChannelSpec("mount_force", mount=ch["mount"], axis=ch["axis"])
 
 
-def solve_augmented(batch, rpm, extra=()):
-    """Response of a batch of one with extra terms. ``extra`` is a list of callables
-    ``term(omega) -> (dZ (W, n', n'), dF (W, n'))`` on an enlarged coordinate set
-    (n' >= n, new coordinates appended); returns x (1, W, n'), tangent."""
+def assembled(batch, rpm) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The dynamic stiffness ``Z(ω)`` (W, n, n) and force (W, n) of a batch of one at engine
+    speeds ``rpm`` (W,), the order-2 angular frequencies (W,) and the idle tangent."""
     tangent = idle_point(batch).tangent[:, 0]
     mats = dynamic_matrices(batch, tangent)
     omega = ORDER * engine_speed_rad(np.asarray(rpm, dtype=float))
@@ -122,6 +121,14 @@ def solve_augmented(batch, rpm, extra=()):
     f_q, f_c = force_coefficients(batch)
     f = np.zeros((len(omega), n), dtype=complex)
     f[:, :6] = omega[:, None] ** 2 * f_q[0][None] + f_c[0][None]
+    return z, f, omega, tangent
+
+
+def solve_augmented(batch, rpm, extra=()):
+    """Response of a batch of one with extra terms. ``extra`` is a list of callables
+    ``term(omega) -> (dZ (W, n', n'), dF (W, n'))`` on an enlarged coordinate set
+    (n' >= n, new coordinates appended); returns x (1, W, n'), tangent."""
+    z, f, omega, tangent = assembled(batch, rpm)
     for term in extra:
         dz, df = term(omega)
         m = dz.shape[-1]

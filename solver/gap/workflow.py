@@ -25,7 +25,9 @@ Verdicts
   effects fit within the noise but remove less than ``EFFECT_FRACTION`` of the gap; or a named body
   mode does not deform the chassis significantly (its shape's non-rigid part at the measured
   points, p > ``DEFORMATION_ALPHA``; :mod:`.deformation`): the data are then as well explained
-  by a resonator on the rigid chassis, which the library does not have.
+  by a resonator on the rigid chassis, which the library does not have; or such a resonator,
+  fitted in place of the named body modes (:mod:`.resonator`), is not worse than them by the
+  ambiguity margin in BIC.
 
 The greedy loop stops as soon as the reduced χ² is within ``1 ± 3·sqrt(2/ν)`` and the runs
 test passes.
@@ -54,6 +56,7 @@ from .naming import (
     search,
 )
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
+from .resonator import fit_chassis_resonator
 
 MAX_EFFECTS = 3
 # The share of the nominal model's excess χ² the first effect must remove for a "partial"
@@ -179,6 +182,8 @@ def run_gap(
         # weaker body mode (one above the band, say) only closes the fit and keeps its test.
         first = report_effects[0] if report_effects else {}
         resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
+        foil = _resonator_foil(target, base, added, after["chi2"], margin)
+        resonator = resonator or bool(foil and foil["as_good"])
         rivals: list[dict] = steps[0]["rivals"] if added and steps[0]["rivals"] else []
         first_alone: dict | None = steps[0]["best"] if added else None
         if added and added[0].candidate is not first_results[0].candidate:
@@ -234,7 +239,7 @@ def run_gap(
             ),
             "unexplained": (
                 {
-                    "reason": _unexplained_reason(bool(added), resonator, ok, removed, removed_all),
+                    "reason": _unexplained_reason(bool(added), resonator, ok, removed, removed_all, foil),
                     "where": after["where"],
                     "reduced_chi2": after["reduced_chi2"],
                     "runs_z": after["runs_z"],
@@ -244,6 +249,7 @@ def run_gap(
                 if verdict == "unexplained"
                 else None
             ),
+            "resonator_foil": foil,
             "steps": steps,
             "before": {
                 "chi2": before["chi2"],
@@ -270,6 +276,25 @@ def run_gap(
             "elapsed_s": time.perf_counter() - t0,
         }
         return report
+
+
+def _resonator_foil(target: Target, base, added: list[FitResult], chi2_named: float, margin: float) -> dict | None:
+    """A resonator on the rigid chassis fitted in place of the named body modes
+    (:mod:`.resonator`), with the BIC difference to the named effects (``dbic``: positive
+    when the named effects fit better), whether its residuals are ``consistent`` with the
+    noise (:func:`consistent`) and ``as_good``: consistent, and the named effects not better
+    by the ambiguity margin. None when no body mode is named."""
+    if not any(r.candidate.type == "body_mode" for r in added):
+        return None
+    others = [r for r in added if r.candidate.type != "body_mode"]
+    fit, model = fit_chassis_resonator(target, _with_effects(base, [r.effect for r in others]))
+    p_foil = fit["n_parameters"] + sum(r.candidate.p for r in others)
+    ln_n = np.log(target.n)
+    fit["dbic"] = float(fit["chi2"] + p_foil * ln_n - (chi2_named + sum(r.candidate.p for r in added) * ln_n))
+    loc = localise(target, model, p_foil)
+    fit["consistent"] = consistent(loc["chi2"], loc["nu"], loc["runs_z"], loc["smooth_p"])
+    fit["as_good"] = bool(fit["consistent"] and fit["dbic"] < margin)
+    return fit
 
 
 def _first_after_selection(
@@ -330,7 +355,16 @@ def _verdict(
     return "effect" if fits else "partial"
 
 
-def _unexplained_reason(named: bool, resonator: bool, ok: bool, removed: float, removed_all: float) -> str:
+def _unexplained_reason(
+    named: bool, resonator: bool, ok: bool, removed: float, removed_all: float, foil: dict | None = None
+) -> str:
+    if foil is not None and foil["as_good"]:
+        e = ", ".join(f"{v:.2f}" for v in foil["direction"])
+        return (
+            f"a resonator on the rigid chassis, outside the library, fits the data as well as the named body "
+            f"modes (BIC lower by {-foil['dbic']:.0f}): {foil['mass_kg']:.3g} kg at {foil['frequency_hz']:.3g} Hz, "
+            f"acting along [{e}]"
+        )
     if resonator:
         return (
             "a body mode that does not deform the chassis (its shape is a rigid motion at the measured points): "
