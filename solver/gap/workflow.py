@@ -26,8 +26,8 @@ Verdicts
   mode does not deform the chassis significantly (its shape's non-rigid part at the measured
   points, p > ``DEFORMATION_ALPHA``; :mod:`.deformation`): the data are then as well explained
   by a resonator on the rigid chassis, which the library does not have; or such a resonator,
-  fitted in place of the named body modes (:mod:`.resonator`), is not worse than them by the
-  ambiguity margin in BIC.
+  fitted in place of the named effects (:mod:`.resonator`), fits within the noise and is not
+  worse than them by the ambiguity margin in BIC.
 
 The greedy loop stops as soon as the reduced χ² is within ``1 ± 3·sqrt(2/ν)`` and the runs
 test passes.
@@ -195,8 +195,10 @@ def run_gap(
         gap_sigma = float((before["chi2"] - before["nu"]) / np.sqrt(2.0 * before["nu"]))
         weak = gap_sigma < WEAK_SIGMA
         verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed, removed_all, weak)
+        # ambiguous and weak verdicts give their rivals, and what would tell them apart
+        names_rivals = verdict in ("ambiguous", "weak") and bool(rivals) and first_alone is not None
         discriminate = None
-        if verdict in ("ambiguous", "weak") and rivals and first_alone is not None:
+        if names_rivals and first_alone is not None:
             named = _with_effects(base, [first_alone["effect"]])
             discriminate = [
                 {
@@ -225,7 +227,7 @@ def run_gap(
             "runner_ups": steps[0]["runner_ups"] if steps else [],
             "first_effect_removed": removed,
             "effects_removed": removed_all,
-            "ambiguous_with": ([first_alone] + rivals) if verdict in ("ambiguous", "weak") and rivals else [],
+            "ambiguous_with": [first_alone, *rivals] if names_rivals else [],
             "discriminating_measurements": discriminate,
             "remaining": (
                 {
@@ -279,22 +281,34 @@ def run_gap(
 
 
 def _resonator_foil(target: Target, base, added: list[FitResult], chi2_named: float, margin: float) -> dict | None:
-    """A resonator on the rigid chassis fitted in place of the named body modes
-    (:mod:`.resonator`), with the BIC difference to the named effects (``dbic``: positive
-    when the named effects fit better), whether its residuals are ``consistent`` with the
-    noise (:func:`consistent`) and ``as_good``: consistent, and the named effects not better
-    by the ambiguity margin. None when no body mode is named."""
-    if not any(r.candidate.type == "body_mode" for r in added):
+    """A resonator on the rigid chassis fitted in place of the named effects (:mod:`.resonator`):
+    in place of all of them, and, when body modes are named beside other effects, in place of
+    the body modes alone, the other effects kept as fitted; the trial of lower BIC is kept.
+    It gives the labels it ``replaces``, its BIC less the named effects' (``dbic``: positive
+    when they fit better), whether its residuals are ``consistent`` with the noise
+    (:func:`consistent`), and ``as_good``: consistent, and the named effects not better by the
+    ambiguity margin. None when no effect is named."""
+    if not added:
         return None
-    others = [r for r in added if r.candidate.type != "body_mode"]
-    fit, model = fit_chassis_resonator(target, _with_effects(base, [r.effect for r in others]))
-    p_foil = fit["n_parameters"] + sum(r.candidate.p for r in others)
+    trials: list[list[FitResult]] = [[]]
+    kept = [r for r in added if r.candidate.type != "body_mode"]
+    if kept and len(kept) < len(added):
+        trials.append(kept)
     ln_n = np.log(target.n)
-    fit["dbic"] = float(fit["chi2"] + p_foil * ln_n - (chi2_named + sum(r.candidate.p for r in added) * ln_n))
-    loc = localise(target, model, p_foil)
-    fit["consistent"] = consistent(loc["chi2"], loc["nu"], loc["runs_z"], loc["smooth_p"])
-    fit["as_good"] = bool(fit["consistent"] and fit["dbic"] < margin)
-    return fit
+    bic_named = chi2_named + sum(r.candidate.p for r in added) * ln_n
+    best: dict | None = None
+    for others in trials:
+        fit, model = fit_chassis_resonator(target, _with_effects(base, [r.effect for r in others]))
+        p_foil = fit["n_parameters"] + sum(r.candidate.p for r in others)
+        fit["dbic"] = float(fit["chi2"] + p_foil * ln_n - bic_named)
+        if best is None or fit["dbic"] < best["dbic"]:
+            loc = localise(target, model, p_foil)
+            fit["consistent"] = consistent(loc["chi2"], loc["nu"], loc["runs_z"], loc["smooth_p"])
+            fit["replaces"] = [r.label for r in added if r not in others]
+            best = fit
+    assert best is not None
+    best["as_good"] = bool(best["consistent"] and best["dbic"] < margin)
+    return best
 
 
 def _first_after_selection(
@@ -360,10 +374,12 @@ def _unexplained_reason(
 ) -> str:
     if foil is not None and foil["as_good"]:
         e = ", ".join(f"{v:.2f}" for v in foil["direction"])
+        d = foil["dbic"]
+        bic = f"its BIC lower by {-d:.0f}" if d < 0 else f"its BIC higher by only {d:.0f}, within the margin"
         return (
-            f"a resonator on the rigid chassis, outside the library, fits the data as well as the named body "
-            f"modes (BIC lower by {-foil['dbic']:.0f}): {foil['mass_kg']:.3g} kg at {foil['frequency_hz']:.3g} Hz, "
-            f"acting along [{e}]"
+            f"a resonator on the rigid chassis, outside the library, fits the data as well as "
+            f"{', '.join(foil['replaces'])} ({bic}): {foil['mass_kg']:.3g} kg at "
+            f"{foil['frequency_hz']:.3g} Hz, acting along [{e}]"
         )
     if resonator:
         return (
