@@ -20,14 +20,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SYSTEM = json.loads((ROOT / "examples" / "fwd-diesel-i4.json").read_text())
 
 
-def _theta(foil: ChassisResonatorFoil, position, direction, mass, f_hz, zeta) -> np.ndarray:
-    e = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-    polar, azimuth = np.arccos(e[2]), np.arctan2(e[1], e[0])
-    _, u1, u2 = (v[0] for v in foil.frame(np.array([polar]), np.array([azimuth])))
-    mu = np.cross(np.asarray(position, dtype=float) - foil.cg, e)
-    return np.array([np.log(mass), np.log(f_hz), np.log(zeta), polar, azimuth, mu @ u1, mu @ u2])
-
-
 @pytest.mark.parametrize(
     "at, direction, mass, f_hz, zeta",
     [("LHSF", [0, 0, 1], 10.0, 30.0, 0.05), ("RHM", [1, 1, 0], 25.0, 22.0, 0.02), ("RHSF", [0, 1, 0], 3.0, 41.0, 0.1)],
@@ -48,7 +40,9 @@ def test_sherman_morrison_response_equals_the_augmented_solve(at, direction, mas
     measurement = parse_measurement(synthesize(SYSTEM, None, noise=0.01, seed=1))
     foil = ChassisResonatorFoil(Target(measurement), spec)
     where = {p.name: p.position for p in spec.points} | {m.name: m.position for m in spec.mounts}
-    model = foil.model(_theta(foil, where[at], direction, mass, f_hz, zeta))[0]
+    e = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    moment = np.cross(np.asarray(where[at], dtype=float) - foil.cg, e)
+    model = foil.response([mass], [f_hz], [zeta], e[None], moment[None])[0]
     expected = simulate_hidden(SYSTEM, absorber, channels, measurement.rpm)
     nominal = simulate_hidden(SYSTEM, None, channels, measurement.rpm)
     change = np.abs(expected - nominal).max(axis=1) / np.abs(nominal).max(axis=1)
