@@ -143,7 +143,7 @@ def run_case(entry: dict, data_dir: str) -> dict:
         after_reduced_chi2=rep["after"]["reduced_chi2"],
         after_band=rep["after"]["consistent_band"],
         consistent=rep["after"]["consistent"],
-        resonator_foil_dbic=(rep["resonator_foil"] or {}).get("dbic"),
+        outside_library_dbic=(rep["outside_library_fit"] or {}).get("dbic"),
     )
     return classify(row)
 

@@ -26,8 +26,9 @@ Verdicts
   mode does not deform the chassis significantly (its shape's non-rigid part at the measured
   points, p > ``DEFORMATION_ALPHA``; :mod:`.deformation`): the data are then as well explained
   by a resonator on the rigid chassis, which the library does not have; or such a resonator,
-  fitted in place of the named effects (:mod:`.resonator`), fits within the noise and is not
-  worse than them by the ambiguity margin in BIC.
+  or an order-2 force on the powertrain with a free amplitude law, fitted in place of the
+  named effects (:mod:`.resonator`, :mod:`.force`), fits within the noise and is not worse
+  than them by the ambiguity margin in BIC.
 
 The greedy loop stops as soon as the reduced χ² is within ``1 ± 3·sqrt(2/ν)`` and the runs
 test passes.
@@ -56,6 +57,8 @@ from .naming import (
     search,
 )
 from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
+from .force import fit_powertrain_force
+from .linearised import Linearised
 from .resonator import fit_chassis_resonator
 
 MAX_EFFECTS = 3
@@ -182,7 +185,7 @@ def run_gap(
         # weaker body mode (one above the band, say) only closes the fit and keeps its test.
         first = report_effects[0] if report_effects else {}
         resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
-        foil = _resonator_foil(target, base, added, after["chi2"], margin)
+        foil = _outside_library_fit(target, base, added, after["chi2"], margin)
         resonator = resonator or bool(foil and foil["as_good"])
         rivals: list[dict] = steps[0]["rivals"] if added and steps[0]["rivals"] else []
         first_alone: dict | None = steps[0]["best"] if added else None
@@ -251,7 +254,7 @@ def run_gap(
                 if verdict == "unexplained"
                 else None
             ),
-            "resonator_foil": foil,
+            "outside_library_fit": foil,
             "steps": steps,
             "before": {
                 "chi2": before["chi2"],
@@ -280,14 +283,17 @@ def run_gap(
         return report
 
 
-def _resonator_foil(target: Target, base, added: list[FitResult], chi2_named: float, margin: float) -> dict | None:
-    """A resonator on the rigid chassis fitted in place of the named effects (:mod:`.resonator`):
-    in place of all of them, and, when body modes are named beside other effects, in place of
-    the body modes alone, the other effects kept as fitted; the trial of lower BIC is kept.
-    It gives the labels it ``replaces``, its BIC less the named effects' (``dbic``: positive
-    when they fit better), whether its residuals are ``consistent`` with the noise
-    (:func:`consistent`), and ``as_good``: consistent, and the named effects not better by the
-    ambiguity margin. None when no effect is named."""
+def _outside_library_fit(target: Target, base, added: list[FitResult], chi2_named: float, margin: float) -> dict | None:
+    """The best of two effects outside the library, each fitted in place of the named effects:
+    a resonator on the rigid chassis (:mod:`.resonator`) and an order-2 force on the
+    powertrain with a free amplitude law (:mod:`.force`). Each is tried in place of all the
+    named effects, and, when body modes are named beside other effects, in place of the body
+    modes alone, the other effects kept as fitted; the trial of lowest BIC is kept.
+
+    It gives its ``kind``, the labels it ``replaces``, its BIC less the named effects'
+    (``dbic``: positive when they fit better), whether its residuals are ``consistent`` with
+    the noise (:func:`consistent`), and ``as_good``: consistent, and the named effects not
+    better by the ambiguity margin. None when no effect is named."""
     if not added:
         return None
     trials: list[list[FitResult]] = [[]]
@@ -298,14 +304,17 @@ def _resonator_foil(target: Target, base, added: list[FitResult], chi2_named: fl
     bic_named = chi2_named + sum(r.candidate.p for r in added) * ln_n
     best: dict | None = None
     for others in trials:
-        fit, model = fit_chassis_resonator(target, _with_effects(base, [r.effect for r in others]))
-        p_foil = fit["n_parameters"] + sum(r.candidate.p for r in others)
-        fit["dbic"] = float(fit["chi2"] + p_foil * ln_n - bic_named)
-        if best is None or fit["dbic"] < best["dbic"]:
-            loc = localise(target, model, p_foil)
-            fit["consistent"] = consistent(loc["chi2"], loc["nu"], loc["runs_z"], loc["smooth_p"])
-            fit["replaces"] = [r.label for r in added if r not in others]
-            best = fit
+        spec = _with_effects(base, [r.effect for r in others])
+        lin = Linearised(target, spec)
+        for fitter in (fit_chassis_resonator, fit_powertrain_force):
+            fit, model = fitter(target, spec, lin)
+            p_fit = fit["n_parameters"] + sum(r.candidate.p for r in others)
+            fit["dbic"] = float(fit["chi2"] + p_fit * ln_n - bic_named)
+            if best is None or fit["dbic"] < best["dbic"]:
+                loc = localise(target, model, p_fit)
+                fit["consistent"] = consistent(loc["chi2"], loc["nu"], loc["runs_z"], loc["smooth_p"])
+                fit["replaces"] = [r.label for r in added if r not in others]
+                best = fit
     assert best is not None
     best["as_good"] = bool(best["consistent"] and best["dbic"] < margin)
     return best
@@ -376,10 +385,14 @@ def _unexplained_reason(
         e = ", ".join(f"{v:.2f}" for v in foil["direction"])
         d = foil["dbic"]
         bic = f"its BIC lower by {-d:.0f}" if d < 0 else f"its BIC higher by only {d:.0f}, within the margin"
+        what = (
+            f"{foil['mass_kg']:.3g} kg at {foil['frequency_hz']:.3g} Hz"
+            if "mass_kg" in foil
+            else f"{foil['amplitude_n']:.3g} N times (f/{foil['reference_hz']:.3g} Hz)^{foil['exponent']:.2f}"
+        )
         return (
-            f"a resonator on the rigid chassis, outside the library, fits the data as well as "
-            f"{', '.join(foil['replaces'])} ({bic}): {foil['mass_kg']:.3g} kg at "
-            f"{foil['frequency_hz']:.3g} Hz, acting along [{e}]"
+            f"a {foil['kind']}, outside the library, fits the data as well as "
+            f"{', '.join(foil['replaces'])} ({bic}): {what}, acting along [{e}]"
         )
     if resonator:
         return (
