@@ -48,13 +48,10 @@ def test_null_false_positives_at_most_2_percent(fig):
     assert fig["null_fp_share"] <= 0.02, fig
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="unmet target (docs/gap-validation.md): force_component small at 3 % noise "
-    "is fitted within the noise by the per-principal-axis inertia correction",
-)
 def test_out_of_library_never_given_a_plain_effect(rows):
-    # a partial verdict (structure left) or ambiguous rivals are allowed; a plain effect is not
+    # a partial verdict (structure left) or ambiguous rivals are allowed; a plain effect is not.
+    # The small constant force at 3 % noise fits within the noise through the per-axis inertia
+    # correction; the force fitted in its place (solver/gap/force.py) turns that name away.
     named = [
         (r["truth"], r["magnitude"], r["noise"], r["named_label"])
         for r in rows
