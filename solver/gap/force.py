@@ -27,7 +27,7 @@ import numpy as np
 
 from models.system import SystemSpec
 
-from .linearised import CHUNK, MOMENT_M, REFINE, TILT, Linearised, directions, frame_of, line, refine
+from .linearised import CHUNK, MOMENT_M, TILT, Linearised, directions, line, refine
 from .residuals import Target
 
 N_PARAMETERS = 7
@@ -60,8 +60,7 @@ class PowertrainForceFoil:
     def _model(self, frame: np.ndarray, theta: np.ndarray) -> np.ndarray:
         e, mu = line(frame, theta[:, 3], theta[:, 4], theta[:, 5], theta[:, 6])
         amplitude = theta[:, 0] + 1j * theta[:, 1]
-        base = self.lin.channels(self.lin.x0[None])
-        return base + amplitude[:, None, None] * self.unit_channels(theta[:, 2], e, mu)
+        return self.lin.base + amplitude[:, None, None] * self.unit_channels(theta[:, 2], e, mu)
 
     def _grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Start lines through the powertrain's mounts and CG along 13 directions, at each of
@@ -80,7 +79,7 @@ class PowertrainForceFoil:
         """The complex amplitude (N,) of least squares on the complex channels, a start."""
         t = self.target
         cx = ~t.mag
-        base = self.lin.channels(self.lin.x0[None])[0]
+        base = self.lin.base[0]
         w = 1.0 / t.sigma[cx] ** 2
         u = unit[:, cx]
         num = np.einsum("ncw,cw->n", np.conj(u), (t.data[cx] - base[cx]) * w)
@@ -95,16 +94,12 @@ class PowertrainForceFoil:
         for c in (slice(i, i + CHUNK) for i in range(0, len(dirs), CHUNK)):
             unit = self.unit_channels(exps[c], dirs[c], moments[c])
             a = np.clip(self._best_amplitudes(unit), -AMPLITUDE_N, AMPLITUDE_N)
-            base = self.lin.channels(self.lin.x0[None])
-            chi2.append(self.lin.chi2(base + a[:, None, None] * unit))
+            chi2.append(self.lin.chi2(self.lin.base + a[:, None, None] * unit))
             thetas.append(np.stack([a.real, a.imag, exps[c]], axis=1))
         start_scalars, values = np.concatenate(thetas), np.concatenate(chi2)
-        starts = []
-        for i in np.argsort(values)[:REFINE]:
-            frame, mu = frame_of(dirs[i]), moments[i]
-            starts.append((frame, np.concatenate([start_scalars[i], [0.0, 0.0, mu @ frame[:, 1], mu @ frame[:, 2]]])))
-        value, theta, frame = refine(self.target, self._model, starts, self.lo, self.hi)
-        e, mu = (v[0] for v in line(frame, theta[3:4], theta[4:5], theta[5:6], theta[6:7]))
+        value, theta, frame, e, mu = refine(
+            self.target, self._model, dirs, moments, start_scalars, values, self.lo, self.hi
+        )
         amplitude = complex(theta[0], theta[1])
         return {
             "kind": "order-2 force on the powertrain",

@@ -47,6 +47,7 @@ class Linearised:
         self.cg_chassis, self.cg_powertrain = batch.cg_c[0], batch.cg_p[0]
         band = self.omega / (2 * np.pi)
         self.band = (float(band.min()), float(band.max()))
+        self.base = self.channels(self.x0[None])  # the model's own channels (1, C, W)
 
     def channels(self, x: np.ndarray) -> np.ndarray:
         """Channel phasors (N, C, W) of displacement phasors (N, W, n)."""
@@ -84,9 +85,16 @@ def line(frame: np.ndarray, a: np.ndarray, b: np.ndarray, p1: np.ndarray, p2: np
     return e, p1[:, None] * u1 + p2[:, None] * u2
 
 
-def refine(target: Target, model, starts: list[tuple[np.ndarray, np.ndarray]], lo, hi):
-    """Least squares from each (frame, θ) start; ``model(frame, thetas (N, p))`` gives channel
-    phasors (N, C, W). Returns the best χ², θ and frame."""
+def refine(target: Target, model, dirs, moments, scalars, chi2, lo, hi):
+    """Least squares from the REFINE grid starts of lowest ``chi2`` (S,): lines along
+    ``dirs`` with ``moments`` (S, 3) and each start's leading parameters ``scalars`` (S, k),
+    the line's four coordinates after them (θ = [scalars, a, b, p1, p2]). ``model(frame,
+    thetas (N, p))`` gives channel phasors (N, C, W). Returns the best χ², θ, its frame and
+    its line's direction e and moment μ (3,) each."""
+    starts = []
+    for i in np.argsort(chi2)[:REFINE]:
+        frame, mu = frame_of(dirs[i]), moments[i]
+        starts.append((frame, np.concatenate([scalars[i], [0.0, 0.0, mu @ frame[:, 1], mu @ frame[:, 2]]])))
     best: tuple[float, np.ndarray, np.ndarray] | None = None
     for frame, start in starts:
 
@@ -111,4 +119,6 @@ def refine(target: Target, model, starts: list[tuple[np.ndarray, np.ndarray]], l
         if best is None or 2.0 * res.cost < best[0]:
             best = (float(2.0 * res.cost), res.x, frame)
     assert best is not None
-    return best
+    value, theta, frame = best
+    e, mu = (v[0] for v in line(frame, theta[-4:-3], theta[-3:-2], theta[-2:-1], theta[-1:]))
+    return value, theta, frame, e, mu

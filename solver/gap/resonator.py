@@ -36,7 +36,7 @@ import numpy as np
 from models.system import SystemSpec
 
 from .deformation import measured_chassis_locations
-from .linearised import CHUNK, MOMENT_M, REFINE, TILT, Linearised, directions, frame_of, line, refine
+from .linearised import CHUNK, MOMENT_M, TILT, Linearised, directions, line, refine
 from .residuals import Target
 
 N_PARAMETERS = 7
@@ -103,12 +103,7 @@ class ChassisResonatorFoil:
                 for c in (slice(i, i + CHUNK) for i in range(0, len(dirs), CHUNK))
             ]
         )
-        starts = []
-        for i in np.argsort(chi2)[:REFINE]:
-            frame, mu = frame_of(dirs[i]), moments[i]
-            starts.append((frame, np.concatenate([scalars[i], [0.0, 0.0, mu @ frame[:, 1], mu @ frame[:, 2]]])))
-        value, theta, frame = refine(self.target, self._model, starts, self.lo, self.hi)
-        e, mu = (v[0] for v in line(frame, theta[3:4], theta[4:5], theta[5:6], theta[6:7]))
+        value, theta, frame, e, mu = refine(self.target, self._model, dirs, moments, scalars, chi2, self.lo, self.hi)
         return {
             "kind": "resonator on the rigid chassis",
             "chi2": value,
