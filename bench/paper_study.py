@@ -15,7 +15,9 @@ Reports (see docs/benchmarks.md):
    population (what the run reports as its hypervolume); each on the optimisation's
    estimates, on each run's own 200-sample re-estimates, and on re-estimates of every front
    on one common sample set (the reference's own 200 samples), which takes the luck of each
-   run's re-estimation draw out of the comparison;
+   run's re-estimation draw out of the comparison; and each run's own re-estimates against
+   the reference's front re-estimated on that run's samples (the same pairing, on the
+   run's draw);
 3. robustness of the estimates: mean |20-sample − 200-sample| MEAN and STDV per objective
    over the re-evaluated Pareto designs, plain Monte Carlo against LHS.
 
@@ -116,18 +118,30 @@ def timed(data: dict):
     return result, time.perf_counter() - t
 
 
-def common_reestimates(data: dict, result) -> np.ndarray:
-    """Objectives (n, n_obj) of the feasible Pareto designs of ``result`` (a run of the study
-    ``data``) re-estimated on the reference run's own re-estimation sample set (its seed's
-    final stream, as solver/runner.py draws it), so that every front compared is re-estimated
-    on the same samples: one run's 200 samples may raise a heavy-tailed STDV for all its
-    designs alike (tra_index STDV of the nominal design: 1.0-3.6 over seeds)."""
+def reestimates(data: dict, X: np.ndarray, seed: int) -> np.ndarray:
+    """Objectives (n, n_obj) of the designs X (n, n_var) of the study ``data`` re-estimated
+    on the re-estimation sample set of a run of ``seed`` (its final stream, as
+    solver/runner.py draws it)."""
     study = load_study(copy.deepcopy(data))
-    X = np.array([[p.x[k] for k in study.variable_paths] for p in result.pareto if p.feasible])
     evaluator = RobustEvaluator(study)
     n = study.spec.settings.reevaluation_samples
-    samples = evaluator.scatter.draw(generation_rng(REFERENCE_SEED, 0, FINAL_STREAM), n, X)
+    samples = evaluator.scatter.draw(generation_rng(seed, 0, FINAL_STREAM), n, X)
     return evaluator.evaluate(X, samples).F
+
+
+def front_designs(study_data: dict, result) -> np.ndarray:
+    """Variables (n, n_var) of the feasible Pareto designs of ``result``."""
+    paths = load_study(copy.deepcopy(study_data)).variable_paths
+    return np.array([[p.x[k] for k in paths] for p in result.pareto if p.feasible])
+
+
+def common_reestimates(data: dict, result) -> np.ndarray:
+    """Objectives (n, n_obj) of the feasible Pareto designs of ``result`` (a run of the study
+    ``data``) re-estimated on the reference run's own re-estimation sample set, so that
+    every front compared is re-estimated on the same samples: one run's 200 samples may
+    raise a heavy-tailed STDV for all its designs alike (tra_index STDV of the nominal
+    design: 1.0-3.6 over seeds)."""
+    return reestimates(data, front_designs(data, result), REFERENCE_SEED)
 
 
 def ratios(fronts: list[np.ndarray], ref_front: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[float]:
@@ -135,24 +149,37 @@ def ratios(fronts: list[np.ndarray], ref_front: np.ndarray, lower: np.ndarray, u
     return [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
 
 
-def compare(split: str, runs: list, commons: list | None, ref: dict, ref_label: str) -> None:
+def compare(
+    split: str, runs: list, commons: list | None, ref: dict, ref_label: str, paired: list | None = None
+) -> None:
     """Print HV(run)/HV(reference) per seed, the median and the worst, for the estimates,
-    the runs' own re-estimates and (``commons``, given) the re-estimates on the reference's
-    sample set, on the two fixed normalisations (the reference's initial population, and
-    the bounds of all the fronts compared). ``ref``: :func:`reference_fronts`."""
+    the runs' own re-estimates, (``commons``, given) the re-estimates on the reference's
+    sample set and (``paired``, given: per run, the reference's front re-estimated on that
+    run's own samples) the runs' own re-estimates against the reference on the same
+    samples; on the two fixed normalisations (the reference's initial population, and the
+    bounds of all the fronts compared). ``ref``: :func:`reference_fronts`."""
+    n = len(runs)
     measures = [
-        ("optimisation estimates", [front(r) for r in runs], ref["estimates"]),
-        ("200-sample re-estimates", [front(r, True) for r in runs], ref["reestimates"]),
+        ("optimisation estimates", [front(r) for r in runs], [ref["estimates"]] * n),
+        ("200-sample re-estimates", [front(r, True) for r in runs], [ref["reestimates"]] * n),
     ]
     if commons is not None:
-        measures.append(("200-sample re-estimates on the reference's samples", commons, ref["reestimates"]))
-    for label, fronts, ref_front in measures:
-        everything = np.vstack(fronts + [ref_front])
+        measures.append(("200-sample re-estimates on the reference's samples", commons, [ref["reestimates"]] * n))
+    if paired is not None:
+        measures.append(
+            (
+                "200-sample re-estimates on each run's own samples, the reference's too",
+                [front(r, True) for r in runs],
+                paired,
+            )
+        )
+    for label, fronts, ref_fronts in measures:
+        everything = np.vstack(fronts + ref_fronts)
         for bounds_label, (lower, upper) in (
             ("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
             ("bounds of the initial population", ref["start"]),
         ):
-            values = ratios(fronts, ref_front, lower, upper)
+            values = [ratios([f], r, lower, upper)[0] for f, r in zip(fronts, ref_fronts)]
             print(
                 f"## front quality, {split} vs {ref_label} ({label}, {bounds_label}): "
                 f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in values)}; "
@@ -163,7 +190,12 @@ def compare(split: str, runs: list, commons: list | None, ref: dict, ref_label: 
 
 def reference_fronts(result) -> dict:
     """What the comparison needs of a reference run: its fronts and normalisation."""
-    return {"estimates": front(result), "reestimates": front(result, True), "start": initial_spread(result)}
+    return {
+        "estimates": front(result),
+        "reestimates": front(result, True),
+        "start": initial_spread(result),
+        "designs": np.array([list(p.x.values()) for p in result.pareto if p.feasible]),
+    }
 
 
 def cached_reference(data: dict, cache: Path | None, label: str) -> dict:
@@ -172,7 +204,7 @@ def cached_reference(data: dict, cache: Path | None, label: str) -> dict:
     key = json.dumps(data, sort_keys=True)
     if cache is not None and cache.exists():
         saved = json.loads(cache.read_text())
-        if saved.get("study") == key:
+        if saved.get("study") == key and "designs" in saved["fronts"]:
             print(f"reference: {label}, from {cache}", flush=True)
             return {k: np.array(v) if k != "start" else tuple(map(np.array, v)) for k, v in saved["fronts"].items()}
     result, w = timed(data)
@@ -262,7 +294,7 @@ def main() -> None:
         seeds = range(args.first_seed, args.first_seed + args.seeds)
         for split in args.only:
             settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
-            runs, commons, walls, cpus = [], [], [], []
+            runs, commons, paired, walls, cpus = [], [], [], [], []
             for seed in seeds:
                 data = variant(
                     algorithm__seed=seed, algorithm__generations=BUDGET // settings["algorithm__population"], **settings
@@ -270,6 +302,7 @@ def main() -> None:
                 r, w = timed(data)
                 runs.append(r)
                 commons.append(common_reestimates(data, r))
+                paired.append(reestimates(data, ref["designs"], seed))
                 walls.append(w)
                 cpus.append(LAST_CPU_S[0])
                 print(
@@ -283,7 +316,7 @@ def main() -> None:
                 f"{statistics.median(cpus):.1f} s, {min(cpus):.1f}-{max(cpus):.1f} s",
                 flush=True,
             )
-            compare(split, runs, commons, ref, "plain NSGA-II × 10")
+            compare(split, runs, commons, ref, "plain NSGA-II × 10", paired)
             inner = CONFIGURATIONS[split].get("surrogate_generations", 0)
             if inner and not args.skip_same_algorithm:
                 # the stricter yardstick: the same algorithm at ten times the budget

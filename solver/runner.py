@@ -22,6 +22,7 @@ from .stopping import StopRequested, stop_checks
 from .problem import RobustMountProblem
 from .recorder import GenerationRecord, GenerationRecorder, ranks
 from .robust import RobustEvaluator
+from .screened_start import ScreenedLHS
 from .study import Study
 from .uncertainty import generation_rng
 
@@ -29,12 +30,14 @@ FINAL_STREAM = 1
 
 
 def make_algorithm(study: Study):
-    """The study's algorithm by name, with pymoo's default operators, LHS start and duplicate
+    """The study's algorithm by name, with pymoo's default operators, an LHS start (screened
+    at the nominal parameters from ``algorithm.start_pool`` populations when > 1) and duplicate
     elimination (NSGA-II with k-NN pre-screening and an exact duplicate check when
     ``algorithm.prescreen`` > 1, with offspring from quadratic surrogates when
     ``algorithm.surrogate_generations`` > 0)."""
     spec = study.spec.algorithm
-    common = dict(pop_size=spec.population, sampling=LHS(), eliminate_duplicates=True)
+    sampling = ScreenedLHS(spec.start_pool) if spec.start_pool and spec.start_pool > 1 else LHS()
+    common = dict(pop_size=spec.population, sampling=sampling, eliminate_duplicates=True)
     if spec.name == "nsga2" and spec.surrogate_generations:
         from .surrogate import INNER_POPULATION_FACTOR, RIDGE, SurrogateNSGA2
 

@@ -338,7 +338,9 @@ def test_surrogate_same_seed_same_front_and_resume_identical(baseline):
 
 
 def test_surrogate_changes_the_search(baseline):
-    plain = run_study(load_study(small_study(population=16, generations=4, samples=6)))
+    # plain NSGA-II from the same screened start (a surrogate search gets it by default)
+    start = _study().spec.algorithm.start_pool
+    plain = run_study(load_study(small_study(population=16, generations=4, samples=6, start_pool=start)))
     assert_same_start_other_offspring(plain, baseline[0])
 
 

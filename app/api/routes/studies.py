@@ -181,7 +181,7 @@ def _submission_limits(study, settings) -> list[str]:
     from solver.study import evaluation_count
 
     count = evaluation_count(study.spec)
-    total = count["physics"] + count["surrogate"]
+    total = count["physics"] + count["screen"] + count["surrogate"]
     if total <= settings.max_study_evaluations:
         return []
     limit = (
@@ -191,6 +191,8 @@ def _submission_limits(study, settings) -> list[str]:
         f"population × samples × generations = {study.population} × {study.samples} × "
         f"{study.generations} = {count['physics']:,} system evaluations"
     )
+    if count["screen"]:
+        physics += f" and {count['screen']:,} screened at the start (algorithm.start_pool)"
     if not count["surrogate"]:
         return [f"algorithm.population: {physics} {limit}"]
     field = "algorithm.surrogate_generations" if study.spec.algorithm.surrogate_generations else "algorithm.prescreen"
