@@ -145,7 +145,11 @@ def common_reestimates(data: dict, result) -> np.ndarray:
 
 
 def ratios(fronts: list[np.ndarray], ref_front: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[float]:
+    """HV(front)/HV(ref_front) per front; NaN where the reference's front lies wholly beyond
+    the reference point (a heavy sample set can put it there), so the ratio is undefined."""
     ref_hv = normalised_hypervolume(ref_front, lower, upper)
+    if ref_hv == 0.0:
+        return [float("nan")] * len(fronts)
     return [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
 
 
@@ -180,10 +184,16 @@ def compare(
             ("bounds of the initial population", ref["start"]),
         ):
             values = [ratios([f], r, lower, upper)[0] for f, r in zip(fronts, ref_fronts)]
+            defined = [v for v in values if not np.isnan(v)]
+            undefined = (
+                f" ({len(values) - len(defined)} undefined: the reference's HV is 0)"
+                if len(defined) < len(values)
+                else ""
+            )
             print(
                 f"## front quality, {split} vs {ref_label} ({label}, {bounds_label}): "
                 f"HV/HV(reference) per seed {', '.join(f'{r:.3f}' for r in values)}; "
-                f"median {statistics.median(values):.3f}; worst {min(values):.3f}",
+                f"median {statistics.median(defined):.3f}; worst {min(defined):.3f}{undefined}",
                 flush=True,
             )
 

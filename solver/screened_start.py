@@ -11,7 +11,8 @@ Notes
 On the paper's study about 7 % of a plain Latin hypercube start is feasible (16–35 of 360
 designs over seeds 11–40), and a search started from the fewest of them loses the most of
 its front: they are the ancestors of every later design. Screened from ten populations, the
-start holds about 300 nominally feasible designs. The screen costs ``start_pool`` × the
+start holds 222–279 designs feasible under the scatter (docs/benchmarks.md, "The screened
+start"). The screen costs ``start_pool`` × the
 population single-system evaluations, 3,600 on the paper's study, against the run's 72,000
 (20 samples × 3,600 robust evaluations); it is not counted among the robust evaluations.
 
