@@ -22,6 +22,7 @@ from .excitation import ORDER, engine_speed_rad, force_coefficients
 from .kernels import sweep_solve
 from .mounts import _congruence, mount_gains
 from .rigid import point_map
+from .statics import idle_point
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,34 @@ def forced_response(
         matrices.term_vectors,
         np.ascontiguousarray(gains),
     )
+
+
+def idle_impedance(batch: SystemBatch, rpm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The dense dynamic stiffness and force of a batch of one system at its idle working
+    point: ``Z(ω)`` (W, n, n), N/m, ``F(ω)`` (W, n), N, at engine speeds ``rpm`` (W,), with
+    the order-2 angular frequencies ω (W,), rad/s, and the idle tangent stiffnesses (M,).
+
+    Notes
+    -----
+    ``Z(ω) = A + iωC − ω²M + Σ_t g_t(ω) b_t b_tᵀ`` (:class:`DynamicMatrices`) and
+    ``F(ω) = ω² f_q + f_c`` on the powertrain's six coordinates: what :func:`forced_response`
+    solves, assembled as matrices for a caller that changes them (the model-gap foils)."""
+    tangent = idle_point(batch).tangent[:, 0]
+    mats = dynamic_matrices(batch, tangent)
+    omega = ORDER * engine_speed_rad(np.asarray(rpm, dtype=float))
+    n = mats.mass.shape[-1]
+    z = (
+        mats.stiffness[0][None]
+        + 1j * omega[:, None, None] * mats.damping[0][None]
+        - omega[:, None, None] ** 2 * mats.mass[0][None]
+    )
+    gains = term_gains(batch, tangent, omega[None])[0]  # (W, T)
+    b = mats.term_vectors[0]  # (T, n)
+    z = z + np.einsum("wt,ti,tj->wij", gains, b, b)
+    f_q, f_c = force_coefficients(batch)
+    f = np.zeros((len(omega), n), dtype=complex)
+    f[:, :6] = omega[:, None] ** 2 * f_q[0][None] + f_c[0][None]
+    return z, f, omega, tangent
 
 
 def point_accelerations(batch: SystemBatch, x: np.ndarray, rpm: np.ndarray) -> np.ndarray:

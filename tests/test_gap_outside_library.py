@@ -52,15 +52,20 @@ def test_sherman_morrison_response_equals_the_augmented_solve(at, direction, mas
     np.testing.assert_allclose(model, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
 
 
-def test_the_fit_finds_an_absorber_and_fits_it_within_the_noise():
-    absorber = {
+def _lateral_absorber(mass: float) -> dict:
+    """A tuned absorber on the chassis at LHSF, lateral, 27 Hz, ζ 0.04 (synth.py's effect)."""
+    return {
         "type": "tuned_absorber",
         "at": "LHSF",
         "direction": [0, 1, 0],
-        "mass": 8.0,
+        "mass": mass,
         "frequency_hz": 27.0,
         "damping_ratio": 0.04,
     }
+
+
+def test_the_fit_finds_an_absorber_and_fits_it_within_the_noise():
+    absorber = _lateral_absorber(8.0)
     measurement = parse_measurement(synthesize(SYSTEM, absorber, noise=0.01, seed=5))
     target = Target(measurement)
     fit, _ = fit_chassis_resonator(target, measurement.system)
@@ -86,14 +91,7 @@ def test_an_absorber_is_not_named_a_body_mode():
     # name it; the resonator fitted in its place wins by far.
     from solver.gap.deformation import DEFORMATION_ALPHA
 
-    absorber = {
-        "type": "tuned_absorber",
-        "at": "LHSF",
-        "direction": [0, 1, 0],
-        "mass": 20.0,
-        "frequency_hz": 27.0,
-        "damping_ratio": 0.04,
-    }
+    absorber = _lateral_absorber(20.0)
     rep = run_gap(parse_measurement(synthesize(SYSTEM, absorber, noise=0.005, seed=5)))
     assert rep["effect"]["type"] == "body_mode" and rep["effect"]["deformation"]["p_value"] < DEFORMATION_ALPHA
     assert rep["verdict"] == "unexplained"

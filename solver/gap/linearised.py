@@ -13,10 +13,10 @@ from scipy.optimize import least_squares
 
 from models.channels import channels_from_response
 from models.layout import batch_from_spec
+from models.response import idle_impedance
 from models.system import SystemSpec
 
 from .residuals import Target
-from .synth import assembled
 
 MOMENT_M = 10.0  # |μ| bound per component, m
 TILT = 20.0  # |a|, |b| bound: the direction within 87° of the start's
@@ -31,7 +31,7 @@ class Linearised:
     def __init__(self, target: Target, spec: SystemSpec):
         self.target, self.spec = target, spec
         batch = batch_from_spec(spec)
-        z, f, self.omega, tangent = assembled(batch, target.rpm)
+        z, f, self.omega, tangent = idle_impedance(batch, target.rpm)
         self.zinv = np.linalg.inv(z)
         self.x0 = np.einsum("wij,wj->wi", self.zinv, f)
         w, n = f.shape

@@ -407,6 +407,35 @@ def drop_redundant(target: Target, base: SystemSpec, fits: list[FitResult], chi2
     return rows
 
 
+def _joint_trial(
+    target: Target,
+    base: SystemSpec,
+    result: FitResult,
+    candidates: list,
+    thetas: list[np.ndarray],
+    ln_n: float,
+) -> tuple[dict, FitResult, FitProblem, np.ndarray, int]:
+    """``candidates`` refitted jointly from ``thetas`` for ``EXCHANGE_NFEV`` evaluations, as a
+    trial of ``result``'s explanation: its row (``label``, ``group``, joint ``chi2`` and
+    ``bic`` = χ² + p·ln n), ``result``, the problem, the parameters reached and the evaluations."""
+    problem = FitProblem(target, base, candidates, thetas)
+    theta, chi2, _, nfev = problem.refine(np.concatenate(thetas), max_nfev=EXCHANGE_NFEV)
+    p = sum(c.p for c in candidates)
+    row = {"label": result.label, "group": result.candidate.group, "chi2": chi2, "bic": chi2 + p * ln_n}
+    return row, result, problem, theta, nfev
+
+
+def _adopt(target: Target, fits: list[FitResult], trial: tuple, ln_n: float, put) -> dict:
+    """Refine the winning ``trial`` of :func:`_joint_trial` to convergence, ``put`` its effect
+    into ``fits`` (in place), share the joint fit among them, and return its row updated."""
+    row, result, problem, theta, nfev = trial
+    theta, chi2, cov, more = problem.refine(theta)
+    row["chi2"], row["bic"] = chi2, chi2 + len(theta) * ln_n
+    put(FitResult(result.candidate, result.theta, result.chi2, result.dbic, result.cov, True, result.nfev))
+    _share_joint_fit(target, fits, theta, chi2, cov, nfev + more)
+    return row
+
+
 def add_jointly(
     target: Target,
     base: SystemSpec,
@@ -431,7 +460,6 @@ def add_jointly(
     ``bic``; the one appended first.
     """
     ln_n = np.log(target.n)
-    p_named = sum(f.candidate.p for f in fits)
     rows: list[dict] = []
     tried: set[str] = set()
     best = None
@@ -442,20 +470,15 @@ def add_jointly(
         if g in tried or not r.refined or r.dbic <= threshold:
             continue
         tried.add(g)
-        cands = [*(f.candidate for f in fits), r.candidate]
-        thetas = [*(f.theta for f in fits), r.theta]
-        prob = FitProblem(target, base, cands, thetas)
-        theta, chi2, _, nfev = prob.refine(np.concatenate(thetas), max_nfev=EXCHANGE_NFEV)
-        rows.append({"label": r.label, "group": g, "chi2": chi2, "bic": chi2 + (p_named + r.candidate.p) * ln_n})
-        if best is None or rows[-1]["bic"] < best[0]["bic"]:
-            best = (rows[-1], r, prob, theta, nfev)
+        trial = _joint_trial(
+            target, base, r, [*(f.candidate for f in fits), r.candidate], [*(f.theta for f in fits), r.theta], ln_n
+        )
+        rows.append(trial[0])
+        if best is None or trial[0]["bic"] < best[0]["bic"]:
+            best = trial
     if best is None:
         raise ValueError("add_jointly needs a refined result that clears the threshold")
-    row, r, prob, theta, nfev = best
-    theta, chi2, cov, more = prob.refine(theta)
-    row["chi2"], row["bic"] = chi2, chi2 + len(theta) * ln_n
-    fits.append(FitResult(r.candidate, r.theta, r.chi2, r.dbic, r.cov, True, r.nfev))
-    _share_joint_fit(target, fits, theta, chi2, cov, nfev + more)
+    row = _adopt(target, fits, best, ln_n, fits.append)
     rows.sort(key=lambda x: x is not row)
     return rows
 
@@ -492,18 +515,17 @@ def exchange_first(
         if g in taken or g in tried or not alt.refined:
             continue
         tried.add(g)
-        cands = [alt.candidate, *(f.candidate for f in rest)]
-        thetas = [alt.theta, *(f.theta for f in rest)]
-        prob = FitProblem(target, base, cands, thetas)
-        theta, chi2, _, nfev = prob.refine(np.concatenate(thetas), max_nfev=EXCHANGE_NFEV)
-        rows.append({"label": alt.label, "group": g, "chi2": chi2, "bic": chi2 + (alt.candidate.p + p_rest) * ln_n})
-        if rows[-1]["bic"] < current and (best is None or rows[-1]["bic"] < best[0]["bic"]):
-            best = (rows[-1], alt, prob, theta, nfev)
+        trial = _joint_trial(
+            target,
+            base,
+            alt,
+            [alt.candidate, *(f.candidate for f in rest)],
+            [alt.theta, *(f.theta for f in rest)],
+            ln_n,
+        )
+        rows.append(trial[0])
+        if trial[0]["bic"] < current and (best is None or trial[0]["bic"] < best[0]["bic"]):
+            best = trial
     if best is not None:
-        row, alt, prob, theta, nfev = best
-        theta, chi2, cov, more = prob.refine(theta)
-        nfev += more
-        row["chi2"], row["bic"] = chi2, chi2 + len(theta) * ln_n
-        fits[0] = FitResult(alt.candidate, alt.theta, alt.chi2, alt.dbic, alt.cov, True, alt.nfev)
-        _share_joint_fit(target, fits, theta, chi2, cov, nfev)
+        _adopt(target, fits, best, ln_n, lambda first: fits.__setitem__(0, first))
     return rows

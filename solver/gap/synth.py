@@ -32,11 +32,9 @@ import math
 import numpy as np
 
 from models.channels import ChannelSpec, channels_from_response
-from models.excitation import ORDER, engine_speed_rad, force_coefficients
 from models.layout import batch_from_spec
-from models.response import dynamic_matrices, term_gains
+from models.response import idle_impedance
 from models.rigid import point_map
-from models.statics import idle_point
 from models.effect_specs import EFFECT_TYPES
 from models.mount_specs import RodMount
 from models.system import parse_system
@@ -103,32 +101,11 @@ def _spec_of(ch: dict) -> ChannelSpec:
     return ChannelSpec("mount_force", mount=ch["mount"], axis=ch["axis"])
 
 
-def assembled(batch, rpm) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The dynamic stiffness ``Z(ω)`` (W, n, n) and force (W, n) of a batch of one at engine
-    speeds ``rpm`` (W,), the order-2 angular frequencies (W,) and the idle tangent."""
-    tangent = idle_point(batch).tangent[:, 0]
-    mats = dynamic_matrices(batch, tangent)
-    omega = ORDER * engine_speed_rad(np.asarray(rpm, dtype=float))
-    n = mats.mass.shape[-1]
-    z = (
-        mats.stiffness[0][None]
-        + 1j * omega[:, None, None] * mats.damping[0][None]
-        - omega[:, None, None] ** 2 * mats.mass[0][None]
-    )
-    gains = term_gains(batch, tangent, omega[None])[0]  # (W, T)
-    b = mats.term_vectors[0]  # (T, n)
-    z = z + np.einsum("wt,ti,tj->wij", gains, b, b)
-    f_q, f_c = force_coefficients(batch)
-    f = np.zeros((len(omega), n), dtype=complex)
-    f[:, :6] = omega[:, None] ** 2 * f_q[0][None] + f_c[0][None]
-    return z, f, omega, tangent
-
-
 def solve_augmented(batch, rpm, extra=()):
     """Response of a batch of one with extra terms. ``extra`` is a list of callables
     ``term(omega) -> (dZ (W, n', n'), dF (W, n'))`` on an enlarged coordinate set
     (n' >= n, new coordinates appended); returns x (1, W, n'), tangent."""
-    z, f, omega, tangent = assembled(batch, rpm)
+    z, f, omega, tangent = idle_impedance(batch, rpm)
     for term in extra:
         dz, df = term(omega)
         m = dz.shape[-1]

@@ -184,9 +184,9 @@ def run_gap(
         # resonator. The rule guards the name the verdict gives (the first effect); a second,
         # weaker body mode (one above the band, say) only closes the fit and keeps its test.
         first = report_effects[0] if report_effects else {}
-        resonator = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
+        rigid_body_mode = "deformation" in first and first["deformation"]["p_value"] > DEFORMATION_ALPHA
         foil = _outside_library_fit(target, base, added, after["chi2"], margin)
-        resonator = resonator or bool(foil and foil["as_good"])
+        outside_library = rigid_body_mode or bool(foil and foil["as_good"])
         rivals: list[dict] = steps[0]["rivals"] if added and steps[0]["rivals"] else []
         first_alone: dict | None = steps[0]["best"] if added else None
         if added and added[0].candidate is not first_results[0].candidate:
@@ -197,7 +197,7 @@ def run_gap(
         removed_all = _removed_fraction(before, after["chi2"], target, p_total) if added else 0.0
         gap_sigma = float((before["chi2"] - before["nu"]) / np.sqrt(2.0 * before["nu"]))
         weak = gap_sigma < WEAK_SIGMA
-        verdict = _verdict(bool(added), ok, resonator, bool(rivals), removed, removed_all, weak)
+        verdict = _verdict(bool(added), ok, outside_library, bool(rivals), removed, removed_all, weak)
         # ambiguous and weak verdicts give their rivals, and what would tell them apart
         names_rivals = verdict in ("ambiguous", "weak") and bool(rivals) and first_alone is not None
         discriminate = None
@@ -244,7 +244,7 @@ def run_gap(
             ),
             "unexplained": (
                 {
-                    "reason": _unexplained_reason(bool(added), resonator, ok, removed, removed_all, foil),
+                    "reason": _unexplained_reason(bool(added), rigid_body_mode, ok, removed, removed_all, foil),
                     "where": after["where"],
                     "reduced_chi2": after["reduced_chi2"],
                     "runs_z": after["runs_z"],
@@ -360,15 +360,16 @@ def _removed_fraction(before: dict, chi2_first: float, target: Target, p_first: 
 
 
 def _verdict(
-    named: bool, ok: bool, resonator: bool, rivals: bool, removed: float, removed_all: float, weak: bool
+    named: bool, ok: bool, outside_library: bool, rivals: bool, removed: float, removed_all: float, weak: bool
 ) -> str:
     """The verdict (see the module docstring) from the named effects, the size of the nominal
-    gap (``weak``) and the residuals after (``ok``)."""
+    gap (``weak``), the residuals after (``ok``) and whether an effect outside the library
+    explains the data as well (``outside_library``: a rigid body mode, or a foil)."""
     if not named:
         return "none" if ok else "unexplained"
     if weak:
         return "weak"  # too small a gap for its shape to single out a library effect
-    if resonator:
+    if outside_library:
         return "unexplained"
     fits = ok and removed_all >= EFFECT_FRACTION
     if not fits and removed < PARTIAL_FRACTION:
@@ -379,7 +380,7 @@ def _verdict(
 
 
 def _unexplained_reason(
-    named: bool, resonator: bool, ok: bool, removed: float, removed_all: float, foil: dict | None = None
+    named: bool, rigid_body_mode: bool, ok: bool, removed: float, removed_all: float, foil: dict | None = None
 ) -> str:
     if foil is not None and foil["as_good"]:
         e = ", ".join(f"{v:.2f}" for v in foil["direction"])
@@ -394,7 +395,7 @@ def _unexplained_reason(
             f"a {foil['kind']}, outside the library, fits the data as well as "
             f"{', '.join(foil['replaces'])} ({bic}): {what}, acting along [{e}]"
         )
-    if resonator:
+    if rigid_body_mode:
         return (
             "a body mode that does not deform the chassis (its shape is a rigid motion at the measured points): "
             "a resonator on the body, outside the library"
