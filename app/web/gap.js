@@ -4,7 +4,7 @@
 // Plotly (js/gap/overlay.js).
 import { ApiError, deleteJSON, getJSON, postJSON } from "./js/api.js";
 import { channelOption, clearOverlay, drawOverlay } from "./js/gap/overlay.js";
-import { fmt as num, gapParameterInfo, gapValue } from "./js/units.js";
+import { gapParameterInfo, gapValue } from "./js/units.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -126,7 +126,7 @@ async function poll(id) {
     const step = job.progress && job.progress !== job.status ? `${job.progress}, ` : "";
     setStatus(`run ${id}: ${job.status} (${step}${((Date.now() - started) / 1000).toFixed(0)} s)`,
       job.status === "failed" ? "errors" : "");
-    if (job.status === "done") { show(id, job.report); loadRuns(); return; }
+    if (job.status === "done") { show(id, job.report, job.verdict_sentence); loadRuns(); return; }
     if (job.status === "failed") { showErrors(job.errors); loadRuns(); return; }
     await sleep(700);
   }
@@ -185,38 +185,14 @@ function hideResult() {
   for (const id of ["html-link", "system-link", "study-link"]) $(id).href = "#";
 }
 
-// ---- the verdict in words (solver/gap/report.py verdict_sentence says the same) ----
+// ---- the effects in words: noun phrases for headings and rivals (the verdict's sentence
+// comes from the API, solver/gap/report.py verdict_sentence) ----
 
 const ALONG = { all: "in every direction", axial: "along its axis" };
 const along = (axis) => (axis ? ALONG[axis] ?? `along ${axis}` : "");
-const XYZ = ["x", "y", "z"];
 
 function names(list) {
   return list.length <= 1 ? list.join("") : `${list.slice(0, -1).join(", ")} and ${list[list.length - 1]}`;
-}
-// 1.3 -> "30 % higher than modelled"
-function change(ratio, more = "higher", less = "lower") {
-  const pct = (ratio - 1) * 100;
-  if (Math.abs(pct) < 0.05) return "as modelled";
-  return `${num(Math.abs(pct), 2)} % ${pct > 0 ? more : less} than modelled`;
-}
-// A quantity in display units: "30.8 Hz", "1000 N/mm"
-function quantity(name, value, digits = 3) {
-  const info = gapParameterInfo(name);
-  const unit = info.unit === "×" || info.unit === "–" ? "" : ` ${info.unit}`;
-  return `${gapValue(value, undefined, info.scale, digits)}${unit}`;
-}
-const value = (eff, name) => eff.parameters?.[name]?.value;
-const identified = (eff, name) => eff.parameters?.[name] && eff.parameters[name].identified !== false;
-function axisOf(name) {
-  const m = /\[(\d)\]$/.exec(name || "");
-  return m ? XYZ[Number(m[1])] : "";
-}
-// The measured band, from the gap table's band labels ("20.0-26.7 Hz", ..., "33.3-40.0 Hz").
-function band(rep) {
-  const labels = rep.before?.table?.band_labels || [];
-  const nums = labels.join(" ").match(/[\d.]+/g)?.map(Number) || [];
-  return nums.length ? [Math.min(...nums), Math.max(...nums)] : null;
 }
 const capital = (text) => text.charAt(0).toUpperCase() + text.slice(1);
 
@@ -237,121 +213,6 @@ export function effectName(eff) {
   }
 }
 
-// One effect as a sentence (no full stop): "LHM's stiffness along w is 30 % higher than modelled".
-export function effectSentence(eff, rep = {}) {
-  const group = !!eff.mounts?.length;
-  const who = group ? names(eff.mounts) : eff.mount || "";
-  const m = eff.main || {};
-  switch (eff.type) {
-    case "mount_stiffness_scale": {
-      const law = eff.variant === "force law" || eff.effect?.static
-        ? ` in its whole force law (a ${m.value > 1 ? "harder" : "softer"} rubber)` : "";
-      return group ? `${who} share a stiffness ${along(eff.axis)} ${change(m.value)}${law}`
-        : `${who}'s stiffness ${along(eff.axis)} is ${change(m.value)}${law}`;
-    }
-    case "frequency_stiffening": {
-      const b = band(rep);
-      const rises = m.value >= 1 ? "rises" : "falls";
-      let text = `${group ? `${who} share a dynamic stiffness that ${rises}` : `${who}'s dynamic stiffness ${rises}`} with frequency: ` +
-        `${num(Math.abs(m.value - 1) * 100, 2)} % ${m.value >= 1 ? "more" : "less"}` +
-        (b ? ` at ${num(b[1], 3)} Hz than at ${num(b[0], 3)} Hz` : " over the measured band");
-      if (value(eff, "scale") !== undefined && b) text += `, and at ${num((b[0] + b[1]) / 2, 3)} Hz it is ${change(value(eff, "scale"))}`;
-      else if (value(eff, "reference_hz") !== undefined) text += `; it is as modelled at ${quantity("reference_hz", value(eff, "reference_hz"))}`;
-      return text;
-    }
-    case "damping": {
-      if (m.name === "reference_hz") {
-        return `${who}'s damping is viscous: its loss grows with frequency and equals the modelled one at ${quantity("reference_hz", m.value)}`;
-      }
-      const d = m.value;
-      const by = Math.abs(d) < 0.005 ? "as modelled" : `${quantity("loss_angle_delta_deg", Math.abs(d), 2)} ${d > 0 ? "higher" : "lower"} than modelled`;
-      return group ? `${who} share a loss angle ${by}` : `${who}'s loss angle is ${by}`;
-    }
-    case "hydraulic_mount":
-      return `${who} behaves as a hydromount ${along(eff.axis)} with its fluid resonance at ${quantity("resonance_hz", m.value)}`.replace("  ", " ");
-    case "bracket_compliance":
-      return `${who} sits on a compliant bracket of ${quantity("min_stiffness", m.value)}` +
-        (eff.parameters?.stiffness ? "" : " along its softest axis");
-    case "body_mode":
-      return `the body has a flexible mode at ${quantity("frequency_hz", m.value)}` +
-        (identified(eff, "damping_ratio") ? ` with ${quantity("damping_ratio", value(eff, "damping_ratio"), 2)} damping` : "");
-    case "powertrain_inertia": {
-      const ms = value(eff, "mass_scale");
-      const mass = ms !== undefined && identified(eff, "mass_scale") && Math.abs(ms - 1) >= 0.01 ? `, and its mass ${change(ms)}` : "";
-      return (eff.parameters?.inertia_scale ? `the powertrain's moments of inertia are ${change(m.value)}`
-        : `one of the powertrain's principal moments of inertia is ${change(m.value)}`) + mass;
-    }
-    case "excitation": {
-      if (m.name?.startsWith("extra_force_ratio")) {
-        return `an extra order-2 force along ${axisOf(m.name)} acts on the powertrain, ${quantity("extra_force_ratio", Math.abs(m.value), 2)} of the modelled one`;
-      }
-      const ph = value(eff, "gas_phase_delta_deg");
-      return `the gas torque is ${change(m.value)}` +
-        (ph !== undefined && identified(eff, "gas_phase_delta_deg") && Math.abs(ph) >= 1 ? `, its phase shifted by ${quantity("gas_phase_delta_deg", ph, 2)}` : "");
-    }
-    case "extra_path": {
-      const pos = [0, 1, 2].map((i) => value(eff, `position[${i}]`));
-      const at = pos.every((x) => x !== undefined) ? ` at (${pos.map((x) => gapValue(x, undefined, 1e3, 3)).join(", ")}) mm` : "";
-      return `an extra path (a hose, hanger or cable) of ${quantity("k", m.value)} along ${axisOf(m.name)} connects the powertrain to the body${at}`;
-    }
-    default:
-      return `${eff.label}: ${gapParameterInfo(m.name).label} ${quantity(m.name, m.value)}`;
-  }
-}
-
-function whereWords(w) {
-  if (!w) return "";
-  const parts = [];
-  if (w.channels?.length) parts.push(`channel${w.channels.length > 1 ? "s" : ""} ${w.channels.slice(0, 3).join(", ")}`);
-  if (w.bands?.length) parts.push(w.bands.slice(0, 2).map((b) => b.replace("-", "–")).join(" and "));
-  if (w.side) parts.push(`the ${w.side} side`);
-  if (w.mount) parts.push(`around ${w.mount}`);
-  return parts.join("; ");
-}
-
-// The verdict as sentences: what the data say, in words and display units.
-export function verdictSentence(rep) {
-  const effects = rep.effects || [];
-  const said = effects.map((e) => capital(effectSentence(e, rep)));
-  switch (rep.verdict) {
-    case "none":
-      return "The model agrees with the measurement within its noise: no effect is missing.";
-    case "effect":
-      return said.length > 1 ? `${said[0]}. With it: ${said.slice(1).map((s) => s.charAt(0).toLowerCase() + s.slice(1)).join("; ")}.` : `${said[0]}.`;
-    case "partial": {
-      const more = said.length > 1 ? ` With it: ${said.slice(1).join("; ")}.` : "";
-      const rest = whereWords(rep.remaining?.where);
-      return `${said[0]}. This explains most of the misfit (${num(100 * rep.first_effect_removed, 3)} %).${more}` +
-        ` The rest${rest ? ` is in ${rest}` : " is not explained"}.`;
-    }
-    case "weak": {
-      const rivals = (rep.ambiguous_with || []).slice(1).map((x) => (x.type ? effectSentence(x, rep) : x.label));
-      const more = said.length > 1 ? ` With it: ${said.slice(1).map((s) => s.charAt(0).toLowerCase() + s.slice(1)).join("; ")}.` : "";
-      const rest = whereWords(rep.remaining?.where);
-      return `The model is close to the measurement: its gap is ${num(rep.before.gap_sigma, 2)} standard deviations of the noise. ` +
-        `It looks most like this: ${effectSentence(effects[0], rep)}` + (rivals.length ? ` (or: ${rivals.join("; or: ")})` : "") +
-        `.${more}` + (rest ? ` Structure remains in ${rest}.` : "") +
-        " A gap this small cannot tell it from an effect outside the library: less noise or more channels would" +
-        ((rep.discriminating_measurements || []).length ? ", as would the measurements below." : ".");
-    }
-    case "ambiguous": {
-      // ambiguous_with leads with the first effect fitted alone: the rivals follow it
-      const rivals = (rep.ambiguous_with || []).slice(1).map((x) => (x.type ? effectSentence(x, rep) : x.label));
-      return `The data cannot tell apart: ${effectSentence(effects[0], rep)}; or ${rivals.join("; or ")}.` +
-        ((rep.discriminating_measurements || []).length ? " The measurements below would." : "");
-    }
-    case "unexplained": {
-      const u = rep.unexplained || {};
-      const where = whereWords(u.where);
-      return `No effect of the library explains the gap${u.reason ? `: ${u.reason}` : ""}.` +
-        (where ? ` The misfit is largest in ${where}.` : "") +
-        (said.length ? ` The closest library effect would say: ${effectSentence(effects[0], rep)}.` : "");
-    }
-    default:
-      return `Verdict: ${rep.verdict}.`;
-  }
-}
-
 function parameterTable(eff) {
   const t = el("table", { class: "data" });
   t.appendChild(el("tr")).append(el("th", {}, "parameter"), el("th", {}, "value"), el("th", {}, "1σ"),
@@ -368,12 +229,13 @@ function parameterTable(eff) {
   return t;
 }
 
-function show(id, rep) {
+// rep: the run's report; sentence: the verdict in words (GET /api/gap/{id} verdict_sentence)
+function show(id, rep, sentence) {
   $("result").hidden = false;
   const v = $("verdict");
   v.className = "verdict " + rep.verdict;
   v.dataset.verdict = rep.verdict;
-  v.textContent = verdictSentence(rep);
+  v.textContent = sentence || `Verdict: ${rep.verdict}.`;
   const box = $("effects"), stats = $("gap-stats");
   box.textContent = "";
   stats.textContent = "";

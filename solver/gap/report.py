@@ -311,8 +311,8 @@ def render_html(rep: dict) -> str:
     return "".join(out)
 
 
-# ---- the verdict in words: the same sentences as the viewer (app/web/gap.js verdictSentence;
-# units as app/web/js/units.js GAP_PARAMETERS; tests/test_viewer_gap_words.py compares the two).
+# ---- the verdict in words: report.html leads with it, and the viewer shows it (GET /api/gap/{id}
+# gives it as verdict_sentence); units as app/web/js/units.js GAP_PARAMETERS.
 
 #: The display units of the quantities the sentences name: (unit, factor from SI).
 _SENTENCE_UNITS = {

@@ -7,7 +7,8 @@
 - ``GET /api/gap``: the caller's runs, newest first (paged, without reports).
 - ``GET /api/gap/examples``: the example measurements.
 - ``GET /api/gap/{id}``: ``{"id", "name", "status": queued|running|done|failed,
-  "progress", "attempts", times, "report" (when done), "errors" (when failed)}``.
+  "progress", "attempts", times, "report" and "verdict_sentence" (when done), "errors" (when
+  failed)}``.
 - ``GET /api/gap/{id}/report.html``: the self-contained HTML report (409 until done).
 - ``GET /api/gap/{id}/system.json``: the updated system, nominal plus ``effects[]`` (409
   until done).
@@ -93,6 +94,9 @@ class GapRunPage(BaseModel):
 
 class GapRunPublic(GapRunSummary):
     report: dict[str, Any] | None = None
+    verdict_sentence: str | None = Field(
+        None, description="the report's verdict in words, as report.html leads with it; null until done"
+    )
     errors: list[str] | None = None
 
 
@@ -273,8 +277,11 @@ def list_runs(
 )
 def get_run(run_id: RunId, storage: StorageDep, principal: PrincipalDep) -> GapRunPublic:
     run = GapRunStore(storage).get(run_id, owner=principal.owner)
+    from solver.gap.report import verdict_sentence
+
     public = GapRunPublic.model_validate(run, from_attributes=True)
     public.errors = [f"(top level): {run.error}"] if run.status == GapRunStatus.FAILED and run.error else None
+    public.verdict_sentence = verdict_sentence(run.report) if run.report else None
     return public
 
 
