@@ -22,7 +22,7 @@ from .stopping import StopRequested, stop_checks
 from .problem import RobustMountProblem
 from .recorder import GenerationRecord, GenerationRecorder, ranks
 from .robust import RobustEvaluator
-from .screened_start import ScreenedLHS
+from .nominal_screen import ScreenedLHS
 from .study import Study
 from .uncertainty import generation_rng
 
@@ -31,12 +31,11 @@ FINAL_STREAM = 1
 
 def make_algorithm(study: Study):
     """The study's algorithm by name, with pymoo's default operators, an LHS start (screened
-    at the nominal parameters from ``algorithm.start_pool`` populations when > 1) and duplicate
-    elimination (NSGA-II with k-NN pre-screening and an exact duplicate check when
+    at the nominal parameters with ``algorithm.nominal_screen``) and duplicate elimination (NSGA-II with k-NN pre-screening and an exact duplicate check when
     ``algorithm.prescreen`` > 1, with offspring from quadratic surrogates when
     ``algorithm.surrogate_generations`` > 0)."""
     spec = study.spec.algorithm
-    sampling = ScreenedLHS(spec.start_pool) if spec.start_pool and spec.start_pool > 1 else LHS()
+    sampling = ScreenedLHS() if spec.nominal_screen else LHS()
     common = dict(pop_size=spec.population, sampling=sampling, eliminate_duplicates=True)
     if spec.name == "nsga2" and spec.surrogate_generations:
         from .surrogate import INNER_POPULATION_FACTOR, RIDGE, SurrogateNSGA2
@@ -47,6 +46,7 @@ def make_algorithm(study: Study):
             spec.surrogate_generations,
             spec.surrogate_population or INNER_POPULATION_FACTOR,
             ridge=RIDGE if spec.surrogate_ridge is None else spec.surrogate_ridge,
+            nominal_screen=bool(spec.nominal_screen),
             **common,
         )
     if spec.name == "nsga2" and spec.prescreen > 1:

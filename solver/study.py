@@ -16,7 +16,16 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, ValidationInfo, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    ValidationInfo,
+    model_validator,
+    StrictBool,
+)
 
 from models.checks import physical_errors
 from models.layout import ParameterLayout
@@ -54,12 +63,6 @@ MAX_SURROGATE_POPULATION_FACTOR = 4
 # solver.surrogate.RIDGE, 1e-4. Above about 1 the surfaces flatten out (measured there).
 DEFAULT_SURROGATE_RIDGE = 0.03
 MAX_SURROGATE_RIDGE = 10
-# The initial population screened at the nominal parameters from a Latin hypercube pool of
-# this many populations, where algorithm.start_pool is left out of a study with the surrogate
-# search (docs/benchmarks.md, "The screened start"); every other study, and a stored one
-# without the field, starts from a plain Latin hypercube (1)
-DEFAULT_START_POOL = 10
-MAX_START_POOL = 50  # with MAX_POPULATION, at most MAX_SYSTEMS_PER_GENERATION designs screened
 
 METRICS = ("tra_index", "chassis_ke_rms", "point_accel_db", "bounce_hz", "max_mount_deflection", "max_rotation_deg")
 #: The metrics that cannot be negative (a norm, an energy, a frequency, a largest magnitude);
@@ -352,15 +355,15 @@ class Algorithm(_Model):
         f"estimates more. Left out: {DEFAULT_SURROGATE_RIDGE:g}, fixed when the study is accepted and stored "
         "with it.",
     )
-    # > 1: the initial population is the least constraint-violating of a Latin hypercube pool of
-    # this many populations, judged at the nominal parameters (solver/screened_start.py); None
-    # until StudySpec resolves it
-    start_pool: Annotated[Integer, Field(ge=1, le=MAX_START_POOL)] | None = Field(
+    # designs screened at the nominal parameters (solver/nominal_screen.py): the start, and the
+    # surrogate search's offspring; None until StudySpec resolves it
+    nominal_screen: StrictBool | None = Field(
         None,
-        description="The initial population: the designs that violate the MEAN constraints least at the "
-        "nominal parameters, of a Latin hypercube pool of this many populations (one system each); 1 = a plain "
-        f"Latin hypercube. Left out: {DEFAULT_START_POOL} with surrogate_generations > 0, else 1, fixed when "
-        "the study is accepted and stored with it.",
+        description="Screen designs at the nominal parameters (one system each): start from the designs "
+        "that violate the MEAN constraints least of a Latin hypercube pool of 10 populations, and, with "
+        "surrogate_generations > 0, rank the offspring for evaluation on their MEAN constraints there instead "
+        "of predicted. Left out: true with surrogate_generations > 0, else false, fixed when the study is "
+        "accepted and stored with it.",
     )
 
     @property
@@ -374,15 +377,13 @@ class Algorithm(_Model):
             if self.surrogate_ridge not in (None, DEFAULT_SURROGATE_RIDGE):
                 inner += f", ridge {self.surrogate_ridge:g}"
             search = f"{self.name} with quadratic surrogates ({inner})"
-            usual_pool = DEFAULT_START_POOL
+            usual = True
         elif self.prescreen > 1:
-            search, usual_pool = f"{self.name} with {self.prescreen}-fold k-NN pre-screening", 1
+            search, usual = f"{self.name} with {self.prescreen}-fold k-NN pre-screening", False
         else:
-            search, usual_pool = self.name, 1
-        if self.start_pool not in (None, usual_pool):
-            search += (
-                f", started from {self.start_pool} populations screened" if self.start_pool > 1 else ", a plain start"
-            )
+            search, usual = self.name, False
+        if self.nominal_screen is not None and self.nominal_screen != usual:
+            search += ", screened at the nominal parameters" if self.nominal_screen else ", unscreened"
         return search
 
     @model_validator(mode="after")
@@ -433,10 +434,10 @@ class StudySpec(_Model):
     @model_validator(mode="after")
     def _resolve_search(self, info: ValidationInfo) -> "StudySpec":
         """Fix the default search of a study that names none (``surrogate_generations`` left
-        out), the surrogate's inner population, its surfaces' ridge and the screened start, so
+        out), the surrogate's inner population, its surfaces' ridge and the nominal screen, so
         that its stored spec names the search it runs. A stored spec without them was accepted
         when the default was plain NSGA-II, the inner population twice the population, the
-        ridge 1e-4 and the start a plain Latin hypercube, and stays so."""
+        ridge 1e-4 and no nominal screen, and stays so."""
         a = self.algorithm
         stored = bool(info.context and info.context.get("stored"))
         inner = a.surrogate_generations
@@ -459,14 +460,14 @@ class StudySpec(_Model):
         elif inner:
             factor = DEFAULT_SURROGATE_POPULATION if factor is None else factor
             ridge = DEFAULT_SURROGATE_RIDGE if ridge is None else ridge
-        pool = a.start_pool
-        if pool is None:
-            pool = DEFAULT_START_POOL if inner and not stored else 1
+        screen = a.nominal_screen
+        if screen is None:
+            screen = bool(inner) and not stored
         resolved = {
             "surrogate_generations": inner,
             "surrogate_population": factor,
             "surrogate_ridge": ridge,
-            "start_pool": pool,
+            "nominal_screen": screen,
         }
         if resolved != {key: getattr(a, key) for key in resolved}:
             self.algorithm = a.model_copy(update=resolved)
@@ -759,19 +760,25 @@ def _unmeetable_constraints(spec: StudySpec) -> list[str]:
 
 def evaluation_count(spec: StudySpec) -> dict[str, int]:
     """Every evaluation a run makes: ``"physics"``, population × samples × generations
-    system evaluations of the robust estimates; ``"screen"``, the population × ``start_pool``
-    designs of a screened start, one system each (0 for a plain start); and ``"surrogate"``,
-    the designs its surrogate predicts (the inner search of ``algorithm.surrogate_generations``:
-    generations × inner generations × its population of ``algorithm.surrogate_population`` ×
-    population; ``algorithm.prescreen``: generations × population × prescreen candidates). An
-    inner search of hundreds of generations on a large population costs hours that the
-    physics count alone hides."""
+    system evaluations of the robust estimates; ``"screen"``, at most the single systems of
+    ``algorithm.nominal_screen`` (the start's pool of ``START_POOL`` populations, and with the
+    surrogate search the new designs of each later generation's inner search, at most its
+    population); and ``"surrogate"``, the designs its surrogate predicts (the inner search of
+    ``algorithm.surrogate_generations``: generations × inner generations × its population of
+    ``algorithm.surrogate_population`` × population; ``algorithm.prescreen``: generations ×
+    population × prescreen candidates). An inner search of hundreds of generations on a large
+    population costs hours that the physics count alone hides."""
+    from .nominal_screen import START_POOL
     from .surrogate import INNER_POPULATION_FACTOR
 
     a = spec.algorithm
     physics = a.population * spec.uncertainty.samples * a.generations
-    screen = a.population * a.start_pool if a.start_pool and a.start_pool > 1 else 0
     factor = a.surrogate_population or INNER_POPULATION_FACTOR
+    screen = 0
+    if a.nominal_screen:
+        screen = START_POOL * a.population
+        if a.surrogate_generations:
+            screen += (a.generations - 1) * factor * a.population
     surrogate = a.generations * (a.surrogate_generations or 0) * factor * a.population
     if a.prescreen > 1:
         surrogate += a.generations * a.population * a.prescreen

@@ -5,7 +5,9 @@ with a full quadratic response surface; an inner NSGA-II of ``surrogate_populati
 the population (3 unless the study says otherwise; 2 for a study accepted before that field)
 runs ``surrogate_generations`` generations on those surfaces, started from the current
 population; and of its final designs not evaluated before, the population size that
-rank-and-crowding prefers on the predictions are evaluated for real. The evaluation budget is unchanged:
+rank-and-crowding prefers on the predictions (with ``algorithm.nominal_screen``, on their MEAN
+constraints at the nominal parameters: :mod:`solver.nominal_screen`) are evaluated for real.
+The evaluation budget is unchanged:
 one population of robust evaluations per generation. The real survival step is NSGA-II's.
 
 Notes
@@ -41,6 +43,7 @@ from scipy.linalg import cho_factor, cho_solve
 
 from . import _inner_kernels as kernels
 from . import stopping
+from .nominal_screen import nominal_constraints
 from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in
 
 # The ridge of the fit, λ/n on standardised outputs, where none is given: 1e-4, as a study
@@ -292,18 +295,31 @@ def surrogate_search(
     return X
 
 
+def with_nominal_means(evaluator, X: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """Predicted constraints G (n, T + 1) of designs X (n, n_var) with the MEAN terms taken
+    at the nominal parameters instead (:func:`solver.nominal_screen.nominal_constraints`;
+    the STDV terms and the failed-sample share stay predicted)."""
+    g, _ = nominal_constraints(evaluator, X)
+    out = G.copy()
+    out[:, :-1] = np.where(np.isnan(g), G[:, :-1], g)
+    return out
+
+
 class SurrogateNSGA2(RemembersEvaluations, NSGA2):
     """NSGA-II whose offspring come from an inner NSGA-II run on :class:`RobustSurrogate`, of
-    ``population_factor`` × the population."""
+    ``population_factor`` × the population; with ``nominal_screen``, its new designs are
+    ranked for evaluation with their MEAN constraints at the nominal parameters."""
 
     population_factor = INNER_POPULATION_FACTOR  # a checkpoint pickled before the attribute
     ridge = 1e-4  # the same
+    nominal_screen = False  # the same
 
     def __init__(
         self,
         inner_generations: int,
         population_factor: int = INNER_POPULATION_FACTOR,
         ridge: float | None = None,
+        nominal_screen: bool = False,
         **kwargs,
     ):
         super().__init__(**kwargs)
@@ -311,6 +327,7 @@ class SurrogateNSGA2(RemembersEvaluations, NSGA2):
         self.population_factor = int(population_factor)
         # RIDGE read now, not bound at import: bench/paper_study.py sets it for a variant
         self.ridge = float(RIDGE if ridge is None else ridge)
+        self.nominal_screen = bool(nominal_screen)
 
     def archive_size(self) -> int:
         return MAX_TRAINING_DESIGNS
@@ -332,6 +349,8 @@ class SurrogateNSGA2(RemembersEvaluations, NSGA2):
         X = X[~rows_in(X, seen)]
         if len(X) > self.n_offsprings:
             F, G = model.predict(X)
+            if self.nominal_screen:
+                G = with_nominal_means(self.problem.evaluator, X, G)
             chosen = RankAndCrowding().do(
                 self.problem, Population.new(X=X, F=F, G=G), n_survive=self.n_offsprings, random_state=self.random_state
             )

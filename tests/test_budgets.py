@@ -29,8 +29,9 @@ def test_the_limit_counts_the_surrogates_inner_search(tmp_path):
     # inside every other limit: 5000 × 2 × 200 = 2,000,000 robust evaluations, the default limit
     study = small_study(population=5000, generations=200, samples=2, surrogate_generations=200, surrogate_population=2)
     count = evaluation_count(load_study(study).spec)
-    # the surrogate search starts screened from 10 populations of single systems
-    assert count == {"physics": 2_000_000, "screen": 50_000, "surrogate": 200 * 200 * 2 * 5000}
+    # the surrogate search screens its start (10 populations) and each later generation's new
+    # designs (at most the inner population) at the nominal parameters, one system each
+    assert count == {"physics": 2_000_000, "screen": 10 * 5000 + 199 * 2 * 5000, "surrogate": 200 * 200 * 2 * 5000}
     with TestClient(
         create_app(Settings(db=tmp_path / "b.sqlite", database_url=None), reaper=False), raise_server_exceptions=False
     ) as client:
@@ -38,7 +39,7 @@ def test_the_limit_counts_the_surrogates_inner_search(tmp_path):
         assert r.status_code == 422, r.text
         item = r.json()["detail"][0]
         assert item["path"] == "algorithm.surrogate_generations"
-        assert "402,050,000 evaluations exceeds the limit max_study_evaluations" in item["msg"]
+        assert "404,040,000 evaluations exceeds the limit max_study_evaluations" in item["msg"]
         plain = small_study(population=5000, generations=200, samples=2)
         assert client.post("/api/studies/validate", content=json.dumps(plain), headers=JSON).status_code == 200
 

@@ -138,10 +138,10 @@ def test_a_named_surrogate_search_without_a_ridge_gets_the_default_ridge():
 
 
 def _stored_without_the_ridge(**algorithm) -> dict:
-    """A surrogate spec as stored before the ridge (and the screened start) existed."""
+    """A surrogate spec as stored before the ridge (and the nominal screen) existed."""
     old = load_study(small_study(surrogate_generations=2, **algorithm)).to_json()
     del old["algorithm"]["surrogate_ridge"]
-    del old["algorithm"]["start_pool"]
+    del old["algorithm"]["nominal_screen"]
     return old
 
 

@@ -339,8 +339,8 @@ def test_surrogate_same_seed_same_front_and_resume_identical(baseline):
 
 def test_surrogate_changes_the_search(baseline):
     # plain NSGA-II from the same screened start (a surrogate search gets it by default)
-    start = _study().spec.algorithm.start_pool
-    plain = run_study(load_study(small_study(population=16, generations=4, samples=6, start_pool=start)))
+    screen = _study().spec.algorithm.nominal_screen
+    plain = run_study(load_study(small_study(population=16, generations=4, samples=6, nominal_screen=screen)))
     assert_same_start_other_offspring(plain, baseline[0])
 
 

@@ -192,7 +192,7 @@ def _submission_limits(study, settings) -> list[str]:
         f"{study.generations} = {count['physics']:,} system evaluations"
     )
     if count["screen"]:
-        physics += f" and {count['screen']:,} screened at the start (algorithm.start_pool)"
+        physics += f" and up to {count['screen']:,} screened at the nominal parameters (algorithm.nominal_screen)"
     if not count["surrogate"]:
         return [f"algorithm.population: {physics} {limit}"]
     field = "algorithm.surrogate_generations" if study.spec.algorithm.surrogate_generations else "algorithm.prescreen"
