@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .verdict import Verdict
+
 ROOT = Path(__file__).resolve().parents[2]
 GENERATOR = ROOT / "tests" / "data" / "gap" / "cleanroom" / "generate.py"
 # A truth whose signal (Σ|y_true − y_nominal|²/σ², after the best common phase when the phase
@@ -212,7 +214,7 @@ def figures(rows: list[dict]) -> dict:
     null = [r for r in rows if r["class"] == "null"]
     ool = [r for r in rows if r["class"] == "out_of_library"]
     mains = [r for r in lib if r["main_ok"] is not None]
-    effect = [r for r in rows if r["verdict"] == "effect"]
+    effect = [r for r in rows if r["verdict"] == Verdict.EFFECT]
     strong = [r for r in lib if _signal(r) >= DETECTABLE_CHI2]
     return {
         "detectable": len(strong),
@@ -223,14 +225,16 @@ def figures(rows: list[dict]) -> dict:
         "named_right": sum(r["named_right"] for r in lib),
         "named_right_share": sum(r["named_right"] for r in lib) / max(len(lib), 1),
         "nulls": len(null),
-        "null_false_positives": sum(r["verdict"] != "none" for r in null),
-        "null_fp_share": sum(r["verdict"] != "none" for r in null) / max(len(null), 1),
+        "null_false_positives": sum(r["verdict"] != Verdict.NONE for r in null),
+        "null_fp_share": sum(r["verdict"] != Verdict.NONE for r in null) / max(len(null), 1),
         "out_of_library": len(ool),
-        "ool_plain_effect": sum(r["verdict"] == "effect" for r in ool),
-        "ool_weak": sum(r["verdict"] == "weak" for r in ool),
+        "ool_plain_effect": sum(r["verdict"] == Verdict.EFFECT for r in ool),
+        "ool_weak": sum(r["verdict"] == Verdict.WEAK for r in ool),
         "weak_right": sum(r["outcome"] == "weak right" for r in lib),
         "ool_detectable": sum(_signal(r) >= DETECTABLE_CHI2 for r in ool),
-        "ool_detectable_plain_effect": sum(r["verdict"] == "effect" and _signal(r) >= DETECTABLE_CHI2 for r in ool),
+        "ool_detectable_plain_effect": sum(
+            r["verdict"] == Verdict.EFFECT and _signal(r) >= DETECTABLE_CHI2 for r in ool
+        ),
         "main_checked": len(mains),
         "main_ok": sum(r["main_ok"] for r in mains),
         "main_ok_share": sum(r["main_ok"] for r in mains) / max(len(mains), 1),
@@ -277,7 +281,7 @@ def markdown(rows: list[dict], fig: dict) -> str:
     ):
         mine = [r for r in lib if keep(r)]
         out.append(f"- {label}: {sum(r['named_right'] for r in mine)}/{len(mine)} named right")
-    effect = [r["after_reduced_chi2"] for r in rows if r["verdict"] == "effect"]
+    effect = [r["after_reduced_chi2"] for r in rows if r["verdict"] == Verdict.EFFECT]
     if effect:
         out.append(f"- χ²ᵣ after the fix, `effect` verdicts: {min(effect):.3f}–{max(effect):.3f}")
     out.append("")
@@ -292,7 +296,7 @@ def markdown(rows: list[dict], fig: dict) -> str:
         r
         for r in rows
         if (r["class"] == "library" and not r["named_right"])
-        or (r["class"] != "library" and r["verdict"] not in ("none", "unexplained"))
+        or (r["class"] != "library" and r["verdict"] not in (Verdict.NONE, Verdict.UNEXPLAINED))
     ]
     if misses:
         out += [

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .workflow import NAMING_VERDICTS
+from .verdict import NAMING_VERDICTS, Verdict
 
 ROOT = Path(__file__).resolve().parents[2]
 SYSTEM = ROOT / "examples" / "fwd-diesel-i4.json"
@@ -468,22 +468,22 @@ def figures(rows: list[dict]) -> dict:
     conf = [r for r in rows if r["kind"] == "confusable"]
     named_ok = [r for r in lib if correct(r)]
     params = [r for r in named_ok if r.get("main_error") is not None]
-    after = [r for r in named_ok if r["verdict"] == "effect"]
+    after = [r for r in named_ok if r["verdict"] == Verdict.EFFECT]
     in_band = [r for r in after if r["after_band"][0] <= r["after_reduced_chi2"] <= r["after_band"][1]]
     return {
         "library_cases": len(lib),
         "library_correct": len(named_ok),
         "library_correct_share": len(named_ok) / max(len(lib), 1),
         "null_cases": len(null),
-        "null_false_positives": sum(r["verdict"] != "none" for r in null),
-        "null_fp_share": sum(r["verdict"] != "none" for r in null) / max(len(null), 1),
+        "null_false_positives": sum(r["verdict"] != Verdict.NONE for r in null),
+        "null_fp_share": sum(r["verdict"] != Verdict.NONE for r in null) / max(len(null), 1),
         "ool_cases": len(ool),
-        "ool_misnamed": sum(r["verdict"] in ("effect", "ambiguous") for r in ool),
-        "ool_unexplained": sum(r["verdict"] == "unexplained" for r in ool),
-        "ool_weak": sum(r["verdict"] == "weak" for r in ool),
+        "ool_misnamed": sum(r["verdict"] in (Verdict.EFFECT, Verdict.AMBIGUOUS) for r in ool),
+        "ool_unexplained": sum(r["verdict"] == Verdict.UNEXPLAINED for r in ool),
+        "ool_weak": sum(r["verdict"] == Verdict.WEAK for r in ool),
         "confusable_cases": len(conf),
         "confusable_ok": sum(
-            correct(r) or (r["verdict"] == "ambiguous" and any(r["truth_type"] in a for a in r["ambiguous_with"]))
+            correct(r) or (r["verdict"] == Verdict.AMBIGUOUS and any(r["truth_type"] in a for a in r["ambiguous_with"]))
             for r in conf
         ),
         "main_within_10pct": sum(r["main_error"] <= 0.10 for r in params),
@@ -526,7 +526,7 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
         r
         for r in rows
         if r["kind"] == "library"
-        and r["verdict"] == "effect"
+        and r["verdict"] == Verdict.EFFECT
         and r["named"] == r["truth_type"]
         and r["truth_mount"]
         and r["named_mount"] != r["truth_mount"]
@@ -568,7 +568,7 @@ def markdown(rows: list[dict], fig: dict, threshold: float) -> str:
             continue
         main = f"{r['main']} {r['main_true']:.4g} → {r['main_fitted']:.4g}" if r.get("main_fitted") is not None else ""
         named = r["named_label"] or ""
-        if r["verdict"] == "ambiguous":
+        if r["verdict"] == Verdict.AMBIGUOUS:
             named = " / ".join(r["ambiguous_with"])
         truth = f"{r['truth']} ({Path(r['file']).stem})" if "file" in r else r["truth"]
         lines.append(

@@ -60,6 +60,7 @@ from .residuals import SMOOTH_ALPHA, Target, reduced_chi2_bounds, single_thread
 from .force import fit_powertrain_force
 from .linearised import Linearised
 from .resonator import fit_chassis_resonator
+from .verdict import Verdict
 
 MAX_EFFECTS = 3
 # The share of the nominal model's excess χ² the first effect must remove for a "partial"
@@ -72,8 +73,6 @@ EFFECT_FRACTION = 0.5
 # A nominal gap below this many standard deviations of the noise's χ² is evidence that
 # something is missing, not enough to say what (docs/model-gap.md, "Why `weak`").
 WEAK_SIGMA = 5.0
-# The verdicts that name effects (a scorer counts a library truth named right only under these).
-NAMING_VERDICTS = ("effect", "partial", "weak")
 # Effects a later step may add once more: a chassis has more than one body mode.
 REPEATABLE = {"body_mode"}
 RUNS_Z_LIMIT = -4.0
@@ -199,7 +198,7 @@ def run_gap(
         weak = gap_sigma < WEAK_SIGMA
         verdict = _verdict(bool(added), ok, outside_library, bool(rivals), removed, removed_all, weak)
         # ambiguous and weak verdicts give their rivals, and what would tell them apart
-        names_rivals = verdict in ("ambiguous", "weak") and bool(rivals) and first_alone is not None
+        names_rivals = verdict in (Verdict.AMBIGUOUS, Verdict.WEAK) and bool(rivals) and first_alone is not None
         discriminate = None
         if names_rivals and first_alone is not None:
             named = _with_effects(base, [first_alone["effect"]])
@@ -224,7 +223,7 @@ def run_gap(
             "n_residuals": target.n,
             "threshold_dbic": threshold,
             "ambiguity_margin": margin,
-            "verdict": verdict,
+            "verdict": verdict.value,
             "effects": report_effects,
             "effect": report_effects[0] if added else None,
             "runner_ups": steps[0]["runner_ups"] if steps else [],
@@ -239,7 +238,7 @@ def run_gap(
                     "runs_z": after["runs_z"],
                     "structured_channels": after["structured_channels"],
                 }
-                if verdict == "partial" or (verdict == "weak" and not ok)
+                if verdict == Verdict.PARTIAL or (verdict == Verdict.WEAK and not ok)
                 else None
             ),
             "unexplained": (
@@ -251,7 +250,7 @@ def run_gap(
                     "structured_channels": after["structured_channels"],
                     "partial_effects": report_effects,
                 }
-                if verdict == "unexplained"
+                if verdict == Verdict.UNEXPLAINED
                 else None
             ),
             "outside_library_fit": foil,
@@ -361,22 +360,22 @@ def _removed_fraction(before: dict, chi2_first: float, target: Target, p_first: 
 
 def _verdict(
     named: bool, ok: bool, outside_library: bool, rivals: bool, removed: float, removed_all: float, weak: bool
-) -> str:
+) -> Verdict:
     """The verdict (see the module docstring) from the named effects, the size of the nominal
     gap (``weak``), the residuals after (``ok``) and whether an effect outside the library
     explains the data as well (``outside_library``: a rigid body mode, or a foil)."""
     if not named:
-        return "none" if ok else "unexplained"
+        return Verdict.NONE if ok else Verdict.UNEXPLAINED
     if weak:
-        return "weak"  # too small a gap for its shape to single out a library effect
+        return Verdict.WEAK  # too small a gap for its shape to single out a library effect
     if outside_library:
-        return "unexplained"
+        return Verdict.UNEXPLAINED
     fits = ok and removed_all >= EFFECT_FRACTION
     if not fits and removed < PARTIAL_FRACTION:
-        return "unexplained"  # rivals that explain too little are no choice to make
+        return Verdict.UNEXPLAINED  # rivals that explain too little are no choice to make
     if rivals:
-        return "ambiguous"
-    return "effect" if fits else "partial"
+        return Verdict.AMBIGUOUS
+    return Verdict.EFFECT if fits else Verdict.PARTIAL
 
 
 def _unexplained_reason(
