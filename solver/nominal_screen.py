@@ -36,9 +36,10 @@ import numpy as np
 from pymoo.core.sampling import Sampling
 from pymoo.operators.sampling.lhs import sampling_lhs_unit
 
+from .robust import STAT_INDEX, constraint_g
 from .uncertainty import SampleSet
 
-MEAN = 0  # the statistic index of a MEAN in RobustEvaluator.constraint_terms
+MEAN = STAT_INDEX["mean"]
 START_POOL = 10  # the start's pool, in populations (20 measured no better)
 FAILED = 1e30  # g of every MEAN term of a design whose nominal statics fail (as robust.FAILED_OBJECTIVE)
 
@@ -56,7 +57,7 @@ def nominal_constraints(evaluator, designs: np.ndarray) -> tuple[np.ndarray, np.
     g = np.full((len(designs), len(evaluator.constraint_terms)), np.nan)
     for column, (metric, stat, sign, bound) in enumerate(evaluator.constraint_terms):
         if stat == MEAN:
-            g[:, column] = np.where(failed, FAILED, sign * (values[:, metric] - bound) / max(abs(bound), 1e-12))
+            g[:, column] = np.where(failed, FAILED, constraint_g(values[:, metric], sign, bound))
     return g, failed
 
 

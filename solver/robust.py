@@ -46,6 +46,16 @@ class RobustResult:
     redraws: int
 
 
+#: The statistics' index in RobustEvaluator's stats (…, 2) and constraint_terms.
+STAT_INDEX = {"mean": 0, "std": 1}
+
+
+def constraint_g(value: np.ndarray, sign: float, bound: float) -> np.ndarray:
+    """A constraint term's g = sign·(value − bound)/|bound| (≤ 0 feasible; a bound of 0 is
+    taken as 1e-12)."""
+    return sign * (value - bound) / max(abs(bound), 1e-12)
+
+
 class RobustEvaluator:
     """Evaluates designs of one study under sample sets (see :mod:`solver.uncertainty`)."""
 
@@ -63,14 +73,14 @@ class RobustEvaluator:
                 metrics.append(Metric(metric=m.metric, point=m.point, direction=m.direction))
         self.metrics = metrics
         labels = [m.label for m in metrics]
-        stat_index = {"mean": 0, "std": 1}
-        self.objective_index = [(labels.index(o.label), stat_index[s]) for o in study.spec.objectives for s in o.stats]
+
+        self.objective_index = [(labels.index(o.label), STAT_INDEX[s]) for o in study.spec.objectives for s in o.stats]
         self.constraint_terms = []  # (metric, stat, sign, bound): g = sign·(value − bound)/scale
         for c in study.spec.constraints:
             if c.min is not None:
-                self.constraint_terms.append((labels.index(c.label), stat_index[c.stat], -1.0, c.min))
+                self.constraint_terms.append((labels.index(c.label), STAT_INDEX[c.stat], -1.0, c.min))
             if c.max is not None:
-                self.constraint_terms.append((labels.index(c.label), stat_index[c.stat], 1.0, c.max))
+                self.constraint_terms.append((labels.index(c.label), STAT_INDEX[c.stat], 1.0, c.max))
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -131,9 +141,7 @@ class RobustEvaluator:
         stats = np.stack([mean, std], axis=-1)
         F = np.stack([stats[:, m, k] for m, k in self.objective_index], axis=1)
         failed = 1.0 - valid.all(axis=2).mean(axis=1)  # share of samples with any failed metric
-        g_terms = [
-            sign * (stats[:, m, k] - bound) / max(abs(bound), 1e-12) for m, k, sign, bound in self.constraint_terms
-        ]
+        g_terms = [constraint_g(stats[:, m, k], sign, bound) for m, k, sign, bound in self.constraint_terms]
         G = np.stack(g_terms + [failed], axis=1)
         F = np.where(np.isfinite(F), F, FAILED_OBJECTIVE)
         G = np.where(np.isfinite(G), G, FAILED_OBJECTIVE)

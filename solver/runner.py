@@ -31,9 +31,9 @@ FINAL_STREAM = 1
 
 def make_algorithm(study: Study):
     """The study's algorithm by name, with pymoo's default operators, an LHS start (screened
-    at the nominal parameters with ``algorithm.nominal_screen``) and duplicate elimination (NSGA-II with k-NN pre-screening and an exact duplicate check when
-    ``algorithm.prescreen`` > 1, with offspring from quadratic surrogates when
-    ``algorithm.surrogate_generations`` > 0)."""
+    at the nominal parameters with ``algorithm.nominal_screen``) and duplicate elimination
+    (NSGA-II with k-NN pre-screening and an exact duplicate check when ``algorithm.prescreen``
+    > 1, with offspring from quadratic surrogates when ``algorithm.surrogate_generations`` > 0)."""
     spec = study.spec.algorithm
     sampling = ScreenedLHS() if spec.nominal_screen else LHS()
     common = dict(pop_size=spec.population, sampling=sampling, eliminate_duplicates=True)
