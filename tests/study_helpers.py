@@ -56,6 +56,13 @@ def small_study(population: int = 24, generations: int = 4, samples: int = 8, **
     return copy.deepcopy(data)
 
 
+def unnamed(**algorithm) -> dict:
+    """A test-sized study whose algorithm names no search."""
+    data = small_study(**algorithm)
+    del data["algorithm"]["surrogate_generations"]
+    return data
+
+
 def parallel_study():
     """A loaded study small enough to run several times per test, big enough for 4 chunks."""
     from solver.study import load_study

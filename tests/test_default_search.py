@@ -27,14 +27,7 @@ from solver.study import (
 )
 from solver.surrogate import INNER_POPULATION_FACTOR, RIDGE, SurrogateNSGA2
 
-from .study_helpers import EXAMPLES, front_rows, run_with_checkpoints, small_study
-
-
-def unnamed(**algorithm) -> dict:
-    """A test-sized study whose algorithm names no search."""
-    data = small_study(**algorithm)
-    del data["algorithm"]["surrogate_generations"]
-    return data
+from .study_helpers import EXAMPLES, front_rows, run_with_checkpoints, small_study, unnamed
 
 
 def test_the_shipped_paper_study_names_the_plain_search():

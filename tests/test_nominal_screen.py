@@ -19,7 +19,7 @@ from solver.study import StudyFileError, evaluation_count, load_study
 from solver.surrogate import RobustSurrogate, SurrogateNSGA2, with_nominal_means
 from solver.uncertainty import SampleSet
 
-from .study_helpers import front_rows, run_with_checkpoints, small_study
+from .study_helpers import front_rows, run_with_checkpoints, small_study, unnamed
 
 
 def _problem(**algorithm) -> RobustMountProblem:
@@ -91,12 +91,6 @@ def test_a_screened_run_resumes_to_the_front_of_an_uninterrupted_one():
     np.testing.assert_array_equal(front_rows(resumed), front_rows(uninterrupted))
 
 
-def _unnamed(**algorithm) -> dict:
-    data = small_study(**algorithm)
-    del data["algorithm"]["surrogate_generations"]
-    return data
-
-
 def test_the_offspring_are_ranked_on_their_nominal_mean_constraints():
     """with_nominal_means replaces the predicted MEAN terms by nominal_violation's g and keeps
     the failed-sample share predicted."""
@@ -116,7 +110,7 @@ def test_the_offspring_are_ranked_on_their_nominal_mean_constraints():
 
 
 def test_a_new_study_with_the_surrogate_search_gets_the_nominal_screen():
-    for data in (_unnamed(), small_study(surrogate_generations=5)):
+    for data in (unnamed(), small_study(surrogate_generations=5)):
         study = load_study(data)
         assert study.spec.algorithm.nominal_screen is True
         assert study.to_json()["algorithm"]["nominal_screen"] is True
@@ -134,7 +128,7 @@ def test_the_papers_plain_search_is_not_screened():
 
 
 def test_a_spec_stored_without_the_field_is_not_screened():
-    old = load_study(_unnamed()).to_json()
+    old = load_study(unnamed()).to_json()
     del old["algorithm"]["nominal_screen"]
     stored = load_study(copy.deepcopy(old), stored=True)
     assert stored.spec.algorithm.nominal_screen is False
@@ -152,7 +146,7 @@ def test_a_plain_search_may_ask_for_the_screened_start():
 
 def test_the_screen_is_counted_in_the_studys_evaluations():
     # the paper's 360 × 10 with the default search: the start's 3,600 and up to 1,080 per later generation
-    count = evaluation_count(load_study(_unnamed(population=360, generations=10)).spec)
+    count = evaluation_count(load_study(unnamed(population=360, generations=10)).spec)
     assert count["screen"] == 10 * 360 + 9 * 3 * 360 == 13_320
     assert evaluation_count(load_study(small_study(population=360, generations=10)).spec)["screen"] == 0
 
