@@ -118,39 +118,40 @@ def timed(data: dict):
     return result, time.perf_counter() - t
 
 
-def reestimates(data: dict, X: np.ndarray, seed: int) -> np.ndarray:
-    """Objectives (n, n_obj) of the designs X (n, n_var) of the study ``data`` re-estimated
-    on the re-estimation sample set of a run of ``seed`` (its final stream, as
-    solver/runner.py draws it)."""
-    study = load_study(copy.deepcopy(data))
-    evaluator = RobustEvaluator(study)
-    n = study.spec.settings.reevaluation_samples
+def reestimates(evaluator: RobustEvaluator, X: np.ndarray, seed: int) -> np.ndarray:
+    """Objectives (n, n_obj) of the designs X (n, n_var) re-estimated on the re-estimation
+    sample set of a run of ``seed`` (its final stream, as solver/runner.py draws it)."""
+    n = evaluator.study.spec.settings.reevaluation_samples
     samples = evaluator.scatter.draw(generation_rng(seed, 0, FINAL_STREAM), n, X)
     return evaluator.evaluate(X, samples).F
 
 
-def front_designs(study_data: dict, result) -> np.ndarray:
-    """Variables (n, n_var) of the feasible Pareto designs of ``result``."""
-    paths = load_study(copy.deepcopy(study_data)).variable_paths
-    return np.array([[p.x[k] for k in paths] for p in result.pareto if p.feasible])
+def front_designs(result) -> np.ndarray:
+    """Variables (n, n_var) of the feasible Pareto designs of ``result``, in the study's
+    variable order (``ParetoDesign.x`` is keyed in it)."""
+    return np.array([list(p.x.values()) for p in result.pareto if p.feasible])
 
 
-def common_reestimates(data: dict, result) -> np.ndarray:
-    """Objectives (n, n_obj) of the feasible Pareto designs of ``result`` (a run of the study
-    ``data``) re-estimated on the reference run's own re-estimation sample set, so that
-    every front compared is re-estimated on the same samples: one run's 200 samples may
-    raise a heavy-tailed STDV for all its designs alike (tra_index STDV of the nominal
-    design: 1.0-3.6 over seeds)."""
-    return reestimates(data, front_designs(data, result), REFERENCE_SEED)
+def common_reestimates(evaluator: RobustEvaluator, result) -> np.ndarray:
+    """Objectives (n, n_obj) of the feasible Pareto designs of ``result`` re-estimated on
+    the reference run's own re-estimation sample set, so that every front compared is
+    re-estimated on the same samples: one run's 200 samples may raise a heavy-tailed STDV
+    for all its designs alike (tra_index STDV of the nominal design: 1.0-3.6 over seeds)."""
+    return reestimates(evaluator, front_designs(result), REFERENCE_SEED)
 
 
-def ratios(fronts: list[np.ndarray], ref_front: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[float]:
-    """HV(front)/HV(ref_front) per front; NaN where the reference's front lies wholly beyond
-    the reference point (a heavy sample set can put it there), so the ratio is undefined."""
-    ref_hv = normalised_hypervolume(ref_front, lower, upper)
-    if ref_hv == 0.0:
-        return [float("nan")] * len(fronts)
-    return [normalised_hypervolume(f, lower, upper) / ref_hv for f in fronts]
+def ratios(fronts: list[np.ndarray], ref_fronts: list[np.ndarray], lower: np.ndarray, upper: np.ndarray) -> list[float]:
+    """HV(front)/HV(its reference front) per pair; NaN where the reference's front lies
+    wholly beyond the reference point (a heavy sample set can put it there), so the ratio is
+    undefined. A reference front repeated in ``ref_fronts`` (the same array) is measured once."""
+    ref_hv: dict[int, float] = {}
+    for r in ref_fronts:
+        if id(r) not in ref_hv:
+            ref_hv[id(r)] = normalised_hypervolume(r, lower, upper)
+    return [
+        normalised_hypervolume(f, lower, upper) / ref_hv[id(r)] if ref_hv[id(r)] > 0.0 else float("nan")
+        for f, r in zip(fronts, ref_fronts)
+    ]
 
 
 def compare(
@@ -183,7 +184,7 @@ def compare(
             ("bounds of all fronts", (everything.min(axis=0), everything.max(axis=0))),
             ("bounds of the initial population", ref["start"]),
         ):
-            values = [ratios([f], r, lower, upper)[0] for f, r in zip(fronts, ref_fronts)]
+            values = ratios(fronts, ref_fronts, lower, upper)
             defined = [v for v in values if not np.isnan(v)]
             undefined = (
                 f" ({len(values) - len(defined)} undefined: the reference's HV is 0)"
@@ -204,7 +205,7 @@ def reference_fronts(result) -> dict:
         "estimates": front(result),
         "reestimates": front(result, True),
         "start": initial_spread(result),
-        "designs": np.array([list(p.x.values()) for p in result.pareto if p.feasible]),
+        "designs": front_designs(result),
     }
 
 
@@ -305,14 +306,17 @@ def main() -> None:
         for split in args.only:
             settings = {f"algorithm__{k}": v for k, v in CONFIGURATIONS[split].items()}
             runs, commons, paired, walls, cpus = [], [], [], [], []
+            evaluator = None  # the system and its scatter are the same for every seed
             for seed in seeds:
                 data = variant(
                     algorithm__seed=seed, algorithm__generations=BUDGET // settings["algorithm__population"], **settings
                 )
                 r, w = timed(data)
                 runs.append(r)
-                commons.append(common_reestimates(data, r))
-                paired.append(reestimates(data, ref["designs"], seed))
+                if evaluator is None:
+                    evaluator = RobustEvaluator(load_study(copy.deepcopy(data)))
+                commons.append(common_reestimates(evaluator, r))
+                paired.append(reestimates(evaluator, ref["designs"], seed))
                 walls.append(w)
                 cpus.append(LAST_CPU_S[0])
                 print(
