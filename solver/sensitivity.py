@@ -15,8 +15,8 @@ uncertain inputs, at three levels (docs/sensitivity.md):
 
 The inputs are the study's own standardised scatter (:mod:`solver.uncertainty`): one unit-cube
 dimension per uncertain parameter and four per point mass, mapped onto the design exactly as
-the studies map their sample sets. SALib draws the Saltelli design on that unit cube
-(``SALib.sample.sobol``) and estimates the indices with bootstrap intervals
+the studies map their sample sets. The Saltelli design on that unit cube is SALib's
+(``SALib.sample.sobol``, built as whole arrays by :mod:`solver.saltelli`), and SALib estimates the indices with bootstrap intervals
 (``SALib.analyze.sobol``); the samples of all levels are evaluated as one set of systems
 through the studies' batched physics (:meth:`solver.robust.RobustEvaluator.design_metrics`).
 
@@ -49,6 +49,7 @@ import numpy as np
 
 from .parallel import in_process_mapper
 from .robust import DEFAULT_CHUNK, RobustEvaluator
+from .saltelli import distinct_sorted_rows, saltelli_design
 from .study import MAX_SYSTEMS_PER_GENERATION, Study
 from .uncertainty import SampleSet
 
@@ -215,7 +216,8 @@ def sobol_indices(
         (D,) the factors, in the order of U's columns.
     groups : dict
         level name -> (D,) the group of each factor at that level, or None for one group per
-        factor. Each level gets its own Saltelli design (``SALib.sample.sobol.sample``); the
+        factor. Each level gets its own Saltelli design (``SALib.sample.sobol.sample``'s, as
+        :func:`solver.saltelli.saltelli_design` builds it); the
         designs share their A and B matrices (same seed), so rows repeated between levels are
         evaluated once.
     base_samples : int
@@ -231,18 +233,22 @@ def sobol_indices(
         Indices per level, first-order by Saltelli et al. (2010), total by Jansen (1999).
     """
     from SALib.analyze import sobol as sobol_analyze
-    from SALib.sample import sobol as sobol_sample
 
     D = len(names)
-    problems, designs = {}, {}
+    problems, designs, factor_names = {}, {}, {}
     for level, member in groups.items():
         problem: dict[str, Any] = {"num_vars": D, "names": list(names), "bounds": [[0.0, 1.0]] * D}
         if member is not None:
             problem["groups"] = list(member)
+        designs[level] = saltelli_design(problem, base_samples, seed)
+        factor_names[level] = list(dict.fromkeys(problem.get("groups", names)))
+        if len(factor_names[level]) == 1:
+            # SALib reads one group of several factors as no groups; its rows A, A_B = B, B
+            # are those of a problem of one factor
+            problem = {"num_vars": 1, "names": factor_names[level], "bounds": [[0.0, 1.0]]}
         problems[level] = problem
-        designs[level] = sobol_sample.sample(problem, base_samples, calc_second_order=False, seed=seed)
     stacked = np.concatenate(list(designs.values()), axis=0)
-    unique, inverse = np.unique(stacked, axis=0, return_inverse=True)
+    unique, inverse = distinct_sorted_rows(stacked)
     y_unique = np.asarray(model(unique), dtype=float)
     if y_unique.ndim == 1:
         y_unique = y_unique[:, None]
@@ -265,8 +271,7 @@ def sobol_indices(
     used = (~bad).sum(axis=0)
     for level, y in blocks.items():
         problem = problems[level]
-        factor_names = list(dict.fromkeys(problem.get("groups", names)))
-        shape = (n_out, len(factor_names))
+        shape = (n_out, len(factor_names[level]))
         out = {key: np.full(shape, np.nan) for key in ("S1", "S1_conf", "ST", "ST_conf")}
         for k in range(n_out):
             keep = ~bad[:, k]
@@ -293,7 +298,7 @@ def sobol_indices(
                 )
             for key in out:
                 out[key][k] = res[key]
-        levels[level] = LevelIndices(factor_names, out["S1"], out["S1_conf"], out["ST"], out["ST_conf"])
+        levels[level] = LevelIndices(factor_names[level], out["S1"], out["S1_conf"], out["ST"], out["ST_conf"])
     return SobolRun(
         levels=levels,
         mean=mean,

@@ -193,6 +193,26 @@ def test_one_scattered_stiffness_explains_all_variance():
     assert result.run.evaluated == 2 * 512 and result.run.rows == 3 * 3 * 512
 
 
+def test_one_tolerance_of_several_factors_explains_all_variance():
+    """One scattered tolerance on three axes: at the group and tolerance levels it is a single
+    group of every input, whose closed index is 1 by definition (Saltelli et al. 2008, 1.2.5:
+    V of the expectation given every input is V), so S1 and ST estimate 1. SALib reads such
+    a group as none at all; the level is analysed as one factor instead of failing."""
+    from solver.sensitivity import design_sensitivity
+
+    study = load(study_doc([{"match": "mounts.LHM.k0", "relative_std": 0.05}]))
+    result = design_sensitivity(study, base_samples=512, resamples=50)
+    varies = ~result.run.constant
+    assert varies.sum() >= 5
+    assert result.run.levels["parameter"].names == [f"mounts.LHM.k0[{i}]" for i in range(3)]
+    for level in ("group", "tolerance"):
+        ind = result.run.levels[level]
+        assert ind.names == ["mounts.LHM.k0"]
+        for key, conf in (("S1", "S1_conf"), ("ST", "ST_conf")):
+            estimate, half_width = getattr(ind, key)[varies, 0], getattr(ind, conf)[varies, 0]
+            assert np.all(np.abs(estimate - 1.0) <= half_width + 1e-12), (level, key, estimate, half_width)
+
+
 def test_a_switched_off_group_gets_no_share():
     """Two groups, one with relative_std 0: its samples are the nominal values whatever the
     draw, so f(A_B^(i)) = f(A) row by row and both estimators are exactly 0 (Saltelli et al.
