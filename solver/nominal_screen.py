@@ -10,9 +10,9 @@ about 70 % of them on the paper's study: docs/benchmarks.md, "The surfaces' ridg
   population, each design evaluated once at the nominal parameters, and the population the
   designs that violate the MEAN constraints least there, the nominally feasible first, in the
   pool's random order among equals.
-- **The offspring** (:mod:`solver.surrogate`): the inner search's new designs are ranked for
-  evaluation with their MEAN constraints taken at the nominal parameters instead of
-  predicted.
+- **The offspring** (:mod:`solver.surrogate`, through :func:`with_nominal_means`): the
+  inner search's new designs are ranked for evaluation with their MEAN constraints taken at
+  the nominal parameters instead of predicted.
 
 Notes
 -----
@@ -36,18 +36,17 @@ import numpy as np
 from pymoo.core.sampling import Sampling
 from pymoo.operators.sampling.lhs import sampling_lhs_unit
 
-from .robust import STAT_INDEX, constraint_g
+from .robust import FAILED_OBJECTIVE, STAT_INDEX, constraint_g
 from .uncertainty import SampleSet
 
 MEAN = STAT_INDEX["mean"]
 START_POOL = 10  # the start's pool, in populations (20 measured no better)
-FAILED = 1e30  # g of every MEAN term of a design whose nominal statics fail (as robust.FAILED_OBJECTIVE)
 
 
 def nominal_constraints(evaluator, designs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """g (P, T) of designs (P, n_var) for each of ``evaluator.constraint_terms`` at the
     nominal values of the uncertain parameters, and whether their nominal statics or metrics
-    failed (P,): the MEAN terms' normalised g (``FAILED`` where the design failed), NaN for
+    failed (P,): the MEAN terms' normalised g (``FAILED_OBJECTIVE`` where the design failed), NaN for
     the STDV terms (one system has no scatter)."""
     scatter = evaluator.scatter
     n_masses = len(scatter.point_masses)
@@ -57,7 +56,7 @@ def nominal_constraints(evaluator, designs: np.ndarray) -> tuple[np.ndarray, np.
     g = np.full((len(designs), len(evaluator.constraint_terms)), np.nan)
     for column, (metric, stat, sign, bound) in enumerate(evaluator.constraint_terms):
         if stat == MEAN:
-            g[:, column] = np.where(failed, FAILED, constraint_g(values[:, metric], sign, bound))
+            g[:, column] = np.where(failed, FAILED_OBJECTIVE, constraint_g(values[:, metric], sign, bound))
     return g, failed
 
 
@@ -68,6 +67,16 @@ def nominal_violation(evaluator, designs: np.ndarray) -> np.ndarray:
     violation = np.nansum(np.maximum(g, 0.0), axis=1)
     violation[failed] = np.inf
     return violation
+
+
+def with_nominal_means(evaluator, X: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """Predicted constraints G (n, T + 1) of designs X (n, n_var) with the MEAN terms taken
+    at the nominal parameters instead (:func:`nominal_constraints`;
+    the STDV terms and the failed-sample share stay predicted)."""
+    g, _ = nominal_constraints(evaluator, X)
+    out = G.copy()
+    out[:, :-1] = np.where(np.isnan(g), G[:, :-1], g)
+    return out
 
 
 class ScreenedLHS(Sampling):

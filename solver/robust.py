@@ -73,7 +73,6 @@ class RobustEvaluator:
                 metrics.append(Metric(metric=m.metric, point=m.point, direction=m.direction))
         self.metrics = metrics
         labels = [m.label for m in metrics]
-
         self.objective_index = [(labels.index(o.label), STAT_INDEX[s]) for o in study.spec.objectives for s in o.stats]
         self.constraint_terms = []  # (metric, stat, sign, bound): g = sign·(value − bound)/scale
         for c in study.spec.constraints:

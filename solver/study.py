@@ -20,11 +20,11 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    StrictBool,
     TypeAdapter,
     ValidationError,
     ValidationInfo,
     model_validator,
-    StrictBool,
 )
 
 from models.checks import physical_errors

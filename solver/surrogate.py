@@ -43,7 +43,7 @@ from scipy.linalg import cho_factor, cho_solve
 
 from . import _inner_kernels as kernels
 from . import stopping
-from .nominal_screen import nominal_constraints
+from .nominal_screen import with_nominal_means
 from .prescreen import InverseDistanceKNN, RemembersEvaluations, distinct_rows, rows_in
 
 # The ridge of the fit, λ/n on standardised outputs, where none is given: 1e-4, as a study
@@ -293,16 +293,6 @@ def surrogate_search(
         order, rank, crowd = _survivors(F_all, cv_all, n)
         X, F, cv = merged[order], F_all[order], cv_all[order]
     return X
-
-
-def with_nominal_means(evaluator, X: np.ndarray, G: np.ndarray) -> np.ndarray:
-    """Predicted constraints G (n, T + 1) of designs X (n, n_var) with the MEAN terms taken
-    at the nominal parameters instead (:func:`solver.nominal_screen.nominal_constraints`;
-    the STDV terms and the failed-sample share stay predicted)."""
-    g, _ = nominal_constraints(evaluator, X)
-    out = G.copy()
-    out[:, :-1] = np.where(np.isnan(g), G[:, :-1], g)
-    return out
 
 
 class SurrogateNSGA2(RemembersEvaluations, NSGA2):

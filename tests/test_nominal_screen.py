@@ -14,9 +14,9 @@ from pymoo.operators.sampling.lhs import LHS
 from solver.problem import RobustMountProblem
 from solver.robust import RobustEvaluator
 from solver.runner import make_algorithm, run_study
-from solver.nominal_screen import START_POOL, ScreenedLHS, nominal_violation
+from solver.nominal_screen import START_POOL, ScreenedLHS, nominal_violation, with_nominal_means
 from solver.study import StudyFileError, evaluation_count, load_study
-from solver.surrogate import RobustSurrogate, SurrogateNSGA2, with_nominal_means
+from solver.surrogate import RobustSurrogate, SurrogateNSGA2
 from solver.uncertainty import SampleSet
 
 from .study_helpers import front_rows, run_with_checkpoints, small_study, unnamed
