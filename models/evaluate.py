@@ -5,7 +5,7 @@ This is the single entry point the solver and the CLI use; everything is batched
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Annotated
 
 import numpy as np
@@ -119,18 +119,13 @@ def deflection_axes(kind: str) -> list[str | None]:
 
 
 @dataclass(frozen=True)
-class Evaluation:
-    """Results for N systems (shapes with the batch axis first).
+class StaticEvaluation:
+    """The results of N systems that need no forced response (shapes with the batch axis first).
 
     load_cases : WorkingPoints, L = number of load cases
     idle : WorkingPoints at the idle point (L = 1)
     modes : Modes
     tra_direction : (N, 3); tra_angle_deg, tra_index : (N,)
-    sweep_rpm : (W,); sweep_x : (N, W, n) phasors, m and rad (n = 12 + body modes);
-    chassis_ke : (N, W), J
-    chassis_ke_rms : (N,), J
-    idle_x : (N, n) phasors at idle_rpm; point_accel : (N, p, 3) complex m/s² at idle
-    point_accel_db : (N, p, 3) dB re 1 m/s²
     max_mount_deflection : (N,) m; max_rotation_deg : (N,)
     """
 
@@ -140,13 +135,6 @@ class Evaluation:
     tra_direction: np.ndarray
     tra_angle_deg: np.ndarray
     tra_index: np.ndarray
-    sweep_rpm: np.ndarray
-    sweep_x: np.ndarray
-    chassis_ke: np.ndarray
-    chassis_ke_rms: np.ndarray
-    idle_x: np.ndarray
-    point_accel: np.ndarray
-    point_accel_db: np.ndarray
     max_mount_deflection: np.ndarray
     max_rotation_deg: np.ndarray
 
@@ -154,6 +142,26 @@ class Evaluation:
     def statics_converged(self) -> np.ndarray:
         """(N,) True where every load case and the idle point converged."""
         return self.load_cases.converged.all(axis=1) & self.idle.converged[:, 0]
+
+
+@dataclass(frozen=True)
+class Evaluation(StaticEvaluation):
+    """Results for N systems: :class:`StaticEvaluation`'s and the forced response.
+
+    sweep_rpm : (W,); sweep_x : (N, W, n) phasors, m and rad (n = 12 + body modes);
+    chassis_ke : (N, W), J
+    chassis_ke_rms : (N,), J
+    idle_x : (N, n) phasors at idle_rpm; point_accel : (N, p, 3) complex m/s² at idle
+    point_accel_db : (N, p, 3) dB re 1 m/s²
+    """
+
+    sweep_rpm: np.ndarray
+    sweep_x: np.ndarray
+    chassis_ke: np.ndarray
+    chassis_ke_rms: np.ndarray
+    idle_x: np.ndarray
+    point_accel: np.ndarray
+    point_accel_db: np.ndarray
 
 
 def counted_axes(batch: SystemBatch) -> np.ndarray:
@@ -190,10 +198,16 @@ def plausibility_warnings(batch: SystemBatch, ev: Evaluation, item: int = 0) -> 
     return out
 
 
-def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> Evaluation:
-    """Evaluate every system of the batch (docs/physics.md, 1–7)."""
-    body_maps = batch.mount_maps()  # built once: statics, modes and sweep all use them
-    d_p = body_maps[0]
+def evaluate_statics(
+    batch: SystemBatch,
+    settings: EvaluationSettings = EvaluationSettings(),
+    body_maps: tuple[np.ndarray, np.ndarray] | None = None,
+) -> StaticEvaluation:
+    """The load cases, idle point, modes and TRA of every system of the batch, without the
+    forced response (docs/physics.md, 1–5): half the cost of :func:`evaluate`, whose
+    other results it equals bit for bit. body_maps: the batch's ``mount_maps()`` if the
+    caller has them."""
+    d_p = (batch.mount_maps() if body_maps is None else body_maps)[0]
     cases, idle = load_cases_and_idle(batch, d_p)
     k_t = idle.tangent[:, 0]  # (N, m, 3)
     # Modes and TRA use the real dynamic stiffness with the chassis held (a bracket node mass
@@ -203,11 +217,25 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     if batch.freq_axes.any():
         k_real = np.where(batch.freq_axes, mount_gains(batch, k_t, omega_tra).chassis_fixed()[:, 0].real, k_real)
     k_pp = powertrain_stiffness(d_p, k_real)
-    modes = generalized_modes(k_pp, batch.mp)
     motion = tra_motion(batch.mp, batch.crank_axis)
     direction = motion[:, 3:]
-    index = decoupling_index(k_pp, batch.mp, motion, settings.tra_frequency_hz)
+    return StaticEvaluation(
+        load_cases=cases,
+        idle=idle,
+        modes=generalized_modes(k_pp, batch.mp),
+        tra_direction=direction,
+        tra_angle_deg=tra_angle_deg(direction, batch.crank_axis),
+        tra_index=decoupling_index(k_pp, batch.mp, motion, settings.tra_frequency_hz),
+        max_mount_deflection=np.max(np.abs(cases.deflection) * counted_axes(batch), axis=(1, 2, 3), initial=0.0),
+        max_rotation_deg=np.degrees(np.max(np.abs(cases.q[..., 3:]), axis=(1, 2), initial=0.0)),
+    )
 
+
+def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> Evaluation:
+    """Evaluate every system of the batch (docs/physics.md, 1–7)."""
+    body_maps = batch.mount_maps()  # built once: statics, modes and sweep all use them
+    static = evaluate_statics(batch, settings, body_maps)
+    k_t = static.idle.tangent[:, 0]
     # The sweep and the idle speed are solved in one call: W + 1 frequencies.
     sweep = settings.sweep()
     rpm = np.concatenate([np.broadcast_to(sweep, (batch.size, sweep.size)), batch.idle_rpm[:, None]], axis=1)
@@ -215,16 +243,8 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     x, energy = forced_response(batch, matrices, k_t, rpm)
     ke = energy[:, :-1]
     accel = point_accelerations(batch, x[:, -1:], rpm[:, -1:])[:, 0]
-
-    max_defl = np.max(np.abs(cases.deflection) * counted_axes(batch), axis=(1, 2, 3), initial=0.0)
-    max_rot = np.degrees(np.max(np.abs(cases.q[..., 3:]), axis=(1, 2), initial=0.0))
     return Evaluation(
-        load_cases=cases,
-        idle=idle,
-        modes=modes,
-        tra_direction=direction,
-        tra_angle_deg=tra_angle_deg(direction, batch.crank_axis),
-        tra_index=index,
+        **{f.name: getattr(static, f.name) for f in fields(StaticEvaluation)},
         sweep_rpm=sweep,
         sweep_x=x[:, :-1],
         chassis_ke=ke,
@@ -232,6 +252,4 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
         idle_x=x[:, -1],
         point_accel=accel,
         point_accel_db=to_db(accel),
-        max_mount_deflection=max_defl,
-        max_rotation_deg=max_rot,
     )

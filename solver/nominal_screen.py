@@ -45,18 +45,24 @@ START_POOL = 10  # the start's pool, in populations (20 measured no better)
 
 def nominal_constraints(evaluator, designs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """g (P, T) of designs (P, n_var) for each of ``evaluator.constraint_terms`` at the
-    nominal values of the uncertain parameters, and whether their nominal statics or metrics
-    failed (P,): the MEAN terms' normalised g (``FAILED_OBJECTIVE`` where the design failed), NaN for
-    the STDV terms (one system has no scatter)."""
+    nominal values of the uncertain parameters, and whether their nominal statics or MEAN
+    constraint metrics failed (P,): the MEAN terms' normalised g (``FAILED_OBJECTIVE`` where
+    the design failed), NaN for the STDV terms (one system has no scatter).
+
+    Only the MEAN terms' metrics are evaluated (every metric where there is none), so a
+    study whose constraints need no forced response (the paper's: bounce, deflection and
+    rotation) is screened without the sweep."""
     scatter = evaluator.scatter
     n_masses = len(scatter.point_masses)
     nominal = SampleSet(np.zeros((1, scatter.n_unc)), np.zeros((1, n_masses, 3)), np.zeros((1, n_masses)), 0)
-    values = evaluator.sample_metrics(designs, nominal)[:, 0, :]  # (P, n_metric)
+    mean_terms = [(column, term) for column, term in enumerate(evaluator.constraint_terms) if term[1] == MEAN]
+    columns = sorted({metric for _, (metric, _, _, _) in mean_terms})
+    # with no MEAN term, every metric: a design whose nominal statics fail still ranks last
+    values = evaluator.sample_metrics(designs, nominal, columns or None)[:, 0, :]
     failed = ~np.all(np.isfinite(values), axis=1)
     g = np.full((len(designs), len(evaluator.constraint_terms)), np.nan)
-    for column, (metric, stat, sign, bound) in enumerate(evaluator.constraint_terms):
-        if stat == MEAN:
-            g[:, column] = np.where(failed, FAILED_OBJECTIVE, constraint_g(values[:, metric], sign, bound))
+    for column, (metric, _, sign, bound) in mean_terms:
+        g[:, column] = np.where(failed, FAILED_OBJECTIVE, constraint_g(values[:, columns.index(metric)], sign, bound))
     return g, failed
 
 

@@ -57,7 +57,9 @@ def ranks(F: np.ndarray, feasible: np.ndarray) -> np.ndarray:
 
 class GenerationRecorder(Callback):
     """Builds a :class:`GenerationRecord` after every generation and hands it, with a
-    pickled checkpoint of the whole algorithm, to ``sink(record, checkpoint)``.
+    function that pickles a checkpoint of the whole algorithm, to ``sink(record,
+    take_checkpoint)``: the pickling costs about 40 ms a generation on the paper's study,
+    so it is done only for a caller that keeps the checkpoint.
 
     The hypervolume normalisation bounds are fixed at the first generation and travel in
     the checkpoint, so a resumed run reports the same numbers as an uninterrupted one.
@@ -66,7 +68,7 @@ class GenerationRecorder(Callback):
     def __init__(self, samples_per_design: int):
         super().__init__()
         self.samples_per_design = samples_per_design
-        self.sink: Callable[[GenerationRecord, bytes], None] | None = None
+        self.sink: Callable[[GenerationRecord, Callable[[], bytes]], None] | None = None
         self.bounds: tuple[np.ndarray, np.ndarray] | None = None
         self.elapsed_before = 0.0  # seconds spent before the last resume
         self.started = time.perf_counter()
@@ -109,7 +111,7 @@ class GenerationRecorder(Callback):
         self.last = record
         self.elapsed_before, self.started = record.elapsed_s, time.perf_counter()
         if self.sink is not None:
-            self.sink(record, self.checkpoint(algorithm))
+            self.sink(record, lambda: self.checkpoint(algorithm))
 
     def checkpoint(self, algorithm) -> bytes:
         """The algorithm with its random state, problem and this recorder, as bytes

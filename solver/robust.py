@@ -8,10 +8,12 @@ the objective matrix F and constraint matrix G.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
+from typing import Sequence
 
 import numpy as np
 
-from models.evaluate import Evaluation, EvaluationSettings, evaluate
+from models.evaluate import Evaluation, EvaluationSettings, StaticEvaluation, evaluate, evaluate_statics
 
 from . import stopping
 from .parallel import in_process_mapper
@@ -20,11 +22,14 @@ from .uncertainty import SampleSet, Scatter
 
 DEFAULT_CHUNK = 4096  # systems per physics call: ~20 MB of phasors per 62 frequencies
 FAILED_OBJECTIVE = 1e30  # F of a design with no valid sample; finite so sorting stays defined
+#: The metrics of the forced response; the others need only :func:`models.evaluate.evaluate_statics`.
+RESPONSE_METRICS = frozenset({"chassis_ke_rms", "point_accel_db"})
 
 
-def metric_values(study: Study, ev: Evaluation, metric: Metric) -> np.ndarray:
+def metric_values(study: Study, ev: StaticEvaluation, metric: Metric) -> np.ndarray:
     """Metric per system: (N,) from an evaluation."""
     if metric.metric == "point_accel_db":
+        assert isinstance(ev, Evaluation), "a response metric needs the full evaluation"
         assert metric.point is not None and metric.direction is not None  # Metric requires them
         p = [pt.name for pt in study.system.points].index(metric.point)
         return ev.point_accel_db[:, p, "xyz".index(metric.direction)]
@@ -87,8 +92,11 @@ class RobustEvaluator:
         return state
 
     # -- physics -----------------------------------------------------------------------
-    def sample_metrics(self, designs: np.ndarray, samples: SampleSet) -> np.ndarray:
-        """Metrics of designs (P, n_var) under one sample set: (P, S, n_metric).
+    def sample_metrics(
+        self, designs: np.ndarray, samples: SampleSet, columns: Sequence[int] | None = None
+    ) -> np.ndarray:
+        """Metrics of designs (P, n_var) under one sample set: (P, S, n_metric), or only
+        the metrics ``columns`` of ``self.metrics`` (P, S, len(columns)).
 
         The designs go in chunks of whole designs, at most ``chunk`` systems each and at
         least one chunk per worker of ``map_chunks`` (so two processes get equal shares), or
@@ -97,6 +105,7 @@ class RobustEvaluator:
         where the chunk runs.
         """
         map_chunks = self.map_chunks if self.map_chunks is not None else in_process_mapper()
+        metrics_of = self.design_metrics if columns is None else partial(self.design_metrics, columns=tuple(columns))
         workers = getattr(map_chunks, "workers", 1)
         n_chunks = max(-(-designs.shape[0] * samples.size // self.chunk), 1)
         n_chunks = min(-(-n_chunks // workers) * workers, designs.shape[0])
@@ -108,18 +117,24 @@ class RobustEvaluator:
             stopping.check()
             wave = chunks[start : start + workers]
             if map_chunks is not None:
-                parts += list(map_chunks(self.design_metrics, wave, samples))
+                parts += list(map_chunks(metrics_of, wave, samples))
             else:
-                parts += [self.design_metrics(c, samples) for c in wave]
+                parts += [metrics_of(c, samples) for c in wave]
         return np.concatenate(parts, axis=0)
 
-    def design_metrics(self, designs: np.ndarray, samples: SampleSet) -> np.ndarray:
-        """Metrics of designs (p, n_var) under samples: (p, S, n_metric), NaN where a
-        sample's statics did not converge or a metric is not finite."""
+    def design_metrics(
+        self, designs: np.ndarray, samples: SampleSet, columns: Sequence[int] | None = None
+    ) -> np.ndarray:
+        """Metrics of designs (p, n_var) under samples: (p, S, n_metric), or only the
+        metrics ``columns`` of ``self.metrics``; NaN where a sample's statics did not
+        converge or a metric is not finite. Without a response metric among them, the
+        forced response is not solved (:data:`RESPONSE_METRICS`)."""
+        chosen = self.metrics if columns is None else [self.metrics[c] for c in columns]
         values = self.scatter.parameters(designs, samples)
         batch = self.scatter.apply_point_masses(self.study.layout.assemble(values), values, samples)
-        ev = evaluate(batch, self.settings)
-        out = np.stack([metric_values(self.study, ev, m) for m in self.metrics], axis=1)
+        needs_response = any(m.metric in RESPONSE_METRICS for m in chosen)
+        ev = evaluate(batch, self.settings) if needs_response else evaluate_statics(batch, self.settings)
+        out = np.stack([metric_values(self.study, ev, m) for m in chosen], axis=1)
         out[~ev.statics_converged] = np.nan
         out[~np.isfinite(out)] = np.nan
         return out.reshape(designs.shape[0], samples.size, -1)

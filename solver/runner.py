@@ -203,10 +203,10 @@ def run_study(
     """
     history: list[GenerationRecord] = []
 
-    def sink(record: GenerationRecord, blob: bytes) -> None:
+    def sink(record: GenerationRecord, take_checkpoint: Callable[[], bytes]) -> None:
         history.append(record)
         if on_generation is not None:
-            on_generation(record, blob)
+            on_generation(record, take_checkpoint())
 
     if checkpoint is not None:
         algorithm = checkpoint if isinstance(checkpoint, Algorithm) else load_checkpoint(checkpoint)

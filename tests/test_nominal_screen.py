@@ -50,6 +50,24 @@ def test_the_nominal_violation_is_the_robust_evaluators_mean_constraints_at_zero
     )
 
 
+def test_the_screen_solves_no_forced_response_when_its_constraints_need_none(monkeypatch):
+    """The paper's MEAN constraints (bounce, deflection, rotation) need the statics and the
+    modes only: the screen takes them from models.evaluate.evaluate_statics, which gives the
+    same values as the full evaluation, bit for bit."""
+    import solver.robust
+
+    problem = _problem()
+    rng = np.random.default_rng(11)
+    designs = problem.xl + rng.random((30, problem.n_var)) * (problem.xu - problem.xl)
+    expected = _violation_from_the_robust_statistics(problem.evaluator, designs)
+
+    def no_response(*args, **kwargs):
+        raise AssertionError("the screen solved the forced response")
+
+    monkeypatch.setattr(solver.robust, "evaluate", no_response)
+    np.testing.assert_array_equal(nominal_violation(problem.evaluator, designs), expected)
+
+
 def test_the_start_is_the_least_violating_of_its_pool_in_the_pools_order():
     problem = _problem()
     start = ScreenedLHS(4)._do(problem, 24, random_state=np.random.default_rng(3))

@@ -394,3 +394,34 @@ def test_a_missing_system_file_lists_the_shipped_systems_only():
 def _with(data: dict, variable: dict) -> dict:
     data["design_variables"].append(variable)
     return data
+
+
+def test_selected_metrics_equal_the_full_evaluations_columns(study):
+    """design_metrics of a subset of the metrics, with and without a response metric, equals
+    those columns of the full evaluation bit for bit (the subset without one skips the sweep)."""
+    evaluator = RobustEvaluator(study)
+    rng = np.random.default_rng(5)
+    lower = np.array([v.lower for v in study.spec.design_variables])
+    upper = np.array([v.upper for v in study.spec.design_variables])
+    designs = lower + rng.random((6, len(lower))) * (upper - lower)
+    samples = evaluator.scatter.draw(generation_rng(3, 1, 0), 4, designs)
+    full = evaluator.design_metrics(designs, samples)
+    names = [m.metric for m in evaluator.metrics]
+    statics_only = [names.index(n) for n in ("max_rotation_deg", "bounce_hz")]
+    with_response = [names.index("chassis_ke_rms"), names.index("max_mount_deflection")]
+    for columns in (statics_only, with_response):
+        np.testing.assert_array_equal(evaluator.sample_metrics(designs, samples, columns), full[:, :, columns])
+
+
+def test_a_run_that_keeps_no_checkpoint_pickles_none(study, baseline, monkeypatch):
+    """Pickling the algorithm costs tens of ms a generation: a run without on_generation
+    (the library call, the benchmarks) skips it, and its front is the same."""
+    import solver.recorder
+
+    def no_pickling(obj):
+        raise AssertionError("a checkpoint was pickled that no one takes")
+
+    monkeypatch.setattr(solver.recorder.cloudpickle, "dumps", no_pickling)
+    result = run_study(study)
+    for ours, theirs in zip(_front(result), _front(baseline[0])):
+        np.testing.assert_array_equal(ours, theirs)
