@@ -143,14 +143,15 @@ def common_reestimates(evaluator: RobustEvaluator, result) -> np.ndarray:
 def ratios(fronts: list[np.ndarray], ref_fronts: list[np.ndarray], lower: np.ndarray, upper: np.ndarray) -> list[float]:
     """HV(front)/HV(its reference front) per pair; NaN where the reference's front lies
     wholly beyond the reference point (a heavy sample set can put it there), so the ratio is
-    undefined. A reference front repeated in ``ref_fronts`` (the same array) is measured once."""
-    ref_hv: dict[int, float] = {}
-    for r in ref_fronts:
-        if id(r) not in ref_hv:
-            ref_hv[id(r)] = normalised_hypervolume(r, lower, upper)
+    undefined. A reference front repeated in ``ref_fronts`` (equal values) is measured once."""
+    ref_hv: dict[tuple, float] = {}
+    keys = [(r.shape, r.tobytes()) for r in ref_fronts]
+    for key, r in zip(keys, ref_fronts):
+        if key not in ref_hv:
+            ref_hv[key] = normalised_hypervolume(r, lower, upper)
     return [
-        normalised_hypervolume(f, lower, upper) / ref_hv[id(r)] if ref_hv[id(r)] > 0.0 else float("nan")
-        for f, r in zip(fronts, ref_fronts)
+        normalised_hypervolume(f, lower, upper) / ref_hv[key] if ref_hv[key] > 0.0 else float("nan")
+        for f, key in zip(fronts, keys)
     ]
 
 
