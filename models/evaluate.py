@@ -120,7 +120,8 @@ def deflection_axes(kind: str) -> list[str | None]:
 
 @dataclass(frozen=True)
 class StaticEvaluation:
-    """The results of N systems that need no forced response (shapes with the batch axis first).
+    """Results for N systems short of the forced response: the working points, the modes and
+    the TRA (shapes with the batch axis first).
 
     load_cases : WorkingPoints, L = number of load cases
     idle : WorkingPoints at the idle point (L = 1)
