@@ -7,7 +7,7 @@ the objective matrix F and constraint matrix G.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import partial
 from typing import Sequence
 
@@ -22,8 +22,9 @@ from .uncertainty import SampleSet, Scatter
 
 DEFAULT_CHUNK = 4096  # systems per physics call: ~20 MB of phasors per 62 frequencies
 FAILED_OBJECTIVE = 1e30  # F of a design with no valid sample; finite so sorting stays defined
-#: The metrics of the forced response; the others need only :func:`models.evaluate.evaluate_statics`.
-RESPONSE_METRICS = frozenset({"chassis_ke_rms", "point_accel_db"})
+#: The results of the forced response (chassis_ke_rms, point_accel_db among them): what
+#: :class:`Evaluation` holds beyond :func:`models.evaluate.evaluate_statics`.
+RESPONSE_METRICS = frozenset(f.name for f in fields(Evaluation)) - frozenset(f.name for f in fields(StaticEvaluation))
 
 
 def metric_values(study: Study, ev: StaticEvaluation, metric: Metric) -> np.ndarray:

@@ -17,8 +17,9 @@ The inputs are the study's own standardised scatter (:mod:`solver.uncertainty`):
 dimension per uncertain parameter and four per point mass, mapped onto the design exactly as
 the studies map their sample sets. The Saltelli design on that unit cube is SALib's
 (``SALib.sample.sobol``, built as whole arrays by :mod:`solver.saltelli`), and SALib
-estimates the indices with bootstrap intervals (``SALib.analyze.sobol``); the samples of all levels are evaluated as one set of systems
-through the studies' batched physics (:meth:`solver.robust.RobustEvaluator.design_metrics`).
+estimates the indices with bootstrap intervals (``SALib.analyze.sobol``); the samples of
+all levels are evaluated as one set of systems through the studies' batched physics
+(:meth:`solver.robust.RobustEvaluator.design_metrics`).
 
 Notes
 -----
