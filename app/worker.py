@@ -11,7 +11,7 @@ A :class:`Worker` loops (:meth:`Worker.serve`):
    and picks up a cancel request;
 4. load the study and run it with the solver, resuming from the study's last checkpoint;
    every generation is stored together with its checkpoint in one transaction;
-5. between generations, and inside one between waves of physics chunks and between the
+5. between generations, and inside one between physics chunks and between the
    surrogate's inner generations (solver/stopping.py), the solver asks ``should_stop``
    (which looks the cancel request up at most every ``CANCEL_POLL_S``): true after a cancel request (the
    study ends cancelled), when the claim was lost (requeued as stale, deleted: the worker

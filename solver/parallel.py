@@ -23,7 +23,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import threading
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
@@ -144,6 +144,24 @@ class ThreadChunkMapper:
 
     def __call__(self, func, chunks, samples):
         return list(self.pool.map(func, chunks, [samples] * len(chunks)))
+
+    def map_checked(self, func, chunks, samples, check) -> list:
+        """``func(chunk, samples)`` of every chunk, all queued at once, with ``check()`` in
+        the calling thread first and between the results: an exception there (a stop
+        request) cancels the chunks not yet started and waits for those running."""
+        check()
+        futures = [self.pool.submit(func, c, samples) for c in chunks]
+        try:
+            out = []
+            for k, future in enumerate(futures):
+                if k:
+                    check()
+                out.append(future.result())
+            return out
+        finally:
+            for future in futures:
+                future.cancel()
+            wait(futures)
 
     def close(self) -> None:
         self.pool.shutdown(wait=True)

@@ -16,11 +16,14 @@ import numpy as np
 from models.evaluate import Evaluation, EvaluationSettings, StaticEvaluation, evaluate, evaluate_statics
 
 from . import stopping
-from .parallel import in_process_mapper
+from .parallel import ThreadChunkMapper, in_process_mapper
 from .study import Metric, Study
 from .uncertainty import SampleSet, Scatter
 
 DEFAULT_CHUNK = 4096  # systems per physics call: ~20 MB of phasors per 62 frequencies
+#: The most systems per chunk on this process's threads: one queue of small chunks keeps both
+#: threads busy to the end of a call (docs/benchmarks.md, "Scaling").
+QUEUED_CHUNK = 1024
 FAILED_OBJECTIVE = 1e30  # F of a design with no valid sample; finite so sorting stays defined
 #: The results of the forced response (chassis_ke_rms, point_accel_db among them): what
 #: :class:`Evaluation` holds beyond :func:`models.evaluate.evaluate_statics`.
@@ -99,21 +102,30 @@ class RobustEvaluator:
         """Metrics of designs (P, n_var) under one sample set: (P, S, n_metric), or only
         the metrics ``columns`` of ``self.metrics`` (P, S, len(columns)).
 
-        The designs go in chunks of whole designs, at most ``chunk`` systems each and at
-        least one chunk per worker of ``map_chunks`` (so two processes get equal shares), or
-        of :func:`solver.parallel.in_process_mapper` without one.
-        A chunk carries only its design rows and the sample set; the systems are built
-        where the chunk runs.
+        The designs go in chunks of whole designs. On the threads of this process
+        (:func:`solver.parallel.in_process_mapper`, the default) or in the calling thread,
+        a chunk holds at most ``min(chunk, QUEUED_CHUNK)`` systems, there is at least one
+        per thread, and the threads take them from one queue, so a slow chunk holds up no
+        other; with another ``map_chunks`` (processes, Dask), at most ``chunk`` systems and
+        at least one chunk per worker, in waves of one chunk per worker. Either way
+        :func:`solver.stopping.check` runs between chunks or waves. A chunk carries only its
+        design rows and the sample set; the systems are built where the chunk runs. A
+        design's metrics do not depend on the chunk it is in.
         """
         map_chunks = self.map_chunks if self.map_chunks is not None else in_process_mapper()
         metrics_of = self.design_metrics if columns is None else partial(self.design_metrics, columns=tuple(columns))
         workers = getattr(map_chunks, "workers", 1)
-        n_chunks = max(-(-designs.shape[0] * samples.size // self.chunk), 1)
-        n_chunks = min(-(-n_chunks // workers) * workers, designs.shape[0])
+        queued = map_chunks is None or isinstance(map_chunks, ThreadChunkMapper)
+        chunk = min(self.chunk, QUEUED_CHUNK) if queued else self.chunk
+        n_chunks = max(-(-designs.shape[0] * samples.size // chunk), workers)
+        if not queued:  # whole waves
+            n_chunks = -(-n_chunks // workers) * workers
+        n_chunks = min(n_chunks, designs.shape[0])
         per_chunk = -(-designs.shape[0] // n_chunks)
         chunks = [designs[i : i + per_chunk] for i in range(0, designs.shape[0], per_chunk)]
+        if isinstance(map_chunks, ThreadChunkMapper):
+            return np.concatenate(map_chunks.map_checked(metrics_of, chunks, samples, stopping.check), axis=0)
         parts = []
-        # one wave of chunks per worker at a time, and a stop check between waves (solver/stopping.py)
         for start in range(0, len(chunks), workers):
             stopping.check()
             wave = chunks[start : start + workers]

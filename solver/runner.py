@@ -190,7 +190,7 @@ def run_study(
     chunk_size: int | None = None,
 ) -> StudyResult | None:
     """Run (or resume) a study; None if ``should_stop()`` turned true: it is asked between
-    generations and, inside one, between waves of physics chunks and between the surrogate's
+    generations and, inside one, between physics chunks and between the surrogate's
     inner generations (solver/stopping.py; a generation cut short leaves nothing behind).
 
     checkpoint: the bytes of one (CheckpointError if they do not load) or what

@@ -4,7 +4,7 @@ A generation of a large study takes minutes (population × samples physics calls
 surrogate's inner search of hundreds of generations); a cancel or a shutdown that waited
 for its end waited that long. :func:`run_study` installs its ``should_stop`` for the thread
 that drives the run (:func:`stop_checks`); the evaluator calls :func:`check` between its
-waves of physics chunks and the surrogate between its inner generations, and
+physics chunks (or waves of them) and the surrogate between its inner generations, and
 :class:`StopRequested` ends the generation at once. Nothing of a generation cut short is
 kept: the run resumes from the checkpoint of the last finished one, exactly as it would
 have run on.

@@ -72,7 +72,7 @@ def _front(result):
 @pytest.mark.parametrize("algorithm, stop_at", [({}, 2), ({"surrogate_generations": 5}, 3)])
 def test_a_stop_inside_a_generation_resumes_identically(algorithm, stop_at):
     """``stop_at``: the call of should_stop after generation 2 that says stop: 2 is the
-    physics wave check of generation 3, 3 the surrogate's third inner generation in it."""
+    physics check of generation 3, 3 the surrogate's third inner generation in it."""
     study = load_study(small_study(population=12, generations=3, samples=4, **algorithm))
     checkpoints: list[bytes] = []
     baseline = run_study(study, on_generation=lambda r, blob: checkpoints.append(blob))

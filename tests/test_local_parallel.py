@@ -39,9 +39,11 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     mapper = parallel.in_process_mapper()
     assert mapper is not None and mapper.workers == threads
     seen = []
-    real_map = mapper.pool.map
+    real_map = mapper.map_checked
     monkeypatch.setattr(
-        mapper.pool, "map", lambda func, chunks, samples: seen.append(len(chunks)) or real_map(func, chunks, samples)
+        mapper,
+        "map_checked",
+        lambda func, chunks, samples, check: seen.append(len(chunks)) or real_map(func, chunks, samples, check),
     )
     threaded = run_study(parallel_study(), chunk_size=24)
     numba.set_num_threads(1)
@@ -51,8 +53,71 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     finally:
         numba.set_num_threads(threads)
     np.testing.assert_array_equal(front_rows_with_reestimates(single), front_rows_with_reestimates(threaded))
-    # 16 designs × 6 samples in chunks of 24 systems: 4 per generation, a multiple of the threads
-    assert seen and all(n >= threads and n % threads == 0 for n in seen)
+    # 16 designs × 6 samples in chunks of 24 systems: 4 per generation, in one queue
+    assert seen and all(n >= threads for n in seen)
+
+
+def test_queued_chunks_give_every_design_the_metrics_of_its_own_evaluation(monkeypatch):
+    """The threads' queue cuts a call into chunks of QUEUED_CHUNK systems or fewer, at least
+    one per thread: each design's metrics are those of evaluating it alone, bit for bit,
+    whatever chunk it lands in."""
+    import numba
+
+    from solver import parallel, robust
+    from solver.uncertainty import generation_rng
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("one kernel thread: nothing runs in parallel")
+    study = parallel_study()
+    evaluator = robust.RobustEvaluator(study)
+    designs = study.lower + (study.upper - study.lower) * np.random.default_rng(5).random((7, study.lower.size))
+    samples = evaluator.scatter.draw(generation_rng(5, 0), 6, designs)
+    alone = np.concatenate([evaluator.design_metrics(designs[i : i + 1], samples) for i in range(len(designs))])
+    mapper = parallel.in_process_mapper()
+    seen: list[int] = []
+    real_submit = mapper.pool.submit
+    monkeypatch.setattr(
+        mapper.pool, "submit", lambda func, chunk, s: seen.append(len(chunk)) or real_submit(func, chunk, s)
+    )
+    for chunk in (12, 24, 4096):
+        seen.clear()
+        evaluator.chunk = chunk
+        np.testing.assert_array_equal(evaluator.sample_metrics(designs, samples), alone)
+        assert len(seen) >= mapper.workers and max(seen) * 6 <= max(chunk, 6)
+
+
+def test_a_stop_between_queued_chunks_cancels_those_not_started():
+    """map_checked asks ``check`` before the first chunk and between results; its exception
+    cancels the queued chunks and lets the running ones finish."""
+    import threading
+
+    from solver.parallel import ThreadChunkMapper
+    from solver.stopping import StopRequested
+
+    started: list[int] = []
+    lock = threading.Lock()
+
+    def slow(chunk, samples):
+        with lock:
+            started.append(chunk)
+        threading.Event().wait(0.05)
+        return chunk
+
+    calls = [0]
+
+    def check():
+        calls[0] += 1
+        if calls[0] == 2:  # after the first result
+            raise StopRequested
+
+    mapper = ThreadChunkMapper(2)
+    try:
+        with pytest.raises(StopRequested):
+            mapper.map_checked(slow, list(range(20)), None, check)
+        assert len(started) <= 4  # the first two, and at most the two that followed them
+        assert mapper.map_checked(slow, [1, 2, 3], None, lambda: None) == [1, 2, 3]
+    finally:
+        mapper.close()
 
 
 def test_chunk_threads_run_the_kernels_on_one_thread_each():
