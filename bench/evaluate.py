@@ -3,6 +3,8 @@
 One full evaluation = every load case (static Newton), the idle working point, the six
 on-ground modes with the energy table, the TRA index, the 61-point order-2 sweep and the
 idle point. Usage: ``python bench/evaluate.py [--repeat 5]``. Prints a Markdown table row set.
+``--sweep-kernel`` times instead the sweep's compiled solve alone
+(:func:`models.kernels.sweep_solve`) on one thread, for 3,600 systems × 62 frequencies.
 """
 
 from __future__ import annotations
@@ -16,6 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+import numba
+
+from models import kernels, response
 from models.evaluate import evaluate
 from models.layout import ParameterLayout
 from models.system import parse_system
@@ -31,14 +36,43 @@ def batch_of(layout: ParameterLayout, n: int, rng: np.random.Generator):
     return layout.assemble(values)
 
 
+def sweep_kernel(layout: ParameterLayout, repeat: int, rng: np.random.Generator) -> None:
+    """Median and best time of the sweep kernel alone on one thread, on the inputs that
+    :func:`evaluate` gives it for 3,600 systems."""
+    inputs = []
+    real = response.sweep_solve
+    response.sweep_solve = lambda *a: inputs.append(a) or real(*a)  # type: ignore[assignment]
+    try:
+        evaluate(batch_of(layout, 3600, rng))
+    finally:
+        response.sweep_solve = real
+    numba.set_num_threads(1)
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        kernels.sweep_solve(*inputs[0])
+        times.append(time.perf_counter() - t)
+    n_solves = inputs[0][3].size  # systems × frequencies
+    print(
+        f"# sweep kernel, one thread, lanes {kernels.SWEEP_LANES}, {n_solves:,} solves of {inputs[0][0].shape[1]}×{inputs[0][0].shape[1]}"
+    )
+    print(
+        f"| median {np.median(times) * 1e3:.1f} ms | best {min(times) * 1e3:.1f} ms | {min(times) / n_solves * 1e6:.3f} µs per solve |"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--sizes", type=int, nargs="*", default=[1, 100, 10_000])
+    parser.add_argument("--sweep-kernel", action="store_true", help="time the sweep kernel alone")
     args = parser.parse_args()
     spec = parse_system(json.loads((ROOT / "examples/fwd-diesel-i4.json").read_text()))
     layout = ParameterLayout.from_spec(spec)
     rng = np.random.default_rng(0)
+    if args.sweep_kernel:
+        sweep_kernel(layout, max(args.repeat, 1), rng)
+        return
     t0 = time.perf_counter()
     evaluate(batch_of(layout, 2, rng))  # compile or load the cached kernels
     print(f"# first call (kernel load/compile): {time.perf_counter() - t0:.2f} s")

@@ -15,6 +15,8 @@ import numba as nb
 import numpy as np
 
 _OPTIONS: dict[str, Any] = dict(parallel=True, cache=True, nogil=True)
+#: Frequencies factored together by :func:`sweep_solve`: 4 AVX-512 vectors, no remainder loop.
+SWEEP_LANES = 32
 
 
 @nb.njit(inline="always")
@@ -213,10 +215,11 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
     Notes
     -----
     Z is complex symmetric, so it is factored as LDLᵀ without pivoting (half the work of LU),
-    for all frequencies of an item at once: real and imaginary parts in separate
-    (n, n, W) arrays with the frequency innermost, so the compiler vectorises the complex
-    arithmetic (3–4.5× faster than one frequency at a time for a batch, 2.5× for one item;
-    docs/benchmarks.md, "Why the kernels are built as they are"). A pivot smaller than
+    for ``SWEEP_LANES`` frequencies of an item at once: real and imaginary parts in separate
+    (n, n, SWEEP_LANES) arrays with the frequency innermost, so the compiler vectorises the
+    complex arithmetic without a remainder loop (the last block repeats the last frequency
+    and drops it); docs/benchmarks.md, "Why the kernels are built as they are". Each
+    frequency's arithmetic is the same, in the same order, whatever its block. A pivot smaller than
     1e-10 of the largest diagonal entry (possible without damping near a sub-system
     resonance), or one whose |d|² would under- or overflow, falls back to LU with partial
     pivoting for that frequency; an exactly singular Z gives NaN there. No
@@ -226,115 +229,124 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
     n_batch, n = stiff.shape[0], stiff.shape[1]
     n_freq = omega.shape[1]
     n_terms = term_vectors.shape[1]
+    n_blocks = (n_freq + SWEEP_LANES - 1) // SWEEP_LANES
     out = np.empty((n_batch, n_freq, n), dtype=np.complex128)
     energy = np.empty((n_batch, n_freq))
     for i in nb.prange(n_batch):
-        zr = np.empty((n, n, n_freq))
-        zi = np.empty((n, n, n_freq))
-        xr = np.empty((n, n_freq))
-        xi = np.empty((n, n_freq))
-        w2 = np.empty(n_freq)
-        fr = np.empty(n_freq)
-        fi = np.empty(n_freq)
-        scale = np.zeros(n_freq)
-        pivot_ok = np.ones(n_freq, dtype=np.bool_)
-        for k in range(n_freq):
-            w2[k] = omega[i, k] * omega[i, k]
-        for r in range(n):
-            for c in range(r + 1):
-                ar, ai = stiff[i, r, c].real, stiff[i, r, c].imag
-                m, cd = mass[i, r, c], damp[i, r, c]
-                for k in range(n_freq):
-                    zr[r, c, k] = ar - w2[k] * m
-                    zi[r, c, k] = ai + omega[i, k] * cd
-            qr, qi = force_quadratic[i, r].real, force_quadratic[i, r].imag
-            cr, ci = force_constant[i, r].real, force_constant[i, r].imag
-            for k in range(n_freq):
-                xr[r, k] = w2[k] * qr + cr
-                xi[r, k] = w2[k] * qi + ci
-        for t in range(n_terms):
+        zr = np.empty((n, n, SWEEP_LANES))
+        zi = np.empty((n, n, SWEEP_LANES))
+        xr = np.empty((n, SWEEP_LANES))
+        xi = np.empty((n, SWEEP_LANES))
+        w = np.empty(SWEEP_LANES)
+        w2 = np.empty(SWEEP_LANES)
+        fr = np.empty(SWEEP_LANES)
+        fi = np.empty(SWEEP_LANES)
+        en = np.empty(SWEEP_LANES)
+        scale = np.empty(SWEEP_LANES)
+        pivot_ok = np.empty(SWEEP_LANES, dtype=np.bool_)
+        lane = np.empty(SWEEP_LANES, dtype=np.int64)  # the frequency index of each lane
+        for b in range(n_blocks):
+            for k in range(SWEEP_LANES):
+                lane[k] = min(b * SWEEP_LANES + k, n_freq - 1)
+                w[k] = omega[i, lane[k]]
+                w2[k] = w[k] * w[k]
+                scale[k] = 0.0
+                pivot_ok[k] = True
             for r in range(n):
-                br = term_vectors[i, t, r]
-                if br != 0.0:
-                    for c in range(r + 1):
-                        bb = br * term_vectors[i, t, c]
-                        if bb != 0.0:
-                            for k in range(n_freq):
-                                zr[r, c, k] += term_gains[i, k, t].real * bb
-                                zi[r, c, k] += term_gains[i, k, t].imag * bb
-        for r in range(n):
-            for k in range(n_freq):
-                scale[k] = max(scale[k], abs(zr[r, r, k]) + abs(zi[r, r, k]))
-        # LDL^T without pivoting, all frequencies at once
-        for p in range(n):
-            for k in range(n_freq):
-                dr, di = zr[p, p, k], zi[p, p, k]
-                den = dr * dr + di * di
-                # a tiny pivot, or one whose unscaled |d|² under- or overflows: LU for this lane
-                if abs(dr) + abs(di) <= 1e-10 * scale[k] or not (1e-290 < den < 1e290):
-                    pivot_ok[k] = False
-                    dr, di, den = 1.0, 0.0, 1.0
-                zr[p, p, k] = dr / den  # store 1/d on the diagonal
-                zi[p, p, k] = -di / den
-            for r in range(p + 1, n):
-                for k in range(n_freq):
-                    a, b = zr[r, p, k], zi[r, p, k]
-                    fr[k] = a * zr[p, p, k] - b * zi[p, p, k]
-                    fi[k] = a * zi[p, p, k] + b * zr[p, p, k]
-                for c in range(p + 1, r + 1):
-                    for k in range(n_freq):
-                        zr[r, c, k] -= fr[k] * zr[c, p, k] - fi[k] * zi[c, p, k]
-                        zi[r, c, k] -= fr[k] * zi[c, p, k] + fi[k] * zr[c, p, k]
-                for k in range(n_freq):
-                    xr[r, k] -= fr[k] * xr[p, k] - fi[k] * xi[p, k]
-                    xi[r, k] -= fr[k] * xi[p, k] + fi[k] * xr[p, k]
-            for r in range(p + 1, n):
-                for k in range(n_freq):
-                    a, b = zr[r, p, k], zi[r, p, k]
-                    zr[r, p, k] = a * zr[p, p, k] - b * zi[p, p, k]
-                    zi[r, p, k] = a * zi[p, p, k] + b * zr[p, p, k]
-        for p in range(n - 1, -1, -1):
-            for k in range(n_freq):
-                a, b = xr[p, k], xi[p, k]
-                fr[k] = a * zr[p, p, k] - b * zi[p, p, k]
-                fi[k] = a * zi[p, p, k] + b * zr[p, p, k]
-            for c in range(p + 1, n):
-                for k in range(n_freq):
-                    fr[k] -= zr[c, p, k] * xr[c, k] - zi[c, p, k] * xi[c, k]
-                    fi[k] -= zr[c, p, k] * xi[c, k] + zi[c, p, k] * xr[c, k]
-            for k in range(n_freq):
-                xr[p, k] = fr[k]
-                xi[p, k] = fi[k]
-        for k in range(n_freq):
-            if not pivot_ok[k]:  # a tiny pivot: LU with partial pivoting for this frequency
-                z = np.empty((n, n), dtype=np.complex128)
-                x = np.empty(n, dtype=np.complex128)
-                w = omega[i, k]
+                for c in range(r + 1):
+                    ar, ai = stiff[i, r, c].real, stiff[i, r, c].imag
+                    m, cd = mass[i, r, c], damp[i, r, c]
+                    for k in range(SWEEP_LANES):
+                        zr[r, c, k] = ar - w2[k] * m
+                        zi[r, c, k] = ai + w[k] * cd
+                qr, qi = force_quadratic[i, r].real, force_quadratic[i, r].imag
+                cr, ci = force_constant[i, r].real, force_constant[i, r].imag
+                for k in range(SWEEP_LANES):
+                    xr[r, k] = w2[k] * qr + cr
+                    xi[r, k] = w2[k] * qi + ci
+            for t in range(n_terms):
                 for r in range(n):
-                    for c in range(n):
-                        z[r, c] = stiff[i, r, c] - w2[k] * mass[i, r, c] + 1j * w * damp[i, r, c]
-                    x[r] = w2[k] * force_quadratic[i, r] + force_constant[i, r]
-                for t in range(n_terms):
-                    g = term_gains[i, k, t]
+                    br = term_vectors[i, t, r]
+                    if br != 0.0:
+                        for c in range(r + 1):
+                            bb = br * term_vectors[i, t, c]
+                            if bb != 0.0:
+                                for k in range(SWEEP_LANES):
+                                    g = term_gains[i, lane[k], t]
+                                    zr[r, c, k] += g.real * bb
+                                    zi[r, c, k] += g.imag * bb
+            for r in range(n):
+                for k in range(SWEEP_LANES):
+                    scale[k] = max(scale[k], abs(zr[r, r, k]) + abs(zi[r, r, k]))
+            # LDL^T without pivoting, the block's frequencies at once
+            for p in range(n):
+                for k in range(SWEEP_LANES):
+                    dr, di = zr[p, p, k], zi[p, p, k]
+                    den = dr * dr + di * di
+                    # a tiny pivot, or one whose unscaled |d|² under- or overflows: LU for this lane
+                    if abs(dr) + abs(di) <= 1e-10 * scale[k] or not (1e-290 < den < 1e290):
+                        pivot_ok[k] = False
+                        dr, di, den = 1.0, 0.0, 1.0
+                    zr[p, p, k] = dr / den  # store 1/d on the diagonal
+                    zi[p, p, k] = -di / den
+                for r in range(p + 1, n):
+                    for k in range(SWEEP_LANES):
+                        a, bi = zr[r, p, k], zi[r, p, k]
+                        fr[k] = a * zr[p, p, k] - bi * zi[p, p, k]
+                        fi[k] = a * zi[p, p, k] + bi * zr[p, p, k]
+                    for c in range(p + 1, r + 1):
+                        for k in range(SWEEP_LANES):
+                            zr[r, c, k] -= fr[k] * zr[c, p, k] - fi[k] * zi[c, p, k]
+                            zi[r, c, k] -= fr[k] * zi[c, p, k] + fi[k] * zr[c, p, k]
+                    for k in range(SWEEP_LANES):
+                        xr[r, k] -= fr[k] * xr[p, k] - fi[k] * xi[p, k]
+                        xi[r, k] -= fr[k] * xi[p, k] + fi[k] * xr[p, k]
+                for r in range(p + 1, n):
+                    for k in range(SWEEP_LANES):
+                        a, bi = zr[r, p, k], zi[r, p, k]
+                        zr[r, p, k] = a * zr[p, p, k] - bi * zi[p, p, k]
+                        zi[r, p, k] = a * zi[p, p, k] + bi * zr[p, p, k]
+            for p in range(n - 1, -1, -1):
+                for k in range(SWEEP_LANES):
+                    a, bi = xr[p, k], xi[p, k]
+                    fr[k] = a * zr[p, p, k] - bi * zi[p, p, k]
+                    fi[k] = a * zi[p, p, k] + bi * zr[p, p, k]
+                for c in range(p + 1, n):
+                    for k in range(SWEEP_LANES):
+                        fr[k] -= zr[c, p, k] * xr[c, k] - zi[c, p, k] * xi[c, k]
+                        fi[k] -= zr[c, p, k] * xi[c, k] + zi[c, p, k] * xr[c, k]
+                for k in range(SWEEP_LANES):
+                    xr[p, k] = fr[k]
+                    xi[p, k] = fi[k]
+            for k in range(SWEEP_LANES):
+                if not pivot_ok[k]:  # a tiny pivot: LU with partial pivoting for this frequency
+                    z = np.empty((n, n), dtype=np.complex128)
+                    x = np.empty(n, dtype=np.complex128)
                     for r in range(n):
                         for c in range(n):
-                            z[r, c] += g * term_vectors[i, t, r] * term_vectors[i, t, c]
-                _lu_solve(z, x, n)
-                for r in range(n):
-                    xr[r, k] = x[r].real
-                    xi[r, k] = x[r].imag
-        for k in range(n_freq):
-            energy[i, k] = 0.0
-        for r in range(n):
-            for c in range(n):
-                e = energy_mass[i, r, c]
-                if e != 0.0:
-                    for k in range(n_freq):
-                        energy[i, k] += e * (xr[r, k] * xr[c, k] + xi[r, k] * xi[c, k])
-        for k in range(n_freq):
-            energy[i, k] *= 0.5 * w2[k]
+                            z[r, c] = stiff[i, r, c] - w2[k] * mass[i, r, c] + 1j * w[k] * damp[i, r, c]
+                        x[r] = w2[k] * force_quadratic[i, r] + force_constant[i, r]
+                    for t in range(n_terms):
+                        g = term_gains[i, lane[k], t]
+                        for r in range(n):
+                            for c in range(n):
+                                z[r, c] += g * term_vectors[i, t, r] * term_vectors[i, t, c]
+                    _lu_solve(z, x, n)
+                    for r in range(n):
+                        xr[r, k] = x[r].real
+                        xi[r, k] = x[r].imag
+            for k in range(SWEEP_LANES):
+                en[k] = 0.0
             for r in range(n):
-                out[i, k, r] = complex(xr[r, k], xi[r, k])
+                for c in range(n):
+                    e = energy_mass[i, r, c]
+                    if e != 0.0:
+                        for k in range(SWEEP_LANES):
+                            en[k] += e * (xr[r, k] * xr[c, k] + xi[r, k] * xi[c, k])
+            for k in range(min(SWEEP_LANES, n_freq - b * SWEEP_LANES)):
+                energy[i, lane[k]] = en[k] * (0.5 * w2[k])
+                for r in range(n):
+                    out[i, lane[k], r] = complex(xr[r, k], xi[r, k])
     return out, energy
 
 

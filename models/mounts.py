@@ -25,13 +25,11 @@ def law_coefficient(k0: np.ndarray, lmax: np.ndarray, fmax: np.ndarray, n_exp: n
     return (fmax - k0 * lmax) / lmax**n_exp
 
 
-def force_law(l: np.ndarray, k0, lmax, fmax, n_exp) -> tuple[np.ndarray, np.ndarray]:
-    """Force (N) and tangent stiffness (N/m) at local deflection l (m); shapes broadcast."""
+def tangent_stiffness(l: np.ndarray, k0, lmax, fmax, n_exp) -> np.ndarray:
+    """Tangent stiffness ``k_t(l)`` (N/m) at local deflection l (m); shapes broadcast. The
+    force itself is the Newton kernel's (models/kernels.py)."""
     a = law_coefficient(k0, lmax, fmax, n_exp)
-    al = np.abs(l)
-    force = k0 * l + a * np.sign(l) * al**n_exp
-    tangent = k0 + n_exp * a * al ** (n_exp - 1.0)
-    return force, tangent
+    return k0 + n_exp * a * np.abs(l) ** (n_exp - 1.0)
 
 
 def powertrain_stiffness(d_p: np.ndarray, k_local: np.ndarray) -> np.ndarray:

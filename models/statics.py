@@ -16,7 +16,7 @@ import numpy as np
 
 from .batch import SystemBatch
 from .kernels import newton_statics
-from .mounts import force_law, law_coefficient
+from .mounts import law_coefficient, tangent_stiffness
 from .rigid import GRAVITY
 
 NEWTON_TOL_M = 1e-12
@@ -78,7 +78,7 @@ def solve_working_points(
         NEWTON_MAX_ITER,
     )
     deflection = np.einsum("nmak,nlk->nlma", d_p, q)
-    _, tangent = force_law(
+    tangent = tangent_stiffness(
         deflection, batch.k0[:, None], batch.lmax[:, None], batch.fmax[:, None], batch.n_exp[:, None]
     )
     return WorkingPoints(q=q, deflection=deflection, tangent=tangent, iterations=iterations)
