@@ -7,6 +7,10 @@ two local single-threaded processes (``mountopt study run --processes 2``, and `
 worker --processes 2``); and a dask.distributed LocalCluster of 2 single-threaded worker processes.
 Studies: the paper-sized ``examples/robust-study.json`` and a 10× larger one (population
 3600). Usage: ``python bench/scaling.py [--large]``.
+
+``--chunking N`` compares instead, N times in alternation on the paper-sized study, the
+default threads (chunks of at most 1,024 systems from one queue) with the same threads given
+waves of one chunk of at most 4,096 systems per thread (what processes and Dask get).
 """
 
 from __future__ import annotations
@@ -16,9 +20,11 @@ import json
 import time
 from pathlib import Path
 
+import statistics
+
 import numba
 
-from solver.parallel import ProcessChunkMapper, dask_chunk_mapper
+from solver.parallel import ProcessChunkMapper, dask_chunk_mapper, in_process_mapper
 from solver.runner import run_study
 from solver.study import load_study
 
@@ -45,11 +51,43 @@ def one_after_another(func, chunks, samples) -> list:
     return [func(chunk, samples) for chunk in chunks]
 
 
+class Waves:
+    """The in-process chunk threads as a plain mapper: waves of one chunk per thread."""
+
+    def __init__(self, mapper):
+        self.mapper, self.workers = mapper, mapper.workers
+
+    def __call__(self, func, chunks, samples):
+        return self.mapper(func, chunks, samples)
+
+
+def chunking(repeat: int) -> None:
+    """Wall of the paper-sized study, queued chunks against waves, ``repeat`` alternations."""
+    mapper = in_process_mapper()
+    if mapper is None:
+        raise SystemExit("one kernel thread: no chunk threads to compare")
+    walls: dict[str, list[float]] = {"queue": [], "waves": []}
+    for _ in range(repeat):
+        walls["queue"].append(timed(360)[0])
+        walls["waves"].append(timed(360, map_chunks=Waves(mapper))[0])
+    print("| chunks on the threads | wall s, median | range |")
+    print("|---|---:|---:|")
+    for key, label in (
+        ("queue", "one queue, at most 1,024 systems (the default)"),
+        ("waves", "waves, at most 4,096 systems"),
+    ):
+        print(f"| {label} | {statistics.median(walls[key]):.2f} | {min(walls[key]):.2f}–{max(walls[key]):.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--large", action="store_true", help="also the 10x larger study")
+    parser.add_argument("--chunking", type=int, metavar="N", help="queued chunks against waves, N alternations")
     args = parser.parse_args()
     run_study(study(8, 1))  # load the compiled kernels
+    if args.chunking:
+        chunking(args.chunking)
+        return
     sizes = [360] + ([3600] if args.large else [])
     print("| study | configuration | wall s | systems/s in the loop |")
     print("|---|---|---:|---:|")
