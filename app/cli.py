@@ -229,7 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--dask", metavar="ADDRESS", help="evaluate on this Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)"
     )
     run.add_argument(
-        "--chunk-size", type=positive_int, default=None, help="systems per physics call / Dask task (4096)"
+        "--chunk-size",
+        type=positive_int,
+        default=None,
+        help="most systems per physics call / Dask task (4096; on this process's threads at most 1024)",
     )
     run.add_argument(
         "--processes",
