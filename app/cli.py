@@ -232,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--chunk-size",
         type=positive_int,
         default=None,
-        help="most systems per physics call / Dask task (4096; on this process's threads at most 1024)",
+        help="most systems per physics call / Dask task (4096; in this process at most 1024)",
     )
     run.add_argument(
         "--processes",

@@ -16,9 +16,8 @@ import platform
 import time
 from pathlib import Path
 
-import numpy as np
-
 import numba
+import numpy as np
 
 from models import kernels, response
 from models.evaluate import evaluate
@@ -54,7 +53,7 @@ def sweep_kernel(layout: ParameterLayout, repeat: int, rng: np.random.Generator)
         times.append(time.perf_counter() - t)
     n_solves = inputs[0][3].size  # systems × frequencies
     print(
-        f"# sweep kernel, one thread, lanes {kernels.SWEEP_LANES}, {n_solves:,} solves of {inputs[0][0].shape[1]}×{inputs[0][0].shape[1]}"
+        f"# sweep kernel, one thread, SWEEP_LANES = {kernels.SWEEP_LANES}, {n_solves:,} solves of {inputs[0][0].shape[1]}×{inputs[0][0].shape[1]}"
     )
     print(
         f"| median {np.median(times) * 1e3:.1f} ms | best {min(times) * 1e3:.1f} ms | {min(times) / n_solves * 1e6:.3f} µs per solve |"

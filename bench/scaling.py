@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import time
 from pathlib import Path
-
-import statistics
 
 import numba
 

@@ -3,8 +3,8 @@
 Both loop over the batch in parallel (numba ``prange``, all cores) and keep each item's
 small matrices in registers and cache, which numpy's per-matrix LAPACK calls cannot: a
 batched ``numpy.linalg.solve`` of 12×12 complex systems costs about 2.2 µs each here, the
-sweep kernel about 0.44 µs per solve per core (all frequencies of an item factored
-together). See docs/benchmarks.md.
+sweep kernel 0.35–0.44 µs per solve per core (``SWEEP_LANES`` frequencies of an item
+factored together). See docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -318,7 +318,7 @@ def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energ
                 for k in range(SWEEP_LANES):
                     xr[p, k] = fr[k]
                     xi[p, k] = fi[k]
-            for k in range(SWEEP_LANES):
+            for k in range(min(SWEEP_LANES, n_freq - b * SWEEP_LANES)):  # not the repeated lanes
                 if not pivot_ok[k]:  # a tiny pivot: LU with partial pivoting for this frequency
                     z = np.empty((n, n), dtype=np.complex128)
                     x = np.empty(n, dtype=np.complex128)

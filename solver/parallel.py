@@ -150,8 +150,9 @@ class ThreadChunkMapper:
         the calling thread first and between the results: an exception there (a stop
         request) cancels the chunks not yet started and waits for those running."""
         check()
-        futures = [self.pool.submit(func, c, samples) for c in chunks]
+        futures = []
         try:
+            futures += [self.pool.submit(func, c, samples) for c in chunks]
             out = []
             for k, future in enumerate(futures):
                 if k:

@@ -104,25 +104,30 @@ class RobustEvaluator:
 
         The designs go in chunks of whole designs. On the threads of this process
         (:func:`solver.parallel.in_process_mapper`, the default) or in the calling thread,
-        a chunk holds at most ``min(chunk, QUEUED_CHUNK)`` systems, there is at least one
-        per thread, and the threads take them from one queue, so a slow chunk holds up no
-        other; with another ``map_chunks`` (processes, Dask), at most ``chunk`` systems and
-        at least one chunk per worker, in waves of one chunk per worker. Either way
-        :func:`solver.stopping.check` runs between chunks or waves. A chunk carries only its
-        design rows and the sample set; the systems are built where the chunk runs. A
-        design's metrics do not depend on the chunk it is in.
+        a chunk holds at most ``min(chunk, QUEUED_CHUNK)`` systems (or one design), there is
+        one per thread at least while there are designs enough, and the threads take them
+        from one queue, so a slow chunk holds up no other; with another ``map_chunks``
+        (processes, Dask), at most ``chunk`` systems and at least one chunk per worker, in
+        waves of one chunk per worker. Either way :func:`solver.stopping.check` runs between
+        chunks or waves. A chunk carries only its design rows and the sample set; the
+        systems are built where the chunk runs. A design's metrics do not depend on the
+        chunk it is in.
         """
         map_chunks = self.map_chunks if self.map_chunks is not None else in_process_mapper()
         metrics_of = self.design_metrics if columns is None else partial(self.design_metrics, columns=tuple(columns))
         workers = getattr(map_chunks, "workers", 1)
-        queued = map_chunks is None or isinstance(map_chunks, ThreadChunkMapper)
-        chunk = min(self.chunk, QUEUED_CHUNK) if queued else self.chunk
-        n_chunks = max(-(-designs.shape[0] * samples.size // chunk), workers)
-        if not queued:  # whole waves
-            n_chunks = -(-n_chunks // workers) * workers
-        n_chunks = min(n_chunks, designs.shape[0])
-        per_chunk = -(-designs.shape[0] // n_chunks)
-        chunks = [designs[i : i + per_chunk] for i in range(0, designs.shape[0], per_chunk)]
+        n_designs = designs.shape[0]
+        if n_designs == 0:
+            return np.zeros((0, samples.size, len(self.metrics) if columns is None else len(columns)))
+        if map_chunks is None or isinstance(map_chunks, ThreadChunkMapper):
+            per_chunk = max(1, min(self.chunk, QUEUED_CHUNK) // samples.size)  # designs
+            n_chunks = min(max(-(-n_designs // per_chunk), workers), n_designs)
+            chunks = np.array_split(designs, n_chunks)  # sizes within one of each other
+        else:  # whole waves of one chunk per worker
+            n_chunks = max(-(-n_designs * samples.size // self.chunk), 1)
+            n_chunks = min(-(-n_chunks // workers) * workers, n_designs)
+            per_chunk = -(-n_designs // n_chunks)
+            chunks = [designs[i : i + per_chunk] for i in range(0, n_designs, per_chunk)]
         if isinstance(map_chunks, ThreadChunkMapper):
             return np.concatenate(map_chunks.map_checked(metrics_of, chunks, samples, stopping.check), axis=0)
         parts = []

@@ -338,7 +338,7 @@ def sample_metrics(
 
     The sample set is one batch of S systems, built and evaluated ``chunk`` systems per
     physics call (memory: ~5 kB of phasors per system and frequency), the chunks on the
-    threads of :func:`solver.parallel.in_process_mapper` as a study's are."""
+    threads of :func:`solver.parallel.in_process_mapper`."""
     design = np.asarray(x, dtype=float)[None, :]
     chunks = [
         SampleSet(samples.z[i : i + chunk], samples.mass_pos[i : i + chunk], samples.mass_z[i : i + chunk], 0)

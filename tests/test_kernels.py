@@ -115,3 +115,56 @@ def test_an_exactly_singular_frequency_gives_nan_there_only():
     X, energy = sweep_solve(*args)
     assert np.isnan(X[0, 1, 0]) and np.isnan(energy[0, 1])
     np.testing.assert_allclose(X[0, [0, 2], 0], [1 / (4e4 - 100 * 100.0), 1 / (4e4 - 900 * 100.0)], rtol=1e-14)
+
+
+def one_frequency_at_a_time(args):
+    """The kernel called once per frequency: every lane of a block alone."""
+    stiff, damp, mass, omega, f_q, f_c, energy_mass, vectors, gains = args
+    parts = [
+        sweep_solve(
+            stiff, damp, mass, omega[:, k : k + 1].copy(), f_q, f_c, energy_mass, vectors, gains[:, k : k + 1].copy()
+        )
+        for k in range(omega.shape[1])
+    ]
+    return np.concatenate([p[0] for p in parts], axis=1), np.concatenate([p[1] for p in parts], axis=1)
+
+
+@pytest.mark.parametrize("n_freq", [1, 32, 33, 62, 65])
+def test_the_frequency_blocks_change_no_bit_of_any_frequency(n_freq):
+    """Frequencies are factored SWEEP_LANES at a time, the last block padded with repeats of
+    the last frequency: each frequency's result is the one it gets alone, bit for bit, and
+    that of the dense solve to round-off."""
+    args = random_system(np.random.default_rng(n_freq), n_batch=3, n_freq=n_freq, n_terms=2)
+    X, energy = sweep_solve(*args)
+    X_one, energy_one = one_frequency_at_a_time(args)
+    np.testing.assert_array_equal(X, X_one)
+    np.testing.assert_array_equal(energy, energy_one)
+    X_ref, energy_ref = dense_reference(*args)
+    np.testing.assert_allclose(X, X_ref, rtol=1e-10, atol=1e-12 * np.abs(X_ref).max())
+    np.testing.assert_allclose(energy, energy_ref, rtol=1e-9)
+
+
+def test_a_vanishing_pivot_in_the_last_block_falls_back_there_only():
+    """The 2-DOF case of test_a_vanishing_pivot_falls_back_to_pivoted_lu with its exact zero
+    pivot (ω = 20 rad/s) as the 36th of 40 frequencies, in the second, padded block."""
+    k1, k2, m1, m2, c = 4.0e4, 9.0e4, 100.0, 50.0, 2.0e4
+    omega = np.linspace(5.0, 24.5, 40)[None, :]
+    omega[0, 35] = 20.0
+    stiff = np.array([[[k1, c], [c, k2]]], dtype=complex)
+    mass = np.array([[[m1, 0.0], [0.0, m2]]])
+    args = (
+        stiff,
+        np.zeros((1, 2, 2)),
+        mass,
+        omega,
+        np.zeros((1, 2), dtype=complex),
+        np.array([[1.0 + 0.0j, 0.0]]),
+        mass.copy(),
+        np.zeros((1, 0, 2)),
+        np.zeros((1, 40, 0), dtype=complex),
+    )
+    X, energy = sweep_solve(*args)
+    np.testing.assert_allclose(X[0, 35], [-(k2 - 400 * m2) / c**2, 1 / c], rtol=1e-12)
+    X_one, energy_one = one_frequency_at_a_time(args)
+    np.testing.assert_array_equal(X, X_one)
+    np.testing.assert_array_equal(energy, energy_one)

@@ -38,12 +38,15 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
         pytest.skip("one kernel thread: nothing runs in parallel")
     mapper = parallel.in_process_mapper()
     assert mapper is not None and mapper.workers == threads
-    seen = []
+    seen: list[tuple[int, int, int, int]] = []  # per call: chunks, designs, the largest, samples
     real_map = mapper.map_checked
     monkeypatch.setattr(
         mapper,
         "map_checked",
-        lambda func, chunks, samples, check: seen.append(len(chunks)) or real_map(func, chunks, samples, check),
+        lambda func, chunks, samples, check: (
+            seen.append((len(chunks), sum(map(len, chunks)), max(map(len, chunks)), samples.size))
+            or real_map(func, chunks, samples, check)
+        ),
     )
     threaded = run_study(parallel_study(), chunk_size=24)
     numba.set_num_threads(1)
@@ -53,14 +56,17 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     finally:
         numba.set_num_threads(threads)
     np.testing.assert_array_equal(front_rows_with_reestimates(single), front_rows_with_reestimates(threaded))
-    # 16 designs × 6 samples in chunks of 24 systems: 4 per generation, in one queue
-    assert seen and all(n >= threads for n in seen)
+    # chunks of at most 24 systems (or one design), one per thread at least: 6 samples in the
+    # generations (4 designs a chunk), 40 in the re-estimate (1)
+    per = {6: 4, 40: 1}
+    assert seen and {s for *_, s in seen} == {6, 40}
+    assert all(big <= per[s] and n == min(max(-(-p // per[s]), threads), p) for n, p, big, s in seen)
 
 
 def test_queued_chunks_give_every_design_the_metrics_of_its_own_evaluation(monkeypatch):
-    """The threads' queue cuts a call into chunks of QUEUED_CHUNK systems or fewer, at least
-    one per thread: each design's metrics are those of evaluating it alone, bit for bit,
-    whatever chunk it lands in."""
+    """The threads' queue cuts a call into chunks of QUEUED_CHUNK systems or fewer (here 12:
+    two designs of 6 samples), at least one per thread: each design's metrics are those of
+    evaluating it alone, bit for bit, whatever chunk it lands in."""
     import numba
 
     from solver import parallel, robust
@@ -79,11 +85,13 @@ def test_queued_chunks_give_every_design_the_metrics_of_its_own_evaluation(monke
     monkeypatch.setattr(
         mapper.pool, "submit", lambda func, chunk, s: seen.append(len(chunk)) or real_submit(func, chunk, s)
     )
-    for chunk in (12, 24, 4096):
+    monkeypatch.setattr(robust, "QUEUED_CHUNK", 12)
+    for chunk in (1, 6, 12, 24, 4096):
         seen.clear()
         evaluator.chunk = chunk
         np.testing.assert_array_equal(evaluator.sample_metrics(designs, samples), alone)
-        assert len(seen) >= mapper.workers and max(seen) * 6 <= max(chunk, 6)
+        assert sum(seen) == len(designs) and len(seen) >= min(mapper.workers, len(designs))
+        assert max(seen) == max(1, min(chunk, 12) // 6) or len(seen) == min(mapper.workers, len(designs))
 
 
 def test_a_stop_between_queued_chunks_cancels_those_not_started():
@@ -96,11 +104,13 @@ def test_a_stop_between_queued_chunks_cancels_those_not_started():
 
     started: list[int] = []
     lock = threading.Lock()
+    never = threading.Event()
 
-    def slow(chunk, samples):
+    def chunk_work(chunk, samples):
         with lock:
             started.append(chunk)
-        threading.Event().wait(0.05)
+        if chunk:  # the first returns at once, the others hold their thread for a second
+            never.wait(1.0)
         return chunk
 
     calls = [0]
@@ -113,9 +123,10 @@ def test_a_stop_between_queued_chunks_cancels_those_not_started():
     mapper = ThreadChunkMapper(2)
     try:
         with pytest.raises(StopRequested):
-            mapper.map_checked(slow, list(range(20)), None, check)
-        assert len(started) <= 4  # the first two, and at most the two that followed them
-        assert mapper.map_checked(slow, [1, 2, 3], None, lambda: None) == [1, 2, 3]
+            mapper.map_checked(chunk_work, list(range(20)), None, check)
+        # chunk 0, and at most one more per thread, running when the stop came
+        assert calls[0] == 2 and 0 in started and set(started) <= {0, 1, 2}
+        assert mapper.map_checked(chunk_work, [0, 0, 0], None, lambda: None) == [0, 0, 0]
     finally:
         mapper.close()
 
