@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numba
 
-from solver.parallel import ProcessChunkMapper, dask_chunk_mapper, in_process_mapper
+from solver.parallel import ChunkWaves, ProcessChunkMapper, ThreadChunkMapper, dask_chunk_mapper, in_process_mapper
 from solver.runner import run_study
 from solver.study import load_study
 
@@ -45,25 +45,29 @@ def timed(population, **kwargs) -> tuple[float, float]:
     return wall, result.history[-1].n_systems / result.history[-1].elapsed_s
 
 
-def one_after_another(func, chunks, samples) -> list:
-    """A chunk mapper that evaluates in the calling thread (the kernels use their threads)."""
-    return [func(chunk, samples) for chunk in chunks]
+class OneAfterAnother(ChunkWaves):
+    """Chunks of up to 4,096 systems in the calling thread (the kernels use their threads)."""
+
+    workers = 1
+
+    def __call__(self, func, chunks, samples) -> list:
+        return [func(chunk, samples) for chunk in chunks]
 
 
-class Waves:
-    """The in-process chunk threads as a plain mapper: waves of one chunk per thread."""
+class Waves(ChunkWaves):
+    """The in-process chunk threads in waves of one chunk per thread."""
 
-    def __init__(self, mapper):
+    def __init__(self, mapper: ThreadChunkMapper):
         self.mapper, self.workers = mapper, mapper.workers
 
-    def __call__(self, func, chunks, samples):
+    def __call__(self, func, chunks, samples) -> list:
         return self.mapper(func, chunks, samples)
 
 
 def chunking(repeat: int) -> None:
     """Wall of the paper-sized study, queued chunks against waves, ``repeat`` alternations."""
     mapper = in_process_mapper()
-    if mapper is None:
+    if not isinstance(mapper, ThreadChunkMapper):
         raise SystemExit("one kernel thread: no chunk threads to compare")
     walls: dict[str, list[float]] = {"queue": [], "waves": []}
     for _ in range(repeat):
@@ -97,7 +101,7 @@ def main() -> None:
         wall, rate = timed(pop)
         print(f"| {label} | numba 1 thread | {wall:.1f} | {rate:,.0f} |", flush=True)
         numba.set_num_threads(cores)
-        wall, rate = timed(pop, map_chunks=one_after_another)
+        wall, rate = timed(pop, map_chunks=OneAfterAnother())
         print(
             f"| {label} | one process, chunks one after another, numba {cores} threads | {wall:.1f} | {rate:,.0f} |",
             flush=True,

@@ -1,21 +1,38 @@
-"""Parallel evaluation: each generation's designs, in chunks, on local processes or Dask.
+"""Parallel evaluation: each generation's designs, in chunks, on threads, processes or Dask.
 
-A *chunk mapper* is a callable ``mapper(func, chunks, samples) -> [func(chunk, samples)]``
-with an attribute ``workers`` (how many chunks it runs at once), given to
-:func:`solver.runner.run_study` as ``map_chunks``. A chunk is a block of design rows; the
-systems are built where it runs, so a task ships kilobytes, not the parameter matrix.
+A *chunk mapper*, given to :func:`solver.runner.run_study` as ``map_chunks``, has
 
-The physics of one chunk is deterministic and independent of where it runs, so a study on
-local processes or on a cluster gives the same front as in one process for the same seed.
-Dask retries the chunks of a lost worker (``retries``), so the generation is not lost.
+- ``workers``: how many chunks it runs at once;
+- ``split(designs, n_samples, chunk)``: the designs (P, n_var) cut into chunks of whole
+  design rows, for ``n_samples`` samples a design and at most about ``chunk`` systems a chunk;
+- ``map_checked(func, chunks, samples, check)``: ``[func(chunk, samples)]`` in chunk order,
+  calling ``check()`` (a stop request raises there) before the first chunk and between
+  chunks or waves;
+- ``mapper(func, chunks, samples)``: the same without the checks.
+
+The systems of a chunk are built where it runs, so a task ships kilobytes, not the
+parameter matrix. The physics of one chunk is deterministic and independent of where it
+runs, so a study on threads, local processes or a cluster gives the same front as in one
+thread for the same seed. Dask retries the chunks of a lost worker (``retries``), so the
+generation is not lost.
+
+Two ways to cut and run the chunks:
+
+- :class:`QueuedChunks`, on the run's own threads (:class:`ThreadChunkMapper`) or in the
+  calling thread (:class:`CallingThreadMapper`): chunks of at most ``QUEUED_CHUNK`` systems
+  (or one design), at least one per worker, all taken from one queue, so a chunk with more
+  Newton steps, or on a core the host slows, holds up only itself;
+- :class:`ChunkWaves`, on processes (:class:`ProcessChunkMapper`) and Dask
+  (:class:`DaskChunkMapper`): chunks of at most ``chunk`` systems, a whole number of waves
+  of one chunk per worker, each wave one call of the mapper.
 
 Locally, by default, :func:`in_process_mapper` runs the chunks on threads of the calling
 process, one per compiled-kernel thread, each chunk with one kernel thread: the numpy glue
 between the kernels then runs in parallel too, and nothing is shipped to another process.
-On this machine that measured faster than the kernels' own threads on one chunk after
-another, and than two single-threaded processes (docs/benchmarks.md, "Scaling"). A pool of
-local processes (``--processes N``) isolates a crash of the physics; Dask spreads the
-chunks over machines.
+On the Xeon that measured faster than the kernels' own threads on one chunk after another,
+and than two single-threaded processes (docs/benchmarks.md, "Scaling"). A pool of local
+processes (``--processes N``) isolates a crash of the physics; Dask spreads the chunks over
+machines.
 """
 
 from __future__ import annotations
@@ -25,11 +42,58 @@ import os
 import threading
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from typing import Protocol
+
+import numpy as np
+
+from .allocator import keep_freed_memory
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+#: The most systems in a queued chunk: one queue of small chunks keeps both threads busy to
+#: the end of a call (docs/benchmarks.md, "Scaling").
+QUEUED_CHUNK = 1024
 
 
-class DaskChunkMapper:
+class _Mapper(Protocol):
+    """What the two ways of cutting chunks need of their mapper."""
+
+    @property
+    def workers(self) -> int: ...
+
+    def __call__(self, func, chunks, samples) -> list: ...
+
+
+class QueuedChunks:
+    """Chunks of at most ``min(chunk, QUEUED_CHUNK)`` systems or one design, at least one
+    per worker while there are designs enough, their sizes within one design of each other."""
+
+    def split(self: _Mapper, designs: np.ndarray, n_samples: int, chunk: int) -> list[np.ndarray]:
+        per_chunk = max(1, min(chunk, QUEUED_CHUNK) // n_samples)  # designs
+        n_chunks = min(max(-(-len(designs) // per_chunk), self.workers), len(designs))
+        return np.array_split(designs, n_chunks)
+
+
+class ChunkWaves:
+    """Chunks of at most ``chunk`` systems (or one design), as many as fill whole waves of
+    one chunk per worker; :meth:`map_checked` sends one wave per call of the mapper."""
+
+    def split(self: _Mapper, designs: np.ndarray, n_samples: int, chunk: int) -> list[np.ndarray]:
+        n_designs = len(designs)
+        n_chunks = max(-(-n_designs * n_samples // chunk), 1)
+        n_chunks = min(-(-n_chunks // self.workers) * self.workers, n_designs)
+        per_chunk = -(-n_designs // n_chunks)
+        return [designs[i : i + per_chunk] for i in range(0, n_designs, per_chunk)]
+
+    def map_checked(self: _Mapper, func, chunks, samples, check) -> list:
+        workers = self.workers  # read once: Dask's count changes while a worker restarts
+        out: list = []
+        for start in range(0, len(chunks), workers):
+            check()
+            out += list(self(func, chunks[start : start + workers], samples))
+        return out
+
+
+class DaskChunkMapper(ChunkWaves):
     """Chunks as tasks on a Dask client; a lost worker's tasks are retried ``retries`` times."""
 
     def __init__(self, client, retries: int = 3):
@@ -84,7 +148,7 @@ def _start_process() -> None:
     import solver.robust  # noqa: F401
 
 
-class ProcessChunkMapper:
+class ProcessChunkMapper(ChunkWaves):
     """Chunks on a pool of local processes (spawned), each with one compiled-kernel thread.
 
     A process that dies (killed, out of memory) breaks a ``ProcessPoolExecutor``; the mapper
@@ -127,16 +191,34 @@ class ProcessChunkMapper:
         self.close()
 
 
-class ThreadChunkMapper:
+class CallingThreadMapper(QueuedChunks):
+    """Chunks one after another in the calling thread, ``check()`` between them."""
+
+    workers = 1
+
+    def __call__(self, func, chunks, samples) -> list:
+        return [func(c, samples) for c in chunks]
+
+    def map_checked(self, func, chunks, samples, check) -> list:
+        out = []
+        for c in chunks:
+            check()
+            out.append(func(c, samples))
+        return out
+
+
+class ThreadChunkMapper(QueuedChunks):
     """Chunks on threads of this process, each with one compiled-kernel thread.
 
     The kernels release the GIL, and so does numpy's work on whole arrays, so the numpy
     glue between the kernels runs in parallel too, without shipping anything to another
-    process. That needs a thread-safe kernel threading layer (OpenMP or TBB)."""
+    process. That needs a thread-safe kernel threading layer (OpenMP or TBB). The threads'
+    freed arrays are kept for reuse (:func:`solver.allocator.keep_freed_memory`)."""
 
     def __init__(self, threads: int):
         import numba
 
+        keep_freed_memory()
         self.workers = int(threads)
         self.pool = ThreadPoolExecutor(
             self.workers, thread_name_prefix="mountopt-chunk", initializer=numba.set_num_threads, initargs=(1,)
@@ -172,18 +254,18 @@ _THREAD_MAPPERS: dict[int, ThreadChunkMapper] = {}
 _THREAD_MAPPERS_LOCK = threading.Lock()
 
 
-def in_process_mapper() -> ThreadChunkMapper | None:
+def in_process_mapper() -> ThreadChunkMapper | CallingThreadMapper:
     """The evaluator of a run given no ``map_chunks``: a thread per compiled-kernel thread
     the calling thread may use (``numba.get_num_threads()``, so ``NUMBA_NUM_THREADS=1``
-    keeps a run on one core), shared by the runs of this process; None (evaluate in the
-    calling thread) for one thread or a kernel threading layer that is not thread-safe."""
+    keeps a run on one core), shared by the runs of this process; the calling thread for
+    one thread or a kernel threading layer that is not thread-safe."""
     import numba
 
     from models.kernels import threading_layer
 
     threads = numba.get_num_threads()
     if threads < 2 or threading_layer() not in ("omp", "tbb"):
-        return None
+        return CallingThreadMapper()
     with _THREAD_MAPPERS_LOCK:
         if threads not in _THREAD_MAPPERS:
             _THREAD_MAPPERS[threads] = ThreadChunkMapper(threads)

@@ -16,14 +16,11 @@ import numpy as np
 from models.evaluate import Evaluation, EvaluationSettings, StaticEvaluation, evaluate, evaluate_statics
 
 from . import stopping
-from .parallel import ThreadChunkMapper, in_process_mapper
+from .parallel import in_process_mapper
 from .study import Metric, Study
 from .uncertainty import SampleSet, Scatter
 
 DEFAULT_CHUNK = 4096  # systems per physics call: ~20 MB of phasors per 62 frequencies
-#: The most systems per chunk on this process's threads: one queue of small chunks keeps both
-#: threads busy to the end of a call (docs/benchmarks.md, "Scaling").
-QUEUED_CHUNK = 1024
 FAILED_OBJECTIVE = 1e30  # F of a design with no valid sample; finite so sorting stays defined
 #: The results of the forced response (chassis_ke_rms, point_accel_db among them): what
 #: :class:`Evaluation` holds beyond :func:`models.evaluate.evaluate_statics`.
@@ -102,43 +99,21 @@ class RobustEvaluator:
         """Metrics of designs (P, n_var) under one sample set: (P, S, n_metric), or only
         the metrics ``columns`` of ``self.metrics`` (P, S, len(columns)).
 
-        The designs go in chunks of whole designs. On the threads of this process
-        (:func:`solver.parallel.in_process_mapper`, the default) or in the calling thread,
-        a chunk holds at most ``min(chunk, QUEUED_CHUNK)`` systems (or one design), there is
-        one per thread at least while there are designs enough, and the threads take them
-        from one queue, so a slow chunk holds up no other; with another ``map_chunks``
-        (processes, Dask), at most ``chunk`` systems and at least one chunk per worker, in
-        waves of one chunk per worker. Either way :func:`solver.stopping.check` runs between
-        chunks or waves. A chunk carries only its design rows and the sample set; the
-        systems are built where the chunk runs. A design's metrics do not depend on the
-        chunk it is in.
+        The designs go in chunks of whole designs, cut and run by the chunk mapper
+        (:mod:`solver.parallel`): ``map_chunks``, or the threads of this process
+        (:func:`solver.parallel.in_process_mapper`). On those threads or in the calling
+        thread a chunk holds at most ``min(chunk, QUEUED_CHUNK)`` systems, and the chunks
+        come from one queue; on processes or Dask, at most ``chunk`` systems, in waves of
+        one chunk per worker. :func:`solver.stopping.check` runs between chunks or waves. A
+        chunk carries only its design rows and the sample set; the systems are built where
+        the chunk runs. A design's metrics do not depend on the chunk it is in.
         """
-        map_chunks = self.map_chunks if self.map_chunks is not None else in_process_mapper()
+        mapper = self.map_chunks if self.map_chunks is not None else in_process_mapper()
         metrics_of = self.design_metrics if columns is None else partial(self.design_metrics, columns=tuple(columns))
-        workers = getattr(map_chunks, "workers", 1)
-        n_designs = designs.shape[0]
-        if n_designs == 0:
+        if designs.shape[0] == 0:
             return np.zeros((0, samples.size, len(self.metrics) if columns is None else len(columns)))
-        if map_chunks is None or isinstance(map_chunks, ThreadChunkMapper):
-            per_chunk = max(1, min(self.chunk, QUEUED_CHUNK) // samples.size)  # designs
-            n_chunks = min(max(-(-n_designs // per_chunk), workers), n_designs)
-            chunks = np.array_split(designs, n_chunks)  # sizes within one of each other
-        else:  # whole waves of one chunk per worker
-            n_chunks = max(-(-n_designs * samples.size // self.chunk), 1)
-            n_chunks = min(-(-n_chunks // workers) * workers, n_designs)
-            per_chunk = -(-n_designs // n_chunks)
-            chunks = [designs[i : i + per_chunk] for i in range(0, n_designs, per_chunk)]
-        if isinstance(map_chunks, ThreadChunkMapper):
-            return np.concatenate(map_chunks.map_checked(metrics_of, chunks, samples, stopping.check), axis=0)
-        parts = []
-        for start in range(0, len(chunks), workers):
-            stopping.check()
-            wave = chunks[start : start + workers]
-            if map_chunks is not None:
-                parts += list(map_chunks(metrics_of, wave, samples))
-            else:
-                parts += [metrics_of(c, samples) for c in wave]
-        return np.concatenate(parts, axis=0)
+        chunks = mapper.split(designs, samples.size, self.chunk)
+        return np.concatenate(mapper.map_checked(metrics_of, chunks, samples, stopping.check), axis=0)
 
     def design_metrics(
         self, designs: np.ndarray, samples: SampleSet, columns: Sequence[int] | None = None

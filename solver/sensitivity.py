@@ -345,8 +345,7 @@ def sample_metrics(
         for i in range(0, samples.size, chunk)
     ]
     func = partial(_chunk_metrics, evaluator)
-    mapper = in_process_mapper()
-    parts = list(mapper(func, chunks, design)) if mapper is not None else [func(c, design) for c in chunks]
+    parts = in_process_mapper()(func, chunks, design)
     return np.concatenate(parts, axis=0) if parts else np.zeros((0, len(evaluator.metrics)))
 
 

@@ -51,7 +51,7 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     threaded = run_study(parallel_study(), chunk_size=24)
     numba.set_num_threads(1)
     try:
-        assert parallel.in_process_mapper() is None
+        assert isinstance(parallel.in_process_mapper(), parallel.CallingThreadMapper)
         single = run_study(parallel_study(), chunk_size=24)
     finally:
         numba.set_num_threads(threads)
@@ -85,7 +85,7 @@ def test_queued_chunks_give_every_design_the_metrics_of_its_own_evaluation(monke
     monkeypatch.setattr(
         mapper.pool, "submit", lambda func, chunk, s: seen.append(len(chunk)) or real_submit(func, chunk, s)
     )
-    monkeypatch.setattr(robust, "QUEUED_CHUNK", 12)
+    monkeypatch.setattr(parallel, "QUEUED_CHUNK", 12)
     for chunk in (1, 6, 12, 24, 4096):
         seen.clear()
         evaluator.chunk = chunk
@@ -156,9 +156,9 @@ def test_no_chunk_threads_without_a_thread_safe_kernel_layer(monkeypatch):
 
     if numba.get_num_threads() < 2:
         pytest.skip("one kernel thread: nothing runs in parallel")
-    assert parallel.in_process_mapper() is not None
+    assert isinstance(parallel.in_process_mapper(), parallel.ThreadChunkMapper)
     monkeypatch.setattr(models.kernels, "threading_layer", lambda: "workqueue")
-    assert parallel.in_process_mapper() is None
+    assert isinstance(parallel.in_process_mapper(), parallel.CallingThreadMapper)
 
 
 class _LosesAProcessInTheFirstGeneration(ProcessChunkMapper):
