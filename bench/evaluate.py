@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from models import kernels, response
-from models.evaluate import evaluate
+from models.evaluate import evaluate, evaluate_statics, response_speeds
 from models.layout import ParameterLayout
 from models.system import parse_system
 
@@ -38,13 +38,10 @@ def batch_of(layout: ParameterLayout, n: int, rng: np.random.Generator):
 def sweep_kernel(layout: ParameterLayout, repeat: int, rng: np.random.Generator) -> None:
     """Median and best time of the sweep kernel alone on one thread, on the inputs that
     :func:`evaluate` gives it for 3,600 systems."""
-    inputs = []
-    real = response.sweep_solve
-    response.sweep_solve = lambda *a: inputs.append(a) or real(*a)  # type: ignore[assignment]
-    try:
-        evaluate(batch_of(layout, 3600, rng))
-    finally:
-        response.sweep_solve = real
+    batch = batch_of(layout, 3600, rng)
+    tangent = evaluate_statics(batch).idle.tangent[:, 0]
+    matrices = response.dynamic_matrices(batch, tangent)
+    inputs = [response.sweep_inputs(batch, matrices, tangent, response_speeds(batch))]
     numba.set_num_threads(1)
     times = []
     for _ in range(repeat):

@@ -232,14 +232,20 @@ def evaluate_statics(
     )
 
 
+def response_speeds(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> np.ndarray:
+    """The engine speeds (N, W + 1), rpm, of the forced response: the sweep, then each
+    system's idle speed, so that both are solved in one call."""
+    sweep = settings.sweep()
+    return np.concatenate([np.broadcast_to(sweep, (batch.size, sweep.size)), batch.idle_rpm[:, None]], axis=1)
+
+
 def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> Evaluation:
     """Evaluate every system of the batch (docs/physics.md, 1–7)."""
     body_maps = batch.mount_maps()  # built once: statics, modes and sweep all use them
     static = evaluate_statics(batch, settings, body_maps)
     k_t = static.idle.tangent[:, 0]
-    # The sweep and the idle speed are solved in one call: W + 1 frequencies.
     sweep = settings.sweep()
-    rpm = np.concatenate([np.broadcast_to(sweep, (batch.size, sweep.size)), batch.idle_rpm[:, None]], axis=1)
+    rpm = response_speeds(batch, settings)
     matrices = dynamic_matrices(batch, k_t, body_maps)
     x, energy = forced_response(batch, matrices, k_t, rpm)
     ke = energy[:, :-1]

@@ -98,11 +98,9 @@ def term_gains(batch: SystemBatch, tangent: np.ndarray, omega: np.ndarray) -> np
     return np.concatenate([through, g.powertrain_node[:, :, node], g.body_node[:, :, node]], axis=-1)
 
 
-def forced_response(
-    batch: SystemBatch, matrices: DynamicMatrices, tangent: np.ndarray, rpm: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Displacement phasors X (N, W, n) at engine speeds rpm (N, W), and the chassis
-    kinetic energy ``½ω² Re(X_cᴴ M_c X_c)`` (N, W), J, of its rigid-body motion."""
+def sweep_inputs(batch: SystemBatch, matrices: DynamicMatrices, tangent: np.ndarray, rpm: np.ndarray) -> tuple:
+    """The arguments of :func:`models.kernels.sweep_solve` for engine speeds rpm (N, W) at
+    the working point of the tangent stiffnesses (N, m, 3), N/m."""
     n_dof = matrices.mass.shape[-1]
     pad = lambda f: np.concatenate([f, np.zeros((f.shape[0], n_dof - 6), dtype=f.dtype)], axis=1)
     f_q, f_c = (pad(f) for f in force_coefficients(batch))
@@ -110,7 +108,7 @@ def forced_response(
     gains = term_gains(batch, tangent, omega)
     chassis_mass = np.zeros_like(matrices.mass)
     chassis_mass[:, 6:12, 6:12] = batch.mc
-    return sweep_solve(
+    return (
         np.ascontiguousarray(matrices.stiffness),
         np.ascontiguousarray(matrices.damping),
         np.ascontiguousarray(matrices.mass),
@@ -121,6 +119,14 @@ def forced_response(
         matrices.term_vectors,
         np.ascontiguousarray(gains),
     )
+
+
+def forced_response(
+    batch: SystemBatch, matrices: DynamicMatrices, tangent: np.ndarray, rpm: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Displacement phasors X (N, W, n) at engine speeds rpm (N, W), and the chassis
+    kinetic energy ``½ω² Re(X_cᴴ M_c X_c)`` (N, W), J, of its rigid-body motion."""
+    return sweep_solve(*sweep_inputs(batch, matrices, tangent, rpm))
 
 
 def idle_impedance(batch: SystemBatch, rpm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

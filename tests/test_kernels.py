@@ -43,6 +43,25 @@ def random_system(rng, n_batch=5, n=12, n_freq=31, n_terms=3):
     return stiff, damp, mass, omega, f_q, f_c, energy_mass, vectors, gains
 
 
+def undamped_args(stiff, mass, omega, f_c):
+    """The kernel's arguments for one undamped system of n DOF: stiffness (n, n), mass
+    (n, n), frequencies (W,), rad/s, and a constant force (n,); no frequency-dependent terms,
+    and the energy weighed by the whole mass matrix."""
+    n = len(mass)
+    mass = np.asarray(mass, dtype=float)[None]
+    return (
+        np.asarray(stiff, dtype=complex)[None],
+        np.zeros((1, n, n)),
+        mass,
+        np.asarray(omega, dtype=float)[None],
+        np.zeros((1, n), dtype=complex),
+        np.asarray(f_c, dtype=complex)[None],
+        mass.copy(),
+        np.zeros((1, 0, n)),
+        np.zeros((1, len(omega), 0), dtype=complex),
+    )
+
+
 @pytest.mark.parametrize("n_terms", [0, 3])
 def test_sweep_matches_a_dense_solve(n_terms):
     args = random_system(np.random.default_rng(n_terms), n_terms=n_terms)
@@ -56,13 +75,7 @@ def test_a_vanishing_pivot_falls_back_to_pivoted_lu():
     # 2 DOF, no damping: Z[0, 0] = k1 − ω²m1 is exactly 0 at ω² = k1/m1 = 400, while the
     # coupling keeps Z regular (det = −c²); LDLᵀ without pivoting would divide by zero there.
     k1, k2, m1, m2, c = 4.0e4, 9.0e4, 100.0, 50.0, 2.0e4
-    stiff = np.array([[[k1, c], [c, k2]]], dtype=complex)
-    mass = np.array([[[m1, 0.0], [0.0, m2]]])
-    damp = np.zeros((1, 2, 2))
-    omega = np.array([[10.0, 20.0, 30.0]])
-    f_c = np.array([[1.0 + 0.0j, 0.0]])
-    f_q = np.zeros((1, 2), dtype=complex)
-    args = (stiff, damp, mass, omega, f_q, f_c, mass.copy(), np.zeros((1, 0, 2)), np.zeros((1, 3, 0), dtype=complex))
+    args = undamped_args([[k1, c], [c, k2]], [[m1, 0.0], [0.0, m2]], [10.0, 20.0, 30.0], [1.0, 0.0])
     X, energy = sweep_solve(*args)
     assert np.all(np.isfinite(X))
     # at ω = 20: Z = [[0, c], [c, k2 − 400 m2]] so x = (−(k2 − 400 m2)/c², 1/c)
@@ -98,20 +111,7 @@ def test_fallback_with_terms_in_one_lane_of_a_batch():
 
 def test_an_exactly_singular_frequency_gives_nan_there_only():
     # 1 DOF, k = 4e4 N/m, m = 100 kg, no damping: Z = k − ω²m = 0 at ω = 20 rad/s exactly
-    stiff = np.array([[[4.0e4 + 0.0j]]])
-    mass = np.array([[[100.0]]])
-    omega = np.array([[10.0, 20.0, 30.0]])
-    args = (
-        stiff,
-        np.zeros((1, 1, 1)),
-        mass,
-        omega,
-        np.zeros((1, 1), dtype=complex),
-        np.ones((1, 1), dtype=complex),
-        mass.copy(),
-        np.zeros((1, 0, 1)),
-        np.zeros((1, 3, 0), dtype=complex),
-    )
+    args = undamped_args([[4.0e4]], [[100.0]], [10.0, 20.0, 30.0], [1.0])
     X, energy = sweep_solve(*args)
     assert np.isnan(X[0, 1, 0]) and np.isnan(energy[0, 1])
     np.testing.assert_allclose(X[0, [0, 2], 0], [1 / (4e4 - 100 * 100.0), 1 / (4e4 - 900 * 100.0)], rtol=1e-14)
@@ -148,21 +148,9 @@ def test_a_vanishing_pivot_in_the_last_block_falls_back_there_only():
     """The 2-DOF case of test_a_vanishing_pivot_falls_back_to_pivoted_lu with its exact zero
     pivot (ω = 20 rad/s) as the 36th of 40 frequencies, in the second, padded block."""
     k1, k2, m1, m2, c = 4.0e4, 9.0e4, 100.0, 50.0, 2.0e4
-    omega = np.linspace(5.0, 24.5, 40)[None, :]
-    omega[0, 35] = 20.0
-    stiff = np.array([[[k1, c], [c, k2]]], dtype=complex)
-    mass = np.array([[[m1, 0.0], [0.0, m2]]])
-    args = (
-        stiff,
-        np.zeros((1, 2, 2)),
-        mass,
-        omega,
-        np.zeros((1, 2), dtype=complex),
-        np.array([[1.0 + 0.0j, 0.0]]),
-        mass.copy(),
-        np.zeros((1, 0, 2)),
-        np.zeros((1, 40, 0), dtype=complex),
-    )
+    omega = np.linspace(5.0, 24.5, 40)
+    omega[35] = 20.0
+    args = undamped_args([[k1, c], [c, k2]], [[m1, 0.0], [0.0, m2]], omega, [1.0, 0.0])
     X, energy = sweep_solve(*args)
     np.testing.assert_allclose(X[0, 35], [-(k2 - 400 * m2) / c**2, 1 / c], rtol=1e-12)
     X_one, energy_one = one_frequency_at_a_time(args)
