@@ -75,14 +75,14 @@ class QueuedChunks:
 
 class ChunkWaves:
     """Chunks of at most ``chunk`` systems (or one design), as many as fill whole waves of
-    one chunk per worker; :meth:`map_checked` sends one wave per call of the mapper."""
+    one chunk per worker while there are designs enough, their sizes within one design of
+    each other; :meth:`map_checked` sends one wave per call of the mapper."""
 
     def split(self: _Mapper, designs: np.ndarray, n_samples: int, chunk: int) -> list[np.ndarray]:
-        n_designs = len(designs)
-        n_chunks = max(-(-n_designs * n_samples // chunk), 1)
-        n_chunks = min(-(-n_chunks // self.workers) * self.workers, n_designs)
-        per_chunk = -(-n_designs // n_chunks)
-        return [designs[i : i + per_chunk] for i in range(0, n_designs, per_chunk)]
+        per_chunk = max(1, chunk // n_samples)  # designs
+        n_chunks = -(-len(designs) // per_chunk)
+        n_chunks = min(-(-n_chunks // self.workers) * self.workers, len(designs))
+        return np.array_split(designs, n_chunks)  # sizes within one of each other
 
     def map_checked(self: _Mapper, func, chunks, samples, check) -> list:
         workers = self.workers  # read once: Dask's count changes while a worker restarts

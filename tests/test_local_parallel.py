@@ -185,3 +185,23 @@ def test_a_killed_pool_process_restarts_the_pool_without_losing_the_generation()
         pooled = run_study(parallel_study(), map_chunks=pool)
     np.testing.assert_array_equal(front_rows_with_reestimates(local), front_rows_with_reestimates(pooled))
     assert pool.killed and pool.restarts >= 1
+
+
+@pytest.mark.parametrize("workers", [1, 2, 3])
+def test_waves_cut_chunks_within_the_cap_and_fill_every_wave(workers):
+    """ChunkWaves (processes, Dask): no chunk over ``chunk`` systems unless it is one
+    design, whole waves of one chunk per worker while there are designs enough, every
+    design once and in order."""
+    from solver.parallel import ChunkWaves
+
+    class Waves(ChunkWaves):
+        def __init__(self, n: int):
+            self.workers = n
+
+    designs = np.arange(40.0)[:, None]
+    for n_samples, chunk in [(6, 4096), (100, 250), (100, 50), (7, 20), (1, 1)]:
+        chunks = Waves(workers).split(designs, n_samples, chunk)
+        np.testing.assert_array_equal(np.concatenate(chunks), designs)
+        assert all(len(c) * n_samples <= chunk or len(c) == 1 for c in chunks)
+        assert len(chunks) % workers == 0 or len(chunks) == len(designs)
+        assert max(map(len, chunks)) - min(map(len, chunks)) <= 1
