@@ -41,16 +41,16 @@ def sweep_kernel(layout: ParameterLayout, repeat: int, rng: np.random.Generator)
     batch = batch_of(layout, 3600, rng)
     tangent = evaluate_statics(batch).idle.tangent[:, 0]
     matrices = response.dynamic_matrices(batch, tangent)
-    inputs = [response.sweep_inputs(batch, matrices, tangent, response_speeds(batch))]
+    inputs = response.sweep_inputs(batch, matrices, tangent, response_speeds(batch))
     numba.set_num_threads(1)
     times = []
     for _ in range(repeat):
         t = time.perf_counter()
-        kernels.sweep_solve(*inputs[0])
+        kernels.sweep_solve(*inputs)
         times.append(time.perf_counter() - t)
-    n_solves = inputs[0][3].size  # systems × frequencies
+    n_solves = inputs[3].size  # systems × frequencies
     print(
-        f"# sweep kernel, one thread, SWEEP_LANES = {kernels.SWEEP_LANES}, {n_solves:,} solves of {inputs[0][0].shape[1]}×{inputs[0][0].shape[1]}"
+        f"# sweep kernel, one thread, SWEEP_LANES = {kernels.SWEEP_LANES}, {n_solves:,} solves of {inputs[0].shape[1]}×{inputs[0].shape[1]}"
     )
     print(
         f"| median {np.median(times) * 1e3:.1f} ms | best {min(times) * 1e3:.1f} ms | {min(times) / n_solves * 1e6:.3f} µs per solve |"

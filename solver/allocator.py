@@ -35,7 +35,9 @@ _APPLIED: list[bool] = []
 
 def keep_freed_memory() -> bool:
     """Set glibc's ``M_MMAP_THRESHOLD`` and ``M_TRIM_THRESHOLD`` for this process, once;
-    True if they are set, False where the C library is not glibc (nothing changes there)."""
+    True if glibc took both, False where it refused one or the C library is not glibc
+    (nothing changes there). The setting is the whole process's, also of an API process
+    that runs studies on its threads."""
     with _LOCK:
         if not _APPLIED:
             _APPLIED.append(_set_thresholds())
@@ -50,6 +52,6 @@ def _set_thresholds() -> bool:
     except (OSError, AttributeError):
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)) and bool(
-        mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
-    )
+    # both asked for, whatever the first answers: the trim threshold alone still keeps memory
+    taken = [mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES), mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)]
+    return all(taken)

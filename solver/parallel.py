@@ -4,7 +4,8 @@ A *chunk mapper*, given to :func:`solver.runner.run_study` as ``map_chunks``, ha
 
 - ``workers``: how many chunks it runs at once;
 - ``split(designs, n_samples, chunk)``: the designs (P, n_var) cut into chunks of whole
-  design rows, for ``n_samples`` samples a design and at most about ``chunk`` systems a chunk;
+  design rows, in order, for ``n_samples`` samples a design and at most ``chunk`` systems a
+  chunk (or one design);
 - ``map_checked(func, chunks, samples, check)``: ``[func(chunk, samples)]`` in chunk order,
   calling ``check()`` (a stop request raises there) before the first chunk and between
   chunks or waves;
@@ -19,8 +20,8 @@ generation is not lost.
 Two ways to cut and run the chunks:
 
 - :class:`QueuedChunks`, on the run's own threads (:class:`ThreadChunkMapper`) or in the
-  calling thread (:class:`CallingThreadMapper`): chunks of at most ``QUEUED_CHUNK`` systems
-  (or one design), at least one per worker, all taken from one queue, so a chunk with more
+  calling thread (:class:`CallingThreadMapper`): chunks of at most
+  ``min(chunk, QUEUED_CHUNK)`` systems (or one design), at least one per worker, all taken from one queue, so a chunk with more
   Newton steps, or on a core the host slows, holds up only itself;
 - :class:`ChunkWaves`, on processes (:class:`ProcessChunkMapper`) and Dask
   (:class:`DaskChunkMapper`): chunks of at most ``chunk`` systems, a whole number of waves

@@ -198,9 +198,15 @@ def run_study(
     is more than the checkpoint's run was set up for.
 
     on_generation(record, checkpoint) is called after every generation; map_chunks, if given,
-    maps the physics over chunks of designs on local processes or a Dask cluster (a chunk
-    mapper of :mod:`solver.parallel`); chunk_size sets the most systems per chunk.
+    maps the physics over chunks of designs on local processes or a Dask cluster: a chunk
+    mapper with ``workers``, ``split`` and ``map_checked`` (:mod:`solver.parallel`; TypeError
+    otherwise); chunk_size sets the most systems per chunk.
     """
+    if map_chunks is not None and not (hasattr(map_chunks, "split") and hasattr(map_chunks, "map_checked")):
+        raise TypeError(
+            "map_chunks must be a chunk mapper with workers, split and map_checked (solver/parallel.py), "
+            f"not {type(map_chunks).__name__}"
+        )
     history: list[GenerationRecord] = []
 
     def sink(record: GenerationRecord, take_checkpoint: Callable[[], bytes]) -> None:

@@ -18,14 +18,13 @@ glibc = pytest.mark.skipif(
 
 @glibc
 def test_glibc_takes_both_thresholds():
-    """mallopt(3) returns 1 on success, 0 on error; run in a fresh process, so that this
-    one's malloc stays as it is."""
+    """mallopt(3) returns 1 on success, 0 on error; asked in a fresh process, where nothing
+    has set them yet."""
     code = "from solver import allocator as a; print(a._set_thresholds(), a.keep_freed_memory())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["True", "True"]
 
 
-@glibc
 def test_the_thresholds_are_set_once_per_process(monkeypatch):
     calls = []
     monkeypatch.setattr(allocator, "_APPLIED", [])

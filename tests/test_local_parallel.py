@@ -37,7 +37,7 @@ def test_in_process_threads_give_the_same_front_as_one_thread(monkeypatch):
     if threads < 2:
         pytest.skip("one kernel thread: nothing runs in parallel")
     mapper = parallel.in_process_mapper()
-    assert mapper is not None and mapper.workers == threads
+    assert isinstance(mapper, parallel.ThreadChunkMapper) and mapper.workers == threads
     seen: list[tuple[int, int, int, int]] = []  # per call: chunks, designs, the largest, samples
     real_map = mapper.map_checked
     monkeypatch.setattr(
@@ -205,3 +205,37 @@ def test_waves_cut_chunks_within_the_cap_and_fill_every_wave(workers):
         assert all(len(c) * n_samples <= chunk or len(c) == 1 for c in chunks)
         assert len(chunks) % workers == 0 or len(chunks) == len(designs)
         assert max(map(len, chunks)) - min(map(len, chunks)) <= 1
+
+
+@pytest.mark.parametrize("kind", ["waves", "calling thread"])
+def test_a_stop_is_asked_before_every_wave_or_chunk(kind):
+    """ChunkWaves asks ``check`` before each wave of one chunk per worker, the calling
+    thread before each chunk; a stop raised there runs no chunk after it."""
+    from solver.parallel import CallingThreadMapper, ChunkWaves
+    from solver.stopping import StopRequested
+
+    class TwoWorkers(ChunkWaves):
+        workers = 2
+
+        def __call__(self, func, chunks, samples):
+            return [func(c, samples) for c in chunks]
+
+    mapper = TwoWorkers() if kind == "waves" else CallingThreadMapper()
+    ran: list[int] = []
+    asked: list[int] = []
+
+    def check():
+        asked.append(len(ran))
+        if len(asked) == 3:
+            raise StopRequested
+
+    with pytest.raises(StopRequested):
+        mapper.map_checked(lambda c, s: ran.append(c) or c, list(range(10)), None, check)
+    step = mapper.workers
+    assert asked == [0, step, 2 * step] and ran == list(range(2 * step))
+    assert mapper.map_checked(lambda c, s: c + s, [1, 2, 3], 10, lambda: None) == [11, 12, 13]
+
+
+def test_a_plain_function_is_refused_as_a_chunk_mapper():
+    with pytest.raises(TypeError, match="map_chunks must be a chunk mapper"):
+        run_study(parallel_study(), map_chunks=lambda func, chunks, samples: [func(c, samples) for c in chunks])
