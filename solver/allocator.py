@@ -18,8 +18,8 @@ changes no arithmetic: the fronts stay bit-identical.
 from __future__ import annotations
 
 import ctypes
+import functools
 import platform
-import threading
 
 #: glibc's mallopt parameters (malloc.h)
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
@@ -29,19 +29,14 @@ MMAP_THRESHOLD_BYTES = 32 << 20
 #: Freed memory kept at the top of a heap before it is returned to the kernel.
 TRIM_THRESHOLD_BYTES = 1 << 30
 
-_LOCK = threading.Lock()
-_APPLIED: list[bool] = []
 
-
+@functools.cache
 def keep_freed_memory() -> bool:
     """Set glibc's ``M_MMAP_THRESHOLD`` and ``M_TRIM_THRESHOLD`` for this process, once;
     True if glibc took both, False where it refused one or the C library is not glibc
     (nothing changes there). The setting is the whole process's, also of an API process
     that runs studies on its threads."""
-    with _LOCK:
-        if not _APPLIED:
-            _APPLIED.append(_set_thresholds())
-        return _APPLIED[0]
+    return _set_thresholds()
 
 
 def _set_thresholds() -> bool:

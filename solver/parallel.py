@@ -21,8 +21,9 @@ Two ways to cut and run the chunks:
 
 - :class:`QueuedChunks`, on the run's own threads (:class:`ThreadChunkMapper`) or in the
   calling thread (:class:`CallingThreadMapper`): chunks of at most
-  ``min(chunk, QUEUED_CHUNK)`` systems (or one design), at least one per worker, all taken from one queue, so a chunk with more
-  Newton steps, or on a core the host slows, holds up only itself;
+  ``min(chunk, QUEUED_CHUNK)`` systems (or one design), at least one per worker, all taken
+  from one queue, so a chunk with more Newton steps, or on a core the host slows, holds up
+  only itself;
 - :class:`ChunkWaves`, on processes (:class:`ProcessChunkMapper`) and Dask
   (:class:`DaskChunkMapper`): chunks of at most ``chunk`` systems, a whole number of waves
   of one chunk per worker, each wave one call of the mapper.

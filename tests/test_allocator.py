@@ -27,9 +27,12 @@ def test_glibc_takes_both_thresholds():
 
 def test_the_thresholds_are_set_once_per_process(monkeypatch):
     calls = []
-    monkeypatch.setattr(allocator, "_APPLIED", [])
     monkeypatch.setattr(allocator, "_set_thresholds", lambda: calls.append(1) or True)
-    assert allocator.keep_freed_memory() and allocator.keep_freed_memory()
+    allocator.keep_freed_memory.cache_clear()
+    try:
+        assert allocator.keep_freed_memory() and allocator.keep_freed_memory()
+    finally:
+        allocator.keep_freed_memory.cache_clear()  # the next call asks glibc again
     assert calls == [1]
 
 
