@@ -58,10 +58,16 @@ def static_loads(batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray) ->
 
 
 def solve_working_points(
-    batch: SystemBatch, accel_g: np.ndarray, torque: np.ndarray, d_p: np.ndarray | None = None
+    batch: SystemBatch,
+    accel_g: np.ndarray,
+    torque: np.ndarray,
+    d_p: np.ndarray | None = None,
+    start_case: int = -1,
 ) -> WorkingPoints:
     """Batched Newton solve of every load case. accel_g (N, L, 3), torque (N, L); d_p the
-    batch's powertrain maps (N, m, 3, 6) if the caller has them."""
+    batch's powertrain maps (N, m, 3, 6) if the caller has them; start_case a case whose
+    working point starts the others (-1: each starts from q = 0), which changes the
+    iterations, not the working points beyond round-off (:func:`models.kernels.newton_statics`)."""
     d_p = batch.mount_maps()[0] if d_p is None else d_p
     # Added paths carry no static load (they are installed on the settled powertrain); their
     # tangent below is still their stiffness.
@@ -76,6 +82,7 @@ def solve_working_points(
         np.ascontiguousarray(load),
         NEWTON_TOL_M,
         NEWTON_MAX_ITER,
+        start_case,
     )
     deflection = np.einsum("nmak,nlk->nlma", d_p, q)
     tangent = tangent_stiffness(
@@ -90,10 +97,11 @@ def load_case_points(batch: SystemBatch) -> WorkingPoints:
 
 
 def load_cases_and_idle(batch: SystemBatch, d_p: np.ndarray | None = None) -> tuple[WorkingPoints, WorkingPoints]:
-    """:func:`load_case_points` and :func:`idle_point` from one Newton solve of L + 1 cases."""
+    """:func:`load_case_points` and :func:`idle_point` from one Newton solve of L + 1 cases,
+    the load cases started at the idle point (weight and idle torque, part of every case)."""
     accel = np.concatenate([batch.lc_accel_g, np.zeros((batch.size, 1, 3))], axis=1)
     torque = np.concatenate([batch.lc_torque, batch.idle_torque[:, None]], axis=1)
-    both = solve_working_points(batch, accel, torque, d_p)
+    both = solve_working_points(batch, accel, torque, d_p, start_case=accel.shape[1] - 1)
     return both.cases(slice(None, -1)), both.cases(slice(-1, None))
 
 

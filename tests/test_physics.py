@@ -299,8 +299,11 @@ def test_a_batch_of_n_equals_n_single_evaluations():
 
 def test_load_cases_and_idle_in_one_solve_equal_the_separate_solves():
     """evaluate() solves the load cases and the idle point in one Newton call with the mount
-    maps built once; each (system, case) is solved independently, so the result must be
-    bit-identical to models.statics.load_case_points and idle_point called separately."""
+    maps built once. The idle point is solved from q = 0 as idle_point solves it, so it is
+    bit-identical; the load cases start from it instead of q = 0, which must save iterations
+    and leave the working points within round-off of the separate solves: Newton's last step
+    is below 1e-12 m, the error after it quadratically smaller, so the two differ by the
+    rounding of a few millimetres (2.2e-16 relative per operation), here at most 1e-16 m."""
     from models.statics import idle_point, load_case_points, load_cases_and_idle
 
     spec = parse_system(example_system())
@@ -310,7 +313,13 @@ def test_load_cases_and_idle_in_one_solve_equal_the_separate_solves():
     values[:, cols] *= 1 + 0.1 * np.random.default_rng(7).standard_normal((5, len(cols)))
     batch = layout.assemble(values)
     cases, idle = load_cases_and_idle(batch, batch.mount_maps()[0])
-    for together, alone in ((cases, load_case_points(batch)), (idle, idle_point(batch))):
-        for field in ("q", "deflection", "tangent", "iterations"):
-            np.testing.assert_array_equal(getattr(together, field), getattr(alone, field))
+    alone_idle = idle_point(batch)
+    for field in ("q", "deflection", "tangent", "iterations"):
+        np.testing.assert_array_equal(getattr(idle, field), getattr(alone_idle, field))
+    alone = load_case_points(batch)
+    np.testing.assert_allclose(cases.q, alone.q, rtol=0, atol=1e-16)
+    np.testing.assert_allclose(cases.deflection, alone.deflection, rtol=0, atol=1e-16)
+    np.testing.assert_allclose(cases.tangent, alone.tangent, rtol=1e-12)
+    assert np.all(cases.iterations > 0) and np.all(alone.iterations > 0)
+    assert cases.iterations.sum() < alone.iterations.sum()
     assert cases.q.shape[1] == len(spec.load_cases) and idle.q.shape[1] == 1
