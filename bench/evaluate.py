@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from models import kernels, response
-from models.evaluate import evaluate, evaluate_statics, response_speeds
+from models.evaluate import EvaluationSettings, evaluate, evaluate_statics, response_speeds
 from models.layout import ParameterLayout
 from models.system import parse_system
 
@@ -41,7 +41,7 @@ def sweep_kernel(layout: ParameterLayout, repeat: int, rng: np.random.Generator)
     batch = batch_of(layout, 3600, rng)
     tangent = evaluate_statics(batch).idle.tangent[:, 0]
     matrices = response.dynamic_matrices(batch, tangent)
-    inputs = response.sweep_inputs(batch, matrices, tangent, response_speeds(batch))
+    inputs = response.sweep_inputs(batch, matrices, tangent, response_speeds(batch, EvaluationSettings().sweep()))
     numba.set_num_threads(1)
     times = []
     for _ in range(repeat):

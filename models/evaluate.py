@@ -232,10 +232,9 @@ def evaluate_statics(
     )
 
 
-def response_speeds(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettings()) -> np.ndarray:
-    """The engine speeds (N, W + 1), rpm, of the forced response: the sweep, then each
-    system's idle speed, so that both are solved in one call."""
-    sweep = settings.sweep()
+def response_speeds(batch: SystemBatch, sweep: np.ndarray) -> np.ndarray:
+    """The engine speeds (N, W + 1), rpm, of the forced response: the sweep (W,), rpm, then
+    each system's idle speed, so that both are solved in one call."""
     return np.concatenate([np.broadcast_to(sweep, (batch.size, sweep.size)), batch.idle_rpm[:, None]], axis=1)
 
 
@@ -245,7 +244,7 @@ def evaluate(batch: SystemBatch, settings: EvaluationSettings = EvaluationSettin
     static = evaluate_statics(batch, settings, body_maps)
     k_t = static.idle.tangent[:, 0]
     sweep = settings.sweep()
-    rpm = response_speeds(batch, settings)
+    rpm = response_speeds(batch, sweep)
     matrices = dynamic_matrices(batch, k_t, body_maps)
     x, energy = forced_response(batch, matrices, k_t, rpm)
     ke = energy[:, :-1]

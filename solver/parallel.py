@@ -70,7 +70,7 @@ class QueuedChunks:
     per worker while there are designs enough, their sizes within one design of each other."""
 
     def split(self: _Mapper, designs: np.ndarray, n_samples: int, chunk: int) -> list[np.ndarray]:
-        per_chunk = max(1, min(chunk, QUEUED_CHUNK) // n_samples)  # designs
+        per_chunk = max(1, min(chunk, QUEUED_CHUNK) // max(1, n_samples))  # designs
         n_chunks = min(max(-(-len(designs) // per_chunk), self.workers), len(designs))
         return np.array_split(designs, n_chunks)
 
@@ -81,7 +81,7 @@ class ChunkWaves:
     each other; :meth:`map_checked` sends one wave per call of the mapper."""
 
     def split(self: _Mapper, designs: np.ndarray, n_samples: int, chunk: int) -> list[np.ndarray]:
-        per_chunk = max(1, chunk // n_samples)  # designs
+        per_chunk = max(1, chunk // max(1, n_samples))  # designs
         n_chunks = -(-len(designs) // per_chunk)
         n_chunks = min(-(-n_chunks // self.workers) * self.workers, len(designs))
         return np.array_split(designs, n_chunks)  # sizes within one of each other

@@ -207,6 +207,21 @@ def test_waves_cut_chunks_within_the_cap_and_fill_every_wave(workers):
         assert max(map(len, chunks)) - min(map(len, chunks)) <= 1
 
 
+def test_designs_without_samples_still_split_into_chunks():
+    """A split for no samples a design (nothing to evaluate per design) cuts the designs by
+    the design count alone, on both ways of cutting, instead of dividing by zero."""
+    from solver.parallel import CallingThreadMapper, ChunkWaves
+
+    class Waves(ChunkWaves):
+        workers = 2
+
+    designs = np.arange(10.0)[:, None]
+    for mapper in (Waves(), CallingThreadMapper()):
+        chunks = mapper.split(designs, 0, 4)
+        np.testing.assert_array_equal(np.concatenate(chunks), designs)
+        assert all(len(c) <= 4 for c in chunks)
+
+
 @pytest.mark.parametrize("kind", ["waves", "calling thread"])
 def test_a_stop_is_asked_before_every_wave_or_chunk(kind):
     """ChunkWaves asks ``check`` before each wave of one chunk per worker, the calling
