@@ -37,6 +37,24 @@ def _pow(base, exponent):
 
 
 @nb.njit(inline="always")
+def _potential(d, k0, a, n_exp, load, i, c, q, deflection):
+    """The potential E(q) of load case c of item i, with the local deflections d·q written
+    to deflection (m, 3)."""
+    energy = 0.0
+    for k in range(6):
+        energy -= load[i, c, k] * q[k]
+    for j in range(d.shape[1]):
+        for ax in range(3):
+            l = 0.0
+            for k in range(6):
+                l += d[i, j, ax, k] * q[k]
+            deflection[j, ax] = l
+            ne = n_exp[i, j, ax]
+            energy += 0.5 * k0[i, j, ax] * l * l + a[i, j, ax] * _pow(abs(l), ne + 1.0) / (ne + 1.0)
+    return energy
+
+
+@nb.njit(inline="always")
 def _newton_case(d, k0, a, n_exp, load, i, c, q, tol, max_iter):
     """Newton's method for load case c of item i from the start q (6,), which it overwrites
     with the working point; the iterations used, or -1 where it did not converge."""
@@ -46,17 +64,7 @@ def _newton_case(d, k0, a, n_exp, load, i, c, q, tol, max_iter):
     res = np.zeros(6)
     kmat = np.zeros((6, 6))
     deflection = np.zeros((n_mount, 3))  # d·q at q, kept from the accepted line-search trial
-    energy = 0.0
-    for k in range(6):
-        energy -= load[i, c, k] * q[k]
-    for j in range(n_mount):
-        for ax in range(3):
-            l = 0.0
-            for k in range(6):
-                l += d[i, j, ax, k] * q[k]
-            deflection[j, ax] = l
-            ne = n_exp[i, j, ax]
-            energy += 0.5 * k0[i, j, ax] * l * l + a[i, j, ax] * _pow(abs(l), ne + 1.0) / (ne + 1.0)
+    energy = _potential(d, k0, a, n_exp, load, i, c, q, deflection)
     for it in range(max_iter):
         res[:] = -load[i, c]
         kmat[:, :] = 0.0
@@ -97,17 +105,7 @@ def _newton_case(d, k0, a, n_exp, load, i, c, q, tol, max_iter):
         for _ in range(40):
             for k in range(6):
                 trial[k] = q[k] + step * dq[k]
-            e_new = 0.0
-            for k in range(6):
-                e_new -= load[i, c, k] * trial[k]
-            for j in range(n_mount):
-                for ax in range(3):
-                    l = 0.0
-                    for k in range(6):
-                        l += d[i, j, ax, k] * trial[k]
-                    deflection[j, ax] = l
-                    ne = n_exp[i, j, ax]
-                    e_new += 0.5 * k0[i, j, ax] * l * l + a[i, j, ax] * _pow(abs(l), ne + 1.0) / (ne + 1.0)
+            e_new = _potential(d, k0, a, n_exp, load, i, c, trial, deflection)
             if e_new <= energy + 1e-12 * abs(energy) + 1e-300:
                 break
             step *= 0.5
