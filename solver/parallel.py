@@ -194,19 +194,14 @@ class ProcessChunkMapper(ChunkWaves):
 
 
 class CallingThreadMapper(QueuedChunks):
-    """Chunks one after another in the calling thread, ``check()`` between them."""
+    """Chunks one after another in the calling thread, ``check()`` before each of them (a
+    wave of one chunk, as :class:`ChunkWaves` runs them for one worker)."""
 
     workers = 1
+    map_checked = ChunkWaves.map_checked
 
     def __call__(self, func, chunks, samples) -> list:
         return [func(c, samples) for c in chunks]
-
-    def map_checked(self, func, chunks, samples, check) -> list:
-        out = []
-        for c in chunks:
-            check()
-            out.append(func(c, samples))
-        return out
 
 
 class ThreadChunkMapper(QueuedChunks):
