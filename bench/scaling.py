@@ -23,7 +23,14 @@ from pathlib import Path
 
 import numba
 
-from solver.parallel import ChunkWaves, ProcessChunkMapper, ThreadChunkMapper, dask_chunk_mapper, in_process_mapper
+from solver.parallel import (
+    CallingThreadMapper,
+    ChunkWaves,
+    ProcessChunkMapper,
+    ThreadChunkMapper,
+    dask_chunk_mapper,
+    in_process_mapper,
+)
 from solver.runner import run_study
 from solver.study import load_study
 
@@ -45,13 +52,9 @@ def timed(population, **kwargs) -> tuple[float, float]:
     return wall, result.history[-1].n_systems / result.history[-1].elapsed_s
 
 
-class OneAfterAnother(ChunkWaves):
-    """Chunks of up to 4,096 systems in the calling thread (the kernels use their threads)."""
-
-    workers = 1
-
-    def __call__(self, func, chunks, samples) -> list:
-        return [func(chunk, samples) for chunk in chunks]
+class OneAfterAnother(ChunkWaves, CallingThreadMapper):
+    """Chunks of up to 4,096 systems (cut as waves cut them) in the calling thread (the
+    kernels use their threads)."""
 
 
 class Waves(ChunkWaves):
