@@ -1,6 +1,7 @@
-"""Compiled batch kernels for the two hot loops: static Newton and the sweep solves.
+"""Compiled batch kernels for the hot loops: static Newton, the congruences that assemble the
+stiffness matrices, and the sweep solves.
 
-Both loop over the batch in parallel (numba ``prange``, all cores) and keep each item's
+They loop over the batch in parallel (numba ``prange``, all cores) and keep each item's
 small matrices in registers and cache, which numpy's per-matrix LAPACK calls cannot: a
 batched ``numpy.linalg.solve`` of 12×12 complex systems costs about 2.2 µs each here, the
 sweep kernel 0.35–0.44 µs per solve per core (``SWEEP_LANES`` frequencies of an item
@@ -174,6 +175,37 @@ def newton_statics(d, k0, a, n_exp, load, tol, max_iter, start_case):
             iters[i, c] = _newton_case(d, k0, a, n_exp, load, i, c, q, tol, max_iter)
             q_out[i, c] = q
     return q_out, iters
+
+
+@nb.njit(**_OPTIONS)
+def congruence(maps, weights):
+    """``Σ_j w_j b_j b_jᵀ`` per item: maps (N, J, n) real rows b_j, weights (N, J) real or
+    complex -> (N, n, n) of the weights' type, symmetric.
+
+    Notes
+    -----
+    ``Σ_m Dᵀ diag(k) D`` of local maps D (m, 3, n) and axis stiffnesses k (m, 3), with the
+    (m, 3) axes flattened to J. The lower triangle is summed over j in order and mirrored;
+    a zero weight or map entry adds nothing and is skipped (a rod's transverse axes, a
+    mount's zero rows on the other body's coordinates).
+    """
+    n_batch, n_rows, n = maps.shape
+    out = np.zeros((n_batch, n, n), dtype=weights.dtype)
+    for i in nb.prange(n_batch):
+        for j in range(n_rows):
+            w = weights[i, j]
+            if w == 0:
+                continue
+            for r in range(n):
+                wr = w * maps[i, j, r]
+                if wr == 0:
+                    continue
+                for s in range(r + 1):
+                    out[i, r, s] += wr * maps[i, j, s]
+        for r in range(n):
+            for s in range(r):
+                out[i, s, r] = out[i, r, s]
+    return out
 
 
 @nb.njit(inline="always")

@@ -4,7 +4,8 @@ Notes
 -----
 docs/physics.md, 4. Solve ``K φ = λ M φ`` with ``K = Σ D_pᵀ diag(β k_t) D_p`` at the idle
 working point. With ``M = L Lᵀ`` (Cholesky), ``A = L⁻¹ K L⁻ᵀ`` is symmetric and
-``φ = L⁻ᵀ y`` for its orthonormal eigenvectors y, so ``φᵀ M φ = I``. The kinetic-energy
+``φ = L⁻ᵀ y`` for its orthonormal eigenvectors y, so ``φᵀ M φ = I``
+(:func:`models.eigen_kernel.generalized_eigh`). The kinetic-energy
 fraction of coordinate k in mode r is ``φ_kr (M φ_r)_k / (φ_rᵀ M φ_r)``; each column sums
 to 1, and with a coupled M single entries can be slightly negative.
 """
@@ -14,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .eigen_kernel import generalized_eigh
 
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -40,12 +43,9 @@ class Modes:
 
 def generalized_modes(stiffness: np.ndarray, mass: np.ndarray) -> Modes:
     """Modes of ``(K, M)``: stiffness, mass (N, 6, 6) symmetric, M positive definite."""
-    chol = np.linalg.cholesky(mass)
-    chol_inv = np.linalg.inv(chol)
-    reduced = chol_inv @ stiffness @ np.swapaxes(chol_inv, -1, -2)
-    reduced = 0.5 * (reduced + np.swapaxes(reduced, -1, -2))
-    eigvals, vecs = np.linalg.eigh(reduced)
-    shapes = np.swapaxes(chol_inv, -1, -2) @ vecs
+    eigvals, shapes = generalized_eigh(
+        np.ascontiguousarray(stiffness, dtype=float), np.ascontiguousarray(mass, dtype=float)
+    )
     # Fix each mode's sign so its largest component is positive (reproducible output).
     biggest = np.argmax(np.abs(shapes), axis=1)
     sign = np.sign(np.take_along_axis(shapes, biggest[:, None, :], axis=1))

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .batch import SystemBatch
+from .kernels import congruence
 
 
 def law_coefficient(k0: np.ndarray, lmax: np.ndarray, fmax: np.ndarray, n_exp: np.ndarray) -> np.ndarray:
@@ -37,15 +38,18 @@ def powertrain_stiffness(d_p: np.ndarray, k_local: np.ndarray) -> np.ndarray:
 
     d_p: (N, m, 3, 6) local maps; k_local: (N, m, 3) -> (N, 6, 6)
     """
-    return _congruence(d_p, k_local)
+    return stiffness_congruence(d_p, k_local)
 
 
-def _congruence(maps: np.ndarray, k_local: np.ndarray) -> np.ndarray:
-    """``Σ_m Dᵀ diag(k) D`` as one matmul: maps (N, m, 3, n), k_local (N, m, 3) -> (N, n, n)."""
+def stiffness_congruence(maps: np.ndarray, k_local: np.ndarray) -> np.ndarray:
+    """``Σ_m Dᵀ diag(k) D``: maps (N, m, 3, n), k_local (N, m, 3) real or complex -> (N, n, n)
+    (:func:`models.kernels.congruence`)."""
     n_batch, n_dof = maps.shape[0], maps.shape[-1]
-    flat = maps.reshape(n_batch, -1, n_dof)
-    weighted = flat * k_local.reshape(n_batch, -1, 1)
-    return np.swapaxes(flat, 1, 2) @ weighted
+    flat = np.ascontiguousarray(maps, dtype=float).reshape(n_batch, -1, n_dof)
+    weights = np.ascontiguousarray(k_local).reshape(n_batch, -1)
+    if weights.dtype != np.complex128:
+        weights = weights.astype(float, copy=False)
+    return congruence(flat, weights)
 
 
 def linear_carrying_stiffness(batch: SystemBatch) -> np.ndarray:

@@ -20,7 +20,7 @@ import numpy as np
 from .batch import SystemBatch
 from .excitation import ORDER, engine_speed_rad, force_coefficients
 from .kernels import sweep_solve
-from .mounts import _congruence, mount_gains
+from .mounts import mount_gains, stiffness_congruence
 from .rigid import point_map
 from .statics import idle_point
 
@@ -57,12 +57,12 @@ def dynamic_matrices(
     maps = mount_maps_full(batch, body_maps)
     n_batch, n_dof = batch.size, maps.shape[-1]
     constant = np.where(batch.freq_axes, 0.0, batch.beta * tangent * (1.0 + 1j * batch.eta))
-    stiffness = _congruence(maps, constant)
+    stiffness = stiffness_congruence(maps, constant)
     # A corner's chassis end moves with the chassis and with the body modes: [T_c | φ_c].
     corner_maps = np.concatenate([batch.corner_maps(), np.einsum("nbsa->nsab", batch.mode_corner_phi)], axis=-1)
-    stiffness[:, 6:, 6:] += _congruence(corner_maps, batch.susp_k)
+    stiffness[:, 6:, 6:] += stiffness_congruence(corner_maps, batch.susp_k)
     damping = np.zeros((n_batch, n_dof, n_dof))
-    damping[:, 6:, 6:] = _congruence(corner_maps, batch.susp_c)
+    damping[:, 6:, 6:] = stiffness_congruence(corner_maps, batch.susp_c)
     mass = np.zeros((n_batch, n_dof, n_dof))
     mass[:, :6, :6] = batch.mp
     mass[:, 6:12, 6:12] = batch.mc
