@@ -36,6 +36,10 @@ population's size.
 
 from __future__ import annotations
 
+import functools
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
 from pymoo.core.population import Population
@@ -181,9 +185,23 @@ class RobustSurrogate:
         return 2.0 * (X - self.xl) / self.span - 1.0
 
     def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(F, G) predicted at X (n, n_var): the surfaces in this thread while the k-NN of
+        the failed share runs in another (the run's other core is idle during the inner
+        search, and over a run the two cost about the same)."""
         z = self.scaled(X)
+        failed = _side_thread().submit(self.failed.predict, z)
         Y = self.surface.predict(z)
-        return Y[:, : self.n_obj], np.hstack([Y[:, self.n_obj :], self.failed.predict(z)])
+        return Y[:, : self.n_obj], np.hstack([Y[:, self.n_obj :], failed.result()])
+
+
+@functools.cache
+def _side_thread() -> ThreadPoolExecutor:
+    """One thread beside the inner search's, for the work that can run beside it."""
+    return ThreadPoolExecutor(1, thread_name_prefix="mountopt-surrogate")
+
+
+# A forked child has the executor but not its thread: it makes its own
+os.register_at_fork(after_in_child=_side_thread.cache_clear)
 
 
 def _pareto_rank_and_crowding(F: np.ndarray, needed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -11,6 +11,9 @@ as for plain NSGA-II (tests/test_solver.py).
 
 from __future__ import annotations
 
+import os
+import signal
+
 import numpy as np
 import pytest
 from moocore import pareto_rank
@@ -82,6 +85,24 @@ def test_fit_falls_back_to_valid_sample_statistics_when_every_design_failed_some
     F_pred, G_pred = model.predict(at)
     np.testing.assert_allclose(F_pred, [[1.0, 3.0], [30.0, 40.0]], rtol=0.02, atol=0.05)
     np.testing.assert_allclose(G_pred, 0.2)
+
+
+def test_a_forked_child_predicts_on_a_side_thread_of_its_own():
+    # predict hands the failed share to a side thread; a child forked after the parent made
+    # that thread has only a copy of the executor, which would wait forever for it
+    rng = np.random.default_rng(6)
+    X = rng.uniform(0.0, 10.0, size=(60, 2))
+    F = np.stack([X[:, 0] + X[:, 1], X[:, 0] * X[:, 1]], axis=1)
+    G = np.where(rng.uniform(size=(60, 1)) < 0.2, 0.5, 0.0)
+    model = RobustSurrogate(np.zeros(2), np.full(2, 10.0), X, F, G)
+    expected = model.predict(X[:5])
+    pid = os.fork()
+    if pid == 0:  # the child: killed by the alarm if it hangs
+        signal.alarm(20)
+        got = model.predict(X[:5])
+        os._exit(0 if all(np.array_equal(a, b) for a, b in zip(got, expected)) else 1)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
 
 
 def test_failed_share_knn_is_exactly_the_full_knn():
