@@ -1,7 +1,7 @@
 """Compiled batch kernel for the on-ground modes: ``K φ = λ M φ`` of many small systems.
 
-numpy's batched ``eigh`` calls LAPACK once per 6×6 matrix, about 5.6 µs each here, most of
-it the call; the same method compiled on the item's own small arrays takes about 1 µs
+numpy's batched ``eigh`` calls LAPACK once per 6×6 matrix, about 5.4 µs each here, most of
+it the call; the same method compiled on the item's own small arrays takes about 2.3 µs
 (docs/benchmarks.md, "Why the kernels are built as they are").
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kernels import _OPTIONS
+from .kernels import COMPILE_OPTIONS
 
 #: QL iterations per eigenvalue before an item counts as not converged (NaN), as in EISPACK.
 MAX_ITERATIONS = 30
@@ -164,7 +164,7 @@ def _tridiagonal_ql(d, e, z):
     return True
 
 
-@nb.njit(**_OPTIONS)
+@nb.njit(**COMPILE_OPTIONS)
 def generalized_eigh(stiffness, mass):
     """Eigenvalues and M-orthonormal eigenvectors of ``K φ = λ M φ`` for every item.
 
@@ -177,7 +177,7 @@ def generalized_eigh(stiffness, mass):
     -------
     eigenvalues : (N, n) ascending, (rad/s)² for K in N/m and M in kg; shapes : (N, n, n),
     columns the eigenvectors with ``φᵀ M φ = I``. NaN for an item whose M is not positive
-    definite, whose K is not finite, or whose rotations did not converge.
+    definite, whose K is not finite, or whose QL iterations did not converge.
 
     Notes
     -----
@@ -185,7 +185,7 @@ def generalized_eigh(stiffness, mass):
     Householder reflections and diagonalised by QL iterations with implicit shifts, the
     method of LAPACK's ``dsteqr`` (Press et al., *Numerical Recipes*, 3rd ed., §11.3–11.4,
     ``tred2`` and ``tqli``); then ``φ = L⁻ᵀ y``. The eigenvalues are accurate to round-off
-    relative to ‖A‖, as LAPACK's (tests/test_kernels.py compares them with
+    relative to ‖A‖, as LAPACK's (tests/test_eigen_kernel.py compares them with
     ``numpy.linalg.eigh``).
     """
     n_batch, n = stiffness.shape[0], stiffness.shape[1]

@@ -15,7 +15,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-_OPTIONS: dict[str, Any] = dict(parallel=True, cache=True, nogil=True)
+#: The batch kernels' numba options: parallel over the batch, cached on disk, without the GIL.
+COMPILE_OPTIONS: dict[str, Any] = dict(parallel=True, cache=True, nogil=True)
 #: Frequencies factored together by :func:`sweep_solve`: 4 AVX-512 vectors, no remainder loop.
 SWEEP_LANES = 32
 
@@ -129,7 +130,7 @@ def _newton_case(d, k0, a, n_exp, load, i, c, q, tol, max_iter):
     return -1
 
 
-@nb.njit(**_OPTIONS)
+@nb.njit(**COMPILE_OPTIONS)
 def newton_statics(d, k0, a, n_exp, load, tol, max_iter, start_case):
     """Static equilibrium ``Σ Dᵀ f(D q) = F`` of the powertrain on its mounts, chassis fixed.
 
@@ -177,7 +178,7 @@ def newton_statics(d, k0, a, n_exp, load, tol, max_iter, start_case):
     return q_out, iters
 
 
-@nb.njit(**_OPTIONS)
+@nb.njit(**COMPILE_OPTIONS)
 def congruence(maps, weights):
     """``Σ_j w_j b_j b_jᵀ`` per item: maps (N, J, n) real rows b_j, weights (N, J) real or
     complex -> (N, n, n) of the weights' type, symmetric.
@@ -251,7 +252,7 @@ def _lu_solve(z, x, n):
         x[p] = s / z[p, p]
 
 
-@nb.njit(**_OPTIONS)
+@nb.njit(**COMPILE_OPTIONS)
 def sweep_solve(stiff, damp, mass, omega, force_quadratic, force_constant, energy_mass, term_vectors, term_gains):
     """Solve ``(A + iωC − ω²M + Σ_t g_t(ω) b_t b_tᵀ) X = F(ω)`` at every frequency of every
     batch item, and the kinetic energy ``½ω² Re(Xᴴ E X)`` of the part that E weighs.
