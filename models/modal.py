@@ -42,7 +42,8 @@ class Modes:
 
 
 def generalized_modes(stiffness: np.ndarray, mass: np.ndarray) -> Modes:
-    """Modes of ``(K, M)``: stiffness, mass (N, 6, 6) symmetric, M positive definite."""
+    """Modes of ``(K, M)``: stiffness, mass (N, 6, 6) symmetric, M positive definite; an item
+    whose M is not, or whose K is not finite, gets NaN frequencies and shapes."""
     eigvals, shapes = generalized_eigh(
         np.ascontiguousarray(stiffness, dtype=float), np.ascontiguousarray(mass, dtype=float)
     )
