@@ -41,6 +41,11 @@ def ensure_env() -> None:
             cwd=ROOT,
             stdout=subprocess.DEVNULL,
         )
+        # and the inner search of the default (surrogate-assisted) search
+        subprocess.call(
+            [str(BIN / "python"), "-c", "from solver.surrogate import compile_inner_kernels; compile_inner_kernels()"],
+            cwd=ROOT,
+        )
         STAMP.touch()
 
 

@@ -313,6 +313,22 @@ def surrogate_search(
     return X
 
 
+def compile_inner_kernels(seed: int = 0) -> None:
+    """Run a small inner search once, on surfaces of random designs some of which failed, so
+    that numba compiles every kernel of :mod:`solver._inner_kernels` with the argument types
+    a study passes and caches them (``python3 tasks.py`` calls this after an install).
+    Without it the first surrogate search on a new install spends several seconds
+    compiling."""
+    rng = np.random.default_rng(seed)
+    n, n_var = 60, 4
+    xl, xu = np.zeros(n_var), np.ones(n_var)
+    X = rng.random((n, n_var))
+    F = np.column_stack([X.sum(axis=1), (1.0 - X).sum(axis=1)])
+    G = np.column_stack([X[:, 0] - 0.9, np.where(X[:, 1] > 0.8, 0.05, 0.0)])  # a failed share on some
+    model = RobustSurrogate(xl, xu, X, F, G)
+    surrogate_search(model, X[:20], xl, xu, 2, rng, 20)
+
+
 class SurrogateNSGA2(RemembersEvaluations, NSGA2):
     """NSGA-II whose offspring come from an inner NSGA-II run on :class:`RobustSurrogate`, of
     ``population_factor`` × the population; with ``nominal_screen``, its new designs are
