@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kernels import COMPILE_OPTIONS
+from .kernels import COMPILE_OPTIONS, cholesky_lower
 
 #: QL iterations per eigenvalue before an item counts as not converged (NaN), as in EISPACK.
 MAX_ITERATIONS = 30
@@ -21,17 +21,8 @@ def _cholesky_inverse(m, i, chol, inv):
     """L⁻¹ (n, n) of the Cholesky factor L of m[i] (M = L Lᵀ), written to inv, L to chol;
     False where M is not positive definite."""
     n = m.shape[1]
-    for r in range(n):
-        for s in range(r + 1):
-            acc = m[i, r, s]
-            for k in range(s):
-                acc -= chol[r, k] * chol[s, k]
-            if r == s:
-                if not acc > 0.0:
-                    return False
-                chol[r, r] = np.sqrt(acc)
-            else:
-                chol[r, s] = acc / chol[s, s]
+    if not cholesky_lower(m[i], chol):
+        return False
     inv[:, :] = 0.0
     for c in range(n):  # forward substitution of L inv[:, c] = e_c
         for r in range(c, n):

@@ -57,6 +57,26 @@ def _potential(d, k0, a, n_exp, load, i, c, q, deflection):
 
 
 @nb.njit(inline="always")
+def cholesky_lower(a, out):
+    """The lower Cholesky factor L (A = L Lᵀ) of the symmetric a (n, n), read from a's lower
+    triangle and written to out's (out may be a itself): False, out partly written, where
+    a is not positive definite."""
+    n = a.shape[0]
+    for r in range(n):
+        for s in range(r + 1):
+            acc = a[r, s]
+            for k in range(s):
+                acc -= out[r, k] * out[s, k]
+            if r == s:
+                if not acc > 0.0:
+                    return False
+                out[r, r] = np.sqrt(acc)
+            else:
+                out[r, s] = acc / out[s, s]
+    return True
+
+
+@nb.njit(inline="always")
 def _newton_case(d, k0, a, n_exp, load, i, c, q, tol, max_iter):
     """Newton's method for load case c of item i from the start q (6,), which it overwrites
     with the working point; the iterations used, or -1 where it did not converge."""
@@ -83,15 +103,8 @@ def _newton_case(d, k0, a, n_exp, load, i, c, q, tol, max_iter):
                     for s in range(r + 1):  # the lower triangle: all the Cholesky reads
                         kmat[r, s] += dr * kt * d[i, j, ax, s]
         # Solve K dq = -res by Cholesky (K is SPD for a carrying mount system).
-        for r in range(6):
-            for s in range(r + 1):
-                acc = kmat[r, s]
-                for k in range(s):
-                    acc -= kmat[r, k] * kmat[s, k]
-                if r == s:
-                    kmat[r, r] = np.sqrt(acc) if acc > 0.0 else np.nan
-                else:
-                    kmat[r, s] = acc / kmat[s, s]
+        if not cholesky_lower(kmat, kmat):
+            return -1  # a tangent that is not positive definite: no stable equilibrium here
         for r in range(6):
             acc = -res[r]
             for k in range(r):
